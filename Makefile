@@ -1,0 +1,40 @@
+# ltlkit: `make test` and `make demo` set everything up on a fresh machine.
+PYTHON ?= python3
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+export HF_HUB_OFFLINE = 1
+export TRANSFORMERS_OFFLINE = 1
+export MPLBACKEND = Agg
+
+.PHONY: setup test demo lint bench examples clean
+
+setup: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	# the pinned CPU torch first, so nothing pulls a CUDA build
+	$(BIN)/python -m pip install -q torch==2.13.0
+	$(BIN)/python -m pip install -q -e '.[neural,dev]'
+	touch $(STAMP)
+
+test: setup
+	$(BIN)/python -m pytest
+
+demo: setup
+	$(BIN)/ltlkit demo
+
+examples: setup
+	for f in examples/[0-9]*.py; do echo "== $$f"; LTLKIT_FAST=1 $(BIN)/python $$f || exit 1; done
+
+bench: setup
+	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+lint: setup
+	$(BIN)/ruff check ltlkit grammar synthesis neural tests
+	$(BIN)/mypy ltlkit grammar synthesis
+
+clean:
+	rm -rf $(VENV) build dist *.egg-info .pytest_cache

@@ -1,0 +1,71 @@
+"""ltlkit: verified, neuro-symbolic trajectory generation.
+
+Formal methods decide, neural models propose: an LTL grammar (Lark) that parses formulas and
+constrains decoding, Spot automata and monitors that check trajectories, a product-automaton
+planner and spec-preserving smoothers, and neural generators whose every output comes back
+with a certificate.
+
+Public names are loaded on first use, so ``import ltlkit`` stays light (never torch or casadi).
+"""
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+__version__ = "0.1.0"
+
+# public name -> module that defines it
+_EXPORTS = {
+    "Formula": "ltlkit.formula",
+    "parse": "ltlkit.formula",
+    "Region": "ltlkit.workspace",
+    "Workspace": "ltlkit.workspace",
+    "Trajectory": "ltlkit.trajectory",
+    "Trace": "ltlkit.trajectory",
+    "Monitor": "ltlkit.monitor",
+    "Verdict": "ltlkit.monitor",
+    "check": "ltlkit.monitor",
+    "Certificate": "ltlkit.certificate",
+    "generate": "ltlkit.generate",
+    "Generation": "ltlkit.generate",
+    "LtlkitError": "ltlkit.errors",
+    "FormulaSyntaxError": "ltlkit.errors",
+    "FormulaError": "ltlkit.errors",
+    "TranslationError": "ltlkit.errors",
+    "WorkspaceError": "ltlkit.errors",
+    "TrajectoryError": "ltlkit.errors",
+    "TraceError": "ltlkit.errors",
+    "InfeasibleError": "ltlkit.errors",
+    "DataError": "ltlkit.errors",
+    "ConfigError": "ltlkit.errors",
+    "CheckpointError": "ltlkit.errors",
+    "MissingDependencyError": "ltlkit.errors",
+}
+
+__all__ = sorted(_EXPORTS) + ["__version__"]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ltlkit' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__
+
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.certificate import Certificate
+    from ltlkit.errors import (CheckpointError, ConfigError, DataError, FormulaError,
+                               FormulaSyntaxError, InfeasibleError, LtlkitError,
+                               MissingDependencyError, TraceError, TrajectoryError,
+                               TranslationError, WorkspaceError)
+    from ltlkit.formula import Formula, parse
+    from ltlkit.generate import Generation, generate
+    from ltlkit.monitor import Monitor, Verdict, check
+    from ltlkit.trajectory import Trace, Trajectory
+    from ltlkit.workspace import Region, Workspace

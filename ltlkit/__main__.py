@@ -1,0 +1,5 @@
+import sys
+
+from ltlkit.cli import main
+
+sys.exit(main())

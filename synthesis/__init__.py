@@ -1,0 +1,1 @@
+"""ltlkit.synthesis: product-automaton planning, OSQP/CasADi smoothers and verify-and-repair."""
