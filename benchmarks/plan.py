@@ -1,0 +1,127 @@
+"""Plan time for kitchen tasks: ltlkit's planner against a naive product BFS.
+
+There is no planning baseline in ../shared/baselines, so the baseline is written here and
+labelled as such: the product BFS a user would write without ltlkit's tricks — a Python deque
+over (automaton state, cell) pairs that calls ``Monitor.step`` once per edge on the cell's
+valuation (no label-class tabulation, no numpy frontiers). Both search the same 0.02 grid of the
+kitchen with the same Monitor; the labelling of the grid is shared and not timed for either.
+
+Columns: cold = first plan() of a formula (Spot translation, grid labelling, search, resampling,
+monitor check); warm = median of repeated plan() calls (caches hot); search = ltlkit's product
+search alone; naive = the baseline search alone; ratio = naive / search. Last line: JSON.
+"""
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from collections import deque
+
+import numpy as np
+from ltlkit.synthesis import discretize, planner
+from ltlkit.synthesis.product import Product
+
+from ltlkit import monitor as monitor_module
+from ltlkit.monitor import Monitor
+from ltlkit.workspace import Workspace
+
+TASKS = [
+    ("F onion & G !stove", "finite"),
+    ("F (onion & F (cutting_board & F pot)) & G !stove", "finite"),
+    ("F onion & F (cutting_board & X F pot) & G !stove", "finite"),
+    ("G F bowl", "lasso"),
+    ("!pot U onion", "finite"),
+    ("F sink & F bowl & G !stove", "finite"),
+    ("F (knife & F cutting_board) & G !hot", "finite"),
+    ("F (tomato & F pan) & G !burner_left", "finite"),
+    ("F lid & G !stove", "lasso"),
+    ("G (knife -> F spoon) & F knife & G !stove", "finite"),
+]
+START = np.array([0.1, 0.1])
+RESOLUTION = 0.02
+
+
+def naive_search(monitor: Monitor, ws: Workspace, resolution: float,
+                 start: np.ndarray) -> int | None:
+    """BASELINE: plain product BFS, one Monitor.step call per edge; returns the run length."""
+    grid = discretize.Grid.over(ws, resolution)
+    vals = ws.label(grid.centres())  # (N, n_ap)
+    nbr = grid.neighbours()[1:]  # (8, N) king moves
+    c0 = int(grid.cell_of(start[None])[0])
+    q0 = int(monitor.step(np.array([monitor.initial]), ws.label(start[None]))[0])
+    dist = {(q0, c0): 0}
+    todo = deque([(q0, c0)])
+    while todo:
+        q, c = todo.popleft()
+        if monitor.verdict_at_end(np.array([q]), vals[c][None])[0] == 1:
+            return dist[(q, c)]
+        for c2 in nbr[:, c]:
+            if c2 < 0:
+                continue
+            q2 = int(monitor.step(np.array([q]), vals[c2][None])[0])
+            if (q2, int(c2)) not in dist and not monitor.dead(np.array([q2]))[0]:
+                dist[(q2, int(c2))] = dist[(q, c)] + 1
+                todo.append((q2, int(c2)))
+    return None
+
+
+def _clear_caches() -> None:
+    planner._monitor.cache_clear()
+    monitor_module._compile.cache_clear()
+    discretize._LABELLED.clear()
+
+
+def _time(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def run(repeat: int = 5, naive: bool = True) -> dict:
+    """Time every task; returns the summary dict (also printed as the last line)."""
+    ws = Workspace.kitchen()
+    rows = []
+    for formula, semantics in TASKS:
+        _clear_caches()
+        t = time.perf_counter()
+        result = planner.plan(formula, ws, START, semantics=semantics, resolution=RESOLUTION)
+        cold = time.perf_counter() - t
+        assert result.verdict is not None and result.verdict.ok
+        warm = _time(lambda f=formula, s=semantics: planner.plan(f, ws, START, semantics=s),
+                     repeat)
+        mon = Monitor(formula, semantics, aps=ws.aps)
+        product = Product.build(mon, ws, RESOLUTION, START)
+        search = _time(product.search, repeat)
+        base = _time(lambda m=mon: naive_search(m, ws, RESOLUTION, START), 1) if naive else None
+        rows.append({"task": formula, "semantics": semantics, "cold_ms": cold * 1e3,
+                     "warm_ms": warm * 1e3, "search_ms": search * 1e3,
+                     "naive_ms": None if base is None else base * 1e3,
+                     "states": mon.n_states, "waypoints": len(result.waypoints)})
+    print(f"{'task':52s} {'sem':6s} {'Q':>3s} {'cold':>8s} {'warm':>8s} {'search':>8s} "
+          f"{'naive*':>9s} {'ratio':>7s}")
+    for r in rows:
+        ratio = "" if r["naive_ms"] is None else f"{r['naive_ms'] / r['search_ms']:6.0f}x"
+        naive_txt = "" if r["naive_ms"] is None else f"{r['naive_ms']:7.0f}ms"
+        print(f"{r['task'][:52]:52s} {r['semantics']:6s} {r['states']:3d} {r['cold_ms']:6.0f}ms "
+              f"{r['warm_ms']:6.0f}ms {r['search_ms']:6.1f}ms {naive_txt:>9s} {ratio:>7s}")
+    print("* naive = baseline written in this script (plain product BFS, one Monitor.step per "
+          "edge); ms are wall-clock on this machine")
+    summary = {
+        "benchmark": "plan", "grid": "kitchen 50x50 (resolution 0.02)", "tasks": len(rows),
+        "warm_ms_median": statistics.median(r["warm_ms"] for r in rows),
+        "warm_ms_max": max(r["warm_ms"] for r in rows),
+        "cold_ms_max": max(r["cold_ms"] for r in rows),
+        "search_ms_median": statistics.median(r["search_ms"] for r in rows),
+    }
+    if naive:
+        summary["naive_ms_median"] = statistics.median(r["naive_ms"] for r in rows)
+        summary["ratio_median"] = statistics.median(r["naive_ms"] / r["search_ms"] for r in rows)
+    return summary
+
+
+if __name__ == "__main__":
+    print(json.dumps(run(naive="--no-naive" not in sys.argv[1:])))

@@ -1,0 +1,349 @@
+"""LALR(1) tables read from a Lark parser, and hash-consed parser stacks over them.
+
+Private helper of :mod:`ltlkit.grammar.constraint`. A parser stack is a chain of nodes, each
+node ``(state, parent)`` interned to an int, so a stack is named by one int, pushing is O(1)
+and every per-stack result (which terminals can be shifted, the shortest completion) is
+memoized per node -- i.e. per stack signature -- and shared by every prefix with that stack.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+
+from lark import Lark
+from lark.parsers.lalr_analysis import LALR_Analyzer, Shift
+
+log = logging.getLogger(__name__)
+
+INF = 1 << 30  # "no completion": larger than any length budget
+END = "$END"
+
+
+@dataclass(frozen=True)
+class KernelItem:
+    """``origin -> alpha . rest`` with ``len(alpha) == dot``; ``root`` for the augmented rule."""
+
+    origin: str
+    dot: int
+    rest: tuple[str, ...]
+    root: bool
+
+
+@dataclass(frozen=True)
+class LalrTables:
+    """The parse table of one Lark LALR parser, states numbered 0..n-1.
+
+    ``actions[s][terminal]`` is ``(True, target_state)`` for a shift and ``(False, rule)`` for
+    a reduce, with ``rules[rule] == (origin, length)``; ``goto[s][nonterminal]`` the state after
+    a reduction to ``nonterminal``; ``kernel[s]`` the kernel LR(0) items of state ``s``.
+    """
+
+    terminals: tuple[str, ...]
+    actions: tuple[dict[str, tuple[bool, int]], ...]
+    goto: tuple[dict[str, int], ...]
+    rules: tuple[tuple[str, int], ...]
+    expansions: dict[str, tuple[tuple[str, ...], ...]]
+    kernel: tuple[tuple[KernelItem, ...], ...]
+    start_state: int
+    end_state: int
+    start: str
+
+    @classmethod
+    def from_lark(cls, parser: Lark, start: str | None = None) -> LalrTables:
+        """Re-run Lark's own LALR analysis on ``parser``'s grammar (same tables, same
+        conflict resolution) and keep what decoding needs, including the LR(0) kernels."""
+        conf = parser.parser.parser_conf
+        start = start or conf.start[0]
+        analyzer = LALR_Analyzer(conf, debug=True)  # debug keeps item sets as state keys
+        analyzer.compute_lalr()
+        table = analyzer.parse_table
+        by_closure = {its.closure: its for its in analyzer.lr0_itemsets}
+        order = list(table.states)
+        index = {closure: i for i, closure in enumerate(order)}
+        rule_ids: dict[object, int] = {}
+        rules: list[tuple[str, int]] = []
+        actions: list[dict[str, tuple[bool, int]]] = []
+        goto: list[dict[str, int]] = []
+        for closure in order:
+            act: dict[str, tuple[bool, int]] = {}
+            gto: dict[str, int] = {}
+            for sym, (kind, arg) in table.states[closure].items():
+                sym = str(sym)
+                if kind is Shift:
+                    if sym.isupper():
+                        act[sym] = (True, index[arg])
+                    else:
+                        gto[sym] = index[arg]
+                else:
+                    if arg not in rule_ids:
+                        rule_ids[arg] = len(rules)
+                        rules.append((str(arg.origin.name), len(arg.expansion)))
+                    act[sym] = (False, rule_ids[arg])
+            actions.append(act)
+            goto.append(gto)
+        kernel = tuple(
+            tuple(KernelItem(str(rp.rule.origin.name), rp.index,
+                             tuple(str(s.name) for s in rp.rule.expansion[rp.index:]),
+                             rp.rule.origin.name.startswith("$root_"))
+                  for rp in sorted(by_closure[c].kernel, key=repr))
+            for c in order)
+        expansions: dict[str, list[tuple[str, ...]]] = {}
+        for rule in conf.rules:
+            expansions.setdefault(str(rule.origin.name), []).append(
+                tuple(str(s.name) for s in rule.expansion))
+        terminals = sorted({s for a in actions for s in a if s != END})
+        return cls(terminals=tuple(terminals), actions=tuple(actions), goto=tuple(goto),
+                   rules=tuple(rules),
+                   expansions={k: tuple(v) for k, v in expansions.items()},
+                   kernel=kernel, start_state=index[table.start_states[start]],
+                   end_state=index[table.end_states[start]], start=start)
+
+    def min_lengths(self, available: set[str]) -> dict[str, int]:
+        """Shortest terminal yield of every symbol using only ``available`` terminals
+        (others cost :data:`INF`); ``$END`` costs 0."""
+        best: dict[str, int] = {t: (1 if t in available else INF) for t in self.terminals}
+        best[END] = 0
+        for origin in self.expansions:
+            best[origin] = INF
+        changed = True
+        while changed:
+            changed = False
+            for origin, exps in self.expansions.items():
+                for exp in exps:
+                    cost = min(sum(best.get(s, INF) for s in exp), INF)
+                    if cost < best[origin]:
+                        best[origin] = cost
+                        changed = True
+        return best
+
+
+class Summary:
+    """What the stack up to one node tells the nodes above it, for every nonterminal ``A`` the
+    node's state has a goto on (the stack with ``A`` reduced and pushed on top of it):
+
+    ``hc[A]`` its shortest completion, ``gn[A]`` its completion cost after each terminal
+    (``1 + shortest completion`` once shifted, :data:`INF` if not shiftable) and ``ge[A]``
+    whether ``$END`` is accepted there.
+    """
+
+    __slots__ = ("hc", "gn", "ge")
+
+    def __init__(self, hc: dict[str, int], gn: dict[str, tuple[int, ...]],
+                 ge: dict[str, bool]) -> None:
+        self.hc, self.gn, self.ge = hc, gn, ge
+
+    def key(self) -> tuple:
+        return (tuple(sorted(self.hc.items())), tuple(sorted(self.gn.items())),
+                tuple(sorted(self.ge.items())))
+
+
+class SignatureStore:
+    """Hash-consed LALR stacks whose mask rows are memoized per *stack signature*.
+
+    A node is ``(state, parent)`` interned to an int. Its signature is its state plus the
+    :class:`Summary` ids of its ``depth`` nearest ancestors (``depth`` = the longest rule):
+    everything a mask or a shortest completion at that node can depend on, since deeper
+    ancestors only matter through those summaries. Signatures repeat far more often than
+    stacks, so a new stack usually costs one dict look-up. Per node: ``row[node]`` indexes
+    ``need_rows`` (completion cost per terminal, as in :attr:`Summary.gn`), and
+    ``accept_rows`` (``$END`` accepted), ``completion_rows`` (shortest completion).
+    """
+
+    def __init__(self, tables: LalrTables, available: set[str]) -> None:
+        self.tables = tables
+        self.n_terms = len(tables.terminals)
+        self._tix = {t: i for i, t in enumerate(tables.terminals)}
+        ml = tables.min_lengths(available)
+        self.depth = max([k for _, k in tables.rules] + [1])
+        if any(k == 0 for _, k in tables.rules):
+            raise ValueError("grammars with empty rules are not supported")
+        self._shifts, self._reduces, self._end, self._kernel = [], [], [], []
+        for u, act in enumerate(tables.actions):
+            self._shifts.append([(self._tix[t], a) for t, (sh, a) in act.items()
+                                 if sh and t in available])
+            self._reduces.append([(self._tix[t],) + tables.rules[a] for t, (sh, a) in act.items()
+                                  if not sh and t in available])
+            end = act.get(END)
+            self._end.append(tables.rules[end[1]] if end and not end[0] else None)
+            self._kernel.append([(it.origin, it.dot, c, it.root) for it in tables.kernel[u]
+                                 if (c := min(sum(ml.get(x, INF) for x in it.rest), INF)) < INF])
+        self._gotos = [self._order_gotos(u) for u in range(len(tables.actions))]
+        self._reach = [self._reach_of(u) for u in range(len(tables.actions))]
+        self._sums: list[Summary] = [Summary({}, {}, {})]  # id 0: below the bottom of the stack
+        self._sum_ids: dict[tuple, int] = {self._sums[0].key(): 0}
+        self._sig: dict[tuple, tuple[int, int]] = {}  # signature -> (summary id, row)
+        self.need_rows: list[tuple[int, ...]] = []
+        self.accept_rows: list[bool] = []
+        self.completion_rows: list[int] = []
+        self.state: list[int] = []
+        self.parent: list[int] = []
+        self.ctx: list[tuple[int, ...]] = []  # summary ids of the node and its ancestors
+        self.row: list[int] = []
+        self._ids: dict[tuple[int, int], int] = {}
+        self._next: dict[tuple[int, int], int] = {}
+        self._bottom = (0,) * self.depth
+        # int tables for advance(): code >= 0 shift to that state, -1 error, <= -2 reduce
+        self._act = [[-1] * self.n_terms for _ in tables.actions]
+        for u, act in enumerate(tables.actions):
+            for t, (sh, a) in act.items():
+                if t != END:
+                    self._act[u][self._tix[t]] = a if sh else -2 - a
+        self._origin = [o for o, _ in tables.rules]
+        self._size = [k for _, k in tables.rules]
+        self.root = self.push(-1, tables.start_state)
+
+    def __len__(self) -> int:
+        return len(self.state)
+
+    def _order_gotos(self, u: int) -> list[tuple[str, int]]:
+        """Gotos of ``u``, each after the nonterminals its unit reductions reduce to."""
+        gotos = self.tables.goto[u]
+        deps = {a: {b for _, b, k in self._reduces[s] if k == 1 and b in gotos}
+                for a, s in gotos.items()}
+        end = {a: (self._end[s][0],) for a, s in gotos.items()
+               if self._end[s] and self._end[s][1] == 1 and self._end[s][0] in gotos}
+        order: list[str] = []
+        seen: set[str] = set()
+
+        def visit(a: str, path: frozenset) -> None:
+            if a in seen:
+                return
+            if a in path:
+                raise ValueError(f"cyclic unit rules through {a!r}")
+            for b in sorted(deps[a] | set(end.get(a, ()))):
+                visit(b, path | {a})
+            seen.add(a)
+            order.append(a)
+
+        for a in sorted(gotos):
+            visit(a, frozenset())
+        return [(a, gotos[a]) for a in order]
+
+    def _reach_of(self, u: int) -> int:
+        """How many ancestors a node in state ``u`` can consult (its signature length)."""
+        def dots(s: int, shift: int) -> list[int]:
+            return [d - shift for _, d, _, root in self._kernel[s] if not root]
+
+        def local(s: int, shift: int) -> list[int]:
+            out = [k - shift for _, _, k in self._reduces[s]]
+            out += [self._end[s][1] - shift] if self._end[s] else []
+            for _, target in self._shifts[s]:
+                out += dots(target, shift + 1)
+            return out
+
+        need = dots(u, 0) + local(u, 0)
+        for _, s in self._gotos[u]:
+            need += dots(s, 1) + local(s, 1)
+            for _, s2 in self._gotos[s]:
+                need += dots(s2, 2)
+        return max([0] + need)
+
+    # -- stacks ------------------------------------------------------------------------------
+    def push(self, parent: int, state: int) -> int:
+        """The node for ``state`` on top of stack ``parent`` (-1: empty stack)."""
+        key = (state, parent)
+        node = self._ids.get(key)
+        if node is not None:
+            return node
+        ctx = self.ctx[parent] if parent >= 0 else self._bottom
+        sig = (state, ctx[:self._reach[state]])
+        hit = self._sig.get(sig)
+        if hit is None:
+            hit = self._evaluate(state, ctx)
+            self._sig[sig] = hit
+        node = len(self.state)
+        self._ids[key] = node
+        self.state.append(state)
+        self.parent.append(parent)
+        self.ctx.append((hit[0],) + ctx[:-1])
+        self.row.append(hit[1])
+        return node
+
+    def advance(self, node: int, term: int) -> int:
+        """The stack after feeding terminal index ``term`` (reduces, then a shift), or -1.
+
+        Reductions run on a virtual top ``(state, parent)``; only the final stack is interned.
+        """
+        key = (node, term)
+        hit = self._next.get(key)
+        if hit is not None:
+            return hit
+        act, goto, parent = self._act, self.tables.goto, self.parent
+        state, below, top = self.state[node], self.parent[node], node
+        while True:
+            code = act[state][term]
+            if code >= 0:
+                if top < 0:
+                    top = self.push(below, state)
+                result = self.push(top, code)
+                break
+            if code == -1:
+                result = -1
+                break
+            rule = -2 - code  # pop the top, then size - 1 real nodes; push the goto state
+            for _ in range(self._size[rule] - 1):
+                below = parent[below]
+            state, top = goto[self.state[below]][self._origin[rule]], -1
+        self._next[key] = result
+        return result
+
+    # -- signatures --------------------------------------------------------------------------
+    def _mc(self, u: int, hcs: list[dict[str, int]]) -> int:
+        """Shortest completion of a node in state ``u`` whose ancestors' hc are ``hcs``."""
+        best = INF
+        for origin, dot, cost, root in self._kernel[u]:
+            if not root:
+                cost += hcs[dot - 1].get(origin, INF)
+            if cost < best:
+                best = cost
+        return best
+
+    def _hc(self, u: int, tail: list[dict[str, int]]) -> dict[str, int]:
+        """Fixed point of hc for a node in state ``u`` (left recursion makes it cyclic)."""
+        hc = {a: INF for a, _ in self._gotos[u]}
+        hcs = [hc] + tail
+        changed = True
+        while changed:
+            changed = False
+            for a, s in self._gotos[u]:
+                v = self._mc(s, hcs)
+                if v < hc[a]:
+                    hc[a] = v
+                    changed = True
+        return hc
+
+    def _need(self, u: int, hc: dict[str, int], anc: list[Summary]) -> tuple[list[int], bool]:
+        """Completion cost per terminal and $END acceptance at a node in state ``u``."""
+        need = [INF] * self.n_terms
+        hcs = [hc] + [s.hc for s in anc]
+        for t, target in self._shifts[u]:
+            need[t] = min(1 + self._mc(target, hcs), INF)
+        for t, origin, size in self._reduces[u]:
+            vec = anc[size - 1].gn.get(origin)
+            if vec is not None:
+                need[t] = vec[t]
+        end = self._end[u]
+        return need, bool(end and anc[end[1] - 1].ge.get(end[0], False))
+
+    def _evaluate(self, u: int, ctx: tuple[int, ...]) -> tuple[int, int]:
+        """Summary id and mask row of a node in state ``u`` over ancestors ``ctx``."""
+        anc = [self._sums[i] for i in ctx]
+        tail = [s.hc for s in anc]
+        hc = self._hc(u, tail)
+        own = Summary(hc, {}, {})
+        for a, s in self._gotos[u]:
+            hc_v = self._hc(s, [hc] + tail)
+            need, acc = self._need(s, hc_v, [own] + anc)
+            own.gn[a] = tuple(need)
+            own.ge[a] = s == self.tables.end_state or acc
+        key = own.key()
+        sid = self._sum_ids.get(key)
+        if sid is None:
+            sid = len(self._sums)
+            self._sum_ids[key] = sid
+            self._sums.append(own)
+        need, acc = self._need(u, hc, anc)
+        self.need_rows.append(tuple(need))
+        self.accept_rows.append(acc)
+        self.completion_rows.append(self._mc(u, tail))
+        return sid, len(self.need_rows) - 1

@@ -1,0 +1,168 @@
+"""The immutable LTL syntax tree.
+
+Nodes are frozen dataclasses, hashable and comparable; operators are stored as their canonical
+spelling (the one :mod:`ltlkit.grammar.printer` emits)::
+
+    Const(value)                       true / false
+    Atom(name)                         an atomic proposition
+    Unary(op, arg)                     op in UNARY_OPS: "!", "X", "X[!]", "F", "G"
+    Binary(op, left, right)            op in BINARY_OPS: "&", "|", "xor", "->", "<->",
+                                       "U", "R", "W", "M"
+    NextN(n, arg, strong=False)        X[n] arg  (X[n!] when strong)
+    Bounded(op, lo, hi, arg, strong)   F[lo:hi] / G[lo:hi]; hi None = unbounded ($);
+                                       strong uses X[!] steps (F[lo:hi!])
+
+Spot expands ``X[n]`` and ``F[lo:hi]`` into nested ``X``; ltlkit keeps the sugar as written.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+from typing import Literal, Union
+
+from ltlkit.errors import FormulaError
+
+__all__ = ["Node", "Const", "Atom", "Unary", "Binary", "NextN", "Bounded", "UNARY_OPS",
+           "BINARY_OPS", "TEMPORAL_OPS", "children", "walk", "atoms", "is_temporal",
+           "MAX_REPETITION"]
+
+MAX_REPETITION = 254  # Spot's limit for X[n], F[n:m], G[n:m]
+
+UnaryOp = Literal["!", "X", "X[!]", "F", "G"]
+BinaryOp = Literal["&", "|", "xor", "->", "<->", "U", "R", "W", "M"]
+UNARY_OPS: tuple[str, ...] = ("!", "X", "X[!]", "F", "G")
+BINARY_OPS: tuple[str, ...] = ("&", "|", "xor", "->", "<->", "U", "R", "W", "M")
+TEMPORAL_OPS = frozenset({"X", "X[!]", "F", "G", "U", "R", "W", "M"})
+
+
+def _check_count(value: object, what: str) -> None:
+    if not isinstance(value, int) or isinstance(value, bool) or not (
+            0 <= value <= MAX_REPETITION):
+        raise FormulaError(f"{what} must be an integer in 0..{MAX_REPETITION}, got {value!r}")
+
+
+def _check_node(value: object, what: str) -> None:
+    if not isinstance(value, _NODE_TYPES):
+        raise FormulaError(f"{what} must be an LTL node, got {type(value).__name__}")
+
+
+@dataclass(frozen=True, slots=True)
+class Const:
+    """The constant ``true`` or ``false``."""
+
+    value: bool
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.value, bool):
+            raise FormulaError(f"Const value must be a bool, got {self.value!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Atom:
+    """An atomic proposition.  Any name without a line break (Spot drops those)."""
+
+    name: str
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise FormulaError(f"Atom name must be a str, got {self.name!r}")
+        if "\n" in self.name or "\r" in self.name:
+            raise FormulaError(f"atomic proposition names cannot contain line breaks: "
+                               f"{self.name!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class Unary:
+    """``op arg`` for op in ``! X X[!] F G``."""
+
+    op: UnaryOp
+    arg: Node
+
+    def __post_init__(self) -> None:
+        if self.op not in UNARY_OPS:
+            raise FormulaError(f"unknown unary operator {self.op!r}; expected one of "
+                               f"{', '.join(UNARY_OPS)}")
+        _check_node(self.arg, f"the operand of {self.op}")
+
+
+@dataclass(frozen=True, slots=True)
+class Binary:
+    """``left op right`` for op in ``& | xor -> <-> U R W M``."""
+
+    op: BinaryOp
+    left: Node
+    right: Node
+
+    def __post_init__(self) -> None:
+        if self.op not in BINARY_OPS:
+            raise FormulaError(f"unknown binary operator {self.op!r}; expected one of "
+                               f"{', '.join(BINARY_OPS)}")
+        _check_node(self.left, f"the left operand of {self.op}")
+        _check_node(self.right, f"the right operand of {self.op}")
+
+
+@dataclass(frozen=True, slots=True)
+class NextN:
+    """``X[n] arg`` (n nested next operators; ``X[n!]`` strong when ``strong``)."""
+
+    n: int
+    arg: Node
+    strong: bool = False
+
+    def __post_init__(self) -> None:
+        _check_count(self.n, "X[n]: n")
+        _check_node(self.arg, "the operand of X[n]")
+
+
+@dataclass(frozen=True, slots=True)
+class Bounded:
+    """``F[lo:hi] arg`` or ``G[lo:hi] arg``; ``hi`` None is unbounded (``F[lo:$]``)."""
+
+    op: Literal["F", "G"]
+    lo: int
+    hi: int | None
+    arg: Node
+    strong: bool = False
+
+    def __post_init__(self) -> None:
+        if self.op not in ("F", "G"):
+            raise FormulaError(f"bounded operator must be F or G, got {self.op!r}")
+        _check_count(self.lo, f"{self.op}[lo:hi]: lo")
+        if self.hi is not None:
+            _check_count(self.hi, f"{self.op}[lo:hi]: hi")
+            if self.hi < self.lo:
+                raise FormulaError(f"{self.op}[{self.lo}:{self.hi}]: hi must be >= lo")
+        _check_node(self.arg, f"the operand of {self.op}[..]")
+
+
+Node = Union[Const, Atom, Unary, Binary, NextN, Bounded]
+_NODE_TYPES = (Const, Atom, Unary, Binary, NextN, Bounded)
+
+
+def children(node: Node) -> tuple[Node, ...]:
+    """The direct subformulas of ``node`` (left to right)."""
+    if isinstance(node, Binary):
+        return (node.left, node.right)
+    if isinstance(node, (Unary, NextN, Bounded)):
+        return (node.arg,)
+    return ()
+
+
+def walk(node: Node) -> Iterator[Node]:
+    """Every node of the tree, parents before children (iterative: deep trees are fine)."""
+    stack = [node]
+    while stack:
+        current = stack.pop()
+        yield current
+        stack.extend(reversed(children(current)))
+
+
+def atoms(node: Node) -> tuple[str, ...]:
+    """The sorted, unique atomic proposition names in ``node``."""
+    return tuple(sorted({n.name for n in walk(node) if isinstance(n, Atom)}))
+
+
+def is_temporal(node: Node) -> bool:
+    """True if ``node`` contains a temporal operator (X, F, G, U, R, W, M or a bracket form)."""
+    return any(isinstance(n, (NextN, Bounded)) or getattr(n, "op", None) in TEMPORAL_OPS
+               for n in walk(node))

@@ -1,0 +1,194 @@
+"""Parse LTL text (Spot's infix syntax) into the immutable AST of :mod:`ltlkit.grammar.ast`.
+
+The Lark LALR parser is built from ``ltl.lark`` once, on first use (:func:`lalr_parser`), with
+:class:`~ltlkit.grammar.lexer.SpotLexer` replaying Spot's scanner and an inline transformer that
+builds AST nodes while parsing.  :func:`parse_node` is the entry point; errors are
+:class:`~ltlkit.errors.FormulaSyntaxError` with line, column, expected tokens in words and a
+caret.
+"""
+from __future__ import annotations
+
+import functools
+import re
+import warnings
+from importlib import resources
+
+from lark import Lark, Token, Transformer
+from lark.exceptions import UnexpectedInput, UnexpectedToken
+
+from ltlkit.errors import FormulaSyntaxError
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
+from ltlkit.grammar.lexer import LtlWarning, SpotLexer
+
+__all__ = ["parse_node", "parse_with_warnings", "lalr_parser", "grammar_text",
+           "TERMINAL_WORDS", "OPERAND_STARTERS", "BINARY_TERMINALS"]
+
+TERMINAL_WORDS = {
+    "AP": "an atomic proposition", "QUOTED_AP": "a quoted proposition",
+    "TRUE": "'true'", "FALSE": "'false'", "LPAR": "'('", "RPAR": "')'",
+    "NOT": "'!'", "X": "'X'", "STRONG_X": "'X[!]'", "F": "'F'", "G": "'G'",
+    "X_BRACKET": "'X['", "F_BRACKET": "'F['", "G_BRACKET": "'G['",
+    "AND": "'&'", "OR": "'|'", "XOR": "'xor'", "IMPLIES": "'->'", "EQUIV": "'<->'",
+    "U": "'U'", "R": "'R'", "W": "'W'", "M": "'M'",
+    "NUMBER": "a number", "SEP": "':'", "UNBOUNDED": "'$'", "RBRACKET": "']'",
+    "STRONG_RBRACKET": "'!]'", "POST_NEG": "'=0'", "POST_POS": "'=1'",
+    "$END": "the end of the formula",
+}
+OPERAND_STARTERS = frozenset({"AP", "QUOTED_AP", "TRUE", "FALSE", "LPAR", "NOT", "X",
+                              "STRONG_X", "F", "G", "X_BRACKET", "F_BRACKET", "G_BRACKET"})
+BINARY_TERMINALS = frozenset({"AND", "OR", "XOR", "IMPLIES", "EQUIV", "U", "R", "W", "M"})
+_LBT_WORD = re.compile(r"[ \t\n\r]*([a-zA-Z._][a-zA-Z0-9._]*)[ \t\n\r]*")
+
+
+def grammar_text() -> str:
+    """The text of ``ltl.lark`` (shipped as package data)."""
+    return resources.files("ltlkit.grammar").joinpath("ltl.lark").read_text(encoding="utf-8")
+
+
+class _Build(Transformer):
+    """Inline callbacks: Lark calls these during the LALR parse, children already built."""
+
+    def start(self, c): return c[0]
+    def implies(self, c): return Binary("->", c[0], c[2])
+    def equiv(self, c): return Binary("<->", c[0], c[2])
+    def or_(self, c): return Binary("|", c[0], c[2])
+    def xor(self, c): return Binary("xor", c[0], c[2])
+    def and_(self, c): return Binary("&", c[0], c[2])
+    def until(self, c): return Binary("U", c[0], c[2])
+    def release(self, c): return Binary("R", c[0], c[2])
+    def weak_until(self, c): return Binary("W", c[0], c[2])
+    def strong_release(self, c): return Binary("M", c[0], c[2])
+    def not_(self, c): return Unary("!", c[-1])
+    def next(self, c): return Unary("X", c[-1])
+    def strong_next(self, c): return Unary("X[!]", c[-1])
+    def finally_(self, c): return Unary("F", c[-1])
+    def globally(self, c): return Unary("G", c[-1])
+    def next_n(self, c): return NextN(int(c[1]), c[3])
+    def strong_next_n(self, c): return NextN(int(c[1]), c[3], strong=True)
+    def finally_range(self, c): return Bounded("F", *c[1], c[3])
+    def strong_finally_range(self, c): return Bounded("F", *c[1], c[3], strong=True)
+    def globally_range(self, c): return Bounded("G", *c[1], c[3])
+    def strong_globally_range(self, c): return Bounded("G", *c[1], c[3], strong=True)
+    def unbounded_range(self, c): return (int(c[0]), None)
+    def post_neg(self, c): return Unary("!", c[0])
+    def post_pos(self, c): return c[0]
+    def true(self, c): return Const(True)
+    def false(self, c): return Const(False)
+    def ap(self, c): return Atom(str(c[0]))
+    def atom(self, c): return c[1]  # ( formula )
+
+    def bounded_range(self, c):
+        lo, hi = int(c[0]), int(c[2])
+        return (lo, hi) if lo <= hi else (hi, lo)  # Spot swaps a reversed range
+
+
+@functools.cache
+def lalr_parser() -> Lark:
+    """The Lark LALR parser for ``ltl.lark`` (built once; ``parse_interactive`` works on it).
+
+    It builds AST nodes directly (inline transformer).  A decoder stepping through the table
+    can use ``lalr_parser().parse_interactive("")`` and ``feed_token(Token(name, text))``.
+    """
+    return Lark(grammar_text(), parser="lalr", lexer=SpotLexer, transformer=_Build(),
+                maybe_placeholders=True)
+
+
+def _describe(token: Token) -> str:
+    if token.type == "$END":
+        return "end of formula"
+    if token.type in ("AP", "QUOTED_AP"):
+        return f"atomic proposition {str(token)!r}"
+    return f"{str(token)!r}"
+
+
+def _expected_words(expected: set[str]) -> tuple[str, ...]:
+    words, rest = [], set(expected)
+    if OPERAND_STARTERS - {"STRONG_X"} <= rest:
+        words.append("an operand (a proposition, true, false, '(' or a unary operator "
+                     "! X F G)")
+        rest -= OPERAND_STARTERS
+    if BINARY_TERMINALS <= rest:
+        words.append("a binary operator (& | xor -> <-> U R W M)")
+        rest -= BINARY_TERMINALS
+    if {"AP", "QUOTED_AP"} <= rest:
+        rest.discard("QUOTED_AP")
+    order = list(TERMINAL_WORDS)
+    words += [TERMINAL_WORDS.get(t, t) for t in sorted(rest, key=lambda t: (
+        order.index(t) if t in order else len(order), t)) if t != "STRONG_X"]
+    return tuple(words)
+
+
+def _hint(err: UnexpectedToken, expected: set[str]) -> str:
+    prev = getattr(err, "_ltl_prev", None)
+    if expected == {"SEP"} and err.token.type in ("RBRACKET", "STRONG_RBRACKET"):
+        return " (F[n:m] and G[n:m] take two bounds, as in F[1:3] or F[2:$])"
+    if err.token.type == "SEP" and prev == "NUMBER" and "RBRACKET" in expected:
+        return " (X[n] takes a single number)"
+    return ""
+
+
+def _syntax_error(text: str, err: UnexpectedInput) -> FormulaSyntaxError:
+    token = getattr(err, "token", None)
+    expected = set(getattr(err, "accepts", None) or getattr(err, "expected", None) or ())
+    if isinstance(token, Token) and token.type == "$END":
+        if not text.strip(" \t\n\r"):
+            return FormulaSyntaxError("empty formula", text=text, line=1, column=1,
+                                      expected=_expected_words(expected))
+        pos = len(text)
+        line = text.count("\n") + 1
+        column = pos - (text.rfind("\n") + 1) + 1
+        message = "unexpected end of formula"
+    else:
+        line, column = getattr(err, "line", 1), getattr(err, "column", 1)
+        message = f"unexpected {_describe(token)}" if isinstance(token, Token) else "syntax error"
+    hint = _hint(err, expected) if isinstance(err, UnexpectedToken) else ""
+    return FormulaSyntaxError(message + hint, text=text, line=max(line, 1),
+                              column=max(column, 1), expected=_expected_words(expected))
+
+
+def _parse_strict(text: str) -> Node:
+    try:
+        return lalr_parser().parse(text)
+    except UnexpectedInput as err:
+        if isinstance(err, UnexpectedToken) and err.interactive_parser is not None:
+            stack = err.interactive_parser.parser_state.value_stack
+            err._ltl_prev = stack[-1].type if stack and isinstance(stack[-1], Token) else None
+        raise _syntax_error(text, err) from None
+
+
+@functools.lru_cache(maxsize=4096)
+def _parse_cached(text: str) -> tuple[Node, tuple[str, ...]]:
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", LtlWarning)
+        try:
+            node = _parse_strict(text)
+        except FormulaSyntaxError:
+            word = _LBT_WORD.fullmatch(text)
+            if word is None or len(word.group(1)) < 2:
+                raise
+            # spot.formula falls back to LBT syntax, where a lone word is a proposition: FG.
+            name = word.group(1)
+            return Atom(name), (f"{name!r} alone is read as a proposition named {name} "
+                                "(as spot.formula does); Spot's infix syntax would split it "
+                                "into operators with no operand",)
+    notes = tuple(str(w.message) for w in caught if issubclass(w.category, LtlWarning))
+    return node, notes
+
+
+def parse_with_warnings(text: str) -> tuple[Node, tuple[str, ...]]:
+    """Parse ``text``; return the AST and the LtlWarning messages, without issuing them."""
+    if not isinstance(text, str):
+        raise TypeError(f"an LTL formula must be a str, got {type(text).__name__}")
+    return _parse_cached(text)
+
+
+def parse_node(text: str) -> Node:
+    """Parse ``text`` (Spot's infix LTL syntax) into an AST node.
+
+    Raises FormulaSyntaxError on bad input; issues an :class:`LtlWarning` when Spot's reading
+    is likely to surprise (an identifier split into operators, like ``Fridge``).
+    """
+    node, notes = parse_with_warnings(text)
+    for note in notes:
+        warnings.warn(note, LtlWarning, stacklevel=2)
+    return node

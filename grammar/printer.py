@@ -1,0 +1,98 @@
+"""Print an AST as canonical Spot-syntax text that Spot (and ltlkit) parse back identically.
+
+Canonical spellings: ``true false ! & | xor -> <-> U R W M X X[!] F G X[n] X[n!] F[lo:hi]
+G[lo:hi] F[lo:$]`` (``!]`` closes strong forms).  Parentheses are the fewest that keep the tree
+under Spot's precedences (low to high: ``-> <->`` right-assoc; ``|``; ``xor``; ``&``; ``U R W M``
+right-assoc; prefix operators), so ``parse(to_text(n)) == n``.  Unary letters are followed by a
+space (``F a``, ``G F a``) or directly by ``(`` (``G(a -> F b)``); ``!`` attaches (``!a``).
+Propositions Spot would read differently (``Fa``, ``true``, ``U``, ``a b``) are double-quoted.
+"""
+from __future__ import annotations
+
+import re
+
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
+
+__all__ = ["to_text", "quote_ap", "is_bare_ap", "PRECEDENCE"]
+
+# binary operator -> (level, right-associative)
+PRECEDENCE: dict[str, tuple[int, bool]] = {
+    "->": (1, True), "<->": (1, True),
+    "|": (2, False), "xor": (3, False), "&": (4, False),
+    "U": (5, True), "R": (5, True), "W": (5, True), "M": (5, True),
+}
+_UNARY_LEVEL = 6
+_ATOM_LEVEL = 7
+_BARE = re.compile(r"[a-zA-EH-WYZ_.][a-zA-Z0-9_.]*|[FGX][0-9][a-zA-Z0-9_.]*")
+_KEYWORD = re.compile(r"(?i:true|false)|xor|first_match|[URVWM]")
+
+
+def is_bare_ap(name: str) -> bool:
+    """True if Spot's lexer reads ``name`` unquoted, where an operand is expected, as itself."""
+    return _BARE.fullmatch(name) is not None and _KEYWORD.fullmatch(name) is None
+
+
+def quote_ap(name: str) -> str:
+    """``name`` as Spot syntax: bare when safe, else double-quoted with escapes.
+
+    Inside quotes Spot drops a whitespace run that starts a lexeme and is not followed by
+    other text, and reads ``/*`` there as a comment; such characters are backslash-escaped.
+    """
+    if is_bare_ap(name):
+        return name
+    out, at_start = ['"'], True
+    for i, ch in enumerate(name):
+        special = ch in '\\"' or (at_start and (ch in " \t" or name.startswith("/*", i)))
+        if special:
+            out.append("\\" + ch)
+            at_start = True
+        else:
+            out.append(ch)
+            at_start = False
+    out.append('"')
+    return "".join(out)
+
+
+def _level(node: Node) -> int:
+    if isinstance(node, Binary):
+        return PRECEDENCE[node.op][0]
+    if isinstance(node, (Unary, NextN, Bounded)):
+        return _UNARY_LEVEL
+    return _ATOM_LEVEL
+
+
+def _wrap(text: str, wrap: bool) -> str:
+    return f"({text})" if wrap else text
+
+
+def _prefix(node: Node) -> str:
+    if isinstance(node, Unary):
+        return node.op
+    if isinstance(node, NextN):
+        return f"X[{node.n}{'!' if node.strong else ''}]"
+    assert isinstance(node, Bounded)
+    hi = "$" if node.hi is None else str(node.hi)
+    return f"{node.op}[{node.lo}:{hi}{'!' if node.strong else ''}]"
+
+
+def to_text(node: Node) -> str:
+    """Canonical Spot-syntax text of ``node``."""
+    if isinstance(node, Const):
+        return "true" if node.value else "false"
+    if isinstance(node, Atom):
+        return quote_ap(node.name)
+    if isinstance(node, Binary):
+        level, right_assoc = PRECEDENCE[node.op]
+        left, right = _level(node.left), _level(node.right)
+        left_text = _wrap(to_text(node.left), left < level or (left == level and right_assoc))
+        right_text = _wrap(to_text(node.right),
+                           right < level or (right == level and not right_assoc))
+        return f"{left_text} {node.op} {right_text}"
+    op = _prefix(node)
+    arg = node.arg  # type: ignore[union-attr]
+    inner = to_text(arg)
+    if _level(arg) < _UNARY_LEVEL:
+        return f"{op}({inner})"
+    if op == "!":
+        return f"!{inner}"
+    return f"{op} {inner}"

@@ -1,0 +1,107 @@
+"""Formula-level calls into Spot: conversion, equivalence, implication, classification.
+
+Functions take and return Spot-syntax text (or ``spot.formula`` objects where named so), so
+the rest of ltlkit never touches the ``spot`` module.  Semantics: ``"infinite"`` is LTL over
+infinite words (Spot's own); ``"finite"`` is LTLf, through ``spot.from_ltlf`` with a fresh
+``alive`` proposition.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+from typing import Literal
+
+import spot
+
+from ltlkit.errors import FormulaSyntaxError
+
+__all__ = ["to_spot", "spot_text", "infix_reading", "equivalent", "implies", "mp_class",
+           "classification", "classes", "CLASS_NAMES", "Semantics"]
+
+log = logging.getLogger(__name__)
+
+Semantics = Literal["infinite", "finite"]
+
+# spot.mp_class letters (Manna-Pnueli hierarchy) -> ltlkit's names
+CLASS_NAMES = {
+    "B": "safety guarantee",  # both a safety and a guarantee (co-safety) property
+    "S": "safety",
+    "G": "guarantee",
+    "O": "obligation",
+    "P": "persistence",
+    "R": "recurrence",
+    "T": "reactivity",
+}
+_WIDE_NAMES = {"S": "safety", "G": "guarantee", "O": "obligation", "P": "persistence",
+               "R": "recurrence", "T": "reactivity"}
+
+
+@functools.lru_cache(maxsize=4096)
+def to_spot(text: str) -> spot.formula:
+    """The ``spot.formula`` for Spot-syntax ``text`` (infix only, errors not recovered)."""
+    parsed = spot.parse_infix_psl(text)
+    if parsed.errors or parsed.f is None:
+        raise FormulaSyntaxError("Spot cannot parse this formula", text=text)
+    return parsed.f
+
+
+def infix_reading(text: str) -> str | None:
+    """Spot's reading of ``text`` in its infix syntax (its ``str``), or None if Spot reports
+    any error (Spot recovers from some errors; ltlkit counts those as rejections)."""
+    parsed = spot.parse_infix_psl(text)
+    if parsed.errors or parsed.f is None:
+        return None
+    return str(parsed.f)
+
+
+def spot_text(formula: spot.formula, syntax: Literal["spot", "spin", "lbt"] = "spot") -> str:
+    """Spot's printing of ``formula`` in one of its syntaxes."""
+    return formula.to_str(syntax)
+
+
+def _fresh_alive(*formulas: spot.formula) -> str:
+    used: set[str] = set()
+    for f in formulas:
+        used.update(str(ap) for ap in spot.atomic_prop_collect(f))
+    name = "alive"
+    while name in used:
+        name = "_" + name
+    return name
+
+
+def _under(semantics: Semantics, *formulas: spot.formula) -> list[spot.formula]:
+    if semantics == "infinite":
+        return list(formulas)
+    if semantics == "finite":
+        alive = _fresh_alive(*formulas)
+        return [spot.from_ltlf(f, alive) for f in formulas]
+    raise ValueError(f"semantics must be 'infinite' or 'finite', got {semantics!r}")
+
+
+def equivalent(a: str, b: str, semantics: Semantics = "infinite") -> bool:
+    """True if the two formulas have the same models under ``semantics``."""
+    fa, fb = _under(semantics, to_spot(a), to_spot(b))
+    return bool(spot.are_equivalent(fa, fb))
+
+
+def implies(a: str, b: str, semantics: Semantics = "infinite") -> bool:
+    """True if every model of ``a`` is a model of ``b`` under ``semantics``."""
+    fa, fb = _under(semantics, to_spot(a), to_spot(b))
+    return bool(spot.language_containment_checker().contained(fa, fb))
+
+
+@functools.lru_cache(maxsize=1024)
+def mp_class(text: str) -> str:
+    """Spot's Manna-Pnueli class letter: B S G O P R T (``spot.mp_class``)."""
+    return str(spot.mp_class(to_spot(text)))
+
+
+def classification(text: str) -> str:
+    """The most specific class name, as Spot reports it (see :data:`CLASS_NAMES`)."""
+    return CLASS_NAMES[mp_class(text)]
+
+
+def classes(text: str) -> tuple[str, ...]:
+    """Every class of the hierarchy the formula belongs to, most specific first."""
+    letters = str(spot.mp_class(to_spot(text), "w"))
+    return tuple(_WIDE_NAMES[c] for c in letters if c in _WIDE_NAMES)

@@ -1,0 +1,172 @@
+"""Trajectory readers and writers (CSV, NPZ, JSON); see :mod:`ltlkit.trajectory`.
+
+Errors raised here carry the row and column; :meth:`Trajectory.load` adds the file name.
+"""
+from __future__ import annotations
+
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlkit import _io
+from ltlkit.errors import TrajectoryError
+from ltlkit.trajectory import Trajectory
+
+__all__ = ["read", "write"]
+
+_COORDS = ("x", "y", "z")
+_TIME_NAMES = {"t": "t", "time": "t"}
+
+
+def read(path: Path, *, dt: float | None = None) -> Trajectory:
+    """Dispatch on the suffix."""
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        return _read_csv(_io.read_text(path, TrajectoryError), dt)
+    if suffix == ".npz":
+        return _read_npz(path, dt)
+    if suffix == ".json":
+        return _from_doc(_io.read_json(path, TrajectoryError), dt)
+    raise TrajectoryError(f"unsupported trajectory format {suffix!r} (use .csv, .npz or .json)")
+
+
+def write(traj: Trajectory, path: Path) -> None:
+    """Write by suffix; time stamps are always written so the timing survives the round trip."""
+    suffix = path.suffix.lower()
+    if suffix == ".csv":
+        if traj.dim > 3:
+            raise TrajectoryError(f"{path}: CSV holds 1 to 3 coordinates, not {traj.dim}")
+        header = list(_COORDS[:traj.dim]) + ["t"]
+        lines = [",".join(header)]
+        for p, t in zip(traj.points, traj.times):
+            lines.append(",".join([*(repr(float(v)) for v in p), f"{t:.12g}"]))
+        path.write_text("\n".join(lines) + "\n")
+    elif suffix == ".npz":
+        np.savez(path, points=traj.points, times=traj.times, dt=np.float64(traj.dt))
+    elif suffix == ".json":
+        doc = {"points": traj.points.tolist(), "times": traj.times.tolist(), "dt": traj.dt}
+        path.write_text(json.dumps(doc) + "\n")
+    else:
+        raise TrajectoryError(f"{path}: unsupported trajectory format {suffix!r} "
+                              "(use .csv, .npz or .json)")
+
+
+def _header(line: int, cells: list[str]) -> tuple[list[int], int | None]:
+    """Column indices of x, y[, z] and of t (or None)."""
+    names = [c.strip().lower() for c in cells]
+    seen: dict[str, int] = {}
+    for j, name in enumerate(names):
+        key = _TIME_NAMES.get(name, name)
+        if key not in _COORDS and key != "t":
+            raise TrajectoryError(f"header (line {line}): unknown column {cells[j].strip()!r} "
+                                  "(expected x, y, optional z and t)")
+        if key in seen:
+            raise TrajectoryError(f"header (line {line}): duplicate column {key!r}")
+        seen[key] = j
+    for need in ("x", "y"):
+        if need not in seen:
+            raise TrajectoryError(f"header (line {line}): missing column {need!r} "
+                                  "(expected a header x,y[,z][,t])")
+    coords = [seen[c] for c in _COORDS if c in seen]
+    return coords, seen.get("t")
+
+
+def _number(cell: str, where: str, column: str) -> float:
+    try:
+        value = float(cell)
+    except ValueError:
+        raise TrajectoryError(f"{where}, column {column!r}: not a number: {cell.strip()!r}") \
+            from None
+    if not math.isfinite(value):
+        raise TrajectoryError(f"{where}, column {column!r}: value is not finite ({cell.strip()})")
+    return value
+
+
+def _read_csv(text: str, dt: float | None) -> Trajectory:
+    rows = _io.csv_rows(text)
+    if not rows:
+        raise TrajectoryError("empty file")
+    header_line, header = rows[0]
+    coords, tcol = _header(header_line, header)
+    names = [header[j].strip().lower() for j in range(len(header))]
+    if len(rows) == 1:
+        raise TrajectoryError("empty trajectory: no data rows after the header")
+    points: list[list[float]] = []
+    times: list[float] = []
+    for r, (line, cells) in enumerate(rows[1:], start=1):
+        where = f"row {r} (line {line})"
+        if len(cells) != len(header):
+            raise TrajectoryError(f"{where}: ragged row: expected {len(header)} values, "
+                                  f"got {len(cells)}")
+        points.append([_number(cells[j], where, names[j]) for j in coords])
+        if tcol is not None:
+            t = _number(cells[tcol], where, names[tcol])
+            if times and t <= times[-1]:
+                raise TrajectoryError(f"{where}, column {names[tcol]!r}: time {t:g} does not "
+                                      f"increase (previous {times[-1]:g})")
+            times.append(t)
+    return Trajectory(np.array(points), dt=0.1 if dt is None else dt,
+                      times=np.array(times) if tcol is not None else None)
+
+
+def _read_npz(path: Path, dt: float | None) -> Trajectory:
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: np.asarray(data[k]) for k in data.files}
+    except FileNotFoundError:
+        raise TrajectoryError("file not found") from None
+    except (OSError, ValueError, zipfile.BadZipFile) as exc:
+        raise TrajectoryError(f"cannot read NPZ file: {exc}") from None
+    unknown = sorted(set(arrays) - {"points", "times", "dt"})
+    if unknown:
+        raise TrajectoryError(f"unknown array {unknown[0]!r} (expected points, times, dt)")
+    if "points" not in arrays:
+        raise TrajectoryError("missing array 'points'")
+    pts = arrays["points"]
+    if pts.dtype.kind not in "fiu":
+        raise TrajectoryError(f"array 'points' must be numeric, got dtype {pts.dtype}")
+    step = float(arrays["dt"]) if "dt" in arrays else (0.1 if dt is None else dt)
+    return Trajectory(pts, dt=step, times=arrays.get("times"))
+
+
+def _from_doc(doc: Any, dt: float | None) -> Trajectory:
+    times = None
+    step = 0.1 if dt is None else dt
+    if isinstance(doc, dict):
+        unknown = sorted(set(doc) - {"points", "times", "dt"})
+        if unknown:
+            raise TrajectoryError(f"unknown field {unknown[0]!r} (expected points, times, dt)")
+        if "points" not in doc:
+            raise TrajectoryError("missing field 'points'")
+        times = doc.get("times")
+        if "dt" in doc:
+            if not isinstance(doc["dt"], (int, float)) or isinstance(doc["dt"], bool):
+                raise TrajectoryError(f"field 'dt' must be a number, got {doc['dt']!r}")
+            step = float(doc["dt"])
+        doc = doc["points"]
+    if not isinstance(doc, list):
+        raise TrajectoryError("expected a list of points [[x, y], ...]")
+    if not doc:
+        raise TrajectoryError("empty trajectory: no points")
+    width = None
+    for r, row in enumerate(doc, start=1):
+        if not isinstance(row, list):
+            raise TrajectoryError(f"row {r}: expected a list of coordinates, got {row!r}")
+        width = len(row) if width is None else width
+        if len(row) != width:
+            raise TrajectoryError(f"row {r}: ragged rows: expected {width} coordinates, "
+                                  f"got {len(row)}")
+        for c, v in enumerate(row, start=1):
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise TrajectoryError(f"row {r}, coordinate {c}: not a number: {v!r}")
+    if width not in (2, 3):
+        raise TrajectoryError(f"row 1: wrong dimension: {width} coordinates (expected 2 or 3)")
+    if times is not None and (not isinstance(times, list) or any(
+            not isinstance(t, (int, float)) or isinstance(t, bool) for t in times)):
+        raise TrajectoryError("field 'times' must be a list of numbers")
+    return Trajectory(np.array(doc, dtype=float), dt=step,
+                      times=None if times is None else np.array(times, dtype=float))

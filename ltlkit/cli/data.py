@@ -1,0 +1,207 @@
+"""``ltlkit data``: build the embedded kitchen dataset, or load and measure NatSGLD.
+
+``ltlkit data build [--n N] [--seed S] --out DIR`` writes ``samples.csv`` (one readable row per
+sample), ``arrays.npz`` (trajectories, gestures, speech embeddings, ids), ``scaler.json`` (the
+trajectory scaler fitted on the training split), ``summary.json`` and ``samples.png`` (a few
+demonstrations over the workspace). Every demonstration is re-checked by the Monitor before
+anything is written; exit status 1 if one fails.
+
+``ltlkit data natsgld ROOT`` prints the loader report (rows read / aligned / rejected by reason)
+and the zero-shot intent accuracy per participant, without and with session context.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+from pathlib import Path
+from typing import Any
+
+from ltlkit.errors import ConfigError
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Add the ``data`` subcommand (``build`` and ``natsgld``)."""
+    p = sub.add_parser("data", help="build the kitchen dataset or load NatSGLD",
+                       description="Build the embedded kitchen dataset, or load NatSGLD and "
+                                   "measure zero-shot intent accuracy.")
+    inner = p.add_subparsers(dest="data_command", metavar="ACTION")
+    b = inner.add_parser("build", help="build the kitchen dataset and write it to DIR")
+    b.add_argument("--n", type=int, default=2000, help="number of samples (default 2000)")
+    b.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    b.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    b.add_argument("--no-speech", action="store_true",
+                   help="skip speech embeddings (no sentence model needed)")
+    b.add_argument("--plan-cache", metavar="DIR",
+                   help="keep plans here between runs (default ~/.cache/ltlkit/plans)")
+    b.add_argument("--plot-samples", type=int, default=6, metavar="K",
+                   help="demonstrations drawn in samples.png (default 6; 0 = no plot)")
+    b.add_argument("--json", action="store_true", help="print the summary as JSON")
+    b.set_defaults(func=run_build)
+    n = inner.add_parser("natsgld", help="load NatSGLD: report and zero-shot intent accuracy")
+    n.add_argument("root", metavar="ROOT", help="NatSGLD folder (metadata CSV + events/)")
+    n.add_argument("--utterances", choices=("metadata", "events"), default="metadata",
+                   help="metadata CSV rows (default) or every speech event of the .dat files")
+    n.add_argument("--no-intent", action="store_true", help="only the loader report")
+    n.add_argument("--json", action="store_true", help="print JSON")
+    n.set_defaults(func=run_natsgld)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``ltlkit data`` without an action: bad input."""
+    raise ConfigError("ltlkit data needs an action: build or natsgld (see ltlkit data -h)")
+
+
+def run_build(args: argparse.Namespace) -> int:
+    """Build, verify and write the kitchen dataset."""
+    import numpy as np
+
+    from ltlkit.neural.dataset import KitchenDataset
+    from ltlkit.neural.embed import default_cache_dir
+
+    if args.n < 1:
+        raise ConfigError(f"--n must be >= 1, got {args.n}")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    cache = Path(args.plan_cache) if args.plan_cache else default_cache_dir().parent / "plans"
+    embedder = None
+    if not args.no_speech:
+        from ltlkit.neural.embed import Embedder
+
+        embedder = Embedder(progress=True)
+    data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
+                                progress=True)
+    verified = _verify(data)
+    summary = {**data.summary(), "monitor_recheck": verified}
+    _write_csv(out / "samples.csv", data)
+    np.savez_compressed(out / "arrays.npz", **_arrays(data))
+    _scaler(data).save(out / "scaler.json")
+    if args.plot_samples > 0:
+        _plot(data, out / "samples.png", args.plot_samples)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        sizes = ", ".join(f"{k} {v['samples']}" for k, v in summary["splits"].items())
+        print(f"wrote {len(data)} samples to {out} ({sizes}); demonstrations verified by the "
+              f"Monitor: {verified['satisfied']}/{verified['checked']}; "
+              f"{data.stats['build_seconds']:.1f} s")
+    return 0 if verified["satisfied"] == verified["checked"] == len(data) else 1
+
+
+def _verify(data: Any) -> dict[str, int]:
+    """Re-check every demonstration with a fresh Monitor per formula (batch)."""
+    from collections import defaultdict
+
+    import numpy as np
+
+    from ltlkit.monitor import Monitor
+    from ltlkit.workspace import Workspace
+
+    ws = Workspace.kitchen()
+    groups: dict[str, list[Any]] = defaultdict(list)
+    for s in data:
+        if s.trajectory is not None:
+            groups[str(s.formula)].append(s.trajectory.points)
+    ok = 0
+    for formula, pts in groups.items():
+        mon = Monitor(formula, "finite", aps=ws.aps)
+        ok += int(mon.check_batch(ws.label(np.stack(pts))).satisfied.sum())
+    return {"checked": sum(len(v) for v in groups.values()), "satisfied": ok}
+
+
+def _write_csv(path: Path, data: Any) -> None:
+    split_of = {p: name for name, ps in data.splits.items() for p in ps}
+    rows = [{"split": split_of[s.participant], **s.to_row()} for s in data]
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _arrays(data: Any) -> dict[str, Any]:
+    import numpy as np
+
+    from ltlkit.neural.tasks import ACTIONS, OBJECTS, TASK_LABELS
+
+    samples = list(data)
+    frames = max([len(s.gesture) for s in samples if s.gesture is not None] or [1])
+    gest = np.zeros((len(samples), frames, 18, 3), np.float32)  # (N, Fmax, 18, 3)
+    glen = np.zeros(len(samples), np.int64)
+    for i, s in enumerate(samples):
+        if s.gesture is not None:
+            gest[i, :len(s.gesture)] = s.gesture
+            glen[i] = len(s.gesture)
+    split_of = {p: k for k, name in enumerate(("train", "val", "test"))
+                for p in data.splits[name]}
+    out = {"traj": np.stack([s.trajectory.points for s in samples]).astype(np.float32),
+           "gesture": gest, "gesture_len": glen,
+           "task_id": np.array([TASK_LABELS.index(s.task) for s in samples]),
+           "action_id": np.array([ACTIONS.index(s.action) for s in samples]),
+           "object_id": np.array([OBJECTS.index(s.object) for s in samples]),
+           "split": np.array([split_of[s.participant] for s in samples]),
+           "uid": np.array([s.uid for s in samples])}
+    if all(s.speech is not None for s in samples):
+        out["speech"] = np.stack([s.speech for s in samples])  # (N, E)
+    return out
+
+
+def _scaler(data: Any) -> Any:
+    import numpy as np
+
+    from ltlkit.neural.preprocess import TrajectoryScaler, displacements, fit_trajectory
+
+    fitted = [fit_trajectory(s.trajectory.points[:, :2]) for s in data.split("train") or data]
+    return TrajectoryScaler.fit(np.stack([displacements(p) for p, _ in fitted]),
+                                np.stack([m for _, m in fitted]))
+
+
+def _plot(data: Any, path: Path, k: int) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ltlkit.workspace import Workspace
+
+    chosen, seen = [], set()
+    for s in data:
+        if s.task not in seen:
+            chosen.append(s)
+            seen.add(s.task)
+        if len(chosen) == k:
+            break
+    fig, ax = plt.subplots(figsize=(7, 7))
+    Workspace.kitchen().plot(ax, [s.trajectory for s in chosen],
+                             legend=[f"{s.task}: {s.instruction[:30]}" for s in chosen],
+                             title=f"{len(chosen)} verified demonstrations")
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+
+
+def run_natsgld(args: argparse.Namespace) -> int:
+    """Print the NatSGLD loader report and zero-shot intent accuracy per participant."""
+    from ltlkit.neural.natsgld import is_instruction, load_natsgld
+
+    samples, report = load_natsgld(args.root, utterances=args.utterances)
+    result: dict[str, Any] = {"report": report.to_dict()}
+    lines = [report.summary()]
+    if not args.no_intent:
+        from ltlkit.neural.intent import IntentClassifier, evaluate_intent
+
+        usable = [s for s in samples if is_instruction(s.instruction)]
+        clf = IntentClassifier()
+        result["intent"] = {"utterances": len(usable)}
+        lines.append(f"zero-shot intent on {len(usable)} aligned utterances of >= 3 words "
+                     "(fillers excluded):")
+        for ctx in ("none", "session"):
+            rep = evaluate_intent(clf, usable, context=ctx)
+            result["intent"][rep.mode] = rep.to_dict()
+            per = ", ".join(f"P{p} {c}/{n} ({c / n:.1%})"
+                            for p, (c, n) in sorted(rep.per_participant.items()))
+            lines.append(f"  {rep.mode}: {rep.accuracy:.1%} overall; {per}")
+    print(json.dumps(result, indent=2) if args.json else "\n".join(lines))
+    return 0

@@ -1,0 +1,109 @@
+"""``ltlkit plan``: plan a trajectory that satisfies a formula in a workspace.
+
+Exit status 0 with a trajectory file (and optionally a plot), 1 when no trajectory satisfies the
+formula (the reason on stdout), 2 for bad input (a start of the wrong dimension, outside the
+workspace, or inside a region the formula forbids).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+from ltlkit.errors import ConfigError, InfeasibleError
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    """Add the ``plan`` subcommand."""
+    p = sub.add_parser("plan", help="plan a trajectory satisfying an LTL formula",
+                       description="Plan a shortest trajectory satisfying FORMULA with the "
+                                   "product of a grid over the workspace and the formula's "
+                                   "automaton; the result is checked by the monitor.")
+    p.add_argument("formula", metavar="FORMULA", help="LTL formula (Spot syntax)")
+    p.add_argument("--start", required=True, metavar="X,Y",
+                   help="start point, comma-separated coordinates")
+    p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
+                   help="workspace: 'kitchen' (default) or a YAML/JSON file")
+    p.add_argument("--semantics", default="finite", choices=("finite", "lasso"),
+                   help="finite (LTLf, default) or lasso (the robot stays where it stops)")
+    p.add_argument("--horizon", type=int, default=50, metavar="T",
+                   help="trajectory steps (default 50)")
+    p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
+    p.add_argument("--resolution", type=float, default=0.02,
+                   help="grid cell size (default 0.02)")
+    p.add_argument("--out", metavar="TRAJ", help="write the trajectory (.csv, .npz or .json)")
+    p.add_argument("--plot", metavar="PNG", help="draw regions, waypoints and trajectory")
+    p.add_argument("--json", action="store_true", help="print a JSON summary")
+    p.set_defaults(func=run)
+
+
+def _parse_start(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.replace(" ", "").split(",") if v != ""]
+    except ValueError:
+        raise ConfigError(f"--start must be comma-separated numbers such as 0.1,0.1, "
+                          f"got {text!r}") from None
+
+
+def run(args: argparse.Namespace) -> int:
+    """Plan, write the outputs, print a summary; returns the exit status."""
+    from ltlkit.formula import Formula
+    from ltlkit.synthesis.planner import _monitor, plan, start_conflict, validate_start
+    from ltlkit.workspace import Workspace
+
+    ws = Workspace.resolve(args.workspace)
+    formula = Formula.coerce(args.formula)
+    start = validate_start(ws, _parse_start(args.start))
+    if set(formula.aps) <= set(ws.aps):
+        conflict = start_conflict(_monitor(str(formula), args.semantics, tuple(ws.aps)), ws, start)
+        if conflict:
+            raise ConfigError(f"--start: {conflict}")
+    try:
+        result = plan(formula, ws, start, semantics=args.semantics, horizon=args.horizon,
+                      dt=args.dt, resolution=args.resolution)
+    except InfeasibleError as exc:
+        if args.json:
+            print(json.dumps({"feasible": False, "formula": str(formula),
+                              "semantics": args.semantics, "reason": str(exc).splitlines()[0],
+                              "reasons": list(exc.reasons)}))
+        else:
+            print(f"infeasible: {exc}")
+        return 1
+    if args.out:
+        result.trajectory.save(args.out)
+    if args.plot:
+        _plot(ws, result, args.plot)
+    if args.json:
+        doc = {"feasible": True, **result.to_dict(), "out": args.out, "plot": args.plot}
+        print(json.dumps(doc))
+    else:
+        _print_summary(result, args)
+    return 0
+
+
+def _print_summary(result: Any, args: argparse.Namespace) -> None:
+    route = " -> ".join("+".join(s) if s else "free" for s in result.segments)
+    print(f"plan: {result.verdict.verdict if result.verdict else '?'} under {result.semantics} "
+          f"semantics: {result.trajectory.T} steps, {len(result.waypoints)} waypoints, "
+          f"{result.plan_time * 1e3:.0f} ms")
+    print(f"route: {route}")
+    if args.out:
+        print(f"wrote {args.out}")
+    if args.plot:
+        print(f"wrote {args.plot}")
+
+
+def _plot(ws: Any, result: Any, path: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ax = ws.plot(trajectories=[result.trajectory], title=f"plan: {result.formula}")
+    wps = result.waypoints
+    ax.plot(wps[:, 0], wps[:, 1], "--", color="0.35", lw=0.8, label="waypoints")
+    ax.plot(wps[:, 0], wps[:, 1], "o", color="0.35", ms=3)
+    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)

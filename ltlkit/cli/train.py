@@ -1,0 +1,56 @@
+"""``ltlkit train {ltl,staged,gan}``: train one model on the kitchen dataset into a run folder.
+
+The run folder gets ``config.json``, ``metrics.csv`` (one row per epoch), ``checkpoint.pt``
+(resumable), ``model.safetensors`` (final weights), ``test.json`` (held-out metrics) and plots.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+from typing import Any
+
+__all__ = ["register", "run"]
+
+
+def register(sub: Any) -> None:
+    p = sub.add_parser("train", help="train an instruction→LTL, staged or adversarial model",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("kind", choices=("ltl", "staged", "gan"),
+                   help="ltl: instruction→LTL; staged: LTL→trajectory; gan: intent→trajectory")
+    p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
+    p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
+    p.add_argument("--config", default=None, metavar="FILE",
+                   help="YAML/JSON with 'model' and 'train' sections (see ltlkit.neural.config)")
+    p.add_argument("--n-samples", type=int, default=None, metavar="N",
+                   help="size of the generated kitchen dataset (train + val + test)")
+    p.add_argument("--seed", type=int, default=None, help="seed of weights, noise and shuffling")
+    p.add_argument("--resume", action="store_true", help="continue from RUN/checkpoint.pt")
+    p.add_argument("--fast", action="store_true",
+                   help="the small quick configuration used by the demo")
+    p.add_argument("--no-plots", action="store_true", help="skip the figures")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("--json", action="store_true", help="print the test result as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ltlkit.neural.config import load_run_config
+    from ltlkit.neural.experiment import FAST_OVERRIDES, train_run
+
+    overrides: dict[str, dict[str, Any]] = {"model": {}, "train": {}}
+    if args.fast:
+        for section, values in FAST_OVERRIDES[args.kind].items():
+            overrides[section].update(values)
+    overrides["train"].update(epochs=args.epochs, n_samples=args.n_samples, seed=args.seed)
+    if args.no_plots:
+        overrides["train"]["plot"] = False
+    cfg = load_run_config(args.kind, args.config, overrides=overrides)
+    result = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(result, indent=2, sort_keys=True))
+        return 0
+    print(f"trained {args.kind} into {args.out} ({result['train_time_s']:.0f} s)")
+    for key, value in result.items():
+        if isinstance(value, float):
+            print(f"  {key:24s} {value:.4f}")
+    return 0

@@ -1,0 +1,421 @@
+"""Monitors: an LTL formula compiled once with Spot into numpy tables, checking traces.
+
+Three semantics (every verdict says which):
+
+- ``finite`` (LTLf, default): the trace is the whole behaviour. As in Spot, ``X`` is the *weak*
+  next (``X a`` holds at the last step) and ``X[!]`` the *strong* next (false at the last step).
+- ``lasso``: infinite-word LTL over ``prefix · last^ω`` (the robot stays where it stopped).
+- ``rv``: 3-valued runtime verification: satisfied if every infinite extension of the trace
+  satisfies the formula, violated if none does, inconclusive otherwise.
+
+A verdict's ``step`` (0-based) is where it was decided: for a violation, the first step after
+which no continuation can satisfy; for a satisfaction, the first after which every continuation
+satisfies; otherwise the last step. Checking never calls Spot: the letters of a batch are mapped
+to classes of the edge guards they satisfy (guards are BDDs over only the propositions the
+automaton reads, evaluated vectorized), then the run is one table gather per step.
+"""
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Literal, get_args
+
+import numpy as np
+
+from ltlkit.errors import FormulaError, TraceError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit._spot.automata import Tables
+    from ltlkit.workspace import Workspace
+
+__all__ = [
+    "INCONCLUSIVE",
+    "SATISFIED",
+    "VIOLATED",
+    "BatchVerdict",
+    "Monitor",
+    "Semantics",
+    "Verdict",
+    "check",
+]
+
+Semantics = Literal["finite", "lasso", "rv"]
+VerdictName = Literal["satisfied", "violated", "inconclusive"]
+SATISFIED, INCONCLUSIVE, VIOLATED = 1, 0, -1
+_NAMES: dict[int, VerdictName] = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive",
+                                  VIOLATED: "violated"}
+_DENSE_APS = 10  # up to this many propositions, precompute successors of all 2^m letters
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of checking one trace.
+
+    ``step`` is the 0-based deciding step, ``valuation`` the propositions true there, ``reason``
+    one line of explanation (naming regions and the position when a workspace was used).
+    """
+
+    verdict: VerdictName
+    semantics: Semantics
+    step: int
+    valuation: frozenset[str]
+    reason: str
+    formula: str = ""
+    length: int = 0
+
+    def __post_init__(self) -> None:
+        if self.verdict not in get_args(VerdictName):
+            raise ValueError(f"verdict must be one of {get_args(VerdictName)}, "
+                             f"got {self.verdict!r}")
+        if self.semantics not in get_args(Semantics):
+            raise ValueError(f"semantics must be one of {get_args(Semantics)}, "
+                             f"got {self.semantics!r}")
+        if self.step < 0:
+            raise ValueError(f"step must be >= 0, got {self.step}")
+        object.__setattr__(self, "valuation", frozenset(self.valuation))
+
+    @property
+    def ok(self) -> bool:
+        """True iff the trace satisfies the formula."""
+        return self.verdict == "satisfied"
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {"verdict": self.verdict, "ok": self.ok, "semantics": self.semantics,
+                "step": self.step, "valuation": sorted(self.valuation), "reason": self.reason,
+                "formula": self.formula, "length": self.length}
+
+
+@dataclass(frozen=True, eq=False)
+class BatchVerdict:
+    """Verdicts of a batch: ``codes`` int8 (B,) with SATISFIED=1, INCONCLUSIVE=0, VIOLATED=-1
+    and deciding ``steps`` int (B,)."""
+
+    codes: np.ndarray    # (B,) int8
+    steps: np.ndarray    # (B,) int64
+    semantics: Semantics
+    lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (B,)
+    #: (B,) bool: the verdict was already certain at ``steps`` (a dead or accepting-forever
+    #: state), rather than decided by where the trace ends
+    decided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+
+    @property
+    def satisfied(self) -> np.ndarray:
+        """(B,) bool."""
+        return self.codes == SATISFIED
+
+    @property
+    def violated(self) -> np.ndarray:
+        """(B,) bool."""
+        return self.codes == VIOLATED
+
+    @property
+    def inconclusive(self) -> np.ndarray:
+        """(B,) bool."""
+        return self.codes == INCONCLUSIVE
+
+    def __len__(self) -> int:
+        return int(self.codes.shape[0])
+
+
+class Monitor:
+    """A formula compiled for one semantics; columns of valuations follow :attr:`aps`.
+
+    ``aps`` defaults to the formula's propositions, sorted; when given (e.g. a workspace's) it
+    must contain every proposition of the formula. Compilation is cached per
+    ``(formula, semantics, aps)``. Raises FormulaSyntaxError, FormulaError, TranslationError.
+
+    Stepping API (deterministic integer states, for planners): :attr:`initial`,
+    :attr:`n_states`, :meth:`step`, :meth:`verdict_at_end`, :meth:`dead`.
+    """
+
+    def __init__(self, formula: Any, semantics: Semantics = "finite", *,
+                 aps: Sequence[str] | None = None) -> None:
+        if semantics not in get_args(Semantics):
+            raise FormulaError(f"unknown semantics {semantics!r}: use one of "
+                               f"{', '.join(get_args(Semantics))}")
+        text = str(formula)
+        self.formula = text
+        self.semantics: Semantics = semantics
+        self._tables, self.aps, self._cols = _compile(
+            text, semantics, None if aps is None else tuple(aps))
+
+    def __repr__(self) -> str:
+        return (f"Monitor({self.formula!r}, semantics={self.semantics!r}, "
+                f"states={self.n_states}, aps={self.aps})")
+
+    # -- stepping API ------------------------------------------------------------------------
+    @property
+    def initial(self) -> int:
+        """The state before any letter is read."""
+        return self._tables.initial
+
+    @property
+    def n_states(self) -> int:
+        """Number of states (states are ``0 .. n_states-1``)."""
+        return self._tables.n_states
+
+    def step(self, states: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        """Successors ``(N,)`` of ``states (N,)`` reading ``vals (N, n_ap)`` bool."""
+        cls, dst, _ = self._classify(np.asarray(vals, dtype=bool))
+        return dst[cls, np.asarray(states, dtype=np.int64)]
+
+    def verdict_at_end(self, states: np.ndarray, last_vals: np.ndarray) -> np.ndarray:
+        """Codes ``(N,)`` int8 if the trace ended in ``states``; ``last_vals (N, n_ap)`` is the
+        last letter read (lasso repeats it forever)."""
+        states = np.asarray(states, dtype=np.int64)
+        t = self._tables
+        if self.semantics == "finite":
+            return np.where(t.accepting[states], SATISFIED, VIOLATED).astype(np.int8)
+        if self.semantics == "rv":
+            return _rv_codes(t, states)
+        cls, dst, color = self._classify(np.asarray(last_vals, dtype=bool))
+        loops = _loop_accepts(dst, color)                                 # (C, n)
+        return np.where(loops[cls, states], SATISFIED, VIOLATED).astype(np.int8)
+
+    def dead(self, states: np.ndarray) -> np.ndarray:
+        """``(N,)`` bool: no continuation from these states can satisfy the formula."""
+        return self._tables.dead[np.asarray(states, dtype=np.int64)]
+
+    # -- checking ----------------------------------------------------------------------------
+    def check_batch(self, vals: np.ndarray, lengths: np.ndarray | None = None) -> BatchVerdict:
+        """Check ``vals (B, T, n_ap)`` bool (columns in :attr:`aps` order); ``lengths (B,)``
+        gives each trace's length (default T; steps beyond are ignored)."""
+        vals = np.asarray(vals)
+        if vals.ndim != 3 or vals.shape[2] != len(self.aps):
+            raise TraceError(f"valuations must have shape (B, T, {len(self.aps)}) for aps "
+                             f"{self.aps}, got {vals.shape}")
+        B, T = vals.shape[:2]
+        lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths,
+                                                                              dtype=np.int64)
+        if lens.shape != (B,) or (B and (lens.min() < 1 or lens.max() > T)):
+            raise TraceError(f"lengths must have shape ({B},) with values in 1..{T}")
+        cls, dst, color = self._classify(vals.astype(bool, copy=False))   # cls (B, T)
+        run = _run(dst, cls, self.initial)                                # (B, T+1)
+        rows = np.arange(B)
+        final = run[rows, lens]
+        t = self._tables
+        if self.semantics == "finite":
+            codes = np.where(t.accepting[final], SATISFIED, VIOLATED).astype(np.int8)
+        elif self.semantics == "rv":
+            codes = _rv_codes(t, final)
+        else:
+            last = cls[rows, lens - 1]
+            loops = _loop_accepts(dst, color)                             # (C, n)
+            codes = np.where(loops[last, final], SATISFIED, VIOLATED).astype(np.int8)
+        steps, decided = _deciding_steps(t, run[:, 1:], codes, lens)
+        return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics, lengths=lens,
+                            decided=decided)
+
+    def check(self, trace: Any) -> Verdict:
+        """Check one trace: a Trace, a list of lists of true propositions, or an array
+        ``(T, n_ap)`` bool in :attr:`aps` order."""
+        vals, points = self._valuations(trace)
+        where = None
+        if points is not None:
+            def where(step: int) -> str:
+                return f"step {step} at ({', '.join(f'{v:.2f}' for v in points[step])})"
+        return self._verdict(vals, where)
+
+    # -- internals ---------------------------------------------------------------------------
+    def _valuations(self, trace: Any) -> tuple[np.ndarray, np.ndarray | None]:
+        from ltlkit.trajectory import Trace
+
+        if isinstance(trace, np.ndarray):
+            if trace.ndim != 2 or trace.shape[1] != len(self.aps):
+                raise TraceError(f"valuations must have shape (T, {len(self.aps)}) for aps "
+                                 f"{self.aps}, got {trace.shape}")
+            if trace.shape[0] == 0:
+                raise TraceError("empty trace: no steps")
+            return trace.astype(bool), None
+        if not isinstance(trace, Trace):
+            if isinstance(trace, (str, bytes)) or not isinstance(trace, Sequence):
+                raise TraceError(f"expected a Trace, an array or a list of lists of true "
+                                 f"propositions, got {type(trace).__name__}")
+            known = set(self.aps)
+            trace = Trace.from_sets([[a for a in _step_items(s, t) if a in known]
+                                     for t, s in enumerate(trace)], aps=self.aps)
+        for ap in self._tables.aps:
+            if ap not in trace.aps:
+                raise TraceError(f"proposition {ap!r} of the formula is not in the trace "
+                                 f"(it has {', '.join(trace.aps) or 'none'})")
+        return trace.columns(self.aps), trace.points
+
+    def _verdict(self, vals: np.ndarray, where: Any = None) -> Verdict:
+        batch = self.check_batch(vals[None])
+        code, step = int(batch.codes[0]), int(batch.steps[0])
+        T = vals.shape[0]
+        valuation = frozenset(a for a, v in zip(self.aps, vals[step]) if v)
+        at = f"step {step}" if where is None else where(step)
+        reason = _reason(self.semantics, code, bool(batch.decided[0]), at, valuation,
+                         self.formula)
+        return Verdict(verdict=_NAMES[code], semantics=self.semantics, step=step,
+                       valuation=valuation, reason=reason, formula=self.formula, length=T)
+
+    def _classify(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Letter classes ``(...)`` of ``vals (..., n_ap)`` and successor tables ``(C, n)``."""
+        t = self._tables
+        used = vals[..., self._cols]                                      # (..., m)
+        m = used.shape[-1]
+        if m <= _DENSE_APS:
+            dst, color = _dense_successors(t)
+            return _codes(used), dst, color
+        flat = used.reshape(-1, m)                                        # (N, m)
+        if m <= 64:
+            codes, inverse = np.unique(_codes(flat), return_inverse=True)
+            letters = ((codes[:, None] >> np.arange(m, dtype=np.uint64)) & 1).astype(bool)
+        else:
+            letters, inverse = np.unique(flat, axis=0, return_inverse=True)
+        truth = t.guards_on(letters)                                      # (G, U)
+        packed = np.packbits(truth, axis=0)                               # (G/8, U)
+        _, rep, cls_of_letter = np.unique(packed.T, axis=0, return_index=True,
+                                          return_inverse=True)
+        dst, color = t.successors(truth[:, rep])                          # (C, n)
+        cls = cls_of_letter.reshape(-1)[inverse.reshape(-1)]
+        return cls.reshape(used.shape[:-1]), dst, color
+
+
+@functools.lru_cache(maxsize=256)
+def _compile(text: str, semantics: Semantics,
+             aps: tuple[str, ...] | None) -> tuple[Tables, tuple[str, ...], np.ndarray]:
+    from ltlkit._spot.automata import compile_tables, formula_aps
+
+    own = formula_aps(text)
+    if aps is None:
+        aps = own
+    missing = [a for a in own if a not in aps]
+    if missing:
+        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
+                           f"monitor's propositions {list(aps)}")
+    if len(set(aps)) != len(aps):
+        raise FormulaError(f"duplicate propositions in aps {list(aps)}")
+    tables = compile_tables(text, "finite" if semantics == "finite" else "parity")
+    cols = np.array([aps.index(a) for a in tables.aps], dtype=np.int64)
+    return tables, aps, cols
+
+
+def _step_items(step: Any, t: int) -> list[str]:
+    if isinstance(step, str) or not isinstance(step, (Sequence, set, frozenset)):
+        raise TraceError(f"step {t}: expected a list of propositions, got {step!r}")
+    return list(step)
+
+
+def _codes(used: np.ndarray) -> np.ndarray:
+    """Pack the last axis (m <= 64 bools) into integer letter codes ``(...)``."""
+    m = used.shape[-1]
+    if m == 0:
+        return np.zeros(used.shape[:-1], dtype=np.int64)
+    packed = np.packbits(used, axis=-1, bitorder="little")               # (..., ceil(m/8))
+    if packed.shape[-1] == 1:
+        return packed[..., 0].astype(np.int64)
+    width = packed.shape[-1]
+    pad = np.zeros(packed.shape[:-1] + (8 - width,), dtype=np.uint8)
+    return np.concatenate([packed, pad], axis=-1).view("<u8")[..., 0]
+
+
+@functools.lru_cache(maxsize=256)
+def _dense_successors(tables: Tables) -> tuple[np.ndarray, np.ndarray]:
+    m = len(tables.aps)
+    letters = ((np.arange(1 << m)[:, None] >> np.arange(m)) & 1).astype(bool)  # (2^m, m)
+    return tables.successors(tables.guards_on(letters))                        # (2^m, n)
+
+
+def _run(dst: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
+    """States ``(B, T+1)`` of the runs reading letter classes ``cls (B, T)``."""
+    B, T = cls.shape
+    n = dst.shape[1]
+    flat = dst.ravel()
+    offsets = cls * n                                                     # (B, T)
+    run = np.empty((B, T + 1), dtype=np.int64)
+    run[:, 0] = initial
+    state = run[:, 0]
+    for t in range(T):
+        state = flat[offsets[:, t] + state]
+        run[:, t + 1] = state
+    return run
+
+
+def _loop_accepts(dst: np.ndarray, color: np.ndarray) -> np.ndarray:
+    """``(C, n)`` bool: reading letter class c forever from state s is accepted (least colour
+    on the cycle reached is even). Pointer doubling: O(C n log n)."""
+    C, n = dst.shape
+    rows = np.arange(C)[:, None]
+    jump, low = dst.copy(), color.copy()         # after 2^k steps: state, least colour seen
+    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2)))) + 1)):
+        low = np.minimum(low, low[rows, jump])
+        jump = jump[rows, jump]
+    on_cycle = jump                              # 2^k >= n steps in: on the cycle
+    return low[rows, on_cycle] % 2 == 0
+
+
+def _rv_codes(t: Tables, states: np.ndarray) -> np.ndarray:
+    return np.where(t.good[states], SATISFIED,
+                    np.where(t.dead[states], VIOLATED, INCONCLUSIVE)).astype(np.int8)
+
+
+def _deciding_steps(t: Tables, after: np.ndarray, codes: np.ndarray,
+                    lens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """First step after which the verdict is certain, else the last step. ``after (B, T)`` are
+    the states after each step."""
+    T = after.shape[1]
+    inside = np.arange(T)[None, :] < lens[:, None]                       # (B, T)
+    flags = np.where((codes == VIOLATED)[:, None], t.dead[after], t.good[after]) & inside
+    hit = flags.any(axis=1)
+    first = flags.argmax(axis=1)
+    decided = hit & (codes != INCONCLUSIVE)
+    return np.where(decided, first, lens - 1).astype(np.int64), decided
+
+
+def _reason(semantics: Semantics, code: int, decided: bool, at: str,
+            valuation: frozenset[str], formula: str) -> str:
+    holds = ", ".join(sorted(valuation)) + " true" if valuation else "nothing true"
+    if code == INCONCLUSIVE:
+        return (f"inconclusive at {at} (end of trace, {holds}): some infinite extensions "
+                f"satisfy {formula} and some violate it")
+    if decided:
+        what = "no continuation can satisfy" if code == VIOLATED else \
+            "every continuation satisfies"
+        if semantics != "finite":
+            what = what.replace("continuation", "infinite continuation")
+        text = f"{_NAMES[code]} at {at} ({holds}): {what} {formula}"
+    elif semantics == "finite":
+        text = (f"violated: the trace ends at {at} ({holds}) before {formula} is satisfied"
+                if code == VIOLATED else f"satisfied at the end of the trace, {at} ({holds})")
+    else:  # lasso, decided by the repeated last letter
+        does = "does not satisfy" if code == VIOLATED else "satisfies"
+        text = f"{_NAMES[code]}: staying at {at} ({holds}) forever {does} {formula}"
+    if semantics == "finite" and "X" in formula:
+        text += " (finite semantics: X is the weak next, X[!] the strong next)"
+    return text
+
+
+def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | None = None,
+          semantics: Semantics = "finite") -> Verdict:
+    """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace."""
+    from ltlkit.trajectory import Trace, Trajectory
+
+    data = trajectory_or_trace
+    ws = None
+    if isinstance(data, Trajectory):
+        from ltlkit.workspace import Workspace
+
+        ws = Workspace.resolve(workspace)
+        data = Trace.from_trajectory(data, ws)
+    elif workspace is not None and isinstance(data, Trace) and data.points is not None:
+        from ltlkit.workspace import Workspace
+
+        ws = Workspace.resolve(workspace)
+    aps = data.aps if isinstance(data, Trace) else None
+    try:
+        monitor = Monitor(formula, semantics, aps=aps)
+    except FormulaError as exc:
+        if ws is None:
+            raise
+        raise FormulaError(f"{exc} (workspace {ws.name!r})") from None
+    vals, points = monitor._valuations(data)
+    where = None
+    if ws is not None and points is not None:
+        def where(step: int) -> str:
+            return f"step {step}, {ws.describe(points[step])}"
+    return monitor._verdict(vals, where)

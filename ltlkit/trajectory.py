@@ -1,0 +1,387 @@
+"""Trajectories (points over time) and traces (valuations of atomic propositions over time).
+
+A :class:`Trajectory` is what a robot does: ``points`` ``(T, d)`` with time stamps. A
+:class:`Trace` is what a monitor reads: one set of true atomic propositions per step, a boolean
+array ``(T, n_ap)`` whose columns follow ``aps``. A workspace turns the first into the second
+(:meth:`Trace.from_trajectory`).
+
+File formats (chosen by suffix; see ``docs/workspace.md``):
+
+- trajectory CSV: header ``x,y[,z][,t]`` then one row per step; without ``t`` the steps are
+  ``dt`` apart (default 0.1 s).
+- trajectory NPZ: arrays ``points`` ``(T, d)`` and optionally ``times`` ``(T,)`` or ``dt``.
+- trajectory JSON: ``{"points": [[x, y], ...], "dt": 0.1}`` or ``{"points": ..., "times": [...]}``
+  or just ``[[x, y], ...]``.
+- trace JSON: ``[["a", "b"], [], ["a"]]`` (a list of lists of true propositions) or
+  ``{"aps": [...], "trace": [[...], ...]}`` to declare propositions that are never true.
+- trace CSV: a header of proposition names, then one row of ``0``/``1`` per step.
+
+Rows in trajectory files are counted from 1 (the header is line 1, row 1 is line 2); trace
+steps are counted from 0, like the steps of a verdict.
+"""
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from ltlkit import _io
+from ltlkit.errors import TraceError, TrajectoryError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.workspace import Workspace
+
+__all__ = ["AP_PATTERN", "Trace", "Trajectory", "check_ap_name"]
+
+#: What an atomic proposition may be called (an identifier; Spot reads it back unchanged).
+AP_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
+_RESERVED = frozenset({"true", "false", "F", "G", "X", "U", "R", "W", "M"})
+
+
+def check_ap_name(name: object) -> str | None:
+    """Why ``name`` cannot be an atomic proposition, or None when it can."""
+    if not isinstance(name, str):
+        return f"proposition {name!r} is not a string"
+    if not AP_PATTERN.match(name):
+        return f"invalid proposition name {name!r} (letters, digits and _, not starting with a digit)"
+    if name in _RESERVED:
+        return f"proposition name {name!r} is an LTL keyword"
+    return None
+
+
+# ----------------------------------------------------------------------------- Trajectory
+
+def _check_times(times: np.ndarray, T: int) -> None:
+    if times.shape != (T,):
+        raise TrajectoryError(f"times must have shape ({T},) to match the points, got {times.shape}")
+    bad = np.flatnonzero(~np.isfinite(times))
+    if bad.size:
+        raise TrajectoryError(f"row {bad[0] + 1}: time is not finite ({times[bad[0]]})")
+    steps = np.diff(times)
+    bad = np.flatnonzero(steps <= 0)
+    if bad.size:
+        i = bad[0] + 1
+        raise TrajectoryError(f"row {i + 1}: time {times[i]:g} does not increase "
+                              f"(previous {times[i - 1]:g})")
+
+
+@dataclass(frozen=True, eq=False)
+class Trajectory:
+    """Points ``(T, d)`` over time.
+
+    Give either a constant step ``dt`` (seconds) or strictly increasing time stamps ``times``
+    ``(T,)``. After construction ``times`` is always an array ``(T,)`` (``t0 = 0`` when only
+    ``dt`` was given) and ``dt`` is the mean step (the step itself when it is constant).
+    Arrays are stored read-only as float64. Raises :class:`~ltlkit.errors.TrajectoryError` for
+    empty, ragged or non-finite points and non-increasing times.
+    """
+
+    points: np.ndarray  # (T, d)
+    dt: float = 0.1
+    times: Any = None  # (T,) float array after construction; None: steps of dt from 0
+
+    def __post_init__(self) -> None:
+        pts = _as_points(self.points)
+        T = pts.shape[0]
+        if self.times is None:
+            dt = float(self.dt)
+            if not np.isfinite(dt) or dt <= 0:
+                raise TrajectoryError(f"dt must be a positive number, got {self.dt!r}")
+            times = dt * np.arange(T, dtype=float)
+        else:
+            try:
+                times = np.array(self.times, dtype=float)
+            except (TypeError, ValueError) as exc:
+                raise TrajectoryError(f"times must be numbers: {exc}") from None
+            _check_times(times, T)
+            dt = float((times[-1] - times[0]) / (T - 1)) if T > 1 else float(self.dt)
+        pts.setflags(write=False)
+        times.setflags(write=False)
+        object.__setattr__(self, "points", pts)
+        object.__setattr__(self, "times", times)
+        object.__setattr__(self, "dt", dt)
+
+    @property
+    def T(self) -> int:
+        """Number of steps."""
+        return int(self.points.shape[0])
+
+    @property
+    def dim(self) -> int:
+        """Spatial dimension d."""
+        return int(self.points.shape[1])
+
+    @property
+    def duration(self) -> float:
+        """Time from the first to the last step (seconds)."""
+        return float(self.times[-1] - self.times[0])
+
+    @property
+    def uniform(self) -> bool:
+        """Whether the steps are equally spaced in time (to 1e-9 relative)."""
+        steps = np.diff(self.times)
+        return bool(steps.size == 0 or np.allclose(steps, self.dt, rtol=1e-9, atol=0.0))
+
+    def velocities(self) -> np.ndarray:
+        """Finite-difference velocities ``(T-1, d)``: ``(p[t+1] - p[t]) / (t[t+1] - t[t])``."""
+        return np.diff(self.points, axis=0) / np.diff(self.times)[:, None]  # (T-1, d)
+
+    def accelerations(self) -> np.ndarray:
+        """Second differences ``(T-2, d)``; ``(p[t+1] - 2 p[t] + p[t-1]) / dt**2`` when uniform."""
+        v = self.velocities()  # (T-1, d)
+        if v.shape[0] < 2:
+            return np.zeros((0, self.dim))
+        half = (self.times[2:] - self.times[:-2]) / 2.0  # (T-2,)
+        return np.diff(v, axis=0) / half[:, None]  # (T-2, d)
+
+    def with_points(self, points: np.ndarray) -> Trajectory:
+        """A trajectory with the same time stamps and new ``points`` ``(T, d')``."""
+        return Trajectory(points, dt=self.dt, times=self.times)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trajectory):
+            return NotImplemented
+        return (self.points.shape == other.points.shape
+                and bool(np.array_equal(self.points, other.points))
+                and bool(np.array_equal(self.times, other.times)))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"Trajectory(T={self.T}, dim={self.dim}, dt={self.dt:g})"
+
+    # -- files ---------------------------------------------------------------------------
+
+    @classmethod
+    def load(cls, path: str | Path, *, dt: float | None = None,
+             dim: int | None = None) -> Trajectory:
+        """Read a trajectory from ``.csv``, ``.npz`` or ``.json``.
+
+        ``dt`` is the step for files without time information (default 0.1); ``dim``, when
+        given, is the dimension the file must have. Errors name the file and row.
+        """
+        from ltlkit import _trajectory_io
+
+        path = Path(path)
+        try:
+            traj = _trajectory_io.read(path, dt=dt)
+        except TrajectoryError as exc:
+            raise TrajectoryError(_io.prefixed(path, exc)) from None
+        if dim is not None and traj.dim != dim:
+            raise TrajectoryError(f"{path}: wrong dimension: the file has {traj.dim} "
+                                  f"coordinates per row, expected {dim}")
+        return traj
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``.csv`` (header ``x,y[,z],t``), ``.npz`` or ``.json`` by suffix."""
+        from ltlkit import _trajectory_io
+
+        path = Path(path)
+        _trajectory_io.write(self, path)
+        return path
+
+
+def _as_points(points: Any) -> np.ndarray:
+    """Validate and copy points into a float array ``(T, d)``."""
+    if isinstance(points, np.ndarray):
+        arr = points
+    else:
+        rows = list(points) if isinstance(points, Iterable) else points
+        if isinstance(rows, list) and rows and all(isinstance(r, Sequence) for r in rows):
+            lengths = {len(r) for r in rows}
+            if len(lengths) > 1:
+                want = len(rows[0])
+                i = next(k for k, r in enumerate(rows) if len(r) != want)
+                raise TrajectoryError(f"row {i + 1}: ragged rows: expected {want} "
+                                      f"coordinates, got {len(rows[i])}")
+        try:
+            arr = np.asarray(rows, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(f"points must be numbers: {exc}") from None
+    if arr.ndim != 2:
+        raise TrajectoryError(f"points must be a (T, d) array, got shape {arr.shape}")
+    if arr.shape[0] == 0:
+        raise TrajectoryError("empty trajectory: no points")
+    if arr.shape[1] == 0:
+        raise TrajectoryError("points have dimension 0")
+    try:
+        arr = np.array(arr, dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise TrajectoryError(f"points must be numbers: {exc}") from None
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        r, c = bad[0]
+        raise TrajectoryError(f"row {r + 1}, coordinate {c + 1}: value is not finite "
+                              f"({arr[r, c]})")
+    return arr
+
+
+# ----------------------------------------------------------------------------- Trace
+
+@dataclass(frozen=True, eq=False)
+class Trace:
+    """A sequence of valuations: ``valuations[t, j]`` is whether ``aps[j]`` holds at step t.
+
+    ``aps`` are unique proposition names (any order; :meth:`columns` reorders); ``valuations``
+    ``(T, n_ap)`` bool with T >= 1. ``points`` ``(T, d)`` and ``workspace`` (a name) are kept
+    when the trace came from a trajectory, so a verdict can say where something happened.
+    Raises :class:`~ltlkit.errors.TraceError` for bad input.
+    """
+
+    aps: tuple[str, ...]
+    valuations: np.ndarray  # (T, n_ap) bool
+    points: np.ndarray | None = field(default=None)  # (T, d)
+    workspace: str | None = None
+
+    def __post_init__(self) -> None:
+        aps = tuple(self.aps) if not isinstance(self.aps, str) else (self.aps,)
+        for ap in aps:
+            why = check_ap_name(ap)
+            if why:
+                raise TraceError(why)
+        dup = sorted({a for a in aps if aps.count(a) > 1})
+        if dup:
+            raise TraceError(f"duplicate proposition {dup[0]!r} in aps")
+        vals = np.asarray(self.valuations)
+        if vals.ndim != 2 or vals.shape[1] != len(aps):
+            raise TraceError(f"valuations must have shape (T, {len(aps)}) for aps {aps}, "
+                             f"got {vals.shape}")
+        if vals.shape[0] == 0:
+            raise TraceError("empty trace: no steps")
+        if vals.dtype != bool:
+            ok = np.isin(vals, (0, 1))
+            if not ok.all():
+                t, j = np.argwhere(~ok)[0]
+                raise TraceError(f"step {t}, proposition {aps[j]!r}: expected 0 or 1, got "
+                                 f"{vals[t, j]!r}")
+        vals = np.array(vals, dtype=bool)
+        vals.setflags(write=False)
+        object.__setattr__(self, "aps", aps)
+        object.__setattr__(self, "valuations", vals)
+        if self.points is not None:
+            pts = np.array(self.points, dtype=float)
+            if pts.ndim != 2 or pts.shape[0] != vals.shape[0]:
+                raise TraceError(f"points must have shape ({vals.shape[0]}, d), got {pts.shape}")
+            pts.setflags(write=False)
+            object.__setattr__(self, "points", pts)
+
+    @property
+    def T(self) -> int:
+        """Number of steps."""
+        return int(self.valuations.shape[0])
+
+    def __len__(self) -> int:
+        return self.T
+
+    def sets(self) -> list[frozenset[str]]:
+        """The true propositions at each step."""
+        names = np.array(self.aps, dtype=object)
+        return [frozenset(names[row].tolist()) for row in self.valuations]
+
+    def columns(self, aps: Sequence[str], *, missing: str = "false") -> np.ndarray:
+        """Valuations ``(T, len(aps))`` with columns in the order of ``aps``.
+
+        A proposition the trace does not have is all false (``missing="false"``) or raises
+        :class:`~ltlkit.errors.TraceError` (``missing="error"``).
+        """
+        index = {a: j for j, a in enumerate(self.aps)}
+        out = np.zeros((self.T, len(aps)), dtype=bool)  # (T, n)
+        for k, ap in enumerate(aps):
+            j = index.get(ap)
+            if j is None:
+                if missing == "error":
+                    raise TraceError(f"proposition {ap!r} is not in the trace "
+                                     f"(it has {', '.join(self.aps) or 'none'})")
+                continue
+            out[:, k] = self.valuations[:, j]
+        return out
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Trace):
+            return NotImplemented
+        return self.T == other.T and self.sets() == other.sets()
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return f"Trace(T={self.T}, aps={self.aps})"
+
+    # -- constructors --------------------------------------------------------------------
+
+    @classmethod
+    def from_trajectory(cls, trajectory: Trajectory, workspace: Workspace | str) -> Trace:
+        """Label every point of ``trajectory`` with ``workspace`` (a Workspace, ``"kitchen"`` or
+        a file); columns are ``workspace.aps``."""
+        from ltlkit.workspace import Workspace
+
+        ws = Workspace.resolve(workspace)
+        vals = ws.label(trajectory.points)  # (T, n_ap)
+        return cls(ws.aps, vals, points=trajectory.points, workspace=ws.name)
+
+    @classmethod
+    def from_sets(cls, sets: Iterable[Iterable[str]], aps: Sequence[str] | None = None) -> Trace:
+        """From one collection of true propositions per step.
+
+        ``aps`` fixes the columns (and may list propositions that are never true); by default
+        it is the sorted union of all propositions that occur.
+        """
+        steps: list[list[str]] = []
+        for t, step in enumerate(sets):
+            if isinstance(step, str) or not isinstance(step, Iterable):
+                raise TraceError(f"step {t}: expected a list of propositions, got {step!r}")
+            items = list(step)
+            for ap in items:
+                why = check_ap_name(ap)
+                if why:
+                    raise TraceError(f"step {t}: {why}")
+            steps.append(items)
+        if not steps:
+            raise TraceError("empty trace: no steps")
+        if aps is None:
+            aps = sorted({a for s in steps for a in s})
+        aps = tuple(aps)
+        index = {a: j for j, a in enumerate(aps)}
+        vals = np.zeros((len(steps), len(aps)), dtype=bool)  # (T, n_ap)
+        for t, items in enumerate(steps):
+            for ap in items:
+                j = index.get(ap)
+                if j is None:
+                    raise TraceError(f"step {t}: proposition {ap!r} is not one of the "
+                                     f"declared aps {list(aps)}")
+                vals[t, j] = True
+        return cls(aps, vals)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Trace:
+        """Read a trace from ``.json`` or ``.csv`` (see the module docstring)."""
+        from ltlkit import _trace_io
+
+        path = Path(path)
+        try:
+            if path.suffix.lower() == ".json":
+                return _trace_io.from_json(_io.read_json(path, TraceError))
+            if path.suffix.lower() == ".csv":
+                return _trace_io.from_csv(_io.read_text(path, TraceError))
+            raise TraceError("unsupported trace format (use .json or .csv)")
+        except TraceError as exc:
+            raise TraceError(_io.prefixed(path, exc)) from None
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1)."""
+        path = Path(path)
+        suffix = path.suffix.lower()
+        if suffix == ".json":
+            doc = {"aps": list(self.aps), "trace": [sorted(s) for s in self.sets()]}
+            path.write_text(json.dumps(doc) + "\n")
+        elif suffix == ".csv":
+            lines = [",".join(self.aps)]
+            lines += [",".join("1" if v else "0" for v in row) for row in self.valuations]
+            path.write_text("\n".join(lines) + "\n")
+        else:
+            raise TraceError(f"{path}: unsupported trace format (use .json or .csv)")
+        return path

@@ -1,0 +1,335 @@
+"""Configuration of the neural models and their training: one frozen dataclass per model.
+
+Every default carries a comment saying what it is and why it has that value (minGPT's
+``GPTConfig`` style). Configs load from JSON or YAML with :func:`load_run_config`; an unknown or
+invalid field raises :class:`~ltlkit.errors.ConfigError` naming it. A config file looks like::
+
+    model: {d_model: 64, decoder_layers: 2}
+    train: {epochs: 20, batch_size: 32}
+
+Neither section is required; fields left out keep their defaults. This module does not import
+torch.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from ltlkit.errors import ConfigError
+
+__all__ = [
+    "LTLConfig",
+    "StagedConfig",
+    "GANConfig",
+    "TrainConfig",
+    "RunConfig",
+    "ModelKind",
+    "MODEL_CONFIGS",
+    "config_from_dict",
+    "load_run_config",
+]
+
+ModelKind = Literal["ltl", "staged", "gan"]
+_MODALITIES = ("speech", "gesture", "history")
+
+
+def _check_positive(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ConfigError(f"{type(obj).__name__}.{name} must be a positive number, "
+                              f"got {value!r}")
+
+
+def _check_int(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(f"{type(obj).__name__}.{name} must be an integer >= 1, "
+                              f"got {value!r}")
+
+
+def _check_unit(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value < 1:
+            raise ConfigError(f"{type(obj).__name__}.{name} must be in [0, 1), got {value!r}")
+
+
+def _check_heads(obj: Any) -> None:
+    _check_int(obj, "d_model", "n_heads")
+    if obj.d_model % obj.n_heads:
+        raise ConfigError(f"{type(obj).__name__}.d_model ({obj.d_model}) must be divisible by "
+                          f"n_heads ({obj.n_heads})")
+
+
+def _check_modalities(obj: Any) -> None:
+    mods = tuple(obj.modalities)
+    bad = [m for m in mods if m not in _MODALITIES]
+    if bad or not mods:
+        raise ConfigError(f"{type(obj).__name__}.modalities must be a non-empty subset of "
+                          f"{_MODALITIES}, got {mods!r}")
+    object.__setattr__(obj, "modalities", mods)
+
+
+@dataclass(frozen=True)
+class LTLConfig:
+    """Instruction → LTL: modality encoders, fusion transformer and an autoregressive decoder."""
+
+    d_model: int = 128  # latent size of every encoder, the fusion and the decoder
+    n_heads: int = 4  # attention heads (d_model must divide evenly)
+    fusion_layers: int = 2  # the paper's 2-layer fusion transformer encoder
+    decoder_layers: int = 2  # transformer decoder layers over LTL tokens
+    ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
+    dropout: float = 0.1  # dropout inside every transformer layer
+    modality_dropout: float = 0.1  # training-time chance to mask one present non-speech modality
+    modalities: tuple[str, ...] = ("speech", "gesture")  # which encoders feed the fusion
+    speech_dim: int = 384  # sentence-embedding size (all-MiniLM-L6-v2 gives 384)
+    gesture_frames: int = 30  # gesture frames after padding/truncation (paper: 30)
+    gesture_joints: int = 18  # body keypoints per frame (paper: 18)
+    gesture_channels: int = 3  # x, y, confidence per joint
+    gesture_layers: int = 1  # temporal transformer layers in the gesture encoder
+    max_len: int = 48  # longest LTL token sequence decoded, <sos> and <eos> included
+    label_smoothing: float = 0.0  # cross-entropy label smoothing on LTL tokens
+    lr: float = 1e-3  # Adam(W) learning rate
+    weight_decay: float = 0.01  # AdamW weight decay
+    grad_clip: float = 1.0  # max gradient norm
+    decode: Literal["greedy", "beam"] = "greedy"  # grammar-constrained search at inference
+    beam_size: int = 4  # beams when decode == "beam"
+
+    def __post_init__(self) -> None:
+        _check_heads(self)
+        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
+                   "gesture_frames", "gesture_joints", "gesture_channels", "gesture_layers",
+                   "max_len", "beam_size")
+        _check_unit(self, "dropout", "modality_dropout", "label_smoothing")
+        _check_positive(self, "lr", "grad_clip")
+        if self.weight_decay < 0:
+            raise ConfigError(f"LTLConfig.weight_decay must be >= 0, got {self.weight_decay!r}")
+        if self.decode not in ("greedy", "beam"):
+            raise ConfigError(f"LTLConfig.decode must be 'greedy' or 'beam', got {self.decode!r}")
+        _check_modalities(self)
+
+
+@dataclass(frozen=True)
+class StagedConfig:
+    """Staged LTL → trajectory decoder conditioned on an LTL encoding and the speech embedding."""
+
+    d_model: int = 96  # latent size of the LTL encoder, the fusion and the decoder
+    n_heads: int = 4  # attention heads
+    ltl_layers: int = 2  # transformer encoder layers over LTL tokens before pooling
+    fusion_layers: int = 2  # fusion transformer over [ltl, speech, start] tokens
+    decoder_layers: int = 3  # transformer decoder layers over the 50 displacement steps
+    ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
+    dropout: float = 0.05  # dropout inside every transformer layer
+    speech_dim: int = 384  # sentence-embedding size
+    use_speech: bool = True  # condition on the speech embedding as well as on the formula
+    horizon: int = 50  # output steps (paper: 50 relative displacements)
+    max_ltl_len: int = 48  # longest LTL token sequence the encoder reads
+    autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
+    velocity_weight: float = 0.5  # weight of the velocity (displacement) matching penalty
+    accel_weight: float = 0.5  # weight of the acceleration (smoothness) matching penalty
+    lr: float = 1e-3  # AdamW learning rate
+    weight_decay: float = 0.01  # AdamW weight decay
+    grad_clip: float = 1.0  # max gradient norm
+
+    def __post_init__(self) -> None:
+        _check_heads(self)
+        _check_int(self, "ltl_layers", "fusion_layers", "decoder_layers", "ffn_mult",
+                   "speech_dim", "horizon", "max_ltl_len")
+        _check_unit(self, "dropout")
+        _check_positive(self, "lr", "grad_clip")
+        for name in ("velocity_weight", "accel_weight", "weight_decay"):
+            if getattr(self, name) < 0:
+                raise ConfigError(f"StagedConfig.{name} must be >= 0, got "
+                                  f"{getattr(self, name)!r}")
+
+
+@dataclass(frozen=True)
+class GANConfig:
+    """Direct (adversarial) generator from symbolic intent + speech + noise, MLP discriminator."""
+
+    d_model: int = 96  # generator latent size
+    n_heads: int = 4  # attention heads
+    fusion_layers: int = 2  # fusion over [task, action, object, speech, start, noise] tokens
+    decoder_layers: int = 3  # transformer decoder layers over the 50 steps
+    ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
+    dropout: float = 0.05  # dropout in the generator's transformer layers
+    speech_dim: int = 384  # sentence-embedding size
+    use_speech: bool = True  # condition on the speech embedding
+    noise_dim: int = 16  # latent noise z ~ N(0, I) per sample
+    noise_scale: float = 1.0  # std of z at inference (0 gives the deterministic mean sample)
+    horizon: int = 50  # output steps (paper: 50 relative displacements)
+    autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
+    disc_hidden: tuple[int, ...] = (256, 128)  # MLP discriminator hidden widths
+    disc_dropout: float = 0.2  # dropout in the discriminator
+    conditional_disc: bool = True  # the discriminator also sees the intent and start
+    alpha: float = 0.3  # weight of the adversarial term in L_G (paper: 0.3)
+    beta: float = 1.0  # weight of the reconstruction term in L_G (paper: 1.0)
+    gamma: float = 0.1  # weight of the consistency (velocity + smoothness) term (paper: 0.1)
+    lr_g: float = 1e-3  # generator Adam learning rate (paper: 1e-4; higher converges in budget)
+    lr_d: float = 1e-4  # discriminator Adam learning rate (paper: 1e-4, also mentions 2e-4)
+    adam_betas: tuple[float, float] = (0.5, 0.999)  # Adam betas usual for GANs
+    grad_clip: float = 1.0  # max gradient norm for both networks
+    d_steps: int = 1  # discriminator updates per generator update
+    label_smoothing: float = 0.1  # real label = 1 - label_smoothing in the D loss
+
+    def __post_init__(self) -> None:
+        _check_heads(self)
+        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
+                   "noise_dim", "horizon", "d_steps")
+        _check_unit(self, "dropout", "disc_dropout", "label_smoothing")
+        _check_positive(self, "lr_g", "lr_d", "grad_clip")
+        for name in ("alpha", "beta", "gamma", "noise_scale"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or value < 0 or not math.isfinite(value):
+                raise ConfigError(f"GANConfig.{name} must be a finite number >= 0, got "
+                                  f"{value!r}")
+        hidden = tuple(self.disc_hidden)
+        if not hidden or any(isinstance(h, bool) or not isinstance(h, int) or h < 1
+                             for h in hidden):
+            raise ConfigError(f"GANConfig.disc_hidden must be positive integers, got {hidden!r}")
+        betas = tuple(self.adam_betas)
+        if len(betas) != 2 or not all(0 <= b < 1 for b in betas):
+            raise ConfigError(f"GANConfig.adam_betas must be two numbers in [0, 1), "
+                              f"got {betas!r}")
+        object.__setattr__(self, "disc_hidden", hidden)
+        object.__setattr__(self, "adam_betas", betas)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """The training loop and its data: shared by the three model kinds."""
+
+    epochs: int = 30  # passes over the training split
+    batch_size: int = 64  # samples per optimizer step
+    n_samples: int = 1500  # size of the generated kitchen dataset (train + val + test)
+    val_fraction: float = 0.1  # share of the dataset held out for per-epoch validation
+    test_fraction: float = 0.15  # share held out for the final test
+    data_seed: int = 0  # seed of KitchenDataset.build
+    seed: int = 0  # seed of weights, dropout, noise and shuffling
+    schedule: Literal["cosine", "step", "none"] = "cosine"  # learning-rate schedule per epoch
+    warmup_epochs: int = 1  # linear warm-up before the schedule (0 for none)
+    min_lr_ratio: float = 0.05  # the cosine schedule ends at min_lr_ratio * lr
+    num_threads: int = 2  # torch intra-op threads (the project's CPU budget)
+    eval_samples: int = 5  # samples per condition for the GAN's test metrics (best-of-K, mean)
+    plot: bool = True  # write loss / ADE-FDE / trajectory plots into the run directory
+    n_plot: int = 6  # test trajectories drawn over the workspace
+
+    def __post_init__(self) -> None:
+        _check_int(self, "epochs", "batch_size", "n_samples", "num_threads", "eval_samples",
+                   "n_plot")
+        for name in ("val_fraction", "test_fraction"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not 0 < value < 0.5:
+                raise ConfigError(f"TrainConfig.{name} must be in (0, 0.5), got {value!r}")
+        if self.schedule not in ("cosine", "step", "none"):
+            raise ConfigError(f"TrainConfig.schedule must be 'cosine', 'step' or 'none', "
+                              f"got {self.schedule!r}")
+        if isinstance(self.warmup_epochs, bool) or not isinstance(self.warmup_epochs, int) \
+                or self.warmup_epochs < 0:
+            raise ConfigError(f"TrainConfig.warmup_epochs must be an integer >= 0, "
+                              f"got {self.warmup_epochs!r}")
+        _check_unit(self, "min_lr_ratio")
+
+
+MODEL_CONFIGS: dict[str, type] = {"ltl": LTLConfig, "staged": StagedConfig, "gan": GANConfig}
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """What one ``ltlkit train`` run needs: the model kind, its config and the training config."""
+
+    kind: ModelKind
+    model: Any  # LTLConfig | StagedConfig | GANConfig matching ``kind``
+    train: TrainConfig = field(default_factory=TrainConfig)
+
+    def __post_init__(self) -> None:
+        if self.kind not in MODEL_CONFIGS:
+            raise ConfigError(f"unknown model kind {self.kind!r}; expected one of "
+                              f"{sorted(MODEL_CONFIGS)}")
+        if not isinstance(self.model, MODEL_CONFIGS[self.kind]):
+            raise ConfigError(f"RunConfig.model must be a {MODEL_CONFIGS[self.kind].__name__} "
+                              f"for kind {self.kind!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON-ready dict: ``{"kind", "model", "train"}``."""
+        return {"kind": self.kind, "model": dataclasses.asdict(self.model),
+                "train": dataclasses.asdict(self.train)}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, where: str = "config") -> RunConfig:
+        """Inverse of :meth:`to_dict`; unknown fields raise ConfigError."""
+        _no_unknown(data, {"kind", "model", "train"}, where)
+        kind = data.get("kind")
+        if kind not in MODEL_CONFIGS:
+            raise ConfigError(f"{where}: unknown model kind {kind!r}; expected one of "
+                              f"{sorted(MODEL_CONFIGS)}")
+        model = config_from_dict(MODEL_CONFIGS[kind], data.get("model") or {},
+                                 where=f"{where}: model")
+        train = config_from_dict(TrainConfig, data.get("train") or {}, where=f"{where}: train")
+        return cls(kind=kind, model=model, train=train)
+
+
+def _no_unknown(data: Any, allowed: set[str], where: str) -> None:
+    if not isinstance(data, dict):
+        raise ConfigError(f"{where}: expected a mapping, got {type(data).__name__}")
+    unknown = sorted(set(data) - allowed)
+    if unknown:
+        raise ConfigError(f"{where}: unknown field(s) {', '.join(map(repr, unknown))}; "
+                          f"valid fields are {', '.join(sorted(allowed))}")
+
+
+def config_from_dict(cls: type, data: dict[str, Any], *, where: str = "config") -> Any:
+    """Build the dataclass ``cls`` from ``data``; unknown or invalid fields raise ConfigError."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    _no_unknown(data, names, where)
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in data.items()}
+    try:
+        return cls(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    except TypeError as exc:  # e.g. a comparison of a str with a number in validation
+        raise ConfigError(f"{where}: invalid value ({exc})") from None
+
+
+def load_run_config(kind: str, path: str | Path | None = None, *,
+                    overrides: dict[str, dict[str, Any]] | None = None) -> RunConfig:
+    """The run config for ``kind``: defaults, then the file at ``path``, then ``overrides``.
+
+    ``path`` is JSON (``.json``) or YAML (anything else); ``overrides`` maps a section
+    (``"model"`` or ``"train"``) to field values, e.g. ``{"train": {"epochs": 3}}``.
+    """
+    if kind not in MODEL_CONFIGS:
+        raise ConfigError(f"unknown model kind {kind!r}; expected one of {sorted(MODEL_CONFIGS)}")
+    data: dict[str, Any] = {}
+    where = "config"
+    if path is not None:
+        where = str(path)
+        data = _read_file(Path(path))
+        _no_unknown(data, {"model", "train", "kind"}, where)
+        if data.get("kind", kind) != kind:
+            raise ConfigError(f"{where}: kind {data['kind']!r} does not match {kind!r}")
+    sections = {s: dict(data.get(s) or {}) for s in ("model", "train")}
+    for section, values in (overrides or {}).items():
+        sections[section].update({k: v for k, v in values.items() if v is not None})
+    return RunConfig.from_dict({"kind": kind, **sections}, where=where)
+
+
+def _read_file(path: Path) -> dict[str, Any]:
+    import yaml
+
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f"cannot read config {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
+    except (ValueError, yaml.YAMLError) as exc:  # json.JSONDecodeError is a ValueError
+        raise ConfigError(f"{path}: not valid {'JSON' if path.suffix == '.json' else 'YAML'}"
+                          f" ({exc})") from None
+    return data if data is not None else {}

@@ -1,0 +1,77 @@
+"""The data of one training run: kitchen splits, tokenizer, scaler, loaders and metadata."""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .config import RunConfig
+
+__all__ = ["DataBundle", "build_data", "plan_cache_dir"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class DataBundle:
+    """Samples per split, their loaders, the tokenizer, the train-fitted scaler and metadata."""
+
+    samples: dict[str, list[Any]]
+    loaders: dict[str, Any]
+    tokenizer: Any
+    scaler: Any
+    workspace: Any
+    meta: dict[str, Any]
+
+
+def plan_cache_dir() -> Path:
+    """Where verified demonstration plans are cached between runs."""
+    from .embed import default_cache_dir
+
+    return default_cache_dir().parent / "plans"
+
+
+def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None) -> DataBundle:
+    """Build the kitchen dataset of ``cfg.train`` with speech embeddings and split it.
+
+    Splits are by participant (test speakers unseen, using held-out phrasings too); the
+    trajectory scaler is fitted on the training split only.
+    """
+    from torch.utils.data import DataLoader
+
+    from ltlkit.workspace import Workspace
+
+    from .dataset import DatasetConfig, KitchenDataset
+    from .embed import Embedder
+    from .tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+    from .torchdata import SampleDataset
+
+    t = cfg.train
+    dcfg = DatasetConfig(fractions=(1 - t.val_fraction - t.test_fraction, t.val_fraction,
+                                    t.test_fraction))
+    embedder = embedder or Embedder(progress=progress)
+    data = KitchenDataset.build(t.n_samples, t.data_seed, config=dcfg, embedder=embedder,
+                                plan_cache=plan_cache_dir(), progress=progress)
+    from ltlkit.grammar.tokenizer import LTLTokenizer
+
+    tokenizer = LTLTokenizer(KITCHEN_APS)
+    samples = {s: data.split(s) for s in ("train", "val", "test")}
+    train_ds = SampleDataset(samples["train"], tokenizer=tokenizer)
+    sets = {"train": train_ds}
+    for s in ("val", "test"):
+        sets[s] = SampleDataset(samples[s], tokenizer=tokenizer, scaler=train_ds.scaler)
+    # shuffling draws from torch's global RNG, which checkpoints save: resumed runs repeat
+    loaders = {s: DataLoader(ds, batch_size=t.batch_size, shuffle=s == "train",
+                             collate_fn=ds.collate) for s, ds in sets.items()}
+    demo = dcfg.demo
+    meta = {"aps": list(KITCHEN_APS), "vocab_size": int(tokenizer.vocab_size),
+            "pad_id": int(tokenizer.pad_id), "tasks": list(TASK_LABELS),
+            "actions": list(ACTIONS), "objects": list(OBJECTS),
+            "speech_dim": int(train_ds.speech_dim), "embedder": str(embedder.model_id),
+            "bounds": {"dt": demo.dt, "vmax": demo.vmax, "amax": demo.amax, "norm": "box"},
+            "splits": {s: len(v) for s, v in samples.items()},
+            "participants": {s: list(data.splits[s]) for s in data.splits},
+            "dataset_stats": data.stats}
+    log.info("data: %s", meta["splits"])
+    return DataBundle(samples, loaders, tokenizer, train_ds.scaler, Workspace.kitchen(), meta)

@@ -1,0 +1,253 @@
+"""The embedded kitchen dataset: instructions, gestures and verified demonstrations.
+
+``KitchenDataset.build(n, seed)`` makes ``n`` samples of synthetic participants cooking the
+NatSGLD soup: each participant has a speaking style (:mod:`.phrasing`) and sessions that walk
+through the storyline, one to three utterances per task (later ones may refer back: "now chop
+it"). Each sample has the instruction, the task's formula, a demonstration of 50 steps
+(:mod:`.demos`: planner + smoother + variation, every one verified by the Monitor), usually a
+synthetic gesture toward the task's object (:mod:`.gesture`), and, when an
+:class:`~ltlkit.neural.embed.Embedder` is given, the speech embedding.
+
+Splits are by participant (test speakers are unseen); test participants also use the held-out
+phrasings. Everything is deterministic from ``seed``.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from collections import defaultdict
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from ltlkit.errors import ConfigError, DataError, InfeasibleError
+from ltlkit.neural.demos import START_CLUSTERS, DemoConfig, DemoGenerator
+from ltlkit.neural.gesture import synth_gesture
+from ltlkit.neural.phrasing import SpeakerStyle, render
+from ltlkit.neural.sample import Sample
+from ltlkit.neural.tasks import TASKS, Task
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.neural.embed import Embedder
+
+__all__ = ["Sample", "KitchenDataset", "DatasetConfig", "SPLITS"]
+
+log = logging.getLogger(__name__)
+
+SPLITS = ("train", "val", "test")
+Split = Literal["train", "val", "test"]
+
+
+@dataclass(frozen=True)
+class DatasetConfig:
+    """Options of :meth:`KitchenDataset.build`."""
+
+    participants: int = 20  # synthetic speakers
+    fractions: tuple[float, float, float] = (0.7, 0.15, 0.15)  # train / val / test speakers
+    p_gesture: float = 0.8  # fraction of samples with a gesture
+    utterances_per_task: tuple[int, int] = (1, 3)  # min, max per task in a session
+    tasks_per_session: tuple[int, int] = (4, 28)  # consecutive storyline tasks per session
+    demo: DemoConfig = DemoConfig()
+
+    def __post_init__(self) -> None:
+        if self.participants < 3:
+            raise ConfigError("DatasetConfig.participants must be >= 3 (one per split)")
+        if len(self.fractions) != 3 or min(self.fractions) <= 0:
+            raise ConfigError("DatasetConfig.fractions must be three positive numbers")
+        if not 0 <= self.p_gesture <= 1:
+            raise ConfigError("DatasetConfig.p_gesture must be in [0, 1]")
+        lo, hi = self.utterances_per_task
+        if not 1 <= lo <= hi:
+            raise ConfigError("DatasetConfig.utterances_per_task must satisfy 1 <= min <= max")
+        lo, hi = self.tasks_per_session
+        if not 1 <= lo <= hi <= len(TASKS):
+            raise ConfigError(f"DatasetConfig.tasks_per_session must be within 1..{len(TASKS)}")
+
+
+@dataclass(frozen=True)
+class _Draft:
+    task: Task
+    text: str
+    participant: str
+    session: str
+    cluster: int
+    gesture: bool
+
+
+def _split_participants(names: list[str], fractions: tuple[float, float, float],
+                        rng: np.random.Generator) -> dict[str, tuple[str, ...]]:
+    order = [names[i] for i in rng.permutation(len(names))]
+    total = sum(fractions)
+    n_val = max(1, round(len(names) * fractions[1] / total))
+    n_test = max(1, round(len(names) * fractions[2] / total))
+    n_train = len(names) - n_val - n_test
+    return {"train": tuple(sorted(order[:n_train])),
+            "val": tuple(sorted(order[n_train:n_train + n_val])),
+            "test": tuple(sorted(order[n_train + n_val:]))}
+
+
+def _drafts(n: int, cfg: DatasetConfig, rng: np.random.Generator,
+            splits: dict[str, tuple[str, ...]]) -> list[_Draft]:
+    """The text side of ``n`` samples: sessions of participants walking the storyline."""
+    names = [p for s in SPLITS for p in splits[s]]
+    styles = {p: SpeakerStyle.sample(rng) for p in sorted(names)}
+    test = set(splits["test"])
+    sessions: dict[str, int] = defaultdict(int)
+    out: list[_Draft] = []
+    while len(out) < n:
+        pid = names[int(rng.integers(len(names)))]
+        sessions[pid] += 1
+        sid = f"{pid}-s{sessions[pid]}"
+        length = int(rng.integers(cfg.tasks_per_session[0], cfg.tasks_per_session[1] + 1))
+        first = int(rng.integers(0, len(TASKS) - length + 1))
+        cluster = int(rng.integers(len(START_CLUSTERS)))
+        for t in TASKS[first:first + length]:
+            for k in range(int(rng.integers(cfg.utterances_per_task[0],
+                                            cfg.utterances_per_task[1] + 1))):
+                text = render(t, rng, styles[pid], split="all" if pid in test else "train",
+                              allow_reference=k > 0 or t.index > first)
+                out.append(_Draft(t, text, pid, sid, cluster, rng.random() < cfg.p_gesture))
+                if len(out) == n:
+                    return out
+            cluster = int(rng.integers(len(START_CLUSTERS))) if rng.random() < 0.3 else cluster
+    return out
+
+
+class KitchenDataset:
+    """Samples of the embedded kitchen dataset with a split of participants."""
+
+    def __init__(self, samples: list[Sample], splits: dict[str, tuple[str, ...]], *,
+                 seed: int, config: DatasetConfig, stats: dict[str, float] | None = None) -> None:
+        self.samples = samples
+        self.splits = splits
+        self.seed = seed
+        self.config = config
+        self.stats = dict(stats or {})
+
+    def __len__(self) -> int:
+        return len(self.samples)
+
+    def __iter__(self) -> Iterator[Sample]:
+        return iter(self.samples)
+
+    def __getitem__(self, i: int) -> Sample:
+        return self.samples[i]
+
+    def __repr__(self) -> str:
+        sizes = ", ".join(f"{s} {len(self.split(s))}" for s in SPLITS)
+        return f"KitchenDataset(n={len(self)}, seed={self.seed}, {sizes})"
+
+    def split(self, name: Split) -> list[Sample]:
+        """Samples of the participants in split ``name`` ("train", "val", "test")."""
+        if name not in SPLITS:
+            raise ConfigError(f"split must be one of {SPLITS}, got {name!r}")
+        members = set(self.splits[name])
+        return [s for s in self.samples if s.participant in members]
+
+    def with_speech(self, embedder: Embedder) -> KitchenDataset:
+        """A copy whose samples carry speech embeddings from ``embedder``."""
+        emb = embedder.encode([s.instruction for s in self.samples])  # (N, E)
+        samples = [replace(s, speech=e) for s, e in zip(self.samples, emb)]
+        return KitchenDataset(samples, self.splits, seed=self.seed, config=self.config,
+                              stats=self.stats)
+
+    @classmethod
+    def build(cls, n: int, seed: int = 0, *, config: DatasetConfig | None = None,
+              embedder: Embedder | None = None, workspace: object = "kitchen",
+              plan_cache: str | Path | None = None, progress: bool = False) -> KitchenDataset:
+        """Build ``n`` samples deterministically from ``seed`` (see the module docstring).
+
+        ``embedder`` adds speech embeddings; ``plan_cache`` keeps plans on disk between runs;
+        ``progress`` shows a progress bar over (task, start) groups.
+        """
+        if n < 1:
+            raise ConfigError(f"KitchenDataset.build needs n >= 1, got {n}")
+        cfg = config or DatasetConfig()
+        t0 = time.perf_counter()
+        rng = np.random.default_rng(seed)
+        names = [f"K{i + 1:02d}" for i in range(cfg.participants)]
+        splits = _split_participants(names, cfg.fractions, rng)
+        drafts = _drafts(n, cfg, rng, splits)
+        gen = DemoGenerator(workspace, cfg.demo, cache_dir=plan_cache)
+        trajs = _demonstrations(drafts, gen, seed, progress)
+        samples = []
+        g_rng = np.random.default_rng([seed, 1])
+        for i, (d, pts) in enumerate(zip(drafts, trajs)):
+            samples.append(_sample(i, d, pts, gen, g_rng))
+        stats = {**gen.stats, "build_seconds": round(time.perf_counter() - t0, 3)}
+        data = cls(samples, splits, seed=seed, config=cfg, stats=stats)
+        log.info("built %r in %.1f s (%s)", data, stats["build_seconds"], gen.stats)
+        return data.with_speech(embedder) if embedder is not None else data
+
+    def summary(self) -> dict[str, object]:
+        """Counts per split, task and source; build statistics."""
+        per_task: dict[str, int] = defaultdict(int)
+        for s in self.samples:
+            per_task[s.task] += 1
+        return {"n": len(self), "seed": self.seed,
+                "splits": {s: {"participants": list(self.splits[s]),
+                               "samples": len(self.split(s))} for s in SPLITS},
+                "tasks": {t.label: per_task[t.label] for t in TASKS},
+                "with_gesture": sum(s.gesture is not None for s in self.samples),
+                "with_speech": sum(s.speech is not None for s in self.samples),
+                "verified_demonstrations": sum(s.trajectory is not None for s in self.samples),
+                "stats": dict(self.stats)}
+
+
+def _demonstrations(drafts: list[_Draft], gen: DemoGenerator, seed: int,
+                    progress: bool) -> list[np.ndarray]:
+    """One verified trajectory ``(T, 2)`` per draft, generated per (task, cluster) group."""
+    from tqdm.auto import tqdm
+
+    groups: dict[tuple[int, int], list[int]] = defaultdict(list)
+    for i, d in enumerate(drafts):
+        groups[(d.task.index, d.cluster)].append(i)
+    out: list[np.ndarray | None] = [None] * len(drafts)
+    for key in tqdm(sorted(groups), desc="demonstrations", unit="group", disable=not progress):
+        idx = groups[key]
+        task = TASKS[key[0]]
+        rng = np.random.default_rng([seed, 2, *key])
+        pts = None
+        reasons = []
+        # the drafted start first, then the other clusters (a plan may fail from one start)
+        for c in [key[1]] + [c for c in range(len(START_CLUSTERS)) if c != key[1]]:
+            try:
+                pts = gen.variations(task.template, START_CLUSTERS[c], len(idx), rng)  # (b, T, 2)
+                break
+            except InfeasibleError as exc:
+                reasons.append(f"from {START_CLUSTERS[c]}: {str(exc).splitlines()[0]}")
+                gen.stats["start_changed"] = gen.stats.get("start_changed", 0) + len(idx)
+                log.info("no plan for %s from %s; trying another start", task.label,
+                         START_CLUSTERS[c])
+        if pts is None:
+            raise InfeasibleError(f"no demonstration for task {task.label}", reasons)
+        for i, p in zip(idx, pts):
+            out[i] = p
+    if any(p is None for p in out):
+        raise DataError("internal: a sample got no demonstration")
+    return out  # type: ignore[return-value]
+
+
+def _target(task: Task, gen: DemoGenerator) -> np.ndarray:
+    """The point a gesture refers to: the centre of the task object's region."""
+    r = gen.workspace.region(task.object)
+    if getattr(r, "center", None) is not None:
+        return np.asarray(r.center, dtype=float)
+    if getattr(r, "vertices", None) is not None:
+        return np.asarray(r.vertices, dtype=float).mean(0)
+    return (np.asarray(r.lo, dtype=float) + np.asarray(r.hi, dtype=float)) / 2
+
+
+def _sample(i: int, d: _Draft, pts: np.ndarray, gen: DemoGenerator,
+            rng: np.random.Generator) -> Sample:
+    from ltlkit.trajectory import Trajectory
+
+    gesture = synth_gesture(_target(d.task, gen), d.task.action, rng) if d.gesture else None
+    return Sample(instruction=d.text, task=d.task.label, action=d.task.action,
+                  object=d.task.object, formula=d.task.formula,
+                  trajectory=Trajectory(pts, dt=gen.config.dt), gesture=gesture,
+                  participant=d.participant, session=d.session, source="kitchen",
+                  uid=f"kitchen:{i}")

@@ -1,0 +1,178 @@
+"""Verified demonstrations: planner + smoother + human-like variation, checked by the Monitor.
+
+One plan per (task, start cluster) from :func:`ltlkit.synthesis.planner.plan` (cached, in
+memory and optionally on disk); variations are perturbed copies of it (a start offset that
+fades out, a smooth lateral wobble that vanishes at both ends, a monotone time warp), projected
+onto velocity/acceleration bounds by the :class:`~ltlkit.synthesis.smoother.Smoother` and checked
+in one batch with :meth:`Monitor.check_batch`. Failures are redrawn with a smaller variation;
+after ``max_tries`` the verified plan itself is used. Nothing unverified is ever returned.
+"""
+from __future__ import annotations
+
+import hashlib
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ltlkit.errors import ConfigError, DataError
+
+__all__ = ["DemoConfig", "DemoGenerator", "START_CLUSTERS"]
+
+log = logging.getLogger(__name__)
+
+# Where the robot's hand starts (normalized kitchen coordinates): front left, front centre,
+# front right (all below the counter, outside every region).
+START_CLUSTERS = ((0.10, 0.08), (0.50, 0.08), (0.90, 0.08))
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    """Options of demonstration generation."""
+
+    steps: int = 50  # trajectory length T
+    dt: float = 0.1  # seconds per step
+    vmax: float = 0.8  # per-axis speed bound of the smoother (units / s)
+    amax: float = 6.0  # per-axis acceleration bound (units / s^2)
+    start_jitter: float = 0.025  # std of the start offset around the cluster centre
+    wobble: float = 0.015  # std of the smooth lateral perturbation
+    warp: float = 0.35  # time-warp strength in [0, 1)
+    max_tries: int = 4  # redraws (each with half the variation) before using the plan
+    resolution: float = 0.02  # planner grid resolution
+    semantics: str = "finite"
+
+    def __post_init__(self) -> None:
+        if self.steps < 3 or self.dt <= 0 or self.vmax <= 0 or self.amax <= 0:
+            raise ConfigError("DemoConfig needs steps >= 3 and positive dt, vmax, amax")
+        if not 0 <= self.warp < 1 or min(self.start_jitter, self.wobble) < 0:
+            raise ConfigError("DemoConfig needs 0 <= warp < 1 and non-negative variation")
+        if self.max_tries < 0:
+            raise ConfigError("DemoConfig.max_tries must be >= 0")
+
+
+class DemoGenerator:
+    """Makes verified demonstrations for formulas in one workspace (plans cached)."""
+
+    def __init__(self, workspace: object = "kitchen", config: DemoConfig | None = None, *,
+                 cache_dir: str | Path | None = None) -> None:
+        from ltlkit.synthesis.smoother import Smoother
+        from ltlkit.workspace import Workspace
+
+        self.config = config or DemoConfig()
+        self.workspace = Workspace.resolve(workspace)
+        self.cache_dir = Path(cache_dir) if cache_dir else None
+        c = self.config
+        self.smoother = Smoother(c.steps, c.dt, c.vmax, c.amax)
+        self._plans: dict[tuple[str, tuple[float, ...]], np.ndarray] = {}
+        self.stats = {"plans": 0, "plan_cache_hits": 0, "checked": 0, "redrawn": 0,
+                      "fallback_to_plan": 0}
+
+    def _monitor(self, formula: str):  # noqa: ANN202 - Monitor, imported lazily
+        from ltlkit.monitor import Monitor
+
+        return Monitor(formula, self.config.semantics, aps=self.workspace.aps)
+
+    def plan_points(self, formula: str, start: tuple[float, ...]) -> np.ndarray:
+        """The planned trajectory ``(T, 2)`` from ``start`` (cached)."""
+        key = (str(formula), tuple(round(float(s), 6) for s in start))
+        if key in self._plans:
+            self.stats["plan_cache_hits"] += 1
+            return self._plans[key]
+        path = self._cache_file(key)
+        if path is not None and path.is_file():
+            pts = np.load(path)
+            self.stats["plan_cache_hits"] += 1
+        else:
+            from ltlkit.synthesis.planner import plan
+
+            c = self.config
+            result = plan(key[0], self.workspace, np.array(key[1]), semantics=c.semantics,
+                          resolution=c.resolution, horizon=c.steps, dt=c.dt)
+            pts = np.asarray(result.trajectory.points, dtype=np.float64)
+            pts = self.smoother.project(pts, end=pts[-1]).points  # within the bounds
+            self.stats["plans"] += 1
+            if path is not None:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                np.save(path, pts)
+        if not self._monitor(key[0]).check_batch(self.workspace.label(pts[None])).satisfied[0]:
+            raise DataError(f"the smoothed plan for `{key[0]}` from {key[1]} does not satisfy "
+                            "its formula; lower DemoConfig.vmax/amax constraints")
+        self._plans[key] = pts
+        return pts
+
+    def _cache_file(self, key: tuple[str, tuple[float, ...]]) -> Path | None:
+        if self.cache_dir is None:
+            return None
+        c = self.config
+        text = repr((key, c.steps, c.dt, c.vmax, c.amax, c.resolution, c.semantics,
+                     self.workspace.content_hash()))
+        return self.cache_dir / f"plan-{hashlib.sha1(text.encode()).hexdigest()[:16]}.npy"
+
+    def variations(self, formula: str, start: tuple[float, ...], count: int,
+                   rng: np.random.Generator) -> np.ndarray:
+        """``count`` verified demonstrations ``(count, T, 2)`` near the plan from ``start``."""
+        base = self.plan_points(formula, start)  # (T, 2)
+        monitor = self._monitor(formula)
+        cols = np.array([self.workspace.aps.index(a) for a in _aps(monitor, formula)], dtype=int)
+        out = np.empty((count,) + base.shape)
+        todo = np.arange(count)
+        scale = 1.0
+        for attempt in range(self.config.max_tries + 1):
+            if not len(todo):
+                break
+            cand = self._perturb(base, len(todo), rng, scale, cols)  # (b, T, 2)
+            cand = self.smoother.project(cand, end=base[-1]).points
+            ok = monitor.check_batch(self.workspace.label(cand)).satisfied  # (b,)
+            self.stats["checked"] += len(todo)
+            out[todo[ok]] = cand[ok]
+            todo = todo[~ok]
+            if len(todo):
+                self.stats["redrawn"] += len(todo)
+            scale *= 0.5
+        if len(todo):
+            self.stats["fallback_to_plan"] += len(todo)
+            out[todo] = base  # the plan itself was verified in plan_points
+        return out
+
+    def _damping(self, paths: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """Weights ``(b, T)`` in [0, 1]: 0 where a formula proposition changes, rising to 1
+        three steps away, so the wobble cannot undo a brief visit or graze a forbidden region."""
+        lab = self.workspace.label(paths)[..., cols]  # (b, T, k)
+        change = np.zeros(lab.shape[:2], dtype=bool)  # (b, T)
+        change[:, 1:] = (lab[:, 1:] != lab[:, :-1]).any(-1)
+        change[:, :-1] |= change[:, 1:]
+        T = paths.shape[1]
+        t = np.arange(T)
+        dist = np.full(change.shape, float(T))
+        for i, row in enumerate(change):
+            if row.any():
+                dist[i] = np.abs(t[:, None] - t[row][None]).min(1)
+        return np.clip(dist / 3.0, 0.0, 1.0)
+
+    def _perturb(self, base: np.ndarray, b: int, rng: np.random.Generator,
+                 scale: float, cols: np.ndarray) -> np.ndarray:
+        """Human-like copies ``(b, T, 2)`` of ``base (T, 2)``."""
+        c = self.config
+        T = base.shape[0]
+        s = np.linspace(0.0, 1.0, T)  # (T,)
+        # monotone time warp u(s) = s + a sin(2 pi s) / (2 pi), |a| < 1
+        a = rng.uniform(-c.warp, c.warp, (b, 1)) * scale
+        u = s + a * np.sin(2 * np.pi * s) / (2 * np.pi)  # (b, T)
+        warped = np.stack([np.stack([np.interp(ub, s, base[:, k]) for k in range(2)], -1)
+                           for ub in u])  # (b, T, 2)
+        k = np.arange(1, 4)  # sine modes vanishing at both ends
+        coef = rng.normal(0.0, c.wobble * scale, (b, 3, 2)) / k[None, :, None]
+        wobble = np.einsum("tk,bkd->btd", np.sin(np.pi * s[:, None] * k[None]), coef)
+        wobble *= self._damping(warped, cols)[..., None]  # keep region entries and exits
+        fade = np.clip(1.0 - s * T / 12.0, 0.0, 1.0) ** 2  # start offset fades in ~12 steps
+        offset = rng.normal(0.0, c.start_jitter * scale, (b, 1, 2)) * fade[None, :, None]
+        lo, hi = (np.asarray(v, dtype=float) for v in self.workspace.bounds)
+        return np.clip(warped + wobble + offset, lo, hi)
+
+
+def _aps(monitor: object, formula: str) -> tuple[str, ...]:
+    """The propositions the formula mentions (its columns matter for the damping)."""
+    from ltlkit.formula import Formula
+
+    return tuple(Formula.coerce(formula).aps)

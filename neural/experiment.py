@@ -1,0 +1,178 @@
+"""One training run end to end: data, model, :class:`Trainer`, test, files and plots.
+
+A run folder holds ``config.json`` (the :class:`RunConfig`), ``meta.json`` (vocabulary, id
+tables, bounds, timings), ``scaler.json`` (the fitted :class:`TrajectoryScaler`),
+``metrics.csv``, ``checkpoint.pt`` (resumable), ``model.safetensors`` (final weights, tensors
+only), ``test.json`` and the plots. :func:`build_model` rebuilds a model from those files.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlkit.errors import CheckpointError
+
+from .config import RunConfig
+
+__all__ = ["train_run", "build_model", "load_weights", "save_weights", "read_run",
+           "FAST_OVERRIDES", "CONVENTION"]
+
+log = logging.getLogger(__name__)
+
+CONVENTION = ("ADE/FDE in normalized workspace coordinates; 'ade'/'fde' = mean over steps, "
+              "samples and conditions; 'ade_best'/'fde_best' = best of K samples per condition")
+
+# The demo's quick settings: a small model and few epochs (well under 3 minutes on 2 cores).
+FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
+    "ltl": {"model": {"d_model": 64, "fusion_layers": 1, "decoder_layers": 1},
+            "train": {"epochs": 8, "n_samples": 600}},
+    "staged": {"model": {"d_model": 64, "decoder_layers": 2, "ltl_layers": 1},
+               "train": {"epochs": 10, "n_samples": 600}},
+    "gan": {"model": {"d_model": 64, "decoder_layers": 2},
+            "train": {"epochs": 10, "n_samples": 600}},
+}
+
+
+def _write_json(path: Path, doc: Any) -> None:
+    from .train import atomic_write
+
+    atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True, default=str) + "\n").encode())
+
+
+def save_weights(model: Any, path: Path) -> None:
+    """Atomically write the model's state dict as safetensors."""
+    from safetensors.torch import save_file
+
+    tmp = path.with_name(path.name + ".tmp")
+    save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, str(tmp))
+    os.replace(tmp, path)
+
+
+def load_weights(model: Any, path: Path) -> None:
+    """Load safetensors weights into ``model`` (CheckpointError when absent or mismatched)."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    try:
+        state = load_file(str(path))
+    except (FileNotFoundError, SafetensorError, OSError) as exc:
+        raise CheckpointError(f"{path}: cannot read weights ({exc})") from None
+    try:
+        model.load_state_dict(state)
+    except RuntimeError as exc:
+        raise CheckpointError(f"{path}: weights do not match the model ({exc})") from None
+
+
+def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
+    """The untrained model of ``kind`` sized by ``meta`` (vocabulary and id tables)."""
+    from .gan import AdversarialModel
+    from .ltl_decoder import InstructionToLTL
+    from .traj_decoder import StagedModel
+
+    if kind == "ltl":
+        return InstructionToLTL(model_cfg, meta["vocab_size"], meta["pad_id"])
+    if kind == "staged":
+        return StagedModel(model_cfg, meta["vocab_size"], meta["pad_id"])
+    return AdversarialModel(model_cfg, len(meta["tasks"]), len(meta["actions"]),
+                            len(meta["objects"]))
+
+
+def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
+    """(config, meta) of a run folder; CheckpointError naming what is missing."""
+    run = Path(run_dir)
+    try:
+        cfg = RunConfig.from_dict(json.loads((run / "config.json").read_text()),
+                                  where=str(run / "config.json"))
+        meta = json.loads((run / "meta.json").read_text())
+    except FileNotFoundError as exc:
+        raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
+            from None
+    except json.JSONDecodeError as exc:
+        raise CheckpointError(f"{run}: malformed run file ({exc})") from None
+    return cfg, meta
+
+
+def _task(kind: str, model: Any, cfg: RunConfig, data: Any) -> Any:
+    from .runners import GANTask, LTLTask, StagedTask
+
+    if kind == "ltl":
+        return LTLTask(model, cfg.model, data.loaders, data.tokenizer)
+    if kind == "staged":
+        return StagedTask(model, cfg.model, data.loaders, data.scaler)
+    return GANTask(model, cfg.model, data.loaders, data.scaler)
+
+
+def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False,
+              progress: bool = True) -> dict[str, Any]:
+    """Train ``cfg`` into the folder ``out`` and test it; returns the ``test.json`` content."""
+    import torch
+
+    from .data import build_data
+    from .train import Trainer, seed_everything
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(cfg.train.num_threads)
+    seed_everything(cfg.train.seed)
+    t0 = time.perf_counter()
+    data = build_data(cfg, progress=progress)
+    data_s = time.perf_counter() - t0
+    meta = {**data.meta, "kind": cfg.kind, "data_seconds": round(data_s, 2)}
+    _write_json(out / "config.json", cfg.to_dict())
+    _write_json(out / "meta.json", meta)
+    data.scaler.save(out / "scaler.json")
+    seed_everything(cfg.train.seed)
+    model = build_model(cfg.kind, cfg.model, meta)
+    task = _task(cfg.kind, model, cfg, data)
+    rows = Trainer(task, cfg.train, out, progress=progress).fit(resume=resume)
+    save_weights(model, out / "model.safetensors")
+    model.eval()
+    result = _test(cfg, task, data)
+    result.update(kind=cfg.kind, epochs=len(rows),
+                  train_time_s=float(sum(float(r["time_s"]) for r in rows)),
+                  final_train_loss=float(rows[-1]["train_loss"]),
+                  first_train_loss=float(rows[0]["train_loss"]),
+                  n_parameters=int(sum(p.numel() for p in model.parameters())),
+                  torch_threads=torch.get_num_threads())
+    _write_json(out / "test.json", result)
+    if cfg.train.plot:
+        _plots(cfg, out, rows, task, data)
+    return result
+
+
+def _test(cfg: RunConfig, task: Any, data: Any) -> dict[str, Any]:
+    if cfg.kind == "ltl":
+        return task.test(data.samples["test"])
+    b = data.meta["bounds"]
+    out = task.test(data.samples["test"], n_samples=cfg.train.eval_samples if cfg.kind == "gan"
+                    else 1, workspace=data.workspace, dt=b["dt"], vmax=b["vmax"],
+                    amax=b["amax"])
+    out["convention"] = CONVENTION
+    return out
+
+
+def _plots(cfg: RunConfig, out: Path, rows: list[dict[str, Any]], task: Any, data: Any) -> None:
+    from .plots import plot_ade_fde, plot_losses, plot_trajectories
+
+    plot_losses(rows, out / "loss.png", title=f"{cfg.kind}: training and validation loss")
+    if cfg.kind == "ltl":
+        return
+    plot_ade_fde(rows, out / "ade_fde.png", title=f"{cfg.kind}: validation ADE / FDE")
+    gen, gt = task._last
+    n = min(cfg.train.n_plot, gt.shape[0])
+    idx = np.linspace(0, gt.shape[0] - 1, n).astype(int)
+    titles = [data.samples["test"][i].task for i in idx]
+    plot_trajectories(data.workspace, gt[idx], gen[:, idx], out / "trajectories.png", titles)
+
+
+def config_summary(cfg: RunConfig) -> dict[str, Any]:
+    """Flat view of a config (for tables)."""
+    return {**{f"model.{k}": v for k, v in dataclasses.asdict(cfg.model).items()},
+            **{f"train.{k}": v for k, v in dataclasses.asdict(cfg.train).items()}}

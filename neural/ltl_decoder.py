@@ -1,0 +1,117 @@
+"""Instruction → LTL: modality encoders, fusion transformer, autoregressive LTL decoder.
+
+Speech (a frozen sentence embedding), gesture keypoints and the trajectory history are encoded
+into one latent size and fused by a masked 2-layer transformer. An autoregressive transformer
+decoder with learned positions and causal self-attention cross-attends to the fused modality
+states and is conditioned on the pooled embedding. ``forward(batch, targets)`` uses teacher
+forcing and returns the token cross-entropy; inference (:meth:`InstructionToLTL.step_fn`) goes
+through the grammar constraint of :mod:`ltlkit.grammar.decoding`, so every output parses.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from .config import LTLConfig
+from .encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
+from .fusion import FusionTransformer
+
+__all__ = ["InstructionToLTL"]
+
+
+class InstructionToLTL(nn.Module):
+    """Multimodal encoder + fusion + LTL token decoder (minGPT-style ``forward``)."""
+
+    def __init__(self, cfg: LTLConfig, vocab_size: int, pad_id: int) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.vocab_size = vocab_size
+        self.pad_id = pad_id
+        d = cfg.d_model
+        self.encoders = nn.ModuleDict()
+        if "speech" in cfg.modalities:
+            self.encoders["speech"] = SpeechEncoder(cfg.speech_dim, d)
+        if "gesture" in cfg.modalities:
+            self.encoders["gesture"] = GestureEncoder(
+                cfg.gesture_frames, cfg.gesture_joints, cfg.gesture_channels, d, cfg.n_heads,
+                cfg.gesture_layers, cfg.ffn_mult, cfg.dropout)
+        if "history" in cfg.modalities:
+            self.encoders["history"] = HistoryEncoder(d)
+        self.fusion = FusionTransformer(len(self.encoders), d, cfg.n_heads, cfg.fusion_layers,
+                                        cfg.ffn_mult, cfg.dropout, cfg.modality_dropout)
+        self.tok = nn.Embedding(vocab_size, d, padding_idx=pad_id)
+        self.pos = nn.Embedding(cfg.max_len, d)
+        self.cond = nn.Linear(d, d)
+        layer = nn.TransformerDecoderLayer(d, cfg.n_heads, cfg.ffn_mult * d, cfg.dropout,
+                                           activation="gelu", batch_first=True, norm_first=True)
+        self.decoder = nn.TransformerDecoder(layer, cfg.decoder_layers, norm=nn.LayerNorm(d))
+        self.head = nn.Linear(d, vocab_size)
+
+    def encode(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+        """(pooled (B, d), memory (B, M + 1, d), memory_pad (B, M + 1) True = absent)."""
+        tokens, present = [], []
+        for name, enc in self.encoders.items():
+            if name == "speech":
+                tokens.append(enc(batch["speech"]))
+                present.append(batch["has_speech"].bool())
+            elif name == "gesture":
+                mask = batch["gesture_mask"].bool()  # (B, F)
+                tokens.append(enc(batch["gesture"], mask))
+                present.append(batch["has_gesture"].bool() & mask.any(1))
+            else:
+                tokens.append(enc(batch["start"]))
+                present.append(torch.ones_like(batch["has_speech"], dtype=torch.bool))
+        pooled, states, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
+        return pooled, states, ~keep
+
+    def logits(self, ids: Tensor, pooled: Tensor, memory: Tensor, memory_pad: Tensor) -> Tensor:
+        """Next-token logits (B, t, V) for the prefix ``ids`` (B, t)."""
+        t = ids.shape[1]
+        if t > self.cfg.max_len:
+            raise ValueError(f"LTL prefix of {t} tokens exceeds max_len {self.cfg.max_len}")
+        pos = torch.arange(t, device=ids.device)
+        x = self.tok(ids) + self.pos(pos) + self.cond(pooled).unsqueeze(1)  # (B, t, d)
+        h = self.decoder(x, memory, tgt_mask=causal_mask(t, ids.device),
+                         tgt_key_padding_mask=ids == self.pad_id,
+                         memory_key_padding_mask=memory_pad)  # (B, t, d)
+        return self.head(h)  # (B, t, V)
+
+    def forward(self, batch: dict[str, Tensor], targets: Tensor | None = None
+                ) -> tuple[Tensor, Tensor | None]:
+        """Teacher-forced logits (B, L - 1, V) and, with ``targets`` (B, L) ids, the loss.
+
+        ``targets`` is ``batch["ltl_ids"]`` (``<sos> ... <eos> <pad>...``): the decoder reads
+        ``targets[:, :-1]`` and predicts ``targets[:, 1:]``; padding is ignored in the loss.
+        """
+        ids = targets if targets is not None else batch["ltl_ids"]
+        ids = ids[:, : self.cfg.max_len]
+        pooled, memory, pad = self.encode(batch)
+        logits = self.logits(ids[:, :-1], pooled, memory, pad)  # (B, L - 1, V)
+        if targets is None:
+            return logits, None
+        loss = F.cross_entropy(logits.reshape(-1, self.vocab_size), ids[:, 1:].reshape(-1),
+                               ignore_index=self.pad_id, label_smoothing=self.cfg.label_smoothing)
+        return logits, loss
+
+    def step_fn(self, batch: dict[str, Tensor]) -> Callable[[Tensor], Tensor]:
+        """``model(ids (B', t)) -> logits (B', t, V)`` for the grammar-constrained decoders.
+
+        The batch is encoded once; a prefix batch ``B'`` that is a multiple of ``B`` (beams laid
+        out sample-major, as ``repeat_interleave`` gives) reuses the encoding per sample.
+        """
+        pooled, memory, pad = self.encode(batch)
+        b = pooled.shape[0]
+
+        def model(ids: Tensor) -> Tensor:
+            k = ids.shape[0] // b
+            if k * b != ids.shape[0]:
+                raise ValueError(f"prefix batch {ids.shape[0]} is not a multiple of {b}")
+            if k == 1:
+                return self.logits(ids, pooled, memory, pad)
+            return self.logits(ids, pooled.repeat_interleave(k, 0),
+                               memory.repeat_interleave(k, 0), pad.repeat_interleave(k, 0))
+
+        return model

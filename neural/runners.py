@@ -1,0 +1,264 @@
+"""The three trainable pathways as :class:`~ltlkit.neural.train.TrainTask` adapters.
+
+:class:`LTLTask` (instruction → LTL), :class:`StagedTask` (LTL → trajectory) and
+:class:`GANTask` (intent → trajectory) each own their model and optimizers, one batch update,
+the per-epoch validation (``val_loss``; ``val_ade``/``val_fde`` for trajectories,
+``val_exact``/``val_validity`` for LTL) and the held-out test (:meth:`test`). Building data,
+training a whole run folder and the demo's fast settings are in
+:mod:`ltlkit.neural.experiment`.
+"""
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from .config import GANConfig, LTLConfig, StagedConfig
+from .gan import AdversarialModel
+from .ltl_decoder import InstructionToLTL
+from .traj_decoder import StagedModel
+
+__all__ = ["LTLTask", "StagedTask", "GANTask", "decode_ltl"]
+
+log = logging.getLogger(__name__)
+
+
+def _step(loss: Tensor, model: nn.Module, opt: torch.optim.Optimizer, clip: float) -> None:
+    opt.zero_grad(set_to_none=True)
+    loss.backward()
+    nn.utils.clip_grad_norm_(model.parameters(), clip)
+    opt.step()
+
+
+def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
+               ) -> list[list[int]]:
+    """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample."""
+    from ltlkit.grammar.constraint import GrammarConstraint
+    from ltlkit.grammar.decoding import beam_search, greedy_decode
+
+    was = model.training
+    model.eval()
+    cfg = model.cfg
+    constraint = GrammarConstraint(tokenizer, cfg.max_len)
+    with torch.no_grad():
+        fn = model.step_fn(batch)
+        b = batch["speech"].shape[0]
+        if cfg.decode == "beam":
+            out = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
+        else:
+            out = greedy_decode(fn, constraint, batch_size=b)
+    model.train(was)
+    return [list(map(int, ids)) for ids in out]
+
+
+class LTLTask:
+    """Instruction → LTL: cross-entropy training, constrained decoding for metrics."""
+
+    def __init__(self, model: InstructionToLTL, cfg: LTLConfig, loaders: dict[str, Any],
+                 tokenizer: Any) -> None:
+        self.model = model
+        self.cfg = cfg
+        self.loaders = loaders
+        self.tokenizer = tokenizer
+        self.opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr,
+                                     weight_decay=cfg.weight_decay)
+
+    def modules(self) -> dict[str, nn.Module]:
+        return {"model": self.model}
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"opt": self.opt}
+
+    def train_loader(self) -> Any:
+        return self.loaders["train"]
+
+    def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        _, loss = self.model(batch, batch["ltl_ids"])
+        _step(loss, self.model, self.opt, self.cfg.grad_clip)
+        return {"loss": float(loss.detach())}
+
+    def predict(self, split: str) -> tuple[list[list[int]], list[list[int]]]:
+        """(decoded ids, reference ids) over a split, in loader order."""
+        pred, ref = [], []
+        for batch in self.loaders[split]:
+            pred += decode_ltl(self.model, batch, self.tokenizer)
+            ref += [[int(t) for t in row if t != self.tokenizer.pad_id]
+                    for row in batch["ltl_ids"]]
+        return pred, ref
+
+    def validate(self) -> dict[str, float]:
+        losses = [float(self.model(b, b["ltl_ids"])[1]) for b in self.loaders["val"]]
+        pred, ref = self.predict("val")
+        exact = float(np.mean([p == r for p, r in zip(pred, ref)]))
+        return {"val_loss": float(np.mean(losses)), "val_exact": exact}
+
+    def test(self, samples: Sequence[Any]) -> dict[str, Any]:
+        """Exact match, prefix accuracy, balance, validity, semantic accuracy on the test split."""
+        from .metrics import (exact_match, paren_balance, prefix_accuracy, semantic_accuracy,
+                              validity)
+
+        self.model.eval()
+        pred, ref = self.predict("test")
+        tok = self.tokenizer
+        texts = [_safe_decode(tok, p) for p in pred]
+        ref_f = [s.formula for s in samples]
+        out: dict[str, Any] = {
+            "n": len(pred), "exact_match": exact_match(pred, ref),
+            "prefix_accuracy": prefix_accuracy(pred, ref),
+            "paren_balance": paren_balance([tok.tokens(p) for p in pred]
+                                           if hasattr(tok, "tokens") else texts),
+            "validity": validity(texts)}
+        out.update(semantic_accuracy(texts, ref_f))
+        subsets = _phrasing_subsets(samples)
+        for name, idx in subsets.items():
+            if idx:
+                sub = semantic_accuracy([texts[i] for i in idx], [ref_f[i] for i in idx])
+                out[f"semantic_accuracy_{name}"] = sub["semantic_accuracy"]
+                out[f"n_{name}"] = len(idx)
+        out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
+                            "predicted": t} for s, t in list(zip(samples, texts))[:12]]
+        return out
+
+
+def _safe_decode(tokenizer: Any, ids: list[int]) -> str:
+    """Formula text of decoded ids, or the raw token text when it does not parse."""
+    from ltlkit.errors import LtlkitError
+
+    try:
+        return str(tokenizer.decode(ids))
+    except LtlkitError:
+        return " ".join(str(i) for i in ids)
+
+
+def _phrasing_subsets(samples: Sequence[Any]) -> dict[str, list[int]]:
+    """Indices of test samples using a held-out phrasing, and of referential ones."""
+    from .tasks import task
+
+    heldout, referential = [], []
+    for i, s in enumerate(samples):
+        t = task(s.task)
+        text = s.instruction.lower()
+        if any(r.lower() in text for r in t.referential):
+            referential.append(i)
+        elif any(h.lower() in text for h in t.heldout):
+            heldout.append(i)
+    return {"heldout": heldout, "referential": referential}
+
+
+class _TrajectoryTask:
+    """Shared by the staged and adversarial tasks: scaled ↔ absolute, ADE/FDE, formal checks."""
+
+    loaders: dict[str, Any]
+    scaler: Any
+
+    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
+        raise NotImplementedError
+
+    def predict(self, split: str, n_samples: int = 1
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(generated (K, N, T, 2), ground truth (N, T, 2), mask (N, T)) in workspace coords."""
+        gens, gts, masks = [], [], []
+        for batch in self.loaders[split]:
+            disp = self.generate(batch, n_samples)  # (K, B, T, 2)
+            start = batch["start"].cpu().numpy()  # (B, 2)
+            gens.append(self.scaler.to_absolute(disp.cpu().numpy(), start[None]))
+            gts.append(batch["traj_abs"].cpu().numpy())
+            masks.append(batch["traj_mask"].cpu().numpy())
+        return (np.concatenate(gens, axis=1), np.concatenate(gts), np.concatenate(masks))
+
+    def _val_errors(self) -> dict[str, float]:
+        from .metrics import ade, fde
+
+        gen, gt, mask = self.predict("val", 1)
+        return {"val_ade": ade(gen, gt, mask), "val_fde": fde(gen, gt, mask)}
+
+    def test(self, samples: Sequence[Any], *, n_samples: int, workspace: Any, dt: float,
+             vmax: float, amax: float) -> dict[str, Any]:
+        """ADE/FDE (mean and best-of-K) and formula/bound satisfaction before/after smoothing."""
+        from .formal_eval import formal_report
+        from .metrics import trajectory_errors
+
+        gen, gt, mask = self.predict("test", n_samples)
+        out: dict[str, Any] = {"n": int(gt.shape[0]), "n_samples": int(gen.shape[0])}
+        out.update(trajectory_errors(gen, gt, mask))
+        formulas = [s.formula for s in samples]
+        out.update(formal_report(gen, formulas, workspace, dt=dt, vmax=vmax, amax=amax))
+        gt_formal = formal_report(gt, formulas, workspace, dt=dt, vmax=vmax, amax=amax,
+                                  smooth=False)
+        out["gt_ok"] = gt_formal["ok_before"]
+        out["bounds"] = {"dt": dt, "vmax": vmax, "amax": amax, "norm": "box"}
+        self._last = (gen, gt)
+        return out
+
+
+class StagedTask(_TrajectoryTask):
+    """LTL (+ speech, start) → trajectory with MSE + velocity + acceleration penalties."""
+
+    def __init__(self, model: StagedModel, cfg: StagedConfig, loaders: dict[str, Any],
+                 scaler: Any) -> None:
+        self.model = model
+        self.cfg = cfg
+        self.loaders = loaders
+        self.scaler = scaler
+        self.opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr,
+                                     weight_decay=cfg.weight_decay)
+
+    def modules(self) -> dict[str, nn.Module]:
+        return {"model": self.model}
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"opt": self.opt}
+
+    def train_loader(self) -> Any:
+        return self.loaders["train"]
+
+    def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        _, losses = self.model(batch, batch["traj"])
+        assert losses is not None
+        _step(losses["loss"], self.model, self.opt, self.cfg.grad_clip)
+        return {k: float(v.detach()) for k, v in losses.items()}
+
+    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
+        return self.model.generate(batch).unsqueeze(0)  # (1, B, T, 2): deterministic
+
+    def validate(self) -> dict[str, float]:
+        losses = [float(self.model(b, b["traj"])[1]["loss"]) for b in self.loaders["val"]]
+        return {"val_loss": float(np.mean(losses)), **self._val_errors()}
+
+
+class GANTask(_TrajectoryTask):
+    """Adversarial generator with an MLP discriminator (the paper's direct pathway)."""
+
+    def __init__(self, model: AdversarialModel, cfg: GANConfig, loaders: dict[str, Any],
+                 scaler: Any) -> None:
+        self.model = model
+        self.cfg = cfg
+        self.loaders = loaders
+        self.scaler = scaler
+        self.opt_g, self.opt_d = model.optimizers()
+
+    def modules(self) -> dict[str, nn.Module]:
+        return {"model": self.model}
+
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
+        return {"opt_g": self.opt_g, "opt_d": self.opt_d}
+
+    def train_loader(self) -> Any:
+        return self.loaders["train"]
+
+    def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        return self.model.train_step(batch, self.opt_g, self.opt_d)
+
+    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
+        return self.model.sample(batch, n_samples)  # (K, B, T, 2)
+
+    def validate(self) -> dict[str, float]:
+        losses = []
+        for b in self.loaders["val"]:
+            fake = self.model.generator(b)
+            losses.append(float(self.model.g_losses(fake, b["traj"], b)["loss"]))
+        return {"val_loss": float(np.mean(losses)), **self._val_errors()}

@@ -1,0 +1,86 @@
+"""The one sample type shared by the kitchen dataset and the NatSGLD loader."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+
+from ltlkit.errors import DataError
+from ltlkit.neural.tasks import TASK_LABELS, task
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.formula import Formula
+    from ltlkit.trajectory import Trajectory
+
+__all__ = ["Sample", "N_JOINTS"]
+
+N_JOINTS = 18  # OpenPose COCO-18 body keypoints
+
+
+@dataclass(frozen=True, eq=False)
+class Sample:
+    """One instruction with whatever modalities its source has (missing ones are ``None``).
+
+    ``gesture`` is ``(F, 18, 3)``: x, y in normalized image coordinates and a per-joint
+    confidence in [0, 1]; ``speech`` an embedding ``(E,)``; ``trajectory`` a 2-D demonstration
+    in normalized workspace coordinates. ``formula`` is the task's LTL (a :class:`Formula`;
+    a string is parsed).
+    """
+
+    instruction: str
+    task: str  # NatSGLD label, one of TASK_LABELS
+    action: str
+    object: str
+    formula: Formula
+    trajectory: Trajectory | None = None
+    speech: np.ndarray | None = None  # (E,)
+    gesture: np.ndarray | None = None  # (F, 18, 3)
+    participant: str = ""
+    session: str = ""
+    source: Literal["kitchen", "natsgld"] = "kitchen"
+    uid: str = ""  # unique id within its source, e.g. "natsgld:40:row12"
+    start_ms: float | None = None  # utterance time in its session (NatSGLD)
+    end_ms: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.task not in TASK_LABELS:
+            raise DataError(f"Sample {self.uid!r}: unknown task {self.task!r}")
+        if self.source not in ("kitchen", "natsgld"):
+            raise DataError(f"Sample {self.uid!r}: source must be 'kitchen' or 'natsgld', "
+                            f"got {self.source!r}")
+        if not isinstance(self.instruction, str):
+            raise DataError(f"Sample {self.uid!r}: instruction must be a string")
+        if isinstance(self.formula, str):
+            from ltlkit.formula import Formula
+
+            object.__setattr__(self, "formula", Formula.coerce(self.formula))
+        if self.speech is not None:
+            speech = np.asarray(self.speech, dtype=np.float32)
+            if speech.ndim != 1:
+                raise DataError(f"Sample {self.uid!r}: speech must be (E,), got {speech.shape}")
+            object.__setattr__(self, "speech", speech)
+        if self.gesture is not None:
+            gesture = np.asarray(self.gesture, dtype=np.float32)
+            if gesture.ndim != 3 or gesture.shape[1:] != (N_JOINTS, 3) or len(gesture) == 0:
+                raise DataError(f"Sample {self.uid!r}: gesture must be (F, {N_JOINTS}, 3) with "
+                                f"F >= 1, got {gesture.shape}")
+            object.__setattr__(self, "gesture", gesture)
+
+    @property
+    def task_index(self) -> int:
+        """Storyline position (0..27) of the task."""
+        return task(self.task).index
+
+    def to_row(self) -> dict[str, object]:
+        """A flat, human-readable row (for samples.csv)."""
+        traj = self.trajectory
+        return {"uid": self.uid, "source": self.source, "participant": self.participant,
+                "session": self.session, "task": self.task, "action": self.action,
+                "object": self.object, "instruction": self.instruction,
+                "formula": str(self.formula),
+                "traj_steps": 0 if traj is None else int(traj.T),
+                "start": "" if traj is None else "%.3f %.3f" % tuple(traj.points[0, :2]),
+                "end": "" if traj is None else "%.3f %.3f" % tuple(traj.points[-1, :2]),
+                "gesture_frames": 0 if self.gesture is None else len(self.gesture),
+                "has_speech": self.speech is not None}

@@ -1,0 +1,204 @@
+"""A training loop that knows nothing about the models (minGPT's ``Trainer``).
+
+:class:`Trainer` runs epochs over a :class:`TrainTask` (the per-model adapter: its modules,
+optimizers, one batch update and a validation pass), with tqdm progress bars, a learning-rate
+schedule, one row per epoch in ``RUN/metrics.csv`` and an atomic, resumable checkpoint
+``RUN/checkpoint.pt`` after every epoch. Checkpoints hold tensors and plain values only and are
+read back with ``torch.load(weights_only=True)``, so loading never runs arbitrary pickle code.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import math
+import os
+import random
+import time
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+from torch import nn
+
+from ltlkit.errors import CheckpointError
+
+from .config import TrainConfig
+
+__all__ = ["Trainer", "TrainTask", "seed_everything", "lr_factor", "save_checkpoint",
+           "load_checkpoint", "atomic_write", "read_metrics"]
+
+log = logging.getLogger(__name__)
+
+CHECKPOINT = "checkpoint.pt"
+METRICS = "metrics.csv"
+
+
+class TrainTask(Protocol):
+    """What the trainer needs from a model: see :mod:`ltlkit.neural.runners` for the three."""
+
+    def modules(self) -> dict[str, nn.Module]: ...  # saved in checkpoints
+    def optimizers(self) -> dict[str, torch.optim.Optimizer]: ...  # saved and scheduled
+    def train_batch(self, batch: dict[str, torch.Tensor]) -> dict[str, float]: ...
+    def validate(self) -> dict[str, float]: ...  # val_* metrics of the current weights
+    def train_loader(self) -> Iterable[dict[str, torch.Tensor]]: ...
+
+
+def seed_everything(seed: int) -> None:
+    """Seed Python, numpy and torch so a run repeats exactly on the same machine."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def lr_factor(progress: float, cfg: TrainConfig) -> float:
+    """Multiplier of the base learning rate at ``progress`` epochs (fractional) into training."""
+    if cfg.warmup_epochs and progress < cfg.warmup_epochs:
+        return (progress + 1e-3) / cfg.warmup_epochs
+    if cfg.schedule == "none":
+        return 1.0
+    span = max(cfg.epochs - cfg.warmup_epochs, 1)
+    frac = min(max((progress - cfg.warmup_epochs) / span, 0.0), 1.0)
+    if cfg.schedule == "step":  # halve at each third of training
+        return 0.5 ** int(3 * frac if frac < 1 else 2)
+    return cfg.min_lr_ratio + (1 - cfg.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * frac))
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def save_checkpoint(path: Path, *, epoch: int, modules: dict[str, nn.Module],
+                    optimizers: dict[str, torch.optim.Optimizer]) -> None:
+    """Atomically save weights, optimizer states, the epoch and torch's RNG state."""
+    state = {"epoch": epoch,
+             "modules": {k: m.state_dict() for k, m in modules.items()},
+             "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
+             "torch_rng": torch.get_rng_state()}
+    buf = io.BytesIO()
+    torch.save(state, buf)
+    atomic_write(path, buf.getvalue())
+
+
+def load_checkpoint(path: Path, *, modules: dict[str, nn.Module],
+                    optimizers: dict[str, torch.optim.Optimizer] | None = None) -> int:
+    """Restore ``modules`` (and ``optimizers``) from ``path``; returns the epochs completed."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise CheckpointError(f"no checkpoint at {path}") from None
+    except (RuntimeError, OSError, EOFError) as exc:  # pickle errors surface as these
+        raise CheckpointError(f"{path}: cannot read checkpoint ({exc})") from None
+    try:
+        for name, module in modules.items():
+            module.load_state_dict(state["modules"][name])
+        for name, opt in (optimizers or {}).items():
+            opt.load_state_dict(state["optimizers"][name])
+        torch.set_rng_state(state["torch_rng"])
+        return int(state["epoch"])
+    except (KeyError, RuntimeError, ValueError) as exc:
+        raise CheckpointError(f"{path}: checkpoint does not match the model ({exc})") from None
+
+
+def read_metrics(path: Path) -> list[dict[str, Any]]:
+    """Rows of a ``metrics.csv`` with numbers parsed back (empty list if absent)."""
+    if not path.exists():
+        return []
+    with open(path, newline="") as fh:
+        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+
+
+def _number(text: str) -> Any:
+    try:
+        value = float(text)
+    except (TypeError, ValueError):
+        return text
+    return int(value) if value.is_integer() and "." not in text and "e" not in text else value
+
+
+def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
+    fields: list[str] = []
+    for row in rows:
+        fields += [k for k in row if k not in fields]
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=fields, lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
+    atomic_write(path, buf.getvalue().encode())
+
+
+class Trainer:
+    """Epoch loop over a :class:`TrainTask`, writing ``metrics.csv`` and ``checkpoint.pt``."""
+
+    def __init__(self, task: TrainTask, cfg: TrainConfig, out: str | Path, *,
+                 progress: bool = True) -> None:
+        self.task = task
+        self.cfg = cfg
+        self.out = Path(out)
+        self.progress = progress
+        self.rows: list[dict[str, Any]] = []
+        self._base_lrs = {name: [g["lr"] for g in opt.param_groups]
+                          for name, opt in task.optimizers().items()}
+
+    def _set_lr(self, progress: float) -> float:
+        factor = lr_factor(progress, self.cfg)
+        for name, opt in self.task.optimizers().items():
+            for group, base in zip(opt.param_groups, self._base_lrs[name]):
+                group["lr"] = base * factor
+        return factor
+
+    def resume(self) -> int:
+        """Load ``RUN/checkpoint.pt`` and the metrics so far; returns the epochs completed."""
+        done = load_checkpoint(self.out / CHECKPOINT, modules=self.task.modules(),
+                               optimizers=self.task.optimizers())
+        self.rows = [r for r in read_metrics(self.out / METRICS) if int(r["epoch"]) <= done]
+        log.info("resumed %s at epoch %d", self.out, done)
+        return done
+
+    def _epoch(self, epoch: int) -> dict[str, float]:
+        from tqdm.auto import tqdm
+
+        for module in self.task.modules().values():
+            module.train()
+        loader = list(self.task.train_loader())
+        sums: dict[str, float] = {}
+        bar = tqdm(loader, desc=f"epoch {epoch + 1}/{self.cfg.epochs}", leave=False,
+                   disable=not self.progress)
+        for i, batch in enumerate(bar):
+            self._set_lr(epoch + i / max(len(loader), 1))
+            logs = self.task.train_batch(batch)
+            for k, v in logs.items():
+                sums[k] = sums.get(k, 0.0) + v
+            bar.set_postfix(loss=f"{logs['loss']:.4f}")
+        return {f"train_{k}": v / max(len(loader), 1) for k, v in sums.items()}
+
+    def fit(self, *, resume: bool = False) -> list[dict[str, Any]]:
+        """Train to ``cfg.epochs`` (continuing from the checkpoint with ``resume``)."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        start = self.resume() if resume and (self.out / CHECKPOINT).exists() else 0
+        for epoch in range(start, self.cfg.epochs):
+            t0 = time.perf_counter()
+            row: dict[str, Any] = {"epoch": epoch + 1}
+            row.update(self._epoch(epoch))
+            for module in self.task.modules().values():
+                module.eval()
+            with torch.no_grad():
+                row.update(self.task.validate())
+            row["lr_factor"] = lr_factor(epoch + 1, self.cfg)
+            row["time_s"] = time.perf_counter() - t0
+            self.rows.append(row)
+            _write_metrics(self.out / METRICS, self.rows)
+            save_checkpoint(self.out / CHECKPOINT, epoch=epoch + 1,
+                            modules=self.task.modules(), optimizers=self.task.optimizers())
+            log.info("epoch %d: %s", epoch + 1,
+                     ", ".join(f"{k}={v:.4g}" for k, v in row.items() if isinstance(v, float)))
+        return self.rows

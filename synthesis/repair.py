@@ -1,0 +1,152 @@
+"""Verify-and-repair: smooth a trajectory without breaking its specification.
+
+:func:`project` smooths, labels the result through the workspace and runs the monitor. If
+smoothing made the verdict worse than the input's (say, a corner was cut through a forbidden
+region), each offending step -- a step whose formula propositions differ from the input's -- is
+confined to a convex cell: the inner cell (``Region.halfspaces()``) of the region it had and
+lost, or a halfspace separating it from the region it entered. Then it re-solves; a bounded
+number of rounds. The answer carries a :class:`~ltlkit.certificate.Certificate`.
+"""
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from ltlkit.synthesis.smoother import CellConstraint, Norm, Smoother
+
+from ltlkit.certificate import Certificate
+from ltlkit.errors import ConfigError, InfeasibleError
+
+__all__ = ["Projection", "project"]
+
+log = logging.getLogger(__name__)
+
+_RANK = {"violated": 0, "inconclusive": 1, "satisfied": 2}
+
+
+@dataclass(frozen=True)
+class Projection:
+    """A smoothed trajectory with its certificate; ``rounds`` = repair rounds used (0: none)."""
+
+    trajectory: Any  # ltlkit.trajectory.Trajectory
+    certificate: Certificate
+    rounds: int
+
+    @property
+    def ok(self) -> bool:
+        """True when the certificate says satisfied and within bounds."""
+        return self.certificate.ok
+
+
+def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
+            dt: float | None = None, semantics: str = "finite", norm: Norm = "box",
+            max_rounds: int = 5, jerk_weight: float = 0.0) -> Projection:
+    """Smooth ``y`` (a Trajectory or points ``(T, d)``) onto the bounds, keeping its verdict.
+
+    The result's verdict is at least as good as the input's (satisfied > inconclusive >
+    violated); a result that is only as good as a non-satisfying input is returned with that
+    verdict in its certificate. Raises :class:`InfeasibleError` (with one reason per round)
+    when ``max_rounds`` rounds of keep-in-cell constraints do not restore it, or the bounds
+    and cells admit no trajectory.
+    """
+    from ltlkit.monitor import Monitor
+    from ltlkit.trajectory import Trajectory
+    from ltlkit.workspace import Workspace
+
+    if isinstance(max_rounds, bool) or not isinstance(max_rounds, int) or max_rounds < 0:
+        raise ConfigError(f"max_rounds must be an integer >= 0, got {max_rounds!r}")
+    ws = Workspace.resolve(workspace)
+    traj = y if isinstance(y, Trajectory) else Trajectory(np.asarray(y, dtype=float),
+                                                          dt=dt or 0.1)
+    step_dt = float(dt if dt is not None else traj.dt)
+    points = np.asarray(traj.points, dtype=float)  # (T, d)
+    monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
+    cols = [ws.aps.index(a) for a in Monitor(formula, semantics).aps]  # type: ignore[arg-type]
+    y_vals = ws.label(points)  # (T, n_ap)
+    target = monitor.check(y_vals)
+    smoother = Smoother(points.shape[0], step_dt, vmax, amax, norm=norm,
+                        jerk_weight=jerk_weight)
+    margin = 1e-5 * (1.0 + _extent(ws, points))
+    cells: dict[int, list[tuple[np.ndarray, float]]] = {}
+    statuses: list[str] = []
+    reasons: list[str] = []
+    for rounds in range(max_rounds + 1):
+        constraints = [CellConstraint(t, np.array([r[0] for r in rows]),
+                                      np.array([r[1] for r in rows]))
+                       for t, rows in sorted(cells.items())]
+        try:
+            result = smoother.project(points, cells=constraints)
+        except InfeasibleError as exc:
+            reasons.append(f"round {rounds}: {exc}")
+            break
+        statuses.append(result.status)
+        x = result.points
+        x_vals = ws.label(x)
+        verdict = monitor.check(x_vals)
+        if _RANK[verdict.verdict] >= _RANK[target.verdict]:
+            cert = Certificate.issue(x, monitor.formula, ws, vmax=vmax, amax=amax, dt=step_dt,
+                                     semantics=semantics, norm=norm,
+                                     solver_statuses=tuple(statuses), rounds=rounds)
+            log.info("project: %s after %d repair round(s)", cert.verdict, rounds)
+            return Projection(Trajectory(x, dt=step_dt), cert, rounds)
+        offending = np.flatnonzero((x_vals[:, cols] != y_vals[:, cols]).any(axis=1))
+        reasons.append(f"round {rounds}: smoothed trajectory is {verdict.verdict} "
+                       f"({verdict.reason}); {len(offending)} step(s) changed labels"
+                       + (f": {offending[:8].tolist()}" if len(offending) else ""))
+        added = sum(_confine(ws, t, points[t], x[t], y_vals[t], x_vals[t], cols, margin, cells)
+                    for t in offending)
+        if not added:
+            break
+    raise InfeasibleError(f"smoothing onto vmax = {vmax:g}, amax = {amax:g} ({norm}) breaks "
+                          f"{monitor.formula!r} ({target.verdict} before) and keep-in-cell "
+                          f"repair did not restore it", reasons)
+
+
+def _extent(ws: Any, points: np.ndarray) -> float:
+    lo, hi = ws.bounds if ws.bounds is not None else (points.min(0), points.max(0))
+    return float(np.max(np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)))
+
+
+def _confine(ws: Any, t: int, yt: np.ndarray, xt: np.ndarray, y_val: np.ndarray,
+             x_val: np.ndarray, cols: list[int], margin: float,
+             cells: dict[int, list[tuple[np.ndarray, float]]]) -> int:
+    """Add halfspaces for step ``t`` so that it keeps the input's labels; returns how many."""
+    rows = cells.setdefault(t, [])
+    before = len(rows)
+    known = {(tuple(np.round(a, 12)), round(b, 12)) for a, b in rows}
+
+    def add(a: np.ndarray, b: float) -> None:
+        key = (tuple(np.round(a, 12)), round(float(b), 12))
+        if key not in known:
+            known.add(key)
+            rows.append((np.asarray(a, dtype=float), float(b)))
+
+    for col in cols:
+        ap = ws.aps[col]
+        if y_val[col] and not x_val[col]:  # lost a region it had: stay in that region's cell
+            had = [r for r in ws.regions_with(ap) if r.contains(yt)]
+            if had:
+                A, b = had[0].halfspaces()
+                for a_row, b_i in zip(A, b):
+                    add(a_row, b_i - margin)
+        elif x_val[col] and not y_val[col]:  # entered a region it must avoid: separate
+            for region in ws.regions_with(ap):
+                if region.contains(xt):
+                    a_row, b_i = _separating(region, yt)
+                    add(a_row, b_i - margin)
+    return len(rows) - before
+
+
+def _separating(region: Any, point: np.ndarray) -> tuple[np.ndarray, float]:
+    """A halfspace ``a x <= b`` holding ``point`` and excluding ``region`` (from outside)."""
+    if region.kind == "disc":
+        c = np.asarray(region.center, dtype=float)
+        n = point - c
+        norm = float(np.linalg.norm(n))
+        n = n / norm if norm > 0 else np.eye(len(c))[0]
+        return -n, -(float(n @ c) + float(region.radius))
+    A, b = region.halfspaces()  # boxes, convex polygons: the region itself
+    i = int(np.argmax(A @ point - b))  # the face the point is furthest outside of
+    return -A[i], -float(b[i])

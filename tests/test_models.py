@@ -1,0 +1,213 @@
+"""Models on synthetic tensors that follow the batch dict contract: shapes, masks, learning."""
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+torch = pytest.importorskip("torch")
+
+from ltlkit.errors import ConfigError  # noqa: E402
+from ltlkit.neural.config import (GANConfig, LTLConfig, StagedConfig, TrainConfig,  # noqa: E402
+                                  config_from_dict, load_run_config)
+from ltlkit.neural.encoders import GestureEncoder  # noqa: E402
+from ltlkit.neural.fusion import FusionTransformer  # noqa: E402
+from ltlkit.neural.gan import AdversarialModel  # noqa: E402
+from ltlkit.neural.ltl_decoder import InstructionToLTL  # noqa: E402
+from ltlkit.neural.traj_decoder import StagedModel, trajectory_loss  # noqa: E402
+
+torch.set_num_threads(2)
+V, PAD = 12, 0
+TINY = dict(d_model=32, n_heads=2)
+
+
+def make_batch(b: int = 6, seed: int = 0) -> dict:
+    """A batch with the shapes and dtypes of ltlkit.neural.torchdata.collate."""
+    g = torch.Generator().manual_seed(seed)
+    frames = torch.randint(1, 31, (b, 1), generator=g)
+    ids = torch.randint(3, V, (b, 10), generator=g)
+    ids[:, 0], ids[:, -3:] = 1, PAD
+    ids[:, -4] = 2
+    return {
+        "speech": torch.randn(b, 384, generator=g), "has_speech": torch.ones(b, dtype=torch.bool),
+        "gesture": torch.randn(b, 30, 18, 3, generator=g),
+        "gesture_mask": torch.arange(30)[None] < frames,
+        "has_gesture": torch.tensor([True, False] * (b // 2)),
+        "traj": 0.1 * torch.randn(b, 50, 2, generator=g),
+        "traj_mask": torch.ones(b, 50, dtype=torch.bool),
+        "start": torch.rand(b, 2, generator=g), "traj_abs": torch.rand(b, 50, 2, generator=g),
+        "ltl_ids": ids, "task_id": torch.randint(0, 28, (b,), generator=g),
+        "action_id": torch.randint(0, 4, (b,), generator=g),
+        "object_id": torch.randint(0, 5, (b,), generator=g),
+    }
+
+
+def test_ltl_model_shapes_and_loss():
+    model = InstructionToLTL(LTLConfig(**TINY), V, PAD)
+    batch = make_batch()
+    logits, loss = model(batch, batch["ltl_ids"])
+    assert logits.shape == (6, 9, V) and loss.ndim == 0 and loss.item() > 0
+    logits2, none = model(batch)
+    assert none is None and logits2.shape == logits.shape
+
+
+def test_ltl_decoder_is_causal():
+    model = InstructionToLTL(LTLConfig(**TINY), V, PAD).eval()
+    batch = make_batch()
+    step = model.step_fn(batch)
+    ids = batch["ltl_ids"][:, :6]
+    changed = ids.clone()
+    changed[:, 5] = 3 + (ids[:, 5] - 2) % (V - 3)
+    a, b = step(ids), step(changed)
+    assert torch.allclose(a[:, :5], b[:, :5], atol=1e-5)
+    assert not torch.allclose(a[:, 5], b[:, 5])
+    beams = step(ids.repeat_interleave(3, 0))  # beams laid out sample-major
+    assert torch.allclose(beams[::3], a, atol=1e-5)
+
+
+def test_padded_frames_and_missing_gesture_are_masked():
+    model = InstructionToLTL(LTLConfig(**TINY, modality_dropout=0.0), V, PAD).eval()
+    batch = make_batch()
+    base, _ = model(batch)
+    noisy = dict(batch, gesture=batch["gesture"].clone())
+    pad = ~batch["gesture_mask"]  # (B, F): padded frames
+    noisy["gesture"][pad] = 100.0
+    noisy["gesture"][~batch["has_gesture"]] = -50.0  # whole gesture of absent rows
+    out, _ = model(noisy)
+    assert torch.allclose(base, out, atol=1e-4)
+    present = batch["has_gesture"] & batch["gesture_mask"].any(1)
+    real = dict(batch, gesture=batch["gesture"] + 1.0)
+    moved, _ = model(real)
+    assert not torch.allclose(base[present], moved[present], atol=1e-4)
+
+
+def test_gesture_encoder_handles_rows_without_frames():
+    enc = GestureEncoder(30, 18, 3, 32, 2, 1, 2, 0.0)
+    out = enc(torch.randn(2, 30, 18, 3), torch.zeros(2, 30, dtype=torch.bool))
+    assert out.shape == (2, 32) and torch.isfinite(out).all()
+
+
+def test_fusion_modality_dropout_keeps_one_and_is_off_in_eval():
+    fusion = FusionTransformer(3, 32, 2, modality_dropout=0.9)
+    present = torch.ones(500, 3, dtype=torch.bool)
+    dropped = fusion.drop_modalities(present)
+    assert dropped.any(1).all() and (~dropped).any()
+    fusion.eval()
+    assert torch.equal(fusion.drop_modalities(present), present)
+    pooled, states, keep = fusion(torch.randn(4, 3, 32), torch.zeros(4, 3, dtype=torch.bool))
+    assert torch.isfinite(pooled).all() and states.shape == (4, 4, 32) and keep[:, 0].all()
+
+
+@pytest.mark.parametrize("autoregressive", [False, True])
+def test_staged_model_shapes_and_teacher_forcing(autoregressive):
+    model = StagedModel(StagedConfig(**TINY, autoregressive=autoregressive), V, PAD)
+    batch = make_batch()
+    pred, losses = model(batch, batch["traj"])
+    assert pred.shape == (6, 50, 2)
+    assert set(losses) == {"recon", "velocity", "accel", "loss"}
+    gen = model.generate(batch)
+    assert gen.shape == (6, 50, 2) and model.training
+
+
+def test_trajectory_loss_by_hand_and_mask():
+    target = torch.zeros(1, 3, 2)
+    pred = torch.tensor([[[1.0, 0.0], [0.0, 0.0], [0.0, 0.0]]])  # positions: 1, 1, 1 on x
+    out = trajectory_loss(pred, target)
+    assert out["recon"].item() == pytest.approx(0.5)  # mean over dims of 1², each step
+    assert out["velocity"].item() == pytest.approx(0.5 / 3)
+    assert out["accel"].item() == pytest.approx(0.5 / 2)  # diffs -1, 0 on x
+    masked = trajectory_loss(pred, target, torch.tensor([[False, True, True]]))
+    assert masked["velocity"].item() == 0.0
+
+
+def _fit(model, batch, steps, lr=3e-3):
+    opt = torch.optim.Adam(model.parameters(), lr=lr)
+    losses = []
+    for _ in range(steps):
+        out = model(batch, batch["traj"] if isinstance(model, StagedModel) else batch["ltl_ids"])
+        loss = out[1]["loss"] if isinstance(out[1], dict) else out[1]
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    return losses
+
+
+def test_models_overfit_a_batch():
+    torch.manual_seed(0)
+    batch = make_batch()
+    ltl = _fit(InstructionToLTL(LTLConfig(**TINY), V, PAD), batch, 40)
+    staged = _fit(StagedModel(StagedConfig(**TINY), V, PAD), batch, 40)
+    assert ltl[-1] < 0.3 * ltl[0]
+    assert staged[-1] < 0.5 * staged[0]
+
+
+def test_gan_step_detaches_generator_for_discriminator_and_samples_vary():
+    torch.manual_seed(0)
+    model = AdversarialModel(GANConfig(**TINY), 28, 4, 5)
+    opt_g, opt_d = model.optimizers()
+    batch = make_batch()
+    fake = model.generator(batch)
+    model.d_loss(fake, batch["traj"], batch).backward()
+    assert all(p.grad is None for p in model.generator.parameters())
+    first = [model.train_step(batch, opt_g, opt_d)["recon"] for _ in range(30)]
+    assert first[-1] < first[0]
+    samples = model.sample(batch, n_samples=3)
+    assert samples.shape == (3, 6, 50, 2)
+    assert not torch.allclose(samples[0], samples[1])
+    assert opt_g.param_groups[0]["lr"] == GANConfig().lr_g
+    assert opt_d.param_groups[0]["lr"] == GANConfig().lr_d
+
+
+def test_gan_loss_weights_are_the_papers():
+    cfg = GANConfig()
+    assert (cfg.alpha, cfg.beta, cfg.gamma) == (0.3, 1.0, 0.1)
+
+
+@pytest.mark.parametrize("cls, values, match", [
+    (LTLConfig, {"d_model": 30, "n_heads": 4}, "divisible"),
+    (LTLConfig, {"dropout": 1.5}, "dropout"),
+    (LTLConfig, {"modalities": ("speech", "smell")}, "modalities"),
+    (LTLConfig, {"decode": "sample"}, "decode"),
+    (StagedConfig, {"horizon": 0}, "horizon"),
+    (StagedConfig, {"accel_weight": -1}, "accel_weight"),
+    (GANConfig, {"lr_d": 0}, "lr_d"),
+    (GANConfig, {"disc_hidden": ()}, "disc_hidden"),
+    (GANConfig, {"alpha": float("nan")}, "alpha"),
+    (TrainConfig, {"epochs": 0}, "epochs"),
+    (TrainConfig, {"schedule": "linear"}, "schedule"),
+    (TrainConfig, {"val_fraction": 0.7}, "val_fraction"),
+    (TrainConfig, {"batch_size": True}, "batch_size"),
+])
+def test_bad_config_values(cls, values, match):
+    with pytest.raises(ConfigError, match=match):
+        cls(**values)
+
+
+def test_config_from_dict_names_unknown_fields():
+    with pytest.raises(ConfigError, match="unknown field.*'dmodel'"):
+        config_from_dict(LTLConfig, {"dmodel": 64})
+    cfg = config_from_dict(GANConfig, {"disc_hidden": [64, 32]})
+    assert cfg.disc_hidden == (64, 32)
+
+
+def test_load_run_config_files(tmp_path):
+    good = tmp_path / "run.yaml"
+    good.write_text("model:\n  d_model: 64\ntrain:\n  epochs: 3\n")
+    run = load_run_config("staged", good, overrides={"train": {"epochs": 5, "seed": None}})
+    assert run.model.d_model == 64 and run.train.epochs == 5
+    assert dataclasses.asdict(run.model)["n_heads"] == 4
+    cases = [("bad.json", '{"model": {"d_model": 64}, "optim": {}}', "unknown field.*'optim'"),
+             ("bad2.json", '{"model": {"n_heads": "four"}}', "n_heads"),
+             ("bad3.json", "{not json", "not valid JSON"),
+             ("bad4.yaml", "model: [1, 2", "not valid YAML"),
+             ("bad5.json", '{"kind": "gan"}', "does not match")]
+    for name, text, match in cases:
+        path = tmp_path / name
+        path.write_text(text)
+        with pytest.raises(ConfigError, match=match):
+            load_run_config("staged", path)
+    with pytest.raises(ConfigError, match="cannot read"):
+        load_run_config("ltl", tmp_path / "missing.yaml")
+    with pytest.raises(ConfigError, match="unknown model kind"):
+        load_run_config("diffusion")

@@ -1,0 +1,193 @@
+"""Monitor tests: differential against Spot (the oracle), stepping API, bad inputs.
+
+The oracle side builds one Spot word automaton per trace (slow), so traces are batched per
+formula on the ltlkit side and the pair counts are sized to keep the file well under a minute.
+"""
+from __future__ import annotations
+
+import random
+
+import numpy as np
+import pytest
+import spot
+
+from ltlkit.errors import FormulaError, FormulaSyntaxError, TraceError, TranslationError
+from ltlkit.monitor import INCONCLUSIVE, SATISFIED, VIOLATED, Monitor, Verdict, check
+from ltlkit.trajectory import Trace, Trajectory
+
+APS = ["a", "b", "c"]
+# hand-written cases exercising the weak/strong next and the usual patterns
+EXTRA = ["X a", "X[!] a", "XX[!] b", "G(a -> X[!] b)", "G(a -> X b)", "F G a", "G F a",
+         "a U b", "a W b", "a R b", "a M b", "!(X[!] 1)", "X 0", "F(a & X[!] !a)",
+         "G(a -> F b) & F c", "(a U b) U c", "G !c & F b"]
+
+
+def _formulas(n: int, seed: int) -> list[str]:
+    gen = spot.randltl(APS, seed=seed, tree_size=(6, 18))
+    seen: dict[str, None] = dict.fromkeys(EXTRA)
+    while len(seen) < n:
+        f = next(gen)
+        if not (f.is_tt() or f.is_ff()):
+            seen.setdefault(str(f))
+    return list(seen)[:n]
+
+
+def _traces(k: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    lengths = rng.integers(1, 61, size=k)                                   # (k,)
+    p = rng.uniform(0.1, 0.9, size=(k, 1, len(APS)))
+    vals = rng.random((k, 60, len(APS))) < p                                # (k, 60, 3)
+    return vals, lengths
+
+
+def _letter(row: np.ndarray) -> str:
+    return "&".join(ap if v else "!" + ap for ap, v in zip(APS, row))
+
+
+def _word(steps: list[str], cycle: str) -> spot.twa_graph:
+    text = ";".join(steps + [f"cycle{{{cycle}}}"])
+    return spot.parse_word(text).as_automaton()
+
+
+def _pairs(n_formulas: int, per_formula: int, seed: int):
+    rng = np.random.default_rng(seed)
+    for f in _formulas(n_formulas, seed):
+        vals, lengths = _traces(per_formula, rng)
+        yield f, vals, lengths
+
+
+def test_finite_matches_spot_ltlf_words():
+    n_pairs = 0
+    for f, vals, lengths in _pairs(100, 50, seed=1):
+        batch = Monitor(f, "finite", aps=APS).check_batch(vals, lengths)
+        oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
+        for i, T in enumerate(lengths):
+            steps = ["alive&" + _letter(r) for r in vals[i, :T]]
+            want = oracle.intersects(_word(steps, "!alive"))
+            assert batch.satisfied[i] == want, (f, vals[i, :T].astype(int).tolist())
+            if batch.decided[i] and batch.codes[i] == VIOLATED:  # first step with no way out
+                s = int(batch.steps[i])
+                assert not oracle.intersects(_word(steps[:s + 1], "1")), (f, i)
+                if s > 0:
+                    assert oracle.intersects(_word(steps[:s], "1")), (f, i)
+            n_pairs += 1
+    assert n_pairs >= 5000
+
+
+def test_lasso_matches_spot_lasso_words():
+    n_pairs = 0
+    for f, vals, lengths in _pairs(100, 50, seed=2):
+        batch = Monitor(f, "lasso", aps=APS).check_batch(vals, lengths)
+        oracle = spot.translate(spot.formula(f))
+        for i, T in enumerate(lengths):
+            letters = [_letter(r) for r in vals[i, :T]]
+            want = oracle.intersects(_word(letters[:-1], letters[-1]))
+            assert batch.satisfied[i] == want, (f, vals[i, :T].astype(int).tolist())
+            n_pairs += 1
+    assert n_pairs >= 5000
+
+
+def test_rv_matches_spot_emptiness_of_prefix_extensions():
+    seen = {SATISFIED: 0, VIOLATED: 0, INCONCLUSIVE: 0}
+    for f, vals, lengths in _pairs(40, 40, seed=3):
+        batch = Monitor(f, "rv", aps=APS).check_batch(vals, lengths)
+        pos = spot.translate(spot.formula(f))
+        neg = spot.translate(spot.formula_Not(spot.formula(f)))
+        for i, T in enumerate(lengths):
+            extended = _word([_letter(r) for r in vals[i, :T]], "1")  # prefix · anything^ω
+            some_sat, some_viol = pos.intersects(extended), neg.intersects(extended)
+            want = SATISFIED if not some_viol else VIOLATED if not some_sat else INCONCLUSIVE
+            assert batch.codes[i] == want, (f, vals[i, :T].astype(int).tolist())
+            seen[want] += 1
+    assert min(seen.values()) > 50, seen  # all three verdicts exercised
+
+
+@pytest.mark.parametrize("semantics", ["finite", "lasso", "rv"])
+def test_stepping_api_agrees_with_check_batch(semantics):
+    rng = np.random.default_rng(7)
+    for f in _formulas(12, seed=4):
+        m = Monitor(f, semantics, aps=APS)
+        vals, lengths = _traces(64, rng)
+        batch = m.check_batch(vals, lengths)
+        states = np.full(64, m.initial)
+        codes = np.zeros(64, dtype=np.int8)
+        for t in range(60):
+            states = m.step(states, vals[:, t])
+            assert states.min() >= 0 and states.max() < m.n_states
+            ends = lengths == t + 1
+            codes[ends] = m.verdict_at_end(states[ends], vals[ends, t])
+            dead = m.dead(states)
+            assert not (dead & (t < lengths) & (batch.codes == SATISFIED)).any()
+        np.testing.assert_array_equal(codes, batch.codes)
+
+
+def test_twenty_five_propositions_compile_and_check():
+    props = [f"p{i}" for i in range(25)]
+    f = " & ".join(f"G({p} -> F {q})" for p, q in zip(props, props[1:])) + " & F(" + \
+        " & ".join(props[::5]) + ")"
+    m = Monitor(f, "finite")
+    assert len(m.aps) == 25
+    rng = np.random.default_rng(0)
+    vals = rng.random((200, 30, 25)) < 0.5
+    vals[:, -1] = True  # every obligation met at the last step
+    assert m.check_batch(vals).satisfied.all()
+    vals[:5, -1, 3] = False  # p3 never answered... unless it was earlier: compare with Spot
+    oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
+    batch = m.check_batch(vals[:5])
+    for i in range(5):
+        steps = ["alive&" + "&".join(p if v else "!" + p for p, v in zip(props, row))
+                 for row in vals[i]]
+        assert batch.satisfied[i] == oracle.intersects(_word(steps, "!alive"))
+
+
+def test_verdict_step_valuation_and_reason():
+    v = Monitor("G !stove & F bowl").check([["counter"], ["sink"], ["stove"], ["bowl"]])
+    assert (v.verdict, v.step, v.valuation, v.ok) == ("violated", 2, {"stove"}, False)
+    assert "step 2" in v.reason and "stove" in v.reason
+    ok = Monitor("F bowl").check([[], ["bowl"], []])
+    assert ok.ok and ok.step == 1 and "every continuation" in ok.reason
+    weak = Monitor("G(a -> X b)").check([["a"]])
+    assert weak.ok and "weak next" in weak.reason
+    assert not Monitor("G(a -> X[!] b)").check([["a"]]).ok
+    assert v.to_dict()["valuation"] == ["stove"]
+
+
+def test_check_with_trajectory_names_region_and_position():
+    ws_points = np.array([[0.1, 0.1], [0.1, 0.2], [0.1, 0.3]])
+    traj = Trajectory(ws_points, dt=0.1)
+    v = check("F bowl", traj, workspace="kitchen")
+    assert v.verdict == "violated" and v.step == 2
+    assert "(0.10, 0.30)" in v.reason
+    trace = Trace.from_sets([["a"], ["b"]])
+    assert check("a & X b", trace).ok
+
+
+def test_lasso_uses_last_valuation_forever():
+    assert Monitor("F G a", "lasso").check([[], ["a"]]).ok
+    assert not Monitor("G F b", "lasso").check([["b"], []]).ok
+    assert Monitor("G F b", "finite").check([["b"], []]).verdict == "violated"
+
+
+BAD_INPUT = [
+    (FormulaSyntaxError, "missing closing parenthesis", lambda: Monitor("G (a")),
+    (FormulaError, "unknown semantics", lambda: Monitor("a", "ltlf")),  # type: ignore[arg-type]
+    (FormulaError, "not among the monitor", lambda: Monitor("a & b", aps=["a"])),
+    (TraceError, "shape", lambda: Monitor("a").check_batch(np.zeros((2, 3, 2), bool))),
+    (TraceError, "lengths", lambda: Monitor("a").check_batch(np.zeros((2, 3, 1), bool), [0, 3])),
+    (TraceError, "empty trace", lambda: Monitor("a").check([])),
+    (TraceError, "step 1", lambda: Monitor("a").check([["a"], "a"])),
+    (TraceError, "not in the trace", lambda: Monitor("a").check(Trace.from_sets([["b"]]))),
+    (TranslationError, "too large", lambda: Monitor(" & ".join(f"F(p{i} & X p{i + 1})"
+                                                              for i in range(120)))),
+]
+
+
+@pytest.mark.parametrize("cls, message, call", BAD_INPUT)
+def test_bad_input_raises_typed_errors(cls, message, call):
+    with pytest.raises(cls, match=message):
+        call()
+
+
+def test_verdict_validates_fields():
+    with pytest.raises(ValueError, match="verdict must be"):
+        Verdict("maybe", "finite", 0, frozenset(), "")  # type: ignore[arg-type]
+    random.seed(0)  # (keeps the module's RNG use explicit)

@@ -1,0 +1,283 @@
+"""Tests for the product-automaton planner (synthesis/planner.py, product.py, discretize.py)."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from ltlkit.synthesis.discretize import (
+    Grid,
+    label_classes,
+    labelled_grid,
+    runs,
+    sample_polyline,
+    shortcut,
+)
+from ltlkit.synthesis.explain import explain
+from ltlkit.synthesis.planner import Plan, plan
+from ltlkit.synthesis.product import Product
+
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
+from ltlkit.monitor import Monitor, check
+from ltlkit.region import Region
+from ltlkit.trajectory import Trace, Trajectory
+from ltlkit.workspace import Workspace
+
+KITCHEN = Workspace.kitchen()
+HAND = (0.1, 0.1)
+
+
+@pytest.fixture(scope="module")
+def room() -> Workspace:
+    """A hand-made room: `goal` walled in (top right), `a` and `b` in the open, `mud` between."""
+    return Workspace((
+        Region.box("goal", (0.82, 0.82), (0.92, 0.92)),
+        Region.box("wall_left", (0.70, 0.70), (0.74, 1.0), props=("wall",)),
+        Region.box("wall_bottom", (0.70, 0.70), (1.0, 0.74), props=("wall",)),
+        Region.disc("a", (0.2, 0.8), 0.08),
+        Region.box("b", (0.7, 0.1), (0.9, 0.3)),
+        Region.box("mud", (0.4, 0.0), (0.5, 0.6)),
+    ), bounds=((0.0, 0.0), (1.0, 1.0)), name="room")
+
+
+# -- discretization -------------------------------------------------------------------------
+
+def test_grid_shape_cells_and_neighbours() -> None:
+    grid = Grid.over(KITCHEN, 0.02)
+    assert grid.shape == (50, 50) and grid.n_cells == 2500
+    centres = grid.centres()  # (N, 2)
+    assert np.array_equal(grid.cell_of(centres), np.arange(grid.n_cells))
+    assert np.array_equal(grid.centre_of(np.arange(grid.n_cells)), centres)
+    nbr = grid.neighbours()  # (9, N)
+    assert nbr.shape == (9, 2500)
+    assert np.array_equal(nbr[0], np.arange(2500))  # the wait move first
+    assert int(np.sum(nbr[:, 0] >= 0)) == 4  # a corner: itself and three neighbours
+    assert int(np.sum(nbr[:, 51] >= 0)) == 9
+    assert np.allclose(sorted(grid.move_lengths()), [0] + [1] * 4 + [np.sqrt(2)] * 4)
+    assert grid.cell_of(np.array([[1.0, 1.0]]))[0] == 2499  # the far edge goes inside
+
+
+def test_grid_rejects_bad_resolution() -> None:
+    for bad in (0.0, -0.1, float("nan")):
+        with pytest.raises(ConfigError, match="resolution must be a positive number"):
+            Grid.over(KITCHEN, bad)
+    with pytest.raises(ConfigError, match="more than"):
+        Grid.over(KITCHEN, 0.001)
+
+
+def test_label_classes_and_runs_round_trip() -> None:
+    grid, classes, cell_class = labelled_grid(KITCHEN, 0.05)
+    vals = KITCHEN.label(grid.centres())
+    assert np.array_equal(classes[cell_class], vals)
+    assert len(np.unique(classes, axis=0)) == len(classes)
+    starts, run_vals = runs(np.array([[0, 1], [0, 1], [1, 0], [1, 0], [0, 1]], dtype=bool))
+    assert starts.tolist() == [0, 2, 4] and run_vals[:, 0].tolist() == [False, True, False]
+    classes2, inverse2 = label_classes(np.zeros((3, 0), dtype=bool))
+    assert classes2.shape == (1, 0) and inverse2.tolist() == [0, 0, 0]
+
+
+def test_sample_polyline_keeps_vertices_and_spacing() -> None:
+    wps = np.array([[0.0, 0.0], [0.3, 0.0], [0.3, 0.4]])
+    pts = sample_polyline(wps, 0.07)
+    for v in wps:
+        assert np.any(np.all(np.isclose(pts, v), axis=1))
+    assert np.max(np.linalg.norm(np.diff(pts, axis=0), axis=1)) <= 0.07 + 1e-12
+
+
+def test_shortcut_drops_zigzag_but_keeps_region_sequence(room: Workspace) -> None:
+    ys = np.linspace(0.2, 0.8, 13)
+    zigzag = np.stack([0.1 + 0.02 * (np.arange(13) % 2), ys], axis=1)  # (13, 2), ends in `a`
+    letters = room.label(zigzag)
+    short = shortcut(zigzag, letters, room, step=0.005)
+    assert len(short) < 5
+    assert np.allclose(short[0], zigzag[0]) and np.allclose(short[-1], zigzag[-1])
+    got = runs(room.label(sample_polyline(short, 0.002)))[1]
+    assert np.array_equal(got, runs(letters)[1])
+
+
+# -- product search and explanations ----------------------------------------------------------
+
+def test_product_search_ends_in_goal(room: Workspace) -> None:
+    monitor = Monitor("F goal & G !mud", "finite", aps=room.aps)
+    product = Product.build(monitor, room, 0.05, np.array([0.1, 0.1]))
+    path = product.search()
+    assert path is not None
+    cells = path % product.grid.n_cells
+    vals = room.label(product.grid.centre_of(cells))  # (L, n_ap)
+    assert vals[-1, room.aps.index("goal")]
+    assert not vals[:, room.aps.index("mud")].any()
+    assert path[0] == product.start_state * product.grid.n_cells + product.start_cell
+
+
+def test_walled_goal_is_explained(room: Workspace) -> None:
+    monitor = Monitor("F goal & G !wall", "finite", aps=room.aps)
+    product = Product.build(monitor, room, 0.02, np.array([0.1, 0.1]))
+    assert product.search() is None
+    reasons, missing = explain(product, room.aps, ("goal", "wall"), 0.02)
+    assert missing == []
+    assert reasons == ["every route from the start to `goal` enters `wall`"]
+    with pytest.raises(InfeasibleError, match="every route from the start to `goal` enters"):
+        plan("F goal & G !wall", room, (0.1, 0.1))
+
+
+def test_room_plan_avoids_mud(room: Workspace) -> None:
+    p = plan("F a & F b & G !mud & F goal", room, (0.1, 0.1), resolution=0.04)
+    assert check("F a & F b & G !mud & F goal", p.trajectory, room).ok
+
+
+def test_three_dimensional_workspace() -> None:
+    ws = Workspace((Region.box("shelf", (0.7, 0.7, 0.7), (0.9, 0.9, 0.9)),
+                    Region.box("table", (0.0, 0.0, 0.0), (0.5, 0.5, 0.2))),
+                   bounds=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), name="cube")
+    p = plan("F shelf & G !table", ws, (0.1, 0.1, 0.5), resolution=0.1, horizon=20)
+    assert p.trajectory.dim == 3 and p.trajectory.T == 20
+    assert check("F shelf & G !table", p.trajectory, ws).ok
+
+
+# -- kitchen tasks ------------------------------------------------------------------------------
+
+KITCHEN_TASKS = [
+    ("F onion & G !stove", "finite"),
+    ("F (onion & F (cutting_board & F pot)) & G !stove", "finite"),
+    ("F onion & F (cutting_board & X F pot) & G !stove", "finite"),
+    ("G F bowl", "lasso"),
+    ("!pot U onion", "finite"),
+    ("F sink & F bowl & G !stove", "finite"),
+    ("F (knife & F cutting_board) & G !hot", "finite"),
+    ("F (tomato & F pan) & G !burner_left", "finite"),
+    ("F lid & G !stove", "lasso"),
+    ("F G shelf", "lasso"),
+    ("G (knife -> F spoon) & F knife & G !stove", "finite"),
+    ("(!sink U bowl) & F sink", "finite"),
+    ("F (salt & X X F pepper) & G !hot", "finite"),
+    ("F onion & F (cutting_board & X[!] F pot) & G !stove", "finite"),
+    ("F (pot & X[!] X[!] lid) & G !stove", "finite"),
+    ("G F pot & G !stove", "lasso"),
+]
+
+
+@pytest.mark.parametrize("formula,semantics", KITCHEN_TASKS)
+def test_kitchen_task_plan_satisfies_formula(formula: str, semantics: str) -> None:
+    p = plan(formula, KITCHEN, HAND, semantics=semantics)
+    assert isinstance(p, Plan) and p.verdict is not None and p.verdict.ok
+    traj = p.trajectory
+    assert traj.T == 50 and np.allclose(traj.points[0], HAND)
+    assert np.allclose(p.waypoints[0], HAND) and np.allclose(p.waypoints[-1], traj.points[-1])
+    # an independent check, through a fresh Trace
+    verdict = Monitor(formula, semantics, aps=KITCHEN.aps).check(
+        Trace.from_trajectory(traj, KITCHEN))
+    assert verdict.verdict == "satisfied"
+    monitor = Monitor(formula, semantics, aps=KITCHEN.aps)
+    last = KITCHEN.label(traj.points[-1:])
+    assert len(p.automaton_states) == traj.T
+    assert monitor.verdict_at_end(np.array(p.automaton_states[-1:]), last)[0] == 1
+    assert len(p.waypoints) <= 8  # shortcut: no staircase of cell centres
+    assert p.plan_time < 2.0
+
+
+def test_lasso_recurrence_ends_in_the_region() -> None:
+    p = plan("G F bowl", KITCHEN, HAND, semantics="lasso")
+    assert KITCHEN.label(p.trajectory.points[-1:])[0, KITCHEN.aps.index("bowl")]
+    assert p.segments[-1] == ("bowl", "counter")
+
+
+def test_sequencing_visits_regions_in_order() -> None:
+    p = plan("F (onion & F (cutting_board & F pot)) & G !stove", KITCHEN, HAND)
+    names = [s for seg in p.segments for s in seg]
+    order = [names.index("onion"), len(names) - 1 - names[::-1].index("cutting_board"),
+             names.index("pot")]
+    assert order == sorted(order)
+    assert "stove" not in names
+
+
+def test_short_horizon_keeps_every_region_visit() -> None:
+    f = "F (onion & F (cutting_board & F pot)) & G !stove"
+    p = plan(f, KITCHEN, HAND, horizon=14)
+    assert p.trajectory.T == 14 and check(f, p.trajectory, KITCHEN).ok
+
+
+def test_step_counting_formula_needs_exact_timing() -> None:
+    """`bowl` for exactly two samples: proportional resampling fails, the timing DP fixes it."""
+    f = "F (!bowl & X[!] (bowl & X[!] (bowl & X[!] !bowl)))"
+    p = plan(f, KITCHEN, HAND)
+    vals = KITCHEN.label(p.trajectory.points)[:, KITCHEN.aps.index("bowl")]
+    assert check(f, p.trajectory, KITCHEN).ok and int(vals.sum()) == 2
+
+
+def test_horizon_too_short_says_so() -> None:
+    with pytest.raises(InfeasibleError, match="raise the horizon to at least"):
+        plan("F (onion & F (cutting_board & F pot)) & G !stove", KITCHEN, HAND, horizon=4)
+
+
+@pytest.mark.parametrize("formula,message", [
+    ("F sink & G !counter", r"every cell of `sink` also lies in `counter`, which the spec"),
+    ("F stove & G !stove", r"unsatisfiable"),
+    ("F burner_left & G !stove", r"every cell of `burner_left` also lies in `stove`"),
+    ("F (pot & X[!] lid) & G !stove", r"no route visits them in an order"),
+    ("G F bowl & G F sink", r"robot stays where it stops"),
+])
+def test_infeasible_specifications_raise(formula: str, message: str) -> None:
+    semantics = "lasso" if "G F" in formula else "finite"
+    with pytest.raises(InfeasibleError, match=message) as info:
+        plan(formula, KITCHEN, HAND, semantics=semantics)
+    assert "no trajectory from (0.1, 0.1) in workspace `kitchen`" in str(info.value)
+
+
+def test_start_in_forbidden_region_raises() -> None:
+    with pytest.raises(InfeasibleError, match=r"start \(0.5, 0.6\) lies in .*`stove`"):
+        plan("F pot & G !stove", KITCHEN, (0.5, 0.6))
+
+
+@pytest.mark.parametrize("kwargs,error,message", [
+    ({"start": (0.1,)}, ConfigError, "must have 2 coordinates"),
+    ({"start": (1.5, 0.1)}, ConfigError, "outside the bounds"),
+    ({"start": (float("nan"), 0.1)}, ConfigError, "finite"),
+    ({"start": "here"}, ConfigError, "start must be 2 numbers"),
+    ({"semantics": "rv"}, ConfigError, "semantics must be one of"),
+    ({"resolution": 0.0}, ConfigError, "resolution must be a positive"),
+    ({"horizon": 0}, ConfigError, "horizon must be a positive integer"),
+    ({"dt": -1.0}, ConfigError, "dt must be a positive"),
+    ({"formula": "F banana"}, FormulaError, "`banana`, not a region"),
+])
+def test_bad_inputs(kwargs: dict, error: type, message: str) -> None:
+    args = {"formula": "F pot", "start": HAND}
+    args.update(kwargs)
+    formula, start = args.pop("formula"), args.pop("start")
+    with pytest.raises(error, match=message):
+        plan(formula, KITCHEN, start, **args)
+
+
+# -- CLI ------------------------------------------------------------------------------------
+
+def test_cli_plan_writes_checked_trajectory_and_plot(tmp_path, capsys) -> None:
+    from ltlkit.cli import build_parser, main
+
+    f = "F onion & F (cutting_board & X F pot) & G !stove"
+    out, png = tmp_path / "t.csv", tmp_path / "t.png"
+    assert main(["plan", f, "--start", "0.1,0.1", "--out", str(out), "--plot", str(png)]) == 0
+    text = capsys.readouterr().out
+    assert "satisfied" in text and "wrote" in text
+    assert png.stat().st_size > 10_000
+    traj = Trajectory.load(out)
+    assert traj.T == 50 and check(f, traj, KITCHEN).ok
+    if "check" in build_parser()._subparsers._group_actions[0].choices:  # type: ignore
+        assert main(["check", f, str(out)]) == 0
+        capsys.readouterr()
+
+
+def test_cli_plan_json_and_exit_codes(tmp_path, capsys) -> None:
+    from ltlkit.cli import main
+
+    assert main(["plan", "G F bowl", "--start", "0.1,0.1", "--semantics", "lasso",
+                 "--horizon", "30", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert doc["feasible"] and doc["steps"] == 30 and doc["verdict"] == "satisfied"
+    assert main(["plan", "F sink & G !counter", "--start", "0.1,0.1"]) == 1
+    assert "every cell of `sink` also lies in `counter`" in capsys.readouterr().out
+    assert main(["plan", "F sink & G !counter", "--start", "0.1,0.1", "--json"]) == 1
+    assert json.loads(capsys.readouterr().out)["feasible"] is False
+    for start, message in [("0.1", "2 coordinates"), ("2,0.1", "outside the bounds"),
+                           ("a,b", "comma-separated numbers"), ("0.5,0.6", "`stove`")]:
+        assert main(["plan", "F pot & G !stove", "--start", start]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("ltlkit: error:") and message in err

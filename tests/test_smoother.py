@@ -1,0 +1,272 @@
+"""Smoothers: bounds always hold, OSQP matches CVXPY (CLARABEL), l2 meets Euclidean bounds."""
+from __future__ import annotations
+
+import importlib.util
+
+import cvxpy as cp
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from ltlkit.cli import main
+from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
+from ltlkit.synthesis import Smoother, SmoothResult
+from ltlkit.synthesis.smoother import (STATUSES, SmootherConfig, motion_stats,
+                                       restore_feasibility)
+from ltlkit.trajectory import Trajectory
+
+RTOL = 1e-9
+
+
+def within(result: SmoothResult, vmax: float, amax: float) -> bool:
+    return bool(np.all(result.max_speed <= vmax * (1 + RTOL))
+                and np.all(result.max_accel <= amax * (1 + RTOL)))
+
+
+def cvxpy_reference(y: np.ndarray, dt: float, vmax: float, amax: float, *, norm: str = "box",
+                    jerk_weight: float = 0.0) -> np.ndarray:
+    """The baseline's problem (cvxpy_smooth.py), solved tightly with CLARABEL."""
+    T, d = y.shape
+    x = cp.Variable((T, d))
+    v, a = x[1:] - x[:-1], x[2:] - 2 * x[1:-1] + x[:-2]
+    if norm == "box":
+        cons = [x[0] == y[0], cp.abs(v) <= vmax * dt, cp.abs(a) <= amax * dt * dt]
+    else:
+        cons = [x[0] == y[0], cp.norm(v, 2, axis=1) <= vmax * dt,
+                cp.norm(a, 2, axis=1) <= amax * dt * dt]
+    obj = cp.sum_squares(x - y)
+    if jerk_weight:
+        obj = obj + jerk_weight * cp.sum_squares(a[1:] - a[:-1])
+    cp.Problem(cp.Minimize(obj), cons).solve(solver=cp.CLARABEL, tol_gap_abs=1e-11,
+                                             tol_gap_rel=1e-11, tol_feas=1e-11)
+    return np.asarray(x.value)
+
+
+def baseline_module(shared_dir):
+    spec = importlib.util.spec_from_file_location(
+        "cvxpy_smooth", shared_dir / "baselines" / "cvxpy_smooth.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+# -- box: properties --------------------------------------------------------------------------
+trajectories = st.integers(3, 30).flatmap(lambda T: st.integers(1, 3).flatmap(
+    lambda d: arrays(np.float64, (T, d), elements=st.floats(-5, 5, allow_nan=False))))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(y=trajectories, vmax=st.floats(0.05, 5.0), amax=st.floats(0.05, 10.0),
+       dt=st.sampled_from([0.05, 0.1, 0.5]), jerk=st.sampled_from([0.0, 0.0, 1.0]))
+def test_box_result_meets_bounds_and_keeps_start(y, vmax, amax, dt, jerk):
+    result = Smoother(y.shape[0], dt, vmax, amax, jerk_weight=jerk).project(y)
+    assert result.points.shape == y.shape
+    np.testing.assert_array_equal(result.points[0], y[0])
+    assert result.status in STATUSES and result.bounds_ok
+    assert within(result, vmax, amax)
+    speed, accel = motion_stats(result.points, dt)
+    assert speed == pytest.approx(result.max_speed) and accel == pytest.approx(result.max_accel)
+
+
+@settings(max_examples=25, deadline=None)
+@given(y=trajectories, vmax=st.floats(0.1, 3.0), amax=st.floats(0.1, 5.0))
+def test_box_matches_cvxpy_on_random_problems(y, vmax, amax):
+    result = Smoother(y.shape[0], 0.1, vmax, amax).project(y)
+    ref = cvxpy_reference(y, 0.1, vmax, amax)
+    np.testing.assert_allclose(result.points, ref, atol=1e-4)
+
+
+def test_box_matches_cvxpy_on_the_baseline_problems(shared_dir):
+    ys = baseline_module(shared_dir).noisy_trajectories(40, 50, 0)  # (40, 50, 2)
+    result = Smoother(50, 0.1, 1.0, 2.0).project(ys)
+    assert result.status == "solved" and result.points.shape == ys.shape
+    worst = 0.0
+    for y, x in zip(ys, result.points):
+        worst = max(worst, float(np.abs(x - cvxpy_reference(y, 0.1, 1.0, 2.0)).max()))
+    assert worst < 1e-4
+    assert within(result, 1.0, 2.0)
+
+
+def test_jerk_weight_matches_cvxpy():
+    y = np.cumsum(np.random.default_rng(3).normal(0, 0.1, (25, 2)), axis=0)
+    result = Smoother(25, 0.1, 1.0, 3.0, jerk_weight=5.0).project(y)
+    np.testing.assert_allclose(result.points, cvxpy_reference(y, 0.1, 1.0, 3.0, jerk_weight=5.0),
+                               atol=1e-4)
+    plain = Smoother(25, 0.1, 1.0, 3.0).project(y)
+    jerk = np.abs(np.diff(result.points, 3, axis=0)).sum()
+    assert jerk < np.abs(np.diff(plain.points, 3, axis=0)).sum()
+
+
+def test_batch_equals_one_by_one_and_reports_per_trajectory():
+    ys = np.cumsum(np.random.default_rng(1).normal(0, 0.15, (6, 20, 2)), axis=1)
+    smoother = Smoother(20, 0.1, 1.0, 2.0)
+    batch = smoother.project(ys)
+    assert batch.max_speed.shape == (6,) and len(batch.statuses) == 6
+    for i, y in enumerate(ys):
+        one = smoother.project(y)
+        np.testing.assert_allclose(one.points, batch.points[i], atol=1e-6)
+        assert isinstance(one.max_speed, float) and one.objective == pytest.approx(
+            batch.objective[i], rel=1e-4, abs=1e-8)
+
+
+def test_feasible_input_is_returned_unchanged():
+    y = np.stack([np.linspace(0, 0.5, 30), np.linspace(0, -0.2, 30)], axis=1)
+    result = Smoother(30, 0.1, 1.0, 1.0).project(y)
+    np.testing.assert_allclose(result.points, y, atol=1e-7)
+    assert result.objective < 1e-12
+
+
+def test_loose_solver_tolerance_still_never_breaks_a_bound():
+    ys = np.cumsum(np.random.default_rng(7).normal(0, 0.3, (20, 40, 2)), axis=1)
+    result = Smoother(40, 0.1, 0.5, 0.5, eps=0.5).project(ys)
+    assert within(result, 0.5, 0.5)
+    assert set(result.statuses) <= set(STATUSES)
+
+
+def test_restore_feasibility_scales_about_the_start():
+    c = SmootherConfig(10, 0.1, 1.0, 1.0)
+    x = np.cumsum(np.full((10, 2), 0.2), axis=0)  # speed 2 per axis
+    fixed, s = restore_feasibility(x, c)
+    np.testing.assert_array_equal(fixed[0], x[0])
+    speed, accel = motion_stats(fixed, 0.1)
+    assert s < 1 and speed <= 1.0 and accel <= 1.0
+
+
+def test_accepts_a_trajectory_object():
+    traj = Trajectory(np.cumsum(np.ones((12, 2)) * 0.3, axis=0), dt=0.1)
+    result = Smoother(12, 0.1, 1.0, 2.0).project(traj)
+    assert within(result, 1.0, 2.0) and result.points.shape == (12, 2)
+
+
+# -- pins and infeasibility -------------------------------------------------------------------
+def test_pins_are_met():
+    y = np.cumsum(np.random.default_rng(2).normal(0, 0.05, (30, 2)), axis=0)
+    end = y[0] + np.array([0.4, -0.2])
+    for norm in ("box", "l2"):
+        r = Smoother(30, 0.1, 1.0, 2.0, norm=norm).project(
+            y, start_velocity=[0.5, 0.0], end=end, end_velocity=[0.0, 0.0])
+        p = r.points
+        np.testing.assert_allclose((p[1] - p[0]) / 0.1, [0.5, 0.0], atol=1e-6)
+        np.testing.assert_allclose(p[-1], end, atol=1e-6)
+        np.testing.assert_allclose(p[-1] - p[-2], [0.0, 0.0], atol=1e-6)
+
+
+INFEASIBLE = [
+    ("the start velocity exceeds vmax", dict(start_velocity=[1.5, 0.0])),
+    ("the end velocity exceeds vmax", dict(end_velocity=[0.0, -2.0])),
+    ("cannot be changed to the end velocity in time",
+     dict(start_velocity=[1.0, 0.0], end_velocity=[-1.0, 0.0])),
+    ("no trajectory meets the bounds", dict(end=[5.0, 5.0])),
+    ("no trajectory meets the bounds", dict(start_velocity=[1.0, 0.0], end=[0.0, 0.0])),
+]
+
+
+@pytest.mark.parametrize(("message", "pins"), INFEASIBLE)
+def test_infeasible_bounds_raise(message, pins):
+    y = np.zeros((10, 2))
+    with pytest.raises(InfeasibleError, match=message) as info:
+        Smoother(10, 0.1, 1.0, 2.0).project(y, **pins)
+    assert info.value.reasons
+
+
+def test_infeasible_l2_end_raises():
+    with pytest.raises(InfeasibleError, match="Euclidean"):
+        Smoother(10, 0.1, 1.0, 2.0, norm="l2").project(np.zeros((10, 2)), end=[5.0, 5.0])
+
+
+def test_infeasible_batch_names_the_trajectory():
+    with pytest.raises(InfeasibleError, match="trajectory 0 of the batch"):
+        Smoother(10, 0.1, 1.0, 2.0).project(np.zeros((2, 10, 2)), end=[5.0, 5.0])
+
+
+BAD_CONFIG = [
+    ("T must be an integer >= 3", dict(T=2)),
+    ("T must be an integer >= 3", dict(T=5.0)),
+    ("dt must be a positive", dict(dt=0.0)),
+    ("vmax must be a positive", dict(vmax=-1.0)),
+    ("amax must be a positive", dict(amax=float("inf"))),
+    ("norm must be 'box' or 'l2'", dict(norm="l3")),
+    ("jerk_weight must be >= 0", dict(jerk_weight=-1.0)),
+]
+
+
+@pytest.mark.parametrize(("message", "change"), BAD_CONFIG)
+def test_bad_configuration_raises(message, change):
+    kwargs = dict(T=10, dt=0.1, vmax=1.0, amax=1.0) | change
+    extra = {k: kwargs.pop(k) for k in ("norm", "jerk_weight") if k in kwargs}
+    with pytest.raises(ConfigError, match=message):
+        Smoother(kwargs["T"], kwargs["dt"], kwargs["vmax"], kwargs["amax"], **extra)
+
+
+BAD_POINTS = [
+    ("expected points of shape", np.zeros((9, 2))),
+    ("expected points of shape", np.zeros(10)),
+    ("NaN or infinite", np.full((10, 2), np.nan)),
+    ("numeric array", [["a", "b"]] * 10),
+]
+
+
+@pytest.mark.parametrize(("message", "y"), BAD_POINTS)
+def test_bad_points_raise(message, y):
+    with pytest.raises(TrajectoryError, match=message):
+        Smoother(10, 0.1, 1.0, 1.0).project(y)
+
+
+def test_bad_pin_raises():
+    with pytest.raises(ConfigError, match="end must be 2 finite numbers"):
+        Smoother(10, 0.1, 1.0, 1.0).project(np.zeros((10, 2)), end=[1.0])
+
+
+# -- l2 ---------------------------------------------------------------------------------------
+def test_l2_meets_euclidean_bounds_and_matches_cvxpy():
+    rng = np.random.default_rng(5)
+    ys = np.cumsum(rng.normal(0, 0.15, (3, 15, 2)), axis=1)
+    result = Smoother(15, 0.1, 1.0, 2.0, norm="l2").project(ys)
+    assert result.norm == "l2" and result.status == "solved"
+    v = np.linalg.norm(np.diff(result.points, axis=1), axis=-1) / 0.1
+    a = np.linalg.norm(np.diff(result.points, 2, axis=1), axis=-1) / 0.01
+    assert v.max() <= 1.0 * (1 + RTOL) and a.max() <= 2.0 * (1 + RTOL)
+    np.testing.assert_array_equal(result.points[:, 0], ys[:, 0])
+    for y, x in zip(ys, result.points):
+        np.testing.assert_allclose(x, cvxpy_reference(y, 0.1, 1.0, 2.0, norm="l2"), atol=1e-4)
+
+
+def test_l2_is_a_true_speed_limit_where_box_is_not():
+    y = np.cumsum(np.full((12, 2), 0.5), axis=0)  # diagonal, too fast
+    box = Smoother(12, 0.1, 1.0, 5.0).project(y)
+    l2 = Smoother(12, 0.1, 1.0, 5.0, norm="l2").project(y)
+    box_speed = np.linalg.norm(np.diff(box.points, axis=0), axis=1).max() / 0.1
+    assert box_speed == pytest.approx(np.sqrt(2), rel=1e-6)
+    assert l2.max_speed <= 1.0 * (1 + RTOL)
+
+
+def test_l2_is_quiet(capfd):
+    Smoother(8, 0.1, 1.0, 1.0, norm="l2").project(np.cumsum(np.ones((8, 2)), axis=0))
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""
+
+
+# -- CLI --------------------------------------------------------------------------------------
+def test_cli_smooth_writes_a_bounded_trajectory(tmp_path, capsys):
+    src, out = tmp_path / "in.csv", tmp_path / "out.csv"
+    Trajectory(np.cumsum(np.random.default_rng(0).normal(0, 0.1, (30, 2)), axis=0),
+               dt=0.1).save(src)
+    assert main(["smooth", str(src), "--vmax", "0.5", "--amax", "1", "--out", str(out)]) == 0
+    assert "solved" in capsys.readouterr().out
+    smoothed = Trajectory.load(out)
+    speed, accel = motion_stats(smoothed.points, 0.1)
+    assert speed <= 0.5 * (1 + 1e-6) and accel <= 1.0 * (1 + 1e-6)
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["--vmax", "0", "--amax", "1"], "vmax must be a positive"),
+    (["--vmax", "1", "--amax", "1", "--certificate", "c.json"], "--certificate needs"),
+])
+def test_cli_smooth_bad_input(tmp_path, capsys, argv, message):
+    src = tmp_path / "in.csv"
+    Trajectory(np.zeros((10, 2)), dt=0.1).save(src)
+    code = main(["smooth", str(src), *argv, "--out", str(tmp_path / "o.csv")])
+    assert code == 2
+    assert message in capsys.readouterr().err
