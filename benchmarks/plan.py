@@ -67,7 +67,6 @@ def naive_search(monitor: Monitor, ws: Workspace, resolution: float,
 
 
 def _clear_caches() -> None:
-    planner._monitor.cache_clear()
     monitor_module._compile.cache_clear()
     discretize._LABELLED.clear()
 

@@ -1,2 +1,38 @@
 """ltlkit.grammar: the Lark LTL grammar (``ltl.lark``), its parser, AST and printer, the LTL
-tokenizer and the grammar-constrained decoding constraint."""
+tokenizer and the grammar-constrained decoding constraint.
+
+Names load on first use (``_EXPORTS``), so importing the package costs nothing until a name
+is touched; torch is only ever imported by ``ltlkit.grammar.decoding``.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+# public name -> module of ltlkit.grammar that defines it
+_EXPORTS = {
+    # AST (grammar/ast.py)
+    "Node": "ast", "Const": "ast", "Atom": "ast", "Unary": "ast", "Binary": "ast",
+    "NextN": "ast", "Bounded": "ast", "walk": "ast", "atoms": "ast", "children": "ast",
+    # lexer and parser (grammar/lexer.py, grammar/parser.py)
+    "LtlWarning": "lexer", "SpotLexer": "lexer", "tokenize": "lexer",
+    "parse_node": "parser", "parse_with_warnings": "parser", "lalr_parser": "parser",
+    "grammar_text": "parser",
+    # printer (grammar/printer.py)
+    "to_text": "printer", "quote_ap": "printer", "CANONICAL": "printer",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'ltlkit.grammar' has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"ltlkit.grammar.{module}"), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return __all__

@@ -13,7 +13,16 @@ import re
 
 from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
 
-__all__ = ["to_text", "quote_ap", "is_bare_ap", "PRECEDENCE"]
+__all__ = ["to_text", "quote_ap", "is_bare_ap", "PRECEDENCE", "CANONICAL"]
+
+# terminal of ltl.lark -> the one spelling the printer emits (AP, QUOTED_AP, NUMBER vary)
+CANONICAL: dict[str, str] = {
+    "NOT": "!", "AND": "&", "OR": "|", "XOR": "xor", "IMPLIES": "->", "EQUIV": "<->",
+    "U": "U", "R": "R", "W": "W", "M": "M", "X": "X", "F": "F", "G": "G",
+    "X_BRACKET": "X[", "F_BRACKET": "F[", "G_BRACKET": "G[", "SEP": ":", "UNBOUNDED": "$",
+    "RBRACKET": "]", "STRONG_RBRACKET": "!]", "LPAR": "(", "RPAR": ")",
+    "TRUE": "true", "FALSE": "false", "POST_NEG": "=0", "POST_POS": "=1",
+}
 
 # binary operator -> (level, right-associative)
 PRECEDENCE: dict[str, tuple[int, bool]] = {

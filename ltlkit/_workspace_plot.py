@@ -16,8 +16,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["plot"]
 
-_PALETTE = ("#4c72b0", "#dd8452", "#55a868", "#c44e52", "#8172b3", "#937860", "#da8bc3",
-            "#8c8c8c", "#ccb974", "#64b5cd")
+_PALETTE = ("#a6cee3", "#b2df8a", "#fb9a99", "#fdbf6f", "#cab2d6", "#ffff99", "#d9d9d9",
+            "#bc80bd", "#ccebc5", "#ffed6f")  # light, so trajectories stand out
 _TRAJ_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#17becf")
 
 
@@ -57,16 +57,18 @@ def plot(ws: Workspace, ax: Axes | None, trajectories: Any, *, labels: bool = Tr
         _, ax = plt.subplots(figsize=(7.0, 7.0 * _aspect(ws)), constrained_layout=True)
     # big regions first so that small ones stay visible on top
     order = sorted(range(len(ws.regions)), key=lambda i: -ws.regions[i].measure)
-    centroids = np.array([r.centroid for r in ws.regions])  # (n, d)
+    centroids = np.array([r.centroid[:2] for r in ws.regions])  # (n, 2) drawn positions
     for rank, i in enumerate(order):
         region = ws.regions[i]
         color = region.color or _PALETTE[i % len(_PALETTE)]
         ax.add_patch(_patch(region, color, 1 + rank * 0.01))
         if labels:
-            holds = region.contains(np.delete(centroids, i, axis=0)).any()
+            blo, bhi = region.bbox[0][:2], region.bbox[1][:2]
+            others = np.delete(centroids, i, axis=0)  # (n-1, 2)
+            holds = np.all((others >= blo) & (others <= bhi), axis=1).any()
             _label(ax, region, color, 2 + rank * 0.01, container=bool(holds))
     _draw_trajectories(ax, trajectories, legend)
-    lo, hi = ws.bounds  # type: ignore[misc]
+    lo, hi = ws.bounds
     ax.set_xlim(lo[0], hi[0])
     ax.set_ylim(lo[1], hi[1])
     ax.set_aspect("equal")
@@ -79,7 +81,7 @@ def plot(ws: Workspace, ax: Axes | None, trajectories: Any, *, labels: bool = Tr
 
 
 def _aspect(ws: Workspace) -> float:
-    lo, hi = ws.bounds  # type: ignore[misc]
+    lo, hi = ws.bounds
     if ws.dim < 2:
         return 0.3
     return float(np.clip((hi[1] - lo[1]) / (hi[0] - lo[0]), 0.3, 3.0))

@@ -166,7 +166,7 @@ class Region:
     def polygon(cls, name: str, vertices: Sequence[Sequence[float]], *,
                 props: Iterable[str] = (), color: str | None = None) -> Region:
         """A convex polygon (2-D) given by its vertices in either orientation."""
-        pts = tuple((float(v[0]), float(v[1])) if len(v) == 2 else tuple(v)  # type: ignore[misc]
+        pts = tuple((float(v[0]), float(v[1])) if len(v) == 2 else tuple(v)
                     for v in vertices)
         return cls(name, "polygon", vertices=pts,  # type: ignore[arg-type]
                    props=tuple(props), color=color)
@@ -194,7 +194,7 @@ class Region:
             return np.array(self.lo), np.array(self.hi)
         if self.kind == "disc":
             c = np.array(self.center)
-            return c - self.radius, c + self.radius  # type: ignore[operator]
+            return c - self.radius, c + self.radius
         v = np.array(self.vertices)
         return v.min(axis=0), v.max(axis=0)
 

@@ -49,7 +49,8 @@ class Workspace:
     """
 
     regions: tuple[Region, ...]
-    bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    # (lo (d,), hi (d,)); None means the unit square/cube. Always a pair after construction.
+    bounds: tuple[tuple[float, ...], tuple[float, ...]] = None  # type: ignore[assignment]
     name: str = "workspace"
     description: str = ""
 
@@ -107,7 +108,7 @@ class Workspace:
     @property
     def aps(self) -> tuple[str, ...]:
         """All propositions, sorted: region names and the props they carry."""
-        return self._aps  # type: ignore[attr-defined,no-any-return]
+        return self._aps  # type: ignore[attr-defined]
 
     @property
     def dim(self) -> int:
@@ -125,7 +126,7 @@ class Workspace:
         if found is None:
             raise WorkspaceError(f"workspace {self.name!r} has no region {name!r}"
                                  + _suggest(name, self.names))
-        return found  # type: ignore[no-any-return]
+        return found
 
     def regions_with(self, ap: str) -> tuple[Region, ...]:
         """The regions where ``ap`` holds (named ``ap`` or carrying it)."""
@@ -190,14 +191,14 @@ class Workspace:
     def in_bounds(self, points: Any) -> np.ndarray:
         """Whether points ``(..., d)`` lie inside the workspace bounds ``(...)``."""
         p = np.asarray(points, dtype=float)
-        lo, hi = (np.array(b) for b in self.bounds)  # type: ignore[union-attr]
+        lo, hi = (np.array(b) for b in self.bounds)
         return np.all((p >= lo - TOLERANCE) & (p <= hi + TOLERANCE), axis=-1)
 
     # -- identity and files --------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
         """The workspace as a file document (see ``docs/workspace.md``)."""
-        lo, hi = self.bounds  # type: ignore[misc]
+        lo, hi = self.bounds
         doc: dict[str, Any] = {"name": self.name}
         if self.description:
             doc["description"] = self.description

@@ -181,6 +181,16 @@ def sample_polyline(waypoints: np.ndarray, step: float) -> np.ndarray:
     return np.concatenate(pieces, axis=0)
 
 
+def _segments(a: np.ndarray, ends: np.ndarray, step: float) -> tuple[np.ndarray, np.ndarray]:
+    """Points along the straight segments ``a -> ends[k]`` at spacing <= ``step``, both ends
+    included: ``(points (M, d), bounds (k+1,))`` with segment k at ``bounds[k]:bounds[k+1]``."""
+    n = np.maximum(1, np.ceil(np.linalg.norm(ends - a, axis=1) / step).astype(np.int64))  # (k,)
+    bounds = np.concatenate([[0], np.cumsum(n + 1)])
+    seg = np.repeat(np.arange(len(ends)), n + 1)  # (M,)
+    t = (np.arange(bounds[-1]) - bounds[seg]) / n[seg]  # (M,) in [0, 1]
+    return a + t[:, None] * (ends[seg] - a), bounds
+
+
 def _same_runs(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(a == b))
 
@@ -190,30 +200,34 @@ def shortcut(waypoints: np.ndarray, letters: np.ndarray, workspace: Workspace, *
     """Drop waypoints where a straight line keeps the label-segment sequence, (k, d).
 
     ``letters`` (n, n_ap) is the valuation the search assigned to each waypoint. From each kept
-    waypoint the farthest later one whose straight segment shows exactly the runs of
-    ``letters`` in between is kept next (checked ``chunk`` candidates per labelling call).
+    waypoint the farthest later one (among the next ``chunk``, and on while the farthest keeps
+    succeeding) whose straight segment shows exactly the runs of ``letters`` in between is kept
+    next; the next waypoint is the fallback.
     """
     wps = np.asarray(waypoints, dtype=float)  # (n, d)
     n = len(wps)
+    starts, run_vals = runs(letters)
+    run_of = np.cumsum(np.isin(np.arange(n), starts)) - 1  # (n,) run index of each waypoint
     kept = [0]
     i = 0
     while i < n - 1:
-        best = i + 1
-        lo = i + 1
+        best, lo = i + 1, i + 1
         while lo < n:
             cands = list(range(lo, min(lo + chunk, n)))
-            segs = [sample_polyline(wps[[i, j]], step) for j in cands]
-            vals = workspace.label(np.concatenate(segs, axis=0))  # (sum M, n_ap)
-            bounds = np.cumsum([0] + [len(s) for s in segs])
-            ok_any = False
-            for k, j in enumerate(cands):
-                ref = runs(letters[i:j + 1])[1]
-                got = runs(vals[bounds[k]:bounds[k + 1]])[1]
-                if _same_runs(ref, got):
-                    best, ok_any = j, True
-            if not ok_any or best < cands[-1]:
+            pts, bounds = _segments(wps[i], wps[cands], step)
+            vals = workspace.label(pts)  # (sum M, n_ap)
+            found = None
+            for k in range(len(cands) - 1, -1, -1):  # farthest first
+                ref = run_vals[run_of[i]:run_of[cands[k]] + 1]
+                if _same_runs(ref, runs(vals[bounds[k]:bounds[k + 1]])[1]):
+                    found = cands[k]
+                    break
+            if found is None:
                 break
-            lo = cands[-1] + 1
+            best = found
+            if found < cands[-1]:
+                break
+            lo = found + 1
         kept.append(best)
         i = best
     return wps[kept]

@@ -16,7 +16,6 @@ last letter; ``lasso`` reads ``prefix . last^omega``: the robot stays where it s
 """
 from __future__ import annotations
 
-import functools
 import logging
 import time
 from dataclasses import dataclass, field
@@ -88,11 +87,6 @@ class _NoTiming(Exception):
         super().__init__(message)
 
 
-@functools.lru_cache(maxsize=64)
-def _monitor(text: str, semantics: str, aps: tuple[str, ...]) -> Monitor:
-    return Monitor(text, semantics=semantics, aps=aps)
-
-
 def validate_start(workspace: Workspace, start: object) -> np.ndarray:
     """The start as a float array (d,); ConfigError for a wrong dimension or outside the bounds."""
     try:
@@ -159,7 +153,7 @@ def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
     if unknown:
         raise FormulaError(f"formula mentions {quote(unknown, 'and')}, not a region or property "
                            f"of workspace `{ws.name}`")
-    monitor = _monitor(str(f), semantics, tuple(ws.aps))
+    monitor = Monitor(f, semantics=semantics, aps=ws.aps)  # compiled once per formula (cached)
     x0 = validate_start(ws, start)
     head = f"no trajectory from {_fmt(x0)} in workspace `{ws.name}` satisfies `{f}` " \
            f"under {semantics} semantics"
@@ -303,10 +297,11 @@ def _timing_dp(P: np.ndarray, accept: np.ndarray, q0: int, ideal: np.ndarray,
     final = np.where(accept, cost[T], np.inf)
     if not np.isfinite(final).any():
         return None
-    q, u = int(np.argmin(final)), T
+    q_end: int = int(np.argmin(final))
+    u_end: int = T
     mult = np.zeros(r, dtype=np.int64)
     for i in range(r - 1, -1, -1):
         bm, bq = back[i]
-        mult[i] = bm[u, q]
-        u, q = u - int(bm[u, q]), int(bq[u, q])
+        mult[i] = bm[u_end, q_end]
+        u_end, q_end = u_end - int(bm[u_end, q_end]), int(bq[u_end, q_end])
     return mult

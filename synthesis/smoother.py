@@ -455,7 +455,9 @@ class BoxQP:
     def _points(self, xv: np.ndarray | None, y0: np.ndarray) -> np.ndarray:
         if xv is None or not np.isfinite(xv).all():  # infeasible runs return no solution
             return np.tile(y0, (self.config.T, 1))
-        return xv.reshape(self.d, self.config.T).T + y0  # (T, d)
+        x = xv.reshape(self.d, self.config.T).T + y0  # (T, d)
+        x[0] = y0  # the start is pinned; drop OSQP's round-off there
+        return x
 
     def _cells_missed(self, x: np.ndarray) -> list[str]:
         tol = 1e-7 * (1.0 + float(np.abs(x).max()))

@@ -50,14 +50,16 @@ def _parse_start(text: str) -> list[float]:
 def run(args: argparse.Namespace) -> int:
     """Plan, write the outputs, print a summary; returns the exit status."""
     from ltlkit.formula import Formula
-    from ltlkit.synthesis.planner import _monitor, plan, start_conflict, validate_start
+    from ltlkit.monitor import Monitor
+    from ltlkit.synthesis.planner import plan, start_conflict, validate_start
     from ltlkit.workspace import Workspace
 
     ws = Workspace.resolve(args.workspace)
     formula = Formula.coerce(args.formula)
     start = validate_start(ws, _parse_start(args.start))
     if set(formula.aps) <= set(ws.aps):
-        conflict = start_conflict(_monitor(str(formula), args.semantics, tuple(ws.aps)), ws, start)
+        monitor = Monitor(formula, semantics=args.semantics, aps=ws.aps)
+        conflict = start_conflict(monitor, ws, start)
         if conflict:
             raise ConfigError(f"--start: {conflict}")
     try:

@@ -1,0 +1,355 @@
+"""Grammar-constrained decoding: which LTL tokens may come next.
+
+``GrammarConstraint(tokenizer, max_len)`` steps the LALR(1) table of ``ltl.lark`` (read from
+Lark, see :mod:`ltlkit.grammar._lalr`) along each prefix and masks every token that would
+leave the prefix impossible to complete into a formula within ``max_len`` tokens. ``max_len``
+counts the whole sequence, ``<sos>`` and ``<eos>`` included, so a decoded row always fits a
+``(B, max_len)`` tensor.
+
+>>> from ltlkit.grammar import LTLTokenizer
+>>> c = GrammarConstraint(LTLTokenizer(["a", "b"]), max_len=8)
+>>> s = c.start(2)
+>>> s = c.advance(s, [c.tokenizer.token_to_id["G"], c.tokenizer.token_to_id["a"]])
+>>> [c.tokenizer.vocab[i] for i in c.mask(s)[0].nonzero()[0]][:4]   # after "G": operands
+['!', 'X', 'F', 'G']
+
+Two forms: ``mask(ids)`` for ``(B, t)`` prefixes starting with ``<sos>`` (replays them), and
+the incremental ``state = start(B)``, ``mask(state)``, ``state = advance(state, next_ids)``
+whose cost per step does not grow with the prefix (amortized: LALR reductions pop what
+earlier steps pushed). Masks are memoized per parser-stack signature and gathered for the
+whole batch with numpy.
+"""
+from __future__ import annotations
+
+import functools
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
+from ltlkit.grammar._lalr import INF, LalrTables, SignatureStore
+from ltlkit.grammar.tokenizer import LTLTokenizer
+
+__all__ = ["GrammarConstraint", "Unconstrained", "DecodeState"]
+
+log = logging.getLogger(__name__)
+
+Reject = Literal["unsatisfiable", "valid"]
+
+
+@functools.cache
+def _tables() -> LalrTables:
+    from ltlkit.grammar.parser import lalr_parser
+
+    return LalrTables.from_lark(lalr_parser())
+
+
+def _as_numpy(x: Any, ndim: int, what: str) -> np.ndarray:
+    if hasattr(x, "detach"):  # torch tensor (torch is never imported here)
+        x = x.detach().cpu().numpy()
+    arr = np.asarray(x, dtype=np.int64)
+    if arr.ndim != ndim:
+        raise ConfigError(f"{what} must be {ndim}-D, got shape {arr.shape}")
+    return arr
+
+
+@dataclass(frozen=True)
+class DecodeState:
+    """Where each of B decoding rows stands; treat as opaque and immutable.
+
+    ``nodes`` (B,) parser-stack ids (-1 once a row emitted ``<eos>``), ``rows`` (B,) their mask
+    rows, ``done`` (B,) bool, ``length`` tokens so far (``<sos>`` included), ``history`` (B,)
+    object array of cons cells ``(token, previous)`` for reading a row back.
+    """
+
+    nodes: np.ndarray
+    rows: np.ndarray
+    done: np.ndarray
+    length: int
+    history: np.ndarray
+    generation: int
+
+    @property
+    def batch_size(self) -> int:
+        """B."""
+        return int(self.nodes.shape[0])
+
+    def select(self, index: Any) -> DecodeState:
+        """The rows ``index`` (B',) in that order (beam search reorders with this)."""
+        idx = _as_numpy(index, 1, "index")
+        return DecodeState(self.nodes[idx], self.rows[idx], self.done[idx], self.length,
+                           self.history[idx], self.generation)
+
+    def ids(self, b: int) -> list[int]:
+        """Row ``b`` so far, ``<sos>`` first."""
+        out, cell = [], self.history[b]
+        while cell is not None:
+            out.append(cell[0])
+            cell = cell[1]
+        return out[::-1]
+
+
+class GrammarConstraint:
+    """Boolean masks ``(B, V)`` of the tokens that keep each prefix completable to a valid
+    formula of at most ``max_len`` tokens (``<sos>`` and ``<eos>`` included).
+
+    ``<eos>`` is allowed exactly when the prefix is a complete formula; after ``<eos>`` only
+    ``<pad>``. ``aps`` restricts the propositions to a subset of the tokenizer's. ``reject``
+    adds semantic filters at ``<eos>``: ``"unsatisfiable"`` (Spot finds the formula equivalent
+    to false) and/or ``"valid"`` (equivalent to true), under ``semantics``. The filters are
+    soft at the budget's edge: when a rejected formula has no alternative left within
+    ``max_len`` its ``<eos>`` stays allowed, so decoding always ends with a valid formula.
+    ``cache_size`` bounds the memoized parser stacks; past it, :meth:`start` clears them.
+    """
+
+    def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
+                 aps: Sequence[str] | None = None, reject: Sequence[Reject] = (),
+                 semantics: Literal["finite", "infinite"] = "finite",
+                 cache_size: int = 1_000_000) -> None:
+        if not isinstance(tokenizer, LTLTokenizer):
+            raise ConfigError(f"tokenizer must be an LTLTokenizer, got {type(tokenizer).__name__}")
+        if isinstance(max_len, bool) or not isinstance(max_len, int) or max_len < 3:
+            raise ConfigError(f"max_len must be an int >= 3 (<sos>, one token, <eos>), got "
+                              f"{max_len!r}")
+        bad = [r for r in reject if r not in ("unsatisfiable", "valid")]
+        if bad or isinstance(reject, str):
+            raise ConfigError(f"reject takes 'unsatisfiable' and/or 'valid', got {reject!r}")
+        if semantics not in ("finite", "infinite"):
+            raise ConfigError(f"semantics must be 'finite' or 'infinite', got {semantics!r}")
+        self.tokenizer, self.max_len = tokenizer, max_len
+        self.reject, self.semantics = tuple(reject), semantics
+        self.cache_size = int(cache_size)
+        self.aps = tuple(tokenizer.aps if aps is None else aps)
+        unknown = sorted(set(self.aps) - set(tokenizer.aps))
+        if unknown:
+            raise ConfigError(f"aps not in the tokenizer's vocabulary: {', '.join(unknown)}")
+        V = tokenizer.vocab_size
+        self._allowed = np.zeros(V, dtype=bool)  # (V,) tokens this constraint may emit
+        for i, term in enumerate(tokenizer.terminals):
+            if term is not None:
+                self._allowed[i] = True
+        ap_ids = tokenizer.ap_ids
+        for ap in set(tokenizer.aps) - set(self.aps):
+            self._allowed[ap_ids[ap]] = False
+        self._available = {tokenizer.terminals[i] for i in np.flatnonzero(self._allowed)}
+        self._verdicts: dict[str, bool] = {}
+        self._generation = 0
+        self._reset()
+        shortest = self._store.completion_rows[self._store.row[self._store.root]]
+        if shortest >= INF or shortest + 2 > max_len:
+            raise ConfigError(f"max_len={max_len} is too short: the shortest formula needs "
+                              f"{shortest} tokens plus <sos> and <eos>")
+
+    def _reset(self) -> None:
+        tables = _tables()
+        missing = sorted(self._available - set(tables.terminals))
+        if missing:
+            raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
+        self._store = SignatureStore(tables, self._available)
+        tix = {t: i for i, t in enumerate(tables.terminals)}
+        self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
+                                   for i, t in enumerate(self.tokenizer.terminals)],
+                                  dtype=np.int64)  # (V,) terminal column, len(tix) = never
+        self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
+        self._accept = np.zeros(0, dtype=bool)  # (R,)
+        self._generation += 1
+
+    def _sync(self) -> None:
+        """Extend the numpy mask tables to the rows the store has evaluated so far."""
+        store, have = self._store, self._tok_need.shape[0]
+        if len(store.need_rows) == have:
+            return
+        new = np.array(store.need_rows[have:], dtype=np.int64)  # (r, n_terms)
+        new = np.concatenate([new, np.full((len(new), 1), INF, dtype=np.int64)], axis=1)
+        self._tok_need = np.concatenate([self._tok_need, new[:, self._tok_term]])
+        self._accept = np.concatenate([self._accept, np.array(store.accept_rows[have:])])
+
+    @property
+    def vocab_size(self) -> int:
+        """V."""
+        return self.tokenizer.vocab_size
+
+    def shortest_completion(self, state: DecodeState) -> np.ndarray:
+        """(B,) fewest formula tokens each row still needs before ``<eos>`` (0 when done)."""
+        self._check(state)
+        comp = np.array(self._store.completion_rows, dtype=np.int64)
+        return np.where(state.done, 0, comp[np.maximum(state.rows, 0)])
+
+    # -- incremental form --------------------------------------------------------------------
+    def start(self, batch_size: int) -> DecodeState:
+        """B rows holding just ``<sos>``."""
+        if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+            raise ConfigError(f"batch_size must be a positive int, got {batch_size!r}")
+        if len(self._store) > self.cache_size:
+            log.info("constraint cache past %d stacks: cleared", self.cache_size)
+            self._reset()
+        store, sos = self._store, self.tokenizer.sos_id
+        history = np.empty(batch_size, dtype=object)
+        for b in range(batch_size):
+            history[b] = (sos, None)
+        return DecodeState(np.full(batch_size, store.root, dtype=np.int64),
+                           np.full(batch_size, store.row[store.root], dtype=np.int64),
+                           np.zeros(batch_size, dtype=bool), 1, history, self._generation)
+
+    def _check(self, state: DecodeState) -> None:
+        if not isinstance(state, DecodeState):
+            raise ConfigError(f"expected a DecodeState from start(), got {type(state).__name__}")
+        if state.generation != self._generation:
+            raise ConfigError("this state predates a cache reset of its constraint; "
+                              "start() a new one")
+
+    def mask(self, x: Any) -> Any:
+        """Allowed next tokens: (B, V) bool.
+
+        ``x`` is a :class:`DecodeState` (numpy result) or ids (B, t) starting with ``<sos>``
+        (numpy, list or torch; a torch tensor gives a torch tensor on its device).
+        """
+        if isinstance(x, DecodeState):
+            return self._mask(x)
+        ids = _as_numpy(x, 2, "ids")
+        state = self.start(ids.shape[0])
+        if ids.shape[1] == 0 or (ids[:, 0] != self.tokenizer.sos_id).any():
+            raise FormulaError("every row of ids must start with <sos>")
+        for j in range(1, ids.shape[1]):
+            state = self.advance(state, ids[:, j])
+        out = self._mask(state)
+        if hasattr(x, "detach"):
+            import torch
+
+            return torch.from_numpy(out).to(x.device)
+        return out
+
+    def _mask(self, state: DecodeState) -> np.ndarray:
+        self._check(state)
+        self._sync()
+        tok = self.tokenizer
+        remaining = self.max_len - 1 - state.length  # formula tokens left before <eos>
+        rows = np.maximum(state.rows, 0)
+        out = self._tok_need[rows] <= remaining  # (B, V)
+        out[:, tok.eos_id] = self._accept[rows] & (state.length < self.max_len)
+        out[state.done] = False
+        out[state.done, tok.pad_id] = True
+        if self.reject:
+            self._filter(state, out)
+        return out
+
+    def _filter(self, state: DecodeState, out: np.ndarray) -> None:
+        """Semantic filters at <eos> (in place), soft where nothing else is left."""
+        eos = self.tokenizer.eos_id
+        for b in np.flatnonzero(out[:, eos] & ~state.done):
+            text = self.tokenizer.decode_text(state.ids(b))
+            ok = self._verdicts.get(text)
+            if ok is None:
+                ok = self._judge(text)
+                if len(self._verdicts) > 100_000:
+                    self._verdicts.clear()
+                self._verdicts[text] = ok
+            if not ok and out[b].sum() > 1:
+                out[b, eos] = False
+
+    def _judge(self, text: str) -> bool:
+        from ltlkit.formula import parse
+
+        f = parse(text)
+        if "unsatisfiable" in self.reject and f.equivalent("false", semantics=self.semantics):
+            return False
+        return not ("valid" in self.reject and f.equivalent("true", semantics=self.semantics))
+
+    def advance(self, state: DecodeState, next_ids: Any) -> DecodeState:
+        """``state`` with ``next_ids`` (B,) appended; raises FormulaSyntaxError for a token
+        the mask forbids (``<pad>`` is the only token after ``<eos>``)."""
+        self._check(state)
+        self._sync()
+        nxt = _as_numpy(next_ids, 1, "next_ids")
+        B, tok = state.batch_size, self.tokenizer
+        if nxt.shape[0] != B:
+            raise ConfigError(f"next_ids has {nxt.shape[0]} entries for {B} rows")
+        if (nxt < 0).any() or (nxt >= tok.vocab_size).any():
+            raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
+        rows, done = np.maximum(state.rows, 0), state.done
+        remaining = self.max_len - 1 - state.length
+        is_eos = ~done & (nxt == tok.eos_id)
+        legal = np.where(done, nxt == tok.pad_id,
+                         np.where(is_eos, self._accept[rows],
+                                  self._tok_need[rows, nxt] <= remaining))
+        if not legal.all():
+            self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
+        nodes, new_rows = state.nodes.copy(), state.rows.copy()
+        step = ~done & ~is_eos
+        store, term = self._store, self._tok_term
+        adv, row_of = store.advance, store.row
+        for b in np.flatnonzero(step).tolist():
+            n = adv(int(nodes[b]), int(term[nxt[b]]))
+            nodes[b], new_rows[b] = n, row_of[n]
+        nodes[is_eos], new_rows[is_eos] = -1, -1
+        history = np.empty(B, dtype=object)
+        for b, (t, cell) in enumerate(zip(nxt.tolist(), state.history)):
+            history[b] = (t, cell)
+        return DecodeState(nodes, new_rows, done | is_eos, state.length + 1, history,
+                           self._generation)
+
+    def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
+        tok = self.tokenizer
+        text = " ".join(tok.vocab[i] for i in state.ids(b)[1:] if i != tok.pad_id)
+        word = tok.vocab[int(nxt[b])]
+        if state.length + 1 > self.max_len and not state.done[b]:
+            why = f"the sequence would exceed max_len={self.max_len}"
+        elif state.done[b]:
+            why = "only <pad> may follow <eos>"
+        elif int(nxt[b]) == tok.eos_id:
+            why = "the formula is not complete"
+        elif not self._allowed[int(nxt[b])]:
+            why = "the token is not in this constraint's vocabulary"
+        else:
+            why = (f"no formula of at most {self.max_len} tokens continues "
+                   "that way" if self._store.advance(int(state.nodes[b]), int(
+                       self._tok_term[int(nxt[b])])) >= 0 else "the grammar does not allow it")
+        raise FormulaSyntaxError(f"row {b}: token {word!r} not allowed after {text!r}: {why}",
+                                 text=text + " " + word, column=len(text) + 2)
+
+
+class Unconstrained:
+    """The same interface with no grammar: any formula token, ``<eos>`` after at least one
+    token, ``<eos>`` forced at ``max_len``. For showing what a model emits unguided."""
+
+    def __init__(self, tokenizer: LTLTokenizer, max_len: int) -> None:
+        if not isinstance(max_len, int) or max_len < 3:
+            raise ConfigError(f"max_len must be an int >= 3, got {max_len!r}")
+        self.tokenizer, self.max_len = tokenizer, max_len
+        self._free = np.array([t is not None for t in tokenizer.terminals])  # (V,)
+
+    @property
+    def vocab_size(self) -> int:
+        """V."""
+        return self.tokenizer.vocab_size
+
+    def start(self, batch_size: int) -> DecodeState:
+        """B rows holding just ``<sos>``."""
+        history = np.empty(batch_size, dtype=object)
+        for b in range(batch_size):
+            history[b] = (self.tokenizer.sos_id, None)
+        zeros = np.zeros(batch_size, dtype=np.int64)
+        return DecodeState(zeros, zeros, np.zeros(batch_size, dtype=bool), 1, history, 0)
+
+    def mask(self, state: DecodeState) -> np.ndarray:
+        """(B, V) bool: formula tokens and <eos> while room is left, <pad> after <eos>."""
+        tok = self.tokenizer
+        out = np.tile(self._free, (state.batch_size, 1))  # (B, V)
+        if state.length >= self.max_len - 1:
+            out[:] = False
+        out[:, tok.eos_id] = state.length > 1
+        out[state.done] = False
+        out[state.done, tok.pad_id] = True
+        return out
+
+    def advance(self, state: DecodeState, next_ids: Any) -> DecodeState:
+        """``state`` with ``next_ids`` (B,) appended."""
+        nxt = _as_numpy(next_ids, 1, "next_ids")
+        history = np.empty(state.batch_size, dtype=object)
+        for b, (t, cell) in enumerate(zip(nxt.tolist(), state.history)):
+            history[b] = (t, cell)
+        done = state.done | (nxt == self.tokenizer.eos_id)
+        return DecodeState(state.nodes, state.rows, done, state.length + 1, history, 0)

@@ -1,0 +1,115 @@
+"""``ltlkit generate``: an instruction (or a formula) in, a certified trajectory out.
+
+Exit 0 with a certificate, 1 when no verified trajectory exists (the reasons are printed),
+2 on bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ltlkit.errors import InfeasibleError, LtlkitError
+
+if TYPE_CHECKING:
+    from ltlkit.generate import Generation
+
+__all__ = ["parse_point", "register", "run"]
+
+
+def parse_point(text: str) -> tuple[float, ...]:
+    """``"0.1,0.2"`` → ``(0.1, 0.2)``; raises :class:`LtlkitError` naming the value."""
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise LtlkitError(f"--start: expected comma-separated numbers like 0.1,0.1, "
+                          f"got {text!r}") from None
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("generate", help="generate a verified trajectory from an instruction",
+                       description=__doc__)
+    p.add_argument("instruction", nargs="?", help="natural-language instruction")
+    p.add_argument("--formula", help="an LTL formula instead of an instruction (or @file)")
+    p.add_argument("--workspace", default="kitchen", help="kitchen (default) or a YAML/JSON file")
+    p.add_argument("--start", default="0.1,0.1", help="start point X,Y (default 0.1,0.1)")
+    p.add_argument("--vmax", type=float, default=1.0, help="speed bound (default 1.0)")
+    p.add_argument("--amax", type=float, default=4.0, help="acceleration bound (default 4.0)")
+    p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
+    p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite")
+    p.add_argument("--samples", type=int, default=16, help="generator samples (default 16)")
+    p.add_argument("--model", help="a trained run directory (default: the cached demo run)")
+    p.add_argument("--out", required=True, help="where to write the trajectory (csv/npz/json)")
+    p.add_argument("--plot", help="write a plot of the trajectory over the workspace (PNG)")
+    p.add_argument("--certificate", help="write the certificate (JSON)")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ltlkit.generate import generate
+
+    if (args.instruction is None) == (args.formula is None):
+        raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
+    formula = args.formula
+    if formula is not None and formula.startswith("@"):
+        formula = _read(Path(formula[1:]))
+    try:
+        result = generate(args.instruction, formula=formula, workspace=args.workspace,
+                          start=parse_point(args.start), n_samples=args.samples,
+                          vmax=args.vmax, amax=args.amax, dt=args.dt,
+                          semantics=args.semantics, model=args.model)
+    except InfeasibleError as exc:
+        print(f"ltlkit: no verified trajectory: {exc}", file=sys.stderr)
+        return 1
+    result.trajectory.save(args.out)
+    if args.certificate:
+        result.certificate.save(args.certificate)
+    if args.plot:
+        save_plot(result, args.plot)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2))
+    else:
+        print(summary(result))
+    return 0
+
+
+def summary(g: Generation) -> str:
+    """Human-readable lines for one :class:`~ltlkit.generate.Generation`."""
+    c = g.certificate
+    lines = []
+    if g.instruction:
+        lines.append(f"instruction: {g.instruction}")
+    task = f" (task {g.task})" if g.task else ""
+    lines.append(f"formula:     {g.formula}  [{g.formula_source}{task}]")
+    n = g.counts
+    lines.append(f"source:      {g.source}; samples {n.get('samples', 0)}, satisfied as drawn "
+                 f"{n.get('satisfied_raw', 0)}, after smoothing {n.get('satisfied_smoothed', 0)}")
+    lines.append(f"certificate: {c.verdict} ({c.semantics}) at step {c.step}; max speed "
+                 f"{c.max_speed:.3f} <= {c.vmax:g}, max accel {c.max_accel:.3f} <= {c.amax:g}")
+    return "\n".join(lines)
+
+
+def save_plot(result: Generation, path: str | Path) -> None:
+    """Draw the generated trajectory over the kitchen workspace and save it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ltlkit.workspace import Workspace
+
+    ws = result.workspace or Workspace.resolve(result.certificate.workspace)
+    ax = ws.plot(trajectories=[result.trajectory],
+                 title=f"{result.formula}\n({result.source}, {result.certificate.verdict})")
+    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(ax.figure)
+
+
+def _read(path: Path) -> str:
+    try:
+        return path.read_text().strip()
+    except OSError as exc:
+        raise LtlkitError(f"{path}: cannot read formula file: {exc.strerror}") from None

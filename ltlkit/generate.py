@@ -1,0 +1,270 @@
+"""Verified generation end to end: instruction → formula → samples → smoothing → monitor.
+
+:func:`generate` is the one call a user needs. Neural models propose, the formal side decides:
+
+1. the formula comes from ``formula=``, or from the instruction through the grammar-constrained
+   instruction→LTL decoder of a trained run, or the zero-shot template classifier;
+2. the adversarial generator draws ``n_samples`` trajectories (when a trained generator is
+   given or cached);
+3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
+   checked by the Monitor (one batch);
+4. the verified sample closest to the generator's mean is returned; if none verifies, the
+   repair loop (keep-in-cell constraints) runs on the best samples, then the product-automaton
+   planner; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each stage
+   found.
+
+Whatever is returned carries a :class:`~ltlkit.certificate.Certificate` that ``ltlkit check
+--certificate`` re-verifies independently.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from ltlkit.certificate import Certificate
+from ltlkit.errors import FormulaError, InfeasibleError, LtlkitError
+from ltlkit.formula import Formula
+from ltlkit.trajectory import Trajectory
+from ltlkit.workspace import Workspace
+
+__all__ = ["Generation", "generate"]
+
+log = logging.getLogger(__name__)
+
+Source = Literal["generator", "repaired", "planner"]
+Semantics = Literal["finite", "lasso", "rv"]
+
+
+@dataclass(frozen=True)
+class Generation:
+    """A verified trajectory, where it came from, and the evidence.
+
+    ``counts`` has ``samples`` (drawn), ``satisfied_raw`` (samples satisfying the formula as
+    drawn), ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries``;
+    ``timings`` has seconds per stage.
+    """
+
+    formula: Formula
+    trajectory: Trajectory
+    source: Source
+    certificate: Certificate
+    counts: dict[str, int] = field(default_factory=dict)
+    timings: dict[str, float] = field(default_factory=dict)
+    instruction: str | None = None
+    task: str | None = None  # the NatSGLD task label, when the formula came from an intent
+    formula_source: str = "given"  # "given" | "decoder" | "zero-shot"
+    workspace: Workspace | None = None  # where the trajectory was certified
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready summary (the trajectory itself is saved separately)."""
+        return {"instruction": self.instruction, "task": self.task,
+                "formula": str(self.formula), "formula_source": self.formula_source,
+                "source": self.source, "counts": dict(self.counts),
+                "timings": {k: round(v, 4) for k, v in self.timings.items()},
+                "certificate": self.certificate.to_dict()}
+
+
+def generate(instruction: str | None = None, *, formula: str | Formula | None = None,
+             workspace: Workspace | str | Path | None = None, start: Any = (0.1, 0.1),
+             n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
+             semantics: Semantics = "finite", model: Any = None,
+             horizon: int = 50) -> Generation:
+    """Generate a trajectory that provably satisfies the instruction's (or given) formula.
+
+    ``model`` is a trained run directory (``ltlkit train``), an object with
+    ``sample(task, speech, start, n_samples) -> (n, T, d)``, or None: then the default cached
+    run is used if present, else the planner alone proposes. Raises
+    :class:`~ltlkit.errors.InfeasibleError` with each stage's finding when nothing verifies.
+    """
+    if instruction is None and formula is None:
+        raise FormulaError("generate needs an instruction or a formula")
+    ws = Workspace.resolve(workspace if workspace is not None else "kitchen")
+    start_pt = _check_start(start, ws)
+    timings: dict[str, float] = {}
+    counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
+    reasons: list[str] = []
+
+    t0 = time.perf_counter()
+    bundle = _resolve_model(model)
+    spec, task, formula_source = _formula_for(instruction, formula, bundle, ws)
+    timings["formula"] = time.perf_counter() - t0
+    common: dict[str, Any] = {"formula": spec, "ws": ws, "vmax": vmax, "amax": amax,
+                              "dt": dt, "semantics": semantics}
+
+    samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons)
+    if samples is not None:
+        counts["samples"] = len(samples)
+        found = _verified_sample(samples, counts, timings, reasons, **common)
+        if found is not None:
+            return _result(found[0], "generator", spec, instruction, task, formula_source,
+                           counts, timings, statuses=found[1], **common)
+        repaired = _repair(samples, counts, timings, reasons, **common)
+        if repaired is not None:
+            return _result(repaired[0], "repaired", spec, instruction, task, formula_source,
+                           counts, timings, rounds=repaired[1], statuses=repaired[2],
+                           **common)
+    planned = _plan(start_pt, horizon, timings, reasons, **common)
+    if planned is not None:
+        return _result(planned[0], "planner", spec, instruction, task, formula_source, counts,
+                       timings, rounds=planned[1], statuses=planned[2], **common)
+    raise InfeasibleError(f"no verified trajectory for {spec} from {tuple(start_pt)}", reasons)
+
+
+# -- stages ----------------------------------------------------------------------------------
+def _check_start(start: Any, ws: Workspace) -> np.ndarray:
+    point = np.asarray(start, dtype=float).reshape(-1)
+    if point.shape != (ws.dim,) or not np.all(np.isfinite(point)):
+        raise FormulaError(f"start must be {ws.dim} finite numbers, got {start!r}")
+    lo, hi = (np.asarray(b, dtype=float) for b in ws.bounds)
+    if np.any(point < lo) or np.any(point > hi):
+        raise FormulaError(f"start {tuple(point)} lies outside the workspace bounds "
+                           f"{tuple(lo)}..{tuple(hi)}")
+    return point
+
+
+def _resolve_model(model: Any) -> Any:
+    """A run directory or bundle object, or the default cached run, or None."""
+    if model is None or isinstance(model, (str, Path)):
+        try:
+            from ltlkit.neural.runners import ModelBundle
+        except ImportError as exc:  # the neural extra is optional
+            log.info("neural models unavailable (%s); planner only", exc)
+            return None
+        return ModelBundle.open(model)  # None when no trained run exists
+    return model
+
+
+def _formula_for(instruction: str | None, formula: Any, bundle: Any,
+                 ws: Workspace) -> tuple[Formula, str | None, str]:
+    if formula is not None:
+        spec = Formula.coerce(formula)
+        source, task = "given", None
+    else:
+        assert instruction is not None
+        spec, task, source = _formula_from_instruction(instruction, bundle)
+    unknown = sorted(set(spec.aps) - set(ws.aps))
+    if unknown:
+        raise FormulaError(f"formula {spec} uses propositions that workspace {ws.name!r} "
+                           f"does not define: {', '.join(unknown)}")
+    return spec, task, source
+
+
+def _formula_from_instruction(text: str, bundle: Any) -> tuple[Formula, str | None, str]:
+    """Task and formula by the zero-shot classifier; the decoder's formula when it has one."""
+    from ltlkit.neural.intent import IntentClassifier
+
+    intent = IntentClassifier().predict([text])[0]
+    translate = getattr(bundle, "translate", None)
+    if translate is not None:
+        decoded = translate([text])[0]
+        if decoded is not None:
+            return Formula.coerce(decoded), intent.task, "decoder"
+    return Formula.coerce(intent.formula), intent.task, "zero-shot"
+
+
+def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,
+          horizon: int, timings: dict[str, float], reasons: list[str]) -> np.ndarray | None:
+    sample = getattr(bundle, "sample", None)
+    if sample is None or task is None:
+        reasons.append("generator: no trained generator or no task intent; skipped")
+        return None
+    t0 = time.perf_counter()
+    out = np.asarray(sample(task, instruction, start, n), dtype=float)  # (n, T, d)
+    timings["sample"] = time.perf_counter() - t0
+    if out.ndim != 3 or out.shape[0] == 0:
+        reasons.append(f"generator: returned shape {out.shape}, expected (n, T, d)")
+        return None
+    out = out.copy()
+    out[:, 0] = start  # the robot is where it is
+    return out
+
+
+def _verified_sample(samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
+                     reasons: list[str], *, formula: Formula, ws: Workspace, vmax: float,
+                     amax: float, dt: float,
+                     semantics: str) -> tuple[Trajectory, tuple[str, ...]] | None:
+    from ltlkit.monitor import Monitor
+    from ltlkit.synthesis import Smoother
+
+    monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
+    counts["satisfied_raw"] = int(monitor.check_batch(ws.label(samples)).satisfied.sum())
+    t0 = time.perf_counter()
+    smoothed = Smoother(samples.shape[1], dt, vmax, amax).project(samples)
+    timings["smooth"] = time.perf_counter() - t0
+    points = np.asarray(smoothed.points)  # (n, T, d)
+    ok = monitor.check_batch(ws.label(points)).satisfied
+    counts["satisfied_smoothed"] = int(ok.sum())
+    timings["monitor"] = time.perf_counter() - t0 - timings["smooth"]
+    if not ok.any():
+        reasons.append(f"generator: {counts['satisfied_raw']}/{len(samples)} samples satisfied "
+                       f"{formula} as drawn, 0 after smoothing to vmax={vmax}, amax={amax}")
+        return None
+    mean = samples.mean(axis=0)  # (T, d)
+    dist = np.linalg.norm(points - mean, axis=-1).mean(axis=-1)  # (n,)
+    best = int(np.argmin(np.where(ok, dist, np.inf)))
+    status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
+    return Trajectory(points[best], dt=dt), (f"osqp:{status}",)
+
+
+def _repair(samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
+            reasons: list[str], *, tries: int = 3, formula: Formula, ws: Workspace, vmax: float,
+            amax: float, dt: float,
+            semantics: str) -> tuple[Trajectory, int, tuple[str, ...]] | None:
+    from ltlkit.synthesis import project
+
+    t0 = time.perf_counter()
+    order = np.argsort(np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1))
+    found = None
+    for index in order[:tries]:
+        counts["repair_tries"] += 1
+        try:
+            projection = project(samples[index], formula, ws, vmax=vmax, amax=amax, dt=dt,
+                                 semantics=semantics)
+        except InfeasibleError as exc:
+            reasons.append(f"repair of sample {int(index)}: {exc}".splitlines()[0])
+            continue
+        found = (projection.trajectory, int(projection.rounds),
+                 projection.certificate.solver_statuses)
+        break
+    timings["repair"] = time.perf_counter() - t0
+    return found
+
+
+def _plan(start: np.ndarray, horizon: int, timings: dict[str, float], reasons: list[str], *,
+          formula: Formula, ws: Workspace, vmax: float, amax: float, dt: float,
+          semantics: str) -> tuple[Trajectory, int, tuple[str, ...]] | None:
+    from ltlkit.synthesis import plan, project
+
+    t0 = time.perf_counter()
+    try:
+        planned = plan(formula, ws, start, semantics=semantics, horizon=horizon, dt=dt)
+        projection = project(planned.trajectory.points, formula, ws, vmax=vmax, amax=amax,
+                             dt=dt, semantics=semantics)
+    except LtlkitError as exc:
+        reasons.append(f"planner: {exc}")
+        return None
+    finally:
+        timings["plan"] = time.perf_counter() - t0
+    return (projection.trajectory, int(projection.rounds),
+            projection.certificate.solver_statuses)
+
+
+def _result(trajectory: Trajectory, source: Source, spec: Formula, instruction: str | None,
+            task: str | None, formula_source: str, counts: dict[str, int],
+            timings: dict[str, float], *, rounds: int = 0,
+            statuses: tuple[str, ...] = (), formula: Formula, ws: Workspace,
+            vmax: float, amax: float, dt: float, semantics: str) -> Generation:
+    cert = Certificate.issue(trajectory, formula, ws, vmax=vmax, amax=amax, dt=dt,
+                             semantics=semantics, solver_statuses=statuses,
+                             rounds=rounds)
+    if not cert.ok:  # the monitor is the judge: never hand out an uncertified trajectory
+        raise InfeasibleError(f"internal check failed for the {source} trajectory",
+                              [f"verdict {cert.verdict}, bounds_ok={cert.bounds_ok}"])
+    return Generation(formula=spec, trajectory=trajectory, source=source, certificate=cert,
+                      counts=counts, timings=timings, instruction=instruction, task=task,
+                      formula_source=formula_source, workspace=ws)
