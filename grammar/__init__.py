@@ -20,9 +20,35 @@ _EXPORTS = {
     "grammar_text": "parser",
     # printer (grammar/printer.py)
     "to_text": "printer", "quote_ap": "printer", "CANONICAL": "printer",
+    # decoding side (grammar/tokenizer.py, grammar/constraint.py)
+    "LTLTokenizer": "tokenizer", "GrammarConstraint": "constraint", "DecodeState": "constraint",
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "CANONICAL",
+    "Atom",
+    "Binary",
+    "Bounded",
+    "Const",
+    "DecodeState",
+    "GrammarConstraint",
+    "LTLTokenizer",
+    "LtlWarning",
+    "NextN",
+    "Node",
+    "SpotLexer",
+    "Unary",
+    "atoms",
+    "children",
+    "grammar_text",
+    "lalr_parser",
+    "parse_node",
+    "parse_with_warnings",
+    "quote_ap",
+    "to_text",
+    "tokenize",
+    "walk",
+]
 
 
 def __getattr__(name: str) -> Any:

@@ -1,15 +1,17 @@
-"""LALR(1) tables read from a Lark parser, and hash-consed parser stacks over them.
+"""LALR(1) tables read from a Lark parser, and per-signature mask rows over them.
 
-Private helper of :mod:`ltlkit.grammar.constraint`. A parser stack is a chain of nodes, each
-node ``(state, parent)`` interned to an int, so a stack is named by one int, pushing is O(1)
-and every per-stack result (which terminals can be shifted, the shortest completion) is
-memoized per node -- i.e. per stack signature -- and shared by every prefix with that stack.
+Private helper of :mod:`ltlkit.grammar.constraint`. Lark's own analysis is re-run on the
+grammar (same tables, same conflict resolution) to recover the LR(0) kernels that the shortest
+completion needs. A stack position is summarized by a small :class:`Summary` of what it tells
+the positions above it; masks are memoized per (state, summaries below) signature, and stacks
+are stepped in batches with dense numpy tables (unit-reduction chains folded in).
 """
 from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
 
+import numpy as np
 from lark import Lark
 from lark.parsers.lalr_analysis import LALR_Analyzer, Shift
 
@@ -122,7 +124,7 @@ class Summary:
     node's state has a goto on (the stack with ``A`` reduced and pushed on top of it):
 
     ``hc[A]`` its shortest completion, ``gn[A]`` its completion cost after each terminal
-    (``1 + shortest completion`` once shifted, :data:`INF` if not shiftable) and ``ge[A]``
+    (``1 + shortest completion`` once shifted, the cap if not shiftable) and ``ge[A]``
     whether ``$END`` is accepted there.
     """
 
@@ -137,20 +139,26 @@ class Summary:
                 tuple(sorted(self.ge.items())))
 
 
-class SignatureStore:
-    """Hash-consed LALR stacks whose mask rows are memoized per *stack signature*.
+class SignatureTable:
+    """Mask rows memoized per *stack signature*, and numpy tables to step stacks in batches.
 
-    A node is ``(state, parent)`` interned to an int. Its signature is its state plus the
-    :class:`Summary` ids of its ``depth`` nearest ancestors (``depth`` = the longest rule):
-    everything a mask or a shortest completion at that node can depend on, since deeper
-    ancestors only matter through those summaries. Signatures repeat far more often than
-    stacks, so a new stack usually costs one dict look-up. Per node: ``row[node]`` indexes
-    ``need_rows`` (completion cost per terminal, as in :attr:`Summary.gn`), and
-    ``accept_rows`` (``$END`` accepted), ``completion_rows`` (shortest completion).
+    A stack position's signature is its LALR state plus the :class:`Summary` ids of the
+    positions below it, as many as that state can consult (``reach``, at most the longest
+    rule): everything a mask or a shortest completion there depends on, since deeper positions
+    matter only through those summaries. :meth:`lookup` maps signatures to ``(summary id,
+    row)``; row ``r`` has ``need_rows[r]`` (completion cost per terminal, as in
+    :attr:`Summary.gn`), ``accept_rows[r]`` ($END accepted) and ``completion_rows[r]``.
+    Costs saturate at ``cap`` (a length no budget allows), which keeps summaries few.
+
+    Stepping tables (``S`` states, state ``S`` = below the bottom): ``chain_state`` and
+    ``chain_code`` ``(S+1, S, T)`` give, for the state below the top, the top state and a
+    terminal, the top after all unit reductions and its action (``>= 0`` shift to that state,
+    ``-1`` error, ``<= -2`` reduce by rule ``-2 - code``, of length >= 2); ``goto`` ``(S+1, N)``,
+    ``rule_origin`` and ``rule_size`` ``(R,)`` complete them.
     """
 
-    def __init__(self, tables: LalrTables, available: set[str]) -> None:
-        self.tables = tables
+    def __init__(self, tables: LalrTables, available: set[str], cap: int = INF) -> None:
+        self.tables, self.cap = tables, cap
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
         ml = tables.min_lengths(available)
@@ -166,34 +174,81 @@ class SignatureStore:
             end = act.get(END)
             self._end.append(tables.rules[end[1]] if end and not end[0] else None)
             self._kernel.append([(it.origin, it.dot, c, it.root) for it in tables.kernel[u]
-                                 if (c := min(sum(ml.get(x, INF) for x in it.rest), INF)) < INF])
+                                 if (c := min(sum(ml.get(x, INF) for x in it.rest), cap)) < cap])
         self._gotos = [self._order_gotos(u) for u in range(len(tables.actions))]
-        self._reach = [self._reach_of(u) for u in range(len(tables.actions))]
+        self.reach = np.array([self._reach_of(u) for u in range(len(tables.actions))] + [0])
         self._sums: list[Summary] = [Summary({}, {}, {})]  # id 0: below the bottom of the stack
         self._sum_ids: dict[tuple, int] = {self._sums[0].key(): 0}
         self._sig: dict[tuple, tuple[int, int]] = {}  # signature -> (summary id, row)
         self.need_rows: list[tuple[int, ...]] = []
         self.accept_rows: list[bool] = []
         self.completion_rows: list[int] = []
-        self.state: list[int] = []
-        self.parent: list[int] = []
-        self.ctx: list[tuple[int, ...]] = []  # summary ids of the node and its ancestors
-        self.row: list[int] = []
-        self._ids: dict[tuple[int, int], int] = {}
-        self._next: dict[tuple[int, int], int] = {}
-        self._bottom = (0,) * self.depth
-        # int tables for advance(): code >= 0 shift to that state, -1 error, <= -2 reduce
-        self._act = [[-1] * self.n_terms for _ in tables.actions]
-        for u, act in enumerate(tables.actions):
-            for t, (sh, a) in act.items():
-                if t != END:
-                    self._act[u][self._tix[t]] = a if sh else -2 - a
-        self._origin = [o for o, _ in tables.rules]
-        self._size = [k for _, k in tables.rules]
-        self.root = self.push(-1, tables.start_state)
+        self._build_stepping()
+        self._bits = (62 - int(np.ceil(np.log2(len(tables.actions) + 2)))) // self.depth
+        self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
+        self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
+        self.bottom = len(tables.actions)
+        self.root_sid, self.root_row = self.signature(tables.start_state, (0,) * self.depth)
 
-    def __len__(self) -> int:
-        return len(self.state)
+    def _build_stepping(self) -> None:
+        tables = self.tables
+        S, T = len(tables.actions), self.n_terms
+        nts = sorted({o for o, _ in tables.rules} | {a for g in tables.goto for a in g})
+        nix = {a: i for i, a in enumerate(nts)}
+        self.goto = np.full((S + 1, len(nts)), -1, dtype=np.int64)
+        for u, g in enumerate(tables.goto):
+            for a, target in g.items():
+                self.goto[u, nix[a]] = target
+        self.rule_origin = np.array([nix[o] for o, _ in tables.rules], dtype=np.int64)
+        self.rule_size = np.array([k for _, k in tables.rules], dtype=np.int64)
+        act = np.full((S + 1, T), -1, dtype=np.int64)
+        for u, a in enumerate(tables.actions):
+            for t, (sh, arg) in a.items():
+                if t != END:
+                    act[u, self._tix[t]] = arg if sh else -2 - arg
+        below = np.broadcast_to(np.arange(S + 1)[:, None, None], (S + 1, S, T))
+        top = np.broadcast_to(np.arange(S)[None, :, None], (S + 1, S, T)).copy()
+        term = np.broadcast_to(np.arange(T)[None, None, :], (S + 1, S, T))
+        code = act[top, term]
+        for _ in range(len(nts) + 1):  # unit chains are acyclic: at most one step per symbol
+            rule = np.where(code <= -2, -2 - code, 0)
+            unit = (code <= -2) & (self.rule_size[rule] == 1) & (below < S)
+            if not unit.any():
+                break
+            nxt = self.goto[below[unit], self.rule_origin[rule[unit]]]
+            top[unit] = np.maximum(nxt, 0)
+            code[unit] = np.where(nxt >= 0, act[top[unit], term[unit]], -1)
+        self.chain_state, self.chain_code = top, code
+
+    def lookup(self, states: np.ndarray, ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(summary ids, rows) for signatures ``states`` (N,) over ``ctx`` (N, depth)."""
+        ctx = np.where(np.arange(self.depth)[None, :] < self.reach[states][:, None], ctx, 0)
+        keys = states.astype(np.int64)
+        for j in range(self.depth):
+            keys = (keys << self._bits) | ctx[:, j]
+        pos = np.minimum(np.searchsorted(self._keys, keys), max(len(self._keys) - 1, 0))
+        hit = (self._keys[pos] == keys) if len(self._keys) else np.zeros(len(keys), bool)
+        if not hit.all():
+            for i in np.unique(np.flatnonzero(~hit)):
+                self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
+            return self.lookup(states, ctx)
+        return self._vals[pos, 0], self._vals[pos, 1]
+
+    def signature(self, state: int, ctx: tuple[int, ...]) -> tuple[int, int]:
+        """(summary id, row) of a stack position in ``state`` over summary ids ``ctx``."""
+        ctx = tuple(c if j < self.reach[state] else 0 for j, c in enumerate(ctx))
+        hit = self._sig.get((state, ctx))
+        if hit is None:
+            hit = self._sig[(state, ctx)] = self._evaluate(state, ctx)
+            if hit[0] >= 1 << self._bits:
+                raise RuntimeError("too many distinct stack summaries for the signature keys")
+            key = state
+            for c in ctx:
+                key = (key << self._bits) | c
+            i = int(np.searchsorted(self._keys, key))
+            self._keys = np.insert(self._keys, i, key)
+            self._vals = np.insert(self._vals, i, hit, axis=0)
+        return hit
 
     def _order_gotos(self, u: int) -> list[tuple[str, int]]:
         """Gotos of ``u``, each after the nonterminals its unit reductions reduce to."""
@@ -238,69 +293,20 @@ class SignatureStore:
                 need += dots(s2, 2)
         return max([0] + need)
 
-    # -- stacks ------------------------------------------------------------------------------
-    def push(self, parent: int, state: int) -> int:
-        """The node for ``state`` on top of stack ``parent`` (-1: empty stack)."""
-        key = (state, parent)
-        node = self._ids.get(key)
-        if node is not None:
-            return node
-        ctx = self.ctx[parent] if parent >= 0 else self._bottom
-        sig = (state, ctx[:self._reach[state]])
-        hit = self._sig.get(sig)
-        if hit is None:
-            hit = self._evaluate(state, ctx)
-            self._sig[sig] = hit
-        node = len(self.state)
-        self._ids[key] = node
-        self.state.append(state)
-        self.parent.append(parent)
-        self.ctx.append((hit[0],) + ctx[:-1])
-        self.row.append(hit[1])
-        return node
-
-    def advance(self, node: int, term: int) -> int:
-        """The stack after feeding terminal index ``term`` (reduces, then a shift), or -1.
-
-        Reductions run on a virtual top ``(state, parent)``; only the final stack is interned.
-        """
-        key = (node, term)
-        hit = self._next.get(key)
-        if hit is not None:
-            return hit
-        act, goto, parent = self._act, self.tables.goto, self.parent
-        state, below, top = self.state[node], self.parent[node], node
-        while True:
-            code = act[state][term]
-            if code >= 0:
-                if top < 0:
-                    top = self.push(below, state)
-                result = self.push(top, code)
-                break
-            if code == -1:
-                result = -1
-                break
-            rule = -2 - code  # pop the top, then size - 1 real nodes; push the goto state
-            for _ in range(self._size[rule] - 1):
-                below = parent[below]
-            state, top = goto[self.state[below]][self._origin[rule]], -1
-        self._next[key] = result
-        return result
-
     # -- signatures --------------------------------------------------------------------------
     def _mc(self, u: int, hcs: list[dict[str, int]]) -> int:
         """Shortest completion of a node in state ``u`` whose ancestors' hc are ``hcs``."""
-        best = INF
+        best = cap = self.cap
         for origin, dot, cost, root in self._kernel[u]:
             if not root:
-                cost += hcs[dot - 1].get(origin, INF)
+                cost += hcs[dot - 1].get(origin, cap)
             if cost < best:
                 best = cost
         return best
 
     def _hc(self, u: int, tail: list[dict[str, int]]) -> dict[str, int]:
         """Fixed point of hc for a node in state ``u`` (left recursion makes it cyclic)."""
-        hc = {a: INF for a, _ in self._gotos[u]}
+        hc = {a: self.cap for a, _ in self._gotos[u]}
         hcs = [hc] + tail
         changed = True
         while changed:
@@ -314,10 +320,11 @@ class SignatureStore:
 
     def _need(self, u: int, hc: dict[str, int], anc: list[Summary]) -> tuple[list[int], bool]:
         """Completion cost per terminal and $END acceptance at a node in state ``u``."""
-        need = [INF] * self.n_terms
+        cap = self.cap
+        need = [cap] * self.n_terms
         hcs = [hc] + [s.hc for s in anc]
         for t, target in self._shifts[u]:
-            need[t] = min(1 + self._mc(target, hcs), INF)
+            need[t] = min(1 + self._mc(target, hcs), cap)
         for t, origin, size in self._reduces[u]:
             vec = anc[size - 1].gn.get(origin)
             if vec is not None:

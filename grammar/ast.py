@@ -18,13 +18,27 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Literal, Union
+from typing import Literal
 
 from ltlkit.errors import FormulaError
 
-__all__ = ["Node", "Const", "Atom", "Unary", "Binary", "NextN", "Bounded", "UNARY_OPS",
-           "BINARY_OPS", "TEMPORAL_OPS", "children", "walk", "atoms", "is_temporal",
-           "MAX_REPETITION"]
+__all__ = [
+    "BINARY_OPS",
+    "MAX_REPETITION",
+    "TEMPORAL_OPS",
+    "UNARY_OPS",
+    "Atom",
+    "Binary",
+    "Bounded",
+    "Const",
+    "NextN",
+    "Node",
+    "Unary",
+    "atoms",
+    "children",
+    "is_temporal",
+    "walk",
+]
 
 MAX_REPETITION = 254  # Spot's limit for X[n], F[n:m], G[n:m]
 
@@ -41,13 +55,51 @@ def _check_count(value: object, what: str) -> None:
         raise FormulaError(f"{what} must be an integer in 0..{MAX_REPETITION}, got {value!r}")
 
 
+def _check_flag(value: object) -> None:
+    if not isinstance(value, bool):
+        raise FormulaError(f"strong must be a bool, got {value!r}")
+
+
 def _check_node(value: object, what: str) -> None:
     if not isinstance(value, _NODE_TYPES):
         raise FormulaError(f"{what} must be an LTL node, got {type(value).__name__}")
 
 
-@dataclass(frozen=True, slots=True)
-class Const:
+class _Base:
+    """Hash cached at construction (children first, so O(1) and no recursion) and an
+    iterative ``==``: trees thousands of operators deep compare and hash safely."""
+
+    __slots__ = ("_hash",)
+    _hash: int
+
+    def _fields(self) -> tuple:
+        raise NotImplementedError
+
+    def _seal(self) -> None:
+        kids = tuple(c._hash for c in children(self))  # type: ignore[arg-type]
+        object.__setattr__(self, "_hash", hash((type(self).__name__, self._fields(), kids)))
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __eq__(self, other: object) -> bool:
+        if self is other:
+            return True
+        if not isinstance(other, _Base):
+            return NotImplemented
+        stack: list[tuple[_Base, _Base]] = [(self, other)]
+        while stack:
+            a, b = stack.pop()
+            if a is b:
+                continue
+            if type(a) is not type(b) or a._hash != b._hash or a._fields() != b._fields():
+                return False
+            stack.extend(zip(children(a), children(b)))  # type: ignore[arg-type]
+        return True
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class Const(_Base):
     """The constant ``true`` or ``false``."""
 
     value: bool
@@ -55,10 +107,14 @@ class Const:
     def __post_init__(self) -> None:
         if not isinstance(self.value, bool):
             raise FormulaError(f"Const value must be a bool, got {self.value!r}")
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.value,)
 
 
-@dataclass(frozen=True, slots=True)
-class Atom:
+@dataclass(frozen=True, slots=True, eq=False)
+class Atom(_Base):
     """An atomic proposition.  Any name without a line break (Spot drops those)."""
 
     name: str
@@ -69,10 +125,14 @@ class Atom:
         if "\n" in self.name or "\r" in self.name:
             raise FormulaError(f"atomic proposition names cannot contain line breaks: "
                                f"{self.name!r}")
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.name,)
 
 
-@dataclass(frozen=True, slots=True)
-class Unary:
+@dataclass(frozen=True, slots=True, eq=False)
+class Unary(_Base):
     """``op arg`` for op in ``! X X[!] F G``."""
 
     op: UnaryOp
@@ -83,10 +143,14 @@ class Unary:
             raise FormulaError(f"unknown unary operator {self.op!r}; expected one of "
                                f"{', '.join(UNARY_OPS)}")
         _check_node(self.arg, f"the operand of {self.op}")
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.op,)
 
 
-@dataclass(frozen=True, slots=True)
-class Binary:
+@dataclass(frozen=True, slots=True, eq=False)
+class Binary(_Base):
     """``left op right`` for op in ``& | xor -> <-> U R W M``."""
 
     op: BinaryOp
@@ -99,10 +163,14 @@ class Binary:
                                f"{', '.join(BINARY_OPS)}")
         _check_node(self.left, f"the left operand of {self.op}")
         _check_node(self.right, f"the right operand of {self.op}")
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.op,)
 
 
-@dataclass(frozen=True, slots=True)
-class NextN:
+@dataclass(frozen=True, slots=True, eq=False)
+class NextN(_Base):
     """``X[n] arg`` (n nested next operators; ``X[n!]`` strong when ``strong``)."""
 
     n: int
@@ -112,10 +180,15 @@ class NextN:
     def __post_init__(self) -> None:
         _check_count(self.n, "X[n]: n")
         _check_node(self.arg, "the operand of X[n]")
+        _check_flag(self.strong)
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.n, self.strong)
 
 
-@dataclass(frozen=True, slots=True)
-class Bounded:
+@dataclass(frozen=True, slots=True, eq=False)
+class Bounded(_Base):
     """``F[lo:hi] arg`` or ``G[lo:hi] arg``; ``hi`` None is unbounded (``F[lo:$]``)."""
 
     op: Literal["F", "G"]
@@ -133,9 +206,14 @@ class Bounded:
             if self.hi < self.lo:
                 raise FormulaError(f"{self.op}[{self.lo}:{self.hi}]: hi must be >= lo")
         _check_node(self.arg, f"the operand of {self.op}[..]")
+        _check_flag(self.strong)
+        self._seal()
+
+    def _fields(self) -> tuple:
+        return (self.op, self.lo, self.hi, self.strong)
 
 
-Node = Union[Const, Atom, Unary, Binary, NextN, Bounded]
+Node = Const | Atom | Unary | Binary | NextN | Bounded
 _NODE_TYPES = (Const, Atom, Unary, Binary, NextN, Bounded)
 
 

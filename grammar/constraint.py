@@ -30,7 +30,7 @@ from typing import Any, Literal
 import numpy as np
 
 from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
-from ltlkit.grammar._lalr import INF, LalrTables, SignatureStore
+from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar.tokenizer import LTLTokenizer
 
 __all__ = ["GrammarConstraint", "Unconstrained", "DecodeState"]
@@ -47,6 +47,39 @@ def _tables() -> LalrTables:
     return LalrTables.from_lark(lalr_parser())
 
 
+_TABLES: dict[tuple[frozenset, int], SignatureTable] = {}
+
+
+def _signatures(available: frozenset, cap: int, *, fresh: bool = False) -> SignatureTable:
+    """The signature table shared by constraints with the same terminals and length cap."""
+    key = (available, cap)
+    if fresh or key not in _TABLES:
+        _TABLES[key] = SignatureTable(_tables(), set(available), cap)
+    return _TABLES[key]
+
+
+class _History:
+    """Tokens of a batch, one level per step: ``tokens`` (B,) appended, or ``origin`` (B,)
+    the rows of the previous level in a new order. O(1) Python objects per step."""
+
+    __slots__ = ("prev", "tokens", "origin")
+
+    def __init__(self, prev: _History | None, tokens: np.ndarray | None,
+                 origin: np.ndarray | None) -> None:
+        self.prev, self.tokens, self.origin = prev, tokens, origin
+
+    def row(self, b: int) -> list[int]:
+        out: list[int] = []
+        level: _History | None = self
+        while level is not None:
+            if level.tokens is not None:
+                out.append(int(level.tokens[b]))
+            if level.origin is not None:
+                b = int(level.origin[b])
+            level = level.prev
+        return out[::-1]
+
+
 def _as_numpy(x: Any, ndim: int, what: str) -> np.ndarray:
     if hasattr(x, "detach"):  # torch tensor (torch is never imported here)
         x = x.detach().cpu().numpy()
@@ -60,36 +93,37 @@ def _as_numpy(x: Any, ndim: int, what: str) -> np.ndarray:
 class DecodeState:
     """Where each of B decoding rows stands; treat as opaque and immutable.
 
-    ``nodes`` (B,) parser-stack ids (-1 once a row emitted ``<eos>``), ``rows`` (B,) their mask
-    rows, ``done`` (B,) bool, ``length`` tokens so far (``<sos>`` included), ``history`` (B,)
-    object array of cons cells ``(token, previous)`` for reading a row back.
+    ``states`` and ``sids`` (B, C): each row's LALR stack (states, and summary ids of the
+    positions), ``top`` (B,) the column of the top, ``rows`` (B,) the mask row of the top (-1
+    once a row emitted ``<eos>``), ``done`` (B,) bool, ``length`` tokens so far (``<sos>``
+    included); ``history`` reads rows back (:meth:`ids`); ``table`` the signature table the
+    rows refer to.
     """
 
-    nodes: np.ndarray
+    states: np.ndarray
+    sids: np.ndarray
+    top: np.ndarray
     rows: np.ndarray
     done: np.ndarray
     length: int
-    history: np.ndarray
-    generation: int
+    history: _History
+    table: object
 
     @property
     def batch_size(self) -> int:
         """B."""
-        return int(self.nodes.shape[0])
+        return int(self.rows.shape[0])
 
     def select(self, index: Any) -> DecodeState:
         """The rows ``index`` (B',) in that order (beam search reorders with this)."""
         idx = _as_numpy(index, 1, "index")
-        return DecodeState(self.nodes[idx], self.rows[idx], self.done[idx], self.length,
-                           self.history[idx], self.generation)
+        return DecodeState(self.states[idx], self.sids[idx], self.top[idx], self.rows[idx],
+                           self.done[idx], self.length, _History(self.history, None, idx),
+                           self.table)
 
     def ids(self, b: int) -> list[int]:
         """Row ``b`` so far, ``<sos>`` first."""
-        out, cell = [], self.history[b]
-        while cell is not None:
-            out.append(cell[0])
-            cell = cell[1]
-        return out[::-1]
+        return self.history.row(b)
 
 
 class GrammarConstraint:
@@ -136,26 +170,25 @@ class GrammarConstraint:
             self._allowed[ap_ids[ap]] = False
         self._available = {tokenizer.terminals[i] for i in np.flatnonzero(self._allowed)}
         self._verdicts: dict[str, bool] = {}
-        self._generation = 0
-        self._reset()
-        shortest = self._store.completion_rows[self._store.row[self._store.root]]
-        if shortest >= INF or shortest + 2 > max_len:
+        self._reset(fresh=False)
+        shortest = self._store.completion_rows[self._store.root_row]
+        if shortest + 2 > max_len:
             raise ConfigError(f"max_len={max_len} is too short: the shortest formula needs "
                               f"{shortest} tokens plus <sos> and <eos>")
 
-    def _reset(self) -> None:
+    def _reset(self, *, fresh: bool) -> None:
         tables = _tables()
         missing = sorted(self._available - set(tables.terminals))
         if missing:
             raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
-        self._store = SignatureStore(tables, self._available)
+        self._tables = tables
+        self._store = _signatures(frozenset(self._available), self.max_len, fresh=fresh)
         tix = {t: i for i, t in enumerate(tables.terminals)}
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
                                   dtype=np.int64)  # (V,) terminal column, len(tix) = never
         self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
         self._accept = np.zeros(0, dtype=bool)  # (R,)
-        self._generation += 1
 
     def _sync(self) -> None:
         """Extend the numpy mask tables to the rows the store has evaluated so far."""
@@ -183,23 +216,25 @@ class GrammarConstraint:
         """B rows holding just ``<sos>``."""
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
             raise ConfigError(f"batch_size must be a positive int, got {batch_size!r}")
-        if len(self._store) > self.cache_size:
-            log.info("constraint cache past %d stacks: cleared", self.cache_size)
-            self._reset()
-        store, sos = self._store, self.tokenizer.sos_id
-        history = np.empty(batch_size, dtype=object)
-        for b in range(batch_size):
-            history[b] = (sos, None)
-        return DecodeState(np.full(batch_size, store.root, dtype=np.int64),
-                           np.full(batch_size, store.row[store.root], dtype=np.int64),
-                           np.zeros(batch_size, dtype=bool), 1, history, self._generation)
+        if len(self._store.need_rows) > self.cache_size:
+            log.info("constraint cache past %d signatures: cleared", self.cache_size)
+            self._reset(fresh=True)
+        table, sos, B = self._store, self.tokenizer.sos_id, batch_size
+        pad = table.depth  # columns below the bottom: the sentinel state, summary 0
+        states = np.full((B, pad + self.max_len + 1), table.bottom, dtype=np.int64)  # (B, C)
+        sids = np.zeros_like(states)
+        states[:, pad], sids[:, pad] = self._tables.start_state, table.root_sid
+        history = _History(None, np.full(B, sos, dtype=np.int64), None)
+        return DecodeState(states, sids, np.full(B, pad, dtype=np.int64),
+                           np.full(B, table.root_row, dtype=np.int64),
+                           np.zeros(B, dtype=bool), 1, history, table)
 
     def _check(self, state: DecodeState) -> None:
         if not isinstance(state, DecodeState):
             raise ConfigError(f"expected a DecodeState from start(), got {type(state).__name__}")
-        if state.generation != self._generation:
-            raise ConfigError("this state predates a cache reset of its constraint; "
-                              "start() a new one")
+        if state.table is not self._store:
+            raise ConfigError("this state comes from another constraint or predates a cache "
+                              "reset; start() a new one")
 
     def mask(self, x: Any) -> Any:
         """Allowed next tokens: (B, V) bool.
@@ -277,19 +312,60 @@ class GrammarConstraint:
                                   self._tok_need[rows, nxt] <= remaining))
         if not legal.all():
             self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
-        nodes, new_rows = state.nodes.copy(), state.rows.copy()
-        step = ~done & ~is_eos
-        store, term = self._store, self._tok_term
-        adv, row_of = store.advance, store.row
-        for b in np.flatnonzero(step).tolist():
-            n = adv(int(nodes[b]), int(term[nxt[b]]))
-            nodes[b], new_rows[b] = n, row_of[n]
-        nodes[is_eos], new_rows[is_eos] = -1, -1
-        history = np.empty(B, dtype=object)
-        for b, (t, cell) in enumerate(zip(nxt.tolist(), state.history)):
-            history[b] = (t, cell)
-        return DecodeState(nodes, new_rows, done | is_eos, state.length + 1, history,
-                           self._generation)
+        states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
+        new_rows = state.rows.copy()
+        step = np.flatnonzero(~done & ~is_eos)
+        if len(step):
+            top[step], new_rows[step] = self._step(states, sids, step, top[step],
+                                                   self._tok_term[nxt[step]])
+        new_rows[is_eos] = -1
+        return DecodeState(states, sids, top, new_rows, done | is_eos, state.length + 1,
+                           _History(state.history, nxt, None), state.table)
+
+    def _step(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray, cols: np.ndarray,
+              term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
+        in place: one reduction per pass for all rows still reducing, until each shifts.
+        Returns the new top columns and mask rows."""
+        table = self._store
+        cols = cols.copy()
+        fresh = np.zeros(len(b), dtype=bool)  # top position replaced by a reduction
+        live = np.arange(len(b))
+        while len(live):
+            rb, c, t = b[live], cols[live], term[live]
+            s, u = states[rb, c], states[rb, c - 1]
+            ns, code = table.chain_state[u, s, t], table.chain_code[u, s, t]
+            changed = ns != s
+            states[rb, c] = ns
+            fresh[live] |= changed
+            shift = code >= 0
+            if (code == -1).any():
+                raise RuntimeError("internal error: a masked-in token failed to shift")
+            if shift.any():
+                sb, sc = rb[shift], c[shift]
+                states[sb, sc + 1] = code[shift]
+                cols[live[shift]] = sc + 1
+            red = ~shift
+            live, rb, c = live[red], rb[red], c[red]
+            rule = -2 - code[red]
+            c = c - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
+            states[rb, c] = table.goto[states[rb, c - 1], table.rule_origin[rule]]
+            cols[live] = c
+            fresh[live] = True
+        below = cols - 1
+        redo = np.flatnonzero(fresh)
+        if len(redo):
+            sids[b[redo], below[redo]] = self._sig(states, sids, b[redo], below[redo])[0]
+        sid, row = self._sig(states, sids, b, cols)
+        sids[b, cols] = sid
+        return cols, row
+
+    def _sig(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
+             c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(summary ids, rows) of stack positions ``(b, c)`` from the summaries below them."""
+        depth = self._store.depth
+        ctx = sids[b[:, None], c[:, None] - 1 - np.arange(depth)[None, :]]  # (N, depth)
+        return self._store.lookup(states[b, c], ctx)
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer
@@ -328,11 +404,9 @@ class Unconstrained:
 
     def start(self, batch_size: int) -> DecodeState:
         """B rows holding just ``<sos>``."""
-        history = np.empty(batch_size, dtype=object)
-        for b in range(batch_size):
-            history[b] = (self.tokenizer.sos_id, None)
+        history = _History(None, np.full(batch_size, self.tokenizer.sos_id, dtype=np.int64), None)
         zeros = np.zeros(batch_size, dtype=np.int64)
-        return DecodeState(zeros, zeros, np.zeros(batch_size, dtype=bool), 1, history, 0)
+        return DecodeState(zeros, zeros, np.zeros(batch_size, dtype=bool), 1, history, None)
 
     def mask(self, state: DecodeState) -> np.ndarray:
         """(B, V) bool: formula tokens and <eos> while room is left, <pad> after <eos>."""
@@ -348,8 +422,6 @@ class Unconstrained:
     def advance(self, state: DecodeState, next_ids: Any) -> DecodeState:
         """``state`` with ``next_ids`` (B,) appended."""
         nxt = _as_numpy(next_ids, 1, "next_ids")
-        history = np.empty(state.batch_size, dtype=object)
-        for b, (t, cell) in enumerate(zip(nxt.tolist(), state.history)):
-            history[b] = (t, cell)
         done = state.done | (nxt == self.tokenizer.eos_id)
-        return DecodeState(state.nodes, state.rows, done, state.length + 1, history, 0)
+        return DecodeState(state.nodes, state.rows, done, state.length + 1,
+                           _History(state.history, nxt, None), None)

@@ -23,12 +23,13 @@ from __future__ import annotations
 import re
 import warnings
 from collections.abc import Iterator
+from typing import Any
 
 from lark.lexer import Lexer, Token
 
 from ltlkit.errors import FormulaSyntaxError
 
-__all__ = ["LtlWarning", "SpotLexer", "tokenize", "MAX_REPETITION"]
+__all__ = ["MAX_REPETITION", "LtlWarning", "SpotLexer", "tokenize"]
 
 MAX_REPETITION = 254  # Spot: "n exceeds maximum supported repetition (254)"
 
@@ -209,7 +210,7 @@ _COMMENT = _compile(_COMMENT_RULES)
 _FUSED = re.compile(r"[FGX][a-zA-Z_.][a-zA-Z0-9_.]*")
 
 
-def _longest(rules: _Rules, text: str, pos: int) -> tuple[int, object]:
+def _longest(rules: _Rules, text: str, pos: int) -> tuple[int, Any]:
     """flex's choice: the longest match, ties to the earliest rule.  Returns (end, action)."""
     best_end, best_action = -1, None
     for regex, action in rules.at(text[pos]):
@@ -236,11 +237,21 @@ class _Scanner:
     def __init__(self, text: str) -> None:
         self.text = text
         self.pos = 0
+        self._seen, self._line, self._line_start = 0, 1, 0
         self.state = _INITIAL
 
+    def _locate(self, pos: int) -> tuple[int, int]:
+        """(line, column) of ``pos``; positions are asked for in increasing order."""
+        newlines = self.text.count("\n", self._seen, pos)
+        if newlines:
+            self._line += newlines
+            self._line_start = self.text.rfind("\n", self._seen, pos) + 1
+        self._seen = pos
+        return self._line, pos - self._line_start + 1
+
     def _token(self, kind: str, value: str, start: int, end: int) -> Token:
-        line, column = _where(self.text, start)
-        end_line, end_column = _where(self.text, end)
+        line, column = self._locate(start)
+        end_line, end_column = self._locate(end)
         return Token(kind, value, start_pos=start, line=line, column=column,
                      end_line=end_line, end_column=end_column, end_pos=end)
 
@@ -293,7 +304,7 @@ class _Scanner:
         raise _error("unclosed comment", text, start)
 
     def _string(self, start: int) -> Token:
-        text, pos, parts = self.text, start + 1, []
+        text, pos, parts = self.text, start + 1, list[str]()
         while pos < len(text):
             end, action = _longest(_STRING, text, pos)
             if action == "close":

@@ -9,19 +9,29 @@ caret.
 from __future__ import annotations
 
 import functools
+import hashlib
+import os
 import re
 import warnings
 from importlib import resources
 
+import lark
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput, UnexpectedToken
-
-from ltlkit.errors import FormulaSyntaxError
 from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
 from ltlkit.grammar.lexer import LtlWarning, SpotLexer
 
-__all__ = ["parse_node", "parse_with_warnings", "lalr_parser", "grammar_text",
-           "TERMINAL_WORDS", "OPERAND_STARTERS", "BINARY_TERMINALS"]
+from ltlkit.errors import FormulaSyntaxError
+
+__all__ = [
+    "BINARY_TERMINALS",
+    "OPERAND_STARTERS",
+    "TERMINAL_WORDS",
+    "grammar_text",
+    "lalr_parser",
+    "parse_node",
+    "parse_with_warnings",
+]
 
 TERMINAL_WORDS = {
     "AP": "an atomic proposition", "QUOTED_AP": "a quoted proposition",
@@ -82,15 +92,36 @@ class _Build(Transformer):
         return (lo, hi) if lo <= hi else (hi, lo)  # Spot swaps a reversed range
 
 
+def _cache_file(grammar: str) -> str | bool:
+    """Where Lark may cache its grammar analysis: a private per-user directory
+    (``$LTLKIT_CACHE_DIR``, else ``$XDG_CACHE_HOME/ltlkit``, else ``~/.cache/ltlkit``), or
+    False (no cache) when that directory cannot be made or is not private to this user."""
+    root = os.environ.get("LTLKIT_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"),
+        "ltlkit")
+    try:
+        os.makedirs(root, mode=0o700, exist_ok=True)
+        info = os.stat(root)
+    except OSError:
+        return False
+    getuid = getattr(os, "getuid", None)
+    if (getuid is not None and info.st_uid != getuid()) or info.st_mode & 0o022:
+        return False  # someone else could plant a pickle there
+    digest = hashlib.sha256(grammar.encode("utf-8")).hexdigest()[:16]
+    return os.path.join(root, f"ltl-lalr-{lark.__version__}-{digest}.cache")
+
+
 @functools.cache
 def lalr_parser() -> Lark:
     """The Lark LALR parser for ``ltl.lark`` (built once; ``parse_interactive`` works on it).
 
     It builds AST nodes directly (inline transformer).  A decoder stepping through the table
     can use ``lalr_parser().parse_interactive("")`` and ``feed_token(Token(name, text))``.
+    Lark's grammar analysis is cached on disk (see :func:`_cache_file`) so the CLI starts fast.
     """
-    return Lark(grammar_text(), parser="lalr", lexer=SpotLexer, transformer=_Build(),
-                maybe_placeholders=True)
+    grammar = grammar_text()
+    return Lark(grammar, parser="lalr", lexer=SpotLexer, transformer=_Build(),
+                maybe_placeholders=True, cache=_cache_file(grammar))
 
 
 def _describe(token: Token) -> str:
@@ -118,8 +149,7 @@ def _expected_words(expected: set[str]) -> tuple[str, ...]:
     return tuple(words)
 
 
-def _hint(err: UnexpectedToken, expected: set[str]) -> str:
-    prev = getattr(err, "_ltl_prev", None)
+def _hint(err: UnexpectedToken, expected: set[str], prev: str | None) -> str:
     if expected == {"SEP"} and err.token.type in ("RBRACKET", "STRONG_RBRACKET"):
         return " (F[n:m] and G[n:m] take two bounds, as in F[1:3] or F[2:$])"
     if err.token.type == "SEP" and prev == "NUMBER" and "RBRACKET" in expected:
@@ -127,11 +157,12 @@ def _hint(err: UnexpectedToken, expected: set[str]) -> str:
     return ""
 
 
-def _syntax_error(text: str, err: UnexpectedInput) -> FormulaSyntaxError:
+def _syntax_error(text: str, err: UnexpectedInput, prev: str | None) -> FormulaSyntaxError:
+    """``prev``: the terminal before the error, "node" after a subformula, None at the start."""
     token = getattr(err, "token", None)
     expected = set(getattr(err, "accepts", None) or getattr(err, "expected", None) or ())
     if isinstance(token, Token) and token.type == "$END":
-        if not text.strip(" \t\n\r"):
+        if prev is None:  # nothing before the end: no tokens at all
             return FormulaSyntaxError("empty formula", text=text, line=1, column=1,
                                       expected=_expected_words(expected))
         pos = len(text)
@@ -141,7 +172,7 @@ def _syntax_error(text: str, err: UnexpectedInput) -> FormulaSyntaxError:
     else:
         line, column = getattr(err, "line", 1), getattr(err, "column", 1)
         message = f"unexpected {_describe(token)}" if isinstance(token, Token) else "syntax error"
-    hint = _hint(err, expected) if isinstance(err, UnexpectedToken) else ""
+    hint = _hint(err, expected, prev) if isinstance(err, UnexpectedToken) else ""
     return FormulaSyntaxError(message + hint, text=text, line=max(line, 1),
                               column=max(column, 1), expected=_expected_words(expected))
 
@@ -150,10 +181,14 @@ def _parse_strict(text: str) -> Node:
     try:
         return lalr_parser().parse(text)
     except UnexpectedInput as err:
+        prev: str | None = "node"
         if isinstance(err, UnexpectedToken) and err.interactive_parser is not None:
             stack = err.interactive_parser.parser_state.value_stack
-            err._ltl_prev = stack[-1].type if stack and isinstance(stack[-1], Token) else None
-        raise _syntax_error(text, err) from None
+            if not stack:
+                prev = None
+            elif isinstance(stack[-1], Token):
+                prev = stack[-1].type
+        raise _syntax_error(text, err, prev) from None
 
 
 @functools.lru_cache(maxsize=4096)
@@ -168,9 +203,9 @@ def _parse_cached(text: str) -> tuple[Node, tuple[str, ...]]:
                 raise
             # spot.formula falls back to LBT syntax, where a lone word is a proposition: FG.
             name = word.group(1)
-            return Atom(name), (f"{name!r} alone is read as a proposition named {name} "
-                                "(as spot.formula does); Spot's infix syntax would split it "
-                                "into operators with no operand",)
+            note = (f"{name!r} alone is read as a proposition named {name} (as spot.formula "
+                    "does); Spot's infix syntax would split it into operators with no operand")
+            return Atom(name), (note,)
     notes = tuple(str(w.message) for w in caught if issubclass(w.category, LtlWarning))
     return node, notes
 

@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import re
 
-from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary, children
 
-__all__ = ["to_text", "quote_ap", "is_bare_ap", "PRECEDENCE", "CANONICAL"]
+__all__ = ["CANONICAL", "PRECEDENCE", "is_bare_ap", "quote_ap", "to_text"]
 
 # terminal of ltl.lark -> the one spelling the printer emits (AP, QUOTED_AP, NUMBER vary)
 CANONICAL: dict[str, str] = {
@@ -85,22 +85,37 @@ def _prefix(node: Node) -> str:
 
 
 def to_text(node: Node) -> str:
-    """Canonical Spot-syntax text of ``node``."""
-    if isinstance(node, Const):
-        return "true" if node.value else "false"
-    if isinstance(node, Atom):
-        return quote_ap(node.name)
-    if isinstance(node, Binary):
-        level, right_assoc = PRECEDENCE[node.op]
-        left, right = _level(node.left), _level(node.right)
-        left_text = _wrap(to_text(node.left), left < level or (left == level and right_assoc))
-        right_text = _wrap(to_text(node.right),
-                           right < level or (right == level and not right_assoc))
-        return f"{left_text} {node.op} {right_text}"
+    """Canonical Spot-syntax text of ``node`` (iterative: any depth)."""
+    done: list[str] = []  # texts of finished subtrees, left to right
+    stack: list[tuple[Node, bool]] = [(node, False)]
+    while stack:
+        current, ready = stack.pop()
+        if isinstance(current, Const):
+            done.append("true" if current.value else "false")
+        elif isinstance(current, Atom):
+            done.append(quote_ap(current.name))
+        elif not ready:
+            stack.append((current, True))
+            stack.extend((child, False) for child in reversed(children(current)))
+        elif isinstance(current, Binary):
+            right_text = done.pop()
+            done.append(_binary(current, done.pop(), right_text))
+        else:
+            done.append(_unary(current, done.pop()))
+    return done[0]
+
+
+def _binary(node: Binary, left_text: str, right_text: str) -> str:
+    level, right_assoc = PRECEDENCE[node.op]
+    left, right = _level(node.left), _level(node.right)
+    left_text = _wrap(left_text, left < level or (left == level and right_assoc))
+    right_text = _wrap(right_text, right < level or (right == level and not right_assoc))
+    return f"{left_text} {node.op} {right_text}"
+
+
+def _unary(node: Node, inner: str) -> str:
     op = _prefix(node)
-    arg = node.arg  # type: ignore[union-attr]
-    inner = to_text(arg)
-    if _level(arg) < _UNARY_LEVEL:
+    if _level(node.arg) < _UNARY_LEVEL:  # type: ignore[union-attr]
         return f"{op}({inner})"
     if op == "!":
         return f"!{inner}"

@@ -11,13 +11,13 @@ next, as in Spot's LTLf.
 """
 from __future__ import annotations
 
+import functools
 import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from ltlkit.errors import FormulaError
-from ltlkit.grammar.ast import Atom, Binary, Node, Unary, atoms, walk
-from ltlkit.grammar.ast import Bounded, NextN
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary, atoms, walk
 from ltlkit.grammar.lexer import LtlWarning
 from ltlkit.grammar.parser import parse_with_warnings
 from ltlkit.grammar.printer import to_text
@@ -25,12 +25,12 @@ from ltlkit.grammar.printer import to_text
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit._spot.formulas import Semantics
 
-__all__ = ["Formula", "parse", "LtlWarning", "NEXT_NOTE"]
+__all__ = ["NEXT_NOTE", "Formula", "LtlWarning", "parse"]
 
 NEXT_NOTE = ("under finite-trace semantics X is the weak next (true at the last step) and "
              "X[!] the strong next (false at the last step)")
 
-_NODE_TYPES = (Atom, Binary, Unary, NextN, Bounded)
+_NODE_TYPES = (Const, Atom, Binary, Unary, NextN, Bounded)
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,7 @@ class Formula:
     warnings: tuple[str, ...] = field(default=(), compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        from ltlkit.grammar.ast import Const
-        if not isinstance(self.node, (Const, *_NODE_TYPES)):
+        if not isinstance(self.node, _NODE_TYPES):
             raise FormulaError(f"Formula.node must be an AST node, got "
                                f"{type(self.node).__name__}")
 
@@ -64,10 +63,10 @@ class Formula:
     def __str__(self) -> str:
         return self.text
 
-    @property
+    @functools.cached_property
     def text(self) -> str:
         """Canonical Spot-syntax text (same as ``str(self)``)."""
-        return _text_of(self.node)
+        return to_text(self.node)
 
     @property
     def aps(self) -> tuple[str, ...]:
@@ -88,8 +87,17 @@ class Formula:
 
     @classmethod
     def from_spot(cls, spot_formula: Any) -> Formula:
-        """A Formula from a ``spot.formula`` (or anything whose ``str`` is Spot syntax)."""
-        return parse(str(spot_formula))
+        """A Formula from a ``spot.formula`` (or anything whose ``str`` is Spot syntax).
+
+        Spot's own printing is read without LtlWarnings (it fuses ``F ridge`` as ``Fridge``
+        on purpose); a ``spot.formula`` is printed fully parenthesised first.
+        """
+        if hasattr(spot_formula, "to_str"):
+            from ltlkit._spot import formulas
+            text = formulas.spot_text(spot_formula, full_parens=True)
+        else:
+            text = str(spot_formula)
+        return cls(parse_with_warnings(text)[0])
 
     def to_spot_text(self, syntax: str = "spot") -> str:
         """Spot's own printing of this formula: ``syntax`` is ``"spot"``, ``"spin"`` or
@@ -150,10 +158,6 @@ class Formula:
     def implies_formula(self, other: str | Formula) -> Formula:
         """The formula ``self -> other`` (compare :meth:`implies`, which decides it)."""
         return Formula(Binary("->", self.node, Formula.coerce(other).node))
-
-
-def _text_of(node: Node) -> str:
-    return to_text(node)
 
 
 def parse(text: str) -> Formula:

@@ -42,7 +42,35 @@ _EXPORTS = {
     "make_loader": "ltlkit.neural.torchdata",  # imports torch
 }
 
-__all__ = sorted(_EXPORTS)
+__all__ = [
+    "ACTIONS",
+    "KITCHEN_APS",
+    "OBJECTS",
+    "TASKS",
+    "TASK_LABELS",
+    "DatasetConfig",
+    "DemoConfig",
+    "DemoGenerator",
+    "Embedder",
+    "Intent",
+    "IntentClassifier",
+    "KitchenDataset",
+    "NatsgldReport",
+    "Sample",
+    "SampleDataset",
+    "SessionContext",
+    "Task",
+    "TrajectoryScaler",
+    "collate",
+    "evaluate_intent",
+    "is_instruction",
+    "load_natsgld",
+    "load_nl2ltl",
+    "make_loader",
+    "preprocess_gesture",
+    "synth_gesture",
+    "task",
+]
 
 
 def __getattr__(name: str) -> Any:

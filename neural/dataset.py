@@ -17,23 +17,23 @@ import logging
 import time
 from collections import defaultdict
 from collections.abc import Iterator
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-
-from ltlkit.errors import ConfigError, DataError, InfeasibleError
 from ltlkit.neural.demos import START_CLUSTERS, DemoConfig, DemoGenerator
 from ltlkit.neural.gesture import synth_gesture
 from ltlkit.neural.phrasing import SpeakerStyle, render
 from ltlkit.neural.sample import Sample
 from ltlkit.neural.tasks import TASKS, Task
 
+from ltlkit.errors import ConfigError, DataError, InfeasibleError
+
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.embed import Embedder
 
-__all__ = ["Sample", "KitchenDataset", "DatasetConfig", "SPLITS"]
+__all__ = ["SPLITS", "DatasetConfig", "KitchenDataset", "Sample"]
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +50,7 @@ class DatasetConfig:
     p_gesture: float = 0.8  # fraction of samples with a gesture
     utterances_per_task: tuple[int, int] = (1, 3)  # min, max per task in a session
     tasks_per_session: tuple[int, int] = (4, 28)  # consecutive storyline tasks per session
-    demo: DemoConfig = DemoConfig()
+    demo: DemoConfig = field(default_factory=DemoConfig)  # demonstration options
 
     def __post_init__(self) -> None:
         if self.participants < 3:
@@ -102,7 +102,9 @@ def _drafts(n: int, cfg: DatasetConfig, rng: np.random.Generator,
         sessions[pid] += 1
         sid = f"{pid}-s{sessions[pid]}"
         length = int(rng.integers(cfg.tasks_per_session[0], cfg.tasks_per_session[1] + 1))
-        first = int(rng.integers(0, len(TASKS) - length + 1))
+        # a window of the storyline, clipped at both ends: every task equally likely
+        first = int(rng.integers(1 - length, len(TASKS)))
+        length, first = length + min(first, 0), max(first, 0)
         cluster = int(rng.integers(len(START_CLUSTERS)))
         for t in TASKS[first:first + length]:
             for k in range(int(rng.integers(cfg.utterances_per_task[0],

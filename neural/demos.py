@@ -18,7 +18,7 @@ import numpy as np
 
 from ltlkit.errors import ConfigError, DataError
 
-__all__ = ["DemoConfig", "DemoGenerator", "START_CLUSTERS"]
+__all__ = ["START_CLUSTERS", "DemoConfig", "DemoGenerator"]
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +57,7 @@ class DemoGenerator:
     def __init__(self, workspace: object = "kitchen", config: DemoConfig | None = None, *,
                  cache_dir: str | Path | None = None) -> None:
         from ltlkit.synthesis.smoother import Smoother
+
         from ltlkit.workspace import Workspace
 
         self.config = config or DemoConfig()
@@ -68,7 +69,7 @@ class DemoGenerator:
         self.stats = {"plans": 0, "plan_cache_hits": 0, "checked": 0, "redrawn": 0,
                       "fallback_to_plan": 0}
 
-    def _monitor(self, formula: str):  # noqa: ANN202 - Monitor, imported lazily
+    def _monitor(self, formula: str):  # -> Monitor (imported lazily)
         from ltlkit.monitor import Monitor
 
         return Monitor(formula, self.config.semantics, aps=self.workspace.aps)

@@ -20,7 +20,7 @@ import numpy as np
 
 from ltlkit.errors import ConfigError, DataError, MissingDependencyError
 
-__all__ = ["Embedder", "default_model_path", "default_cache_dir"]
+__all__ = ["Embedder", "default_cache_dir", "default_model_path"]
 
 log = logging.getLogger(__name__)
 

@@ -17,16 +17,26 @@ import json
 import logging
 import re
 from collections import Counter
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
 
-from ltlkit.errors import DataError
+import numpy as np
 from ltlkit.neural.sample import Sample
 from ltlkit.neural.tasks import normalize_label, task
 
-__all__ = ["load_natsgld", "load_events", "Events", "NatsgldReport", "Rejection",
-           "align", "is_instruction", "METADATA_COLUMNS"]
+from ltlkit.errors import DataError
+
+__all__ = [
+    "METADATA_COLUMNS",
+    "Events",
+    "NatsgldReport",
+    "Rejection",
+    "align",
+    "is_instruction",
+    "load_events",
+    "load_natsgld",
+]
 
 log = logging.getLogger(__name__)
 
@@ -79,8 +89,8 @@ class NatsgldReport:
 
     def summary(self) -> str:
         """A few human-readable lines."""
-        lines = [f"NatSGLD at {self.root} ({self.utterances}): {self.rows_read} rows read, "
-                 f"{self.aligned} aligned, {len(self.rejected)} rejected",
+        lines = [(f"NatSGLD at {self.root} ({self.utterances}): {self.rows_read} rows read, "
+                  f"{self.aligned} aligned, {len(self.rejected)} rejected"),
                  "  alignment: " + ", ".join(f"{k} {v}" for k, v in self.alignment.items()),
                  "  aligned per participant: " + ", ".join(
                      f"P{k} {v}" for k, v in sorted(self.participants.items()))]
@@ -136,7 +146,10 @@ def load_events(path: str | Path) -> Events:
         if cat == SPEECH:
             speech.append((str(uid), start, end, str(event[3])))
         elif cat == SCENE:
-            scenes.append((start, end, normalize_label(str(event[3]))))
+            try:
+                scenes.append((start, end, normalize_label(str(event[3]))))
+            except DataError as exc:
+                raise DataError(f"{where} field label: {exc}") from None
     participant = re.sub(r"\D", "", path.stem) or path.stem
     return Events(participant, tuple(sorted(speech, key=lambda s: (s[1], s[0]))),
                   tuple(sorted(scenes)), dict(sorted(counts.items())))
@@ -189,8 +202,8 @@ def _parse_row(row: dict[str, str | None]) -> tuple[dict[str, object], str | Non
             return out, f"field {col}: expected an integer, got {value!r}"
         out[col] = int(value)
     if not re.fullmatch(r"[0-9A-Za-z]{32}", str(row["AnnotationID"]).strip()):
-        return out, f"field AnnotationID: expected 32 alphanumeric characters, got " \
-                    f"{row['AnnotationID']!r}"
+        return out, ("field AnnotationID: expected 32 alphanumeric characters, got "
+                     f"{row['AnnotationID']!r}")
     out["AnnotationID"] = str(row["AnnotationID"]).strip()
     if int(out["ST"]) < 0 or int(out["ET"]) < int(out["ST"]):  # type: ignore[call-overload]
         return out, f"field ET: utterance ends ({out['ET']}) before it starts ({out['ST']})"
@@ -230,10 +243,10 @@ def load_natsgld(root: str | Path, *, utterances: Literal["metadata", "events"] 
     events = {ev.participant: ev for ev in
               (load_events(p) for p in sorted((root / "events").glob("p*.dat")))}
     rows = _metadata_rows(root, events) if utterances == "metadata" else _event_rows(events)
+    gestures, warnings = _features(root) if utterances == "metadata" else ({}, [])
     samples: list[Sample] = []
     rejected: list[Rejection] = []
     how_counts: Counter[str] = Counter()
-    warnings: list[str] = []
     for file, rid, pid, fields, problem in rows:
         text = str(fields.get("Speech", ""))
         if problem:
@@ -254,7 +267,9 @@ def load_natsgld(root: str | Path, *, utterances: Literal["metadata", "events"] 
                     f"{window_ms / 1000:g} s after", text)
             continue
         how_counts[found[1]] += 1
-        samples.append(_sample(found[0], text, pid, f"natsgld:{pid}:{rid}", start, end))
+        sample = _sample(found[0], text, pid, f"natsgld:{pid}:{rid}", start, end)
+        gesture = gestures.get((pid, fields.get("SID", -1)))  # type: ignore[call-overload]
+        samples.append(replace(sample, gesture=gesture) if gesture is not None else sample)
     if utterances == "metadata":
         warnings += _cross_check(root, events)
     report = NatsgldReport(
@@ -282,6 +297,21 @@ def _metadata_rows(root: Path, events: dict[str, Events]) -> list[_Row]:
         fields.setdefault("Speech", str(raw.get("Speech") or "").strip())
         out.append((METADATA, rid, pid, fields, problem))
     return out
+
+
+def _features(root: Path) -> tuple[dict[tuple[str, int], np.ndarray], list[str]]:
+    """Gestures from feature files, when present, and what was found but not read."""
+    from ltlkit.neural.natsgld_features import find_feature_files, load_gestures
+
+    npz, archives = find_feature_files(root)
+    gestures: dict[tuple[str, int], np.ndarray] = {}
+    warnings = [f"{p.relative_to(root)}: keypoint archive present, not read" for p in archives]
+    for path in npz:
+        found, skipped = load_gestures(path)
+        gestures.update(found)
+        warnings += skipped
+        log.info("%s: %d gestures", path, len(found))
+    return gestures, warnings
 
 
 def _event_rows(events: dict[str, Events]) -> list[_Row]:

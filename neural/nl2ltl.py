@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ltlkit.errors import DataError, LtlkitError
 
-__all__ = ["NL2LTLPair", "NL2LTLReport", "load_nl2ltl", "prefix_to_infix", "COLUMNS"]
+__all__ = ["COLUMNS", "NL2LTLPair", "NL2LTLReport", "load_nl2ltl", "prefix_to_infix"]
 
 COLUMNS = ("pattern_type", "props", "utterance", "ltl_formula")
 _UNARY = {"F": "F", "G": "G", "X": "X", "!": "!"}

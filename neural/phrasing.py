@@ -11,16 +11,18 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-
-from ltlkit.errors import DataError
 from ltlkit.neural.tasks import Task
 
-__all__ = ["SpeakerStyle", "render", "FILLERS"]
+from ltlkit.errors import DataError
+
+__all__ = ["FILLERS", "SpeakerStyle", "render"]
 
 FILLERS = ("uh", "um", "ok", "alright", "so", "now", "and", "ok so", "alright so", "oh")
 _NAMES = ("Baxter", "Baxster", "robot")
 _POLITE = ("can you {}", "could you {}", "please {}", "{} please", "I want you to {}",
            "go {}", "let's {}")
+_NO_POLITE = ("we", "let's", "can ", "could ", "please", "i want", "go ", "a little", "some ",
+              "lid ", "now ", "and ")
 
 
 @dataclass(frozen=True)
@@ -77,7 +79,7 @@ def render(task: Task, rng: np.random.Generator, style: SpeakerStyle | None = No
         core = str(rng.choice(task.referential))
     else:
         core = str(rng.choice(pool))
-        if rng.random() < style.p_polite:
+        if rng.random() < style.p_polite and not core.lower().startswith(_NO_POLITE):
             core = str(rng.choice(_POLITE)).format(core)
     if rng.random() < style.p_repeat:
         core = _repeat(core, rng)

@@ -27,9 +27,19 @@ import numpy as np
 
 from ltlkit.errors import ConfigError, DataError
 
-__all__ = ["normalize_gesture", "smooth_gesture", "fit_length", "preprocess_gesture",
-           "fit_trajectory", "displacements", "from_displacements", "TrajectoryScaler",
-           "GESTURE_FRAMES", "TRAJ_STEPS", "EPS"]
+__all__ = [
+    "EPS",
+    "GESTURE_FRAMES",
+    "TRAJ_STEPS",
+    "TrajectoryScaler",
+    "displacements",
+    "fit_length",
+    "fit_trajectory",
+    "from_displacements",
+    "normalize_gesture",
+    "preprocess_gesture",
+    "smooth_gesture",
+]
 
 GESTURE_FRAMES = 30
 TRAJ_STEPS = 50

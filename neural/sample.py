@@ -5,15 +5,15 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+from ltlkit.neural.tasks import TASK_LABELS, task
 
 from ltlkit.errors import DataError
-from ltlkit.neural.tasks import TASK_LABELS, task
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
     from ltlkit.trajectory import Trajectory
 
-__all__ = ["Sample", "N_JOINTS"]
+__all__ = ["N_JOINTS", "Sample"]
 
 N_JOINTS = 18  # OpenPose COCO-18 body keypoints
 
@@ -80,7 +80,11 @@ class Sample:
                 "object": self.object, "instruction": self.instruction,
                 "formula": str(self.formula),
                 "traj_steps": 0 if traj is None else int(traj.T),
-                "start": "" if traj is None else "%.3f %.3f" % tuple(traj.points[0, :2]),
-                "end": "" if traj is None else "%.3f %.3f" % tuple(traj.points[-1, :2]),
+                "start": "" if traj is None else _xy(traj.points[0]),
+                "end": "" if traj is None else _xy(traj.points[-1]),
                 "gesture_frames": 0 if self.gesture is None else len(self.gesture),
                 "has_speech": self.speech is not None}
+
+
+def _xy(point: np.ndarray) -> str:
+    return f"{point[0]:.3f} {point[1]:.3f}"

@@ -25,8 +25,17 @@ from ltlkit.errors import DataError
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
 
-__all__ = ["Task", "TASKS", "TASK_LABELS", "ACTIONS", "OBJECTS", "KITCHEN_APS", "task",
-           "normalize_label", "task_index"]
+__all__ = [
+    "ACTIONS",
+    "KITCHEN_APS",
+    "OBJECTS",
+    "TASKS",
+    "TASK_LABELS",
+    "Task",
+    "normalize_label",
+    "task",
+    "task_index",
+]
 
 # The kitchen region names fixed in the plan; templates may use these only.
 KITCHEN_APS = ("apple", "basil", "bowl", "burner_left", "burner_right", "carrot", "celery",
@@ -90,7 +99,7 @@ class Task:
         return groups[split]
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _parse(text: str) -> Formula:
     from ltlkit.formula import parse
 

@@ -21,15 +21,21 @@ from typing import Any
 
 import numpy as np
 import torch
+from ltlkit.neural.preprocess import (
+    GESTURE_FRAMES,
+    TRAJ_STEPS,
+    TrajectoryScaler,
+    displacements,
+    fit_trajectory,
+    preprocess_gesture,
+)
+from ltlkit.neural.sample import N_JOINTS, Sample
+from ltlkit.neural.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
 from torch.utils.data import DataLoader, Dataset
 
 from ltlkit.errors import DataError
-from ltlkit.neural.preprocess import (GESTURE_FRAMES, TRAJ_STEPS, TrajectoryScaler, displacements,
-                                      fit_trajectory, preprocess_gesture)
-from ltlkit.neural.sample import N_JOINTS, Sample
-from ltlkit.neural.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
 
-__all__ = ["SampleDataset", "collate", "make_loader", "BATCH_KEYS"]
+__all__ = ["BATCH_KEYS", "SampleDataset", "collate", "make_loader"]
 
 BATCH_KEYS = ("speech", "has_speech", "gesture", "gesture_mask", "has_gesture", "traj",
               "traj_mask", "start", "traj_abs", "ltl_ids", "task_id", "action_id", "object_id")

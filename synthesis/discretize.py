@@ -5,14 +5,16 @@ labelled by the workspace at its centre. Cells with the same valuation form one 
 they share every automaton transition, so the planner steps the monitor once per
 (automaton state, label class) instead of once per (state, cell).
 
-Polylines are checked by dense sampling: a shortcut between two waypoints is taken only when the
-sequence of label segments along the straight line equals the one along the route it replaces,
-so shortcutting never adds, drops or reorders a region visit.
+Polylines are checked by dense sampling: a shortcut between two waypoints is taken only when a
+validator accepts the sequence of label segments along the straight line — strictly
+(:func:`same_runs_as`: the segments of the route it replaces, so no region visit is added,
+dropped or reordered) or by the planner's automaton test (the monitor ends up in the same state).
 """
 from __future__ import annotations
 
 import functools
 import itertools
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -23,7 +25,8 @@ from ltlkit.errors import ConfigError
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.workspace import Workspace
 
-__all__ = ["Grid", "label_classes", "labelled_grid", "runs", "sample_polyline", "shortcut"]
+__all__ = ["Grid", "Validator", "label_classes", "labelled_grid", "runs", "same_runs_as",
+           "sample_polyline", "shortcut"]
 
 MAX_CELLS = 400_000  # a finer grid than this is refused (memory of the product search)
 
@@ -93,6 +96,17 @@ class Grid:
     def move_lengths(self) -> np.ndarray:
         """Length in cells of each move of :meth:`neighbours`, (D,): 0 (wait), 1, sqrt 2 ..."""
         return np.array([np.sqrt(sum(map(abs, o))) for o in self._offsets()])
+
+    def between_moves(self) -> list[list[int]]:
+        """For each row of :meth:`neighbours`, the rows of the cells a diagonal move passes
+        between (for (1, 1): (1, 0) and (0, 1)); empty for waits and straight moves."""
+        offsets = self._offsets()
+        row = {o: k for k, o in enumerate(offsets)}
+        out = []
+        for o in offsets:
+            subs = itertools.product(*[(0, v) if v else (0,) for v in o])
+            out.append([row[s] for s in subs if any(s) and s != o])
+        return out
 
     def _offsets(self) -> list[tuple[int, ...]]:
         return sorted(itertools.product((-1, 0, 1), repeat=self.dim), key=lambda o: (any(o), o))
@@ -195,19 +209,31 @@ def _same_runs(a: np.ndarray, b: np.ndarray) -> bool:
     return a.shape == b.shape and bool(np.all(a == b))
 
 
-def shortcut(waypoints: np.ndarray, letters: np.ndarray, workspace: Workspace, *,
-             step: float, chunk: int = 24) -> np.ndarray:
-    """Drop waypoints where a straight line keeps the label-segment sequence, (k, d).
+Validator = Callable[[int, int, np.ndarray], bool]  # (i, j, runs (r, n_ap) along i -> j)
 
-    ``letters`` (n, n_ap) is the valuation the search assigned to each waypoint. From each kept
-    waypoint the farthest later one (among the next ``chunk``, and on while the farthest keeps
-    succeeding) whose straight segment shows exactly the runs of ``letters`` in between is kept
-    next; the next waypoint is the fallback.
+
+def same_runs_as(letters: np.ndarray) -> Validator:
+    """A strict shortcut test: the straight segment ``i -> j`` shows exactly the runs of
+    ``letters[i..j]`` (n, n_ap), the valuations of the route's waypoints."""
+    starts, run_vals = runs(letters)
+    run_of = np.cumsum(np.isin(np.arange(len(letters)), starts)) - 1  # (n,) run of each waypoint
+
+    def valid(i: int, j: int, seg_runs: np.ndarray) -> bool:
+        return _same_runs(run_vals[run_of[i]:run_of[j] + 1], seg_runs)
+
+    return valid
+
+
+def shortcut(waypoints: np.ndarray, workspace: Workspace, valid: Validator, *,
+             step: float, chunk: int = 24) -> np.ndarray:
+    """Drop waypoints where a straight line passes ``valid``, (k, d).
+
+    From each kept waypoint ``i`` the farthest later one ``j`` (among the next ``chunk``, and on
+    while the farthest keeps succeeding) for which ``valid(i, j, runs along the segment)`` holds
+    is kept next; the next waypoint is the fallback. Segments are sampled at ``step``.
     """
     wps = np.asarray(waypoints, dtype=float)  # (n, d)
     n = len(wps)
-    starts, run_vals = runs(letters)
-    run_of = np.cumsum(np.isin(np.arange(n), starts)) - 1  # (n,) run index of each waypoint
     kept = [0]
     i = 0
     while i < n - 1:
@@ -218,8 +244,7 @@ def shortcut(waypoints: np.ndarray, letters: np.ndarray, workspace: Workspace, *
             vals = workspace.label(pts)  # (sum M, n_ap)
             found = None
             for k in range(len(cands) - 1, -1, -1):  # farthest first
-                ref = run_vals[run_of[i]:run_of[cands[k]] + 1]
-                if _same_runs(ref, runs(vals[bounds[k]:bounds[k + 1]])[1]):
+                if valid(i, cands[k], runs(vals[bounds[k]:bounds[k + 1]])[1]):
                     found = cands[k]
                     break
             if found is None:

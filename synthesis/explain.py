@@ -12,7 +12,6 @@ from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import ndimage
 
 if TYPE_CHECKING:  # pragma: no cover
     from .product import Product
@@ -65,16 +64,25 @@ def forbidden_names(product: Product, aps: Sequence[str], forbidden: np.ndarray,
 
 def _reachable_cells(product: Product, allowed: np.ndarray) -> np.ndarray:
     """Cells connected to the start through allowed cells (king moves), (N,) bool."""
-    grid = product.grid
+    from scipy import sparse
+    from scipy.sparse import csgraph
+
+    N = product.grid.n_cells
     mask = allowed.copy()
     mask[product.start_cell] = True
-    labels, _ = ndimage.label(mask.reshape(grid.shape), structure=np.ones((3,) * grid.dim))
-    flat = labels.ravel()
-    return flat == flat[product.start_cell]
+    nbr = product.grid.neighbours()[1:]  # (D-1, N)
+    src = np.broadcast_to(np.arange(N), nbr.shape)
+    keep = (nbr >= 0) & mask[src] & mask[np.maximum(nbr, 0)]
+    graph = sparse.csr_matrix((np.ones(int(keep.sum())), (src[keep], nbr[keep])), shape=(N, N))
+    order = csgraph.breadth_first_order(graph, product.start_cell, directed=True,
+                                        return_predecessors=False)
+    reach = np.zeros(N, dtype=bool)
+    reach[order] = True
+    return reach
 
 
 def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
-            resolution: float) -> tuple[list[str], list[str]]:
+            resolution: float, semantics: str = "finite") -> tuple[list[str], list[str]]:
     """Reasons the product has no accepting run and the formula's regions missing from the grid.
 
     Returns ``(reasons, missing)``; ``missing`` lists formula propositions that hold in no cell
@@ -105,4 +113,7 @@ def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
         where = f"; it forbids {quote(banned, 'and')}" if banned else ""
         reasons.append("every region the formula names is reachable, but no route visits them "
                        f"in an order the specification accepts{where}")
+        if semantics == "lasso":
+            reasons.append("under lasso semantics the robot stays where it stops: what must hold "
+                           "infinitely often (G F ...) must hold together at its final point")
     return reasons, missing

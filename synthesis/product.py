@@ -17,8 +17,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse import csgraph
 
 from .discretize import Grid, labelled_grid
 
@@ -82,9 +80,14 @@ class Product:
 
         Edges of the whole live product are built at once with numpy (weights: the move length
         in cells, 1 or sqrt 2; waiting costs ``WAIT_COST``, it only adds a sample) and searched
-        with scipy's Dijkstra. The run ends in a product state whose verdict, were the trace to
+        with scipy's Dijkstra. A diagonal move is allowed only when the cells it passes between
+        carry one of its two end labels, so no move cuts the corner of a third region. The run
+        ends in a product state whose verdict, were the trace to
         end with that cell's valuation, is satisfied.
         """
+        from scipy import sparse  # imported here: `import ltlkit.synthesis` stays light
+        from scipy.sparse import csgraph
+
         N, Q = self.grid.n_cells, self.n_states
         start = self.start_state * N + self.start_cell
         goal = self.goal[:, self.cell_class].ravel()  # (Q*N,)
@@ -117,9 +120,15 @@ class Product:
         cells = moves[:, here]  # (D, M)
         src = np.broadcast_to(nodes, cells.shape)
         cost = np.broadcast_to(costs[:, None], cells.shape)
-        same = self.cell_class[cells] == self.cell_class[here][None, :]  # (D, M)
+        cls_here = self.cell_class[here]  # (M,)
+        cls_to = np.where(cells >= 0, self.cell_class[cells], -1)  # (D, M)
+        same = cls_to == cls_here[None, :]
         same[0] = False  # waiting reads the letter again
         ok = cells >= 0
+        for row, sides in enumerate(self.grid.between_moves()):  # no cutting a third corner
+            if sides:
+                side = self.cell_class[np.maximum(moves[sides][:, here], 0)]  # (s, M)
+                ok[row] &= np.all((side == cls_here) | (side == cls_to[row]), axis=0)
         cells, src, cost, same = cells[ok], src[ok], cost[ok], same[ok]
         q = src // N
         states = np.where(same, q, next_state[q, cells])

@@ -228,7 +228,9 @@ class Smoother:
             except InfeasibleError as exc:
                 if single:
                     raise
-                raise InfeasibleError(f"trajectory {i} of the batch: {exc}", exc.reasons) from exc
+                first = str(exc).splitlines()[0]
+                raise InfeasibleError(f"trajectory {i} of the batch: {first}",
+                                      exc.reasons) from exc
             statuses.append(status)
             iterations += its
         elapsed = time.perf_counter() - t0
@@ -365,7 +367,8 @@ class BoxQP:
         import osqp
         import scipy.sparse as sp
 
-        c, T, d = self.config, self.config.T, self.d
+        c, T = self.config, self.config.T
+        d = self._w = self.d  # block width: all axes in one QP (faster than one per axis)
         eye = sp.identity(T, format="csr")
         d1 = eye[1:] - eye[:-1]  # (T-1, T)
         d2 = d1[1:] - d1[:-1]  # (T-2, T)
@@ -397,21 +400,30 @@ class BoxQP:
         self.solver = osqp.OSQP()
         self.solver.setup(P, np.zeros(T * d), A, self._l0.copy(), self._u0.copy(),
                           verbose=False, eps_abs=c.eps, eps_rel=c.eps, polishing=True,
-                          max_iter=20000, eps_prim_inf=1e-6, eps_dual_inf=1e-6)
-        self._A = A
+                          max_iter=20000, eps_prim_inf=1e-6, eps_dual_inf=1e-6, scaling=0)
+        self._A = A.tocsr()  # for residual checks
+        self._At = A.T.tocsr()
+        self._P = (P + sp.triu(P, 1).T).tocsr()  # the full symmetric P
+        self._last_lo, self._last_hi = self._l0.copy(), self._u0.copy()
         self._status_solved = osqp.SolverStatus.OSQP_SOLVED
+        self._finisher = None  # exact per-axis active-set finishing (axes independent)
+        if not self.cells:
+            from ltlkit.synthesis._active_set import AxisActiveSet
+
+            p_axis = np.eye(T) + c.jerk_weight * (d3.T @ d3).toarray()
+            self._finisher = AxisActiveSet(axis_rows.toarray(), p_axis)
 
     def _bounds(self, y0: np.ndarray, pins: Pins) -> tuple[np.ndarray, np.ndarray]:
         T, dt = self.config.T, self.config.dt
         lo, hi = self._l0.copy(), self._u0.copy()
-        base = np.arange(self.d) * self._rows  # start row of each axis block
+        base = np.arange(self._w) * self._rows  # start row of each axis block
         if pins.start_velocity is not None:
             lo[base + 1] = hi[base + 1] = pins.start_velocity * dt
         if pins.end_velocity is not None:
             lo[base + T - 1] = hi[base + T - 1] = pins.end_velocity * dt
         if pins.end is not None:
             lo[base + self._rows - 1] = hi[base + self._rows - 1] = pins.end - y0
-        r = self._rows * self.d
+        r = self._rows * self._w
         for c_i in self.cells:
             hi[r:r + len(c_i.b)] = c_i.b - c_i.A @ y0
             r += len(c_i.b)
@@ -422,20 +434,35 @@ class BoxQP:
         c, T = self.config, self.config.T
         y0 = y[0]
         lo, hi = self._bounds(y0, pins)
-        self.solver.update(q=-(y - y0).T.reshape(-1), l=lo, u=hi)
-        res = self.solver.solve(raise_error=False)
-        iters = int(res.info.iter)
-        x = self._points(res.x, y0)
-        exact = res.info.status_val == self._status_solved and self._feasible(res.x, lo, hi)
-        if not exact:  # tighten and continue from the current iterate
-            self.solver.update_settings(eps_abs=self.fallback_eps, eps_rel=self.fallback_eps)
+        q = -(y - y0).T.reshape(-1)  # (d*T,) axis-major
+        if np.array_equal(lo, self._last_lo) and np.array_equal(hi, self._last_hi):
+            self.solver.update(q=q)  # translated to the start, plain bounds never change
+        else:
+            self.solver.update(q=q, l=lo, u=hi)
+            self._last_lo, self._last_hi = lo, hi
+        iters = 0
+        # loose ADMM + exact active-set finish; if that fails, continue tighter (warm)
+        for stage, eps in enumerate((c.eps, c.eps / 10, self.fallback_eps)):
+            if stage:
+                self.solver.update_settings(eps_abs=eps, eps_rel=eps)
             res = self.solver.solve(raise_error=False)
-            self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)
             iters += int(res.info.iter)
-            x = self._points(res.x, y0)
+            exact = self._exact(res, q, lo, hi, eps)
+            if exact is not None:
+                break
+        if stage:
+            self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)
+        if exact is not None:
+            return self._points(exact, y0), "solved", iters
+        x = self._points(res.x, y0)
+        where = f"{T} steps, vmax = {c.vmax:.6g}, amax = {c.amax:.6g}{_pin_text(pins)}"
         if res.info.status_val != self._status_solved and "infeasible" in res.info.status:
-            reason = (f"OSQP: {res.info.status} ({T} steps, vmax = {c.vmax:.6g}, "
-                      f"amax = {c.amax:.6g}{_pin_text(pins)})")
+            raise InfeasibleError("no trajectory meets the bounds and constraints",
+                                  [f"OSQP: {res.info.status} ({where})"])
+        violation = self._violation(res.x, lo, hi)
+        if violation > 10 * self.fallback_eps * (1.0 + float(np.abs(res.x).max())):
+            reason = (f"OSQP found no feasible point in {iters} iterations (constraint "
+                      f"violation {violation:.3g}; {where})")  # (near-)infeasible
             raise InfeasibleError("no trajectory meets the bounds and constraints", [reason])
         status = "solved" if res.info.status_val == self._status_solved else "solved_inaccurate"
         if not within_bounds(x, c):
@@ -447,15 +474,59 @@ class BoxQP:
                                   [f"OSQP: {res.info.status}"] + problems)
         return x, status, iters
 
-    def _feasible(self, xv: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> bool:
+    def _exact(self, res: Any, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+               eps: float) -> np.ndarray | None:
+        """OSQP's (polished) solution if it meets every row to 1e-9 relative, else the
+        active-set finish of it if that does, else None."""
+        if res.info.status_val != self._status_solved:
+            return None
+        tol = BOUND_RTOL * min(self.config.da, 1.0)
+        if self._violation(res.x, lo, hi) <= tol and self._kkt_ok(res.x, res.y, q, lo, hi):
+            return np.array(res.x)
+        if self._finisher is None:
+            return None
+        finished = self._finish(res.y, q, lo, hi, eps)
+        if finished is not None and self._violation(finished, lo, hi) <= tol:
+            return finished
+        return None
+
+    def _finish(self, yv: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                eps: float) -> np.ndarray | None:
+        """Exact solution by the per-axis active-set method, or None (see _active_set)."""
+        T, R = self.config.T, self._rows
+        out = np.empty_like(q)
+        for k in range(self._w):
+            rows = slice(k * R, (k + 1) * R)
+            xk = self._finisher.solve(q[k * T:(k + 1) * T], lo[rows], hi[rows], yv[rows],
+                                      eps)  # type: ignore[union-attr]
+            if xk is None:
+                return None
+            out[k * T:(k + 1) * T] = xk
+        return out
+
+    def _kkt_ok(self, xv: np.ndarray, yv: np.ndarray, q: np.ndarray, lo: np.ndarray,
+                hi: np.ndarray) -> bool:
+        """Stationarity ``P x + q + Aᵀy = 0`` and complementary slackness (to round-off):
+        a feasible point that passes is optimal, not merely feasible."""
+        scale = 1.0 + float(np.abs(q).max())
+        if np.abs(self._P @ xv + q + self._At @ yv).max() > 1e-8 * scale:
+            return False
         z = self._A @ xv
-        scale = BOUND_RTOL * min(self.config.da, 1.0)
-        return bool((z <= hi + scale).all() and (z >= lo - scale).all())
+        slack = 1e-7 * min(self.config.da, 1.0)
+        big = np.abs(yv) > 1e-9 * scale
+        return bool(np.all(~big | ((yv > 0) & (z >= hi - slack)) | ((yv < 0) & (z <= lo + slack))))
+
+    def _violation(self, xv: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> float:
+        """Largest constraint violation of OSQP's ``xv`` (inf when there is none)."""
+        if xv is None or not np.isfinite(xv).all():
+            return float("inf")
+        z = self._A @ xv
+        return float(max((z - hi).max(), (lo - z).max(), 0.0))
 
     def _points(self, xv: np.ndarray | None, y0: np.ndarray) -> np.ndarray:
         if xv is None or not np.isfinite(xv).all():  # infeasible runs return no solution
             return np.tile(y0, (self.config.T, 1))
-        x = xv.reshape(self.d, self.config.T).T + y0  # (T, d)
+        x = xv.reshape(self._w, self.config.T).T + y0  # (T, w)
         x[0] = y0  # the start is pinned; drop OSQP's round-off there
         return x
 

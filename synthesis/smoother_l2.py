@@ -80,7 +80,7 @@ class L2NLP:
                 opti.subject_to(expr == self._pin[name])
         opti.solver("ipopt", {"print_time": False},
                     {"print_level": 0, "sb": "yes", "tol": 1e-10, "constr_viol_tol": 1e-10,
-                     "acceptable_tol": 1e-8, "max_iter": 3000})
+                     "acceptable_tol": 1e-8, "max_iter": 500})
         self.opti, self._x, self._y = opti, x, y
 
     def solve(self, y: np.ndarray, pins: Pins) -> tuple[np.ndarray, str, int]:

@@ -11,12 +11,12 @@ import spot
 import spot.gen as sg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-
-from ltlkit.errors import FormulaSyntaxError
 from ltlkit.grammar import ast
 from ltlkit.grammar.lexer import LtlWarning, tokenize
 from ltlkit.grammar.parser import lalr_parser, parse_node, parse_with_warnings
 from ltlkit.grammar.printer import CANONICAL, quote_ap, to_text
+
+from ltlkit.errors import FormulaSyntaxError
 
 _LBT_WORD = re.compile(r"[ \t\n\r]*([a-zA-Z._][a-zA-Z0-9._]*)[ \t\n\r]*")
 
@@ -75,15 +75,15 @@ def test_round_trip_randltl_and_dac_patterns_in_spot_and_spin_syntax():
     assert {"U", "R", "W", "M", "X", "F", "G", "Xor", "Implies", "Equiv", "And", "Or",
             "Not", "tt", "ff"} <= ops
     checked, disagreements = 0, []
-    for f in formulas + dac:
-        for syntax in ("spot", "spin"):
-            text = f.to_str(syntax)
+    for i, f in enumerate(formulas + dac):
+        for syntax in ("spot", "spin", "full") if i % 4 == 0 else ("spot", "spin"):
+            text = f.to_str("spot", True) if syntax == "full" else f.to_str(syntax)
             expected = spot.formula(text)
             node = ours(text)
             checked += 1
             if node is None or spot.formula(to_text(node)) != expected:
                 disagreements.append((text, node))
-    assert checked == 2 * (len(formulas) + len(dac))
+    assert checked >= 2 * (len(formulas) + len(dac))
     assert disagreements == []
 
 
@@ -272,7 +272,8 @@ BAD_INPUTS = [
 @pytest.mark.parametrize("fragment, texts", BAD_INPUTS)
 def test_bad_inputs_have_clear_messages(fragment, texts):
     for text in texts:
-        assert spot_reading(text) is None, text  # Spot rejects them too
+        # Spot rejects them too, except PSL braces: Spot's, outside ltlkit's LTL subset
+        assert (spot_reading(text) is None) != (fragment == "PSL braces"), text
         with pytest.raises(FormulaSyntaxError, match=re.escape(fragment)):
             parse_node(text)
 
@@ -285,3 +286,44 @@ def test_error_position_expected_words_and_caret():
     assert any("operand" in word for word in err.expected)
     assert err.get_context().splitlines() == ["   & b)", "   ^"]
     assert isinstance(err, ValueError)
+
+
+# --- the AST ------------------------------------------------------------------------------
+
+_A = ast.Atom("a")
+
+
+@pytest.mark.parametrize("build, fragment", [
+    (lambda: ast.Unary("Y", _A), "unknown unary operator 'Y'"),
+    (lambda: ast.Binary("&&", _A, _A), "unknown binary operator '&&'"),
+    (lambda: ast.Binary("&", _A, "b"), "right operand of & must be an LTL node"),
+    (lambda: ast.NextN(255, _A), r"must be an integer in 0\.\.254"),
+    (lambda: ast.NextN(-1, _A), "X\\[n\\]: n must be an integer"),
+    (lambda: ast.NextN(2, _A, strong=1), "strong must be a bool"),
+    (lambda: ast.Bounded("X", 1, 2, _A), "bounded operator must be F or G"),
+    (lambda: ast.Bounded("F", 3, 1, _A), "hi must be >= lo"),
+    (lambda: ast.Atom("a\nb"), "cannot contain line breaks"),
+    (lambda: ast.Atom(3), "Atom name must be a str"),
+    (lambda: ast.Const(1), "Const value must be a bool"),
+])
+def test_ast_validates_its_fields(build, fragment):
+    from ltlkit.errors import FormulaError
+    with pytest.raises(FormulaError, match=fragment):
+        build()
+
+
+def test_deep_formulas_parse_print_compare_and_hash():
+    for text in ["!" * 3000 + "a", " & ".join(["a"] * 3000), "a U " * 2000 + "b",
+                 "(" * 2000 + "a" + ")" * 2000]:
+        node = parse_node(text)
+        again = parse_node(to_text(node))
+        assert again == node and hash(again) == hash(node)
+    assert parse_node("a U " * 2000 + "b") != parse_node("a U " * 1999 + "c")
+
+
+def test_ast_helpers():
+    node = parse_node("G(a -> F[1:2] b) & X[!] c")
+    assert ast.atoms(node) == ("a", "b", "c")
+    assert ast.is_temporal(node) and not ast.is_temporal(parse_node("a & !b"))
+    assert [type(n).__name__ for n in ast.walk(node)][:3] == ["Binary", "Unary", "Binary"]
+    assert ast.children(node)[1] == ast.Unary("X[!]", ast.Atom("c"))

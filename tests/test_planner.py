@@ -1,6 +1,7 @@
 """Tests for the product-automaton planner (synthesis/planner.py, product.py, discretize.py)."""
 from __future__ import annotations
 
+import importlib.util
 import json
 
 import numpy as np
@@ -10,12 +11,14 @@ from ltlkit.synthesis.discretize import (
     label_classes,
     labelled_grid,
     runs,
+    same_runs_as,
     sample_polyline,
     shortcut,
 )
 from ltlkit.synthesis.explain import explain
 from ltlkit.synthesis.planner import Plan, plan
 from ltlkit.synthesis.product import Product
+from ltlkit.synthesis.timing import proportional, timing
 
 from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.monitor import Monitor, check
@@ -88,11 +91,26 @@ def test_shortcut_drops_zigzag_but_keeps_region_sequence(room: Workspace) -> Non
     ys = np.linspace(0.2, 0.8, 13)
     zigzag = np.stack([0.1 + 0.02 * (np.arange(13) % 2), ys], axis=1)  # (13, 2), ends in `a`
     letters = room.label(zigzag)
-    short = shortcut(zigzag, letters, room, step=0.005)
+    short = shortcut(zigzag, room, same_runs_as(letters), step=0.005)
     assert len(short) < 5
     assert np.allclose(short[0], zigzag[0]) and np.allclose(short[-1], zigzag[-1])
     got = runs(room.label(sample_polyline(short, 0.002)))[1]
     assert np.array_equal(got, runs(letters)[1])
+
+
+def test_timing_is_proportional_unless_the_formula_counts_steps() -> None:
+    lengths = np.array([10, 30, 10])
+    ideal = proportional(lengths, 20)
+    assert ideal.sum() == 20 and ideal.min() >= 1 and ideal.tolist() == [4, 12, 4]
+    assert proportional(np.array([1, 1, 1]), 3).tolist() == [1, 1, 1]
+    bowl = np.zeros((3, 1), dtype=bool)
+    bowl[1, 0] = True  # segments: free, bowl, free
+    counting = Monitor("F (!bowl & X[!] (bowl & X[!] (bowl & X[!] !bowl)))", aps=("bowl",))
+    m = timing(counting, bowl, lengths, 20)
+    assert m is not None and m.sum() == 20 and m[1] == 2 and m.min() >= 1
+    assert timing(Monitor("F bowl", aps=("bowl",)), bowl, lengths, 20).tolist() == [4, 12, 4]
+    never = Monitor("F (bowl & X[!] X[!] X[!] bowl & X[!] X[!] X[!] X[!] !bowl)", aps=("bowl",))
+    assert timing(never, bowl[1:], np.array([1, 1]), 3) is None
 
 
 # -- product search and explanations ----------------------------------------------------------
@@ -125,6 +143,32 @@ def test_room_plan_avoids_mud(room: Workspace) -> None:
     assert check("F a & F b & G !mud & F goal", p.trajectory, room).ok
 
 
+def test_region_missed_by_coarse_grid_is_found_by_refining() -> None:
+    ws = Workspace((Region.disc("tiny", (0.5125, 0.8125), 0.004),
+                    Region.box("b", (0.1, 0.1), (0.2, 0.2))), name="tiny")
+    p = plan("F tiny", ws, (0.05, 0.05), resolution=0.05)
+    assert p.resolution == 0.025 and check("F tiny", p.trajectory, ws).ok
+    with pytest.raises(InfeasibleError, match="`tiny` covers no cell of the 0.05 grid"):
+        plan("F tiny", ws, (0.05, 0.05), resolution=0.05, max_refinements=0)
+
+
+def test_spec_satisfied_at_start_stays_put() -> None:
+    p = plan("G !stove", KITCHEN, HAND, horizon=10)
+    assert len(p.waypoints) == 1 and np.allclose(p.trajectory.points, HAND)
+    assert p.trajectory.T == 10 and p.verdict is not None and p.verdict.ok
+
+
+def test_plan_validates_its_fields() -> None:
+    p = plan("F bowl", KITCHEN, HAND, horizon=10)
+    with pytest.raises(ConfigError, match="one state per trajectory step"):
+        Plan(p.waypoints, p.automaton_states[:-1], p.trajectory, p.formula, "finite")
+    with pytest.raises(ConfigError, match="semantics must be one of"):
+        Plan(p.waypoints, p.automaton_states, p.trajectory, p.formula, "rv")
+    assert repr(p).startswith("Plan('F bowl', semantics='finite', T=10")
+    doc = p.to_dict()
+    assert doc["steps"] == 10 and doc["verdict"] == "satisfied" and doc["segments"][-1][0] == "bowl"
+
+
 def test_three_dimensional_workspace() -> None:
     ws = Workspace((Region.box("shelf", (0.7, 0.7, 0.7), (0.9, 0.9, 0.9)),
                     Region.box("table", (0.0, 0.0, 0.0), (0.5, 0.5, 0.2))),
@@ -153,6 +197,7 @@ KITCHEN_TASKS = [
     ("F onion & F (cutting_board & X[!] F pot) & G !stove", "finite"),
     ("F (pot & X[!] X[!] lid) & G !stove", "finite"),
     ("G F pot & G !stove", "lasso"),
+    ("G F bowl", "finite"),
 ]
 
 
@@ -175,6 +220,16 @@ def test_kitchen_task_plan_satisfies_formula(formula: str, semantics: str) -> No
     assert p.plan_time < 2.0
 
 
+def test_random_starts_all_plan_and_check() -> None:
+    f = "F (onion & F (cutting_board & F pot)) & G !stove"
+    rng = np.random.default_rng(7)
+    starts = rng.uniform(0.0, 1.0, size=(40, 2))
+    starts = starts[~KITCHEN.label(starts)[:, KITCHEN.aps.index("stove")]][:10]
+    for s in starts:
+        p = plan(f, KITCHEN, s)
+        assert np.allclose(p.trajectory.points[0], s) and check(f, p.trajectory, KITCHEN).ok
+
+
 def test_lasso_recurrence_ends_in_the_region() -> None:
     p = plan("G F bowl", KITCHEN, HAND, semantics="lasso")
     assert KITCHEN.label(p.trajectory.points[-1:])[0, KITCHEN.aps.index("bowl")]
@@ -188,6 +243,25 @@ def test_sequencing_visits_regions_in_order() -> None:
              names.index("pot")]
     assert order == sorted(order)
     assert "stove" not in names
+
+
+def test_weak_next_obligation_is_met_not_discharged_by_ending() -> None:
+    """`X F pot` holds vacuously at the last step of a finite trace; preferring plans that hold
+    while the robot stays makes the plan reach the pot."""
+    f = "F onion & F (cutting_board & X F pot) & G !stove"
+    p = plan(f, KITCHEN, HAND)
+    assert p.stays_satisfied and p.segments[-1] == ("counter", "pot")
+    assert check(f, p.trajectory, KITCHEN, semantics="lasso").ok
+    q = plan(f, KITCHEN, HAND, prefer_staying=False)
+    assert not q.stays_satisfied and check(f, q.trajectory, KITCHEN).ok
+    assert q.segments[-1] != ("counter", "pot")  # the shorter, vacuous plan
+
+
+def test_finite_only_specification_falls_back() -> None:
+    f = "F (pot & !X[!] true) & G !stove"  # pot at the very last step: no lasso satisfies it
+    p = plan(f, KITCHEN, HAND)
+    assert not p.stays_satisfied and p.segments[-1] == ("counter", "pot")
+    assert check(f, p.trajectory, KITCHEN).ok
 
 
 def test_short_horizon_keeps_every_region_visit() -> None:
@@ -250,7 +324,7 @@ def test_bad_inputs(kwargs: dict, error: type, message: str) -> None:
 # -- CLI ------------------------------------------------------------------------------------
 
 def test_cli_plan_writes_checked_trajectory_and_plot(tmp_path, capsys) -> None:
-    from ltlkit.cli import build_parser, main
+    from ltlkit.cli import main
 
     f = "F onion & F (cutting_board & X F pot) & G !stove"
     out, png = tmp_path / "t.csv", tmp_path / "t.png"
@@ -260,7 +334,7 @@ def test_cli_plan_writes_checked_trajectory_and_plot(tmp_path, capsys) -> None:
     assert png.stat().st_size > 10_000
     traj = Trajectory.load(out)
     assert traj.T == 50 and check(f, traj, KITCHEN).ok
-    if "check" in build_parser()._subparsers._group_actions[0].choices:  # type: ignore
+    if importlib.util.find_spec("ltlkit.cli.check") is not None:  # `ltlkit check` accepts it
         assert main(["check", f, str(out)]) == 0
         capsys.readouterr()
 

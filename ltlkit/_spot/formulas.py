@@ -15,8 +15,18 @@ import spot
 
 from ltlkit.errors import FormulaSyntaxError
 
-__all__ = ["to_spot", "spot_text", "infix_reading", "equivalent", "implies", "mp_class",
-           "classification", "classes", "CLASS_NAMES", "Semantics"]
+__all__ = [
+    "CLASS_NAMES",
+    "Semantics",
+    "classes",
+    "classification",
+    "equivalent",
+    "implies",
+    "infix_reading",
+    "mp_class",
+    "spot_text",
+    "to_spot",
+]
 
 log = logging.getLogger(__name__)
 
@@ -54,9 +64,14 @@ def infix_reading(text: str) -> str | None:
     return str(parsed.f)
 
 
-def spot_text(formula: spot.formula, syntax: Literal["spot", "spin", "lbt"] = "spot") -> str:
-    """Spot's printing of ``formula`` in one of its syntaxes."""
-    return formula.to_str(syntax)
+def spot_text(formula: spot.formula, syntax: Literal["spot", "spin", "lbt"] = "spot", *,
+              full_parens: bool = False) -> str:
+    """Spot's printing of ``formula`` in one of its syntaxes.
+
+    With ``full_parens`` every operand is parenthesised: ``F(ridge)``, where plain Spot
+    printing fuses ``F ridge`` into ``Fridge``, which reads back the same but looks like a name.
+    """
+    return formula.to_str(syntax, full_parens)
 
 
 def _fresh_alive(*formulas: spot.formula) -> str:

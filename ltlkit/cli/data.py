@@ -165,19 +165,19 @@ def _plot(data: Any, path: Path, k: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ltlkit.neural.tasks import TASKS
     from ltlkit.workspace import Workspace
 
-    chosen, seen = [], set()
+    wanted = [TASKS[round(i * (len(TASKS) - 1) / max(k - 1, 1))].label for i in range(k)]
+    first = {}
     for s in data:
-        if s.task not in seen:
-            chosen.append(s)
-            seen.add(s.task)
-        if len(chosen) == k:
-            break
+        first.setdefault(s.task, s)
+    chosen = [first[t] for t in dict.fromkeys(wanted) if t in first]
     fig, ax = plt.subplots(figsize=(7, 7))
     Workspace.kitchen().plot(ax, [s.trajectory for s in chosen],
                              legend=[f"{s.task}: {s.instruction[:30]}" for s in chosen],
                              title=f"{len(chosen)} verified demonstrations")
+    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
     fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
 

@@ -91,6 +91,9 @@ def _print_summary(result: Any, args: argparse.Namespace) -> None:
           f"semantics: {result.trajectory.T} steps, {len(result.waypoints)} waypoints, "
           f"{result.plan_time * 1e3:.0f} ms")
     print(f"route: {route}")
+    if result.semantics == "finite":
+        print("also holds if the robot stays at its end forever (lasso reading): "
+              + ("yes" if result.stays_satisfied else "no"))
     if args.out:
         print(f"wrote {args.out}")
     if args.plot:

@@ -1,0 +1,94 @@
+"""Benchmark: grammar masks for a batch of sequences stepped to completion, against the
+naive decoder that asks Lark's interactive parser for ``accepts()`` at every step
+(``../shared/baselines/lark_accepts.py``), timed in the same run.
+
+Each row picks uniformly among its allowed tokens until it emits ``<eos>``; the time counted is
+the constraint's (``mask`` + ``advance``), per sequence-token (one row, one step, while the row
+is still open). ``cold`` is the first batch of a fresh process (stack signatures evaluated on
+the way), ``warm`` the next batches.
+
+    python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ltlkit.grammar.constraint import GrammarConstraint
+from ltlkit.grammar.tokenizer import LTLTokenizer
+
+BASELINE = Path(__file__).resolve().parents[2] / "shared" / "baselines" / "lark_accepts.py"
+APS = ("pot", "pan", "stove", "sink", "knife", "onion")
+
+
+def _baseline(n_tokens: int) -> dict:
+    spec = importlib.util.spec_from_file_location("lark_accepts", BASELINE)
+    if spec is None or spec.loader is None:
+        raise SystemExit(f"baseline not found at {BASELINE}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.run(n_tokens)
+
+
+def _batch(constraint: GrammarConstraint, batch: int, rng: np.random.Generator) -> tuple:
+    """Step one batch to completion; (seconds in the constraint, open row-steps, steps)."""
+    seconds, tokens, steps = 0.0, 0, 0
+    t0 = time.perf_counter()
+    state = constraint.start(batch)
+    seconds += time.perf_counter() - t0
+    while not state.done.all():
+        tokens += int((~state.done).sum())
+        t0 = time.perf_counter()
+        allowed = constraint.mask(state)  # (B, V)
+        seconds += time.perf_counter() - t0
+        choice = (rng.random(allowed.shape) * allowed).argmax(1)  # uniform among allowed
+        t0 = time.perf_counter()
+        state = constraint.advance(state, choice)
+        seconds += time.perf_counter() - t0
+        steps += 1
+    return seconds, tokens, steps
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--max-len", type=int, default=30)
+    p.add_argument("--batches", type=int, default=5, help="warm batches after the cold one")
+    p.add_argument("--tokens", type=int, default=2000, help="baseline masks")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args(argv)
+    rng = np.random.default_rng(a.seed)
+    t0 = time.perf_counter()
+    constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len)
+    build = time.perf_counter() - t0
+    cold = _batch(constraint, a.batch, rng)
+    warm = [_batch(constraint, a.batch, rng) for _ in range(a.batches)]
+    base = _baseline(a.tokens)
+    cold_us = cold[0] / cold[1] * 1e6
+    warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
+    rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0),
+            (f"ltlkit cold (batch {a.batch})", cold_us, base["us_per_token"] / cold_us),
+            (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us)]
+    print(f"{'method':<30} {'us/seq-token':>13} {'speed-up':>9}")
+    for name, us, ratio in rows:
+        print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x")
+    print(f"constraint build {build * 1e3:.0f} ms; {cold[1]} + "
+          f"{sum(w[1] for w in warm)} sequence-tokens, max_len {a.max_len}, "
+          f"vocabulary {constraint.vocab_size}")
+    result = {"benchmark": "masks", "batch": a.batch, "max_len": a.max_len,
+              "us_per_token_cold": round(cold_us, 3), "us_per_token_warm": round(warm_us, 3),
+              "baseline_us_per_token": round(base["us_per_token"], 3),
+              "ratio_cold": round(base["us_per_token"] / cold_us, 1),
+              "ratio_warm": round(base["us_per_token"] / warm_us, 1),
+              "build_ms": round(build * 1e3, 1)}
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Benchmark: the OSQP box smoother against the CVXPY baseline (../shared/baselines).
+
+Both solve the same problem (min ||x - y||² s.t. start point, per-axis |Δx| <= vmax dt,
+|Δ²x| <= amax dt²) on trajectories from the baseline's own generator (T = 50, d = 2,
+dt = 0.1, vmax = 1, amax = 2). ltlkit smooths ``--n`` trajectories in one batch call (set-up
+included); the baseline (one CVXPY problem built and solved per trajectory) runs on the first
+``--baseline-n`` of them, and both are reported per trajectory. Worst bound excess is measured
+independently from the returned points. The last line is JSON.
+
+    python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0]
+"""
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+T, DIM, DT, VMAX, AMAX = 50, 2, 0.1, 1.0, 2.0
+
+
+def load_baseline():
+    path = Path(__file__).resolve().parents[2] / "shared" / "baselines" / "cvxpy_smooth.py"
+    spec = importlib.util.spec_from_file_location("cvxpy_smooth", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def worst_excess(points: np.ndarray) -> float:
+    """max over trajectories of (max |Δx|/dt - vmax, max |Δ²x|/dt² - amax), as the baseline."""
+    v = np.abs(np.diff(points, axis=1)).max(axis=(1, 2)) / DT
+    a = np.abs(np.diff(points, 2, axis=1)).max(axis=(1, 2)) / DT / DT
+    return float(max((v - VMAX).max(), (a - AMAX).max()))
+
+
+def run_ltlkit(ys: np.ndarray) -> dict:
+    from ltlkit.synthesis import Smoother
+
+    start = time.perf_counter()
+    result = Smoother(T, DT, VMAX, AMAX).project(ys)
+    seconds = time.perf_counter() - start
+    return {"trajectories": len(ys), "seconds": seconds,
+            "ms_per_trajectory": seconds / len(ys) * 1e3,
+            "worst_excess": worst_excess(result.points), "status": result.status,
+            "iterations_per_trajectory": result.iterations / len(ys)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, default=1000, help="trajectories for ltlkit")
+    parser.add_argument("--baseline-n", type=int, default=100,
+                        help="trajectories for the (slow) baseline")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    baseline = load_baseline()
+    ys = baseline.noisy_trajectories(args.n, T, args.seed)  # (n, T, 2)
+    ours = run_ltlkit(ys)
+    import warnings
+
+    with warnings.catch_warnings():  # the baseline's "solution may be inaccurate" warnings
+        warnings.simplefilter("ignore")
+        theirs = baseline.run(n=args.baseline_n, length=T, dt=DT, vmax=VMAX, amax=AMAX,
+                              seed=args.seed)
+    ratio = theirs["ms_per_trajectory"] / ours["ms_per_trajectory"]
+    rows = [("ltlkit Smoother (OSQP, set up once)", ours),
+            ("baseline cvxpy_smooth (CVXPY + OSQP)", theirs)]
+    print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'worst excess':>13s}")
+    for name, r in rows:
+        print(f"{name:40s} {r['trajectories']:12d} {r['ms_per_trajectory']:9.3f} "
+              f"{float(r['worst_excess']):13.2e}")
+    print(f"speed-up: {ratio:.1f}x (target >= 100x); ltlkit worst excess "
+          f"{ours['worst_excess']:.2e} (target <= 1e-6)")
+    print(json.dumps({"benchmark": "smooth", "T": T, "d": DIM, "ltlkit": ours,
+                      "baseline": {k: (float(v) if isinstance(v, np.floating) else v)
+                                   for k, v in theirs.items()},
+                      "speedup": ratio, "target_speedup": 100.0,
+                      "meets_target": bool(ratio >= 100 and ours["worst_excess"] <= 1e-6)}))
+
+
+if __name__ == "__main__":
+    main()

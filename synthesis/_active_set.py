@@ -1,0 +1,69 @@
+r"""Exact finishing for the box smoother: a primal-dual active-set method per axis.
+
+OSQP's ADMM is stopped at a loose tolerance; its iterate names (almost) the right active
+constraints. For one axis the QP is
+
+.. math::  \min_x \tfrac12 x^\top P x + q^\top x \quad \text{s.t.} \quad l \le C x \le u,
+
+and for an active set :math:`S` (rows held at a bound :math:`b_S`) the KKT system reduces to
+:math:`(C_S P^{-1} C_S^\top)\,\lambda_S = -C_S P^{-1} q - b_S`,
+:math:`x = -P^{-1}(q + C_S^\top \lambda_S)`. ``G = C P^{-1} C^T`` and ``H = P^{-1} C^T`` are
+formed once; each iteration is a Cholesky solve of size :math:`|S|`. The set is optimal when
+every inactive row is within its bounds and every multiplier has the sign of its bound
+(:math:`\lambda \ge 0` at an upper bound, :math:`\le 0` at a lower one); otherwise violated rows
+join and wrong-signed ones leave, a few rounds at most. Returns None when it does not settle
+(the caller then falls back to a tighter OSQP solve). The first active set is the rows
+whose ADMM multipliers are clearly nonzero.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import lapack
+
+__all__ = ["AxisActiveSet"]
+
+
+class AxisActiveSet:
+    """Active-set finisher for ``min ½xᵀPx + qᵀx  s.t.  l <= C x <= u`` (one axis)."""
+
+    def __init__(self, C: np.ndarray, P: np.ndarray, *, max_rounds: int = 6) -> None:
+        self.C = np.ascontiguousarray(C, dtype=float)  # (m, T)
+        self.P_inv = np.linalg.inv(np.asarray(P, dtype=float))  # (T, T)
+        self.H = self.P_inv @ self.C.T  # (T, m)
+        self.G = self.C @ self.H  # (m, m)
+        self.max_rounds = max_rounds
+
+    def solve(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray, dual: np.ndarray,
+              threshold: float, tol: float = 1e-12) -> np.ndarray | None:
+        """Exact minimizer ``x (T,)``, starting from the rows whose ADMM multiplier ``dual``
+        (OSQP's ``y``) exceeds ``threshold`` in magnitude (small ones are ADMM noise)."""
+        eq = lo == hi
+        upper = ~eq & (dual > threshold)  # (m,) bool
+        lower = ~eq & (dual < -threshold)
+        base = -self.H.T @ q  # (m,) = -C P^-1 q
+        x_free = -self.P_inv @ q  # (T,)
+        for _ in range(self.max_rounds):
+            active = eq | upper | lower
+            idx = np.flatnonzero(active)
+            b = np.where(upper, hi, lo)[idx]
+            if idx.size:
+                chol, info = lapack.dpotrf(self.G.take(idx, 0).take(idx, 1), lower=1)
+                if info != 0:  # dependent active rows: leave it to OSQP
+                    return None
+                lam, info = lapack.dpotrs(chol, base[idx] - b, lower=1)
+                x = x_free - self.H[:, idx] @ lam
+            else:
+                lam = np.zeros(0)
+                x = x_free
+            cz = self.C @ x  # (m,)
+            mult = np.zeros_like(cz)
+            mult[idx] = lam
+            wrong_up = upper & (mult < -tol)
+            wrong_lo = lower & (mult > tol)
+            over = ~active & (cz > hi + tol)
+            under = ~active & (cz < lo - tol)
+            if not (wrong_up.any() or wrong_lo.any() or over.any() or under.any()):
+                return x
+            upper = (upper & ~wrong_up) | over
+            lower = (lower & ~wrong_lo) | under
+        return None

@@ -1,0 +1,122 @@
+"""Embedder (real MiniLM, offline) and the zero-shot intent classifier."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from ltlkit.neural.intent import IntentClassifier, SessionContext, evaluate_intent
+from ltlkit.neural.sample import Sample
+from ltlkit.neural.tasks import TASKS, task
+
+from ltlkit.errors import ConfigError, DataError
+
+pytest.importorskip("sentence_transformers")
+
+
+@pytest.fixture(scope="session")
+def embedder():
+    from ltlkit.neural.embed import Embedder
+
+    return Embedder(progress=False)  # default on-disk cache: reruns skip the model
+
+
+@pytest.fixture(scope="session")
+def classifier(embedder):
+    return IntentClassifier(embedder)
+
+
+def test_embeddings_are_unit_vectors_and_cached(embedder, tmp_path):
+    from ltlkit.neural.embed import Embedder
+
+    fresh = Embedder(cache_dir=tmp_path, progress=False)
+    fresh._model = embedder.model  # share the loaded model; the cache is what is tested
+    emb = fresh.encode(["pick up the onion", "stir the soup", "pick up the onion"])
+    assert emb.shape == (3, 384) and emb.dtype == np.float32
+    np.testing.assert_allclose(np.linalg.norm(emb, axis=1), 1.0, atol=1e-5)
+    np.testing.assert_array_equal(emb[0], emb[2])
+    assert fresh.encode("stir the soup").shape == (384,)
+    reread = Embedder(cache_dir=tmp_path, progress=False)
+    np.testing.assert_array_equal(reread.encode(["stir the soup"])[0], emb[1])
+    assert reread._model is None  # served from disk without loading the model
+    assert reread.dim == 384
+    with pytest.raises(DataError, match="not a string"):
+        reread.encode(["ok", 3])
+    assert fresh.encode([]).shape == (0, 384)
+
+
+@pytest.mark.parametrize("text, label", [
+    ("chop the celery", "CuttingCelery"),
+    ("uh Baxter, could you grab a carrot for me", "PickUpCarrot"),
+    ("pour a little oil in the frying pan", "OiltoPan"),
+    ("put the dirty pot in the sink", "CleanUp"),
+    ("turn off the left burner", "PanTurnOffGas"),
+    ("sprinkle some salt", "AddSalt"),
+])
+def test_zero_shot_obvious_utterances(classifier, text, label):
+    (intent,) = classifier.predict([text])
+    assert intent.task == label, (text, intent.task)
+    assert intent.mode == "zero-shot" and intent.scores.shape == (28,)
+    assert intent.formula.equivalent(task(label).template)
+    assert (intent.action, intent.object) == task(label).intent
+    assert 0 < intent.score <= 1
+
+
+def test_heldout_paraphrases(classifier):
+    held = [Sample(instruction=p, task=t.label, action=t.action, object=t.object,
+                   formula=t.template, participant="held", session=f"{t.label}-{i}")
+            for t in TASKS for i, p in enumerate(t.heldout)]
+    report = evaluate_intent(classifier, held)
+    assert report.n == len(held) >= 84
+    assert report.accuracy >= 0.65, report.to_dict()
+
+
+def test_session_context_resolves_references(classifier):
+    (plain,) = classifier.predict(["now chop it"])
+    ctx = SessionContext(participant="x", previous_tasks=("CuttingTomato",),
+                         previous_texts=("pick up the potato",))
+    (inside,) = classifier.predict(["now chop it"], context=ctx)
+    assert inside.mode == "session" and inside.task == "CuttingPotato"
+    assert 0 < inside.score <= 1 and abs(float(inside.scores.sum()) - 1) < 1e-5
+    assert plain.mode == "zero-shot"
+
+
+def test_session_mode_follows_the_storyline(classifier):
+    texts = ["walk forward", "cut the apple", "turn on the burner under the pot",
+             "put the lid on", "now the other way"]
+    got = [i.task for i in classifier.predict(texts, context="session")]
+    assert got[:4] == ["BasicMovements", "CuttingApple", "PotTurnOnGas", "LidOnWater"]
+    indices = [task(t).index for t in got]
+    assert indices == sorted(indices)
+
+
+def test_session_context_helps_on_real_speech(classifier, shared_dir):
+    from ltlkit.neural.natsgld import is_instruction, load_natsgld
+
+    root = shared_dir / "natsgld"
+    if not root.is_dir():
+        pytest.skip(f"{root} not found")
+    samples, _ = load_natsgld(root)
+    usable = [s for s in samples if is_instruction(s.instruction)]
+    plain = evaluate_intent(classifier, usable)
+    session = evaluate_intent(classifier, usable, context="session")
+    assert plain.n == session.n == 147
+    assert set(plain.per_participant) == {"40", "49"}
+    assert session.accuracy > plain.accuracy + 0.15, (plain.to_dict(), session.to_dict())
+    assert plain.accuracy > 1 / 28 * 5  # far above chance
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"prototypes": "paraphrase"}, "prototypes"), ({"temperature": 0.0}, "temperature"),
+    ({"decay": 1.0}, "decay"), ({"stay": -1.0}, "stay"),
+])
+def test_classifier_options(embedder, kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        IntentClassifier(embedder, **kwargs)
+
+
+def test_bad_context(classifier):
+    with pytest.raises(ConfigError, match="context must be"):
+        classifier.predict(["stir"], context="participant")
+    with pytest.raises(DataError, match="unknown NatSGLD task label"):
+        SessionContext(previous_tasks=("Dance",))
+    with pytest.raises(DataError, match="no samples"):
+        evaluate_intent(classifier, [])

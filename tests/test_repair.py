@@ -1,0 +1,139 @@
+"""Verify-and-repair: smoothing that cuts a corner (or skips a visit) is repaired."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from ltlkit.certificate import Certificate
+from ltlkit.cli import main
+from ltlkit.errors import ConfigError, InfeasibleError
+from ltlkit.monitor import Monitor
+from ltlkit.region import Region
+from ltlkit.synthesis import Projection, Smoother, project
+from ltlkit.trajectory import Trajectory
+from ltlkit.workspace import Workspace
+
+REACH_AVOID = "G !box & F goal"
+
+
+def l_path() -> np.ndarray:
+    """Right along the bottom, then up the right side: 40 points, corner at (0.9, 0.1)."""
+    leg1 = np.linspace([0.1, 0.1], [0.9, 0.1], 20)
+    leg2 = np.linspace([0.9, 0.1], [0.9, 0.9], 21)[1:]
+    return np.vstack([leg1, leg2])  # (40, 2)
+
+
+@pytest.fixture(scope="module")
+def corner_ws() -> Workspace:
+    """A box tucked inside the corner of the L, and a goal at its end."""
+    return Workspace((Region.box("box", (0.55, 0.15), (0.85, 0.6)),
+                      Region.box("goal", (0.8, 0.8), (1.0, 1.0))),
+                     bounds=((0.0, 0.0), (1.0, 1.0)), name="corner")
+
+
+def verdict(formula: str, ws: Workspace, points: np.ndarray) -> str:
+    return Monitor(formula, aps=ws.aps).check(ws.label(points)).verdict
+
+
+def test_plain_smoothing_cuts_the_corner(corner_ws):
+    y = l_path()
+    assert verdict(REACH_AVOID, corner_ws, y) == "satisfied"
+    smoothed = Smoother(40, 0.1, 1.0, 0.2).project(y).points
+    assert verdict(REACH_AVOID, corner_ws, smoothed) == "violated"
+
+
+def test_repair_restores_satisfaction_around_a_box(corner_ws):
+    proj = project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=0.2, dt=0.1)
+    assert isinstance(proj, Projection) and proj.ok
+    assert proj.rounds >= 1 and proj.certificate.rounds == proj.rounds
+    pts = proj.trajectory.points
+    assert verdict(REACH_AVOID, corner_ws, pts) == "satisfied"
+    speed = np.abs(np.diff(pts, axis=0)).max() / 0.1
+    accel = np.abs(np.diff(pts, 2, axis=0)).max() / 0.01
+    assert speed <= 1.0 * (1 + 1e-9) and accel <= 0.2 * (1 + 1e-9)
+    np.testing.assert_array_equal(pts[0], l_path()[0])
+    assert proj.certificate.verify(proj.trajectory, corner_ws) == []
+
+
+def test_repair_around_a_disc():
+    ws = Workspace((Region.disc("box", (0.75, 0.27), 0.12),
+                    Region.box("goal", (0.8, 0.8), (1.0, 1.0))),
+                   bounds=((0.0, 0.0), (1.0, 1.0)), name="disc-corner")
+    plain = Smoother(40, 0.1, 1.0, 0.2).project(l_path()).points
+    assert verdict(REACH_AVOID, ws, plain) == "violated"
+    proj = project(l_path(), REACH_AVOID, ws, vmax=1.0, amax=0.2, dt=0.1)
+    assert proj.ok and proj.rounds >= 1
+    assert proj.certificate.verify(proj.trajectory, ws) == []
+
+
+def test_repair_keeps_a_visit_that_smoothing_skips():
+    ws = Workspace((Region.box("goal", (0.45, 0.75), (0.55, 0.85)),),
+                   bounds=((0.0, 0.0), (1.0, 1.0)), name="spike")
+    x = np.linspace(0.1, 0.9, 41)
+    y = np.stack([x, 0.5 + 0.3 * np.exp(-((x - 0.5) / 0.05) ** 2)], axis=1)  # a spike to goal
+    assert verdict("F goal", ws, Smoother(41, 0.1, 1.0, 1.0).project(y).points) == "violated"
+    proj = project(y, "F goal", ws, vmax=1.0, amax=1.0, dt=0.1)
+    assert proj.ok and proj.rounds == 1
+    assert ws.label(proj.trajectory.points)[:, 0].any()
+
+
+def test_no_repair_needed_means_zero_rounds(corner_ws):
+    proj = project(Trajectory(l_path(), dt=0.1), REACH_AVOID, corner_ws, vmax=1.0, amax=1.0)
+    assert proj.rounds == 0 and proj.ok and proj.certificate.solver_statuses == ("solved",)
+
+
+def test_repair_that_cannot_succeed_raises_with_reasons(corner_ws):
+    with pytest.raises(InfeasibleError, match="keep-in-cell repair did not restore it") as info:
+        project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=0.1, dt=0.1)
+    assert info.value.reasons and info.value.reasons[0].startswith("round 0")
+
+
+def test_zero_rounds_reports_the_broken_verdict(corner_ws):
+    with pytest.raises(InfeasibleError, match="did not restore"):
+        project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=0.2, dt=0.1, max_rounds=0)
+
+
+def test_violating_input_comes_back_with_an_honest_certificate(corner_ws):
+    y = np.linspace([0.1, 0.1], [0.7, 0.3], 30)  # ends inside the box
+    proj = project(y, REACH_AVOID, corner_ws, vmax=1.0, amax=2.0, dt=0.1)
+    assert proj.certificate.verdict == "violated" and not proj.ok
+
+
+def test_l2_repair(corner_ws):
+    proj = project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=0.25, dt=0.1, norm="l2")
+    assert proj.ok and proj.certificate.norm == "l2"
+    v = np.linalg.norm(np.diff(proj.trajectory.points, axis=0), axis=1).max() / 0.1
+    assert v <= 1.0 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_bad_max_rounds(corner_ws, bad):
+    with pytest.raises(ConfigError, match="max_rounds"):
+        project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=1.0, max_rounds=bad)
+
+
+def test_cli_smooth_with_formula_writes_a_certificate(corner_ws, tmp_path, capsys):
+    ws_file, src = tmp_path / "ws.json", tmp_path / "in.csv"
+    out, cert = tmp_path / "out.csv", tmp_path / "cert.json"
+    corner_ws.save(ws_file)
+    Trajectory(l_path(), dt=0.1).save(src)
+    code = main(["smooth", str(src), "--vmax", "1", "--amax", "0.2", "--formula", REACH_AVOID,
+                 "--workspace", str(ws_file), "--out", str(out), "--certificate", str(cert),
+                 "--json"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["feasible"] and doc["rounds"] >= 1
+    certificate = Certificate.load(cert)
+    assert certificate.verify(Trajectory.load(out), Workspace.load(ws_file)) == []
+
+
+def test_cli_smooth_infeasible_repair_exits_1(corner_ws, tmp_path, capsys):
+    ws_file, src = tmp_path / "ws.json", tmp_path / "in.csv"
+    corner_ws.save(ws_file)
+    Trajectory(l_path(), dt=0.1).save(src)
+    code = main(["smooth", str(src), "--vmax", "1", "--amax", "0.1", "--formula", REACH_AVOID,
+                 "--workspace", str(ws_file), "--out", str(tmp_path / "o.csv")])
+    assert code == 1
+    assert "infeasible" in capsys.readouterr().out
