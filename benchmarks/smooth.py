@@ -5,7 +5,9 @@ Both solve the same problem (min ||x - y||² s.t. start point, per-axis |Δx| <=
 dt = 0.1, vmax = 1, amax = 2). ltlkit smooths ``--n`` trajectories in one batch call (set-up
 included); the baseline (one CVXPY problem built and solved per trajectory) runs on the first
 ``--baseline-n`` of them, and both are reported per trajectory. Worst bound excess is measured
-independently from the returned points. The last line is JSON.
+independently from the returned points. Wall time and process CPU time are both reported; the
+ratio is given for each (on a shared, busy machine the CPU-time ratio is the fairer one). The
+last line is JSON.
 
     python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0]
 """
@@ -40,11 +42,12 @@ def worst_excess(points: np.ndarray) -> float:
 def run_ltlkit(ys: np.ndarray) -> dict:
     from ltlkit.synthesis import Smoother
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     result = Smoother(T, DT, VMAX, AMAX).project(ys)
-    seconds = time.perf_counter() - start
+    seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     return {"trajectories": len(ys), "seconds": seconds,
             "ms_per_trajectory": seconds / len(ys) * 1e3,
+            "cpu_ms_per_trajectory": cpu / len(ys) * 1e3,
             "worst_excess": worst_excess(result.points), "status": result.status,
             "iterations_per_trajectory": result.iterations / len(ys)}
 
@@ -63,21 +66,25 @@ def main() -> None:
 
     with warnings.catch_warnings():  # the baseline's "solution may be inaccurate" warnings
         warnings.simplefilter("ignore")
+        cpu = time.process_time()
         theirs = baseline.run(n=args.baseline_n, length=T, dt=DT, vmax=VMAX, amax=AMAX,
                               seed=args.seed)
+        theirs["cpu_ms_per_trajectory"] = (time.process_time() - cpu) / args.baseline_n * 1e3
     ratio = theirs["ms_per_trajectory"] / ours["ms_per_trajectory"]
+    cpu_ratio = theirs["cpu_ms_per_trajectory"] / ours["cpu_ms_per_trajectory"]
     rows = [("ltlkit Smoother (OSQP, set up once)", ours),
             ("baseline cvxpy_smooth (CVXPY + OSQP)", theirs)]
-    print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'worst excess':>13s}")
+    print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'cpu ms/traj':>12s} "
+          f"{'worst excess':>13s}")
     for name, r in rows:
         print(f"{name:40s} {r['trajectories']:12d} {r['ms_per_trajectory']:9.3f} "
-              f"{float(r['worst_excess']):13.2e}")
-    print(f"speed-up: {ratio:.1f}x (target >= 100x); ltlkit worst excess "
-          f"{ours['worst_excess']:.2e} (target <= 1e-6)")
+              f"{r['cpu_ms_per_trajectory']:12.3f} {float(r['worst_excess']):13.2e}")
+    print(f"speed-up: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU (target >= 100x); ltlkit worst "
+          f"excess {ours['worst_excess']:.2e} (target <= 1e-6)")
     print(json.dumps({"benchmark": "smooth", "T": T, "d": DIM, "ltlkit": ours,
                       "baseline": {k: (float(v) if isinstance(v, np.floating) else v)
                                    for k, v in theirs.items()},
-                      "speedup": ratio, "target_speedup": 100.0,
+                      "speedup": ratio, "speedup_cpu": cpu_ratio, "target_speedup": 100.0,
                       "meets_target": bool(ratio >= 100 and ours["worst_excess"] <= 1e-6)}))
 
 

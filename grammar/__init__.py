@@ -62,3 +62,11 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return __all__
+
+
+# decoding helpers (grammar/constraint.py, grammar/decoding.py; torch loads on first use)
+_EXPORTS.update({"Unconstrained": "constraint", "greedy_decode": "decoding",
+                 "sample_decode": "decoding", "beam_search": "decoding",
+                 "LTLLogitsProcessor": "decoding"})
+__all__ += ["LTLLogitsProcessor", "Unconstrained", "beam_search", "greedy_decode",
+            "sample_decode"]

@@ -128,7 +128,7 @@ class Summary:
     whether ``$END`` is accepted there.
     """
 
-    __slots__ = ("hc", "gn", "ge")
+    __slots__ = ("ge", "gn", "hc")
 
     def __init__(self, hc: dict[str, int], gn: dict[str, tuple[int, ...]],
                  ge: dict[str, bool]) -> None:
@@ -185,6 +185,9 @@ class SignatureTable:
         self.completion_rows: list[int] = []
         self._build_stepping()
         self._bits = (62 - int(np.ceil(np.log2(len(tables.actions) + 2)))) // self.depth
+        powers = np.array([1 << self._bits * (self.depth - 1 - j) for j in range(self.depth)])
+        within = np.arange(self.depth)[None, :] < self.reach[:, None]  # (S+1, depth)
+        self._weights = np.where(within, powers[None, :], 0).astype(np.int64)
         self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
         self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
         self.bottom = len(tables.actions)
@@ -219,17 +222,20 @@ class SignatureTable:
             top[unit] = np.maximum(nxt, 0)
             code[unit] = np.where(nxt >= 0, act[top[unit], term[unit]], -1)
         self.chain_state, self.chain_code = top, code
+        self._lists = (top.tolist(), code.tolist(), self.goto.tolist(),
+                       self.rule_origin.tolist(), self.rule_size.tolist())
+
+    def lists(self) -> tuple[list, list, list, list, list]:
+        """The stepping tables as nested Python lists, for row-by-row stepping."""
+        return self._lists
 
     def lookup(self, states: np.ndarray, ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(summary ids, rows) for signatures ``states`` (N,) over ``ctx`` (N, depth)."""
-        ctx = np.where(np.arange(self.depth)[None, :] < self.reach[states][:, None], ctx, 0)
-        keys = states.astype(np.int64)
-        for j in range(self.depth):
-            keys = (keys << self._bits) | ctx[:, j]
+        keys = (ctx * self._weights[states]).sum(axis=1) + (states << self._bits * self.depth)
         pos = np.minimum(np.searchsorted(self._keys, keys), max(len(self._keys) - 1, 0))
         hit = (self._keys[pos] == keys) if len(self._keys) else np.zeros(len(keys), bool)
         if not hit.all():
-            for i in np.unique(np.flatnonzero(~hit)):
+            for i in np.flatnonzero(~hit):
                 self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
@@ -300,8 +306,7 @@ class SignatureTable:
         for origin, dot, cost, root in self._kernel[u]:
             if not root:
                 cost += hcs[dot - 1].get(origin, cap)
-            if cost < best:
-                best = cost
+            best = min(best, cost)
         return best
 
     def _hc(self, u: int, tail: list[dict[str, int]]) -> dict[str, int]:

@@ -17,7 +17,7 @@ Spot expands ``X[n]`` and ``F[lo:hi]`` into nested ``X``; ltlkit keeps the sugar
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from typing import Literal
 
 from ltlkit.errors import FormulaError
@@ -81,6 +81,11 @@ class _Base:
 
     def __hash__(self) -> int:
         return self._hash
+
+    def __reduce__(self) -> tuple:
+        # rebuild through __init__ (validation, cached hash); the dataclass default would
+        # drop the _hash slot
+        return (type(self), tuple(getattr(self, f.name) for f in fields(self)))  # type: ignore[arg-type]
 
     def __eq__(self, other: object) -> bool:
         if self is other:

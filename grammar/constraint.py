@@ -28,16 +28,17 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-
-from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
 from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar.tokenizer import LTLTokenizer
 
-__all__ = ["GrammarConstraint", "Unconstrained", "DecodeState"]
+from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
+
+__all__ = ["DecodeState", "GrammarConstraint", "Unconstrained"]
 
 log = logging.getLogger(__name__)
 
 Reject = Literal["unsatisfiable", "valid"]
+_SCALAR_ROWS = 64  # below this many rows still reducing, step them in Python
 
 
 @functools.cache
@@ -62,7 +63,7 @@ class _History:
     """Tokens of a batch, one level per step: ``tokens`` (B,) appended, or ``origin`` (B,)
     the rows of the previous level in a new order. O(1) Python objects per step."""
 
-    __slots__ = ("prev", "tokens", "origin")
+    __slots__ = ("origin", "prev", "tokens")
 
     def __init__(self, prev: _History | None, tokens: np.ndarray | None,
                  origin: np.ndarray | None) -> None:
@@ -332,6 +333,9 @@ class GrammarConstraint:
         fresh = np.zeros(len(b), dtype=bool)  # top position replaced by a reduction
         live = np.arange(len(b))
         while len(live):
+            if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
+                self._step_rows(states, b, cols, term, fresh, live)
+                break
             rb, c, t = b[live], cols[live], term[live]
             s, u = states[rb, c], states[rb, c - 1]
             ns, code = table.chain_state[u, s, t], table.chain_code[u, s, t]
@@ -359,6 +363,31 @@ class GrammarConstraint:
         sid, row = self._sig(states, sids, b, cols)
         sids[b, cols] = sid
         return cols, row
+
+    def _step_rows(self, states: np.ndarray, b: np.ndarray, cols: np.ndarray,
+                   term: np.ndarray, fresh: np.ndarray, live: np.ndarray) -> None:
+        """The loop of :meth:`_step` for rows ``live``, one row at a time (in place)."""
+        table = self._store
+        chain_state, chain_code, goto, origin, size = table.lists()
+        for i in live.tolist():
+            row, c, t = int(b[i]), int(cols[i]), int(term[i])
+            stack = states[row].tolist()
+            while True:
+                s, u = stack[c], stack[c - 1]
+                ns, code = chain_state[u][s][t], chain_code[u][s][t]
+                if ns != s:
+                    stack[c], fresh[i] = ns, True
+                if code >= 0:
+                    stack[c + 1] = code
+                    c += 1
+                    break
+                if code == -1:
+                    raise RuntimeError("internal error: a masked-in token failed to shift")
+                rule = -2 - code
+                c -= size[rule] - 1
+                stack[c] = goto[stack[c - 1]][origin[rule]]
+                fresh[i] = True
+            states[row], cols[i] = stack, c
 
     def _sig(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
              c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -406,7 +435,8 @@ class Unconstrained:
         """B rows holding just ``<sos>``."""
         history = _History(None, np.full(batch_size, self.tokenizer.sos_id, dtype=np.int64), None)
         zeros = np.zeros(batch_size, dtype=np.int64)
-        return DecodeState(zeros, zeros, np.zeros(batch_size, dtype=bool), 1, history, None)
+        return DecodeState(zeros[:, None], zeros[:, None], zeros, zeros,
+                           np.zeros(batch_size, dtype=bool), 1, history, None)
 
     def mask(self, state: DecodeState) -> np.ndarray:
         """(B, V) bool: formula tokens and <eos> while room is left, <pad> after <eos>."""
@@ -423,5 +453,5 @@ class Unconstrained:
         """``state`` with ``next_ids`` (B,) appended."""
         nxt = _as_numpy(next_ids, 1, "next_ids")
         done = state.done | (nxt == self.tokenizer.eos_id)
-        return DecodeState(state.nodes, state.rows, done, state.length + 1,
-                           _History(state.history, nxt, None), None)
+        return DecodeState(state.states, state.sids, state.top, state.rows, done,
+                           state.length + 1, _History(state.history, nxt, None), None)

@@ -29,7 +29,7 @@ from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
 
-__all__ = ["LTLTokenizer", "SPECIAL_TOKENS", "OPERATOR_SPELLINGS"]
+__all__ = ["OPERATOR_SPELLINGS", "SPECIAL_TOKENS", "LTLTokenizer"]
 
 SPECIAL_TOKENS = ("<pad>", "<sos>", "<eos>")
 
@@ -153,8 +153,9 @@ class LTLTokenizer:
         Raises :class:`FormulaSyntaxError` for text that does not parse and
         :class:`FormulaError` for a proposition or operator outside the vocabulary.
         """
-        from ltlkit.formula import Formula, parse
         from ltlkit.grammar.lexer import tokenize
+
+        from ltlkit.formula import Formula, parse
 
         if isinstance(formula, Formula):
             text = str(formula)

@@ -73,6 +73,18 @@ class Certificate:
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise DataError(f"certificate field {name!r}: expected an integer >= 0, "
                                 f"got {value!r}")
+        for name in ("max_speed", "max_accel"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
+                raise DataError(f"certificate field {name!r}: expected a number >= 0, "
+                                f"got {value!r}")
+        if not isinstance(self.bounds_ok, bool):
+            raise DataError(f"certificate field 'bounds_ok': expected true or false, "
+                            f"got {self.bounds_ok!r}")
+        for name in ("formula", "workspace", "workspace_hash"):
+            if not isinstance(getattr(self, name), str):
+                raise DataError(f"certificate field {name!r}: expected text, "
+                                f"got {getattr(self, name)!r}")
         object.__setattr__(self, "solver_statuses", tuple(str(s) for s in self.solver_statuses))
         if not self.ltlkit_version:
             object.__setattr__(self, "ltlkit_version", _version())

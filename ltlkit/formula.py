@@ -33,7 +33,7 @@ NEXT_NOTE = ("under finite-trace semantics X is the weak next (true at the last 
 _NODE_TYPES = (Const, Atom, Binary, Unary, NextN, Bounded)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Formula:
     """An LTL formula: an immutable AST (``node``) with canonical text and Spot queries.
 
@@ -51,17 +51,22 @@ class Formula:
                                f"{type(self.node).__name__}")
 
     @classmethod
-    def coerce(cls, value: str | Formula) -> Formula:
-        """``value`` if it is a Formula, else ``parse(value)``."""
+    def coerce(cls, value: str | Formula | Node) -> Formula:
+        """``value`` if it is a Formula, ``parse(value)`` for text, a Formula for an AST node."""
         if isinstance(value, Formula):
             return value
         if isinstance(value, str):
             return parse(value)
+        if isinstance(value, _NODE_TYPES):
+            return cls(value)
         raise FormulaError(f"expected an LTL formula (str or Formula), got "
                            f"{type(value).__name__}")
 
     def __str__(self) -> str:
         return self.text
+
+    def __repr__(self) -> str:
+        return f"Formula({self.text!r})"
 
     @functools.cached_property
     def text(self) -> str:
@@ -81,9 +86,9 @@ class Formula:
 
     # --- Spot bridge -------------------------------------------------------------------
     def to_spot(self) -> Any:
-        """The equivalent ``spot.formula``."""
+        """The equivalent ``spot.formula`` (built from the tree with Spot's constructors)."""
         from ltlkit._spot import formulas
-        return formulas.to_spot(self.text)
+        return formulas.node_to_spot(self.node)
 
     @classmethod
     def from_spot(cls, spot_formula: Any) -> Formula:

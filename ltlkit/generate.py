@@ -93,26 +93,42 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     bundle = _resolve_model(model)
     spec, task, formula_source = _formula_for(instruction, formula, bundle, ws)
     timings["formula"] = time.perf_counter() - t0
-    common: dict[str, Any] = {"formula": spec, "ws": ws, "vmax": vmax, "amax": amax,
-                              "dt": dt, "semantics": semantics}
+    job = _Job(spec, ws, vmax, amax, dt, semantics)
 
     samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons)
     if samples is not None:
         counts["samples"] = len(samples)
-        found = _verified_sample(samples, counts, timings, reasons, **common)
+        found = _verified_sample(job, samples, counts, timings, reasons)
+        if found is None:
+            found = _repair(job, samples, counts, timings, reasons)
         if found is not None:
-            return _result(found[0], "generator", spec, instruction, task, formula_source,
-                           counts, timings, statuses=found[1], **common)
-        repaired = _repair(samples, counts, timings, reasons, **common)
-        if repaired is not None:
-            return _result(repaired[0], "repaired", spec, instruction, task, formula_source,
-                           counts, timings, rounds=repaired[1], statuses=repaired[2],
-                           **common)
-    planned = _plan(start_pt, horizon, timings, reasons, **common)
+            return _result(job, found, instruction, task, formula_source, counts, timings)
+    planned = _plan(job, start_pt, horizon, timings, reasons)
     if planned is not None:
-        return _result(planned[0], "planner", spec, instruction, task, formula_source, counts,
-                       timings, rounds=planned[1], statuses=planned[2], **common)
+        return _result(job, planned, instruction, task, formula_source, counts, timings)
     raise InfeasibleError(f"no verified trajectory for {spec} from {tuple(start_pt)}", reasons)
+
+
+@dataclass(frozen=True)
+class _Job:
+    """What every stage needs: the formula, the workspace and the bounds."""
+
+    formula: Formula
+    ws: Workspace
+    vmax: float
+    amax: float
+    dt: float
+    semantics: Semantics
+
+
+@dataclass(frozen=True)
+class _Found:
+    """A stage's verified candidate."""
+
+    trajectory: Trajectory
+    source: Source
+    rounds: int
+    statuses: tuple[str, ...]
 
 
 # -- stages ----------------------------------------------------------------------------------
@@ -184,37 +200,34 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
     return out
 
 
-def _verified_sample(samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
-                     reasons: list[str], *, formula: Formula, ws: Workspace, vmax: float,
-                     amax: float, dt: float,
-                     semantics: str) -> tuple[Trajectory, tuple[str, ...]] | None:
+def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
+                     timings: dict[str, float], reasons: list[str]) -> _Found | None:
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis import Smoother
 
-    monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
-    counts["satisfied_raw"] = int(monitor.check_batch(ws.label(samples)).satisfied.sum())
+    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
+    counts["satisfied_raw"] = int(monitor.check_batch(job.ws.label(samples)).satisfied.sum())
     t0 = time.perf_counter()
-    smoothed = Smoother(samples.shape[1], dt, vmax, amax).project(samples)
+    smoothed = Smoother(samples.shape[1], job.dt, job.vmax, job.amax).project(samples)
     timings["smooth"] = time.perf_counter() - t0
     points = np.asarray(smoothed.points)  # (n, T, d)
-    ok = monitor.check_batch(ws.label(points)).satisfied
+    ok = monitor.check_batch(job.ws.label(points)).satisfied
     counts["satisfied_smoothed"] = int(ok.sum())
     timings["monitor"] = time.perf_counter() - t0 - timings["smooth"]
     if not ok.any():
         reasons.append(f"generator: {counts['satisfied_raw']}/{len(samples)} samples satisfied "
-                       f"{formula} as drawn, 0 after smoothing to vmax={vmax}, amax={amax}")
+                       f"{job.formula} as drawn, 0 after smoothing to vmax={job.vmax}, "
+                       f"amax={job.amax}")
         return None
     mean = samples.mean(axis=0)  # (T, d)
     dist = np.linalg.norm(points - mean, axis=-1).mean(axis=-1)  # (n,)
     best = int(np.argmin(np.where(ok, dist, np.inf)))
     status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
-    return Trajectory(points[best], dt=dt), (f"osqp:{status}",)
+    return _Found(Trajectory(points[best], dt=job.dt), "generator", 0, (f"osqp:{status}",))
 
 
-def _repair(samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
-            reasons: list[str], *, tries: int = 3, formula: Formula, ws: Workspace, vmax: float,
-            amax: float, dt: float,
-            semantics: str) -> tuple[Trajectory, int, tuple[str, ...]] | None:
+def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
+            reasons: list[str], *, tries: int = 3) -> _Found | None:
     from ltlkit.synthesis import project
 
     t0 = time.perf_counter()
@@ -223,48 +236,47 @@ def _repair(samples: np.ndarray, counts: dict[str, int], timings: dict[str, floa
     for index in order[:tries]:
         counts["repair_tries"] += 1
         try:
-            projection = project(samples[index], formula, ws, vmax=vmax, amax=amax, dt=dt,
-                                 semantics=semantics)
+            projection = project(samples[index], job.formula, job.ws, vmax=job.vmax,
+                                 amax=job.amax, dt=job.dt, semantics=job.semantics)
         except InfeasibleError as exc:
             reasons.append(f"repair of sample {int(index)}: {exc}".splitlines()[0])
             continue
-        found = (projection.trajectory, int(projection.rounds),
-                 projection.certificate.solver_statuses)
+        found = _Found(projection.trajectory, "repaired", int(projection.rounds),
+                       projection.certificate.solver_statuses)
         break
     timings["repair"] = time.perf_counter() - t0
     return found
 
 
-def _plan(start: np.ndarray, horizon: int, timings: dict[str, float], reasons: list[str], *,
-          formula: Formula, ws: Workspace, vmax: float, amax: float, dt: float,
-          semantics: str) -> tuple[Trajectory, int, tuple[str, ...]] | None:
+def _plan(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float],
+          reasons: list[str]) -> _Found | None:
     from ltlkit.synthesis import plan, project
 
     t0 = time.perf_counter()
     try:
-        planned = plan(formula, ws, start, semantics=semantics, horizon=horizon, dt=dt)
-        projection = project(planned.trajectory.points, formula, ws, vmax=vmax, amax=amax,
-                             dt=dt, semantics=semantics)
+        planned = plan(job.formula, job.ws, start, semantics=job.semantics, horizon=horizon,
+                       dt=job.dt)
+        projection = project(planned.trajectory.points, job.formula, job.ws, vmax=job.vmax,
+                             amax=job.amax, dt=job.dt, semantics=job.semantics)
     except LtlkitError as exc:
         reasons.append(f"planner: {exc}")
         return None
     finally:
         timings["plan"] = time.perf_counter() - t0
-    return (projection.trajectory, int(projection.rounds),
-            projection.certificate.solver_statuses)
+    return _Found(projection.trajectory, "planner", int(projection.rounds),
+                  projection.certificate.solver_statuses)
 
 
-def _result(trajectory: Trajectory, source: Source, spec: Formula, instruction: str | None,
-            task: str | None, formula_source: str, counts: dict[str, int],
-            timings: dict[str, float], *, rounds: int = 0,
-            statuses: tuple[str, ...] = (), formula: Formula, ws: Workspace,
-            vmax: float, amax: float, dt: float, semantics: str) -> Generation:
-    cert = Certificate.issue(trajectory, formula, ws, vmax=vmax, amax=amax, dt=dt,
-                             semantics=semantics, solver_statuses=statuses,
-                             rounds=rounds)
+def _result(job: _Job, found: _Found, instruction: str | None, task: str | None,
+            formula_source: str, counts: dict[str, int],
+            timings: dict[str, float]) -> Generation:
+    cert = Certificate.issue(found.trajectory, job.formula, job.ws, vmax=job.vmax,
+                             amax=job.amax, dt=job.dt, semantics=job.semantics,
+                             solver_statuses=found.statuses, rounds=found.rounds)
     if not cert.ok:  # the monitor is the judge: never hand out an uncertified trajectory
-        raise InfeasibleError(f"internal check failed for the {source} trajectory",
+        raise InfeasibleError(f"internal check failed for the {found.source} trajectory",
                               [f"verdict {cert.verdict}, bounds_ok={cert.bounds_ok}"])
-    return Generation(formula=spec, trajectory=trajectory, source=source, certificate=cert,
-                      counts=counts, timings=timings, instruction=instruction, task=task,
-                      formula_source=formula_source, workspace=ws)
+    return Generation(formula=job.formula, trajectory=found.trajectory, source=found.source,
+                      certificate=cert, counts=counts, timings=timings,
+                      instruction=instruction, task=task, formula_source=formula_source,
+                      workspace=job.ws)

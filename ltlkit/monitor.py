@@ -192,25 +192,27 @@ class Monitor:
         if lens.shape != (B,) or (B and (lens.min() < 1 or lens.max() > T)):
             raise TraceError(f"lengths must have shape ({B},) with values in 1..{T}")
         cls, dst, color = self._classify(vals.astype(bool, copy=False))   # cls (B, T)
-        run = _run(dst, cls, self.initial)                                # (B, T+1)
+        cls = np.ascontiguousarray(cls.T)                                 # (T, B)
+        run = _run(dst, cls, self.initial)                                # (T+1, B)
         rows = np.arange(B)
-        final = run[rows, lens]
+        final = run[lens, rows]
         t = self._tables
         if self.semantics == "finite":
             codes = np.where(t.accepting[final], SATISFIED, VIOLATED).astype(np.int8)
         elif self.semantics == "rv":
             codes = _rv_codes(t, final)
         else:
-            last = cls[rows, lens - 1]
+            last = cls[lens - 1, rows]
             loops = _loop_accepts(dst, color)                             # (C, n)
             codes = np.where(loops[last, final], SATISFIED, VIOLATED).astype(np.int8)
-        steps, decided = _deciding_steps(t, run[:, 1:], codes, lens)
+        steps, decided = _deciding_steps(t, run[1:], final, codes, lens)
         return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics, lengths=lens,
                             decided=decided)
 
     def check(self, trace: Any) -> Verdict:
         """Check one trace: a Trace, a list of lists of true propositions, or an array
-        ``(T, n_ap)`` bool in :attr:`aps` order."""
+        ``(T, n_ap)`` bool in :attr:`aps` order. Propositions a trace does not mention are
+        false throughout."""
         vals, points = self._valuations(trace)
         where = None
         if points is not None:
@@ -236,11 +238,7 @@ class Monitor:
             known = set(self.aps)
             trace = Trace.from_sets([[a for a in _step_items(s, t) if a in known]
                                      for t, s in enumerate(trace)], aps=self.aps)
-        for ap in self._tables.aps:
-            if ap not in trace.aps:
-                raise TraceError(f"proposition {ap!r} of the formula is not in the trace "
-                                 f"(it has {', '.join(trace.aps) or 'none'})")
-        return trace.columns(self.aps), trace.points
+        return trace.columns(self.aps), trace.points  # propositions it lacks are false
 
     def _verdict(self, vals: np.ndarray, where: Any = None) -> Verdict:
         batch = self.check_batch(vals[None])
@@ -254,13 +252,19 @@ class Monitor:
                        valuation=valuation, reason=reason, formula=self.formula, length=T)
 
     def _classify(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Letter classes ``(...)`` of ``vals (..., n_ap)`` and successor tables ``(C, n)``."""
+        """Letter classes ``(...)`` of ``vals (..., n_ap)`` and successor tables ``(C, n)``.
+
+        Up to ``_DENSE_APS`` monitor propositions a letter's class is its bit code and the
+        tables cover all 2^n_ap letters (built once); beyond, classes are the distinct
+        combinations of guard values among the letters present.
+        """
         t = self._tables
+        k = vals.shape[-1]
+        if k <= _DENSE_APS:
+            dst, color = _dense_successors(t, tuple(self._cols.tolist()), k)
+            return _codes(vals), dst, color
         used = vals[..., self._cols]                                      # (..., m)
         m = used.shape[-1]
-        if m <= _DENSE_APS:
-            dst, color = _dense_successors(t)
-            return _codes(used), dst, color
         flat = used.reshape(-1, m)                                        # (N, m)
         if m <= 64:
             codes, inverse = np.unique(_codes(flat), return_inverse=True)
@@ -301,38 +305,51 @@ def _step_items(step: Any, t: int) -> list[str]:
     return list(step)
 
 
-def _codes(used: np.ndarray) -> np.ndarray:
-    """Pack the last axis (m <= 64 bools) into integer letter codes ``(...)``."""
-    m = used.shape[-1]
-    if m == 0:
-        return np.zeros(used.shape[:-1], dtype=np.int64)
-    packed = np.packbits(used, axis=-1, bitorder="little")               # (..., ceil(m/8))
-    if packed.shape[-1] == 1:
-        return packed[..., 0].astype(np.int64)
-    width = packed.shape[-1]
-    pad = np.zeros(packed.shape[:-1] + (8 - width,), dtype=np.uint8)
-    return np.concatenate([packed, pad], axis=-1).view("<u8")[..., 0]
+_WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
+
+
+def _codes(bits: np.ndarray) -> np.ndarray:
+    """Integer letter codes ``(...)`` of ``bits (..., k)`` bool, k <= 64: bit j = column j."""
+    k = bits.shape[-1]
+    if k == 0:
+        return np.zeros(bits.shape[:-1], dtype=np.intp)
+    if k in _WORDS and bits.flags.c_contiguous:
+        # k bool bytes read as one k-byte word; multiplying by sum_i 2^(7i) moves byte j's bit
+        # to bit 7(k-1)+j without carries (the products 8j+7i are distinct), then shift.
+        word = bits.view(_WORDS[k])[..., 0]
+        if k == 1:
+            return word
+        magic = _WORDS[k](sum(1 << (7 * i) for i in range(k)))
+        return ((word * magic) >> _WORDS[k](7 * (k - 1))) & _WORDS[k]((1 << k) - 1)
+    if k <= 24:  # exact in float32; a BLAS matrix-vector product
+        weights = (1 << np.arange(k)).astype(np.float32)
+        return (bits.astype(np.float32) @ weights).astype(np.intp)
+    out = np.zeros(bits.shape[:-1], dtype=np.uint64)
+    for j in range(k):
+        out |= bits[..., j].astype(np.uint64) << np.uint64(j)
+    return out
 
 
 @functools.lru_cache(maxsize=256)
-def _dense_successors(tables: Tables) -> tuple[np.ndarray, np.ndarray]:
-    m = len(tables.aps)
-    letters = ((np.arange(1 << m)[:, None] >> np.arange(m)) & 1).astype(bool)  # (2^m, m)
-    return tables.successors(tables.guards_on(letters))                        # (2^m, n)
+def _dense_successors(tables: Tables, cols: tuple[int, ...],
+                      k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Successors ``(2^k, n)`` indexed by the code of a letter over the monitor's k aps."""
+    letters = ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(bool)  # (2^k, k)
+    return tables.successors(tables.guards_on(letters[:, list(cols)]))
 
 
 def _run(dst: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
-    """States ``(B, T+1)`` of the runs reading letter classes ``cls (B, T)``."""
-    B, T = cls.shape
+    """States ``(T+1, B)`` of the runs reading letter classes ``cls (T, B)``."""
+    T, B = cls.shape
     n = dst.shape[1]
     flat = dst.ravel()
-    offsets = cls * n                                                     # (B, T)
-    run = np.empty((B, T + 1), dtype=np.int64)
-    run[:, 0] = initial
-    state = run[:, 0]
+    offsets = cls.astype(np.intp) * n                                    # (T, B)
+    run = np.empty((T + 1, B), dtype=np.intp)
+    run[0] = initial
+    state = run[0]
     for t in range(T):
-        state = flat[offsets[:, t] + state]
-        run[:, t + 1] = state
+        state = flat.take(offsets[t] + state)
+        run[t + 1] = state
     return run
 
 
@@ -354,17 +371,19 @@ def _rv_codes(t: Tables, states: np.ndarray) -> np.ndarray:
                     np.where(t.dead[states], VIOLATED, INCONCLUSIVE)).astype(np.int8)
 
 
-def _deciding_steps(t: Tables, after: np.ndarray, codes: np.ndarray,
+def _deciding_steps(t: Tables, after: np.ndarray, final: np.ndarray, codes: np.ndarray,
                     lens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First step after which the verdict is certain, else the last step. ``after (B, T)`` are
-    the states after each step."""
-    T = after.shape[1]
-    inside = np.arange(T)[None, :] < lens[:, None]                       # (B, T)
-    flags = np.where((codes == VIOLATED)[:, None], t.dead[after], t.good[after]) & inside
-    hit = flags.any(axis=1)
-    first = flags.argmax(axis=1)
-    decided = hit & (codes != INCONCLUSIVE)
-    return np.where(decided, first, lens - 1).astype(np.int64), decided
+    """First step after which the verdict is certain, else the last step.
+
+    ``after (T, B)`` are the states after each step, ``final (B,)`` those after the last.
+    Dead and accepting-forever states are absorbing, so when the final state is one, the
+    deciding step is the number of steps whose state is not (padding steps included).
+    """
+    status = np.where(t.good, SATISFIED, np.where(t.dead, VIOLATED, INCONCLUSIVE)).astype(
+        np.int8)
+    decided = (status[final] == codes) & (codes != INCONCLUSIVE)
+    before = (status.take(after) != codes[None, :]).sum(axis=0)          # (B,)
+    return np.where(decided, before, lens - 1).astype(np.int64), decided
 
 
 def _reason(semantics: Semantics, code: int, decided: bool, at: str,
@@ -392,7 +411,11 @@ def _reason(semantics: Semantics, code: int, decided: bool, at: str,
 
 def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | None = None,
           semantics: Semantics = "finite") -> Verdict:
-    """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace."""
+    """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace.
+
+    With a workspace every proposition of the formula must be one of its propositions
+    (FormulaError otherwise, catching typos); in a bare trace, unmentioned ones are false.
+    """
     from ltlkit.trajectory import Trace, Trajectory
 
     data = trajectory_or_trace
@@ -406,7 +429,7 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
-    aps = data.aps if isinstance(data, Trace) else None
+    aps = ws.aps if ws is not None else None
     try:
         monitor = Monitor(formula, semantics, aps=aps)
     except FormulaError as exc:

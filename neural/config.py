@@ -22,13 +22,13 @@ from typing import Any, Literal
 from ltlkit.errors import ConfigError
 
 __all__ = [
-    "LTLConfig",
-    "StagedConfig",
-    "GANConfig",
-    "TrainConfig",
-    "RunConfig",
-    "ModelKind",
     "MODEL_CONFIGS",
+    "GANConfig",
+    "LTLConfig",
+    "ModelKind",
+    "RunConfig",
+    "StagedConfig",
+    "TrainConfig",
     "config_from_dict",
     "load_run_config",
 ]
@@ -128,6 +128,7 @@ class StagedConfig:
     dropout: float = 0.05  # dropout inside every transformer layer
     speech_dim: int = 384  # sentence-embedding size
     use_speech: bool = True  # condition on the speech embedding as well as on the formula
+    speech_dropout: float = 0.5  # training-time chance to mask the speech token (vs overfitting)
     horizon: int = 50  # output steps (paper: 50 relative displacements)
     max_ltl_len: int = 48  # longest LTL token sequence the encoder reads
     autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
@@ -141,7 +142,7 @@ class StagedConfig:
         _check_heads(self)
         _check_int(self, "ltl_layers", "fusion_layers", "decoder_layers", "ffn_mult",
                    "speech_dim", "horizon", "max_ltl_len")
-        _check_unit(self, "dropout")
+        _check_unit(self, "dropout", "speech_dropout")
         _check_positive(self, "lr", "grad_clip")
         for name in ("velocity_weight", "accel_weight", "weight_decay"):
             if getattr(self, name) < 0:
@@ -161,6 +162,7 @@ class GANConfig:
     dropout: float = 0.05  # dropout in the generator's transformer layers
     speech_dim: int = 384  # sentence-embedding size
     use_speech: bool = True  # condition on the speech embedding
+    speech_dropout: float = 0.5  # training-time chance to mask the speech token (vs overfitting)
     noise_dim: int = 16  # latent noise z ~ N(0, I) per sample
     noise_scale: float = 1.0  # std of z at inference (0 gives the deterministic mean sample)
     horizon: int = 50  # output steps (paper: 50 relative displacements)
@@ -182,7 +184,7 @@ class GANConfig:
         _check_heads(self)
         _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
                    "noise_dim", "horizon", "d_steps")
-        _check_unit(self, "dropout", "disc_dropout", "label_smoothing")
+        _check_unit(self, "dropout", "disc_dropout", "label_smoothing", "speech_dropout")
         _check_positive(self, "lr_g", "lr_d", "grad_clip")
         for name in ("alpha", "beta", "gamma", "noise_scale"):
             value = getattr(self, name)
@@ -206,7 +208,7 @@ class TrainConfig:
     """The training loop and its data: shared by the three model kinds."""
 
     epochs: int = 30  # passes over the training split
-    batch_size: int = 64  # samples per optimizer step
+    batch_size: int = 32  # samples per optimizer step
     n_samples: int = 1500  # size of the generated kitchen dataset (train + val + test)
     val_fraction: float = 0.1  # share of the dataset held out for per-epoch validation
     test_fraction: float = 0.15  # share held out for the final test

@@ -33,12 +33,14 @@ from ltlkit.errors import ConfigError, DataError, InfeasibleError
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.embed import Embedder
 
+    from ltlkit.workspace import Workspace
+
 __all__ = ["SPLITS", "DatasetConfig", "KitchenDataset", "Sample"]
 
 log = logging.getLogger(__name__)
 
-SPLITS = ("train", "val", "test")
 Split = Literal["train", "val", "test"]
+SPLITS: tuple[Split, ...] = ("train", "val", "test")
 
 
 @dataclass(frozen=True)
@@ -158,7 +160,7 @@ class KitchenDataset:
 
     @classmethod
     def build(cls, n: int, seed: int = 0, *, config: DatasetConfig | None = None,
-              embedder: Embedder | None = None, workspace: object = "kitchen",
+              embedder: Embedder | None = None, workspace: Workspace | str | Path = "kitchen",
               plan_cache: str | Path | None = None, progress: bool = False) -> KitchenDataset:
         """Build ``n`` samples deterministically from ``seed`` (see the module docstring).
 
@@ -191,7 +193,8 @@ class KitchenDataset:
             per_task[s.task] += 1
         return {"n": len(self), "seed": self.seed,
                 "splits": {s: {"participants": list(self.splits[s]),
-                               "samples": len(self.split(s))} for s in SPLITS},
+                               "samples": len(self.split(s))}
+                       for s in SPLITS},
                 "tasks": {t.label: per_task[t.label] for t in TASKS},
                 "with_gesture": sum(s.gesture is not None for s in self.samples),
                 "with_speech": sum(s.speech is not None for s in self.samples),

@@ -9,14 +9,19 @@ after ``max_tries`` the verified plan itself is used. Nothing unverified is ever
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import logging
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from ltlkit.errors import ConfigError, DataError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.workspace import Workspace
 
 __all__ = ["START_CLUSTERS", "DemoConfig", "DemoGenerator"]
 
@@ -40,7 +45,7 @@ class DemoConfig:
     warp: float = 0.35  # time-warp strength in [0, 1)
     max_tries: int = 4  # redraws (each with half the variation) before using the plan
     resolution: float = 0.02  # planner grid resolution
-    semantics: str = "finite"
+    semantics: Literal["finite", "lasso"] = "finite"
 
     def __post_init__(self) -> None:
         if self.steps < 3 or self.dt <= 0 or self.vmax <= 0 or self.amax <= 0:
@@ -54,7 +59,7 @@ class DemoConfig:
 class DemoGenerator:
     """Makes verified demonstrations for formulas in one workspace (plans cached)."""
 
-    def __init__(self, workspace: object = "kitchen", config: DemoConfig | None = None, *,
+    def __init__(self, workspace: Workspace | str | Path = "kitchen", config: DemoConfig | None = None, *,
                  cache_dir: str | Path | None = None) -> None:
         from ltlkit.synthesis.smoother import Smoother
 
@@ -107,7 +112,7 @@ class DemoGenerator:
             return None
         c = self.config
         text = repr((key, c.steps, c.dt, c.vmax, c.amax, c.resolution, c.semantics,
-                     self.workspace.content_hash()))
+                     self.workspace.content_hash(), _code_fingerprint()))
         return self.cache_dir / f"plan-{hashlib.sha1(text.encode()).hexdigest()[:16]}.npy"
 
     def variations(self, formula: str, start: tuple[float, ...], count: int,
@@ -170,6 +175,18 @@ class DemoGenerator:
         offset = rng.normal(0.0, c.start_jitter * scale, (b, 1, 2)) * fade[None, :, None]
         lo, hi = (np.asarray(v, dtype=float) for v in self.workspace.bounds)
         return np.clip(warped + wobble + offset, lo, hi)
+
+
+@functools.cache
+def _code_fingerprint() -> str:
+    """A hash of the planner and smoother sources: cached plans from other code are not reused."""
+    import importlib
+
+    digest = hashlib.sha1()
+    for name in ("planner", "product", "discretize", "smoother"):
+        module = importlib.import_module(f"ltlkit.synthesis.{name}")
+        digest.update(Path(str(module.__file__)).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def _aps(monitor: object, formula: str) -> tuple[str, ...]:

@@ -80,7 +80,11 @@ class Embedder:
             except ImportError as exc:
                 raise MissingDependencyError("sentence-transformers", "neural") from exc
             log.info("loading sentence model %s", self.model_id)
-            self._model = SentenceTransformer(self.model_id, device=self.device)
+            try:
+                self._model = SentenceTransformer(self.model_id, device=self.device)
+            except (OSError, ValueError) as exc:
+                raise ConfigError(f"cannot load sentence model {self.model_id!r} (offline: "
+                                  f"a local path or a cached name is needed): {exc}") from exc
         return self._model
 
     @property
@@ -93,7 +97,7 @@ class Embedder:
     def encode(self, texts: Sequence[str] | str) -> np.ndarray:
         """Embeddings ``(N, E)`` float32, unit length (a single string gives ``(E,)``)."""
         single = isinstance(texts, str)
-        items = [texts] if single else list(texts)
+        items: list[str] = [texts] if isinstance(texts, str) else list(texts)
         bad = [i for i, t in enumerate(items) if not isinstance(t, str)]
         if bad:
             raise DataError(f"Embedder.encode: item {bad[0]} is not a string: {items[bad[0]]!r}")

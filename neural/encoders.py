@@ -15,13 +15,14 @@ import torch
 from torch import Tensor, nn
 
 __all__ = [
-    "SpeechEncoder",
     "GestureEncoder",
     "HistoryEncoder",
     "LTLEncoder",
-    "masked_mean",
+    "SpeechEncoder",
     "causal_mask",
+    "drop_rows",
     "encoder_stack",
+    "masked_mean",
 ]
 
 
@@ -46,6 +47,13 @@ def encoder_stack(d_model: int, n_heads: int, n_layers: int, ffn_mult: int,
                                        activation="gelu", batch_first=True, norm_first=True)
     return nn.TransformerEncoder(layer, n_layers, norm=nn.LayerNorm(d_model),
                                  enable_nested_tensor=False)
+
+
+def drop_rows(present: Tensor, p: float, training: bool) -> Tensor:
+    """Training-time masking of a modality: each row's flag is cleared with chance ``p``."""
+    if not training or p <= 0:
+        return present
+    return present & (torch.rand(present.shape, device=present.device) >= p)
 
 
 def _safe_padding(keep: Tensor) -> Tensor:

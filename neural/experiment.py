@@ -21,8 +21,15 @@ from ltlkit.errors import CheckpointError
 
 from .config import RunConfig
 
-__all__ = ["train_run", "build_model", "load_weights", "save_weights", "read_run",
-           "FAST_OVERRIDES", "CONVENTION"]
+__all__ = [
+    "CONVENTION",
+    "FAST_OVERRIDES",
+    "build_model",
+    "load_weights",
+    "read_run",
+    "save_weights",
+    "train_run",
+]
 
 log = logging.getLogger(__name__)
 
@@ -109,9 +116,13 @@ def _task(kind: str, model: Any, cfg: RunConfig, data: Any) -> Any:
     return GANTask(model, cfg.model, data.loaders, data.scaler)
 
 
-def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False,
-              progress: bool = True) -> dict[str, Any]:
-    """Train ``cfg`` into the folder ``out`` and test it; returns the ``test.json`` content."""
+def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
+              data: Any = None) -> dict[str, Any]:
+    """Train ``cfg`` into the folder ``out`` and test it; returns the ``test.json`` content.
+
+    ``data`` (a :class:`~ltlkit.neural.data.DataBundle` built for the same ``cfg.train``)
+    skips building the dataset, e.g. to train several models on one dataset.
+    """
     import torch
 
     from .data import build_data
@@ -122,7 +133,7 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False,
     torch.set_num_threads(cfg.train.num_threads)
     seed_everything(cfg.train.seed)
     t0 = time.perf_counter()
-    data = build_data(cfg, progress=progress)
+    data = data if data is not None else build_data(cfg, progress=progress)
     data_s = time.perf_counter() - t0
     meta = {**data.meta, "kind": cfg.kind, "data_seconds": round(data_s, 2)}
     _write_json(out / "config.json", cfg.to_dict())

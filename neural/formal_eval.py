@@ -12,7 +12,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-__all__ = ["bounds_ok", "satisfied", "formal_report"]
+__all__ = ["bounds_ok", "formal_report", "satisfied"]
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +40,7 @@ def satisfied(points: np.ndarray, formulas: Sequence[Any], workspace: Any, *,
     groups: dict[str, list[int]] = {}
     for i, f in enumerate(formulas):
         groups.setdefault(str(f), []).append(i)
-    for text, idx in groups.items():
+    for idx in groups.values():
         monitor = Monitor(formulas[idx[0]], semantics=semantics, aps=workspace.aps)
         out[idx] = np.asarray(monitor.check_batch(vals[idx]).satisfied, dtype=bool)
     return out

@@ -17,11 +17,11 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from .config import GANConfig
-from .encoders import HistoryEncoder, SpeechEncoder
+from .encoders import HistoryEncoder, SpeechEncoder, drop_rows
 from .fusion import FusionTransformer
 from .traj_decoder import TrajectoryDecoder, trajectory_loss
 
-__all__ = ["Generator", "Discriminator", "AdversarialModel"]
+__all__ = ["AdversarialModel", "Discriminator", "Generator"]
 
 
 class Generator(nn.Module):
@@ -60,7 +60,8 @@ class Generator(nn.Module):
         present = [torch.ones(b, dtype=torch.bool, device=z.device)] * 5
         if self.speech is not None:
             tokens.append(self.speech(batch["speech"]))
-            present.append(batch["has_speech"].bool())
+            present.append(drop_rows(batch["has_speech"].bool(), self.cfg.speech_dropout,
+                                     self.training))
         pooled, fused, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
         return self.decoder(pooled, fused, ~keep, targets=targets)  # (B, T, 2)
 

@@ -68,15 +68,21 @@ class IntentClassifier:
     Options: ``prototypes`` "description" (descriptions only), "centroid" (training
     paraphrase centroids) or "both" (the mean of the two similarities, default);
     ``temperature`` of the likelihood in session mode; ``stay``/``advance``/``back`` the
-    transition masses (normalised) and ``decay`` how fast forward jumps lose probability.
+    transition masses (normalised) and ``decay`` how fast forward jumps lose probability;
+    ``session_start`` "beginning" (a session with no context starts at the top of the
+    storyline, as NatSGLD sessions do) or "anywhere" (uniform).
     """
 
     def __init__(self, embedder: Embedder | None = None, *, prototypes: Prototypes = "both",
                  temperature: float = 0.05, stay: float = 0.55, advance: float = 0.42,
-                 back: float = 0.03, decay: float = 0.5) -> None:
+                 back: float = 0.03, decay: float = 0.5,
+                 session_start: Literal["beginning", "anywhere"] = "beginning") -> None:
         if prototypes not in ("description", "centroid", "both"):
             raise ConfigError(f"prototypes must be 'description', 'centroid' or 'both', "
                               f"got {prototypes!r}")
+        if session_start not in ("beginning", "anywhere"):
+            raise ConfigError(f"session_start must be 'beginning' or 'anywhere', "
+                              f"got {session_start!r}")
         if temperature <= 0 or min(stay, advance, back) < 0 or not 0 < decay < 1:
             raise ConfigError("temperature > 0, stay/advance/back >= 0 and 0 < decay < 1 needed")
         if embedder is None:
@@ -86,6 +92,7 @@ class IntentClassifier:
         self.embedder = embedder
         self.prototypes = prototypes
         self.temperature = temperature
+        self.session_start = session_start
         self.transition = _transition(len(TASKS), stay, advance, back, decay)  # (K, K)
         desc = embedder.encode([t.description for t in TASKS])  # (K, E)
         cent = np.stack([embedder.encode(list(t.paraphrases)).mean(0) for t in TASKS])
@@ -131,8 +138,10 @@ class IntentClassifier:
             known = np.full(k, 0.02 / k)
             known[task(context.previous_tasks[-1]).index] += 0.98
             prior = known @ self.transition
-        else:
+        elif self.session_start == "beginning":
             prior = 0.5 ** np.arange(k)  # sessions start at the beginning of the storyline
+        else:
+            prior = np.ones(k)
         prior = prior / prior.sum()
         for sim in self.similarities(list(context.previous_texts)):
             prior = self._posterior(prior, sim) @ self.transition

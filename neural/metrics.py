@@ -25,13 +25,13 @@ from ltlkit.errors import LtlkitError
 
 __all__ = [
     "ade",
-    "fde",
-    "trajectory_errors",
     "exact_match",
-    "prefix_accuracy",
+    "fde",
     "paren_balance",
-    "validity",
+    "prefix_accuracy",
     "semantic_accuracy",
+    "trajectory_errors",
+    "validity",
 ]
 
 Reduce = Literal["mean", "best"]

@@ -17,6 +17,7 @@ import json
 import logging
 import re
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
@@ -132,7 +133,9 @@ def load_events(path: str | Path) -> Events:
                         f"{exc.msg}") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("data"), dict):
         raise DataError(f"{path}: expected a JSON object with a 'data' object of events")
-    speech, scenes, counts = [], [], Counter()
+    speech: list[tuple[str, float, float, str]] = []
+    scenes: list[tuple[float, float, str]] = []
+    counts: Counter[int] = Counter()
     for uid, event in doc["data"].items():
         where = f"{path}: event {uid}"
         if not isinstance(event, list) or len(event) != 4:
@@ -191,7 +194,7 @@ def _read_metadata(path: Path) -> list[dict[str, str]]:
         raise DataError(f"{path}: cannot read metadata CSV: {exc}") from exc
 
 
-def _parse_row(row: dict[str, str | None]) -> tuple[dict[str, object], str | None]:
+def _parse_row(row: Mapping[str, str | None]) -> tuple[dict[str, object], str | None]:
     """Typed fields of a metadata row, or (partial, "field X: problem")."""
     out: dict[str, object] = {}
     if None in row or any(row.get(c) is None for c in METADATA_COLUMNS):
@@ -268,7 +271,7 @@ def load_natsgld(root: str | Path, *, utterances: Literal["metadata", "events"] 
             continue
         how_counts[found[1]] += 1
         sample = _sample(found[0], text, pid, f"natsgld:{pid}:{rid}", start, end)
-        gesture = gestures.get((pid, fields.get("SID", -1)))  # type: ignore[call-overload]
+        gesture = gestures.get((pid, int(fields.get("SID", -1))))  # type: ignore[call-overload]
         samples.append(replace(sample, gesture=gesture) if gesture is not None else sample)
     if utterances == "metadata":
         warnings += _cross_check(root, events)
@@ -315,7 +318,7 @@ def _features(root: Path) -> tuple[dict[tuple[str, int], np.ndarray], list[str]]
 
 
 def _event_rows(events: dict[str, Events]) -> list[_Row]:
-    out = []
+    out: list[_Row] = []
     for pid, ev in sorted(events.items()):
         for uid, start, end, text in ev.speech:
             clean = re.sub(r"\s+", " ", text.replace("???", " ")).strip()

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["plot_losses", "plot_ade_fde", "plot_trajectories"]
+__all__ = ["plot_ade_fde", "plot_losses", "plot_trajectories"]
 
 
 def _figure(ncols: int = 1, size: tuple[float, float] = (5.0, 3.6)) -> tuple[Any, Any]:

@@ -20,8 +20,14 @@ import numpy as np
 
 from ltlkit.errors import CheckpointError, ConfigError, DataError
 
-__all__ = ["TrajectorySampler", "LTLTranslator", "load_generator", "load_ltl_model",
-           "default_run_dir", "train_default"]
+__all__ = [
+    "LTLTranslator",
+    "TrajectorySampler",
+    "default_run_dir",
+    "load_generator",
+    "load_ltl_model",
+    "train_default",
+]
 
 log = logging.getLogger(__name__)
 

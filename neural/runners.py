@@ -22,7 +22,7 @@ from .gan import AdversarialModel
 from .ltl_decoder import InstructionToLTL
 from .traj_decoder import StagedModel
 
-__all__ = ["LTLTask", "StagedTask", "GANTask", "decode_ltl"]
+__all__ = ["GANTask", "LTLTask", "StagedTask", "decode_ltl"]
 
 log = logging.getLogger(__name__)
 
@@ -36,23 +36,37 @@ def _step(loss: Tensor, model: nn.Module, opt: torch.optim.Optimizer, clip: floa
 
 def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
                ) -> list[list[int]]:
-    """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample."""
+    """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample.
+
+    Greedy: at each step the logits of tokens the :class:`GrammarConstraint` forbids are set to
+    ``-inf`` before the argmax, so every row is a formula that parses (within ``max_len``).
+    ``cfg.decode == "beam"`` uses :func:`ltlkit.grammar.decoding.beam_search` instead.
+    """
     from ltlkit.grammar.constraint import GrammarConstraint
-    from ltlkit.grammar.decoding import beam_search, greedy_decode
 
     was = model.training
     model.eval()
     cfg = model.cfg
     constraint = GrammarConstraint(tokenizer, cfg.max_len)
+    b = batch["speech"].shape[0]
     with torch.no_grad():
         fn = model.step_fn(batch)
-        b = batch["speech"].shape[0]
         if cfg.decode == "beam":
+            from ltlkit.grammar.decoding import beam_search
+
             out = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
-        else:
-            out = greedy_decode(fn, constraint, batch_size=b)
+            model.train(was)
+            return [[int(t) for t in row if t != tokenizer.pad_id] for row in out]
+        state = constraint.start(b)
+        ids = torch.full((b, 1), tokenizer.sos_id, dtype=torch.long)  # (B, 1)
+        while not state.done.all() and ids.shape[1] < cfg.max_len:
+            logits = fn(ids)[:, -1]  # (B, V)
+            allowed = torch.from_numpy(constraint.mask(state))  # (B, V)
+            nxt = logits.masked_fill(~allowed, float("-inf")).argmax(-1)  # (B,)
+            state = constraint.advance(state, nxt.numpy())
+            ids = torch.cat([ids, nxt[:, None]], dim=1)  # (B, t + 1)
     model.train(was)
-    return [list(map(int, ids)) for ids in out]
+    return [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
 
 
 class LTLTask:
@@ -98,8 +112,13 @@ class LTLTask:
 
     def test(self, samples: Sequence[Any]) -> dict[str, Any]:
         """Exact match, prefix accuracy, balance, validity, semantic accuracy on the test split."""
-        from .metrics import (exact_match, paren_balance, prefix_accuracy, semantic_accuracy,
-                              validity)
+        from .metrics import (
+            exact_match,
+            paren_balance,
+            prefix_accuracy,
+            semantic_accuracy,
+            validity,
+        )
 
         self.model.eval()
         pred, ref = self.predict("test")

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 from ltlkit.neural.tasks import TASK_LABELS, task
@@ -31,7 +31,7 @@ class Sample:
     instruction: str
     task: str  # NatSGLD label, one of TASK_LABELS
     action: str
-    object: str
+    object: str  # the intent's object
     formula: Formula
     trajectory: Trajectory | None = None
     speech: np.ndarray | None = None  # (E,)
@@ -72,7 +72,7 @@ class Sample:
         """Storyline position (0..27) of the task."""
         return task(self.task).index
 
-    def to_row(self) -> dict[str, object]:
+    def to_row(self) -> dict[str, Any]:
         """A flat, human-readable row (for samples.csv)."""
         traj = self.trajectory
         return {"uid": self.uid, "source": self.source, "participant": self.participant,

@@ -13,6 +13,7 @@ import io
 import logging
 import math
 import os
+import pickle
 import random
 import time
 from collections.abc import Iterable
@@ -27,8 +28,16 @@ from ltlkit.errors import CheckpointError
 
 from .config import TrainConfig
 
-__all__ = ["Trainer", "TrainTask", "seed_everything", "lr_factor", "save_checkpoint",
-           "load_checkpoint", "atomic_write", "read_metrics"]
+__all__ = [
+    "TrainTask",
+    "Trainer",
+    "atomic_write",
+    "load_checkpoint",
+    "lr_factor",
+    "read_metrics",
+    "save_checkpoint",
+    "seed_everything",
+]
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +104,7 @@ def load_checkpoint(path: Path, *, modules: dict[str, nn.Module],
         state = torch.load(path, map_location="cpu", weights_only=True)
     except FileNotFoundError:
         raise CheckpointError(f"no checkpoint at {path}") from None
-    except (RuntimeError, OSError, EOFError) as exc:  # pickle errors surface as these
+    except (RuntimeError, OSError, EOFError, pickle.UnpicklingError) as exc:
         raise CheckpointError(f"{path}: cannot read checkpoint ({exc})") from None
     try:
         for name, module in modules.items():
@@ -181,11 +190,15 @@ class Trainer:
             bar.set_postfix(loss=f"{logs['loss']:.4f}")
         return {f"train_{k}": v / max(len(loader), 1) for k, v in sums.items()}
 
-    def fit(self, *, resume: bool = False) -> list[dict[str, Any]]:
-        """Train to ``cfg.epochs`` (continuing from the checkpoint with ``resume``)."""
+    def fit(self, *, resume: bool = False, until: int | None = None) -> list[dict[str, Any]]:
+        """Train to ``cfg.epochs`` (continuing from the checkpoint with ``resume``).
+
+        ``until`` stops after that many epochs (the schedule still spans ``cfg.epochs``), as
+        an interrupted run would; ``fit(resume=True)`` later finishes it identically.
+        """
         self.out.mkdir(parents=True, exist_ok=True)
         start = self.resume() if resume and (self.out / CHECKPOINT).exists() else 0
-        for epoch in range(start, self.cfg.epochs):
+        for epoch in range(start, min(self.cfg.epochs, until or self.cfg.epochs)):
             t0 = time.perf_counter()
             row: dict[str, Any] = {"epoch": epoch + 1}
             row.update(self._epoch(epoch))

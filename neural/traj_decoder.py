@@ -17,10 +17,10 @@ import torch
 from torch import Tensor, nn
 
 from .config import StagedConfig
-from .encoders import HistoryEncoder, LTLEncoder, SpeechEncoder, causal_mask
+from .encoders import HistoryEncoder, LTLEncoder, SpeechEncoder, causal_mask, drop_rows
 from .fusion import FusionTransformer
 
-__all__ = ["TrajectoryDecoder", "StagedModel", "trajectory_loss"]
+__all__ = ["StagedModel", "TrajectoryDecoder", "trajectory_loss"]
 
 
 class TrajectoryDecoder(nn.Module):
@@ -119,7 +119,8 @@ class StagedModel(nn.Module):
         present = [torch.ones_like(keep_ltl[:, 0]), torch.ones_like(keep_ltl[:, 0])]
         if self.speech is not None:
             tokens.append(self.speech(batch["speech"]))
-            present.append(batch["has_speech"].bool())
+            present.append(drop_rows(batch["has_speech"].bool(), self.cfg.speech_dropout,
+                                     self.training))
         pooled, fused, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
         memory = torch.cat([fused, states], dim=1)  # (B, M + 1 + L, d)
         return pooled, memory, ~torch.cat([keep, keep_ltl], dim=1)

@@ -26,11 +26,11 @@ __all__ = ["AxisActiveSet"]
 class AxisActiveSet:
     """Active-set finisher for ``min ½xᵀPx + qᵀx  s.t.  l <= C x <= u`` (one axis)."""
 
-    def __init__(self, C: np.ndarray, P: np.ndarray, *, max_rounds: int = 6) -> None:
+    def __init__(self, C: np.ndarray, P: np.ndarray, *, max_rounds: int = 3) -> None:
         self.C = np.ascontiguousarray(C, dtype=float)  # (m, T)
         self.P_inv = np.linalg.inv(np.asarray(P, dtype=float))  # (T, T)
-        self.H = self.P_inv @ self.C.T  # (T, m)
-        self.G = self.C @ self.H  # (m, m)
+        self.Ht = np.ascontiguousarray((self.P_inv @ self.C.T).T)  # (m, T) = (P^-1 C^T)^T
+        self.G = self.C @ self.Ht.T  # (m, m)
         self.max_rounds = max_rounds
 
     def solve(self, q: np.ndarray, lo: np.ndarray, hi: np.ndarray, dual: np.ndarray,
@@ -40,30 +40,30 @@ class AxisActiveSet:
         eq = lo == hi
         upper = ~eq & (dual > threshold)  # (m,) bool
         lower = ~eq & (dual < -threshold)
-        base = -self.H.T @ q  # (m,) = -C P^-1 q
-        x_free = -self.P_inv @ q  # (T,)
+        x_free = -(self.P_inv @ q)  # (T,)
+        base = self.C @ x_free  # (m,) = -C P^-1 q
+        hi_tol, lo_tol = hi + tol, lo - tol
         for _ in range(self.max_rounds):
             active = eq | upper | lower
             idx = np.flatnonzero(active)
-            b = np.where(upper, hi, lo)[idx]
+            mult = np.zeros(len(lo))
             if idx.size:
                 chol, info = lapack.dpotrf(self.G.take(idx, 0).take(idx, 1), lower=1)
                 if info != 0:  # dependent active rows: leave it to OSQP
                     return None
-                lam, info = lapack.dpotrs(chol, base[idx] - b, lower=1)
-                x = x_free - self.H[:, idx] @ lam
+                rhs = base[idx] - np.where(upper, hi, lo)[idx]
+                lam, info = lapack.dpotrs(chol, rhs, lower=1)
+                x = x_free - lam @ self.Ht.take(idx, 0)
+                mult[idx] = lam
             else:
-                lam = np.zeros(0)
                 x = x_free
             cz = self.C @ x  # (m,)
-            mult = np.zeros_like(cz)
-            mult[idx] = lam
-            wrong_up = upper & (mult < -tol)
-            wrong_lo = lower & (mult > tol)
-            over = ~active & (cz > hi + tol)
-            under = ~active & (cz < lo - tol)
-            if not (wrong_up.any() or wrong_lo.any() or over.any() or under.any()):
+            leave_up = upper & (mult < -tol)  # wrong-signed multipliers leave
+            leave_lo = lower & (mult > tol)
+            join_up = ~active & (cz > hi_tol)  # violated rows join
+            join_lo = ~active & (cz < lo_tol)
+            if not (leave_up | leave_lo | join_up | join_lo).any():
                 return x
-            upper = (upper & ~wrong_up) | over
-            lower = (lower & ~wrong_lo) | under
+            upper = (upper & ~leave_up) | join_up
+            lower = (lower & ~leave_lo) | join_lo
         return None

@@ -82,11 +82,12 @@ def _reachable_cells(product: Product, allowed: np.ndarray) -> np.ndarray:
 
 
 def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
-            resolution: float, semantics: str = "finite") -> tuple[list[str], list[str]]:
-    """Reasons the product has no accepting run and the formula's regions missing from the grid.
+            resolution: float, semantics: str = "finite") -> tuple[list[str], bool]:
+    """Reasons the product has no accepting run, and whether a finer grid might find one.
 
-    Returns ``(reasons, missing)``; ``missing`` lists formula propositions that hold in no cell
-    (a finer resolution may find them).
+    Returns ``(reasons, refine)``; ``refine`` is true when a formula proposition holds in no
+    cell or is cut off from the start at this resolution (a finer grid may find it, or a
+    corridor to it).
     """
     forbidden = forbidden_classes(product)
     banned = forbidden_names(product, aps, forbidden, prefer=formula_aps)
@@ -94,13 +95,13 @@ def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
     allowed = ~forbidden[product.cell_class]  # (N,)
     reach = _reachable_cells(product, allowed)
     reasons: list[str] = []
-    missing: list[str] = []
+    refine = False
     for name in formula_aps:
         if name in banned or name not in aps:
             continue
         has = cell_vals[:, list(aps).index(name)]  # (N,)
         if not has.any():
-            missing.append(name)
+            refine = True
             reasons.append(f"`{name}` covers no cell of the {resolution:g} grid (too small for "
                            "this resolution)")
         elif not (has & allowed).any():
@@ -108,7 +109,9 @@ def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
             reasons.append(f"every cell of `{name}` also lies in {quote(inside)}, which the "
                            "specification forbids")
         elif not (has & reach).any():
-            reasons.append(f"every route from the start to `{name}` enters {quote(banned)}")
+            refine = True
+            reasons.append(f"every route from the start to `{name}` enters {quote(banned)} "
+                           f"(on the {resolution:g} grid)")
     if not reasons:
         where = f"; it forbids {quote(banned, 'and')}" if banned else ""
         reasons.append("every region the formula names is reachable, but no route visits them "
@@ -116,4 +119,4 @@ def explain(product: Product, aps: Sequence[str], formula_aps: Sequence[str],
         if semantics == "lasso":
             reasons.append("under lasso semantics the robot stays where it stops: what must hold "
                            "infinitely often (G F ...) must hold together at its final point")
-    return reasons, missing
+    return reasons, refine

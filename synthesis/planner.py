@@ -212,8 +212,8 @@ def _search(f: Formula, ws: Workspace, x0: np.ndarray, monitor: Monitor, checker
         product = Product.build(monitor, ws, res, x0)
         path = product.search()
         if path is None:
-            reasons, missing = explain(product, ws.aps, f.aps, res, checker.semantics)
-            if missing and not last:
+            reasons, refine = explain(product, ws.aps, f.aps, res, checker.semantics)
+            if refine and not last:
                 res /= 2
                 continue
             raise InfeasibleError(head, reasons + failures)

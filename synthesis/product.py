@@ -18,17 +18,20 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ltlkit.errors import ConfigError
+
 from .discretize import Grid, labelled_grid
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.monitor import Monitor
     from ltlkit.workspace import Workspace
 
-__all__ = ["SATISFIED", "WAIT_COST", "Product"]
+__all__ = ["MAX_EDGES", "SATISFIED", "WAIT_COST", "Product"]
 
 log = logging.getLogger(__name__)
 
 SATISFIED = 1  # Monitor verdict code
+MAX_EDGES = 40_000_000  # product edges searched at most (memory: about 24 bytes each)
 WAIT_COST = 0.25  # search cost of waiting one step in a cell (a move costs 1 or sqrt 2)
 
 
@@ -78,12 +81,13 @@ class Product:
     def search(self) -> np.ndarray | None:
         """Product ids along a shortest accepting run from the start, (L,); None if none exists.
 
-        Edges of the whole live product are built at once with numpy (weights: the move length
-        in cells, 1 or sqrt 2; waiting costs ``WAIT_COST``, it only adds a sample) and searched
-        with scipy's Dijkstra. A diagonal move is allowed only when the cells it passes between
-        carry one of its two end labels, so no move cuts the corner of a third region. The run
-        ends in a product state whose verdict, were the trace to
-        end with that cell's valuation, is satisfied.
+        The edges of the product over the live, reachable monitor states are built at once with
+        numpy (weights: the move length in cells, 1 or sqrt 2; waiting costs ``WAIT_COST``, it
+        only adds a sample) and searched with scipy's Dijkstra. A diagonal move is allowed only
+        when the cells it passes between carry one of its two end labels, so no move cuts the
+        corner of a third region. The run ends in a product state whose verdict, were the trace
+        to end with that cell's valuation, is satisfied. Raises ConfigError when the product
+        would exceed ``MAX_EDGES``.
         """
         from scipy import sparse  # imported here: `import ltlkit.synthesis` stays light
         from scipy.sparse import csgraph
@@ -93,7 +97,11 @@ class Product:
         goal = self.goal[:, self.cell_class].ravel()  # (Q*N,)
         if goal[start]:
             return np.array([start])
-        live = np.flatnonzero(~self.dead)
+        live = self.reachable_states()
+        n_moves = self.grid.neighbours().shape[0]
+        if live.size * N * n_moves > MAX_EDGES:
+            raise ConfigError(f"the product has {live.size} automaton states x {N} cells, too "
+                              "large to search; use a coarser resolution")
         nodes = (live[:, None] * N + np.arange(N)[None, :]).ravel()  # (Q_live*N,)
         costs = self.grid.move_lengths()  # (D,), row 0 is the wait move
         costs[0] = WAIT_COST

@@ -17,7 +17,7 @@ import numpy as np
 from ltlkit.synthesis.smoother import CellConstraint, Norm, Smoother
 
 from ltlkit.certificate import Certificate
-from ltlkit.errors import ConfigError, InfeasibleError
+from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
 
 __all__ = ["Projection", "project"]
 
@@ -60,6 +60,9 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
     ws = Workspace.resolve(workspace)
     traj = y if isinstance(y, Trajectory) else Trajectory(np.asarray(y, dtype=float),
                                                           dt=dt or 0.1)
+    if dt is None and not traj.uniform:
+        raise TrajectoryError("the smoother needs a constant time step, but the trajectory's "
+                              "time stamps are not equally spaced (pass dt= to override)")
     step_dt = float(dt if dt is not None else traj.dt)
     points = np.asarray(traj.points, dtype=float)  # (T, d)
     monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
@@ -95,8 +98,8 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
         reasons.append(f"round {rounds}: smoothed trajectory is {verdict.verdict} "
                        f"({verdict.reason}); {len(offending)} step(s) changed labels"
                        + (f": {offending[:8].tolist()}" if len(offending) else ""))
-        added = sum(_confine(ws, t, points[t], x[t], y_vals[t], x_vals[t], cols, margin, cells)
-                    for t in offending)
+        added = sum(_confine(ws, int(t), points[t], x[t], y_vals[t], x_vals[t], cols, margin,
+                             cells) for t in offending)
         if not added:
             break
     raise InfeasibleError(f"smoothing onto vmax = {vmax:g}, amax = {amax:g} ({norm}) breaks "

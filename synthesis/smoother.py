@@ -1,9 +1,11 @@
-"""Project trajectories onto velocity and acceleration bounds (the ``box`` backend: OSQP).
+"""Project trajectories onto velocity and acceleration bounds.
 
 :class:`Smoother` is the facade: one configuration ``(T, dt, vmax, amax, norm, jerk_weight)``, a
 backend set up once per dimension ``d`` and reused for every trajectory (only the vectors change
-between solves). ``norm="box"`` solves a QP with OSQP (this module); ``norm="l2"`` an NLP with
-CasADi + IPOPT (:mod:`ltlkit.synthesis.smoother_l2`, imported only when asked for).
+between solves). ``norm="box"`` solves a QP with OSQP (:mod:`ltlkit.synthesis.smoother_box`);
+``norm="l2"`` an NLP with CasADi + IPOPT (:mod:`ltlkit.synthesis.smoother_l2`, imported only
+when asked for). This module also holds the shared pieces: :class:`SmoothResult`,
+:class:`CellConstraint`, :func:`motion_stats` and the feasibility checks.
 
 Velocity and acceleration are finite differences, exactly as in the CVXPY baseline:
 ``v_t = (x[t+1] - x[t]) / dt`` (T-1 of them) and ``a_t = (x[t+2] - 2 x[t+1] + x[t]) / dt**2``
@@ -17,7 +19,7 @@ from __future__ import annotations
 import logging
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
@@ -168,7 +170,7 @@ class Smoother:
 
     ``Smoother(T, dt, vmax, amax, *, norm="box"|"l2", jerk_weight=0.0)``; then
     ``project(y)`` for ``y (T, d)`` or a batch ``(B, T, d)``. The backend for each ``d`` is
-    set up once and reused; see :class:`BoxQP` and
+    set up once and reused; see :class:`~ltlkit.synthesis.smoother_box.BoxQP` and
     :class:`ltlkit.synthesis.smoother_l2.L2NLP` for the problems solved.
     """
 
@@ -176,7 +178,7 @@ class Smoother:
                  jerk_weight: float = 0.0, eps: float = 1e-3) -> None:
         self.config = SmootherConfig(T, float(dt), float(vmax), float(amax), norm,
                                      float(jerk_weight), float(eps))
-        self._backends: dict[tuple[int, int], Any] = {}
+        self._backends: dict[tuple[Any, ...], Any] = {}
 
     def __repr__(self) -> str:
         c = self.config
@@ -191,6 +193,7 @@ class Smoother:
             if len(self._backends) > 8:  # keep the plain backends, drop old cell variants
                 self._backends = {k: v for k, v in self._backends.items() if k[2] == hash(())}
             if self.config.norm == "box":
+                from ltlkit.synthesis.smoother_box import BoxQP
                 self._backends[key] = BoxQP(self.config, d, cells, pinned[1])
             else:
                 from ltlkit.synthesis.smoother_l2 import L2NLP
@@ -255,7 +258,10 @@ def _pins(d: int, start_velocity: Any, end: Any, end_velocity: Any) -> Pins:
     def vec(name: str, v: Any) -> np.ndarray | None:
         if v is None:
             return None
-        arr = np.asarray(v, dtype=float).reshape(-1)
+        try:
+            arr = np.asarray(v, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ConfigError(f"{name} must be {d} finite numbers, got {v!r}") from None
         if arr.shape != (d,) or not np.isfinite(arr).all():
             raise ConfigError(f"{name} must be {d} finite numbers, got {v!r}")
         return arr
@@ -332,212 +338,3 @@ def pins_ok(x: np.ndarray, c: SmootherConfig, pins: Pins) -> list[str]:
         if want is not None and np.abs(got - want).max() > PIN_RTOL * scale:
             problems.append(f"{name} {np.round(got, 6).tolist()} != {np.round(want, 6).tolist()}")
     return problems
-
-
-@dataclass
-class BoxQP:
-    r"""OSQP backend for per-axis (box) bounds, set up once for ``(T, d, dt, vmax, amax)``.
-
-    With ``x' = x - y_0`` (translated so the start is the origin) the QP is
-
-    .. math::
-
-        \min_{x \in \mathbb{R}^{T \times d}} \; \|x - y\|_2^2 + w \|\Delta^3 x\|_2^2
-        \quad \text{s.t.} \quad x_0 = y_0,\;
-        |x_{t+1,k} - x_{t,k}| \le v_{\max}\,\Delta t,\;
-        |x_{t+2,k} - 2x_{t+1,k} + x_{t,k}| \le a_{\max}\,\Delta t^2,
-
-    optionally ``x_1 - x_0 = v_0 \Delta t``, ``x_{T-1} - x_{T-2} = v_{end} \Delta t``,
-    ``x_{T-1} = x_{end}`` (pins) and ``A_c x_{t_c} \le b_c`` (cells). In OSQP form:
-    ``P = I + w D_3^\top D_3`` per axis, ``q = -(y - y_0)``; rows per axis (axis-major) are
-    start (1), velocity (T-1), acceleration (T-2), end point (1), then the cell rows. Between
-    trajectories only ``q``, ``l``, ``u`` change (OSQP warm-starts from the last solution).
-    A first pass at ``eps`` with polishing; if the bounds do not hold to 1e-9 relative, a
-    second pass at 1e-8 continuing from there; then :func:`restore_feasibility`.
-    """
-
-    config: SmootherConfig
-    d: int
-    cells: tuple[CellConstraint, ...] = ()
-    with_end: bool = False  # an end-point row (only when pinned: a free row slows OSQP)
-    fallback_eps: float = 1e-7
-    solver: Any = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        import osqp
-        import scipy.sparse as sp
-
-        c, T = self.config, self.config.T
-        d = self._w = self.d  # block width: all axes in one QP (faster than one per axis)
-        eye = sp.identity(T, format="csr")
-        d1 = eye[1:] - eye[:-1]  # (T-1, T)
-        d2 = d1[1:] - d1[:-1]  # (T-2, T)
-        d3 = d2[1:] - d2[:-1]  # (T-3, T)
-        e0 = sp.csr_matrix(([1.0], ([0], [0])), shape=(1, T))
-        e_end = sp.csr_matrix(([1.0], ([0], [T - 1])), shape=(1, T))
-        axis_rows = sp.vstack([e0, d1, d2] + [e_end] * self.with_end)  # (R, T)
-        self._rows = axis_rows.shape[0]  # R = 2T-2 (+1 with an end row)
-        blocks = [sp.kron(sp.identity(d), axis_rows, format="csr")]
-        rows, cols, vals = [], [], []
-        n_rows = 0
-        for c_i in self.cells:
-            for a_row in c_i.A:
-                rows += [n_rows] * d
-                cols += [k * T + c_i.step for k in range(d)]
-                vals += list(a_row)
-                n_rows += 1
-        self._n_cell_rows = n_rows
-        if self._n_cell_rows:
-            blocks.append(sp.csr_matrix((vals, (rows, cols)), shape=(self._n_cell_rows, T * d)))
-        A = sp.vstack(blocks, format="csc")
-        P = sp.identity(T, format="csc") + c.jerk_weight * (d3.T @ d3)
-        P = sp.triu(sp.kron(sp.identity(d), P), format="csc")
-        inf = np.inf
-        one_l = np.concatenate([[0.0], np.full(T - 1, -c.dv), np.full(T - 2, -c.da),
-                                [-inf] * self.with_end])
-        self._l0 = np.concatenate([np.tile(one_l, d), np.full(self._n_cell_rows, -inf)])
-        self._u0 = np.abs(self._l0)  # start rows: l = u = 0 (x'_0 = 0)
-        self.solver = osqp.OSQP()
-        self.solver.setup(P, np.zeros(T * d), A, self._l0.copy(), self._u0.copy(),
-                          verbose=False, eps_abs=c.eps, eps_rel=c.eps, polishing=True,
-                          max_iter=20000, eps_prim_inf=1e-6, eps_dual_inf=1e-6, scaling=0)
-        self._A = A.tocsr()  # for residual checks
-        self._At = A.T.tocsr()
-        self._P = (P + sp.triu(P, 1).T).tocsr()  # the full symmetric P
-        self._last_lo, self._last_hi = self._l0.copy(), self._u0.copy()
-        self._status_solved = osqp.SolverStatus.OSQP_SOLVED
-        self._finisher = None  # exact per-axis active-set finishing (axes independent)
-        if not self.cells:
-            from ltlkit.synthesis._active_set import AxisActiveSet
-
-            p_axis = np.eye(T) + c.jerk_weight * (d3.T @ d3).toarray()
-            self._finisher = AxisActiveSet(axis_rows.toarray(), p_axis)
-
-    def _bounds(self, y0: np.ndarray, pins: Pins) -> tuple[np.ndarray, np.ndarray]:
-        T, dt = self.config.T, self.config.dt
-        lo, hi = self._l0.copy(), self._u0.copy()
-        base = np.arange(self._w) * self._rows  # start row of each axis block
-        if pins.start_velocity is not None:
-            lo[base + 1] = hi[base + 1] = pins.start_velocity * dt
-        if pins.end_velocity is not None:
-            lo[base + T - 1] = hi[base + T - 1] = pins.end_velocity * dt
-        if pins.end is not None:
-            lo[base + self._rows - 1] = hi[base + self._rows - 1] = pins.end - y0
-        r = self._rows * self._w
-        for c_i in self.cells:
-            hi[r:r + len(c_i.b)] = c_i.b - c_i.A @ y0
-            r += len(c_i.b)
-        return lo, hi
-
-    def solve(self, y: np.ndarray, pins: Pins) -> tuple[np.ndarray, str, int]:
-        """Smooth one ``y (T, d)``; returns ``(x (T, d), status, iterations)``."""
-        c, T = self.config, self.config.T
-        y0 = y[0]
-        lo, hi = self._bounds(y0, pins)
-        q = -(y - y0).T.reshape(-1)  # (d*T,) axis-major
-        if np.array_equal(lo, self._last_lo) and np.array_equal(hi, self._last_hi):
-            self.solver.update(q=q)  # translated to the start, plain bounds never change
-        else:
-            self.solver.update(q=q, l=lo, u=hi)
-            self._last_lo, self._last_hi = lo, hi
-        iters = 0
-        # loose ADMM + exact active-set finish; if that fails, continue tighter (warm)
-        for stage, eps in enumerate((c.eps, c.eps / 10, self.fallback_eps)):
-            if stage:
-                self.solver.update_settings(eps_abs=eps, eps_rel=eps)
-            res = self.solver.solve(raise_error=False)
-            iters += int(res.info.iter)
-            exact = self._exact(res, q, lo, hi, eps)
-            if exact is not None:
-                break
-        if stage:
-            self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)
-        if exact is not None:
-            return self._points(exact, y0), "solved", iters
-        x = self._points(res.x, y0)
-        where = f"{T} steps, vmax = {c.vmax:.6g}, amax = {c.amax:.6g}{_pin_text(pins)}"
-        if res.info.status_val != self._status_solved and "infeasible" in res.info.status:
-            raise InfeasibleError("no trajectory meets the bounds and constraints",
-                                  [f"OSQP: {res.info.status} ({where})"])
-        violation = self._violation(res.x, lo, hi)
-        if violation > 10 * self.fallback_eps * (1.0 + float(np.abs(res.x).max())):
-            reason = (f"OSQP found no feasible point in {iters} iterations (constraint "
-                      f"violation {violation:.3g}; {where})")  # (near-)infeasible
-            raise InfeasibleError("no trajectory meets the bounds and constraints", [reason])
-        status = "solved" if res.info.status_val == self._status_solved else "solved_inaccurate"
-        if not within_bounds(x, c):
-            x, s = restore_feasibility(x, c)
-            log.debug("box smoother: restored feasibility by scaling %.3g", s)
-        problems = pins_ok(x, c, pins) + self._cells_missed(x)
-        if problems:
-            raise InfeasibleError("the smoother could not meet the constraints",
-                                  [f"OSQP: {res.info.status}"] + problems)
-        return x, status, iters
-
-    def _exact(self, res: Any, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-               eps: float) -> np.ndarray | None:
-        """OSQP's (polished) solution if it meets every row to 1e-9 relative, else the
-        active-set finish of it if that does, else None."""
-        if res.info.status_val != self._status_solved:
-            return None
-        tol = BOUND_RTOL * min(self.config.da, 1.0)
-        if self._violation(res.x, lo, hi) <= tol and self._kkt_ok(res.x, res.y, q, lo, hi):
-            return np.array(res.x)
-        if self._finisher is None:
-            return None
-        finished = self._finish(res.y, q, lo, hi, eps)
-        if finished is not None and self._violation(finished, lo, hi) <= tol:
-            return finished
-        return None
-
-    def _finish(self, yv: np.ndarray, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                eps: float) -> np.ndarray | None:
-        """Exact solution by the per-axis active-set method, or None (see _active_set)."""
-        T, R = self.config.T, self._rows
-        out = np.empty_like(q)
-        for k in range(self._w):
-            rows = slice(k * R, (k + 1) * R)
-            xk = self._finisher.solve(q[k * T:(k + 1) * T], lo[rows], hi[rows], yv[rows],
-                                      eps)  # type: ignore[union-attr]
-            if xk is None:
-                return None
-            out[k * T:(k + 1) * T] = xk
-        return out
-
-    def _kkt_ok(self, xv: np.ndarray, yv: np.ndarray, q: np.ndarray, lo: np.ndarray,
-                hi: np.ndarray) -> bool:
-        """Stationarity ``P x + q + Aᵀy = 0`` and complementary slackness (to round-off):
-        a feasible point that passes is optimal, not merely feasible."""
-        scale = 1.0 + float(np.abs(q).max())
-        if np.abs(self._P @ xv + q + self._At @ yv).max() > 1e-8 * scale:
-            return False
-        z = self._A @ xv
-        slack = 1e-7 * min(self.config.da, 1.0)
-        big = np.abs(yv) > 1e-9 * scale
-        return bool(np.all(~big | ((yv > 0) & (z >= hi - slack)) | ((yv < 0) & (z <= lo + slack))))
-
-    def _violation(self, xv: np.ndarray | None, lo: np.ndarray, hi: np.ndarray) -> float:
-        """Largest constraint violation of OSQP's ``xv`` (inf when there is none)."""
-        if xv is None or not np.isfinite(xv).all():
-            return float("inf")
-        z = self._A @ xv
-        return float(max((z - hi).max(), (lo - z).max(), 0.0))
-
-    def _points(self, xv: np.ndarray | None, y0: np.ndarray) -> np.ndarray:
-        if xv is None or not np.isfinite(xv).all():  # infeasible runs return no solution
-            return np.tile(y0, (self.config.T, 1))
-        x = xv.reshape(self._w, self.config.T).T + y0  # (T, w)
-        x[0] = y0  # the start is pinned; drop OSQP's round-off there
-        return x
-
-    def _cells_missed(self, x: np.ndarray) -> list[str]:
-        tol = 1e-7 * (1.0 + float(np.abs(x).max()))
-        return [f"step {c_i.step} left its cell by {float((c_i.A @ x[c_i.step] - c_i.b).max()):.3g}"
-                for c_i in self.cells if (c_i.A @ x[c_i.step] - c_i.b).max() > tol]
-
-
-def _pin_text(pins: Pins) -> str:
-    parts = [f"{name} = {np.round(v, 6).tolist()}" for name, v in
-             (("start velocity", pins.start_velocity), ("end", pins.end),
-              ("end velocity", pins.end_velocity)) if v is not None]
-    return "".join(", " + p for p in parts)

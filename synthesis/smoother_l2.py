@@ -67,8 +67,9 @@ class L2NLP:
             objective += c.jerk_weight * ca.sumsqr(a[1:, :] - a[:-1, :])
         opti.minimize(objective)
         opti.subject_to(x[0, :] == y[0, :])
-        opti.subject_to(ca.sum2(v ** 2) <= c.dv ** 2)
-        opti.subject_to(ca.sum2(a ** 2) <= c.da ** 2)
+        # normalized, so IPOPT's absolute tolerances are relative to the bounds
+        opti.subject_to(ca.sum2(v ** 2) / c.dv ** 2 <= 1)
+        opti.subject_to(ca.sum2(a ** 2) / c.da ** 2 <= 1)
         for cell in self.cells:
             opti.subject_to(ca.mtimes(ca.DM(cell.A), x[cell.step, :].T) <= ca.DM(cell.b))
         self._pin = {}

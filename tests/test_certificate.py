@@ -106,6 +106,9 @@ def test_bad_json_raises(message, text):
     ("norm", "l1", "'norm'"),
     ("vmax", -1.0, "'vmax'"),
     ("step", -2, "'step'"),
+    ("bounds_ok", "yes", "'bounds_ok'"),
+    ("max_speed", "fast", "'max_speed'"),
+    ("workspace_hash", 7, "'workspace_hash'"),
     ("extra", 1, "unknown certificate field"),
 ])
 def test_bad_fields_raise(cert, field, value, message):

@@ -27,7 +27,7 @@ def data(plan_cache):
 
 
 def test_build_is_deterministic(data, plan_cache):
-    again = KitchenDataset.build(90, seed=7, plan_cache=plan_cache)
+    again = KitchenDataset.build(90, seed=7)  # planned afresh: same as with cached plans
     assert [s.instruction for s in again] == [s.instruction for s in data]
     for a, b in zip(again, data):
         np.testing.assert_array_equal(a.trajectory.points, b.trajectory.points)

@@ -45,6 +45,8 @@ def test_coerce():
     f = parse("F a")
     assert Formula.coerce(f) is f
     assert Formula.coerce("F a") == f
+    assert Formula.coerce(ast.Unary("F", ast.Atom("a"))) == f
+    assert repr(f) == "Formula('F a')"
     with pytest.raises(FormulaError, match="expected an LTL formula"):
         Formula.coerce(42)  # type: ignore[arg-type]
     with pytest.raises(FormulaSyntaxError, match="unexpected end of formula"):
@@ -139,3 +141,12 @@ def test_parse_errors(bad, fragment):
 def test_parse_rejects_non_text():
     with pytest.raises(FormulaError, match="expected LTL text"):
         parse(b"G a")  # type: ignore[arg-type]
+
+
+def test_formula_pickles_and_copies():
+    import copy
+    import pickle
+    f = parse('G(a -> F[1:3!] "x y") & X[2] b')
+    g = pickle.loads(pickle.dumps(f))  # DataLoader workers pickle samples holding formulas
+    assert g == f and hash(g) == hash(f) and str(g) == str(f)
+    assert copy.deepcopy(f.node) == f.node

@@ -16,6 +16,7 @@ from ltlkit.grammar.lexer import LtlWarning, tokenize
 from ltlkit.grammar.parser import lalr_parser, parse_node, parse_with_warnings
 from ltlkit.grammar.printer import CANONICAL, quote_ap, to_text
 
+from ltlkit._spot.formulas import node_to_spot
 from ltlkit.errors import FormulaSyntaxError
 
 _LBT_WORD = re.compile(r"[ \t\n\r]*([a-zA-Z._][a-zA-Z0-9._]*)[ \t\n\r]*")
@@ -206,6 +207,18 @@ def test_spot_lexing_and_canonical_text(text, canonical):
     assert_same_as_spot(text)
 
 
+@pytest.mark.parametrize("text", [
+    "X/*c*/a", "a/*x*/Ub", "(a)/*x*/Ub", "X /* */ [2] a", '"a\\"b"', '"\\\\"', "a\r\n&\rb",
+    "tRuE & fAlSe", "X[ 2 ]a", "X[ !]a", "F[2:]a", "F[ 2 .. 3 ]a", "F[2to3]a", "F[2:inf]a",
+    "F[2..inf!]a", "a\u0305 U b", '"a"\u0305', "X[0000003]a", "X[99999999999999999999]a",
+    "p=0Uq=1", "p=0UFXp=1", "aWFb", "a WFb", "(a)xor(b)", "(a)xorb", "a ⟹ b", "a∪b",
+    "⬜♢a", "Ⓧ a", "a ↦ b", '""', '"a""b"', 'a"b"', 'X"a"', "F..", "X[2]X[2]", '"/**"',
+    '"\\/**"', "  xor  ", "first_match", "Falsex", "XFALSEa", "Xfalsea", "G0a", "1 0",
+])
+def test_lexing_corner_cases_match_spot(text):
+    assert_same_as_spot(text)
+
+
 def test_surprising_split_warns_and_plain_shorthand_does_not():
     with pytest.warns(LtlWarning, match="'Fridge' is read as 'F ridge'"):
         parse_node("Fridge & GFa")
@@ -327,3 +340,25 @@ def test_ast_helpers():
     assert ast.is_temporal(node) and not ast.is_temporal(parse_node("a & !b"))
     assert [type(n).__name__ for n in ast.walk(node)][:3] == ["Binary", "Unary", "Binary"]
     assert ast.children(node)[1] == ast.Unary("X[!]", ast.Atom("c"))
+
+
+_names = st.sampled_from(["a", "b", "Fa", "U", "true", "x y", 'q"', "a\\", " s", "/**", "p0"])
+_counts = st.integers(0, 4)
+_nodes = st.recursive(
+    st.one_of(st.builds(ast.Atom, _names), st.builds(ast.Const, st.booleans())),
+    lambda inner: st.one_of(
+        st.builds(ast.Unary, st.sampled_from(ast.UNARY_OPS), inner),
+        st.builds(ast.Binary, st.sampled_from(ast.BINARY_OPS), inner, inner),
+        st.builds(ast.NextN, _counts, inner, st.booleans()),
+        st.builds(lambda op, lo, span, arg, strong: ast.Bounded(
+            op, lo, None if span < 0 else lo + span, arg, strong),
+            st.sampled_from(["F", "G"]), _counts, st.integers(-1, 3), inner, st.booleans()),
+    ), max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(_nodes)
+def test_printer_text_is_what_spot_builds_from_the_tree(node):
+    text = to_text(node)
+    assert spot.formula(text) == node_to_spot(node), text
+    assert parse_node(text) == node

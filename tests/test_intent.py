@@ -120,3 +120,22 @@ def test_bad_context(classifier):
         SessionContext(previous_tasks=("Dance",))
     with pytest.raises(DataError, match="no samples"):
         evaluate_intent(classifier, [])
+
+
+def test_session_start_anywhere(embedder):
+    clf = IntentClassifier(embedder, session_start="anywhere")
+    got = clf.predict(["stir the soup in the pot", "now put the lid on the soup"],
+                      context="session")
+    assert [i.task for i in got] == ["StirringPot", "LidOnSoup"]
+    with pytest.raises(ConfigError, match="session_start"):
+        IntentClassifier(embedder, session_start="middle")
+
+
+def test_unknown_model_is_a_config_error(tmp_path):
+    from ltlkit.neural.embed import Embedder
+
+    bad = Embedder(tmp_path / "no-such-model", cache=False, progress=False)
+    with pytest.raises(ConfigError, match="cannot load sentence model"):
+        bad.encode(["hello there robot"])
+    with pytest.raises(ConfigError, match="batch_size"):
+        Embedder(batch_size=0)

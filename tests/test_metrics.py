@@ -3,9 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
-from ltlkit.neural.metrics import (ade, exact_match, fde, paren_balance, prefix_accuracy,
-                                   semantic_accuracy, trajectory_errors, validity)
+from ltlkit.neural.metrics import (
+    ade,
+    exact_match,
+    fde,
+    paren_balance,
+    prefix_accuracy,
+    semantic_accuracy,
+    trajectory_errors,
+    validity,
+)
 
 GT = np.zeros((2, 3, 2))  # two trajectories of three steps at the origin
 PRED = np.array([[[3.0, 4.0], [0.0, 0.0], [0.0, 1.0]],  # distances 5, 0, 1

@@ -7,18 +7,25 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from ltlkit.errors import ConfigError  # noqa: E402
-from ltlkit.neural.config import (GANConfig, LTLConfig, StagedConfig, TrainConfig,  # noqa: E402
-                                  config_from_dict, load_run_config)
-from ltlkit.neural.encoders import GestureEncoder  # noqa: E402
-from ltlkit.neural.fusion import FusionTransformer  # noqa: E402
-from ltlkit.neural.gan import AdversarialModel  # noqa: E402
-from ltlkit.neural.ltl_decoder import InstructionToLTL  # noqa: E402
-from ltlkit.neural.traj_decoder import StagedModel, trajectory_loss  # noqa: E402
+from ltlkit.neural.config import (
+    GANConfig,
+    LTLConfig,
+    StagedConfig,
+    TrainConfig,
+    config_from_dict,
+    load_run_config,
+)
+from ltlkit.neural.encoders import GestureEncoder
+from ltlkit.neural.fusion import FusionTransformer
+from ltlkit.neural.gan import AdversarialModel
+from ltlkit.neural.ltl_decoder import InstructionToLTL
+from ltlkit.neural.traj_decoder import StagedModel, trajectory_loss
+
+from ltlkit.errors import ConfigError
 
 torch.set_num_threads(2)
 V, PAD = 12, 0
-TINY = dict(d_model=32, n_heads=2)
+TINY = {"d_model": 32, "n_heads": 2}
 
 
 def make_batch(b: int = 6, seed: int = 0) -> dict:

@@ -60,15 +60,17 @@ def test_finite_matches_spot_ltlf_words():
     for f, vals, lengths in _pairs(100, 50, seed=1):
         batch = Monitor(f, "finite", aps=APS).check_batch(vals, lengths)
         oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
+        negated = spot.translate(spot.from_ltlf(spot.formula_Not(spot.formula(f))))
         for i, T in enumerate(lengths):
             steps = ["alive&" + _letter(r) for r in vals[i, :T]]
             want = oracle.intersects(_word(steps, "!alive"))
             assert batch.satisfied[i] == want, (f, vals[i, :T].astype(int).tolist())
-            if batch.decided[i] and batch.codes[i] == VIOLATED:  # first step with no way out
+            if batch.decided[i]:  # the first step after which the verdict cannot change
                 s = int(batch.steps[i])
-                assert not oracle.intersects(_word(steps[:s + 1], "1")), (f, i)
+                other = oracle if batch.codes[i] == VIOLATED else negated
+                assert not other.intersects(_word(steps[:s + 1], "1")), (f, i)
                 if s > 0:
-                    assert oracle.intersects(_word(steps[:s], "1")), (f, i)
+                    assert other.intersects(_word(steps[:s], "1")), (f, i)
             n_pairs += 1
     assert n_pairs >= 5000
 
@@ -98,6 +100,12 @@ def test_rv_matches_spot_emptiness_of_prefix_extensions():
             want = SATISFIED if not some_viol else VIOLATED if not some_sat else INCONCLUSIVE
             assert batch.codes[i] == want, (f, vals[i, :T].astype(int).tolist())
             seen[want] += 1
+            if want != INCONCLUSIVE and batch.steps[i] > 0:  # decided exactly there
+                s = int(batch.steps[i])
+                other = neg if want == SATISFIED else pos
+                letters = [_letter(r) for r in vals[i, :s + 1]]
+                assert not other.intersects(_word(letters, "1"))
+                assert other.intersects(_word(letters[:-1], "1")), (f, i)
     assert min(seen.values()) > 50, seen  # all three verdicts exercised
 
 
@@ -122,21 +130,31 @@ def test_stepping_api_agrees_with_check_batch(semantics):
 
 def test_twenty_five_propositions_compile_and_check():
     props = [f"p{i}" for i in range(25)]
-    f = " & ".join(f"G({p} -> F {q})" for p, q in zip(props, props[1:])) + " & F(" + \
-        " & ".join(props[::5]) + ")"
+    f = ("G((p0 & p1) -> X !p2) & (p5 U p6) & G(" + " | ".join(props[7:13] + ["p0"]) + ")"
+         " & F(" + " & ".join(props[3:5] + props[13:]) + ")")
     m = Monitor(f, "finite")
-    assert len(m.aps) == 25
+    assert m.aps == tuple(sorted(props)) and len(m._tables.aps) == 25
     rng = np.random.default_rng(0)
-    vals = rng.random((200, 30, 25)) < 0.5
-    vals[:, -1] = True  # every obligation met at the last step
-    assert m.check_batch(vals).satisfied.all()
-    vals[:5, -1, 3] = False  # p3 never answered... unless it was earlier: compare with Spot
+    vals = rng.random((120, 20, 25)) < 0.6                                 # (B, T, 25)
+    column = {p: m.aps.index(p) for p in props}
+    vals[::2, -1] = True                       # half: the F(...) obligation met at the end,
+    vals[::2, :-1, column["p2"]] = False       # G((p0 & p1) -> X !p2) kept
+    vals[::2, 0, column["p6"]] = True          # and p5 U p6 met at once
+    batch = m.check_batch(vals)
     oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
-    batch = m.check_batch(vals[:5])
-    for i in range(5):
-        steps = ["alive&" + "&".join(p if v else "!" + p for p, v in zip(props, row))
+    for i in range(120):
+        steps = ["alive&" + "&".join(p if row[column[p]] else "!" + p for p in props)
                  for row in vals[i]]
-        assert batch.satisfied[i] == oracle.intersects(_word(steps, "!alive"))
+        assert batch.satisfied[i] == oracle.intersects(_word(steps, "!alive")), i
+    assert 0 < batch.satisfied.sum() < 120
+
+
+def test_translation_time_limit_raises_instead_of_hanging():
+    from ltlkit._spot.automata import compile_tables
+
+    chain = " & ".join(f"G(p{i} -> F p{i + 1})" for i in range(24))  # 2^24-state DFA
+    with pytest.raises(TranslationError, match="within 0.5 s"):
+        compile_tables(chain, "finite", 0.5)
 
 
 def test_verdict_step_valuation_and_reason():
@@ -161,6 +179,13 @@ def test_check_with_trajectory_names_region_and_position():
     assert check("a & X b", trace).ok
 
 
+def test_propositions_missing_from_a_trace_are_false():
+    assert not Monitor("F c").check(Trace.from_sets([["a"], ["b"]])).ok
+    assert Monitor("G !c").check([["a"], ["b"]]).ok
+    with pytest.raises(FormulaError, match="workspace 'kitchen'"):
+        check("F moon", Trajectory(np.array([[0.1, 0.1]])), workspace="kitchen")
+
+
 def test_lasso_uses_last_valuation_forever():
     assert Monitor("F G a", "lasso").check([[], ["a"]]).ok
     assert not Monitor("G F b", "lasso").check([["b"], []]).ok
@@ -175,7 +200,6 @@ BAD_INPUT = [
     (TraceError, "lengths", lambda: Monitor("a").check_batch(np.zeros((2, 3, 1), bool), [0, 3])),
     (TraceError, "empty trace", lambda: Monitor("a").check([])),
     (TraceError, "step 1", lambda: Monitor("a").check([["a"], "a"])),
-    (TraceError, "not in the trace", lambda: Monitor("a").check(Trace.from_sets([["b"]]))),
     (TranslationError, "too large", lambda: Monitor(" & ".join(f"F(p{i} & X p{i + 1})"
                                                               for i in range(120)))),
 ]

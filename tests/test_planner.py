@@ -131,11 +131,17 @@ def test_walled_goal_is_explained(room: Workspace) -> None:
     monitor = Monitor("F goal & G !wall", "finite", aps=room.aps)
     product = Product.build(monitor, room, 0.02, np.array([0.1, 0.1]))
     assert product.search() is None
-    reasons, missing = explain(product, room.aps, ("goal", "wall"), 0.02)
-    assert missing == []
-    assert reasons == ["every route from the start to `goal` enters `wall`"]
-    with pytest.raises(InfeasibleError, match="every route from the start to `goal` enters"):
-        plan("F goal & G !wall", room, (0.1, 0.1))
+    reasons, refine = explain(product, room.aps, ("goal", "wall"), 0.02)
+    assert refine  # a finer grid might find a gap in the wall
+    assert reasons == ["every route from the start to `goal` enters `wall` (on the 0.02 grid)"]
+    with pytest.raises(InfeasibleError, match="enters `wall` \\(on the 0.01 grid\\)"):
+        plan("F goal & G !wall", room, (0.1, 0.1), resolution=0.04)  # refined 0.04 -> 0.01
+
+
+def test_narrow_corridor_found_by_refining() -> None:
+    """At 0.05 no cell centre lies in the 0.02-wide free strip left of the counter."""
+    p = plan("F onion & G !counter", KITCHEN, HAND, resolution=0.05)
+    assert p.resolution < 0.05 and check("F onion & G !counter", p.trajectory, KITCHEN).ok
 
 
 def test_room_plan_avoids_mud(room: Workspace) -> None:
@@ -342,16 +348,26 @@ def test_cli_plan_writes_checked_trajectory_and_plot(tmp_path, capsys) -> None:
 def test_cli_plan_json_and_exit_codes(tmp_path, capsys) -> None:
     from ltlkit.cli import main
 
+    out = tmp_path / "gfbowl.json"
     assert main(["plan", "G F bowl", "--start", "0.1,0.1", "--semantics", "lasso",
-                 "--horizon", "30", "--json"]) == 0
+                 "--horizon", "30", "--json", "--out", str(out)]) == 0
     doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert doc["feasible"] and doc["steps"] == 30 and doc["verdict"] == "satisfied"
+    assert check("G F bowl", Trajectory.load(out), KITCHEN, semantics="lasso").ok
+    if importlib.util.find_spec("ltlkit.cli.check") is not None:
+        assert main(["check", "G F bowl", str(out), "--semantics", "lasso"]) == 0
+        capsys.readouterr()
     assert main(["plan", "F sink & G !counter", "--start", "0.1,0.1"]) == 1
     assert "every cell of `sink` also lies in `counter`" in capsys.readouterr().out
     assert main(["plan", "F sink & G !counter", "--start", "0.1,0.1", "--json"]) == 1
     assert json.loads(capsys.readouterr().out)["feasible"] is False
-    for start, message in [("0.1", "2 coordinates"), ("2,0.1", "outside the bounds"),
-                           ("a,b", "comma-separated numbers"), ("0.5,0.6", "`stove`")]:
-        assert main(["plan", "F pot & G !stove", "--start", start]) == 2
+    for formula, start, message in [
+            ("F pot & G !stove", "0.1", "2 coordinates"),
+            ("F pot & G !stove", "2,0.1", "outside the bounds"),
+            ("F pot & G !stove", "a,b", "comma-separated numbers"),
+            ("F pot & G !stove", "0.5,0.6", "lies in `stove`"),
+            ("F banana", "0.1,0.1", "`banana`, not a region"),
+            ("F (pot", "0.1,0.1", "column")]:
+        assert main(["plan", formula, "--start", start]) == 2
         err = capsys.readouterr().err
         assert err.startswith("ltlkit: error:") and message in err

@@ -5,13 +5,13 @@ import json
 
 import numpy as np
 import pytest
+from ltlkit.synthesis import Projection, Smoother, project
 
 from ltlkit.certificate import Certificate
 from ltlkit.cli import main
 from ltlkit.errors import ConfigError, InfeasibleError
 from ltlkit.monitor import Monitor
 from ltlkit.region import Region
-from ltlkit.synthesis import Projection, Smoother, project
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace
 

@@ -9,12 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from ltlkit.synthesis import Smoother, SmoothResult
+from ltlkit.synthesis.smoother import STATUSES, SmootherConfig, motion_stats, restore_feasibility
 
 from ltlkit.cli import main
 from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
-from ltlkit.synthesis import Smoother, SmoothResult
-from ltlkit.synthesis.smoother import (STATUSES, SmootherConfig, motion_stats,
-                                       restore_feasibility)
 from ltlkit.trajectory import Trajectory
 
 RTOL = 1e-9
@@ -154,12 +153,12 @@ def test_pins_are_met():
 
 
 INFEASIBLE = [
-    ("the start velocity exceeds vmax", dict(start_velocity=[1.5, 0.0])),
-    ("the end velocity exceeds vmax", dict(end_velocity=[0.0, -2.0])),
+    ("the start velocity exceeds vmax", {"start_velocity": [1.5, 0.0]}),
+    ("the end velocity exceeds vmax", {"end_velocity": [0.0, -2.0]}),
     ("cannot be changed to the end velocity in time",
-     dict(start_velocity=[1.0, 0.0], end_velocity=[-1.0, 0.0])),
-    ("no trajectory meets the bounds", dict(end=[5.0, 5.0])),
-    ("no trajectory meets the bounds", dict(start_velocity=[1.0, 0.0], end=[0.0, 0.0])),
+     {"start_velocity": [1.0, 0.0], "end_velocity": [-1.0, 0.0]}),
+    ("no trajectory meets the bounds", {"end": [5.0, 5.0]}),
+    ("no trajectory meets the bounds", {"start_velocity": [1.0, 0.0], "end": [0.0, 0.0]}),
 ]
 
 
@@ -182,19 +181,19 @@ def test_infeasible_batch_names_the_trajectory():
 
 
 BAD_CONFIG = [
-    ("T must be an integer >= 3", dict(T=2)),
-    ("T must be an integer >= 3", dict(T=5.0)),
-    ("dt must be a positive", dict(dt=0.0)),
-    ("vmax must be a positive", dict(vmax=-1.0)),
-    ("amax must be a positive", dict(amax=float("inf"))),
-    ("norm must be 'box' or 'l2'", dict(norm="l3")),
-    ("jerk_weight must be >= 0", dict(jerk_weight=-1.0)),
+    ("T must be an integer >= 3", {"T": 2}),
+    ("T must be an integer >= 3", {"T": 5.0}),
+    ("dt must be a positive", {"dt": 0.0}),
+    ("vmax must be a positive", {"vmax": -1.0}),
+    ("amax must be a positive", {"amax": float("inf")}),
+    ("norm must be 'box' or 'l2'", {"norm": "l3"}),
+    ("jerk_weight must be >= 0", {"jerk_weight": -1.0}),
 ]
 
 
 @pytest.mark.parametrize(("message", "change"), BAD_CONFIG)
 def test_bad_configuration_raises(message, change):
-    kwargs = dict(T=10, dt=0.1, vmax=1.0, amax=1.0) | change
+    kwargs = {"T": 10, "dt": 0.1, "vmax": 1.0, "amax": 1.0} | change
     extra = {k: kwargs.pop(k) for k in ("norm", "jerk_weight") if k in kwargs}
     with pytest.raises(ConfigError, match=message):
         Smoother(kwargs["T"], kwargs["dt"], kwargs["vmax"], kwargs["amax"], **extra)
@@ -270,3 +269,12 @@ def test_cli_smooth_bad_input(tmp_path, capsys, argv, message):
     code = main(["smooth", str(src), *argv, "--out", str(tmp_path / "o.csv")])
     assert code == 2
     assert message in capsys.readouterr().err
+
+
+def test_cli_smooth_rejects_uneven_time_stamps(tmp_path, capsys):
+    src = tmp_path / "uneven.csv"
+    src.write_text("x,y,t\n0,0,0\n0.1,0,0.1\n0.2,0,0.3\n0.3,0,0.4\n")
+    code = main(["smooth", str(src), "--vmax", "1", "--amax", "1", "--out",
+                 str(tmp_path / "o.csv")])
+    assert code == 2
+    assert "not equally spaced" in capsys.readouterr().err

@@ -24,7 +24,11 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
+import select
+import signal
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -43,6 +47,8 @@ Kind = Literal["finite", "parity"]
 MAX_STATES = 5000
 #: formulas larger than this (Spot's length: nodes of the syntax tree) are refused
 MAX_LENGTH = 400
+#: seconds Spot may spend on one translation before TranslationError
+TIME_LIMIT = 10.0
 #: limit handed to Spot's determinisation (spot-x: det-max-states / det-max-edges)
 _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
 
@@ -130,10 +136,14 @@ def formula_aps(text: str) -> tuple[str, ...]:
     return tuple(sorted(str(ap) for ap in spot.atomic_prop_collect(parse(text))))
 
 
-def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
+def _check_length(formula: spot.formula) -> None:
     if spot.length(formula) > MAX_LENGTH:
         raise TranslationError(f"formula too large to translate ({spot.length(formula)} > "
                                f"{MAX_LENGTH} nodes): {formula}")
+
+
+def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
+    _check_length(formula)
     start = time.perf_counter()
     aut = spot.translate(formula, *options, xargs=_XARGS)
     seconds = time.perf_counter() - start
@@ -148,34 +158,94 @@ def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
     return aut
 
 
-@functools.lru_cache(maxsize=256)
-def finite_automaton(text: str) -> spot.twa_graph:
-    """The LTLf DFA (state-based finite acceptance, possibly incomplete) for ``text``."""
-    formula = parse(text)
-    aut = _translate(spot.from_ltlf(formula, "alive"), "deterministic", "sbacc")
-    return spot.to_finite(aut, "alive")
+def _finite_hoa(text: str) -> str:
+    aut = _translate(spot.from_ltlf(parse(text), "alive"), "deterministic", "sbacc")
+    return str(spot.to_finite(aut, "alive").to_str("hoa"))
 
 
-@functools.lru_cache(maxsize=256)
-def parity_automaton(text: str) -> spot.twa_graph:
-    """The deterministic complete colored parity-min-even automaton for ``text`` (ω-words)."""
+def _parity_hoa(text: str) -> str:
     aut = _translate(parse(text), "deterministic", "complete", "parity min even", "colored")
     ok, is_max, is_odd = aut.acc().is_parity()
     if not ok or is_max or is_odd:
         raise TranslationError(f"unexpected acceptance {aut.get_acceptance()} for {text}")
-    return aut
+    return str(aut.to_str("hoa"))
+
+
+def _buchi_hoa(text: str) -> str:
+    formula = parse(text)
+    _check_length(formula)
+    return str(spot.translate(formula, "buchi", "sbacc", "small").to_str("hoa"))
+
+
+@functools.lru_cache(maxsize=256)
+def finite_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
+    """The LTLf DFA (state-based finite acceptance, possibly incomplete) for ``text``."""
+    parse(text)  # syntax errors are raised here, not in the worker
+    return spot.automaton(_limited(_finite_hoa, text, time_limit))
+
+
+@functools.lru_cache(maxsize=256)
+def parity_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
+    """The deterministic complete colored parity-min-even automaton for ``text`` (ω-words)."""
+    parse(text)
+    return spot.automaton(_limited(_parity_hoa, text, time_limit))
 
 
 @functools.lru_cache(maxsize=512)
-def compile_tables(text: str, kind: Kind) -> Tables:
-    """Translate once and export to :class:`Tables` (cached per formula text and kind)."""
+def compile_tables(text: str, kind: Kind, time_limit: float = TIME_LIMIT) -> Tables:
+    """Translate once and export to :class:`Tables` (cached per formula text, kind, limit).
+
+    Raises TranslationError when Spot needs more than ``time_limit`` seconds or the automaton
+    exceeds :data:`MAX_STATES`.
+    """
     if kind == "finite":
-        aut = finite_automaton(text)
+        aut = finite_automaton(text, time_limit)
     elif kind == "parity":
-        aut = parity_automaton(text)
+        aut = parity_automaton(text, time_limit)
     else:
         raise ValueError(f"unknown automaton kind {kind!r}")
     return _export(aut, text, kind)
+
+
+def _limited(work: Callable[[str], str], text: str, time_limit: float) -> str:
+    """``work(text)`` (a translation returning HOA text) under a wall-clock limit.
+
+    Spot's C++ cannot be interrupted from Python, so on POSIX the translation runs in a forked
+    child that is killed at the deadline; elsewhere it runs in-process (size limits only).
+    """
+    if not hasattr(os, "fork"):
+        return work(text)
+    read_fd, write_fd = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: translate, send "ok\n<hoa>" or "error\n<message>", exit at once
+        os.close(read_fd)
+        try:
+            payload = b"ok\n" + work(text).encode()
+        except BaseException as exc:  # noqa: BLE001 - reported to the parent as text
+            payload = b"error\n" + str(exc).encode()
+        with os.fdopen(write_fd, "wb") as pipe:
+            pipe.write(payload)
+        os._exit(0)
+    os.close(write_fd)
+    chunks: list[bytes] = []
+    deadline = time.monotonic() + time_limit
+    try:
+        while True:
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([read_fd], [], [], left)[0]:
+                raise TranslationError(f"Spot did not translate {text} within {time_limit:g} s")
+            data = os.read(read_fd, 1 << 16)
+            if not data:
+                break
+            chunks.append(data)
+    finally:
+        os.close(read_fd)
+        os.kill(pid, signal.SIGKILL)  # harmless if it has already exited (not yet reaped)
+        os.waitpid(pid, 0)
+    status, _, body = b"".join(chunks).partition(b"\n")
+    if status != b"ok":
+        raise TranslationError(body.decode() or f"Spot failed to translate {text}")
+    return body.decode()
 
 
 def _bdd_nodes(aut: spot.twa_graph, guards: list) -> tuple[tuple[str, ...], np.ndarray,
@@ -213,7 +283,7 @@ def _export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
     guard_ids: dict[int, int] = {}
     guards: list = []
     out: list[list[tuple[int, int, int]]] = [[] for _ in range(n)]
-    incomplete = False
+    partial = np.zeros(n, dtype=bool)  # states where some letter has no edge
     for s in range(n):
         covered = buddy.bddfalse
         for e in aut.out(s):
@@ -223,7 +293,8 @@ def _export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
             colors = list(e.acc.sets())
             out[s].append((guard_ids[e.cond.id()], e.dst, colors[0] if colors else 0))
             covered = covered | e.cond
-        incomplete |= covered != buddy.bddtrue
+        partial[s] = covered != buddy.bddtrue
+    incomplete = bool(partial.any())
     aps, var, low, high, roots = _bdd_nodes(aut, guards)
     sink = n if incomplete else -1
     n_total = n + int(incomplete)
@@ -239,7 +310,7 @@ def _export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
         accepting[:n] = [aut.state_is_accepting(s) for s in range(n)]
         graph = [[d for _, d, _ in edges] for edges in out] + ([[]] if incomplete else [])
         if incomplete:
-            for s in range(n):
+            for s in np.flatnonzero(partial):
                 graph[s].append(sink)
             graph[sink].append(sink)
         dead = ~_can_reach(graph, accepting)
@@ -303,7 +374,8 @@ def render(text: str, kind: Literal["buchi", "monitor", "finite"], fmt: Render) 
     elif kind == "monitor":
         aut = parity_automaton(text)
     elif kind == "buchi":
-        aut = spot.translate(parse(text), "buchi", "sbacc", "small", xargs=_XARGS)
+        parse(text)
+        aut = spot.automaton(_limited(_buchi_hoa, text, TIME_LIMIT))
     else:
         raise ValueError(f"unknown automaton kind {kind!r}")
     if fmt == "hoa":

@@ -14,6 +14,7 @@ from typing import Literal
 import spot
 
 from ltlkit.errors import FormulaSyntaxError
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary, children
 
 __all__ = [
     "CLASS_NAMES",
@@ -53,6 +54,50 @@ def to_spot(text: str) -> spot.formula:
     if parsed.errors or parsed.f is None:
         raise FormulaSyntaxError("Spot cannot parse this formula", text=text)
     return parsed.f
+
+
+_F = spot.formula
+_STRONG_X = spot.formula("X[!]p").kind()  # the Python bindings do not export op::strong_X
+_UNARY = {"!": _F.Not, "X": _F.X, "F": _F.F, "G": _F.G,
+          "X[!]": lambda f: _F.unop(_STRONG_X, f)}
+_BINARY = {"&": lambda a, b: _F.And([a, b]), "|": lambda a, b: _F.Or([a, b]),
+           "xor": _F.Xor, "->": _F.Implies, "<->": _F.Equiv,
+           "U": _F.U, "R": _F.R, "W": _F.W, "M": _F.M}
+
+
+def _build(node: Node, kids: list[spot.formula]) -> spot.formula:
+    if isinstance(node, Const):
+        return _F.tt() if node.value else _F.ff()
+    if isinstance(node, Atom):
+        return _F.ap(node.name)
+    if isinstance(node, Binary):
+        return _BINARY[node.op](kids[0], kids[1])
+    if isinstance(node, Unary):
+        return _UNARY[node.op](kids[0])
+    step = _STRONG_X if node.strong else spot.op_X  # type: ignore[union-attr]
+    if isinstance(node, NextN):
+        return _F.nested_unop_range(step, spot.op_Or, node.n, node.n, kids[0])
+    assert isinstance(node, Bounded)
+    hi = _F.unbounded() if node.hi is None else node.hi
+    join = spot.op_Or if node.op == "F" else spot.op_And
+    return _F.nested_unop_range(step, join, node.lo, hi, kids[0])
+
+
+def node_to_spot(node: Node) -> spot.formula:
+    """The ``spot.formula`` of an ltlkit AST, built with Spot's constructors (no text)."""
+    done: list[spot.formula] = []
+    stack: list[tuple[Node, bool]] = [(node, False)]
+    while stack:
+        current, ready = stack.pop()
+        kids = children(current)
+        if kids and not ready:
+            stack.append((current, True))
+            stack.extend((child, False) for child in reversed(kids))
+            continue
+        args = done[len(done) - len(kids):] if kids else []
+        del done[len(done) - len(kids):]
+        done.append(_build(current, args))
+    return done[0]
 
 
 def infix_reading(text: str) -> str | None:

@@ -169,7 +169,7 @@ def _plot(data: Any, path: Path, k: int) -> None:
     from ltlkit.workspace import Workspace
 
     wanted = [TASKS[round(i * (len(TASKS) - 1) / max(k - 1, 1))].label for i in range(k)]
-    first = {}
+    first: dict[str, Any] = {}
     for s in data:
         first.setdefault(s.task, s)
     chosen = [first[t] for t in dict.fromkeys(wanted) if t in first]

@@ -104,8 +104,10 @@ def save_plot(result: Generation, path: str | Path) -> None:
     ws = result.workspace or Workspace.resolve(result.certificate.workspace)
     ax = ws.plot(trajectories=[result.trajectory],
                  title=f"{result.formula}\n({result.source}, {result.certificate.verdict})")
-    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(ax.figure)
+    fig = ax.get_figure(root=True)
+    assert fig is not None
+    fig.savefig(path, dpi=120, bbox_inches="tight")
+    plt.close(fig)
 
 
 def _read(path: Path) -> str:

@@ -21,7 +21,9 @@ def register(sub: Any) -> None:
                        description="Plan a shortest trajectory satisfying FORMULA with the "
                                    "product of a grid over the workspace and the formula's "
                                    "automaton; the result is checked by the monitor.")
-    p.add_argument("formula", metavar="FORMULA", help="LTL formula (Spot syntax)")
+    p.add_argument("formula", metavar="FORMULA",
+                   help="LTL formula (Spot syntax; under finite semantics X is the weak next, "
+                        "X[!] the strong next)")
     p.add_argument("--start", required=True, metavar="X,Y",
                    help="start point, comma-separated coordinates")
     p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
@@ -31,7 +33,7 @@ def register(sub: Any) -> None:
     p.add_argument("--horizon", type=int, default=50, metavar="T",
                    help="trajectory steps (default 50)")
     p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
-    p.add_argument("--resolution", type=float, default=0.02,
+    p.add_argument("--resolution", type=float, default=0.02, metavar="R",
                    help="grid cell size (default 0.02)")
     p.add_argument("--out", metavar="TRAJ", help="write the trajectory (.csv, .npz or .json)")
     p.add_argument("--plot", metavar="PNG", help="draw regions, waypoints and trajectory")

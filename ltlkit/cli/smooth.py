@@ -11,7 +11,7 @@ import argparse
 import json
 from typing import Any
 
-from ltlkit.errors import ConfigError, InfeasibleError
+from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
 
 __all__ = ["register", "run"]
 
@@ -54,6 +54,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workspace and not args.formula:
         raise ConfigError("--workspace is only used with --formula")
     traj = Trajectory.load(args.trajectory, dt=args.dt)
+    if args.dt is None and not traj.uniform:
+        raise TrajectoryError(f"{args.trajectory}: the smoother needs a constant time step, "
+                              "but the time stamps are not equally spaced (pass --dt)")
     dt = float(args.dt if args.dt is not None else traj.dt)
     if args.formula:
         return _repair(args, traj, dt)

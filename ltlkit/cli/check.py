@@ -1,0 +1,231 @@
+"""``ltlkit check``: does a trajectory (or trace) satisfy an LTL formula?
+
+    ltlkit check FORMULA TRAJECTORY [--workspace kitchen|FILE] [--semantics S] [--json]
+    ltlkit check --pairs FILE [--workspace ...] [--semantics S] [--json]
+
+FORMULA is Spot-syntax text or ``@file``. TRAJECTORY is a trajectory file (CSV with header
+``x,y[,z][,t]``, NPZ, or JSON points) labelled through the workspace, or a trace file (JSON list
+of lists of true propositions, or CSV with one 0/1 column per proposition). ``--pairs`` reads a
+CSV (header row) or JSON Lines file whose rows have ``formula`` and either ``trajectory`` (a path,
+relative to the pairs file) or ``trace`` (an inline JSON list of lists); one result line per
+row, then a summary. Exit status: 0 every pair satisfied, 1 any violated or inconclusive,
+2 bad input (naming the file, row and column).
+
+Extension seam: :func:`check_source` returns a :class:`Checked` (verdict plus the loaded
+trajectory and workspace), so options such as ``--certificate`` can consume it in :func:`run`.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ltlkit.errors import DataError, FormulaError, LtlkitError, TrajectoryError
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.monitor import Verdict
+    from ltlkit.trajectory import Trace, Trajectory
+    from ltlkit.workspace import Workspace
+
+__all__ = ["register", "run", "check_source", "Checked", "read_formula", "load_source"]
+
+_PROGRESS_MIN = 50  # show a progress bar on a terminal from this many pairs
+
+
+@dataclass(frozen=True)
+class Checked:
+    """One checked pair: the verdict and what it was computed from."""
+
+    verdict: Verdict
+    trace: Trace
+    trajectory: Trajectory | None   # None when the input was a trace file or inline trace
+    workspace: Workspace | None
+
+
+def register(sub: Any) -> None:
+    """Add the ``check`` subcommand."""
+    p = sub.add_parser("check", help="check a trajectory or trace against an LTL formula",
+                       description=__doc__.split("\n\n")[2],
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("formula", nargs="?", help="LTL formula (Spot syntax) or @FILE")
+    p.add_argument("trajectory", nargs="?", help="trajectory file or trace file")
+    p.add_argument("--pairs", metavar="FILE", help="batch: CSV or JSON Lines of formula + "
+                   "trajectory/trace rows")
+    p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
+                   help="workspace labelling trajectory points (default: kitchen)")
+    p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite",
+                   help="finite: LTLf, X weak / X[!] strong (default); lasso: last step "
+                   "repeats forever; rv: 3-valued over infinite extensions")
+    p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Exit status 0 all satisfied, 1 any violated/inconclusive (bad input raises)."""
+    if args.pairs:
+        if args.formula or args.trajectory:
+            raise DataError("give either FORMULA TRAJECTORY or --pairs FILE, not both")
+        return _run_pairs(Path(args.pairs), args)
+    if not (args.formula and args.trajectory):
+        raise DataError("give FORMULA and TRAJECTORY (or --pairs FILE)")
+    checked = check_source(read_formula(args.formula), Path(args.trajectory),
+                           workspace=args.workspace, semantics=args.semantics)
+    _print(checked.verdict, args.json)
+    return 0 if checked.verdict.ok else 1
+
+
+def read_formula(text: str) -> str:
+    """Formula text, or the contents of the file named after ``@``."""
+    if not text.startswith("@"):
+        return text
+    path = Path(text[1:])
+    try:
+        return path.read_text().strip()
+    except OSError as exc:
+        raise FormulaError(f"{path}: cannot read formula file ({exc.strerror})") from None
+
+
+def load_source(path: Path) -> Trace | Trajectory:
+    """A Trace (trace files) or Trajectory (trajectory files), told apart by content."""
+    from ltlkit.trajectory import Trace, Trajectory
+
+    if not path.is_file():
+        raise TrajectoryError(f"{path}: no such file")
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            raise TrajectoryError(f"{path}: not valid JSON ({exc})") from None
+        return Trace.load(path) if _is_trace_doc(doc) else Trajectory.load(path)
+    if suffix == ".csv":
+        with path.open(newline="") as fh:
+            header = next(csv.reader(fh), [])
+        names = {h.strip().lower() for h in header}
+        return Trajectory.load(path) if names and names <= {"x", "y", "z", "t"} \
+            else Trace.load(path)
+    return Trajectory.load(path)
+
+
+def _is_trace_doc(doc: Any) -> bool:
+    if isinstance(doc, dict):
+        return "trace" in doc
+    return isinstance(doc, list) and all(
+        isinstance(step, list) and all(isinstance(a, str) for a in step) for step in doc)
+
+
+def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace = "kitchen",
+                 semantics: str = "finite") -> Checked:
+    """Check one trajectory/trace file (or an already loaded Trace/Trajectory/list of sets)."""
+    from ltlkit.monitor import check
+    from ltlkit.trajectory import Trace, Trajectory
+    from ltlkit.workspace import Workspace
+
+    data = load_source(source) if isinstance(source, Path) else source
+    if isinstance(data, list):
+        data = Trace.from_sets(data)
+    ws = None
+    trajectory = None
+    if isinstance(data, Trajectory):
+        ws = workspace if isinstance(workspace, Workspace) else Workspace.resolve(workspace)
+        trajectory = data
+        data = Trace.from_trajectory(data, ws)
+    verdict = check(formula, data, workspace=ws, semantics=semantics)  # type: ignore[arg-type]
+    return Checked(verdict=verdict, trace=data, trajectory=trajectory, workspace=ws)
+
+
+def _print(verdict: Verdict, as_json: bool, row: int | None = None) -> None:
+    if as_json:
+        doc = verdict.to_dict() if row is None else {"row": row, **verdict.to_dict()}
+        print(json.dumps(doc))
+        return
+    head = "" if row is None else f"{row}: "
+    print(f"{head}{verdict.verdict} (step {verdict.step}, {verdict.semantics}): "
+          f"{verdict.reason}")
+
+
+def _read_pairs(path: Path) -> list[tuple[int, dict[str, Any]]]:
+    """Rows ``(number, fields)``: CSV rows numbered from 1 after the header, JSON Lines by
+    line."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise DataError(f"{path}: cannot read pairs file ({exc.strerror})") from None
+    rows: list[tuple[int, dict[str, Any]]] = []
+    if path.suffix.lower() in (".jsonl", ".ndjson", ".json"):
+        for number, line in enumerate(text.splitlines(), start=1):
+            if not line.strip():
+                continue
+            try:
+                doc = json.loads(line)
+            except ValueError as exc:
+                raise DataError(f"{path} line {number}: not valid JSON ({exc})") from None
+            if not isinstance(doc, dict):
+                raise DataError(f"{path} line {number}: expected a JSON object")
+            rows.append((number, doc))
+    else:
+        reader = csv.DictReader(text.splitlines())
+        rows = [(number, dict(r)) for number, r in enumerate(reader, start=1)]
+    if not rows:
+        raise DataError(f"{path}: no pairs")
+    return rows
+
+
+def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list:
+    if row.get("trajectory") not in (None, ""):
+        source = Path(str(row["trajectory"]))
+        return source if source.is_absolute() else path.parent / source
+    trace = row.get("trace")
+    if trace in (None, ""):
+        raise DataError(f"{where}: missing column 'trajectory' or 'trace'")
+    if isinstance(trace, str):
+        try:
+            trace = json.loads(trace)
+        except ValueError as exc:
+            raise DataError(f"{where}, column 'trace': not valid JSON ({exc})") from None
+    if not isinstance(trace, list):
+        raise DataError(f"{where}, column 'trace': expected a list of lists of propositions")
+    return trace
+
+
+def _run_pairs(path: Path, args: argparse.Namespace) -> int:
+    from ltlkit.workspace import Workspace
+
+    rows = _read_pairs(path)
+    workspace: Workspace | None = None
+    counts = {"satisfied": 0, "violated": 0, "inconclusive": 0}
+    bar = None
+    if sys.stderr.isatty() and len(rows) >= _PROGRESS_MIN:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(rows), unit="pair", file=sys.stderr)
+    for number, row in rows:
+        where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
+        formula = row.get("formula")
+        if not isinstance(formula, str) or not formula.strip():
+            raise DataError(f"{where}: missing column 'formula'")
+        source = _pair_source(path, where, row)
+        try:
+            if workspace is None and isinstance(source, Path):
+                workspace = Workspace.resolve(args.workspace)
+            checked = check_source(formula, source, workspace=workspace or args.workspace,
+                                   semantics=args.semantics)
+        except LtlkitError as exc:
+            raise DataError(f"{where}: {exc}") from None
+        counts[checked.verdict.verdict] += 1
+        _print(checked.verdict, args.json, row=number)
+        if bar is not None:
+            bar.update()
+    if bar is not None:
+        bar.close()
+    total = sum(counts.values())
+    if args.json:
+        print(json.dumps({"summary": {"pairs": total, **counts}}))
+    else:
+        print(f"{total} pairs: {counts['satisfied']} satisfied, {counts['violated']} violated, "
+              f"{counts['inconclusive']} inconclusive")
+    return 0 if counts["satisfied"] == total else 1

@@ -1,0 +1,232 @@
+"""The training loop, checkpoints, run folders, pretrained loaders and the train/evaluate CLIs."""
+from __future__ import annotations
+
+import json
+import os
+import pickle
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # no busy-waiting threads on shared CPUs
+torch = pytest.importorskip("torch")
+
+from ltlkit.neural.config import TrainConfig, load_run_config
+from ltlkit.neural.train import (
+    Trainer,
+    load_checkpoint,
+    lr_factor,
+    read_metrics,
+    save_checkpoint,
+    seed_everything,
+)
+
+from ltlkit.errors import CheckpointError, ConfigError
+
+torch.set_num_threads(2)
+
+
+class LinearTask:
+    """A real (tiny) regression task: y = x @ w + noise, for the generic trainer."""
+
+    def __init__(self) -> None:
+        g = torch.Generator().manual_seed(1)
+        self.x = torch.randn(64, 4, generator=g)
+        self.y = self.x @ torch.tensor([1.0, -2.0, 0.5, 3.0]) + 0.01 * torch.randn(64, generator=g)
+        self.model = torch.nn.Sequential(torch.nn.Linear(4, 8), torch.nn.Dropout(0.1),
+                                         torch.nn.Linear(8, 1))
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=0.05)
+
+    def modules(self):
+        return {"model": self.model}
+
+    def optimizers(self):
+        return {"opt": self.opt}
+
+    def train_loader(self):
+        perm = torch.randperm(64)  # global RNG: restored by checkpoints
+        return [{"x": self.x[perm[i:i + 16]], "y": self.y[perm[i:i + 16]]}
+                for i in range(0, 64, 16)]
+
+    def train_batch(self, batch):
+        loss = (self.model(batch["x"]).squeeze(-1) - batch["y"]).pow(2).mean()
+        self.opt.zero_grad()
+        loss.backward()
+        self.opt.step()
+        return {"loss": float(loss.detach())}
+
+    def validate(self):
+        return {"val_loss": float((self.model(self.x).squeeze(-1) - self.y).pow(2).mean())}
+
+
+def _weights(task):
+    return torch.cat([p.detach().flatten() for p in task.model.parameters()])
+
+
+@pytest.mark.parametrize("schedule, progress, expected", [
+    ("none", 5.0, 1.0),
+    ("cosine", 1.0, 1.0),
+    ("cosine", 10.0, 0.05),
+    ("cosine", 5.5, 0.05 + 0.95 * 0.5),
+    ("step", 2.0, 1.0),
+    ("step", 5.0, 0.5),
+    ("step", 9.9, 0.25),
+])
+def test_lr_schedule(schedule, progress, expected):
+    cfg = TrainConfig(epochs=10, schedule=schedule, warmup_epochs=1)
+    assert lr_factor(progress, cfg) == pytest.approx(expected, abs=1e-6)
+    assert lr_factor(0.5, cfg) == pytest.approx(0.501)  # linear warm-up
+
+
+def test_trainer_loss_falls_and_writes_metrics(tmp_path):
+    seed_everything(0)
+    task = LinearTask()
+    rows = Trainer(task, TrainConfig(epochs=6, warmup_epochs=0), tmp_path,
+                   progress=False).fit()
+    assert rows[-1]["train_loss"] < 0.2 * rows[0]["train_loss"]
+    saved = read_metrics(tmp_path / "metrics.csv")
+    assert [r["epoch"] for r in saved] == list(range(1, 7))
+    assert {"train_loss", "val_loss", "lr_factor", "time_s"} <= set(saved[0])
+    assert not list(tmp_path.glob("*.tmp"))  # atomic writes leave no temporaries
+
+
+def test_resumed_run_repeats_the_uninterrupted_run(tmp_path):
+    seed_everything(0)
+    full = LinearTask()
+    Trainer(full, TrainConfig(epochs=4), tmp_path / "full", progress=False).fit()
+    seed_everything(0)
+    part = LinearTask()
+    Trainer(part, TrainConfig(epochs=4), tmp_path / "part", progress=False).fit(until=2)
+    assert len(read_metrics(tmp_path / "part" / "metrics.csv")) == 2
+    seed_everything(123)  # a different RNG state: the checkpoint must restore it
+    resumed = LinearTask()
+    trainer = Trainer(resumed, TrainConfig(epochs=4), tmp_path / "part", progress=False)
+    rows = trainer.fit(resume=True)
+    assert [r["epoch"] for r in rows] == [1, 2, 3, 4]
+    assert torch.allclose(_weights(full), _weights(resumed))
+    assert resumed.opt.state_dict()["state"]  # optimizer moments restored too
+
+
+def test_checkpoint_errors(tmp_path):
+    task = LinearTask()
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        load_checkpoint(tmp_path / "none.pt", modules=task.modules())
+    (tmp_path / "junk.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="cannot read"):
+        load_checkpoint(tmp_path / "junk.pt", modules=task.modules())
+    with open(tmp_path / "evil.pt", "wb") as fh:  # arbitrary objects are refused
+        pickle.dump({"epoch": 1, "modules": {}, "payload": LinearTask}, fh)
+    with pytest.raises(CheckpointError, match="cannot read"):
+        load_checkpoint(tmp_path / "evil.pt", modules=task.modules())
+    save_checkpoint(tmp_path / "ok.pt", epoch=3, modules=task.modules(),
+                    optimizers=task.optimizers())
+    other = torch.nn.Linear(2, 2)
+    with pytest.raises(CheckpointError, match="does not match"):
+        load_checkpoint(tmp_path / "ok.pt", modules={"model": other})
+    assert load_checkpoint(tmp_path / "ok.pt", modules=task.modules()) == 3
+
+
+# -- whole runs on a small kitchen dataset -------------------------------------------------
+
+TINY = {"ltl": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers": 1,
+                "lr": 3e-3},
+        "staged": {"d_model": 32, "n_heads": 2, "ltl_layers": 1, "fusion_layers": 1,
+                   "decoder_layers": 1, "lr": 3e-3},
+        "gan": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers": 1,
+                "disc_hidden": [32], "lr_g": 3e-3}}
+TRAIN = {"epochs": 3, "n_samples": 160, "batch_size": 32, "warmup_epochs": 0,
+         "eval_samples": 3, "plot": False}
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    """Train each kind once on one shared small dataset."""
+    from ltlkit.neural.data import build_data
+    from ltlkit.neural.experiment import train_run
+
+    base = tmp_path_factory.mktemp("runs")
+    data = build_data(load_run_config("gan", overrides={"train": TRAIN}), progress=False)
+    out = {}
+    for kind in ("ltl", "staged", "gan"):
+        train = dict(TRAIN, plot=kind == "gan")
+        cfg = load_run_config(kind, overrides={"model": TINY[kind], "train": train})
+        seed_everything(0)
+        out[kind] = (base / kind, train_run(cfg, base / kind, progress=False, data=data))
+    return out
+
+
+def test_trajectory_runs_write_metrics_and_test(runs):
+    for kind in ("staged", "gan"):
+        run = runs[kind][0]
+        rows = read_metrics(run / "metrics.csv")
+        assert len(rows) == 3 and {"val_ade", "val_fde", "val_loss"} <= set(rows[0])
+        assert rows[-1]["train_loss"] < rows[0]["train_loss"]
+        test = json.loads((run / "test.json").read_text())
+        for key in ("ade", "fde", "ade_best", "fde_best", "sat_before", "sat_after",
+                    "bounds_before", "bounds_after", "ok_after"):
+            assert 0 <= test[key] < 10, key
+        assert test["bounds_after"] == 1.0  # the smoother enforces the bounds
+        assert test["ade_best"] <= test["ade"] + 1e-12
+    assert runs["gan"][1]["n_samples"] == 3
+    assert (runs["gan"][0] / "trajectories.png").stat().st_size > 0
+    assert (runs["gan"][0] / "ade_fde.png").exists()
+
+
+def test_ltl_run_decodes_valid_formulas(runs):
+    result = runs["ltl"][1]
+    assert result["validity"] == 1.0 and result["paren_balance"] == 1.0
+    assert result["first_train_loss"] > result["final_train_loss"]
+    for key in ("exact_match", "prefix_accuracy", "semantic_accuracy"):
+        assert 0 <= result[key] <= 1
+
+
+def test_load_generator_samples_absolute_trajectories(runs):
+    from ltlkit.neural.pretrained import load_generator
+    from ltlkit.neural.tasks import TASKS
+
+    gen = load_generator(runs["gan"][0])
+    start = (0.1, 0.08)
+    out = gen.sample("PickUpOnion", np.zeros(384, np.float32), start, n_samples=4, seed=0)
+    assert out.shape == (4, 50, 2) and np.isfinite(out).all()
+    assert not np.allclose(out[0], out[1])  # noise gives different samples
+    again = gen.sample(TASKS[4], None, start, n_samples=4, seed=0)
+    assert again.shape == (4, 50, 2)
+    staged = load_generator(runs["staged"][0]).sample("AddSalt", None, start, 2)
+    assert staged.shape == (2, 50, 2) and np.allclose(staged[0], staged[1])
+    with pytest.raises(ConfigError, match="n_samples"):
+        gen.sample("AddSalt", None, start, 0)
+    with pytest.raises(CheckpointError, match="'ltl' run"):
+        load_generator(runs["ltl"][0])
+
+
+def test_load_ltl_model_translates_to_formulas(runs):
+    from ltlkit.neural.pretrained import load_ltl_model
+
+    from ltlkit.formula import Formula
+
+    model = load_ltl_model(runs["ltl"][0])
+    out = model.translate(["pick up the onion", "turn on the left burner please"])
+    assert len(out) == 2 and all(isinstance(f, Formula) for f in out)
+    with pytest.raises(CheckpointError, match="not a trained run"):
+        load_ltl_model(runs["ltl"][0].parent / "missing")
+
+
+def test_evaluate_cli_prints_one_table(runs, capsys):
+    from ltlkit.cli import main
+
+    paths = [str(runs[k][0]) for k in ("staged", "gan", "ltl")]
+    assert main(["evaluate", *paths, "--no-natsgld"]) == 0
+    out = capsys.readouterr().out
+    assert "ADE@K" in out and "best of K" in out and "bound viol%" in out
+    assert "semantic" in out and "direct (GAN)" in out
+    assert main(["evaluate", str(runs["gan"][0].parent / "nope")]) == 2
+    assert "no test.json" in capsys.readouterr().err
+
+
+def test_train_cli_bad_config(tmp_path, capsys):
+    from ltlkit.cli import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("model:\n  d_modle: 64\n")
+    assert main(["train", "gan", "--config", str(bad), "--out", str(tmp_path / "r")]) == 2
+    assert "unknown field(s) 'd_modle'" in capsys.readouterr().err
