@@ -6,9 +6,10 @@ time includes compiling each formula (Spot translation + export to tables) and c
 whole batch; the check-only figure is printed too. The baseline (one Spot word automaton and
 intersection per trace) runs in the same process on ``--baseline-traces`` traces per formula;
 both are normalized per step (steps/s). The baseline's own traces are also checked by ltlkit and
-the satisfied counts compared. The last line is JSON.
+the satisfied counts compared. Each side is timed ``--repeat`` times and the best run kept
+(load on a shared machine only ever slows a run down). The last line is JSON.
 
-    python benchmarks/monitor.py [--traces 10000] [--baseline-traces 50] [--seed 0]
+    python benchmarks/monitor.py [--traces 10000] [--baseline-traces 50] [--repeat 3]
 """
 from __future__ import annotations
 
@@ -68,24 +69,32 @@ def main() -> None:
     parser.add_argument("--baseline-traces", type=int, default=50,
                         help="traces per formula for the (slow) baseline")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="best of this many runs for each side (shared machines drift)")
     args = parser.parse_args()
     baseline = load_baseline()
 
-    # agreement on the baseline's own inputs (fresh process state: includes compilation)
-    formulas, small = baseline_inputs(baseline, args.baseline_traces, args.seed)
-    base = baseline.run(N_FORMULAS, args.baseline_traces, LENGTH, args.seed)
-    agree = run_ltlkit(formulas, small, baseline.APS)["satisfied"] == base["satisfied"]
-
-    # the measured run: fresh formulas' cache cleared so compilation is timed again
     from ltlkit._spot import automata
     from ltlkit.monitor import _compile
 
-    automata.compile_tables.cache_clear()
-    automata.finite_automaton.cache_clear()
-    _compile.cache_clear()
+    # agreement on the baseline's own inputs
+    formulas, small = baseline_inputs(baseline, args.baseline_traces, args.seed)
+    runs = [baseline.run(N_FORMULAS, args.baseline_traces, LENGTH, args.seed)
+            for _ in range(args.repeat)]
+    base = min(runs, key=lambda r: r["seconds"])
+    agree = run_ltlkit(formulas, small, baseline.APS)["satisfied"] == base["satisfied"]
+
     rng = np.random.default_rng(args.seed)
     vals = rng.random((args.traces, LENGTH, len(baseline.APS))) < 0.5        # (B, T, 4)
-    ours = run_ltlkit(formulas, vals, baseline.APS)
+    measured = []
+    for _ in range(args.repeat):  # caches cleared: every repeat compiles again
+        automata.compile_tables.cache_clear()
+        automata.finite_automaton.cache_clear()
+        _compile.cache_clear()
+        measured.append(run_ltlkit(formulas, vals, baseline.APS))
+    ours = min(measured, key=lambda r: r["seconds"])
+    ours["check_s"] = min(r["check_s"] for r in measured)
+    ours["check_steps_per_s"] = ours["steps"] / ours["check_s"]
 
     ratio = ours["steps_per_s"] / base["steps_per_s"]
     rows = [("spot_words (baseline)", base["steps"], base["seconds"], base["steps_per_s"]),
@@ -97,7 +106,7 @@ def main() -> None:
     print(f"ratio (compile+check vs baseline, per step): {ratio:,.0f}x; "
           f"verdicts agree with baseline on its traces: {agree}")
     print(json.dumps({"benchmark": "monitor", "formulas": N_FORMULAS, "traces": args.traces,
-                      "length": LENGTH, "baseline_traces": args.baseline_traces,
+                      "length": LENGTH, "baseline_traces": args.baseline_traces, "repeat": args.repeat,
                       "steps_per_s": ours["steps_per_s"],
                       "check_steps_per_s": ours["check_steps_per_s"],
                       "baseline_steps_per_s": base["steps_per_s"], "ratio": ratio,

@@ -409,11 +409,23 @@ class GrammarConstraint:
         elif not self._allowed[int(nxt[b])]:
             why = "the token is not in this constraint's vocabulary"
         else:
-            why = (f"no formula of at most {self.max_len} tokens continues "
-                   "that way" if self._store.advance(int(state.nodes[b]), int(
-                       self._tok_term[int(nxt[b])])) >= 0 else "the grammar does not allow it")
+            why = (f"no formula of at most {self.max_len} tokens continues that way"
+                   if self._grammar_accepts(state.ids(b)[1:], tok.terminals[int(nxt[b])])
+                   else "the grammar does not allow it")
         raise FormulaSyntaxError(f"row {b}: token {word!r} not allowed after {text!r}: {why}",
                                  text=text + " " + word, column=len(text) + 2)
+
+
+    def _grammar_accepts(self, ids: list[int], terminal: str | None) -> bool:
+        """Lark's own answer (error messages only): may ``terminal`` follow ``ids``?"""
+        from lark.lexer import Token
+
+        from ltlkit.grammar.parser import lalr_parser
+
+        ip = lalr_parser().parse_interactive("")
+        for i in ids:
+            ip.feed_token(Token(self.tokenizer.terminals[i], self.tokenizer.vocab[i]))
+        return terminal in ip.accepts()
 
 
 class Unconstrained:

@@ -223,9 +223,11 @@ class LTLTokenizer:
                 raise FormulaError(f"only <pad> may follow <eos>, got ids {seq[cut + 1:]}")
             seq = seq[:cut]
         for pos, i in enumerate(seq):
-            if i in (self.pad_id, self.sos_id, self.eos_id) or not 0 <= i < len(self.vocab):
-                shown = self.vocab[i] if 0 <= i < len(self.vocab) else str(i)
-                raise FormulaError(f"unexpected token {shown} at formula position {pos}")
+            if not 0 <= i < len(self.vocab):
+                raise FormulaError(f"token id {i} at formula position {pos} is outside the "
+                                   f"vocabulary (V={len(self.vocab)})")
+            if i in (self.pad_id, self.sos_id, self.eos_id):
+                raise FormulaError(f"unexpected token {self.vocab[i]} at formula position {pos}")
         return seq
 
     def decode_text(self, ids: Any) -> str:

@@ -17,7 +17,7 @@ import numpy as np
 
 from ltlkit.errors import DataError
 
-__all__ = ["BOUND_RTOL", "Certificate"]
+__all__ = ["BOUND_RTOL", "Certificate", "workspace_monitor"]
 
 BOUND_RTOL = 1e-9  # relative tolerance on the speed and acceleration bounds
 SCHEMA = "ltlkit.certificate/1"
@@ -100,14 +100,13 @@ class Certificate:
               dt: float | None = None, semantics: str = "finite", norm: str = "box",
               solver_statuses: tuple[str, ...] = (), rounds: int = 0) -> Certificate:
         """Check ``trajectory`` now (monitor and bounds) and record the outcome."""
-        from ltlkit.monitor import Monitor
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
         points = _points(trajectory)
         step_dt = float(dt if dt is not None else getattr(trajectory, "dt", 0.1))
-        monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
-        verdict = monitor.check(ws.label(points))
+        monitor, cols = workspace_monitor(formula, semantics, ws)
+        verdict = monitor.check(ws.label(points)[:, cols])
         speed, accel = _motion(points, step_dt, norm)
         ok = speed <= vmax * (1 + BOUND_RTOL) and accel <= amax * (1 + BOUND_RTOL)
         return cls(formula=monitor.formula, semantics=semantics, verdict=verdict.verdict,
@@ -124,7 +123,6 @@ class Certificate:
         Recomputes the workspace hash, length, time step, maximum speed and acceleration,
         whether the bounds hold, and the monitor's verdict and step. Empty list = certified.
         """
-        from ltlkit.monitor import Monitor
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
@@ -144,8 +142,8 @@ class Certificate:
         problems += self._check_bounds(points)
         if problems and any("workspace" in p for p in problems):
             return problems  # labels of another workspace mean nothing here
-        monitor = Monitor(self.formula, self.semantics, aps=ws.aps)  # type: ignore[arg-type]
-        verdict = monitor.check(ws.label(points))
+        monitor, cols = workspace_monitor(self.formula, self.semantics, ws)
+        verdict = monitor.check(ws.label(points)[:, cols])
         if verdict.verdict != self.verdict or verdict.step != self.step:
             problems.append(f"monitor says {verdict.verdict} at step {verdict.step} "
                             f"({verdict.reason}); certificate says {self.verdict} at step "
@@ -227,6 +225,22 @@ class Certificate:
         except OSError as exc:
             raise DataError(f"cannot read certificate {p}: {exc.strerror}") from None
         return cls.from_json(text, source=str(p))
+
+
+def workspace_monitor(formula: Any, semantics: str, ws: Any) -> tuple[Any, list[int]]:
+    """A monitor over the formula's own propositions and their columns in ``ws.label``.
+
+    Raises :class:`~ltlkit.errors.FormulaError` naming a proposition the workspace lacks.
+    """
+    from ltlkit.errors import FormulaError
+    from ltlkit.monitor import Monitor
+
+    monitor = Monitor(formula, semantics)  # type: ignore[arg-type]
+    missing = [a for a in monitor.aps if a not in ws.aps]
+    if missing:
+        raise FormulaError(f"proposition(s) {', '.join(missing)} of {monitor.formula!r} are not "
+                           f"in workspace {ws.name!r}")
+    return monitor, [ws.aps.index(a) for a in monitor.aps]
 
 
 def _points(trajectory: Any) -> np.ndarray:

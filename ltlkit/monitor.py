@@ -23,6 +23,17 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 
+from ltlkit._monitor_run import (
+    INCONCLUSIVE,
+    SATISFIED,
+    VIOLATED,
+    Run,
+    deciding_steps,
+    dense_successors,
+    letter_codes,
+    loop_accepts,
+    rv_codes,
+)
 from ltlkit.errors import FormulaError, TraceError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -42,7 +53,6 @@ __all__ = [
 
 Semantics = Literal["finite", "lasso", "rv"]
 VerdictName = Literal["satisfied", "violated", "inconclusive"]
-SATISFIED, INCONCLUSIVE, VIOLATED = 1, 0, -1
 _NAMES: dict[int, VerdictName] = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive",
                                   VIOLATED: "violated"}
 _DENSE_APS = 10  # up to this many propositions, precompute successors of all 2^m letters
@@ -169,9 +179,9 @@ class Monitor:
         if self.semantics == "finite":
             return np.where(t.accepting[states], SATISFIED, VIOLATED).astype(np.int8)
         if self.semantics == "rv":
-            return _rv_codes(t, states)
+            return rv_codes(t, states)
         cls, dst, color = self._classify(np.asarray(last_vals, dtype=bool))
-        loops = _loop_accepts(dst, color)                                 # (C, n)
+        loops = loop_accepts(dst, color)                                 # (C, n)
         return np.where(loops[cls, states], SATISFIED, VIOLATED).astype(np.int8)
 
     def dead(self, states: np.ndarray) -> np.ndarray:
@@ -192,20 +202,19 @@ class Monitor:
         if lens.shape != (B,) or (B and (lens.min() < 1 or lens.max() > T)):
             raise TraceError(f"lengths must have shape ({B},) with values in 1..{T}")
         cls, dst, color = self._classify(vals.astype(bool, copy=False))   # cls (B, T)
-        cls = np.ascontiguousarray(cls.T)                                 # (T, B)
-        run = _run(dst, cls, self.initial)                                # (T+1, B)
+        run = Run(dst, cls, self.initial)
         rows = np.arange(B)
-        final = run[lens, rows]
+        final = run.after(lens)                                           # (B,)
         t = self._tables
         if self.semantics == "finite":
             codes = np.where(t.accepting[final], SATISFIED, VIOLATED).astype(np.int8)
         elif self.semantics == "rv":
-            codes = _rv_codes(t, final)
+            codes = rv_codes(t, final)
         else:
-            last = cls[lens - 1, rows]
-            loops = _loop_accepts(dst, color)                             # (C, n)
+            last = cls[rows, lens - 1]
+            loops = loop_accepts(dst, color)                             # (C, n)
             codes = np.where(loops[last, final], SATISFIED, VIOLATED).astype(np.int8)
-        steps, decided = _deciding_steps(t, run[1:], final, codes, lens)
+        steps, decided = deciding_steps(t, run, final, codes, lens)
         return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics, lengths=lens,
                             decided=decided)
 
@@ -254,20 +263,25 @@ class Monitor:
     def _classify(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Letter classes ``(...)`` of ``vals (..., n_ap)`` and successor tables ``(C, n)``.
 
-        Up to ``_DENSE_APS`` monitor propositions a letter's class is its bit code and the
-        tables cover all 2^n_ap letters (built once); beyond, classes are the distinct
-        combinations of guard values among the letters present.
+        When the monitor has, or the automaton reads, at most ``_DENSE_APS`` propositions a
+        letter's class is its bit code over those columns and the tables cover all their
+        letters (built once); beyond, classes are the distinct combinations of guard values
+        among the letters present (never a table of 2^n letters).
         """
         t = self._tables
         k = vals.shape[-1]
         if k <= _DENSE_APS:
-            dst, color = _dense_successors(t, tuple(self._cols.tolist()), k)
-            return _codes(vals), dst, color
+            dst, color = dense_successors(t, tuple(self._cols.tolist()), k)
+            return letter_codes(vals), dst, color
         used = vals[..., self._cols]                                      # (..., m)
         m = used.shape[-1]
+        if m <= _DENSE_APS:  # few propositions read: codes over those columns only
+            dst, color = dense_successors(t, tuple(range(m)), m)
+            return letter_codes(np.ascontiguousarray(used)), dst, color
         flat = used.reshape(-1, m)                                        # (N, m)
         if m <= 64:
-            codes, inverse = np.unique(_codes(flat), return_inverse=True)
+            codes, inverse = np.unique(letter_codes(flat).astype(np.uint64),
+                                       return_inverse=True)
             letters = ((codes[:, None] >> np.arange(m, dtype=np.uint64)) & 1).astype(bool)
         else:
             letters, inverse = np.unique(flat, axis=0, return_inverse=True)
@@ -303,87 +317,6 @@ def _step_items(step: Any, t: int) -> list[str]:
     if isinstance(step, str) or not isinstance(step, (Sequence, set, frozenset)):
         raise TraceError(f"step {t}: expected a list of propositions, got {step!r}")
     return list(step)
-
-
-_WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32, 8: np.uint64}
-
-
-def _codes(bits: np.ndarray) -> np.ndarray:
-    """Integer letter codes ``(...)`` of ``bits (..., k)`` bool, k <= 64: bit j = column j."""
-    k = bits.shape[-1]
-    if k == 0:
-        return np.zeros(bits.shape[:-1], dtype=np.intp)
-    if k in _WORDS and bits.flags.c_contiguous:
-        # k bool bytes read as one k-byte word; multiplying by sum_i 2^(7i) moves byte j's bit
-        # to bit 7(k-1)+j without carries (the products 8j+7i are distinct), then shift.
-        word = bits.view(_WORDS[k])[..., 0]
-        if k == 1:
-            return word
-        magic = _WORDS[k](sum(1 << (7 * i) for i in range(k)))
-        return ((word * magic) >> _WORDS[k](7 * (k - 1))) & _WORDS[k]((1 << k) - 1)
-    if k <= 24:  # exact in float32; a BLAS matrix-vector product
-        weights = (1 << np.arange(k)).astype(np.float32)
-        return (bits.astype(np.float32) @ weights).astype(np.intp)
-    out = np.zeros(bits.shape[:-1], dtype=np.uint64)
-    for j in range(k):
-        out |= bits[..., j].astype(np.uint64) << np.uint64(j)
-    return out
-
-
-@functools.lru_cache(maxsize=256)
-def _dense_successors(tables: Tables, cols: tuple[int, ...],
-                      k: int) -> tuple[np.ndarray, np.ndarray]:
-    """Successors ``(2^k, n)`` indexed by the code of a letter over the monitor's k aps."""
-    letters = ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(bool)  # (2^k, k)
-    return tables.successors(tables.guards_on(letters[:, list(cols)]))
-
-
-def _run(dst: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
-    """States ``(T+1, B)`` of the runs reading letter classes ``cls (T, B)``."""
-    T, B = cls.shape
-    n = dst.shape[1]
-    flat = dst.ravel()
-    offsets = cls.astype(np.intp) * n                                    # (T, B)
-    run = np.empty((T + 1, B), dtype=np.intp)
-    run[0] = initial
-    state = run[0]
-    for t in range(T):
-        state = flat.take(offsets[t] + state)
-        run[t + 1] = state
-    return run
-
-
-def _loop_accepts(dst: np.ndarray, color: np.ndarray) -> np.ndarray:
-    """``(C, n)`` bool: reading letter class c forever from state s is accepted (least colour
-    on the cycle reached is even). Pointer doubling: O(C n log n)."""
-    C, n = dst.shape
-    rows = np.arange(C)[:, None]
-    jump, low = dst.copy(), color.copy()         # after 2^k steps: state, least colour seen
-    for _ in range(max(1, int(np.ceil(np.log2(max(n, 2)))) + 1)):
-        low = np.minimum(low, low[rows, jump])
-        jump = jump[rows, jump]
-    on_cycle = jump                              # 2^k >= n steps in: on the cycle
-    return low[rows, on_cycle] % 2 == 0
-
-
-def _rv_codes(t: Tables, states: np.ndarray) -> np.ndarray:
-    return np.where(t.good[states], SATISFIED,
-                    np.where(t.dead[states], VIOLATED, INCONCLUSIVE)).astype(np.int8)
-
-
-def _deciding_steps(t: Tables, after: np.ndarray, final: np.ndarray, codes: np.ndarray,
-                    lens: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """First step after which the verdict is certain, else the last step.
-
-    ``after (T, B)`` are the states after each step, ``final (B,)`` those after the last.
-    Dead and accepting-forever states are absorbing, so when the final state is one, the
-    deciding step is the number of steps whose state is not (padding steps included).
-    """
-    status = np.where(t.good, SATISFIED, np.where(t.dead, VIOLATED, INCONCLUSIVE)).astype(
-        np.int8)
-    decided = (status[final] == codes) & (codes != INCONCLUSIVE)
-    before = (status.take(after) != codes[None, :]).sum(axis=0)          # (B,)
-    return np.where(decided, before, lens - 1).astype(np.int64), decided
 
 
 def _reason(semantics: Semantics, code: int, decided: bool, at: str,

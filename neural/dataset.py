@@ -22,17 +22,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
+
+from ltlkit.errors import ConfigError, DataError, InfeasibleError
 from ltlkit.neural.demos import START_CLUSTERS, DemoConfig, DemoGenerator
 from ltlkit.neural.gesture import synth_gesture
 from ltlkit.neural.phrasing import SpeakerStyle, render
 from ltlkit.neural.sample import Sample
 from ltlkit.neural.tasks import TASKS, Task
 
-from ltlkit.errors import ConfigError, DataError, InfeasibleError
-
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.embed import Embedder
-
     from ltlkit.workspace import Workspace
 
 __all__ = ["SPLITS", "DatasetConfig", "KitchenDataset", "Sample"]

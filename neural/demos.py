@@ -59,10 +59,10 @@ class DemoConfig:
 class DemoGenerator:
     """Makes verified demonstrations for formulas in one workspace (plans cached)."""
 
-    def __init__(self, workspace: Workspace | str | Path = "kitchen", config: DemoConfig | None = None, *,
+    def __init__(self, workspace: Workspace | str | Path = "kitchen",
+                 config: DemoConfig | None = None, *,
                  cache_dir: str | Path | None = None) -> None:
         from ltlkit.synthesis.smoother import Smoother
-
         from ltlkit.workspace import Workspace
 
         self.config = config or DemoConfig()
@@ -74,10 +74,20 @@ class DemoGenerator:
         self.stats = {"plans": 0, "plan_cache_hits": 0, "checked": 0, "redrawn": 0,
                       "fallback_to_plan": 0}
 
-    def _monitor(self, formula: str):  # -> Monitor (imported lazily)
+    def columns(self, formula: str) -> np.ndarray:
+        """Workspace label columns of the formula's propositions (the Monitor's ``aps``)."""
         from ltlkit.monitor import Monitor
 
-        return Monitor(formula, self.config.semantics, aps=self.workspace.aps)
+        aps = Monitor(formula, self.config.semantics).aps
+        return np.array([self.workspace.aps.index(a) for a in aps], dtype=int)
+
+    def satisfied(self, formula: str, points: np.ndarray) -> np.ndarray:
+        """Monitor verdicts ``(B,)`` bool for trajectories ``points (B, T, d)`` (one batch)."""
+        from ltlkit.monitor import Monitor
+
+        monitor = Monitor(formula, self.config.semantics)  # compiled once, cached by ltlkit
+        vals = self.workspace.label(points)[..., self.columns(formula)]  # (B, T, n_ap)
+        return np.asarray(monitor.check_batch(vals).satisfied, dtype=bool)
 
     def plan_points(self, formula: str, start: tuple[float, ...]) -> np.ndarray:
         """The planned trajectory ``(T, 2)`` from ``start`` (cached)."""
@@ -101,7 +111,7 @@ class DemoGenerator:
             if path is not None:
                 path.parent.mkdir(parents=True, exist_ok=True)
                 np.save(path, pts)
-        if not self._monitor(key[0]).check_batch(self.workspace.label(pts[None])).satisfied[0]:
+        if not self.satisfied(key[0], pts[None])[0]:
             raise DataError(f"the smoothed plan for `{key[0]}` from {key[1]} does not satisfy "
                             "its formula; lower DemoConfig.vmax/amax constraints")
         self._plans[key] = pts
@@ -119,8 +129,7 @@ class DemoGenerator:
                    rng: np.random.Generator) -> np.ndarray:
         """``count`` verified demonstrations ``(count, T, 2)`` near the plan from ``start``."""
         base = self.plan_points(formula, start)  # (T, 2)
-        monitor = self._monitor(formula)
-        cols = np.array([self.workspace.aps.index(a) for a in _aps(monitor, formula)], dtype=int)
+        cols = self.columns(formula)
         out = np.empty((count,) + base.shape)
         todo = np.arange(count)
         scale = 1.0
@@ -129,7 +138,7 @@ class DemoGenerator:
                 break
             cand = self._perturb(base, len(todo), rng, scale, cols)  # (b, T, 2)
             cand = self.smoother.project(cand, end=base[-1]).points
-            ok = monitor.check_batch(self.workspace.label(cand)).satisfied  # (b,)
+            ok = self.satisfied(formula, cand)  # (b,)
             self.stats["checked"] += len(todo)
             out[todo[ok]] = cand[ok]
             todo = todo[~ok]
@@ -188,9 +197,3 @@ def _code_fingerprint() -> str:
         digest.update(Path(str(module.__file__)).read_bytes())
     return digest.hexdigest()[:16]
 
-
-def _aps(monitor: object, formula: str) -> tuple[str, ...]:
-    """The propositions the formula mentions (its columns matter for the damping)."""
-    from ltlkit.formula import Formula
-
-    return tuple(Formula.coerce(formula).aps)

@@ -63,7 +63,8 @@ class Embedder:
         key = hashlib.sha1(self.model_id.encode()).hexdigest()[:12]
         self.cache_path: Path | None = None
         if cache:
-            self.cache_path = Path(cache_dir or default_cache_dir()) / f"{Path(self.model_id).name}-{key}"
+            folder = f"{Path(self.model_id).name}-{key}"
+            self.cache_path = Path(cache_dir or default_cache_dir()) / folder
             self._load_cache()
 
     def __repr__(self) -> str:

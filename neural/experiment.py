@@ -38,12 +38,12 @@ CONVENTION = ("ADE/FDE in normalized workspace coordinates; 'ade'/'fde' = mean o
 
 # The demo's quick settings: a small model and few epochs (well under 3 minutes on 2 cores).
 FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
-    "ltl": {"model": {"d_model": 64, "fusion_layers": 1, "decoder_layers": 1},
-            "train": {"epochs": 8, "n_samples": 600}},
-    "staged": {"model": {"d_model": 64, "decoder_layers": 2, "ltl_layers": 1},
-               "train": {"epochs": 10, "n_samples": 600}},
-    "gan": {"model": {"d_model": 64, "decoder_layers": 2},
-            "train": {"epochs": 10, "n_samples": 600}},
+    "ltl": {"model": {"d_model": 64, "fusion_layers": 1, "decoder_layers": 1, "lr": 2e-3},
+            "train": {"epochs": 10, "n_samples": 600, "batch_size": 16, "warmup_epochs": 0}},
+    "staged": {"model": {"d_model": 64, "ltl_layers": 1, "decoder_layers": 2, "lr": 2e-3},
+               "train": {"epochs": 20, "n_samples": 600, "batch_size": 16}},
+    "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3},
+            "train": {"epochs": 20, "n_samples": 600, "batch_size": 16}},
 }
 
 

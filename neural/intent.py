@@ -20,15 +20,14 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
-from ltlkit.neural.tasks import TASKS, task
 
 from ltlkit.errors import ConfigError, DataError
+from ltlkit.neural.tasks import TASKS, task
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.formula import Formula
     from ltlkit.neural.embed import Embedder
     from ltlkit.neural.sample import Sample
-
-    from ltlkit.formula import Formula
 
 __all__ = ["Intent", "IntentClassifier", "IntentReport", "SessionContext", "evaluate_intent"]
 

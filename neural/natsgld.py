@@ -23,10 +23,10 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-from ltlkit.neural.sample import Sample
-from ltlkit.neural.tasks import normalize_label, task
 
 from ltlkit.errors import DataError
+from ltlkit.neural.sample import Sample
+from ltlkit.neural.tasks import normalize_label, task
 
 __all__ = [
     "METADATA_COLUMNS",

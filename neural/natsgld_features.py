@@ -12,9 +12,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from ltlkit.neural.sample import N_JOINTS
 
 from ltlkit.errors import DataError
+from ltlkit.neural.sample import N_JOINTS
 
 __all__ = ["find_feature_files", "load_gestures"]
 

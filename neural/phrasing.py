@@ -11,9 +11,9 @@ from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
-from ltlkit.neural.tasks import Task
 
 from ltlkit.errors import DataError
+from ltlkit.neural.tasks import Task
 
 __all__ = ["FILLERS", "SpeakerStyle", "render"]
 

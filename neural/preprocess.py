@@ -92,7 +92,7 @@ def smooth_gesture(g: np.ndarray, *, window: int = 5, polyorder: int = 2) -> np.
 
 def fit_length(x: np.ndarray, length: int, *,
                long: Literal["resample", "truncate"] = "resample") -> tuple[np.ndarray, np.ndarray]:
-    """Pad with zeros or shorten ``x (F, ...)`` to ``(length, ...)``; returns (x, mask (length,))."""
+    """Pad with zeros or shorten ``x (F, ...)`` to ``(length, ...)``; returns (x, mask)."""
     if length < 1:
         raise ConfigError(f"length must be >= 1, got {length}")
     if long not in ("resample", "truncate"):

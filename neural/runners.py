@@ -38,33 +38,24 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
                ) -> list[list[int]]:
     """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample.
 
-    Greedy: at each step the logits of tokens the :class:`GrammarConstraint` forbids are set to
-    ``-inf`` before the argmax, so every row is a formula that parses (within ``max_len``).
-    ``cfg.decode == "beam"`` uses :func:`ltlkit.grammar.decoding.beam_search` instead.
+    :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
+    "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
+    row is a formula that parses, within ``cfg.max_len`` tokens.
     """
     from ltlkit.grammar.constraint import GrammarConstraint
+    from ltlkit.grammar.decoding import beam_search, greedy_decode
 
     was = model.training
     model.eval()
     cfg = model.cfg
     constraint = GrammarConstraint(tokenizer, cfg.max_len)
-    b = batch["speech"].shape[0]
+    b = int(batch["speech"].shape[0])
     with torch.no_grad():
         fn = model.step_fn(batch)
         if cfg.decode == "beam":
-            from ltlkit.grammar.decoding import beam_search
-
-            out = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
-            model.train(was)
-            return [[int(t) for t in row if t != tokenizer.pad_id] for row in out]
-        state = constraint.start(b)
-        ids = torch.full((b, 1), tokenizer.sos_id, dtype=torch.long)  # (B, 1)
-        while not state.done.all() and ids.shape[1] < cfg.max_len:
-            logits = fn(ids)[:, -1]  # (B, V)
-            allowed = torch.from_numpy(constraint.mask(state))  # (B, V)
-            nxt = logits.masked_fill(~allowed, float("-inf")).argmax(-1)  # (B,)
-            state = constraint.advance(state, nxt.numpy())
-            ids = torch.cat([ids, nxt[:, None]], dim=1)  # (B, t + 1)
+            ids = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
+        else:
+            ids = greedy_decode(fn, constraint, batch_size=b)  # (B, L)
     model.train(was)
     return [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
 

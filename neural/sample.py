@@ -5,9 +5,9 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
-from ltlkit.neural.tasks import TASK_LABELS, task
 
 from ltlkit.errors import DataError
+from ltlkit.neural.tasks import TASK_LABELS, task
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula

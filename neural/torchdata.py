@@ -21,6 +21,9 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch.utils.data import DataLoader, Dataset
+
+from ltlkit.errors import DataError
 from ltlkit.neural.preprocess import (
     GESTURE_FRAMES,
     TRAJ_STEPS,
@@ -31,9 +34,6 @@ from ltlkit.neural.preprocess import (
 )
 from ltlkit.neural.sample import N_JOINTS, Sample
 from ltlkit.neural.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
-from torch.utils.data import DataLoader, Dataset
-
-from ltlkit.errors import DataError
 
 __all__ = ["BATCH_KEYS", "SampleDataset", "collate", "make_loader"]
 

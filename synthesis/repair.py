@@ -14,10 +14,10 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from ltlkit.synthesis.smoother import CellConstraint, Norm, Smoother
 
-from ltlkit.certificate import Certificate
+from ltlkit.certificate import Certificate, workspace_monitor
 from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
+from ltlkit.synthesis.smoother import CellConstraint, Norm, Smoother
 
 __all__ = ["Projection", "project"]
 
@@ -51,7 +51,6 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
     when ``max_rounds`` rounds of keep-in-cell constraints do not restore it, or the bounds
     and cells admit no trajectory.
     """
-    from ltlkit.monitor import Monitor
     from ltlkit.trajectory import Trajectory
     from ltlkit.workspace import Workspace
 
@@ -65,10 +64,9 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
                               "time stamps are not equally spaced (pass dt= to override)")
     step_dt = float(dt if dt is not None else traj.dt)
     points = np.asarray(traj.points, dtype=float)  # (T, d)
-    monitor = Monitor(formula, semantics, aps=ws.aps)  # type: ignore[arg-type]
-    cols = [ws.aps.index(a) for a in Monitor(formula, semantics).aps]  # type: ignore[arg-type]
-    y_vals = ws.label(points)  # (T, n_ap)
-    target = monitor.check(y_vals)
+    monitor, cols = workspace_monitor(formula, semantics, ws)
+    y_vals = ws.label(points)  # (T, n_ap) in ws.aps order; the monitor reads y_vals[:, cols]
+    target = monitor.check(y_vals[:, cols])
     smoother = Smoother(points.shape[0], step_dt, vmax, amax, norm=norm,
                         jerk_weight=jerk_weight)
     margin = 1e-5 * (1.0 + _extent(ws, points))
@@ -87,7 +85,7 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
         statuses.append(result.status)
         x = result.points
         x_vals = ws.label(x)
-        verdict = monitor.check(x_vals)
+        verdict = monitor.check(x_vals[:, cols])
         if _RANK[verdict.verdict] >= _RANK[target.verdict]:
             cert = Certificate.issue(x, monitor.formula, ws, vmax=vmax, amax=amax, dt=step_dt,
                                      semantics=semantics, norm=norm,

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ltlkit.errors import InfeasibleError
 from ltlkit.synthesis.smoother import (
     BOUND_RTOL,
     CellConstraint,
@@ -18,8 +20,6 @@ from ltlkit.synthesis.smoother import (
     restore_feasibility,
     within_bounds,
 )
-
-from ltlkit.errors import InfeasibleError
 
 __all__ = ["BoxQP"]
 
@@ -159,7 +159,7 @@ class BoxQP:
             res = self.solver.solve(raise_error=False)
             iters += int(res.info.iter)
             exact = self._exact(res, q, lo, hi, eps)
-            if exact is not None:
+            if exact is not None or "infeasible" in res.info.status:
                 break
         if stage:
             self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)

@@ -9,6 +9,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from ltlkit.errors import InfeasibleError, MissingDependencyError
 from ltlkit.synthesis.smoother import (
     CellConstraint,
     Pins,
@@ -17,8 +19,6 @@ from ltlkit.synthesis.smoother import (
     restore_feasibility,
     within_bounds,
 )
-
-from ltlkit.errors import InfeasibleError, MissingDependencyError
 
 __all__ = ["L2NLP"]
 

@@ -6,13 +6,13 @@ import json
 
 import numpy as np
 import pytest
+
+from ltlkit.errors import ConfigError, DataError
+from ltlkit.monitor import check
 from ltlkit.neural.dataset import DatasetConfig, KitchenDataset, Sample
 from ltlkit.neural.demos import DemoConfig, DemoGenerator
 from ltlkit.neural.gesture import synth_gesture
 from ltlkit.neural.tasks import TASK_LABELS, task
-
-from ltlkit.errors import ConfigError, DataError
-from ltlkit.monitor import check
 from ltlkit.workspace import Workspace
 
 
@@ -127,7 +127,7 @@ def test_build_bad_n():
 
 
 def test_generator_never_returns_unverified(plan_cache):
-    from ltlkit.monitor import Monitor
+    from ltlkit.trajectory import Trajectory
 
     # an aggressive variation: most copies fail, the generator must redraw or fall back
     gen = DemoGenerator(config=DemoConfig(wobble=0.2, warp=0.9, max_tries=1),
@@ -135,7 +135,7 @@ def test_generator_never_returns_unverified(plan_cache):
     t = task("CuttingCelery")
     pts = gen.variations(t.template, (0.1, 0.08), 12, np.random.default_rng(0))
     ws = gen.workspace
-    assert Monitor(t.template, aps=ws.aps).check_batch(ws.label(pts)).satisfied.all()
+    assert all(check(t.template, Trajectory(p), ws).ok for p in pts)
     assert gen.stats["redrawn"] > 0
 
 

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
+from ltlkit.errors import ConfigError, DataError
 from ltlkit.neural.intent import IntentClassifier, SessionContext, evaluate_intent
 from ltlkit.neural.sample import Sample
 from ltlkit.neural.tasks import TASKS, task
-
-from ltlkit.errors import ConfigError, DataError
 
 pytest.importorskip("sentence_transformers")
 

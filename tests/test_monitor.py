@@ -149,6 +149,24 @@ def test_twenty_five_propositions_compile_and_check():
     assert 0 < batch.satisfied.sum() < 120
 
 
+@pytest.mark.parametrize("formula", ["a U b", "G(a -> X b) & F c", "F(a & b & c & q0 & q1)",
+                                     "G a", "true"])
+def test_many_monitor_aps_agree_with_few(formula):
+    """More than the dense limit of columns (letter classes from the letters present) gives
+    the same verdicts as the dense path on only the needed columns."""
+    aps = [f"q{i}" for i in range(9)] + ["a", "b", "c"]
+    vals = np.random.default_rng(1).random((80, 20, 12)) < 0.5             # (B, T, 12)
+    lengths = np.random.default_rng(2).integers(1, 21, size=80)
+    small = Monitor(formula, aps=["a", "b", "c", "q0", "q1"])
+    cols = [aps.index(a) for a in small.aps]
+    for semantics in ("finite", "lasso", "rv"):
+        wide = Monitor(formula, semantics, aps=aps).check_batch(vals, lengths)
+        narrow = Monitor(formula, semantics, aps=small.aps).check_batch(vals[..., cols],
+                                                                         lengths)
+        np.testing.assert_array_equal(wide.codes, narrow.codes)
+        np.testing.assert_array_equal(wide.steps, narrow.steps)
+
+
 def test_translation_time_limit_raises_instead_of_hanging():
     from ltlkit._spot.automata import compile_tables
 

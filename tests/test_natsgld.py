@@ -5,9 +5,9 @@ import json
 import shutil
 
 import pytest
-from ltlkit.neural.natsgld import align, is_instruction, load_events, load_natsgld
 
 from ltlkit.errors import DataError
+from ltlkit.neural.natsgld import align, is_instruction, load_events, load_natsgld
 
 HEADER = "ID,DBSN,PID,SID,AnnotationID,ST,ET,Speech"
 ANN = "0f3f3bbac43c47e7b4faef2e9f3c567f"

@@ -2,10 +2,10 @@
 from __future__ import annotations
 
 import pytest
-from ltlkit.neural.nl2ltl import load_nl2ltl, prefix_to_infix
 
 from ltlkit.errors import DataError
 from ltlkit.formula import parse
+from ltlkit.neural.nl2ltl import load_nl2ltl, prefix_to_infix
 
 
 @pytest.mark.parametrize("prefix, infix", [

@@ -5,6 +5,8 @@ import json
 
 import numpy as np
 import pytest
+
+from ltlkit.errors import ConfigError, DataError
 from ltlkit.neural.preprocess import (
     EPS,
     TrajectoryScaler,
@@ -16,8 +18,6 @@ from ltlkit.neural.preprocess import (
     preprocess_gesture,
     smooth_gesture,
 )
-
-from ltlkit.errors import ConfigError, DataError
 
 
 def frame(*joints):

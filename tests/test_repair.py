@@ -5,13 +5,12 @@ import json
 
 import numpy as np
 import pytest
-from ltlkit.synthesis import Projection, Smoother, project
 
-from ltlkit.certificate import Certificate
+from ltlkit.certificate import Certificate, workspace_monitor
 from ltlkit.cli import main
-from ltlkit.errors import ConfigError, InfeasibleError
-from ltlkit.monitor import Monitor
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.region import Region
+from ltlkit.synthesis import Projection, Smoother, project
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace
 
@@ -34,7 +33,8 @@ def corner_ws() -> Workspace:
 
 
 def verdict(formula: str, ws: Workspace, points: np.ndarray) -> str:
-    return Monitor(formula, aps=ws.aps).check(ws.label(points)).verdict
+    monitor, cols = workspace_monitor(formula, "finite", ws)
+    return monitor.check(ws.label(points)[:, cols]).verdict
 
 
 def test_plain_smoothing_cuts_the_corner(corner_ws):
@@ -137,3 +137,19 @@ def test_cli_smooth_infeasible_repair_exits_1(corner_ws, tmp_path, capsys):
                  "--workspace", str(ws_file), "--out", str(tmp_path / "o.csv")])
     assert code == 1
     assert "infeasible" in capsys.readouterr().out
+
+
+def test_formula_with_a_proposition_the_workspace_lacks(corner_ws):
+    with pytest.raises(FormulaError, match="not in workspace 'corner'"):
+        project(l_path(), "F stove", corner_ws, vmax=1.0, amax=1.0)
+
+
+def test_kitchen_reach_avoid_keeps_its_certificate():
+    kitchen = Workspace.kitchen()
+    legs = [np.linspace((0.1, 0.1), (0.1, 0.78), 14, endpoint=False),
+            np.linspace((0.1, 0.78), (0.66, 0.78), 16, endpoint=False),
+            np.linspace((0.66, 0.78), (0.66, 0.6), 6),
+            np.linspace((0.66, 0.6), (0.74, 0.6), 4)[1:]]
+    proj = project(np.vstack(legs), "G !stove & F pot", kitchen, vmax=0.8, amax=0.5, dt=0.1)
+    assert proj.ok and proj.certificate.workspace == kitchen.name
+    assert proj.certificate.verify(proj.trajectory, kitchen) == []

@@ -9,11 +9,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
-from ltlkit.synthesis import Smoother, SmoothResult
-from ltlkit.synthesis.smoother import STATUSES, SmootherConfig, motion_stats, restore_feasibility
 
 from ltlkit.cli import main
 from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
+from ltlkit.synthesis import Smoother, SmoothResult
+from ltlkit.synthesis.smoother import STATUSES, SmootherConfig, motion_stats, restore_feasibility
 from ltlkit.trajectory import Trajectory
 
 RTOL = 1e-9

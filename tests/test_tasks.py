@@ -6,6 +6,8 @@ import re
 
 import numpy as np
 import pytest
+
+from ltlkit.errors import DataError, InfeasibleError
 from ltlkit.neural.demos import START_CLUSTERS
 from ltlkit.neural.phrasing import SpeakerStyle, render
 from ltlkit.neural.tasks import (
@@ -19,8 +21,6 @@ from ltlkit.neural.tasks import (
     task,
     task_index,
 )
-
-from ltlkit.errors import DataError, InfeasibleError
 from ltlkit.workspace import Workspace
 
 STORYLINE = [

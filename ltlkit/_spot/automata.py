@@ -49,6 +49,8 @@ MAX_STATES = 5000
 MAX_LENGTH = 400
 #: seconds Spot may spend on one translation before TranslationError
 TIME_LIMIT = 10.0
+#: formulas up to this length translate in-process (no fork, no time limit needed)
+IN_PROCESS_LENGTH = 20
 #: limit handed to Spot's determinisation (spot-x: det-max-states / det-max-edges)
 _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
 
@@ -79,6 +81,11 @@ class Tables:
     accepting: np.ndarray           # (n,) bool: finite acceptance (all False for parity)
     dead: np.ndarray                # (n,) bool: no continuation from here can satisfy
     good: np.ndarray                # (n,) bool: every continuation from here satisfies
+
+    @functools.cached_property
+    def status(self) -> np.ndarray:
+        """(n,) int8: 1 every continuation satisfies, -1 none does, 0 undecided."""
+        return np.where(self.good, 1, np.where(self.dead, -1, 0)).astype(np.int8)
 
     @property
     def n_states(self) -> int:
@@ -212,8 +219,10 @@ def _limited(work: Callable[[str], str], text: str, time_limit: float) -> str:
 
     Spot's C++ cannot be interrupted from Python, so on POSIX the translation runs in a forked
     child that is killed at the deadline; elsewhere it runs in-process (size limits only).
+    Formulas of at most :data:`IN_PROCESS_LENGTH` nodes, which Spot translates in
+    milliseconds, run in-process: the fork would cost more than the translation.
     """
-    if not hasattr(os, "fork"):
+    if not hasattr(os, "fork") or spot.length(parse(text)) <= IN_PROCESS_LENGTH:
         return work(text)
     read_fd, write_fd = os.pipe()
     pid = os.fork()
@@ -310,8 +319,8 @@ def _export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
         accepting[:n] = [aut.state_is_accepting(s) for s in range(n)]
         graph = [[d for _, d, _ in edges] for edges in out] + ([[]] if incomplete else [])
         if incomplete:
-            for s in np.flatnonzero(partial):
-                graph[s].append(sink)
+            for state in np.flatnonzero(partial).tolist():
+                graph[state].append(sink)
             graph[sink].append(sink)
         dead = ~_can_reach(graph, accepting)
         good = ~_can_reach(graph, ~accepting)

@@ -31,7 +31,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.trajectory import Trace, Trajectory
     from ltlkit.workspace import Workspace
 
-__all__ = ["register", "run", "check_source", "Checked", "read_formula", "load_source"]
+__all__ = ["Checked", "check_source", "load_source", "read_formula", "register", "run"]
 
 _PROGRESS_MIN = 50  # show a progress bar on a terminal from this many pairs
 

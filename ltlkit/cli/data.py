@@ -108,8 +108,9 @@ def _verify(data: Any) -> dict[str, int]:
             groups[str(s.formula)].append(s.trajectory.points)
     ok = 0
     for formula, pts in groups.items():
-        mon = Monitor(formula, "finite", aps=ws.aps)
-        ok += int(mon.check_batch(ws.label(np.stack(pts))).satisfied.sum())
+        mon = Monitor(formula, "finite")
+        cols = [ws.aps.index(a) for a in mon.aps]
+        ok += int(mon.check_batch(ws.label(np.stack(pts))[..., cols]).satisfied.sum())
     return {"checked": sum(len(v) for v in groups.values()), "satisfied": ok}
 
 
