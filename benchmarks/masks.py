@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+
 from ltlkit.grammar.constraint import GrammarConstraint
 from ltlkit.grammar.tokenizer import LTLTokenizer
 

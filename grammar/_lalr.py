@@ -222,6 +222,8 @@ class SignatureTable:
             top[unit] = np.maximum(nxt, 0)
             code[unit] = np.where(nxt >= 0, act[top[unit], term[unit]], -1)
         self.chain_state, self.chain_code = top, code
+        self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
+        self.goto_flat = self.goto.reshape(-1)
         self._lists = (top.tolist(), code.tolist(), self.goto.tolist(),
                        self.rule_origin.tolist(), self.rule_size.tolist())
 

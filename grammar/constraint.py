@@ -24,14 +24,14 @@ from __future__ import annotations
 import functools
 import logging
 from collections.abc import Sequence
-from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
-from ltlkit.grammar.tokenizer import LTLTokenizer
 
 from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
+from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
+from ltlkit.grammar._state import DecodeState, Unconstrained, _as_numpy, _History
+from ltlkit.grammar.tokenizer import LTLTokenizer
 
 __all__ = ["DecodeState", "GrammarConstraint", "Unconstrained"]
 
@@ -57,74 +57,6 @@ def _signatures(available: frozenset, cap: int, *, fresh: bool = False) -> Signa
     if fresh or key not in _TABLES:
         _TABLES[key] = SignatureTable(_tables(), set(available), cap)
     return _TABLES[key]
-
-
-class _History:
-    """Tokens of a batch, one level per step: ``tokens`` (B,) appended, or ``origin`` (B,)
-    the rows of the previous level in a new order. O(1) Python objects per step."""
-
-    __slots__ = ("origin", "prev", "tokens")
-
-    def __init__(self, prev: _History | None, tokens: np.ndarray | None,
-                 origin: np.ndarray | None) -> None:
-        self.prev, self.tokens, self.origin = prev, tokens, origin
-
-    def row(self, b: int) -> list[int]:
-        out: list[int] = []
-        level: _History | None = self
-        while level is not None:
-            if level.tokens is not None:
-                out.append(int(level.tokens[b]))
-            if level.origin is not None:
-                b = int(level.origin[b])
-            level = level.prev
-        return out[::-1]
-
-
-def _as_numpy(x: Any, ndim: int, what: str) -> np.ndarray:
-    if hasattr(x, "detach"):  # torch tensor (torch is never imported here)
-        x = x.detach().cpu().numpy()
-    arr = np.asarray(x, dtype=np.int64)
-    if arr.ndim != ndim:
-        raise ConfigError(f"{what} must be {ndim}-D, got shape {arr.shape}")
-    return arr
-
-
-@dataclass(frozen=True)
-class DecodeState:
-    """Where each of B decoding rows stands; treat as opaque and immutable.
-
-    ``states`` and ``sids`` (B, C): each row's LALR stack (states, and summary ids of the
-    positions), ``top`` (B,) the column of the top, ``rows`` (B,) the mask row of the top (-1
-    once a row emitted ``<eos>``), ``done`` (B,) bool, ``length`` tokens so far (``<sos>``
-    included); ``history`` reads rows back (:meth:`ids`); ``table`` the signature table the
-    rows refer to.
-    """
-
-    states: np.ndarray
-    sids: np.ndarray
-    top: np.ndarray
-    rows: np.ndarray
-    done: np.ndarray
-    length: int
-    history: _History
-    table: object
-
-    @property
-    def batch_size(self) -> int:
-        """B."""
-        return int(self.rows.shape[0])
-
-    def select(self, index: Any) -> DecodeState:
-        """The rows ``index`` (B',) in that order (beam search reorders with this)."""
-        idx = _as_numpy(index, 1, "index")
-        return DecodeState(self.states[idx], self.sids[idx], self.top[idx], self.rows[idx],
-                           self.done[idx], self.length, _History(self.history, None, idx),
-                           self.table)
-
-    def ids(self, b: int) -> list[int]:
-        """Row ``b`` so far, ``<sos>`` first."""
-        return self.history.row(b)
 
 
 class GrammarConstraint:
@@ -184,6 +116,7 @@ class GrammarConstraint:
             raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
         self._tables = tables
         self._store = _signatures(frozenset(self._available), self.max_len, fresh=fresh)
+        self._offsets = 1 + np.arange(self._store.depth)[None, :]  # summaries below a position
         tix = {t: i for i, t in enumerate(tables.terminals)}
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
@@ -326,75 +259,65 @@ class GrammarConstraint:
     def _step(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray, cols: np.ndarray,
               term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
-        in place: one reduction per pass for all rows still reducing, until each shifts.
-        Returns the new top columns and mask rows."""
-        table = self._store
-        cols = cols.copy()
-        fresh = np.zeros(len(b), dtype=bool)  # top position replaced by a reduction
+        in place: one reduction per pass for all rows still reducing, until each shifts
+        (flat indices into ``states``). Returns the new top columns and mask rows."""
+        table, C = self._store, states.shape[1]
+        S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
+        flat = states.reshape(-1)  # a view: writes land in ``states``
+        start = b * C
+        pos = start + cols  # (N,) flat position of each top
         live = np.arange(len(b))
+        p, t = pos.copy(), term
         while len(live):
             if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
-                self._step_rows(states, b, cols, term, fresh, live)
+                self._step_rows(flat, pos, live, p, t)
                 break
-            rb, c, t = b[live], cols[live], term[live]
-            s, u = states[rb, c], states[rb, c - 1]
-            ns, code = table.chain_state[u, s, t], table.chain_code[u, s, t]
-            changed = ns != s
-            states[rb, c] = ns
-            fresh[live] |= changed
-            shift = code >= 0
+            key = (flat[p - 1] * S + flat[p]) * T + t
+            flat[p] = table.chain_state_flat[key]
+            code = table.chain_code_flat[key]
             if (code == -1).any():
                 raise RuntimeError("internal error: a masked-in token failed to shift")
-            if shift.any():
-                sb, sc = rb[shift], c[shift]
-                states[sb, sc + 1] = code[shift]
-                cols[live[shift]] = sc + 1
+            shift = code >= 0
+            flat[p[shift] + 1] = code[shift]
+            pos[live[shift]] = p[shift] + 1
             red = ~shift
-            live, rb, c = live[red], rb[red], c[red]
+            live, p, t = live[red], p[red], t[red]
             rule = -2 - code[red]
-            c = c - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
-            states[rb, c] = table.goto[states[rb, c - 1], table.rule_origin[rule]]
-            cols[live] = c
-            fresh[live] = True
-        below = cols - 1
-        redo = np.flatnonzero(fresh)
-        if len(redo):
-            sids[b[redo], below[redo]] = self._sig(states, sids, b[redo], below[redo])[0]
+            p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
+            flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
+        cols = pos - start
+        sids[b, cols - 1] = self._sig(states, sids, b, cols - 1)[0]  # the node under the shift
         sid, row = self._sig(states, sids, b, cols)
         sids[b, cols] = sid
         return cols, row
 
-    def _step_rows(self, states: np.ndarray, b: np.ndarray, cols: np.ndarray,
-                   term: np.ndarray, fresh: np.ndarray, live: np.ndarray) -> None:
-        """The loop of :meth:`_step` for rows ``live``, one row at a time (in place)."""
-        table = self._store
-        chain_state, chain_code, goto, origin, size = table.lists()
-        for i in live.tolist():
-            row, c, t = int(b[i]), int(cols[i]), int(term[i])
-            stack = states[row].tolist()
+    def _step_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray, p: np.ndarray,
+                   t: np.ndarray) -> None:
+        """The loop of :meth:`_step` for rows ``live`` (at flat tops ``p``, terminals ``t``),
+        one row at a time, in place."""
+        chain_state, chain_code, goto, origin, size = self._store.lists()
+        for i, q, term in zip(live.tolist(), p.tolist(), t.tolist()):
             while True:
-                s, u = stack[c], stack[c - 1]
-                ns, code = chain_state[u][s][t], chain_code[u][s][t]
-                if ns != s:
-                    stack[c], fresh[i] = ns, True
+                s, u = int(flat[q]), int(flat[q - 1])
+                ns, code = chain_state[u][s][term], chain_code[u][s][term]
+                flat[q] = ns
                 if code >= 0:
-                    stack[c + 1] = code
-                    c += 1
+                    flat[q + 1] = code
+                    pos[i] = q + 1
                     break
                 if code == -1:
                     raise RuntimeError("internal error: a masked-in token failed to shift")
                 rule = -2 - code
-                c -= size[rule] - 1
-                stack[c] = goto[stack[c - 1]][origin[rule]]
-                fresh[i] = True
-            states[row], cols[i] = stack, c
+                q -= size[rule] - 1
+                flat[q] = goto[int(flat[q - 1])][origin[rule]]
 
     def _sig(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
              c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(summary ids, rows) of stack positions ``(b, c)`` from the summaries below them."""
-        depth = self._store.depth
-        ctx = sids[b[:, None], c[:, None] - 1 - np.arange(depth)[None, :]]  # (N, depth)
-        return self._store.lookup(states[b, c], ctx)
+        C = states.shape[1]
+        p = b * C + c
+        ctx = sids.reshape(-1)[p[:, None] - self._offsets]  # (N, depth)
+        return self._store.lookup(states.reshape(-1)[p], ctx)
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer
@@ -426,44 +349,3 @@ class GrammarConstraint:
         for i in ids:
             ip.feed_token(Token(self.tokenizer.terminals[i], self.tokenizer.vocab[i]))
         return terminal in ip.accepts()
-
-
-class Unconstrained:
-    """The same interface with no grammar: any formula token, ``<eos>`` after at least one
-    token, ``<eos>`` forced at ``max_len``. For showing what a model emits unguided."""
-
-    def __init__(self, tokenizer: LTLTokenizer, max_len: int) -> None:
-        if not isinstance(max_len, int) or max_len < 3:
-            raise ConfigError(f"max_len must be an int >= 3, got {max_len!r}")
-        self.tokenizer, self.max_len = tokenizer, max_len
-        self._free = np.array([t is not None for t in tokenizer.terminals])  # (V,)
-
-    @property
-    def vocab_size(self) -> int:
-        """V."""
-        return self.tokenizer.vocab_size
-
-    def start(self, batch_size: int) -> DecodeState:
-        """B rows holding just ``<sos>``."""
-        history = _History(None, np.full(batch_size, self.tokenizer.sos_id, dtype=np.int64), None)
-        zeros = np.zeros(batch_size, dtype=np.int64)
-        return DecodeState(zeros[:, None], zeros[:, None], zeros, zeros,
-                           np.zeros(batch_size, dtype=bool), 1, history, None)
-
-    def mask(self, state: DecodeState) -> np.ndarray:
-        """(B, V) bool: formula tokens and <eos> while room is left, <pad> after <eos>."""
-        tok = self.tokenizer
-        out = np.tile(self._free, (state.batch_size, 1))  # (B, V)
-        if state.length >= self.max_len - 1:
-            out[:] = False
-        out[:, tok.eos_id] = state.length > 1
-        out[state.done] = False
-        out[state.done, tok.pad_id] = True
-        return out
-
-    def advance(self, state: DecodeState, next_ids: Any) -> DecodeState:
-        """``state`` with ``next_ids`` (B,) appended."""
-        nxt = _as_numpy(next_ids, 1, "next_ids")
-        done = state.done | (nxt == self.tokenizer.eos_id)
-        return DecodeState(state.states, state.sids, state.top, state.rows, done,
-                           state.length + 1, _History(state.history, nxt, None), None)

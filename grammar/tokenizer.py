@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -153,9 +153,8 @@ class LTLTokenizer:
         Raises :class:`FormulaSyntaxError` for text that does not parse and
         :class:`FormulaError` for a proposition or operator outside the vocabulary.
         """
-        from ltlkit.grammar.lexer import tokenize
-
         from ltlkit.formula import Formula, parse
+        from ltlkit.grammar.lexer import tokenize
 
         if isinstance(formula, Formula):
             text = str(formula)
@@ -243,7 +242,7 @@ class LTLTokenizer:
 
         return parse(self.decode_text(ids))
 
-    def decode_batch(self, ids: Any, *, errors: str = "raise") -> list[Formula | None]:
+    def decode_batch(self, ids: Any, *, errors: Literal["raise", "none"] = "raise") -> list[Formula | None]:
         """:meth:`decode` for each row of ``ids`` (B, L); ``errors="none"`` gives ``None``
         for rows that do not decode instead of raising."""
         if errors not in ("raise", "none"):

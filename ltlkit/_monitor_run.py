@@ -52,29 +52,46 @@ def dense_successors(tables: Tables, cols: tuple[int, ...],
 
 
 class Run:
-    """The runs of a batch reading letter classes ``cls (B, T)`` from ``initial``.
+    """The runs of a batch from ``initial``, over letter classes ``cls (B, T)`` or over
+    ``pairs (B, T/2)``: codes of two letters each (first letter in the low ``bits`` bits;
+    ``dst`` then has ``2**bits`` rows), read straight from the valuation bytes.
 
     Letters are read two at a time through a composed table ``(C*C, n)`` when it is small, so
     the loop makes T/2 table gathers (time-major, contiguous rows); :meth:`after` recovers the
     state after any number of letters with at most one more gather.
     """
 
-    def __init__(self, dst: np.ndarray, cls: np.ndarray, initial: int) -> None:
+    def __init__(self, dst: np.ndarray, initial: int, *, cls: np.ndarray | None = None,
+                 pairs: np.ndarray | None = None, bits: int = 0) -> None:
         C, n = dst.shape
-        T = cls.shape[1]
-        self.dst, self.cls = dst, cls
-        self.block = 2 if T >= 2 and C * C * n <= 1 << 18 else 1
+        self.dst, self.cls, self.pairs, self.bits = dst, cls, pairs, bits
+        if pairs is not None:
+            self.B, self.T = pairs.shape[0], 2 * pairs.shape[1]
+            self.block = 2
+            self.states = _gather_run(_pair_table(dst), pairs, initial)
+            return
+        assert cls is not None
+        self.B, self.T = cls.shape
+        self.block = 2 if self.T >= 2 and C * C * n <= 1 << 18 else 1
         if self.block == 2:
-            first = dst                                                   # (C, n)
-            table = dst[np.arange(C)[None, :, None], first[:, None, :]]   # (C, C, n)
-            pairs = cls[:, 0:T - 1:2].astype(np.intp) * C + cls[:, 1:T:2]  # (B, T//2)
-            self.states = _gather_run(table.reshape(C * C, n), pairs, initial)
+            T = self.T
+            pairs = cls[:, 0:T - 1:2] + cls[:, 1:T:2].astype(np.intp) * C  # (B, T//2)
+            self.states = _gather_run(_pair_table(dst), pairs, initial)
         else:
             self.states = _gather_run(dst, cls, initial)                  # (T+1, B)
 
+    def letter(self, t: np.ndarray) -> np.ndarray:
+        """Class ``(B,)`` of letter ``t (B,)`` of each trace."""
+        rows = np.arange(self.B)
+        if self.cls is not None:
+            return self.cls.ravel().take(rows * self.T + t)
+        assert self.pairs is not None
+        code = self.pairs.ravel().take(rows * (self.T // 2) + t // 2).astype(np.intp)
+        return (code >> (self.bits * (t % 2))) & ((1 << self.bits) - 1)
+
     def after(self, j: np.ndarray) -> np.ndarray:
         """States ``(B,)`` after ``j (B,)`` letters (0 <= j <= T)."""
-        B, T = self.cls.shape
+        B = self.B
         rows = np.arange(B)
         j = np.asarray(j, dtype=np.intp)
         flat = self.states.ravel()
@@ -84,8 +101,14 @@ class Run:
         odd = j % 2 == 1
         if not odd.any():
             return even
-        letter = self.cls.ravel().take(rows * T + np.maximum(j - 1, 0))
+        letter = self.letter(np.maximum(j - 1, 0))
         return np.where(odd, self.dst.ravel().take(letter * self.dst.shape[1] + even), even)
+
+
+def _pair_table(dst: np.ndarray) -> np.ndarray:
+    """``(C*C, n)``: row ``c1 + C*c2`` reads letter c1 then c2."""
+    C, n = dst.shape
+    return dst[np.arange(C)[:, None, None], dst[None, :, :]].reshape(C * C, n)  # (c2, c1, n)
 
 
 def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:

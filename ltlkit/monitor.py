@@ -168,8 +168,15 @@ class Monitor:
 
     def step(self, states: np.ndarray, vals: np.ndarray) -> np.ndarray:
         """Successors ``(N,)`` of ``states (N,)`` reading ``vals (N, n_ap)`` bool."""
-        cls, dst, _ = self._classify(np.asarray(vals, dtype=bool))
+        cls, dst, _ = self._classify(self._letters(vals))
         return dst[cls, np.asarray(states, dtype=np.int64)]
+
+    def _letters(self, vals: np.ndarray) -> np.ndarray:
+        vals = np.asarray(vals, dtype=bool)
+        if vals.ndim != 2 or vals.shape[1] != len(self.aps):
+            raise TraceError(f"letters must have shape (N, {len(self.aps)}) for aps "
+                             f"{self.aps}, got {vals.shape}")
+        return vals
 
     def verdict_at_end(self, states: np.ndarray, last_vals: np.ndarray) -> np.ndarray:
         """Codes ``(N,)`` int8 if the trace ended in ``states``; ``last_vals (N, n_ap)`` is the
@@ -180,7 +187,7 @@ class Monitor:
             return np.where(t.accepting[states], SATISFIED, VIOLATED).astype(np.int8)
         if self.semantics == "rv":
             return rv_codes(t, states)
-        cls, dst, color = self._classify(np.asarray(last_vals, dtype=bool))
+        cls, dst, color = self._classify(self._letters(last_vals))
         loops = loop_accepts(dst, color)                                 # (C, n)
         return np.where(loops[cls, states], SATISFIED, VIOLATED).astype(np.int8)
 
@@ -201,9 +208,19 @@ class Monitor:
                                                                               dtype=np.int64)
         if lens.shape != (B,) or (B and (lens.min() < 1 or lens.max() > T)):
             raise TraceError(f"lengths must have shape ({B},) with values in 1..{T}")
-        cls, dst, color = self._classify(vals.astype(bool, copy=False))   # cls (B, T)
-        run = Run(dst, cls, self.initial)
-        rows = np.arange(B)
+        vals = vals.astype(bool, copy=False)
+        k = vals.shape[2]
+        dst2 = None
+        if k in (1, 2, 4) and T % 2 == 0 and vals.flags.c_contiguous:
+            dst2, color = dense_successors(self._tables, tuple(self._cols.tolist()), k)
+        if dst2 is not None and dst2.size * dst2.shape[0] <= 1 << 18:
+            # two letters = 2k contiguous bytes = one pair code, read straight from memory
+            pairs = letter_codes(vals.reshape(B, T // 2, 2 * k))          # (B, T/2)
+            dst = dst2
+            run = Run(dst, self.initial, pairs=pairs, bits=k)
+        else:
+            cls, dst, color = self._classify(vals)                        # cls (B, T)
+            run = Run(dst, self.initial, cls=cls)
         final = run.after(lens)                                           # (B,)
         t = self._tables
         if self.semantics == "finite":
@@ -211,7 +228,7 @@ class Monitor:
         elif self.semantics == "rv":
             codes = rv_codes(t, final)
         else:
-            last = cls[rows, lens - 1]
+            last = run.letter(lens - 1)
             loops = loop_accepts(dst, color)                             # (C, n)
             codes = np.where(loops[last, final], SATISFIED, VIOLATED).astype(np.int8)
         steps, decided = deciding_steps(t, run, final, codes, lens)
@@ -255,8 +272,11 @@ class Monitor:
         T = vals.shape[0]
         valuation = frozenset(a for a, v in zip(self.aps, vals[step]) if v)
         at = f"step {step}" if where is None else where(step)
+        from ltlkit._spot.automata import uses_next
+
+        note = self.semantics == "finite" and uses_next(self.formula)
         reason = _reason(self.semantics, code, bool(batch.decided[0]), at, valuation,
-                         self.formula)
+                         self.formula, note_next=note)
         return Verdict(verdict=_NAMES[code], semantics=self.semantics, step=step,
                        valuation=valuation, reason=reason, formula=self.formula, length=T)
 
@@ -320,7 +340,7 @@ def _step_items(step: Any, t: int) -> list[str]:
 
 
 def _reason(semantics: Semantics, code: int, decided: bool, at: str,
-            valuation: frozenset[str], formula: str) -> str:
+            valuation: frozenset[str], formula: str, *, note_next: bool = False) -> str:
     holds = ", ".join(sorted(valuation)) + " true" if valuation else "nothing true"
     if code == INCONCLUSIVE:
         return (f"inconclusive at {at} (end of trace, {holds}): some infinite extensions "
@@ -337,7 +357,7 @@ def _reason(semantics: Semantics, code: int, decided: bool, at: str,
     else:  # lasso, decided by the repeated last letter
         does = "does not satisfy" if code == VIOLATED else "satisfies"
         text = f"{_NAMES[code]}: staying at {at} ({holds}) forever {does} {formula}"
-    if semantics == "finite" and "X" in formula:
+    if note_next:
         text += " (finite semantics: X is the weak next, X[!] the strong next)"
     return text
 

@@ -179,11 +179,12 @@ class GANConfig:
     grad_clip: float = 1.0  # max gradient norm for both networks
     d_steps: int = 1  # discriminator updates per generator update
     label_smoothing: float = 0.1  # real label = 1 - label_smoothing in the D loss
+    variety_k: int = 1  # >1: reconstruction on the best of k samples (Social-GAN variety loss)
 
     def __post_init__(self) -> None:
         _check_heads(self)
         _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
-                   "noise_dim", "horizon", "d_steps")
+                   "noise_dim", "horizon", "d_steps", "variety_k")
         _check_unit(self, "dropout", "disc_dropout", "label_smoothing", "speech_dropout")
         _check_positive(self, "lr_g", "lr_d", "grad_clip")
         for name in ("alpha", "beta", "gamma", "noise_scale"):

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ltlkit.errors import DataError
+
 from .config import RunConfig
 
 __all__ = ["DataBundle", "build_data", "plan_cache_dir"]
@@ -32,11 +34,13 @@ def plan_cache_dir() -> Path:
     return default_cache_dir().parent / "plans"
 
 
-def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None) -> DataBundle:
+def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
+               dataset: Any = None) -> DataBundle:
     """Build the kitchen dataset of ``cfg.train`` with speech embeddings and split it.
 
     Splits are by participant (test speakers unseen, using held-out phrasings too); the
-    trajectory scaler is fitted on the training split only.
+    trajectory scaler is fitted on the training split only. ``dataset`` (a
+    :class:`~ltlkit.neural.dataset.DatasetConfig`) replaces the default dataset options.
     """
     from torch.utils.data import DataLoader
 
@@ -48,8 +52,8 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None) -
     from .torchdata import SampleDataset
 
     t = cfg.train
-    dcfg = DatasetConfig(fractions=(1 - t.val_fraction - t.test_fraction, t.val_fraction,
-                                    t.test_fraction))
+    dcfg = dataset or DatasetConfig(fractions=(1 - t.val_fraction - t.test_fraction,
+                                               t.val_fraction, t.test_fraction))
     embedder = embedder or Embedder(progress=progress)
     data = KitchenDataset.build(t.n_samples, t.data_seed, config=dcfg, embedder=embedder,
                                 plan_cache=plan_cache_dir(), progress=progress)
@@ -57,6 +61,10 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None) -
 
     tokenizer = LTLTokenizer(KITCHEN_APS)
     samples = {s: data.split(s) for s in ("train", "val", "test")}
+    for name, items in samples.items():
+        if not items:
+            raise DataError(f"the {name} split of {t.n_samples} kitchen samples is empty "
+                            f"(participants {list(data.splits[name])}); raise n_samples")
     train_ds = SampleDataset(samples["train"], tokenizer=tokenizer)
     sets = {"train": train_ds}
     for s in ("val", "test"):

@@ -117,30 +117,53 @@ class AdversarialModel(nn.Module):
             lr, torch.full_like(lr, 1.0 - self.cfg.label_smoothing))
                 + F.binary_cross_entropy_with_logits(lf, torch.zeros_like(lf)))
 
-    def g_losses(self, fake: Tensor, real: Tensor, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        """α·adv + β·recon + γ·(velocity + accel), each term reported."""
+    def g_losses(self, fake: Tensor, real: Tensor, batch: dict[str, Tensor],
+                 adv_on: tuple[Tensor, dict[str, Tensor]] | None = None) -> dict[str, Tensor]:
+        """α·adv + β·recon + γ·(velocity + accel), each term reported.
+
+        ``adv_on`` (fakes, their batch) gives the adversarial term other samples than the
+        reconstruction (the variety loss); by default both use ``fake``.
+        """
         c = self.cfg
         terms = trajectory_loss(fake, real, batch.get("traj_mask"))
-        logit = self.discriminator(fake, batch)
+        adv_fake, adv_batch = adv_on if adv_on is not None else (fake, batch)
+        logit = self.discriminator(adv_fake, adv_batch)
         terms["adv"] = F.binary_cross_entropy_with_logits(logit, torch.ones_like(logit))
         terms["consistency"] = terms["velocity"] + terms["accel"]
         terms["loss"] = c.alpha * terms["adv"] + c.beta * terms["recon"] + \
             c.gamma * terms["consistency"]
         return terms
 
+    def _fakes(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, dict[str, Tensor]]:
+        """(fakes, best fakes, batch) with ``variety_k`` samples per condition.
+
+        The fakes (B·k, T, 2) go to the adversarial term and the discriminator; the sample
+        closest to the ground truth per condition (B, T, 2) to the reconstruction terms.
+        """
+        c = self.cfg
+        k = c.variety_k
+        big = batch if k == 1 else {key: v.repeat_interleave(k, 0) for key, v in batch.items()}
+        real = big["traj"]  # (B·k, T, 2)
+        fake = self.generator(big, targets=real if c.autoregressive else None)
+        if k == 1:
+            return fake, fake, big
+        err = (fake.cumsum(1) - real.cumsum(1)).pow(2).mean((1, 2)).view(-1, k)  # (B, k)
+        best = err.argmin(1) + torch.arange(err.shape[0], device=err.device) * k  # (B,)
+        return fake, fake[best], big
+
     def train_step(self, batch: dict[str, Tensor], opt_g: torch.optim.Optimizer,
                    opt_d: torch.optim.Optimizer) -> dict[str, float]:
         """``d_steps`` discriminator updates on detached fakes, then one generator update."""
         c = self.cfg
-        real = batch["traj"]  # (B, T, 2)
-        fake = self.generator(batch, targets=real if c.autoregressive else None)
+        fake_all, fake, big = self._fakes(batch)
+        real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
         for _ in range(c.d_steps):
-            loss_d = self.d_loss(fake, real, batch)
+            loss_d = self.d_loss(fake_all, real_all, big)
             opt_d.zero_grad(set_to_none=True)
             loss_d.backward()
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
-        terms = self.g_losses(fake, real, batch)
+        terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big))
         opt_g.zero_grad(set_to_none=True)
         terms["loss"].backward()
         nn.utils.clip_grad_norm_(self.generator.parameters(), c.grad_clip)

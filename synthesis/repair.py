@@ -75,7 +75,7 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
     reasons: list[str] = []
     for rounds in range(max_rounds + 1):
         constraints = [CellConstraint(t, np.array([r[0] for r in rows]),
-                                      np.array([r[1] for r in rows]))
+                                      np.array([r[1] for r in rows]), slack=margin / 2)
                        for t, rows in sorted(cells.items())]
         try:
             result = smoother.project(points, cells=constraints)
@@ -92,12 +92,21 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
                                      solver_statuses=tuple(statuses), rounds=rounds)
             log.info("project: %s after %d repair round(s)", cert.verdict, rounds)
             return Projection(Trajectory(x, dt=step_dt), cert, rounds)
-        offending = np.flatnonzero((x_vals[:, cols] != y_vals[:, cols]).any(axis=1))
+        changed = x_vals[:, cols] != y_vals[:, cols]  # (T, n_formula_ap)
+        offending = np.flatnonzero(changed.any(axis=1))
         reasons.append(f"round {rounds}: smoothed trajectory is {verdict.verdict} "
                        f"({verdict.reason}); {len(offending)} step(s) changed labels"
                        + (f": {offending[:8].tolist()}" if len(offending) else ""))
-        added = sum(_confine(ws, int(t), points[t], x[t], y_vals[t], x_vals[t], cols, margin,
-                             cells) for t in offending)
+        # first the steps that decided the verdict: up to the deciding step, and every step
+        # that entered a region it must not; later lost visits only if that adds nothing
+        gained = (x_vals[:, cols] & ~y_vals[:, cols]).any(axis=1)  # (T,)
+        first = [t for t in offending if t <= verdict.step or gained[t]]
+        added = 0
+        for group in (first, offending):
+            added = sum(_confine(ws, int(t), points[t], x[t], y_vals[t], x_vals[t], cols,
+                                 margin, cells) for t in group)
+            if added:
+                break
         if not added:
             break
     raise InfeasibleError(f"smoothing onto vmax = {vmax:g}, amax = {amax:g} ({norm}) breaks "

@@ -65,13 +65,20 @@ def motion_stats(points: np.ndarray, dt: float, norm: Norm = "box") -> tuple[Any
 
 @dataclass(frozen=True)
 class CellConstraint:
-    """Keep step ``step`` inside the convex cell ``A x <= b`` (``A (m, d)``, ``b (m,)``)."""
+    """Keep step ``step`` inside the convex cell ``A x <= b`` (``A (m, d)``, ``b (m,)``).
+
+    ``slack`` is how far outside the result may land and still count as inside (a caller that
+    shrank the cell by a margin can allow part of it; solvers are accurate to ~1e-7).
+    """
 
     step: int
     A: np.ndarray  # (m, d)
     b: np.ndarray  # (m,)
+    slack: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (np.isfinite(self.slack) and self.slack >= 0):
+            raise ConfigError(f"cell at step {self.step}: slack must be >= 0, got {self.slack!r}")
         A = np.atleast_2d(np.asarray(self.A, dtype=float))
         b = np.atleast_1d(np.asarray(self.b, dtype=float))
         if A.ndim != 2 or b.shape != (A.shape[0],):
@@ -188,7 +195,8 @@ class Smoother:
     def _backend(self, d: int, cells: tuple[CellConstraint, ...], pins: Pins) -> Any:
         pinned = (pins.start_velocity is not None, pins.end is not None,
                   pins.end_velocity is not None)
-        key = (d, pinned, hash(tuple((c.step, c.A.tobytes(), c.b.tobytes()) for c in cells)))
+        key = (d, pinned, hash(tuple((c.step, c.A.tobytes(), c.b.tobytes(), c.slack)
+                                     for c in cells)))
         if key not in self._backends:
             if len(self._backends) > 8:  # keep the plain backends, drop old cell variants
                 self._backends = {k: v for k, v in self._backends.items() if k[2] == hash(())}
@@ -326,6 +334,17 @@ def within_bounds(x: np.ndarray, c: SmootherConfig) -> bool:
     """True when ``x (T, d)`` meets vmax and amax to :data:`BOUND_RTOL` relative."""
     speed, accel = motion_stats(x, c.dt, c.norm)
     return speed <= c.vmax * (1 + BOUND_RTOL) and accel <= c.amax * (1 + BOUND_RTOL)
+
+
+def cells_missed(x: np.ndarray, cells: Sequence[CellConstraint]) -> list[str]:
+    """Cells that ``x (T, d)`` leaves by more than their slack (and 1e-7 relative)."""
+    tol = 1e-7 * (1.0 + float(np.abs(x).max()))
+    problems = []
+    for cell in cells:
+        out = float((cell.A @ x[cell.step] - cell.b).max())
+        if out > max(tol, cell.slack):
+            problems.append(f"step {cell.step} left its cell by {out:.3g}")
+    return problems
 
 
 def pins_ok(x: np.ndarray, c: SmootherConfig, pins: Pins) -> list[str]:

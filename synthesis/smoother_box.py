@@ -16,6 +16,7 @@ from ltlkit.synthesis.smoother import (
     CellConstraint,
     Pins,
     SmootherConfig,
+    cells_missed,
     pins_ok,
     restore_feasibility,
     within_bounds,
@@ -179,7 +180,7 @@ class BoxQP:
         if not within_bounds(x, c):
             x, s = restore_feasibility(x, c)
             log.debug("box smoother: restored feasibility by scaling %.3g", s)
-        problems = pins_ok(x, c, pins) + self._cells_missed(x)
+        problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",
                                   [f"OSQP: {res.info.status}"] + problems)
@@ -244,11 +245,6 @@ class BoxQP:
         x = xv.reshape(self.d, self.config.T).T + y0  # (T, w)
         x[0] = y0  # the start is pinned; drop OSQP's round-off there
         return x
-
-    def _cells_missed(self, x: np.ndarray) -> list[str]:
-        tol = 1e-7 * (1.0 + float(np.abs(x).max()))
-        return [f"step {c_i.step} left its cell by {float((c_i.A @ x[c_i.step] - c_i.b).max()):.3g}"
-                for c_i in self.cells if (c_i.A @ x[c_i.step] - c_i.b).max() > tol]
 
 
 def _pin_text(pins: Pins) -> str:

@@ -15,6 +15,7 @@ from ltlkit.synthesis.smoother import (
     CellConstraint,
     Pins,
     SmootherConfig,
+    cells_missed,
     pins_ok,
     restore_feasibility,
     within_bounds,
@@ -114,13 +115,8 @@ class L2NLP:
         if not within_bounds(x, c):
             x, s = restore_feasibility(x, c)
             log.debug("l2 smoother: restored feasibility by scaling %.3g", s)
-        problems = pins_ok(x, c, pins) + self._cells_missed(x)
+        problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",
                                   [f"IPOPT: {ret}"] + problems)
         return x, ("solved" if ret in _OK else "solved_inaccurate"), iters
-
-    def _cells_missed(self, x: np.ndarray) -> list[str]:
-        tol = 1e-7 * (1.0 + float(np.abs(x).max()))
-        return [f"step {cell.step} left its cell by {float((cell.A @ x[cell.step] - cell.b).max()):.3g}"
-                for cell in self.cells if (cell.A @ x[cell.step] - cell.b).max() > tol]

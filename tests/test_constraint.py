@@ -232,3 +232,12 @@ def test_illegal_steps_raise(tok: LTLTokenizer) -> None:
         c.mask(np.array([[t["a"]]]))
     with pytest.raises(ConfigError, match="2 entries for 1 rows"):
         c.advance(state, [1, 2])
+
+
+def test_cache_reset_invalidates_old_states(tok: LTLTokenizer) -> None:
+    c = GrammarConstraint(tok, 8, cache_size=0)  # every start() clears the memo tables
+    old = c.start(2)
+    new = c.start(2)
+    assert c.mask(new).shape == (2, tok.vocab_size)
+    with pytest.raises(ConfigError, match="predates a cache reset"):
+        c.mask(old)

@@ -5,8 +5,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
-from ltlkit.errors import ConfigError  # noqa: E402
-from ltlkit.grammar import (  # noqa: E402
+from ltlkit.errors import ConfigError
+from ltlkit.grammar import (
     GrammarConstraint,
     LTLLogitsProcessor,
     LTLTokenizer,
@@ -18,6 +18,15 @@ from ltlkit.grammar import (  # noqa: E402
 
 APS = ["pot", "pan", "stove", "sink"]
 MAX_LEN = 18
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_thread():
+    """Tiny models on a shared machine: more torch threads only contend."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
 
 
 class TinyLM(torch.nn.Module):
@@ -64,7 +73,7 @@ def test_greedy_sample_and_beam_emit_only_valid_formulas(setup) -> None:
 
 
 def test_beam_search_beats_greedy_on_total_log_probability(setup) -> None:
-    tok, c, model = setup
+    _, c, model = setup
 
     def logprob(ids):
         total = torch.zeros(ids.shape[0])
@@ -74,8 +83,7 @@ def test_beam_search_beats_greedy_on_total_log_probability(setup) -> None:
             allowed = torch.from_numpy(c.mask(state))
             lp = torch.log_softmax(logits.masked_fill(~allowed, float("-inf")), dim=-1)
             step = lp.gather(1, ids[:, j:j + 1])[:, 0]
-            total += torch.where(state.done_t if hasattr(state, "done_t") else
-                                 torch.from_numpy(state.done), 0.0, step)
+            total += torch.where(torch.from_numpy(state.done), 0.0, step)
             state = c.advance(state, ids[:, j].numpy())
         return total
 

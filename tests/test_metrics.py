@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from ltlkit.neural.metrics import (
     ade,
     exact_match,

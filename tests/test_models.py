@@ -7,6 +7,7 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from ltlkit.errors import ConfigError
 from ltlkit.neural.config import (
     GANConfig,
     LTLConfig,
@@ -20,8 +21,6 @@ from ltlkit.neural.fusion import FusionTransformer
 from ltlkit.neural.gan import AdversarialModel
 from ltlkit.neural.ltl_decoder import InstructionToLTL
 from ltlkit.neural.traj_decoder import StagedModel, trajectory_loss
-
-from ltlkit.errors import ConfigError
 
 torch.set_num_threads(2)
 V, PAD = 12, 0
@@ -218,3 +217,17 @@ def test_load_run_config_files(tmp_path):
         load_run_config("ltl", tmp_path / "missing.yaml")
     with pytest.raises(ConfigError, match="unknown model kind"):
         load_run_config("diffusion")
+
+
+def test_gan_variety_loss_reconstructs_the_best_of_k():
+    torch.manual_seed(0)
+    model = AdversarialModel(GANConfig(**TINY, variety_k=3), 28, 4, 5)
+    batch = make_batch(4)
+    fake_all, best, big = model._fakes(batch)
+    assert fake_all.shape == (12, 50, 2) and best.shape == (4, 50, 2)
+    assert big["traj"].shape[0] == 12
+    err = (fake_all.cumsum(1) - big["traj"].cumsum(1)).pow(2).mean((1, 2)).view(4, 3)
+    chosen = (best.cumsum(1) - batch["traj"].cumsum(1)).pow(2).mean((1, 2))
+    assert torch.allclose(chosen, err.min(1).values)
+    opt_g, opt_d = model.optimizers()
+    assert set(model.train_step(batch, opt_g, opt_d)) >= {"adv", "recon", "d_loss"}

@@ -128,14 +128,15 @@ def test_stepping_api_agrees_with_check_batch(semantics):
         np.testing.assert_array_equal(codes, batch.codes)
 
 
-def test_twenty_five_propositions_compile_and_check():
-    props = [f"p{i}" for i in range(25)]
+@pytest.mark.parametrize("n_props", [12, 25])
+def test_many_propositions_compile_and_check(n_props):
+    props = [f"p{i}" for i in range(n_props)]
     f = ("G((p0 & p1) -> X !p2) & (p5 U p6) & G(" + " | ".join(props[7:13] + ["p0"]) + ")"
          " & F(" + " & ".join(props[3:5] + props[13:]) + ")")
     m = Monitor(f, "finite")
-    assert m.aps == tuple(sorted(props)) and len(m._tables.aps) == 25
+    assert m.aps == tuple(sorted(props)) and len(m._tables.aps) == n_props
     rng = np.random.default_rng(0)
-    vals = rng.random((120, 20, 25)) < 0.6                                 # (B, T, 25)
+    vals = rng.random((120, 20, n_props)) < 0.6                            # (B, T, n)
     column = {p: m.aps.index(p) for p in props}
     vals[::2, -1] = True                       # half: the F(...) obligation met at the end,
     vals[::2, :-1, column["p2"]] = False       # G((p0 & p1) -> X !p2) kept
@@ -165,6 +166,28 @@ def test_many_monitor_aps_agree_with_few(formula):
                                                                          lengths)
         np.testing.assert_array_equal(wide.codes, narrow.codes)
         np.testing.assert_array_equal(wide.steps, narrow.steps)
+
+
+@pytest.mark.parametrize("aps", [["a"], ["a", "b"], ["a", "b", "c", "d"]])
+def test_pair_code_fast_path_matches_spot_and_general_path(aps):
+    """1, 2 or 4 propositions and an even T read two letters per code from the raw bytes."""
+    gen = spot.randltl(aps, seed=len(aps), tree_size=(6, 16))
+    rng = np.random.default_rng(len(aps))
+    for f in [str(next(gen)) for _ in range(12)]:
+        vals = rng.random((60, 40, len(aps))) < 0.5                         # (B, 40, k)
+        lengths = rng.integers(1, 41, size=60)
+        for semantics in ("finite", "lasso", "rv"):
+            m = Monitor(f, semantics, aps=aps)
+            fast = m.check_batch(vals, lengths)
+            slow = m.check_batch(np.asfortranarray(vals), lengths)       # not C-contiguous
+            np.testing.assert_array_equal(fast.codes, slow.codes)
+            np.testing.assert_array_equal(fast.steps, slow.steps)
+        oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
+        finite = Monitor(f, "finite", aps=aps).check_batch(vals, lengths)
+        for i in range(0, 60, 4):
+            steps = ["alive&" + "&".join(a if v else "!" + a for a, v in zip(aps, row))
+                     for row in vals[i, :lengths[i]]]
+            assert finite.satisfied[i] == oracle.intersects(_word(steps, "!alive")), (f, i)
 
 
 def test_translation_time_limit_raises_instead_of_hanging():
@@ -217,6 +240,7 @@ BAD_INPUT = [
     (TraceError, "shape", lambda: Monitor("a").check_batch(np.zeros((2, 3, 2), bool))),
     (TraceError, "lengths", lambda: Monitor("a").check_batch(np.zeros((2, 3, 1), bool), [0, 3])),
     (TraceError, "empty trace", lambda: Monitor("a").check([])),
+    (TraceError, "letters must have shape", lambda: Monitor("a").step([0], np.zeros((1, 2)))),
     (TraceError, "step 1", lambda: Monitor("a").check([["a"], "a"])),
     (TranslationError, "too large", lambda: Monitor(" & ".join(f"F(p{i} & X p{i + 1})"
                                                               for i in range(120)))),

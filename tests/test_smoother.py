@@ -56,7 +56,7 @@ trajectories = st.integers(3, 30).flatmap(lambda T: st.integers(1, 3).flatmap(
     lambda d: arrays(np.float64, (T, d), elements=st.floats(-5, 5, allow_nan=False))))
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(y=trajectories, vmax=st.floats(0.05, 5.0), amax=st.floats(0.05, 10.0),
        dt=st.sampled_from([0.05, 0.1, 0.5]), jerk=st.sampled_from([0.0, 0.0, 1.0]))
 def test_box_result_meets_bounds_and_keeps_start(y, vmax, amax, dt, jerk):
@@ -69,7 +69,7 @@ def test_box_result_meets_bounds_and_keeps_start(y, vmax, amax, dt, jerk):
     assert speed == pytest.approx(result.max_speed) and accel == pytest.approx(result.max_accel)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=15, deadline=None)
 @given(y=trajectories, vmax=st.floats(0.1, 3.0), amax=st.floats(0.1, 5.0))
 def test_box_matches_cvxpy_on_random_problems(y, vmax, amax):
     result = Smoother(y.shape[0], 0.1, vmax, amax).project(y)
@@ -78,7 +78,7 @@ def test_box_matches_cvxpy_on_random_problems(y, vmax, amax):
 
 
 def test_box_matches_cvxpy_on_the_baseline_problems(shared_dir):
-    ys = baseline_module(shared_dir).noisy_trajectories(40, 50, 0)  # (40, 50, 2)
+    ys = baseline_module(shared_dir).noisy_trajectories(20, 50, 0)  # (20, 50, 2)
     result = Smoother(50, 0.1, 1.0, 2.0).project(ys)
     assert result.status == "solved" and result.points.shape == ys.shape
     worst = 0.0

@@ -11,6 +11,7 @@ import pytest
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # no busy-waiting threads on shared CPUs
 torch = pytest.importorskip("torch")
 
+from ltlkit.errors import CheckpointError, ConfigError
 from ltlkit.neural.config import TrainConfig, load_run_config
 from ltlkit.neural.train import (
     Trainer,
@@ -20,8 +21,6 @@ from ltlkit.neural.train import (
     save_checkpoint,
     seed_everything,
 )
-
-from ltlkit.errors import CheckpointError, ConfigError
 
 torch.set_num_threads(2)
 
@@ -142,10 +141,13 @@ TRAIN = {"epochs": 3, "n_samples": 160, "batch_size": 32, "warmup_epochs": 0,
 def runs(tmp_path_factory):
     """Train each kind once on one shared small dataset."""
     from ltlkit.neural.data import build_data
+    from ltlkit.neural.dataset import DatasetConfig
     from ltlkit.neural.experiment import train_run
 
     base = tmp_path_factory.mktemp("runs")
-    data = build_data(load_run_config("gan", overrides={"train": TRAIN}), progress=False)
+    small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6))
+    data = build_data(load_run_config("gan", overrides={"train": TRAIN}), progress=False,
+                      dataset=small)
     out = {}
     for kind in ("ltl", "staged", "gan"):
         train = dict(TRAIN, plot=kind == "gan")
@@ -200,9 +202,8 @@ def test_load_generator_samples_absolute_trajectories(runs):
 
 
 def test_load_ltl_model_translates_to_formulas(runs):
-    from ltlkit.neural.pretrained import load_ltl_model
-
     from ltlkit.formula import Formula
+    from ltlkit.neural.pretrained import load_ltl_model
 
     model = load_ltl_model(runs["ltl"][0])
     out = model.translate(["pick up the onion", "turn on the left burner please"])

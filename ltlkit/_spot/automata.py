@@ -38,7 +38,7 @@ from spot import buddy
 
 from ltlkit.errors import FormulaSyntaxError, TranslationError
 
-__all__ = ["MAX_STATES", "Tables", "compile_tables", "formula_aps", "parse", "render"]
+__all__ = ["MAX_STATES", "Tables", "compile_tables", "formula_aps", "parse", "render", "uses_next"]
 
 log = logging.getLogger(__name__)
 
@@ -143,6 +143,16 @@ def formula_aps(text: str) -> tuple[str, ...]:
     return tuple(sorted(str(ap) for ap in spot.atomic_prop_collect(parse(text))))
 
 
+@functools.lru_cache(maxsize=1024)
+def uses_next(text: str) -> bool:
+    """Whether the formula has a next operator (``X`` or ``X[!]``), whose finite-trace
+    meaning (weak / strong at the last step) a verdict should mention."""
+    def visit(f: spot.formula) -> bool:
+        return f.kindstr() in ("X", "strong_X") or any(visit(child) for child in f)
+
+    return visit(parse(text))
+
+
 def _check_length(formula: spot.formula) -> None:
     if spot.length(formula) > MAX_LENGTH:
         raise TranslationError(f"formula too large to translate ({spot.length(formula)} > "
@@ -165,37 +175,37 @@ def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
     return aut
 
 
-def _finite_hoa(text: str) -> str:
+def _finite_aut(text: str) -> spot.twa_graph:
     aut = _translate(spot.from_ltlf(parse(text), "alive"), "deterministic", "sbacc")
-    return str(spot.to_finite(aut, "alive").to_str("hoa"))
+    return spot.to_finite(aut, "alive")
 
 
-def _parity_hoa(text: str) -> str:
+def _parity_aut(text: str) -> spot.twa_graph:
     aut = _translate(parse(text), "deterministic", "complete", "parity min even", "colored")
     ok, is_max, is_odd = aut.acc().is_parity()
     if not ok or is_max or is_odd:
         raise TranslationError(f"unexpected acceptance {aut.get_acceptance()} for {text}")
-    return str(aut.to_str("hoa"))
+    return aut
 
 
-def _buchi_hoa(text: str) -> str:
+def _buchi_aut(text: str) -> spot.twa_graph:
     formula = parse(text)
     _check_length(formula)
-    return str(spot.translate(formula, "buchi", "sbacc", "small").to_str("hoa"))
+    return spot.translate(formula, "buchi", "sbacc", "small")
 
 
 @functools.lru_cache(maxsize=256)
 def finite_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
     """The LTLf DFA (state-based finite acceptance, possibly incomplete) for ``text``."""
     parse(text)  # syntax errors are raised here, not in the worker
-    return spot.automaton(_limited(_finite_hoa, text, time_limit))
+    return _limited(_finite_aut, text, time_limit)
 
 
 @functools.lru_cache(maxsize=256)
 def parity_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
     """The deterministic complete colored parity-min-even automaton for ``text`` (ω-words)."""
     parse(text)
-    return spot.automaton(_limited(_parity_hoa, text, time_limit))
+    return _limited(_parity_aut, text, time_limit)
 
 
 @functools.lru_cache(maxsize=512)
@@ -214,8 +224,9 @@ def compile_tables(text: str, kind: Kind, time_limit: float = TIME_LIMIT) -> Tab
     return _export(aut, text, kind)
 
 
-def _limited(work: Callable[[str], str], text: str, time_limit: float) -> str:
-    """``work(text)`` (a translation returning HOA text) under a wall-clock limit.
+def _limited(work: Callable[[str], spot.twa_graph], text: str,
+             time_limit: float) -> spot.twa_graph:
+    """``work(text)`` (a translation) under a wall-clock limit.
 
     Spot's C++ cannot be interrupted from Python, so on POSIX the translation runs in a forked
     child that is killed at the deadline; elsewhere it runs in-process (size limits only).
@@ -229,7 +240,7 @@ def _limited(work: Callable[[str], str], text: str, time_limit: float) -> str:
     if pid == 0:  # child: translate, send "ok\n<hoa>" or "error\n<message>", exit at once
         os.close(read_fd)
         try:
-            payload = b"ok\n" + work(text).encode()
+            payload = b"ok\n" + str(work(text).to_str("hoa")).encode()
         except BaseException as exc:  # noqa: BLE001 - reported to the parent as text
             payload = b"error\n" + str(exc).encode()
         with os.fdopen(write_fd, "wb") as pipe:
@@ -254,7 +265,7 @@ def _limited(work: Callable[[str], str], text: str, time_limit: float) -> str:
     status, _, body = b"".join(chunks).partition(b"\n")
     if status != b"ok":
         raise TranslationError(body.decode() or f"Spot failed to translate {text}")
-    return body.decode()
+    return spot.automaton(body.decode())
 
 
 def _bdd_nodes(aut: spot.twa_graph, guards: list) -> tuple[tuple[str, ...], np.ndarray,
@@ -384,7 +395,7 @@ def render(text: str, kind: Literal["buchi", "monitor", "finite"], fmt: Render) 
         aut = parity_automaton(text)
     elif kind == "buchi":
         parse(text)
-        aut = spot.automaton(_limited(_buchi_hoa, text, TIME_LIMIT))
+        aut = _limited(_buchi_aut, text, TIME_LIMIT)
     else:
         raise ValueError(f"unknown automaton kind {kind!r}")
     if fmt == "hoa":
