@@ -5,7 +5,8 @@ naive decoder that asks Lark's interactive parser for ``accepts()`` at every ste
 Each row picks uniformly among its allowed tokens until it emits ``<eos>``; the time counted is
 the constraint's (``mask`` + ``advance``), per sequence-token (one row, one step, while the row
 is still open). ``cold`` is the first batch of a fresh process (stack signatures evaluated on
-the way), ``warm`` the next batches.
+the way), ``warm`` the next batches. The baseline runs before and after; the faster run is
+the one compared (on a loaded machine that is the conservative choice).
 
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
 """
@@ -63,12 +64,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--seed", type=int, default=0)
     a = p.parse_args(argv)
     rng = np.random.default_rng(a.seed)
-    t0 = time.perf_counter()
+    first = _baseline(a.tokens)  # run before and after; keep the faster (the shared machine's
+    t0 = time.perf_counter()     # load swings, and the faster baseline is the conservative one)
     constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len)
     build = time.perf_counter() - t0
     cold = _batch(constraint, a.batch, rng)
     warm = [_batch(constraint, a.batch, rng) for _ in range(a.batches)]
-    base = _baseline(a.tokens)
+    base = min(first, _baseline(a.tokens), key=lambda r: r["us_per_token"])
     cold_us = cold[0] / cold[1] * 1e6
     warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
     rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0),

@@ -19,11 +19,11 @@ import time
 from collections import deque
 
 import numpy as np
-from ltlkit.synthesis import discretize, planner
-from ltlkit.synthesis.product import Product
 
 from ltlkit import monitor as monitor_module
 from ltlkit.monitor import Monitor
+from ltlkit.synthesis import discretize, planner
+from ltlkit.synthesis.product import Product
 from ltlkit.workspace import Workspace
 
 TASKS = [

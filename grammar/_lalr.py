@@ -165,7 +165,10 @@ class SignatureTable:
         self.depth = max([k for _, k in tables.rules] + [1])
         if any(k == 0 for _, k in tables.rules):
             raise ValueError("grammars with empty rules are not supported")
-        self._shifts, self._reduces, self._end, self._kernel = [], [], [], []
+        self._shifts: list[list[tuple[int, int]]] = []
+        self._reduces: list[list[tuple[int, str, int]]] = []
+        self._end: list[tuple[str, int] | None] = []
+        self._kernel: list[list[tuple[str, int, int, bool]]] = []
         for u, act in enumerate(tables.actions):
             self._shifts.append([(self._tix[t], a) for t, (sh, a) in act.items()
                                  if sh and t in available])
@@ -205,8 +208,8 @@ class SignatureTable:
         self.rule_origin = np.array([nix[o] for o, _ in tables.rules], dtype=np.int64)
         self.rule_size = np.array([k for _, k in tables.rules], dtype=np.int64)
         act = np.full((S + 1, T), -1, dtype=np.int64)
-        for u, a in enumerate(tables.actions):
-            for t, (sh, arg) in a.items():
+        for u, acts in enumerate(tables.actions):
+            for t, (sh, arg) in acts.items():
                 if t != END:
                     act[u, self._tix[t]] = arg if sh else -2 - arg
         below = np.broadcast_to(np.arange(S + 1)[:, None, None], (S + 1, S, T))
@@ -263,8 +266,11 @@ class SignatureTable:
         gotos = self.tables.goto[u]
         deps = {a: {b for _, b, k in self._reduces[s] if k == 1 and b in gotos}
                 for a, s in gotos.items()}
-        end = {a: (self._end[s][0],) for a, s in gotos.items()
-               if self._end[s] and self._end[s][1] == 1 and self._end[s][0] in gotos}
+        end: dict[str, tuple[str, ...]] = {}
+        for a, s in gotos.items():
+            e = self._end[s]
+            if e is not None and e[1] == 1 and e[0] in gotos:
+                end[a] = (e[0],)
         order: list[str] = []
         seen: set[str] = set()
 
@@ -289,7 +295,8 @@ class SignatureTable:
 
         def local(s: int, shift: int) -> list[int]:
             out = [k - shift for _, _, k in self._reduces[s]]
-            out += [self._end[s][1] - shift] if self._end[s] else []
+            e = self._end[s]
+            out += [e[1] - shift] if e is not None else []
             for _, target in self._shifts[s]:
                 out += dots(target, shift + 1)
             return out

@@ -18,10 +18,10 @@ from importlib import resources
 import lark
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput, UnexpectedToken
-from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
-from ltlkit.grammar.lexer import LtlWarning, SpotLexer
 
 from ltlkit.errors import FormulaSyntaxError
+from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
+from ltlkit.grammar.lexer import LtlWarning, SpotLexer
 
 __all__ = [
     "BINARY_TERMINALS",

@@ -40,9 +40,16 @@ _EXPORTS = {
     "ConfigError": "ltlkit.errors",
     "CheckpointError": "ltlkit.errors",
     "MissingDependencyError": "ltlkit.errors",
+    "LtlWarning": "ltlkit.grammar.lexer",
 }
 
-__all__ = sorted(_EXPORTS) + ["__version__"]
+__all__ = [
+    "Certificate", "CheckpointError", "ConfigError", "DataError", "Formula", "FormulaError",
+    "FormulaSyntaxError", "Generation", "InfeasibleError", "LtlWarning", "LtlkitError",
+    "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError", "Trajectory",
+    "TrajectoryError", "TranslationError", "Verdict", "Workspace", "WorkspaceError",
+    "__version__", "check", "generate", "parse",
+]
 
 
 def __getattr__(name: str) -> Any:
@@ -60,12 +67,23 @@ def __dir__() -> list[str]:
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.certificate import Certificate
-    from ltlkit.errors import (CheckpointError, ConfigError, DataError, FormulaError,
-                               FormulaSyntaxError, InfeasibleError, LtlkitError,
-                               MissingDependencyError, TraceError, TrajectoryError,
-                               TranslationError, WorkspaceError)
+    from ltlkit.errors import (
+        CheckpointError,
+        ConfigError,
+        DataError,
+        FormulaError,
+        FormulaSyntaxError,
+        InfeasibleError,
+        LtlkitError,
+        MissingDependencyError,
+        TraceError,
+        TrajectoryError,
+        TranslationError,
+        WorkspaceError,
+    )
     from ltlkit.formula import Formula, parse
     from ltlkit.generate import Generation, generate
+    from ltlkit.grammar.lexer import LtlWarning
     from ltlkit.monitor import Monitor, Verdict, check
     from ltlkit.trajectory import Trace, Trajectory
     from ltlkit.workspace import Region, Workspace

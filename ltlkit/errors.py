@@ -10,18 +10,18 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = [
-    "LtlkitError",
-    "FormulaSyntaxError",
+    "CheckpointError",
+    "ConfigError",
+    "DataError",
     "FormulaError",
+    "FormulaSyntaxError",
+    "InfeasibleError",
+    "LtlkitError",
+    "MissingDependencyError",
+    "TraceError",
+    "TrajectoryError",
     "TranslationError",
     "WorkspaceError",
-    "TrajectoryError",
-    "TraceError",
-    "InfeasibleError",
-    "DataError",
-    "ConfigError",
-    "CheckpointError",
-    "MissingDependencyError",
 ]
 
 

@@ -6,10 +6,10 @@ import warnings
 
 import pytest
 import spot
-from ltlkit.grammar import ast
 
 from ltlkit.errors import FormulaError, FormulaSyntaxError
 from ltlkit.formula import Formula, LtlWarning, parse
+from ltlkit.grammar import ast
 
 
 def test_parse_gives_canonical_text_and_sorted_aps():

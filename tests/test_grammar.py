@@ -11,13 +11,13 @@ import spot
 import spot.gen as sg
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+
+from ltlkit._spot.formulas import node_to_spot
+from ltlkit.errors import FormulaSyntaxError
 from ltlkit.grammar import ast
 from ltlkit.grammar.lexer import LtlWarning, tokenize
 from ltlkit.grammar.parser import lalr_parser, parse_node, parse_with_warnings
 from ltlkit.grammar.printer import CANONICAL, quote_ap, to_text
-
-from ltlkit._spot.formulas import node_to_spot
-from ltlkit.errors import FormulaSyntaxError
 
 _LBT_WORD = re.compile(r"[ \t\n\r]*([a-zA-Z._][a-zA-Z0-9._]*)[ \t\n\r]*")
 

@@ -6,6 +6,10 @@ import json
 
 import numpy as np
 import pytest
+
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
+from ltlkit.monitor import Monitor, check
+from ltlkit.region import Region
 from ltlkit.synthesis.discretize import (
     Grid,
     label_classes,
@@ -19,10 +23,6 @@ from ltlkit.synthesis.explain import explain
 from ltlkit.synthesis.planner import Plan, plan
 from ltlkit.synthesis.product import Product
 from ltlkit.synthesis.timing import proportional, timing
-
-from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
-from ltlkit.monitor import Monitor, check
-from ltlkit.region import Region
 from ltlkit.trajectory import Trace, Trajectory
 from ltlkit.workspace import Workspace
 

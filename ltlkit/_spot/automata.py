@@ -30,7 +30,7 @@ import signal
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 import spot
@@ -418,3 +418,27 @@ def _as_text(aut: spot.twa_graph, kind: str) -> str:
             colors = "" if kind == "finite" else f"  {{{','.join(map(str, e.acc.sets()))}}}"
             lines.append(f"  [{guard}] -> {e.dst}{colors}")
     return "\n".join(lines)
+
+
+def graph(text: str, kind: Literal["buchi", "monitor", "finite"]) -> dict[str, Any]:
+    """The automaton of ``kind`` as plain data: ``states``, ``initial``, ``accepting`` (state
+    ids: finite acceptance, or Büchi-accepting states), ``acceptance`` (Spot's condition text)
+    and ``edges`` as ``(src, dst, guard text, acceptance marks)``."""
+    if kind == "finite":
+        aut = finite_automaton(text)
+    elif kind == "monitor":
+        aut = parity_automaton(text)
+    elif kind == "buchi":
+        aut = spot.translate(parse(text), "buchi", "sbacc", "small", xargs=_XARGS)
+    else:
+        raise ValueError(f"unknown automaton kind {kind!r}")
+    bdd_dict = aut.get_dict()
+    edges = [(int(s), int(e.dst), str(spot.bdd_format_formula(bdd_dict, e.cond)),
+              tuple(int(m) for m in e.acc.sets()))
+             for s in range(aut.num_states()) for e in aut.out(s)]
+    if kind == "finite":
+        accepting = tuple(s for s in range(aut.num_states()) if aut.state_is_accepting(s))
+    else:
+        accepting = tuple(sorted({src for src, _, _, marks in edges if marks}))
+    return {"states": int(aut.num_states()), "initial": int(aut.get_init_state_number()),
+            "accepting": accepting, "acceptance": str(aut.get_acceptance()), "edges": edges}

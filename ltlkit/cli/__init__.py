@@ -18,7 +18,7 @@ from collections.abc import Sequence
 
 from ltlkit.errors import LtlkitError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["build_parser", "main"]
 
 COMMANDS = ("parse", "check", "automaton", "plan", "smooth", "data", "train", "evaluate",
             "generate", "demo")
