@@ -193,6 +193,7 @@ class SignatureTable:
         self._weights = np.where(within, powers[None, :], 0).astype(np.int64)
         self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
         self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
+        self._pending: list[tuple[int, tuple[int, int]]] = []  # evaluated, not yet in _keys
         self.bottom = len(tables.actions)
         self.root_sid, self.root_row = self.signature(tables.start_state, (0,) * self.depth)
 
@@ -240,10 +241,22 @@ class SignatureTable:
         pos = np.minimum(np.searchsorted(self._keys, keys), max(len(self._keys) - 1, 0))
         hit = (self._keys[pos] == keys) if len(self._keys) else np.zeros(len(keys), bool)
         if not hit.all():
-            for i in np.flatnonzero(~hit):
+            miss = np.flatnonzero(~hit)
+            _, first = np.unique(keys[miss], return_index=True)
+            for i in miss[first]:
                 self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
+            self._flush()
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
+
+    def _flush(self) -> None:
+        """Merge the signatures evaluated since the last look-up into the sorted keys."""
+        if not self._pending:
+            return
+        keys = np.concatenate([self._keys, np.array([k for k, _ in self._pending])])
+        vals = np.concatenate([self._vals, np.array([v for _, v in self._pending])])
+        order = np.argsort(keys, kind="stable")
+        self._keys, self._vals, self._pending = keys[order], vals[order], []
 
     def signature(self, state: int, ctx: tuple[int, ...]) -> tuple[int, int]:
         """(summary id, row) of a stack position in ``state`` over summary ids ``ctx``."""
@@ -256,9 +269,7 @@ class SignatureTable:
             key = state
             for c in ctx:
                 key = (key << self._bits) | c
-            i = int(np.searchsorted(self._keys, key))
-            self._keys = np.insert(self._keys, i, key)
-            self._vals = np.insert(self._vals, i, hit, axis=0)
+            self._pending.append((key, hit))
         return hit
 
     def _order_gotos(self, u: int) -> list[tuple[str, int]]:

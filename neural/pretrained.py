@@ -132,7 +132,9 @@ class TrajectorySampler:
             else:
                 disp = self.model.generate(self._batch(t, speech_embedding, start_arr, 1))
                 disp = disp.expand(n_samples, -1, -1)  # (n, T, 2)
-        return self.scaler.to_absolute(disp.numpy(), start_arr[None])  # (n, T, 2)
+        from .runners import to_absolute
+
+        return to_absolute(self.scaler, disp.numpy(), start_arr[None])  # (n, T, 2)
 
 
 class LTLTranslator:

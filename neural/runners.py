@@ -22,7 +22,7 @@ from .gan import AdversarialModel
 from .ltl_decoder import InstructionToLTL
 from .traj_decoder import StagedModel
 
-__all__ = ["GANTask", "LTLTask", "StagedTask", "decode_ltl"]
+__all__ = ["GANTask", "LTLTask", "StagedTask", "decode_ltl", "to_absolute"]
 
 log = logging.getLogger(__name__)
 
@@ -159,6 +159,19 @@ def _phrasing_subsets(samples: Sequence[Any]) -> dict[str, list[int]]:
     return {"heldout": heldout, "referential": referential}
 
 
+def to_absolute(scaler: Any, scaled: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Scaled displacements (..., T, 2) → workspace points (..., T, 2) starting at ``start``.
+
+    The first displacement is zero by definition (``d[0] = 0``), so it is set to zero rather
+    than read from the model: every output starts exactly at its start point.
+    """
+    from .preprocess import from_displacements
+
+    d = scaler.inverse(scaled)  # (..., T, 2)
+    d[..., 0, :] = 0.0
+    return from_displacements(d, start)
+
+
 class _TrajectoryTask:
     """Shared by the staged and adversarial tasks: scaled ↔ absolute, ADE/FDE, formal checks."""
 
@@ -175,7 +188,7 @@ class _TrajectoryTask:
         for batch in self.loaders[split]:
             disp = self.generate(batch, n_samples)  # (K, B, T, 2)
             start = batch["start"].cpu().numpy()  # (B, 2)
-            gens.append(self.scaler.to_absolute(disp.cpu().numpy(), start[None]))
+            gens.append(to_absolute(self.scaler, disp.cpu().numpy(), start[None]))
             gts.append(batch["traj_abs"].cpu().numpy())
             masks.append(batch["traj_mask"].cpu().numpy())
         return (np.concatenate(gens, axis=1), np.concatenate(gts), np.concatenate(masks))

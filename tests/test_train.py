@@ -191,6 +191,7 @@ def test_load_generator_samples_absolute_trajectories(runs):
     out = gen.sample("PickUpOnion", np.zeros(384, np.float32), start, n_samples=4, seed=0)
     assert out.shape == (4, 50, 2) and np.isfinite(out).all()
     assert not np.allclose(out[0], out[1])  # noise gives different samples
+    assert np.allclose(out[:, 0], start)  # every sample starts at the start point
     again = gen.sample(TASKS[4], None, start, n_samples=4, seed=0)
     assert again.shape == (4, 50, 2)
     staged = load_generator(runs["staged"][0]).sample("AddSalt", None, start, 2)

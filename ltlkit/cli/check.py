@@ -61,11 +61,16 @@ def register(sub: Any) -> None:
                    help="finite: LTLf, X weak / X[!] strong (default); lasso: last step "
                    "repeats forever; rv: 3-valued over infinite extensions")
     p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
+    p.add_argument("--certificate", metavar="CERT",
+                   help="re-verify a certificate (JSON from generate/smooth) against "
+                   "TRAJECTORY: formula, semantics and bounds come from the certificate")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     """Exit status 0 all satisfied, 1 any violated/inconclusive (bad input raises)."""
+    if args.certificate:
+        return _run_certificate(args)
     if args.pairs:
         if args.formula or args.trajectory:
             raise DataError("give either FORMULA TRAJECTORY or --pairs FILE, not both")
@@ -76,6 +81,34 @@ def run(args: argparse.Namespace) -> int:
                            workspace=args.workspace, semantics=args.semantics)
     _print(checked.verdict, args.json)
     return 0 if checked.verdict.ok else 1
+
+
+def _run_certificate(args: argparse.Namespace) -> int:
+    """``--certificate CERT TRAJECTORY``: recompute every claim; 0 when all hold."""
+    from ltlkit.certificate import Certificate
+    from ltlkit.trajectory import Trajectory
+
+    given = [a for a in (args.formula, args.trajectory) if a]
+    if len(given) != 1:
+        raise DataError("with --certificate give only the TRAJECTORY (the formula is in the "
+                        "certificate)")
+    cert = Certificate.load(args.certificate)
+    trajectory = Trajectory.load(given[0])
+    problems = cert.verify(trajectory, args.workspace)
+    ok = not problems and cert.ok
+    if args.json:
+        print(json.dumps({"certified": ok, "problems": problems,
+                          "certificate": cert.to_dict()}))
+    elif ok:
+        print(f"certified: {cert.formula} {cert.verdict} ({cert.semantics}) at step "
+              f"{cert.step}; max speed {cert.max_speed:.4g} <= {cert.vmax:g}, max accel "
+              f"{cert.max_accel:.4g} <= {cert.amax:g}")
+    else:
+        print(f"NOT certified: {cert.formula} ({cert.semantics})")
+        for problem in problems or [f"certificate records verdict {cert.verdict}, bounds_ok "
+                                    f"{cert.bounds_ok}"]:
+            print(f"  - {problem}")
+    return 0 if ok else 1
 
 
 def read_formula(text: str) -> str:

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 from typing import Any
 
 __all__ = ["register", "run"]
@@ -34,6 +35,8 @@ def register(sub: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # idle OpenMP threads sleep instead of spinning: ~10x faster on shared CPUs (before torch)
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from ltlkit.neural.config import load_run_config
     from ltlkit.neural.experiment import FAST_OVERRIDES, train_run
 
