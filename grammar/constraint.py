@@ -38,7 +38,7 @@ __all__ = ["DecodeState", "GrammarConstraint", "Unconstrained"]
 log = logging.getLogger(__name__)
 
 Reject = Literal["unsatisfiable", "valid"]
-_SCALAR_ROWS = 64  # below this many rows still reducing, step them in Python
+_SCALAR_ROWS = 32  # below this many rows still reducing, step them in Python
 
 
 @functools.cache
