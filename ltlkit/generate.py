@@ -18,6 +18,8 @@ Whatever is returned carries a :class:`~ltlkit.certificate.Certificate` that ``l
 """
 from __future__ import annotations
 
+import functools
+import json
 import logging
 import time
 from dataclasses import dataclass, field
@@ -143,15 +145,75 @@ def _check_start(start: Any, ws: Workspace) -> np.ndarray:
     return point
 
 
+class ModelBundle:
+    """Trained models for :func:`generate`: a trajectory generator and/or an LTL translator.
+
+    ``ModelBundle.open(path)`` reads a run folder of ``ltlkit train`` (``gan``, ``staged`` or
+    ``ltl``) or a folder holding such runs (``gan/``, ``ltl/``, or the demo's ``gan-fast/``,
+    ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
+    embedder is shared with the intent classifier.
+    """
+
+    def __init__(self, generator: Any = None, translator: Any = None) -> None:
+        self.generator = generator
+        self.translator = translator
+
+    def __repr__(self) -> str:
+        return f"ModelBundle(generator={self.generator!r}, translator={self.translator!r})"
+
+    @classmethod
+    def open(cls, path: str | Path | None = None) -> ModelBundle | None:
+        """The models under ``path`` (default: the cache), or None when there are none."""
+        from ltlkit.neural.pretrained import default_run_dir
+
+        root = Path(path) if path is not None else default_run_dir()
+        runs = [root] if (root / "config.json").is_file() else [
+            root / name for name in ("gan", "gan-fast", "staged", "ltl", "ltl-fast")]
+        runs = [r for r in runs if (r / "model.safetensors").is_file()]
+        if not runs:
+            if path is not None:
+                raise LtlkitError(f"{root}: no trained run (model.safetensors) found")
+            return None
+        generator = translator = None
+        for run in runs:
+            kind = json.loads((run / "config.json").read_text()).get("kind")
+            if kind in ("gan", "staged") and generator is None:
+                from ltlkit.neural.pretrained import load_generator
+
+                generator = load_generator(run)
+            elif kind == "ltl" and translator is None:
+                from ltlkit.neural.pretrained import load_ltl_model
+
+                translator = load_ltl_model(run, embedder=_embedder())
+        return cls(generator, translator)
+
+    def sample(self, task: str, speech: np.ndarray | None, start: np.ndarray,
+               n: int) -> np.ndarray | None:
+        """``n`` generator samples ``(n, T, d)``, or None without a generator."""
+        if self.generator is None:
+            return None
+        return np.asarray(self.generator.sample(task, speech, start, n))
+
+    def translate(self, texts: list[str]) -> list[Formula] | None:
+        """Decoded formulas, or None without a translator."""
+        return None if self.translator is None else self.translator.translate(texts)
+
+
+@functools.cache
+def _embedder() -> Any:
+    from ltlkit.neural.embed import Embedder
+
+    return Embedder(progress=False)
+
+
 def _resolve_model(model: Any) -> Any:
     """A run directory or bundle object, or the default cached run, or None."""
     if model is None or isinstance(model, (str, Path)):
         try:
-            from ltlkit.neural.runners import ModelBundle
+            return ModelBundle.open(model)
         except ImportError as exc:  # the neural extra is optional
             log.info("neural models unavailable (%s); planner only", exc)
             return None
-        return ModelBundle.open(model)  # None when no trained run exists
     return model
 
 
@@ -159,7 +221,7 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any,
                  ws: Workspace) -> tuple[Formula, str | None, str]:
     if formula is not None:
         spec = Formula.coerce(formula)
-        source, task = "given", None
+        source, task = "given", _task_of(spec)
     else:
         assert instruction is not None
         spec, task, source = _formula_from_instruction(instruction, bundle)
@@ -170,16 +232,24 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any,
     return spec, task, source
 
 
+def _task_of(spec: Formula) -> str | None:
+    """The NatSGLD task whose template is ``spec`` (so the generator can be asked), if any."""
+    try:
+        from ltlkit.neural.tasks import TASKS
+    except ImportError:
+        return None
+    return next((t.label for t in TASKS if t.formula == spec), None)
+
+
 def _formula_from_instruction(text: str, bundle: Any) -> tuple[Formula, str | None, str]:
     """Task and formula by the zero-shot classifier; the decoder's formula when it has one."""
     from ltlkit.neural.intent import IntentClassifier
 
-    intent = IntentClassifier().predict([text])[0]
+    intent = IntentClassifier(embedder=_embedder()).predict([text])[0]
     translate = getattr(bundle, "translate", None)
-    if translate is not None:
-        decoded = translate([text])[0]
-        if decoded is not None:
-            return Formula.coerce(decoded), intent.task, "decoder"
+    decoded = translate([text]) if translate is not None else None
+    if decoded:
+        return Formula.coerce(decoded[0]), intent.task, "decoder"
     return Formula.coerce(intent.formula), intent.task, "zero-shot"
 
 
@@ -187,11 +257,16 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
           horizon: int, timings: dict[str, float], reasons: list[str]) -> np.ndarray | None:
     sample = getattr(bundle, "sample", None)
     if sample is None or task is None:
-        reasons.append("generator: no trained generator or no task intent; skipped")
+        reasons.append("generator: no trained generator, or no task for this formula; skipped")
         return None
     t0 = time.perf_counter()
-    out = np.asarray(sample(task, instruction, start, n), dtype=float)  # (n, T, d)
+    speech = _embedder().encode([instruction])[0] if instruction else None  # (E,)
+    drawn = sample(task, speech, start, n)
     timings["sample"] = time.perf_counter() - t0
+    if drawn is None:
+        reasons.append("generator: no trained generator; skipped")
+        return None
+    out = np.asarray(drawn, dtype=float)  # (n, T, d)
     if out.ndim != 3 or out.shape[0] == 0:
         reasons.append(f"generator: returned shape {out.shape}, expected (n, T, d)")
         return None
