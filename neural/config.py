@@ -213,6 +213,7 @@ class TrainConfig:
     n_samples: int = 1500  # size of the generated kitchen dataset (train + val + test)
     val_fraction: float = 0.1  # share of the dataset held out for per-epoch validation
     test_fraction: float = 0.15  # share held out for the final test
+    participants: int = 20  # synthetic speakers, split by speaker into train / val / test
     data_seed: int = 0  # seed of KitchenDataset.build
     seed: int = 0  # seed of weights, dropout, noise and shuffling
     schedule: Literal["cosine", "step", "none"] = "cosine"  # learning-rate schedule per epoch
@@ -225,7 +226,10 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         _check_int(self, "epochs", "batch_size", "n_samples", "num_threads", "eval_samples",
-                   "n_plot")
+                   "n_plot", "participants")
+        if self.participants < 3:
+            raise ConfigError(f"TrainConfig.participants must be >= 3 (one per split), "
+                              f"got {self.participants}")
         for name in ("val_fraction", "test_fraction"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not 0 < value < 0.5:

@@ -6,6 +6,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from ltlkit.errors import DataError
 
 from .config import RunConfig
@@ -52,8 +54,8 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
     from .torchdata import SampleDataset
 
     t = cfg.train
-    dcfg = dataset or DatasetConfig(fractions=(1 - t.val_fraction - t.test_fraction,
-                                               t.val_fraction, t.test_fraction))
+    dcfg = dataset or DatasetConfig(participants=t.participants, fractions=(
+        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction))
     embedder = embedder or Embedder(progress=progress)
     data = KitchenDataset.build(t.n_samples, t.data_seed, config=dcfg, embedder=embedder,
                                 plan_cache=plan_cache_dir(), progress=progress)
@@ -79,6 +81,8 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
             "speech_dim": int(train_ds.speech_dim), "embedder": str(embedder.model_id),
             "bounds": {"dt": demo.dt, "vmax": demo.vmax, "amax": demo.amax, "norm": "box"},
             "splits": {s: len(v) for s, v in samples.items()},
+            # scaled zero displacement: the decoders pin step 0 to it (d[0] = 0)
+            "first_step": [float(v) for v in train_ds.scaler.transform(np.zeros(2))],
             "participants": {s: list(data.splits[s]) for s in data.splits},
             "dataset_stats": data.stats}
     log.info("data: %s", meta["splits"])

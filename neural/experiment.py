@@ -27,6 +27,7 @@ __all__ = [
     "build_model",
     "load_weights",
     "read_run",
+    "retest_run",
     "save_weights",
     "train_run",
 ]
@@ -38,12 +39,14 @@ CONVENTION = ("ADE/FDE in normalized workspace coordinates; 'ade'/'fde' = mean o
 
 # The demo's quick settings: a small model and few epochs (well under 3 minutes on 2 cores).
 FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
-    "ltl": {"model": {"d_model": 64, "fusion_layers": 1, "decoder_layers": 1, "lr": 2e-3},
-            "train": {"epochs": 10, "n_samples": 600, "batch_size": 16, "warmup_epochs": 0}},
+    "ltl": {"model": {"d_model": 96, "lr": 2e-3},
+            "train": {"epochs": 20, "n_samples": 900, "participants": 10, "batch_size": 16}},
     "staged": {"model": {"d_model": 64, "ltl_layers": 1, "decoder_layers": 2, "lr": 2e-3},
-               "train": {"epochs": 20, "n_samples": 600, "batch_size": 16}},
+               "train": {"epochs": 20, "n_samples": 600, "participants": 8,
+                         "batch_size": 16}},
     "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3},
-            "train": {"epochs": 20, "n_samples": 600, "batch_size": 16}},
+            "train": {"epochs": 20, "n_samples": 600, "participants": 8,
+                      "batch_size": 16}},
 }
 
 
@@ -85,10 +88,11 @@ def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
 
     if kind == "ltl":
         return InstructionToLTL(model_cfg, meta["vocab_size"], meta["pad_id"])
+    first = tuple(meta["first_step"]) if meta.get("first_step") is not None else None
     if kind == "staged":
-        return StagedModel(model_cfg, meta["vocab_size"], meta["pad_id"])
+        return StagedModel(model_cfg, meta["vocab_size"], meta["pad_id"], first)
     return AdversarialModel(model_cfg, len(meta["tasks"]), len(meta["actions"]),
-                            len(meta["objects"]))
+                            len(meta["objects"]), first)
 
 
 def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
@@ -156,6 +160,39 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress
     if cfg.train.plot:
         _plots(cfg, out, rows, task, data)
     return result
+
+
+def retest_run(run_dir: str | Path, *, progress: bool = False) -> dict[str, Any]:
+    """Recompute ``test.json`` (and the plots) of a finished run from its saved weights.
+
+    The dataset is rebuilt from the run's config (deterministic); training fields of the old
+    ``test.json`` (epochs, times, losses) are kept.
+    """
+    import torch
+
+    from .data import build_data
+    from .train import read_metrics, seed_everything
+
+    run = Path(run_dir)
+    cfg, meta = read_run(run)
+    torch.set_num_threads(cfg.train.num_threads)
+    data = build_data(cfg, progress=progress)
+    model = build_model(cfg.kind, cfg.model, meta)
+    load_weights(model, run / "model.safetensors")
+    model.eval()
+    seed_everything(cfg.train.seed)
+    task = _task(cfg.kind, model, cfg, data)
+    old = json.loads((run / "test.json").read_text()) if (run / "test.json").exists() else {}
+    result = {**{k: old[k] for k in _TRAIN_FIELDS if k in old}, **_test(cfg, task, data)}
+    result["kind"] = cfg.kind
+    _write_json(run / "test.json", result)
+    if cfg.train.plot:
+        _plots(cfg, run, read_metrics(run / "metrics.csv"), task, data)
+    return result
+
+
+_TRAIN_FIELDS = ("epochs", "train_time_s", "final_train_loss", "first_train_loss",
+                 "n_parameters", "torch_threads")
 
 
 def _test(cfg: RunConfig, task: Any, data: Any) -> dict[str, Any]:

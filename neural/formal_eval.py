@@ -53,7 +53,8 @@ def formal_report(points: np.ndarray, formulas: Sequence[Any], workspace: Any, *
 
     ``points`` (B, T, d) or (K, B, T, d) in workspace coordinates, ``formulas`` one per
     condition (length B). Keys: ``sat_before``, ``bounds_before``, ``ok_before``, and with
-    ``smooth`` the same ``*_after`` plus ``smooth_inaccurate`` (share the QP solved only approximately).
+    ``smooth`` the same ``*_after`` plus ``smooth_inaccurate`` (share the QP solved only
+    approximately).
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim == 4:

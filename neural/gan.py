@@ -27,7 +27,8 @@ __all__ = ["AdversarialModel", "Discriminator", "Generator"]
 class Generator(nn.Module):
     """Intent (task, action, object ids) + speech + start + noise → displacements (B, T, 2)."""
 
-    def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int) -> None:
+    def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int,
+                 first_step: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
         d = cfg.d_model
@@ -41,7 +42,8 @@ class Generator(nn.Module):
                                         cfg.fusion_layers, cfg.ffn_mult, cfg.dropout)
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
                                          cfg.dropout, cfg.horizon,
-                                         autoregressive=cfg.autoregressive)
+                                         autoregressive=cfg.autoregressive,
+                                         first_step=first_step)
 
     def sample_noise(self, b: int, device: torch.device | None = None,
                      generator: torch.Generator | None = None) -> Tensor:
@@ -97,10 +99,11 @@ class Discriminator(nn.Module):
 class AdversarialModel(nn.Module):
     """Generator and discriminator together, with the paper's losses and one training step."""
 
-    def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int) -> None:
+    def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int,
+                 first_step: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
-        self.generator = Generator(cfg, n_tasks, n_actions, n_objects)
+        self.generator = Generator(cfg, n_tasks, n_actions, n_objects, first_step)
         self.discriminator = Discriminator(cfg, n_tasks, n_actions, n_objects)
 
     def optimizers(self) -> tuple[torch.optim.Optimizer, torch.optim.Optimizer]:

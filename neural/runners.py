@@ -210,7 +210,12 @@ class _TrajectoryTask:
         out.update(trajectory_errors(gen, gt, mask))
         formulas = [s.formula for s in samples]
         out.update(formal_report(gen, formulas, workspace, dt=dt, vmax=vmax, amax=amax))
-        gt_formal = formal_report(gt, formulas, workspace, dt=dt, vmax=vmax, amax=amax,
+        from .preprocess import fit_trajectory
+
+        # the demonstrations themselves, in float64 (float32 rounding alone can break a bound
+        # that a smoothed demonstration meets with equality)
+        demos = np.stack([fit_trajectory(s.trajectory.points, gt.shape[1])[0] for s in samples])
+        gt_formal = formal_report(demos, formulas, workspace, dt=dt, vmax=vmax, amax=amax,
                                   smooth=False)
         out["gt_ok"] = gt_formal["ok_before"]
         out["bounds"] = {"dt": dt, "vmax": vmax, "amax": amax, "norm": "box"}

@@ -27,9 +27,17 @@ class TrajectoryDecoder(nn.Module):
     """Causal transformer decoder over ``horizon`` steps of ``dim``-D displacements."""
 
     def __init__(self, d_model: int, n_heads: int, n_layers: int, ffn_mult: int, dropout: float,
-                 horizon: int, dim: int = 2, autoregressive: bool = False) -> None:
+                 horizon: int, dim: int = 2, autoregressive: bool = False,
+                 first_step: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.horizon = horizon
+        # the scaled value of a zero displacement: step 0 is always "no motion" (d[0] = 0), so it
+        # is pinned rather than predicted (None: predicted, for models built without a scaler)
+        self.first_step: Tensor | None
+        if first_step is not None:
+            self.register_buffer("first_step", torch.tensor(first_step, dtype=torch.float32))
+        else:
+            self.first_step = None
         self.dim = dim
         self.autoregressive = autoregressive
         self.pos = nn.Parameter(torch.zeros(horizon, d_model))
@@ -47,7 +55,11 @@ class TrajectoryDecoder(nn.Module):
         t = queries.shape[1]
         h = self.layers(queries, memory, tgt_mask=causal_mask(t, queries.device),
                         memory_key_padding_mask=memory_pad)  # (B, t, d)
-        return self.head(h)  # (B, t, dim)
+        out = self.head(h)  # (B, t, dim)
+        if self.first_step is not None:
+            first = self.first_step.expand(out.shape[0], 1, self.dim)  # (B, 1, dim)
+            out = torch.cat([first, out[:, 1:]], dim=1)
+        return out
 
     def forward(self, pooled: Tensor, memory: Tensor, memory_pad: Tensor,
                 targets: Tensor | None = None) -> Tensor:
@@ -97,7 +109,8 @@ class StagedModel(nn.Module):
     losses dict has ``loss`` = recon + velocity_weight·velocity + accel_weight·accel.
     """
 
-    def __init__(self, cfg: StagedConfig, vocab_size: int, pad_id: int) -> None:
+    def __init__(self, cfg: StagedConfig, vocab_size: int, pad_id: int,
+                 first_step: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
         d = cfg.d_model
@@ -110,7 +123,8 @@ class StagedModel(nn.Module):
                                         cfg.dropout)
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
                                          cfg.dropout, cfg.horizon,
-                                         autoregressive=cfg.autoregressive)
+                                         autoregressive=cfg.autoregressive,
+                                         first_step=first_step)
 
     def condition(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
         """(pooled (B, d), memory (B, M, d), memory_pad (B, M)) from the batch."""

@@ -231,3 +231,14 @@ def test_gan_variety_loss_reconstructs_the_best_of_k():
     assert torch.allclose(chosen, err.min(1).values)
     opt_g, opt_d = model.optimizers()
     assert set(model.train_step(batch, opt_g, opt_d)) >= {"adv", "recon", "d_loss"}
+
+
+def test_first_step_is_pinned_to_the_scaled_zero_displacement():
+    first = (-0.25, 0.5)
+    staged = StagedModel(StagedConfig(**TINY), V, PAD, first_step=first)
+    gan = AdversarialModel(GANConfig(**TINY, autoregressive=True), 28, 4, 5, first_step=first)
+    batch = make_batch()
+    for out in (staged.generate(batch), staged(batch, batch["traj"])[0],
+                gan.sample(batch, 2)[1], gan.generator(batch, targets=batch["traj"])):
+        assert torch.allclose(out[:, 0], torch.tensor(first).expand(out.shape[0], 2))
+    assert "decoder.first_step" in staged.state_dict()  # saved with the weights

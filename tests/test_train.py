@@ -232,3 +232,16 @@ def test_train_cli_bad_config(tmp_path, capsys):
     bad.write_text("model:\n  d_modle: 64\n")
     assert main(["train", "gan", "--config", str(bad), "--out", str(tmp_path / "r")]) == 2
     assert "unknown field(s) 'd_modle'" in capsys.readouterr().err
+
+
+def test_train_default_reuses_a_finished_run_and_checks_kind(runs, monkeypatch, tmp_path):
+    from ltlkit.neural.pretrained import default_run_dir, train_default
+
+    run = runs["gan"][0]
+    stamp = (run / "test.json").stat().st_mtime_ns
+    assert train_default("gan", run) == run
+    assert (run / "test.json").stat().st_mtime_ns == stamp  # not retrained
+    with pytest.raises(ConfigError, match="unknown model kind"):
+        train_default("diffusion", tmp_path)
+    monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
+    assert default_run_dir() == tmp_path / "runs"

@@ -17,7 +17,8 @@ def register(sub: Any) -> None:
     p = sub.add_parser("train", help="train an instruction→LTL, staged or adversarial model",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("kind", choices=("ltl", "staged", "gan"),
-                   help="ltl: instruction→LTL; staged: LTL→trajectory; gan: intent→trajectory")
+                   help="ltl: instruction→LTL; staged: LTL→trajectory; "
+                        "gan: intent→trajectory")
     p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -44,7 +45,8 @@ def run(args: argparse.Namespace) -> int:
     if args.fast:
         for section, values in FAST_OVERRIDES[args.kind].items():
             overrides[section].update(values)
-    overrides["train"].update(epochs=args.epochs, n_samples=args.n_samples, seed=args.seed)
+    given = {"epochs": args.epochs, "n_samples": args.n_samples, "seed": args.seed}
+    overrides["train"].update({k: v for k, v in given.items() if v is not None})
     if args.no_plots:
         overrides["train"]["plot"] = False
     cfg = load_run_config(args.kind, args.config, overrides=overrides)
