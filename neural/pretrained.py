@@ -39,15 +39,12 @@ def default_run_dir() -> Path:
 
 
 def _load(run_dir: str | Path, kinds: tuple[str, ...]) -> tuple[Any, Any, dict[str, Any]]:
-    import torch
-
     from .experiment import build_model, load_weights, read_run
 
     run = Path(run_dir)
     cfg, meta = read_run(run)
     if cfg.kind not in kinds:
         raise CheckpointError(f"{run} is a {cfg.kind!r} run; expected {' or '.join(kinds)}")
-    torch.set_num_threads(min(torch.get_num_threads(), cfg.train.num_threads))
     model = build_model(cfg.kind, cfg.model, meta)
     load_weights(model, run / "model.safetensors")
     model.eval()
