@@ -7,6 +7,7 @@ STAMP  := $(VENV)/.installed
 export HF_HUB_OFFLINE = 1
 export TRANSFORMERS_OFFLINE = 1
 export MPLBACKEND = Agg
+export OMP_WAIT_POLICY = PASSIVE
 
 .PHONY: setup test demo lint bench examples clean
 

@@ -9,8 +9,9 @@
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
 4. the verified sample closest to the generator's mean is returned; if none verifies, the
-   repair loop (keep-in-cell constraints) runs on the best samples, then the product-automaton
-   planner; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each stage
+   repair loop (keep-in-cell constraints) runs on the best samples, then the best samples are
+   pulled toward the product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight
+   that verifies), then the plan itself is smoothed; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each stage
    found.
 
 Whatever is returned carries a :class:`~ltlkit.certificate.Certificate` that ``ltlkit check
@@ -47,8 +48,9 @@ class Generation:
     """A verified trajectory, where it came from, and the evidence.
 
     ``counts`` has ``samples`` (drawn), ``satisfied_raw`` (samples satisfying the formula as
-    drawn), ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries``;
-    ``timings`` has seconds per stage.
+    drawn), ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and,
+    when a sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds
+    per stage.
     """
 
     formula: Formula
@@ -105,7 +107,13 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
             found = _repair(job, samples, counts, timings, reasons)
         if found is not None:
             return _result(job, found, instruction, task, formula_source, counts, timings)
-    planned = _plan(job, start_pt, horizon, timings, reasons)
+    route = _route(job, start_pt, samples.shape[1] if samples is not None else horizon,
+                   timings, reasons)
+    if route is not None and samples is not None:
+        blended = _blend(job, samples, route, counts, timings, reasons)
+        if blended is not None:
+            return _result(job, blended, instruction, task, formula_source, counts, timings)
+    planned = _plan(job, route, timings, reasons) if route is not None else None
     if planned is not None:
         return _result(job, planned, instruction, task, formula_source, counts, timings)
     raise InfeasibleError(f"no verified trajectory for {spec} from {tuple(start_pt)}", reasons)
@@ -323,21 +331,68 @@ def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dic
     return found
 
 
-def _plan(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float],
-          reasons: list[str]) -> _Found | None:
-    from ltlkit.synthesis import plan, project
+def _route(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float],
+           reasons: list[str]) -> np.ndarray | None:
+    """The product-automaton planner's trajectory ``(T, d)`` (monitor-checked), or None."""
+    from ltlkit.synthesis import plan
 
     t0 = time.perf_counter()
     try:
         planned = plan(job.formula, job.ws, start, semantics=job.semantics, horizon=horizon,
                        dt=job.dt)
-        projection = project(planned.trajectory.points, job.formula, job.ws, vmax=job.vmax,
-                             amax=job.amax, dt=job.dt, semantics=job.semantics)
     except LtlkitError as exc:
         reasons.append(f"planner: {exc}")
         return None
     finally:
         timings["plan"] = time.perf_counter() - t0
+    return np.asarray(planned.trajectory.points, dtype=float)
+
+
+#: weights tried when pulling generator samples toward the plan (0 = sample, 1 = plan)
+BLEND_WEIGHTS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
+
+
+def _blend(job: _Job, samples: np.ndarray, route: np.ndarray, counts: dict[str, int],
+           timings: dict[str, float], reasons: list[str], *, top: int = 4) -> _Found | None:
+    """Repair by pulling the best samples toward the plan: ``(1 - w)·y + w·plan`` for
+    increasing ``w``, smoothed and checked in one batch; the smallest ``w`` that verifies
+    keeps the most of the generator's motion."""
+    from ltlkit.monitor import Monitor
+    from ltlkit.synthesis import Smoother
+
+    t0 = time.perf_counter()
+    order = np.argsort(np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1))
+    picked = samples[order[:top]]                                    # (k, T, d)
+    w = np.asarray(BLEND_WEIGHTS)[:, None, None, None]               # (W, 1, 1, 1)
+    blends = ((1 - w) * picked[None] + w * route[None, None]).reshape(-1, *route.shape)
+    smoothed = Smoother(route.shape[0], job.dt, job.vmax, job.amax).project(blends)
+    points = np.asarray(smoothed.points)                             # (W·k, T, d)
+    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
+    ok = monitor.check_batch(job.ws.label(points)).satisfied
+    timings["blend"] = time.perf_counter() - t0
+    if not ok.any():
+        reasons.append(f"blend toward the plan: no weight up to {BLEND_WEIGHTS[-1]} verified")
+        return None
+    best = int(np.argmax(ok))  # weights ascend, so the first hit is the smallest weight
+    counts["blend_weight_pct"] = round(100 * BLEND_WEIGHTS[best // len(picked)])
+    status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
+    return _Found(Trajectory(points[best], dt=job.dt), "repaired", 0, (f"osqp:{status}",))
+
+
+def _plan(job: _Job, route: np.ndarray, timings: dict[str, float],
+          reasons: list[str]) -> _Found | None:
+    """The plan itself, projected onto the bounds by the verify-and-repair loop."""
+    from ltlkit.synthesis import project
+
+    t0 = time.perf_counter()
+    try:
+        projection = project(route, job.formula, job.ws, vmax=job.vmax, amax=job.amax,
+                             dt=job.dt, semantics=job.semantics)
+    except LtlkitError as exc:
+        reasons.append(f"planner + smoothing: {exc}")
+        return None
+    finally:
+        timings["plan_smooth"] = time.perf_counter() - t0
     return _Found(projection.trajectory, "planner", int(projection.rounds),
                   projection.certificate.solver_statuses)
 
