@@ -324,6 +324,10 @@ def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dic
         except InfeasibleError as exc:
             reasons.append(f"repair of sample {int(index)}: {exc}".splitlines()[0])
             continue
+        if not projection.certificate.ok:  # project() keeps a verdict "no worse" than y's
+            reasons.append(f"repair of sample {int(index)}: still "
+                           f"{projection.certificate.verdict} after {projection.rounds} round(s)")
+            continue
         found = _Found(projection.trajectory, "repaired", int(projection.rounds),
                        projection.certificate.solver_statuses)
         break
@@ -393,6 +397,10 @@ def _plan(job: _Job, route: np.ndarray, timings: dict[str, float],
         return None
     finally:
         timings["plan_smooth"] = time.perf_counter() - t0
+    if not projection.certificate.ok:
+        reasons.append(f"planner + smoothing: the smoothed plan is "
+                       f"{projection.certificate.verdict} after {projection.rounds} round(s)")
+        return None
     return _Found(projection.trajectory, "planner", int(projection.rounds),
                   projection.certificate.solver_statuses)
 
