@@ -1,0 +1,129 @@
+"""Verified generation end to end: generate(), the generate/demo CLIs, certificates re-checked."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import ltlkit
+from ltlkit.cli import main
+from ltlkit.errors import FormulaError, InfeasibleError
+from ltlkit.generate import ModelBundle, generate
+from ltlkit.synthesis import plan
+
+SPEC = "F (onion & F cutting_board) & G !stove"
+BOUNDS = {"vmax": 1.0, "amax": 8.0, "dt": 0.1}
+
+
+class PlanSampler:
+    """A stand-in generator that proposes the plan plus noise of a chosen size (a real,
+    deterministic proposal source: the pipeline must verify whatever it is given)."""
+
+    def __init__(self, noise: float, offset: float = 0.0) -> None:
+        self.noise, self.offset = noise, offset
+
+    def sample(self, task, speech, start, n):
+        base = plan(SPEC, ltlkit.Workspace.kitchen(), start).trajectory.points  # (T, 2)
+        rng = np.random.default_rng(0)
+        out = base[None] + self.offset + rng.normal(0, self.noise, (n, *base.shape))
+        return np.clip(out, 0.0, 1.0)
+
+
+def _check_certified(g):
+    assert g.certificate.ok
+    assert g.certificate.verify(g.trajectory, g.workspace) == []
+    assert ltlkit.check(g.formula, g.trajectory, g.workspace).verdict == "satisfied"
+
+
+def test_formula_without_model_comes_from_the_planner():
+    g = generate(formula=SPEC, model=ModelBundle(), **BOUNDS)
+    assert g.source == "planner" and g.formula_source == "given"
+    assert g.counts["samples"] == 0
+    _check_certified(g)
+
+
+def test_good_samples_are_returned_as_generator_output():
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0005), **BOUNDS)
+    assert g.source == "generator"
+    assert g.counts["samples"] == 16 and g.counts["satisfied_smoothed"] >= 1
+    _check_certified(g)
+
+
+def test_samples_that_miss_the_goal_are_repaired_or_replanned():
+    # shifted far off the route: no sample visits the onion, so the pipeline must fix it
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.15), **BOUNDS)
+    assert g.counts["satisfied_raw"] == 0
+    assert g.source in ("repaired", "planner")
+    _check_certified(g)
+
+
+def test_infeasible_specification_lists_each_stage():
+    with pytest.raises(InfeasibleError, match="no verified trajectory") as info:
+        generate(formula="F stove & G !stove", model=ModelBundle(), **BOUNDS)
+    assert any(r.startswith("planner") for r in info.value.reasons)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"formula": "F moon"}, "does not define: moon"),
+    ({"formula": SPEC, "start": (2.0, 0.1)}, "outside the workspace"),
+    ({"formula": SPEC, "start": (0.1,)}, "start must be 2 finite numbers"),
+    ({}, "needs an instruction or a formula"),
+])
+def test_bad_requests_raise_typed_errors(kwargs, message):
+    with pytest.raises(FormulaError, match=message):
+        generate(model=ModelBundle(), **kwargs)
+
+
+def test_generation_serializes_and_certificate_round_trips(tmp_path):
+    g = generate(formula=SPEC, model=ModelBundle(), **BOUNDS)
+    doc = json.loads(json.dumps(g.to_dict()))
+    assert doc["source"] == "planner" and doc["certificate"]["verdict"] == "satisfied"
+    path = tmp_path / "c.json"
+    g.certificate.save(path)
+    assert ltlkit.Certificate.load(path) == g.certificate
+
+
+def test_cli_generate_writes_files_that_check_confirms(tmp_path, capsys):
+    out, cert, png = tmp_path / "t.csv", tmp_path / "c.json", tmp_path / "t.png"
+    code = main(["generate", "--formula", SPEC, "--out", str(out), "--certificate", str(cert),
+                 "--plot", str(png), "--model", str(tmp_path / "none")])
+    assert code == 2  # a --model folder without a run is bad input
+    assert "no trained run" in capsys.readouterr().err
+    code = main(["generate", "--formula", SPEC, "--out", str(out), "--certificate", str(cert),
+                 "--plot", str(png), "--amax", "8"])
+    assert code == 0 and out.is_file() and png.stat().st_size > 10_000
+    assert "certificate: satisfied" in capsys.readouterr().out
+    assert main(["check", "--certificate", str(cert), str(out)]) == 0
+    assert "certified" in capsys.readouterr().out
+
+
+def test_cli_check_certificate_rejects_a_tampered_trajectory(tmp_path, capsys):
+    out, cert = tmp_path / "t.csv", tmp_path / "c.json"
+    assert main(["generate", "--formula", SPEC, "--out", str(out), "--certificate",
+                 str(cert)]) == 0
+    traj = ltlkit.Trajectory.load(out)
+    moved = traj.points.copy()
+    moved[20:] = moved[20:] * 0.5 + 0.25  # a jump: breaks the bounds and the route
+    ltlkit.Trajectory(moved, dt=traj.dt).save(out)
+    capsys.readouterr()
+    assert main(["check", "--certificate", str(cert), str(out)]) == 1
+    assert "NOT certified" in capsys.readouterr().out
+
+
+def test_cli_generate_infeasible_exits_1(tmp_path, capsys):
+    code = main(["generate", "--formula", "F stove & G !stove", "--out",
+                 str(tmp_path / "t.csv")])
+    assert code == 1
+    assert "no verified trajectory" in capsys.readouterr().err
+
+
+def test_demo_without_training_certifies_three_trajectories(tmp_path, capsys):
+    assert main(["demo", "--no-train", "--out", str(tmp_path)]) == 0
+    text = capsys.readouterr().out
+    assert text.count(" yes") == 3
+    certs = sorted(tmp_path.glob("*.cert.json"))
+    assert len(certs) == 3 and (tmp_path / "overview.png").is_file()
+    for cert in certs:
+        traj = cert.with_name(cert.name.replace(".cert.json", ".csv"))
+        assert main(["check", "--certificate", str(cert), str(traj)]) == 0
