@@ -16,7 +16,8 @@ from ltlkit.neural.config import load_run_config
 from ltlkit.neural.experiment import train_run
 
 # A small config: fewer samples and epochs than the defaults (`ltlkit train gan`).
-train = {"epochs": 4 if FAST else 20, "n_samples": 300 if FAST else 800, "batch_size": 16}
+train = {"epochs": 3 if FAST else 20, "n_samples": 600 if FAST else 1000, "participants": 8,
+         "batch_size": 16}
 cfg = load_run_config("gan", overrides={"model": {"d_model": 64, "lr_g": 2e-3},
                                         "train": train})
 run = OUT / "05_gan_run"

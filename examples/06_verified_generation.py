@@ -10,13 +10,22 @@ from _common import FAST, OUT
 
 import ltlkit
 from ltlkit import Workspace
+from ltlkit.neural.config import load_run_config
+from ltlkit.neural.experiment import train_run
 from ltlkit.neural.pretrained import default_run_dir, train_default
 
 kitchen = Workspace.kitchen()
-# The demo's cached generator, trained now if missing (`ltlkit demo` does the same).
-run = OUT / "06_gan_run" if FAST else default_run_dir() / "gan-fast"
-if not (run / "model.safetensors").is_file():
-    train_default("gan", run, fast=True, progress=not FAST)
+# The demo's cached generator, trained now if missing (`ltlkit demo` does the same); under
+# LTLKIT_FAST a two-epoch model: the pipeline must certify whatever the generator proposes.
+if FAST:
+    run = OUT / "06_gan_run"
+    train_run(load_run_config("gan", overrides={"train": {"epochs": 2, "n_samples": 600,
+                                                                "participants": 8}}),
+              run, progress=False)
+else:
+    run = default_run_dir() / "gan-fast"
+    if not (run / "model.safetensors").is_file():
+        train_default("gan", run, fast=True, progress=True)
 
 instructions = ["pick up the, pick up the potato", "uh Baxter, put the lid on the pot",
                 "now stir the pan"]

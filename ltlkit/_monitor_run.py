@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit._spot.automata import Tables
+    from ltlkit._spot.tables import Tables
 
 SATISFIED, INCONCLUSIVE, VIOLATED = 1, 0, -1
 
@@ -149,31 +149,22 @@ def deciding_steps(t: Tables, run: Run, final: np.ndarray, codes: np.ndarray,
     """First step after which the verdict is certain, else the last step.
 
     ``run`` holds the states every ``run.block`` letters, ``final (B,)`` those after each
-    trace's last step. Dead and accepting-forever states are absorbing, so "is the verdict
-    certain after j letters" is monotone in j: a binary search over the stored states (log2 T
-    gathers), then one gather to place it inside its block.
+    trace's last step. Dead and accepting-forever states are absorbing, so along a run the
+    undecided stored states come first: their count (within the trace) is the first stored
+    block where the verdict is certain, then one gather places it inside its block.
     """
     status = t.status
     decided = (status[final] == codes) & (codes != INCONCLUSIVE)
-    B = final.shape[0]
-    rows = np.arange(B)
-    flat = run.states.ravel()                                             # (R+1) * B
-
-    def certain(r: np.ndarray) -> np.ndarray:  # verdict certain after r stored blocks?
-        return status.take(flat.take(r * B + rows)) == codes
-
-    low = np.zeros(B, dtype=np.intp)                  # not certain after `low` blocks
     high = lens.astype(np.intp) // run.block          # the last stored state within the trace
-    found = decided & (high > 0) & certain(high)
-    while True:
-        open_ = found & (high - low > 1)
-        if not open_.any():
-            break
-        mid = (low + high) // 2
-        yes = certain(mid)
-        high = np.where(open_ & yes, mid, high)
-        low = np.where(open_ & ~yes, mid, low)
-    letters = np.where(found, high * run.block, lens)   # certain after this many letters
+    if t.n_open >= 0:  # undecided states are numbered first
+        open_ = run.states < t.n_open                                      # (R+1, B)
+    else:
+        open_ = status.take(run.states) == INCONCLUSIVE
+    if (high < open_.shape[0] - 1).any():
+        open_ &= np.arange(open_.shape[0])[:, None] <= high
+    undecided = open_.view(np.uint8).sum(axis=0, dtype=np.int32)         # (B,)
+    found = decided & (undecided <= high)             # certain at a stored state in the trace
+    letters = np.where(found, np.maximum(undecided, 1) * run.block, lens)
     if run.block == 2:  # maybe already one letter earlier, inside the block
         inside = found & (status[run.after(np.maximum(letters - 1, 0))] == codes)
         letters = np.where(inside & (letters > 1), letters - 1, letters)

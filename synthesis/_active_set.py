@@ -11,9 +11,12 @@ and for an active set :math:`S` (rows held at a bound :math:`b_S`) the KKT syste
 formed once; each iteration is a Cholesky solve of size :math:`|S|`. The set is optimal when
 every inactive row is within its bounds and every multiplier has the sign of its bound
 (:math:`\lambda \ge 0` at an upper bound, :math:`\le 0` at a lower one); otherwise violated rows
-join and wrong-signed ones leave, a few rounds at most. Returns None when it does not settle
-(the caller then falls back to a tighter OSQP solve). The first active set is the rows
-whose ADMM multipliers are clearly nonzero.
+join and wrong-signed ones leave, a few rounds at most. An inequality row that depends on
+earlier active rows (ADMM can name, say, two velocity rows and the acceleration row between
+them) is dropped before factoring; it is then checked like any inactive row, so a returned
+``x`` still meets every KKT condition. Returns None when it does not settle (the caller then
+falls back to a tighter OSQP solve). The first active set is the rows whose ADMM multipliers
+are clearly nonzero.
 """
 from __future__ import annotations
 
@@ -44,19 +47,18 @@ class AxisActiveSet:
         base = self.C @ x_free  # (m,) = -C P^-1 q
         hi_tol, lo_tol = hi + tol, lo - tol
         for _ in range(self.max_rounds):
-            active = eq | upper | lower
-            idx = np.flatnonzero(active)
+            idx, chol = self._factor(eq, upper, lower)
+            if chol is None:  # no independent active set found: leave it to OSQP
+                return None
             mult = np.zeros(len(lo))
             if idx.size:
-                chol, info = lapack.dpotrf(self.G.take(idx, 0).take(idx, 1), lower=1)
-                if info != 0:  # dependent active rows: leave it to OSQP
-                    return None
                 rhs = base[idx] - np.where(upper, hi, lo)[idx]
-                lam, info = lapack.dpotrs(chol, rhs, lower=1)
+                lam, _ = lapack.dpotrs(chol, rhs, lower=1)
                 x = x_free - lam @ self.Ht.take(idx, 0)
                 mult[idx] = lam
             else:
                 x = x_free
+            active = eq | upper | lower
             cz = self.C @ x  # (m,)
             leave_up = upper & (mult < -tol)  # wrong-signed multipliers leave
             leave_lo = lower & (mult > tol)
@@ -67,3 +69,25 @@ class AxisActiveSet:
             upper = (upper & ~leave_up) | join_up
             lower = (lower & ~leave_lo) | join_lo
         return None
+
+    def _factor(self, eq: np.ndarray, upper: np.ndarray,
+                lower: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Cholesky factor of ``G`` on the active rows. A row that depends on earlier ones
+        (a pivot below 1e-9 of its diagonal) leaves ``upper``/``lower`` (changed in place).
+        Returns ``(rows, factor)``; the factor is None when an equality row depends."""
+        for _ in range(len(eq)):
+            idx = np.flatnonzero(eq | upper | lower)
+            if not idx.size:
+                return idx, np.zeros((0, 0))
+            g = self.G.take(idx, 0).take(idx, 1)
+            chol, info = lapack.dpotrf(g, lower=1)
+            if info == 0:
+                small = np.flatnonzero(np.diagonal(chol) ** 2 <= 1e-9 * np.diagonal(g))
+                if not small.size:
+                    return idx, chol
+                info = int(small[0]) + 1
+            bad = idx[info - 1]
+            if eq[bad]:
+                break
+            upper[bad] = lower[bad] = False
+        return np.zeros(0, dtype=int), None

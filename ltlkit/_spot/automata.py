@@ -3,9 +3,10 @@
 Two deterministic automata serve the three semantics of :class:`ltlkit.monitor.Monitor`:
 
 - ``finite`` (LTLf): ``spot.from_ltlf(f)`` rewrites ``f`` over an extra ``alive`` proposition;
-  ``spot.translate(..., 'deterministic', 'sbacc')`` then gives a weak deterministic Büchi
-  automaton (the rewritten formula is an obligation, so Spot's WDBA minimisation applies and
-  the result is the minimal deterministic one), and ``spot.to_finite`` drops ``alive`` and makes
+  the rewritten formula is an obligation, so WDBA minimisation (``spot.minimize_wdba`` of
+  Spot's tableau ``ltl_to_tgba_fm``; ``spot.translate(..., 'deterministic', 'sbacc')`` when the
+  tableau is large and non-deterministic) gives the minimal weak deterministic Büchi
+  automaton, and ``spot.to_finite`` drops ``alive`` and makes
   the states with a ``!alive`` exit accepting: a DFA over finite words. As in Spot, ``X`` is the
   weak next (true at the last step) and ``X[!]`` the strong next. Chosen over a lazy subset
   construction because Spot's determinisation and minimisation happen once, at compile time;
@@ -16,9 +17,7 @@ Two deterministic automata serve the three semantics of :class:`ltlkit.monitor.M
   from a state is empty iff no accepting SCC is reachable, and universal iff the automaton
   with the complemented acceptance is empty there.
 
-Guards are exported as one shared table of BDD nodes over the propositions the automaton
-actually reads, so a formula over 20+ propositions never needs a table of all 2^n letters:
-the monitor evaluates the nodes vectorized over the distinct letters of a batch.
+The export to numpy (:class:`~ltlkit._spot.tables.Tables`) lives in :mod:`ltlkit._spot.tables`.
 """
 from __future__ import annotations
 
@@ -29,20 +28,17 @@ import select
 import signal
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any, Literal
 
-import numpy as np
 import spot
-from spot import buddy
 
+from ltlkit._spot.tables import Kind, Tables, export
 from ltlkit.errors import FormulaSyntaxError, TranslationError
 
 __all__ = ["MAX_STATES", "Tables", "compile_tables", "formula_aps", "parse", "render", "uses_next"]
 
 log = logging.getLogger(__name__)
 
-Kind = Literal["finite", "parity"]
 #: automata larger than this (states) are refused with TranslationError
 MAX_STATES = 5000
 #: formulas larger than this (Spot's length: nodes of the syntax tree) are refused
@@ -51,74 +47,11 @@ MAX_LENGTH = 400
 TIME_LIMIT = 10.0
 #: formulas up to this length translate in-process (no fork, no time limit needed)
 IN_PROCESS_LENGTH = 20
+#: non-deterministic LTLf tableaux up to this many states are determinised by WDBA
+#: minimisation directly (at most 2^this subsets); larger ones go through spot.translate
+_POWERSET_STATES = 14
 #: limit handed to Spot's determinisation (spot-x: det-max-states / det-max-edges)
 _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
-
-
-@dataclass(frozen=True, eq=False)
-class Tables:
-    """A deterministic automaton as numpy arrays (no Spot object inside).
-
-    States are ``0 .. n_states-1``; when the Spot automaton is incomplete the last state is an
-    added rejecting ``sink`` taken whenever no edge matches. Guards are BDDs over ``aps``
-    stored as shared nodes: node 0 is false, node 1 true, node ``k >= 2`` reads
-    ``aps[node_var[k]]`` and goes to ``node_high[k]`` when true, ``node_low[k]`` when false;
-    children always precede parents. ``edge_*`` are padded with ``-1`` guards.
-    """
-
-    kind: Kind
-    formula: str
-    aps: tuple[str, ...]            # the propositions the guards read, sorted
-    initial: int
-    node_var: np.ndarray            # (K,) int
-    node_low: np.ndarray            # (K,) int
-    node_high: np.ndarray           # (K,) int
-    guard_root: np.ndarray          # (G,) node ids
-    edge_guard: np.ndarray          # (n, E) guard ids, -1 = no edge
-    edge_dst: np.ndarray            # (n, E)
-    edge_color: np.ndarray          # (n, E) parity colour (0 for finite)
-    sink: int                       # state taken when no edge matches (-1: automaton complete)
-    accepting: np.ndarray           # (n,) bool: finite acceptance (all False for parity)
-    dead: np.ndarray                # (n,) bool: no continuation from here can satisfy
-    good: np.ndarray                # (n,) bool: every continuation from here satisfies
-
-    @functools.cached_property
-    def status(self) -> np.ndarray:
-        """(n,) int8: 1 every continuation satisfies, -1 none does, 0 undecided."""
-        return np.where(self.good, 1, np.where(self.dead, -1, 0)).astype(np.int8)
-
-    @property
-    def n_states(self) -> int:
-        return int(self.edge_dst.shape[0])
-
-    def guards_on(self, letters: np.ndarray) -> np.ndarray:
-        """Truth of every guard on letters ``(U, len(aps))`` bool -> ``(G, U)`` bool."""
-        n_nodes = self.node_var.shape[0]
-        value = np.empty((n_nodes, letters.shape[0]), dtype=bool)  # (K, U)
-        value[0] = False
-        value[1] = True
-        for k in range(2, n_nodes):
-            value[k] = np.where(letters[:, self.node_var[k]], value[self.node_high[k]],
-                                value[self.node_low[k]])
-        return value[self.guard_root]
-
-    def successors(self, guard_truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Destination and colour per (letter class, state), from guard truth ``(G, C)``.
-
-        Returns ``dst (C, n)`` and ``color (C, n)``; a state with no matching edge goes to the
-        sink with an odd (rejecting) colour.
-        """
-        n_guards, n_classes = guard_truth.shape
-        padded = np.vstack([guard_truth, np.zeros((1, n_classes), dtype=bool)])  # (G+1, C)
-        valid = self.edge_guard >= 0                                     # (n, E)
-        match = padded[np.where(valid, self.edge_guard, n_guards)]       # (n, E, C)
-        hit = match.any(axis=1)                                          # (n, C)
-        which = match.argmax(axis=1)                                     # (n, C)
-        rows = np.arange(self.n_states)[:, None]
-        dst = np.where(hit, self.edge_dst[rows, which], max(self.sink, 0))
-        odd = int(self.edge_color.max(initial=0)) | 1
-        color = np.where(hit, self.edge_color[rows, which], odd)
-        return dst.T.copy(), color.T.copy()                              # (C, n)
 
 
 def parse(text: str) -> spot.formula:
@@ -176,7 +109,21 @@ def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
 
 
 def _finite_aut(text: str) -> spot.twa_graph:
-    aut = _translate(spot.from_ltlf(parse(text), "alive"), "deterministic", "sbacc")
+    formula = spot.from_ltlf(parse(text), "alive")
+    _check_length(formula)
+    # The rewritten formula is always an obligation (a DFA's language followed by !alive^ω),
+    # so the minimal WDBA of any automaton for it is the minimal deterministic one: Spot's
+    # plain tableau (no formula simplification, the costly part of spot.translate) then
+    # WDBA minimisation. The powerset inside can blow up and takes no size limit from
+    # Python, so a non-deterministic tableau over _POWERSET_STATES goes through translate.
+    tableau = spot.ltl_to_tgba_fm(formula, spot._bdd_dict)
+    if tableau.is_deterministic() or tableau.num_states() <= _POWERSET_STATES:
+        aut = spot.minimize_wdba(tableau)
+        if aut.num_states() > MAX_STATES:
+            raise TranslationError(f"automaton for {formula} has {aut.num_states()} states "
+                                   f"(limit {MAX_STATES})")
+    else:
+        aut = _translate(formula, "deterministic", "sbacc")
     return spot.to_finite(aut, "alive")
 
 
@@ -221,7 +168,7 @@ def compile_tables(text: str, kind: Kind, time_limit: float = TIME_LIMIT) -> Tab
         aut = parity_automaton(text, time_limit)
     else:
         raise ValueError(f"unknown automaton kind {kind!r}")
-    return _export(aut, text, kind)
+    return export(aut, text, kind)
 
 
 def _limited(work: Callable[[str], spot.twa_graph], text: str,
@@ -266,118 +213,6 @@ def _limited(work: Callable[[str], spot.twa_graph], text: str,
     if status != b"ok":
         raise TranslationError(body.decode() or f"Spot failed to translate {text}")
     return spot.automaton(body.decode())
-
-
-def _bdd_nodes(aut: spot.twa_graph, guards: list) -> tuple[tuple[str, ...], np.ndarray,
-                                                           np.ndarray, np.ndarray, list[int]]:
-    """Shared BDD node table for ``guards``; node var indices refer to the used APs."""
-    bdd_dict = aut.get_dict()
-    name_of = {bdd_dict.varnum(ap): str(ap) for ap in aut.ap()}
-    nodes: list[tuple[int, int, int]] = [(-1, 0, 0), (-1, 1, 1)]
-    memo: dict[int, int] = {}
-
-    def visit(b) -> int:  # iterative post-order would be longer; BDD depth <= number of APs
-        if b == buddy.bddfalse:
-            return 0
-        if b == buddy.bddtrue:
-            return 1
-        key = b.id()
-        if key not in memo:
-            low = visit(buddy.bdd_low(b))
-            high = visit(buddy.bdd_high(b))
-            nodes.append((buddy.bdd_var(b), low, high))
-            memo[key] = len(nodes) - 1
-        return memo[key]
-
-    roots = [visit(g) for g in guards]
-    used = sorted({name_of[var] for var, _, _ in nodes[2:]})
-    index = {name: i for i, name in enumerate(used)}
-    var = np.array([index[name_of[v]] if v >= 0 else 0 for v, _, _ in nodes], dtype=np.int64)
-    low = np.array([lo for _, lo, _ in nodes], dtype=np.int64)
-    high = np.array([hi for _, _, hi in nodes], dtype=np.int64)
-    return tuple(used), var, low, high, roots
-
-
-def _export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
-    n = aut.num_states()
-    guard_ids: dict[int, int] = {}
-    guards: list = []
-    out: list[list[tuple[int, int, int]]] = [[] for _ in range(n)]
-    partial = np.zeros(n, dtype=bool)  # states where some letter has no edge
-    for s in range(n):
-        covered = buddy.bddfalse
-        for e in aut.out(s):
-            if e.cond.id() not in guard_ids:
-                guard_ids[e.cond.id()] = len(guards)
-                guards.append(e.cond)
-            colors = list(e.acc.sets())
-            out[s].append((guard_ids[e.cond.id()], e.dst, colors[0] if colors else 0))
-            covered = covered | e.cond
-        partial[s] = covered != buddy.bddtrue
-    incomplete = bool(partial.any())
-    aps, var, low, high, roots = _bdd_nodes(aut, guards)
-    sink = n if incomplete else -1
-    n_total = n + int(incomplete)
-    width = max([len(o) for o in out] + [1])
-    edge_guard = np.full((n_total, width), -1, dtype=np.int64)
-    edge_dst = np.zeros((n_total, width), dtype=np.int64)
-    edge_color = np.zeros((n_total, width), dtype=np.int64)
-    for s, edges in enumerate(out):
-        for j, (g, d, c) in enumerate(edges):
-            edge_guard[s, j], edge_dst[s, j], edge_color[s, j] = g, d, c
-    if kind == "finite":
-        accepting = np.zeros(n_total, dtype=bool)
-        accepting[:n] = [aut.state_is_accepting(s) for s in range(n)]
-        graph = [[d for _, d, _ in edges] for edges in out] + ([[]] if incomplete else [])
-        if incomplete:
-            for state in np.flatnonzero(partial).tolist():
-                graph[state].append(sink)
-            graph[sink].append(sink)
-        dead = ~_can_reach(graph, accepting)
-        good = ~_can_reach(graph, ~accepting)
-    else:
-        accepting = np.zeros(n_total, dtype=bool)
-        dead = ~_nonempty_states(aut, complement=False)
-        good = ~_nonempty_states(aut, complement=True)
-    return Tables(kind=kind, formula=text, aps=aps, initial=int(aut.get_init_state_number()),
-                  node_var=var, node_low=low, node_high=high,
-                  guard_root=np.array(roots, dtype=np.int64), edge_guard=edge_guard,
-                  edge_dst=edge_dst, edge_color=edge_color, sink=sink, accepting=accepting,
-                  dead=dead, good=good)
-
-
-def _can_reach(graph: list[list[int]], target: np.ndarray) -> np.ndarray:
-    """States from which some state in ``target`` is reachable (in zero or more steps)."""
-    reverse: list[list[int]] = [[] for _ in graph]
-    for s, succ in enumerate(graph):
-        for d in succ:
-            reverse[d].append(s)
-    seen = target.copy()
-    stack = [int(s) for s in np.flatnonzero(target)]
-    while stack:
-        s = stack.pop()
-        for p in reverse[s]:
-            if not seen[p]:
-                seen[p] = True
-                stack.append(p)
-    return seen
-
-
-def _nonempty_states(aut: spot.twa_graph, *, complement: bool) -> np.ndarray:
-    """Per state: does some infinite word from there satisfy (or, complemented, violate)?"""
-    if complement:
-        aut = spot.make_twa_graph(aut, spot.twa_prop_set.all())
-        aut.set_acceptance(aut.num_sets(), aut.get_acceptance().complement())
-    si = spot.scc_info(aut)
-    si.determine_unknown_acceptance()
-    live = np.zeros(si.scc_count(), dtype=bool)
-    for scc in range(si.scc_count()):  # reverse topological: successors come first
-        live[scc] = si.is_accepting_scc(scc) or any(live[d] for d in si.succ(scc))
-    result = np.zeros(aut.num_states(), dtype=bool)
-    for s in range(aut.num_states()):
-        scc = si.scc_of(s)
-        result[s] = bool(live[scc]) if 0 <= scc < si.scc_count() else False
-    return result
 
 
 Render = Literal["hoa", "dot", "text"]
