@@ -26,6 +26,8 @@ def letter_codes(bits: np.ndarray) -> np.ndarray:
     k = bits.shape[-1]
     if k == 0:
         return np.zeros(bits.shape[:-1], dtype=np.intp)
+    if k == 8 and bits.flags.c_contiguous:  # one packed byte per 8 bools, in one C pass
+        return np.packbits(bits.reshape(-1), bitorder="little").reshape(bits.shape[:-1])
     if k in _WORDS and bits.flags.c_contiguous:
         # k bool bytes read as one k-byte word; multiplying by sum_i 2^(7i) moves byte j's bit
         # to bit 7(k-1)+j without carries (the products 8j+7i are distinct), then shift.
@@ -105,6 +107,21 @@ class Run:
         return np.where(odd, self.dst.ravel().take(letter * self.dst.shape[1] + even), even)
 
 
+    def after_first_of(self, u: np.ndarray) -> np.ndarray:
+        """States ``(B,)`` after ``2 u + 1`` letters (block 2, ``0 <= u < T // 2``): the
+        stored state of block ``u`` then the block's first letter."""
+        B, n = self.B, self.dst.shape[1]
+        rows = np.arange(B)
+        state = self.states.ravel().take(u * B + rows)
+        if self.pairs is not None:
+            code = self.pairs.ravel().take(rows * (self.T // 2) + u).astype(np.intp)
+            first = code & ((1 << self.bits) - 1)
+        else:
+            assert self.cls is not None
+            first = self.cls.ravel().take(rows * self.T + 2 * u).astype(np.intp)
+        return self.dst.ravel().take(first * n + state)
+
+
 def _pair_table(dst: np.ndarray) -> np.ndarray:
     """``(C*C, n)``: row ``c1 + C*c2`` reads letter c1 then c2."""
     C, n = dst.shape
@@ -117,7 +134,7 @@ def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
     n = table.shape[1]
     flat = table.ravel().astype(np.int32)                                # (C * n,)
     offsets = np.empty((T, B), dtype=np.intp)
-    np.multiply(cls.T, n, out=offsets, casting="unsafe")                 # (T, B)
+    np.multiply(cls.T, n, out=offsets, dtype=np.intp, casting="unsafe")   # (T, B)
     run = np.empty((T + 1, B), dtype=np.int32)
     run[0] = initial
     index = np.empty(B, dtype=np.intp)
@@ -162,10 +179,12 @@ def deciding_steps(t: Tables, run: Run, final: np.ndarray, codes: np.ndarray,
         open_ = status.take(run.states) == INCONCLUSIVE
     if (high < open_.shape[0] - 1).any():
         open_ &= np.arange(open_.shape[0])[:, None] <= high
-    undecided = open_.view(np.uint8).sum(axis=0, dtype=np.int32)         # (B,)
+    count = np.uint8 if open_.shape[0] < 256 else np.int32
+    undecided = open_.view(np.uint8).sum(axis=0, dtype=count).astype(np.intp)  # (B,)
     found = decided & (undecided <= high)             # certain at a stored state in the trace
     letters = np.where(found, np.maximum(undecided, 1) * run.block, lens)
     if run.block == 2:  # maybe already one letter earlier, inside the block
-        inside = found & (status[run.after(np.maximum(letters - 1, 0))] == codes)
+        blocks = np.clip(letters // 2 - 1, 0, max(run.T // 2 - 1, 0))
+        inside = found & (status[run.after_first_of(blocks)] == codes)
         letters = np.where(inside & (letters > 1), letters - 1, letters)
     return np.where(decided, letters - 1, lens - 1).astype(np.int64), decided

@@ -46,11 +46,12 @@ class Automaton:
     edges: tuple[Edge, ...]
 
     def __str__(self) -> str:
-        lines = [f"{self.kind} automaton of {self.formula}: {self.states} states, initial "
-                 f"{self.initial}, accepting {list(self.accepting)}"]
-        lines += [f"  {e.src} --[{e.guard}]--> {e.dst}" + (f" {{{','.join(map(str, e.marks))}}}"
-                                                         if e.marks else "")
-                  for e in self.edges]
+        head = (f"{self.kind} automaton of {self.formula}: {self.states} states, initial "
+                f"{self.initial}, accepting {list(self.accepting)}")
+        lines = [head]
+        for e in self.edges:
+            marks = f" {{{','.join(map(str, e.marks))}}}" if e.marks else ""
+            lines.append(f"  {e.src} --[{e.guard}]--> {e.dst}{marks}")
         return "\n".join(lines)
 
     def draw(self, ax: Axes | None = None) -> Axes:
@@ -92,8 +93,8 @@ def _draw_edge(ax: Any, pos: np.ndarray, src: int, dst: int, text: str) -> None:
     if src == dst:  # a self-loop: a small loop outside the circle
         x, y = pos[src]
         out = np.array([x, y]) / (np.hypot(x, y) or 1.0) if (x or y) else np.array([0.0, 1.0])
-        centre = np.array([x, y]) + 0.2 * out
-        ax.add_patch(Circle(centre, 0.1, fc="none", ec="#555", lw=1.0, zorder=2))
+        cx, cy = np.array([x, y]) + 0.2 * out
+        ax.add_patch(Circle((float(cx), float(cy)), 0.1, fc="none", ec="#555", lw=1.0, zorder=2))
         tx, ty = np.array([x, y]) + 0.38 * out
         ax.text(tx, ty, text, ha="center", va="center", fontsize=7, color="#333")
         return

@@ -116,7 +116,8 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     planned = _plan(job, route, timings, reasons) if route is not None else None
     if planned is not None:
         return _result(job, planned, instruction, task, formula_source, counts, timings)
-    raise InfeasibleError(f"no verified trajectory for {spec} from {tuple(start_pt)}", reasons)
+    where = ", ".join(f"{v:g}" for v in start_pt)
+    raise InfeasibleError(f"no verified trajectory for {spec} from ({where})", reasons)
 
 
 @dataclass(frozen=True)

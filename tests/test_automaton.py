@@ -5,10 +5,10 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
-from ltlkit import Monitor  # noqa: E402
-from ltlkit.automaton import automaton  # noqa: E402
+from ltlkit import Monitor
+from ltlkit.automaton import automaton
 
 
 def test_finite_automaton_of_a_sequence():

@@ -21,7 +21,7 @@ def test_example_runs_and_plots(script, tmp_path):
     env = {**os.environ, "LTLKIT_FAST": "1", "LTLKIT_OUT": str(tmp_path), "MPLBACKEND": "Agg",
            "HF_HUB_OFFLINE": "1"}
     done = subprocess.run([sys.executable, str(script)], cwd=script.parent, env=env,
-                          capture_output=True, text=True, timeout=600)
+                          capture_output=True, text=True, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-3000:]
     assert script.read_text().count("\n") <= 90, "examples stay short"
     pngs = list(tmp_path.glob("*.png"))

@@ -122,7 +122,7 @@ def spot_text(formula: spot.formula, syntax: Literal["spot", "spin", "lbt"] = "s
 def _fresh_alive(*formulas: spot.formula) -> str:
     used: set[str] = set()
     for f in formulas:
-        used.update(str(ap) for ap in spot.atomic_prop_collect(f))
+        used.update(ap.ap_name() for ap in spot.atomic_prop_collect(f))
     name = "alive"
     while name in used:
         name = "_" + name

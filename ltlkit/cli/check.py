@@ -105,8 +105,8 @@ def _run_certificate(args: argparse.Namespace) -> int:
               f"{cert.max_accel:.4g} <= {cert.amax:g}")
     else:
         print(f"NOT certified: {cert.formula} ({cert.semantics})")
-        for problem in problems or [f"certificate records verdict {cert.verdict}, bounds_ok "
-                                    f"{cert.bounds_ok}"]:
+        recorded = f"certificate records verdict {cert.verdict}, bounds_ok {cert.bounds_ok}"
+        for problem in problems or [recorded]:
             print(f"  - {problem}")
     return 0 if ok else 1
 
