@@ -1,4 +1,4 @@
-"""Small file-reading helpers shared by the workspace and trajectory readers."""
+"""Small file helpers shared by the workspace, trajectory and trace readers and writers."""
 from __future__ import annotations
 
 import csv
@@ -7,7 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-__all__ = ["csv_rows", "prefixed", "read_json", "read_text"]
+__all__ = ["cannot_write", "csv_rows", "prefixed", "read_json", "read_text", "write_text"]
 
 
 def prefixed(path: Path, exc: Exception) -> str:
@@ -24,6 +24,19 @@ def read_text(path: Path, error: type[Exception]) -> str:
         raise error("file not found") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise error(f"cannot read file: {exc}") from None
+
+
+def cannot_write(path: Path | str, exc: OSError, error: type[Exception]) -> Exception:
+    """``error("<path>: cannot write (<reason>)")`` for an OSError raised while writing."""
+    return error(f"{path}: cannot write ({exc.strerror or exc})")
+
+
+def write_text(path: Path, text: str, error: type[Exception]) -> None:
+    """Write UTF-8 ``text`` to ``path``; an OSError becomes ``error`` naming the file."""
+    try:
+        path.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise cannot_write(path, exc, error) from None
 
 
 def read_json(path: Path, error: type[Exception]) -> Any:

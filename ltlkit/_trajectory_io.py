@@ -35,7 +35,11 @@ def read(path: Path, *, dt: float | None = None) -> Trajectory:
 
 
 def write(traj: Trajectory, path: Path) -> None:
-    """Write by suffix; time stamps are always written so the timing survives the round trip."""
+    """Write by suffix; time stamps are always written so the timing survives the round trip.
+
+    Raises :class:`TrajectoryError` ``"<path>: cannot write (<reason>)"`` when the file cannot
+    be written (a missing folder, no permission).
+    """
     suffix = path.suffix.lower()
     if suffix == ".csv":
         if traj.dim > 3:
@@ -44,12 +48,15 @@ def write(traj: Trajectory, path: Path) -> None:
         lines = [",".join(header)]
         for p, t in zip(traj.points, traj.times):
             lines.append(",".join([*(repr(float(v)) for v in p), f"{t:.12g}"]))
-        path.write_text("\n".join(lines) + "\n")
+        _io.write_text(path, "\n".join(lines) + "\n", TrajectoryError)
     elif suffix == ".npz":
-        np.savez(path, points=traj.points, times=traj.times, dt=np.float64(traj.dt))
+        try:
+            np.savez(path, points=traj.points, times=traj.times, dt=np.float64(traj.dt))
+        except OSError as exc:
+            raise _io.cannot_write(path, exc, TrajectoryError) from None
     elif suffix == ".json":
         doc = {"points": traj.points.tolist(), "times": traj.times.tolist(), "dt": traj.dt}
-        path.write_text(json.dumps(doc) + "\n")
+        _io.write_text(path, json.dumps(doc) + "\n", TrajectoryError)
     else:
         raise TrajectoryError(f"{path}: unsupported trajectory format {suffix!r} "
                               "(use .csv, .npz or .json)")
