@@ -16,8 +16,9 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	# the pinned CPU torch first, so nothing pulls a CUDA build
-	$(BIN)/python -m pip install -q torch==2.13.0
+	# the pinned torch first, so nothing pulls another build; pip finds the CPU wheel in this
+	# machine's wheel store. Elsewhere pass PyTorch's CPU wheel index: make TORCH_INDEX=URL
+	$(BIN)/python -m pip install -q torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(BIN)/python -m pip install -q -e '.[neural,dev]'
 	touch $(STAMP)
 

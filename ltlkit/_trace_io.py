@@ -1,6 +1,8 @@
-"""Trace readers (JSON, CSV); see :mod:`ltlkit.trajectory`. Steps count from 0."""
+"""Trace readers and writers (JSON, CSV); see :mod:`ltlkit.trajectory`. Steps count from 0."""
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -9,7 +11,7 @@ from ltlkit import _io
 from ltlkit.errors import TraceError
 from ltlkit.trajectory import Trace, check_ap_name
 
-__all__ = ["from_csv", "from_json"]
+__all__ = ["from_csv", "from_json", "write"]
 
 
 def from_json(doc: Any) -> Trace:
@@ -60,3 +62,19 @@ def from_csv(text: str) -> Trace:
     if vals.shape[0] == 0:
         raise TraceError("empty trace: no steps after the header")
     return Trace(tuple(aps), vals)
+
+
+def write(trace: Trace, path: Path) -> None:
+    """Write ``.json`` (``{"aps", "trace"}``) or ``.csv`` (0/1 columns) by suffix; raises
+    :class:`TraceError` ``"<path>: cannot write (<reason>)"`` when the file cannot be written."""
+    suffix = path.suffix.lower()
+    if suffix == ".json":
+        doc = {"aps": list(trace.aps), "trace": [sorted(s) for s in trace.sets()]}
+        text = json.dumps(doc) + "\n"
+    elif suffix == ".csv":
+        lines = [",".join(trace.aps)]
+        lines += [",".join("1" if v else "0" for v in row) for row in trace.valuations]
+        text = "\n".join(lines) + "\n"
+    else:
+        raise TraceError(f"{path}: unsupported trace format (use .json or .csv)")
+    _io.write_text(path, text, TraceError)

@@ -15,6 +15,7 @@ from typing import Any, Literal, get_args
 
 import numpy as np
 
+from ltlkit import _io
 from ltlkit.errors import DataError
 
 __all__ = ["BOUND_RTOL", "Certificate", "workspace_monitor"]
@@ -211,9 +212,12 @@ class Certificate:
         return cls.from_dict(doc, source=source)
 
     def save(self, path: str | Path) -> Path:
-        """Write the JSON to ``path``; returns the path."""
+        """Write the JSON to ``path``; returns the path.
+
+        Raises :class:`DataError` ``"<path>: cannot write (<reason>)"`` when it cannot.
+        """
         p = Path(path)
-        p.write_text(self.to_json() + "\n", encoding="utf-8")
+        _io.write_text(p, self.to_json() + "\n", DataError)
         return p
 
     @classmethod

@@ -21,7 +21,6 @@ steps are counted from 0, like the steps of a verdict.
 """
 from __future__ import annotations
 
-import json
 import re
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
@@ -372,16 +371,12 @@ class Trace:
             raise TraceError(_io.prefixed(path, exc)) from None
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1)."""
+        """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1).
+
+        Raises :class:`TraceError` naming the file when it cannot be written.
+        """
+        from ltlkit import _trace_io
+
         path = Path(path)
-        suffix = path.suffix.lower()
-        if suffix == ".json":
-            doc = {"aps": list(self.aps), "trace": [sorted(s) for s in self.sets()]}
-            path.write_text(json.dumps(doc) + "\n")
-        elif suffix == ".csv":
-            lines = [",".join(self.aps)]
-            lines += [",".join("1" if v else "0" for v in row) for row in self.valuations]
-            path.write_text("\n".join(lines) + "\n")
-        else:
-            raise TraceError(f"{path}: unsupported trace format (use .json or .csv)")
+        _trace_io.write(self, path)
         return path
