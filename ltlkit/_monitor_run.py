@@ -86,7 +86,7 @@ class Run:
         """Class ``(B,)`` of letter ``t (B,)`` of each trace."""
         rows = np.arange(self.B)
         if self.cls is not None:
-            return self.cls.ravel().take(rows * self.T + t)
+            return self.cls.ravel().take(rows * self.T + t).astype(np.intp, copy=False)
         assert self.pairs is not None
         code = self.pairs.ravel().take(rows * (self.T // 2) + t // 2).astype(np.intp)
         return (code >> (self.bits * (t % 2))) & ((1 << self.bits) - 1)

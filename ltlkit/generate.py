@@ -19,8 +19,6 @@ Whatever is returned carries a :class:`~ltlkit.certificate.Certificate` that ``l
 """
 from __future__ import annotations
 
-import functools
-import json
 import logging
 import time
 from dataclasses import dataclass, field
@@ -154,71 +152,12 @@ def _check_start(start: Any, ws: Workspace) -> np.ndarray:
     return point
 
 
-class ModelBundle:
-    """Trained models for :func:`generate`: a trajectory generator and/or an LTL translator.
-
-    ``ModelBundle.open(path)`` reads a run folder of ``ltlkit train`` (``gan``, ``staged`` or
-    ``ltl``) or a folder holding such runs (``gan/``, ``ltl/``, or the demo's ``gan-fast/``,
-    ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
-    embedder is shared with the intent classifier.
-    """
-
-    def __init__(self, generator: Any = None, translator: Any = None) -> None:
-        self.generator = generator
-        self.translator = translator
-
-    def __repr__(self) -> str:
-        return f"ModelBundle(generator={self.generator!r}, translator={self.translator!r})"
-
-    @classmethod
-    def open(cls, path: str | Path | None = None) -> ModelBundle | None:
-        """The models under ``path`` (default: the cache), or None when there are none."""
-        from ltlkit.neural.pretrained import default_run_dir
-
-        root = Path(path) if path is not None else default_run_dir()
-        runs = [root] if (root / "config.json").is_file() else [
-            root / name for name in ("gan", "gan-fast", "staged", "ltl", "ltl-fast")]
-        runs = [r for r in runs if (r / "model.safetensors").is_file()]
-        if not runs:
-            if path is not None:
-                raise LtlkitError(f"{root}: no trained run (model.safetensors) found")
-            return None
-        generator = translator = None
-        for run in runs:
-            kind = json.loads((run / "config.json").read_text()).get("kind")
-            if kind in ("gan", "staged") and generator is None:
-                from ltlkit.neural.pretrained import load_generator
-
-                generator = load_generator(run)
-            elif kind == "ltl" and translator is None:
-                from ltlkit.neural.pretrained import load_ltl_model
-
-                translator = load_ltl_model(run, embedder=_embedder())
-        return cls(generator, translator)
-
-    def sample(self, task: str, speech: np.ndarray | None, start: np.ndarray,
-               n: int) -> np.ndarray | None:
-        """``n`` generator samples ``(n, T, d)``, or None without a generator."""
-        if self.generator is None:
-            return None
-        return np.asarray(self.generator.sample(task, speech, start, n))
-
-    def translate(self, texts: list[str]) -> list[Formula] | None:
-        """Decoded formulas, or None without a translator."""
-        return None if self.translator is None else self.translator.translate(texts)
-
-
-@functools.cache
-def _embedder() -> Any:
-    from ltlkit.neural.embed import Embedder
-
-    return Embedder(progress=False)
-
-
 def _resolve_model(model: Any) -> Any:
     """A run directory or bundle object, or the default cached run, or None."""
     if model is None or isinstance(model, (str, Path)):
         try:
+            from ltlkit.neural.bundle import ModelBundle
+
             return ModelBundle.open(model)
         except ImportError as exc:  # the neural extra is optional
             log.info("neural models unavailable (%s); planner only", exc)
@@ -252,9 +191,10 @@ def _task_of(spec: Formula) -> str | None:
 
 def _formula_from_instruction(text: str, bundle: Any) -> tuple[Formula, str | None, str]:
     """Task and formula by the zero-shot classifier; the decoder's formula when it has one."""
+    from ltlkit.neural.bundle import shared_embedder
     from ltlkit.neural.intent import IntentClassifier
 
-    intent = IntentClassifier(embedder=_embedder()).predict([text])[0]
+    intent = IntentClassifier(embedder=shared_embedder()).predict([text])[0]
     translate = getattr(bundle, "translate", None)
     decoded = translate([text]) if translate is not None else None
     if decoded:
@@ -269,7 +209,12 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
         reasons.append("generator: no trained generator, or no task for this formula; skipped")
         return None
     t0 = time.perf_counter()
-    speech = _embedder().encode([instruction])[0] if instruction else None  # (E,)
+    if instruction:
+        from ltlkit.neural.bundle import shared_embedder
+
+        speech = shared_embedder().encode([instruction])[0]  # (E,)
+    else:
+        speech = None
     drawn = sample(task, speech, start, n)
     timings["sample"] = time.perf_counter() - t0
     if drawn is None:

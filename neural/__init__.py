@@ -78,6 +78,7 @@ _EXPORTS = {
     "semantic_accuracy": "ltlkit.neural.metrics",
     "formal_report": "ltlkit.neural.formal_eval",
     "compare_runs": "ltlkit.neural.evaluation",
+    "ModelBundle": "ltlkit.neural.bundle",
 }
 
 __all__ = [
@@ -104,6 +105,7 @@ __all__ = [
     "LTLConfig",
     "LTLEncoder",
     "LTLTranslator",
+    "ModelBundle",
     "NatsgldReport",
     "RunConfig",
     "Sample",

@@ -9,7 +9,8 @@ import pytest
 import ltlkit
 from ltlkit.cli import main
 from ltlkit.errors import FormulaError, InfeasibleError
-from ltlkit.generate import ModelBundle, generate
+from ltlkit.generate import generate
+from ltlkit.neural.bundle import ModelBundle
 from ltlkit.synthesis import plan
 
 SPEC = "F (onion & F cutting_board) & G !stove"

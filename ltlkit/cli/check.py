@@ -18,13 +18,16 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ltlkit.errors import DataError, FormulaError, LtlkitError, TrajectoryError
+from ltlkit._io import prefixed
+from ltlkit.cli._common import read_formula
+from ltlkit.errors import DataError, LtlkitError, TrajectoryError, WorkspaceError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.monitor import Verdict
@@ -61,6 +64,9 @@ def register(sub: Any) -> None:
                    help="finite: LTLf, X weak / X[!] strong (default); lasso: last step "
                    "repeats forever; rv: 3-valued over infinite extensions")
     p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
+    p.add_argument("--progress", action="store_true",
+                   help="with --pairs: always show a progress bar on stderr (default: only on "
+                   f"a terminal and from {_PROGRESS_MIN} pairs)")
     p.add_argument("--certificate", metavar="CERT",
                    help="re-verify a certificate (JSON from generate/smooth) against "
                    "TRAJECTORY: formula, semantics and bounds come from the certificate")
@@ -111,17 +117,6 @@ def _run_certificate(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
-def read_formula(text: str) -> str:
-    """Formula text, or the contents of the file named after ``@``."""
-    if not text.startswith("@"):
-        return text
-    path = Path(text[1:])
-    try:
-        return path.read_text().strip()
-    except OSError as exc:
-        raise FormulaError(f"{path}: cannot read formula file ({exc.strerror})") from None
-
-
 def load_source(path: Path) -> Trace | Trajectory:
     """A Trace (trace files) or Trajectory (trajectory files), told apart by content."""
     from ltlkit.trajectory import Trace, Trajectory
@@ -131,13 +126,16 @@ def load_source(path: Path) -> Trace | Trajectory:
     suffix = path.suffix.lower()
     if suffix == ".json":
         try:
-            doc = json.loads(path.read_text())
-        except (OSError, ValueError) as exc:
+            doc = json.loads(path.read_text(encoding="utf-8-sig"))
+        except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
             raise TrajectoryError(f"{path}: not valid JSON ({exc})") from None
         return Trace.load(path) if _is_trace_doc(doc) else Trajectory.load(path)
     if suffix == ".csv":
-        with path.open(newline="") as fh:
-            header = next(csv.reader(fh), [])
+        try:
+            with path.open(newline="", encoding="utf-8-sig") as fh:  # BOM: Excel exports
+                header = next(csv.reader(fh), [])
+        except (OSError, UnicodeDecodeError) as exc:
+            raise TrajectoryError(f"{path}: cannot read file ({exc})") from None
         names = {h.strip().lower() for h in header}
         return Trajectory.load(path) if names and names <= {"x", "y", "z", "t"} \
             else Trace.load(path)
@@ -145,10 +143,17 @@ def load_source(path: Path) -> Trace | Trajectory:
 
 
 def _is_trace_doc(doc: Any) -> bool:
+    """A trace document: ``{"trace": ...}``, or a list in which some element is a string or a
+    list holding a string (so a malformed trace reaches :meth:`Trace.load` and its message)."""
     if isinstance(doc, dict):
         return "trace" in doc
-    return isinstance(doc, list) and all(
-        isinstance(step, list) and all(isinstance(a, str) for a in step) for step in doc)
+    if not isinstance(doc, list):
+        return False
+    if all(isinstance(step, list) and not step for step in doc):
+        return True  # [] or [[], [], ...]: no step with anything true
+    return any(isinstance(step, str)
+               or (isinstance(step, list) and any(isinstance(a, str) for a in step))
+               for step in doc)
 
 
 def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace = "kitchen",
@@ -166,28 +171,37 @@ def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace
     if isinstance(data, Trajectory):
         ws = workspace if isinstance(workspace, Workspace) else Workspace.resolve(workspace)
         trajectory = data
-        data = Trace.from_trajectory(data, ws)
+        try:
+            data = Trace.from_trajectory(data, ws)
+        except (TrajectoryError, WorkspaceError) as exc:  # e.g. a 3-D file, a 2-D workspace
+            if not isinstance(source, Path):
+                raise
+            raise type(exc)(prefixed(source, exc)) from None
     verdict = check(formula, data, workspace=ws, semantics=semantics)  # type: ignore[arg-type]
     return Checked(verdict=verdict, trace=data, trajectory=trajectory, workspace=ws)
 
 
-def _print(verdict: Verdict, as_json: bool, row: int | None = None) -> None:
+def _line(verdict: Verdict, as_json: bool, row: int | None = None) -> str:
+    """One result line: a JSON object, or ``[row: ]verdict (step, semantics): reason``."""
     if as_json:
         doc = verdict.to_dict() if row is None else {"row": row, **verdict.to_dict()}
-        print(json.dumps(doc))
-        return
+        return json.dumps(doc)
     head = "" if row is None else f"{row}: "
-    print(f"{head}{verdict.verdict} (step {verdict.step}, {verdict.semantics}): "
-          f"{verdict.reason}")
+    return f"{head}{verdict.verdict} (step {verdict.step}, {verdict.semantics}): {verdict.reason}"
+
+
+def _print(verdict: Verdict, as_json: bool, row: int | None = None) -> None:
+    print(_line(verdict, as_json, row))
 
 
 def _read_pairs(path: Path) -> list[tuple[int, dict[str, Any]]]:
     """Rows ``(number, fields)``: CSV rows numbered from 1 after the header, JSON Lines by
     line."""
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise DataError(f"{path}: cannot read pairs file ({exc.strerror})") from None
+        text = path.read_text(encoding="utf-8-sig")  # a BOM (Excel export) is not a header
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) else f"not UTF-8: {exc.reason}"
+        raise DataError(f"{path}: cannot read pairs file ({reason})") from None
     rows: list[tuple[int, dict[str, Any]]] = []
     if path.suffix.lower() in (".jsonl", ".ndjson", ".json"):
         for number, line in enumerate(text.splitlines(), start=1):
@@ -202,18 +216,39 @@ def _read_pairs(path: Path) -> list[tuple[int, dict[str, Any]]]:
             rows.append((number, doc))
     else:
         reader = csv.DictReader(text.splitlines())
-        rows = [(number, dict(r)) for number, r in enumerate(reader, start=1)]
+        for number, fields in enumerate(reader, start=1):
+            if None in fields:  # DictReader keeps values beyond the header under None
+                raise DataError(f"{path} row {number}: {len(fields[None])} more field(s) than "
+                                f"the header {reader.fieldnames} (quote a formula with commas)")
+            rows.append((number, dict(fields)))
     if not rows:
         raise DataError(f"{path}: no pairs")
     return rows
 
 
+def _given(value: Any) -> bool:
+    return value not in (None, "")
+
+
+def _pair_formula(where: str, row: dict[str, Any]) -> str:
+    formula = row.get("formula")
+    if not _given(formula):
+        raise DataError(f"{where}: missing column 'formula'")
+    if not isinstance(formula, str):
+        raise DataError(f"{where}, column 'formula': not a string: {formula!r}")
+    if not formula.strip():
+        raise DataError(f"{where}: missing column 'formula' (the value is blank)")
+    return formula
+
+
 def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list:
-    if row.get("trajectory") not in (None, ""):
-        source = Path(str(row["trajectory"]))
+    trajectory, trace = row.get("trajectory"), row.get("trace")
+    if _given(trajectory) and _given(trace):
+        raise DataError(f"{where}: both 'trajectory' and 'trace' given (ambiguous); give one")
+    if _given(trajectory):
+        source = Path(str(trajectory))
         return source if source.is_absolute() else path.parent / source
-    trace = row.get("trace")
-    if trace in (None, ""):
+    if not _given(trace):
         raise DataError(f"{where}: missing column 'trajectory' or 'trace'")
     if isinstance(trace, str):
         try:
@@ -231,30 +266,32 @@ def _run_pairs(path: Path, args: argparse.Namespace) -> int:
     rows = _read_pairs(path)
     workspace: Workspace | None = None
     counts = {"satisfied": 0, "violated": 0, "inconclusive": 0}
+    emit: Any = print
     bar = None
-    if sys.stderr.isatty() and len(rows) >= _PROGRESS_MIN:
+    if args.progress or (sys.stderr.isatty() and len(rows) >= _PROGRESS_MIN):
         from tqdm import tqdm
 
         bar = tqdm(total=len(rows), unit="pair", file=sys.stderr)
-    for number, row in rows:
-        where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
-        formula = row.get("formula")
-        if not isinstance(formula, str) or not formula.strip():
-            raise DataError(f"{where}: missing column 'formula'")
-        source = _pair_source(path, where, row)
-        try:
-            if workspace is None and isinstance(source, Path):
-                workspace = Workspace.resolve(args.workspace)
-            checked = check_source(formula, source, workspace=workspace or args.workspace,
-                                   semantics=args.semantics)
-        except LtlkitError as exc:
-            raise DataError(f"{where}: {exc}") from None
-        counts[checked.verdict.verdict] += 1
-        _print(checked.verdict, args.json, row=number)
+        emit = functools.partial(tqdm.write, file=sys.stdout)  # clears and redraws the bar
+    try:
+        for number, row in rows:
+            where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
+            formula = _pair_formula(where, row)
+            source = _pair_source(path, where, row)
+            try:
+                if workspace is None and isinstance(source, Path):
+                    workspace = Workspace.resolve(args.workspace)
+                checked = check_source(formula, source, workspace=workspace or args.workspace,
+                                       semantics=args.semantics)
+            except LtlkitError as exc:
+                raise DataError(f"{where}: {exc}") from None
+            counts[checked.verdict.verdict] += 1
+            emit(_line(checked.verdict, args.json, row=number))
+            if bar is not None:
+                bar.update()
+    finally:
         if bar is not None:
-            bar.update()
-    if bar is not None:
-        bar.close()
+            bar.close()
     total = sum(counts.values())
     if args.json:
         print(json.dumps({"summary": {"pairs": total, **counts}}))

@@ -39,7 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ltlkit.cli.generate import save_plot
-    from ltlkit.generate import ModelBundle, generate
+    from ltlkit.generate import generate
+    from ltlkit.neural.bundle import ModelBundle
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -69,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _model(retrain: bool) -> Any:
     """The cached demo generator, trained now if missing (fast settings)."""
-    from ltlkit.generate import ModelBundle
+    from ltlkit.neural.bundle import ModelBundle
     from ltlkit.neural.pretrained import default_run_dir, train_default
 
     run_dir = default_run_dir() / "gan-fast"

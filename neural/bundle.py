@@ -1,0 +1,76 @@
+"""Trained models bundled for :func:`ltlkit.generate`: a trajectory generator and an
+instruction→LTL translator, opened from run folders, sharing one speech embedder."""
+from __future__ import annotations
+
+import functools
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ltlkit.errors import LtlkitError
+from ltlkit.formula import Formula
+
+__all__ = ["ModelBundle", "shared_embedder"]
+
+
+class ModelBundle:
+    """Trained models for :func:`generate`: a trajectory generator and/or an LTL translator.
+
+    ``ModelBundle.open(path)`` reads a run folder of ``ltlkit train`` (``gan``, ``staged`` or
+    ``ltl``) or a folder holding such runs (``gan/``, ``ltl/``, or the demo's ``gan-fast/``,
+    ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
+    embedder is shared with the intent classifier.
+    """
+
+    def __init__(self, generator: Any = None, translator: Any = None) -> None:
+        self.generator = generator
+        self.translator = translator
+
+    def __repr__(self) -> str:
+        return f"ModelBundle(generator={self.generator!r}, translator={self.translator!r})"
+
+    @classmethod
+    def open(cls, path: str | Path | None = None) -> ModelBundle | None:
+        """The models under ``path`` (default: the cache), or None when there are none."""
+        from ltlkit.neural.pretrained import default_run_dir
+
+        root = Path(path) if path is not None else default_run_dir()
+        runs = [root] if (root / "config.json").is_file() else [
+            root / name for name in ("gan", "gan-fast", "staged", "ltl", "ltl-fast")]
+        runs = [r for r in runs if (r / "model.safetensors").is_file()]
+        if not runs:
+            if path is not None:
+                raise LtlkitError(f"{root}: no trained run (model.safetensors) found")
+            return None
+        generator = translator = None
+        for run in runs:
+            kind = json.loads((run / "config.json").read_text()).get("kind")
+            if kind in ("gan", "staged") and generator is None:
+                from ltlkit.neural.pretrained import load_generator
+
+                generator = load_generator(run)
+            elif kind == "ltl" and translator is None:
+                from ltlkit.neural.pretrained import load_ltl_model
+
+                translator = load_ltl_model(run, embedder=shared_embedder())
+        return cls(generator, translator)
+
+    def sample(self, task: str, speech: np.ndarray | None, start: np.ndarray,
+               n: int) -> np.ndarray | None:
+        """``n`` generator samples ``(n, T, d)``, or None without a generator."""
+        if self.generator is None:
+            return None
+        return np.asarray(self.generator.sample(task, speech, start, n))
+
+    def translate(self, texts: list[str]) -> list[Formula] | None:
+        """Decoded formulas, or None without a translator."""
+        return None if self.translator is None else self.translator.translate(texts)
+
+
+@functools.cache
+def shared_embedder() -> Any:
+    from ltlkit.neural.embed import Embedder
+
+    return Embedder(progress=False)
