@@ -194,6 +194,8 @@ class SignatureTable:
         self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
         self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
         self._pending: list[tuple[int, tuple[int, int]]] = []  # evaluated, not yet in _keys
+        self.misses = 0  # signatures :meth:`lookup` had to evaluate (not precomputed)
+        self.closed: bool | None = None  # None: not precomputed; else whether it completed
         self.bottom = len(tables.actions)
         self.root_sid, self.root_row = self.signature(tables.start_state, (0,) * self.depth)
 
@@ -243,13 +245,15 @@ class SignatureTable:
         if not hit.all():
             miss = np.flatnonzero(~hit)
             _, first = np.unique(keys[miss], return_index=True)
+            before = len(self.need_rows)
             for i in miss[first]:
                 self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
-            self._flush()
+            self.misses += len(self.need_rows) - before
+            self.flush()
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
 
-    def _flush(self) -> None:
+    def flush(self) -> None:
         """Merge the signatures evaluated since the last look-up into the sorted keys."""
         if not self._pending:
             return

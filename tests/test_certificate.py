@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -120,3 +121,11 @@ def test_bad_fields_raise(cert, field, value, message):
 def test_load_missing_file_raises(tmp_path):
     with pytest.raises(DataError, match="cannot read certificate"):
         Certificate.load(tmp_path / "absent.json")
+
+
+@pytest.mark.parametrize("name", ["missing/c.json", "folder", "missing/deeper/c.json"])
+def test_save_where_it_cannot_write_raises_naming_the_file(cert, tmp_path, name):
+    (tmp_path / "folder").mkdir()
+    path = tmp_path / name
+    with pytest.raises(DataError, match=re.escape(f"{path}: cannot write (")):
+        cert.save(path)

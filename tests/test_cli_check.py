@@ -133,3 +133,82 @@ def test_bad_pairs_file_exits_2_naming_row_and_column(tmp_path, capsys, name, co
     path.write_text(content)
     assert main(["check", "--pairs", str(path)]) == 2
     assert words in capsys.readouterr().err
+
+
+SOURCE_FILES = [  # (file name, content, words the error must contain) -- read by content
+    ("m.json", '[["stove"], "bowl"]', "m.json: step 1: expected a list of propositions"),
+    ("m.json", '[["stove"], [3]]', "m.json: step 1: proposition 3 is not a string"),
+    ("m.json", '["stove", "bowl"]', "m.json: step 0: expected a list of propositions"),
+    ("m.json", '[[0.1, 0.1], [0.2, "y"]]', "row 2, coordinate 2: not a number"),
+    ("t3.csv", "x,y,z\n0.1,0.1,0\n0.2,0.2,0\n", "t3.csv: workspace 'kitchen' is 2-D"),
+    ("t3.json", "[[0.1, 0.1, 0], [0.2, 0.2, 0]]", "t3.json: workspace 'kitchen' is 2-D"),
+]
+
+
+@pytest.mark.parametrize("name, content, words", SOURCE_FILES)
+def test_malformed_or_mismatched_source_names_the_file_and_problem(tmp_path, capsys, name,
+                                                                  content, words):
+    path = tmp_path / name
+    path.write_text(content)
+    assert main(["check", "F bowl", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ltlkit: error:") and words in err
+
+
+BOM = "\ufeff"
+
+
+@pytest.mark.parametrize("name, content, formula, first", [
+    ("t.csv", BOM + "x,y\n0.1,0.1\n0.5,0.21\n", "F bowl", "satisfied (step 1"),
+    ("t.csv", BOM + "X,Y,t\n0.1,0.1,0\n0.5,0.21,0.5\n", "F bowl", "satisfied (step 1"),
+    ("t.csv", BOM + "a,b\n1,0\n0,1\n", "a U b", "satisfied (step 1"),
+    ("t.json", BOM + '[["a"], ["b"]]', "a U b", "satisfied (step 1"),
+    ("t.json", BOM + "[[0.1, 0.1], [0.5, 0.21]]", "F bowl", "satisfied (step 1"),
+])
+def test_utf8_bom_files_are_read_by_content(tmp_path, capsys, name, content, formula, first):
+    path = tmp_path / name
+    path.write_text(content, encoding="utf-8")
+    assert main(["check", formula, str(path)]) == 0
+    assert capsys.readouterr().out.startswith(first)
+
+
+MORE_BAD_PAIRS = [  # (file name, content, words)
+    ("p.jsonl", '{"formula": "F a", "trace": [["a"]], "trajectory": "t.csv"}\n',
+     "p.jsonl line 1: both 'trajectory' and 'trace' given (ambiguous)"),
+    ("p.csv", 'formula,trajectory,trace\nF a,t.csv,"[[""a""]]"\n',
+     "p.csv row 1: both 'trajectory' and 'trace' given"),
+    ("p.csv", 'formula,trace\nF a,"[[""a""]]"\nF a | b,"[[""a""]]",extra\n',
+     "p.csv row 2: 1 more field(s) than the header"),
+    ("p.csv", "formula,trace\nF a,[],x,y\n", "p.csv row 1: 2 more field(s)"),
+    ("p.jsonl", '{"formula": 5, "trace": [["a"]]}\n', "line 1, column 'formula': not a string"),
+    ("p.jsonl", '{"formula": ["F a"], "trace": [["a"]]}\n', "'formula': not a string"),
+    ("p.jsonl", '{"trace": [["a"]]}\n', "p.jsonl line 1: missing column 'formula'"),
+    ("p.csv", BOM + 'formula,trace\nF a,"[[""a""]]"\nF b,\n',  # BOM: 'formula' still found
+     "p.csv row 2: missing column 'trajectory'"),
+]
+
+
+@pytest.mark.parametrize("name, content, words", MORE_BAD_PAIRS)
+def test_ambiguous_extra_or_non_string_pair_rows_exit_2(tmp_path, capsys, name, content, words):
+    path = tmp_path / name
+    path.write_text(content, encoding="utf-8")
+    (tmp_path / "t.csv").write_text("x,y\n0.1,0.1\n")
+    assert main(["check", "--pairs", str(path)]) == 2
+    assert words in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("rows, as_json", [(60, False), (60, True), (3, False)])
+def test_pairs_results_are_written_through_the_progress_bar(tmp_path, capsys, rows, as_json):
+    path = tmp_path / "p.jsonl"
+    path.write_text("".join(json.dumps({"formula": "F a", "trace": [["b"], ["a"]]}) + "\n"
+                            for _ in range(rows)))
+    argv = ["check", "--pairs", str(path), "--progress"] + (["--json"] if as_json else [])
+    assert main(argv) == 0
+    captured = capsys.readouterr()
+    lines = captured.out.splitlines()
+    assert len(lines) == rows + 1  # one clean line per row, then the summary
+    heads = [json.loads(line)["row"] for line in lines[:-1]] if as_json else \
+        [int(line.split(":")[0]) for line in lines[:-1]]
+    assert heads == list(range(1, rows + 1))
+    # tqdm.write clears the bar before each line and redraws it after: one redraw per row
+    assert captured.err.count(f"/{rows} ") >= rows and f"{rows}/{rows}" in captured.err

@@ -52,3 +52,20 @@ def test_parse_debug_reraises():
     from ltlkit.errors import FormulaSyntaxError
     with pytest.raises(FormulaSyntaxError):
         main(["--debug", "parse", "a &"])
+
+
+@pytest.mark.parametrize("content, code, words", [
+    ("G(a -> F b)\n", 0, "formula:  G(a -> F b)"),
+    ("\ufeffF done\n", 0, "formula:  F done"),        # a BOM is not part of the formula
+    ("", 2, "f.ltl: empty formula file"),
+    ("  \n\n", 2, "f.ltl: empty formula file"),
+    (None, 2, "f.ltl: cannot read formula file"),
+    ("a &\n", 2, "unexpected end"),
+])
+def test_parse_reads_an_at_file(tmp_path, capsys, content, code, words):
+    path = tmp_path / "f.ltl"
+    if content is not None:
+        path.write_text(content, encoding="utf-8")
+    assert main(["parse", f"@{path}"]) == code
+    captured = capsys.readouterr()
+    assert words in (captured.out if code == 0 else captured.err)

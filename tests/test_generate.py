@@ -128,3 +128,28 @@ def test_demo_without_training_certifies_three_trajectories(tmp_path, capsys):
     for cert in certs:
         traj = cert.with_name(cert.name.replace(".cert.json", ".csv"))
         assert main(["check", "--certificate", str(cert), str(traj)]) == 0
+
+
+@pytest.mark.parametrize("extra, message", [
+    (["--out", "{tmp}/missing/x.csv"], "missing/x.csv: cannot write (No such file or directory)"),
+    (["--out", "{tmp}/x.npz", "--certificate", "{tmp}/missing/c.json"],
+     "missing/c.json: cannot write ("),
+    (["--out", "{tmp}/x.json", "--plot", "{tmp}/missing/x.png"], "missing/x.png: cannot write ("),
+    (["--out", "{tmp}/x.csv", "--formula", "@{tmp}/empty.ltl"], "empty.ltl: empty formula file"),
+    (["--out", "{tmp}/x.csv", "--formula", "@{tmp}/none.ltl"],
+     "none.ltl: cannot read formula file"),
+])
+def test_cli_generate_bad_paths_exit_2_naming_the_file(tmp_path, capsys, extra, message):
+    (tmp_path / "empty.ltl").write_text("\n")
+    argv = ["generate", *[a.format(tmp=tmp_path) for a in extra]]
+    if "--formula" not in argv:
+        argv += ["--formula", "F bowl & G !stove"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ltlkit: error:") and message in err
+
+
+def test_demo_output_folder_that_cannot_be_made_exits_2(tmp_path, capsys):
+    (tmp_path / "file").write_text("not a folder")
+    assert main(["demo", "--no-train", "--out", str(tmp_path / "file" / "demo")]) == 2
+    assert "file/demo: cannot create folder (Not a directory)" in capsys.readouterr().err

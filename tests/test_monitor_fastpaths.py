@@ -42,12 +42,15 @@ def test_fast_paths_match_general_path_and_spot(n_aps):
     assert checked >= 200
 
 
-def test_undecided_states_are_numbered_first():
-    for f in ["a U b", "G a", "F a & G b", "a", "1", "0", "X[!] a"]:
-        for semantics in ("finite", "lasso"):
-            t = Monitor(f, semantics)._tables
-            assert t.n_open >= 0
-            assert (t.status[:t.n_open] == 0).all() and (t.status[t.n_open:] != 0).all()
+def test_monitor_states_are_the_drawn_automaton_states():
+    from ltlkit.automaton import automaton
+
+    for f in ["a U b", "G a", "F a & G b", "a", "1", "0", "X[!] a", "F(a & F b) & G !c"]:
+        drawn, m = automaton(f), Monitor(f)
+        assert (m.initial, drawn.initial) == (0, 0)
+        assert m.n_states in (drawn.states, drawn.states + 1)  # + the added sink
+        accepting = tuple(int(s) for s in np.flatnonzero(m._tables.accepting))
+        assert accepting == tuple(drawn.accepting), f
 
 
 def test_obligation_needing_a_powerset_compiles():

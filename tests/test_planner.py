@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import warnings
 
 import numpy as np
 import pytest
 
 from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
+from ltlkit.formula import LtlWarning
 from ltlkit.monitor import Monitor, check
 from ltlkit.region import Region
 from ltlkit.synthesis.discretize import (
@@ -371,3 +373,41 @@ def test_cli_plan_json_and_exit_codes(tmp_path, capsys) -> None:
         assert main(["plan", formula, "--start", start]) == 2
         err = capsys.readouterr().err
         assert err.startswith("ltlkit: error:") and message in err
+
+
+@pytest.mark.parametrize("option, name, message", [
+    ("--out", "missing/p.csv", "missing/p.csv: cannot write (No such file or directory)"),
+    ("--out", "missing/p.npz", "missing/p.npz: cannot write ("),
+    ("--out", "missing/p.json", "missing/p.json: cannot write ("),
+    ("--plot", "missing/p.png", "missing/p.png: cannot write (No such file or directory)"),
+    ("--plot", "p.xyz", "p.xyz: cannot write plot (Format 'xyz' is not supported"),
+])
+def test_cli_plan_unwritable_output_exits_2(tmp_path, capsys, option, name, message) -> None:
+    from ltlkit.cli import main
+
+    assert main(["plan", "F bowl", "--start", "0.1,0.1", option, str(tmp_path / name)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("ltlkit: error:") and message in err
+
+
+@pytest.mark.parametrize("content, code, out_words, err_words", [
+    ("F bowl & G !stove\n", 0, "plan: satisfied", ""),
+    ("F bowl & G !Fstove\n", 0, "plan: satisfied", "warning: 'Fstove' is read as 'F stove'"),
+    ("", 2, "", "f.ltl: empty formula file"),
+    (None, 2, "", "f.ltl: cannot read formula file"),
+])
+def test_cli_plan_reads_at_files_and_reports_warnings(tmp_path, capsys, content, code,
+                                                      out_words, err_words) -> None:
+    from ltlkit.cli import main
+
+    path = tmp_path / "f.ltl"
+    if content is not None:
+        path.write_text(content)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LtlWarning)  # a raw LtlWarning would fail the command
+        assert main(["plan", f"@{path}", "--start", "0.1,0.1"]) == code
+    captured = capsys.readouterr()
+    assert out_words in captured.out and err_words in captured.err
+    assert "LtlWarning" not in captured.err
+    if not err_words:
+        assert captured.err == ""

@@ -153,3 +153,33 @@ def test_kitchen_reach_avoid_keeps_its_certificate():
     proj = project(np.vstack(legs), "G !stove & F pot", kitchen, vmax=0.8, amax=0.5, dt=0.1)
     assert proj.ok and proj.certificate.workspace == kitchen.name
     assert proj.certificate.verify(proj.trajectory, kitchen) == []
+
+
+@pytest.mark.parametrize("formula, out, cert, code, words", [
+    (REACH_AVOID, "missing/o.csv", None, 2, "missing/o.csv: cannot write (No such file"),
+    (REACH_AVOID, "o.csv", "missing/c.json", 2, "missing/c.json: cannot write (No such file"),
+    (None, "missing/o.json", None, 2, "missing/o.json: cannot write ("),
+    ("G !box & F goal & G !Fbox", "o.csv", None, 0, "warning: 'Fbox' is read as 'F box'"),
+    ("@empty.ltl", "o.csv", None, 2, "empty.ltl: empty formula file"),
+])
+def test_cli_smooth_bad_paths_and_warnings_go_to_stderr(corner_ws, tmp_path, capsys, formula,
+                                                       out, cert, code, words):
+    import warnings
+
+    from ltlkit.formula import LtlWarning
+
+    ws_file, src = tmp_path / "ws.json", tmp_path / "in.csv"
+    corner_ws.save(ws_file)
+    Trajectory(l_path(), dt=0.1).save(src)
+    (tmp_path / "empty.ltl").write_text("")
+    argv = ["smooth", str(src), "--vmax", "1", "--amax", "0.3", "--out", str(tmp_path / out)]
+    if formula is not None:
+        formula = formula.replace("@", f"@{tmp_path}/")
+        argv += ["--formula", formula, "--workspace", str(ws_file)]
+    if cert is not None:
+        argv += ["--certificate", str(tmp_path / cert)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", LtlWarning)  # a raw LtlWarning would fail the command
+        assert main(argv) == code
+    err = capsys.readouterr().err
+    assert words in err and "Traceback" not in err

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -246,3 +247,44 @@ def test_example_trajectories_behave_as_documented():
     boards = [t for t, s in enumerate(soup.sets()) if "cutting_board" in s and t > onion]
     pots = [t for t, s in enumerate(soup.sets()) if "pot" in s]
     assert boards and pots and pots[-1] > boards[0]   # F onion & F (board & X F pot)
+
+
+# --- write errors and byte-order marks ------------------------------------------------------
+
+_TRAJ = Trajectory(np.array([[0.1, 0.1], [0.2, 0.3], [0.4, 0.5]]), dt=0.1)
+_TRACE = Trace.from_sets([["a"], [], ["a", "b"]])
+
+UNWRITABLE = [  # (object, where it goes, relative to tmp_path; the error it raises)
+    (_TRAJ, "missing/t.csv", TrajectoryError),
+    (_TRAJ, "missing/t.npz", TrajectoryError),
+    (_TRAJ, "missing/t.json", TrajectoryError),
+    (_TRAJ, "folder.csv", TrajectoryError),  # a folder stands where the file should go
+    (_TRACE, "missing/t.json", TraceError),
+    (_TRACE, "missing/t.csv", TraceError),
+    (_TRACE, "folder.json", TraceError),
+]
+
+
+@pytest.mark.parametrize("obj, name, error", UNWRITABLE)
+def test_save_where_it_cannot_write_names_the_file(tmp_path: Path, obj, name, error):
+    (tmp_path / "folder.csv").mkdir()
+    (tmp_path / "folder.json").mkdir()
+    path = tmp_path / name
+    with pytest.raises(error, match=re.escape(f"{path}: cannot write (")):
+        obj.save(path)
+
+
+BOM = "\ufeff"
+
+
+@pytest.mark.parametrize("name, text, load, expect", [
+    ("t.csv", BOM + "x,y\n0.1,0.1\n0.2,0.2\n", Trajectory.load, 2),
+    ("t.json", BOM + '{"points": [[0.1, 0.1], [0.2, 0.2]]}', Trajectory.load, 2),
+    ("t.csv", BOM + "a,b\n1,0\n0,1\n", Trace.load, ("a", "b")),
+    ("t.json", BOM + '[["a"], ["b"]]', Trace.load, ("a", "b")),
+])
+def test_utf8_bom_does_not_corrupt_the_first_header(tmp_path: Path, name, text, load, expect):
+    path = tmp_path / name
+    path.write_text(text, encoding="utf-8")
+    got = load(path)
+    assert (got.T if isinstance(got, Trajectory) else got.aps) == expect

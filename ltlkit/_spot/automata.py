@@ -124,7 +124,35 @@ def _finite_aut(text: str) -> spot.twa_graph:
                                    f"(limit {MAX_STATES})")
     else:
         aut = _translate(formula, "deterministic", "sbacc")
-    return spot.to_finite(aut, "alive")
+    return _bfs_numbered(spot.to_finite(aut, "alive"))
+
+
+def _bfs_numbered(aut: spot.twa_graph) -> spot.twa_graph:
+    """``aut`` with its states numbered in breadth-first order from the initial state (as
+    spot.translate numbers them; WDBA minimisation numbers them otherwise), so that drawings
+    and monitor states read in the order of the formula."""
+    n = aut.num_states()
+    order = [aut.get_init_state_number()]
+    new_id = {order[0]: 0}
+    for s in order:  # minimize_wdba lists edges in the reverse of translate's order
+        for e in reversed(list(aut.out(s))):
+            if e.dst not in new_id:
+                new_id[e.dst] = len(order)
+                order.append(e.dst)
+    if order == list(range(n)):
+        return aut
+    for s in range(n):  # unreachable states (none after minimisation) keep their order
+        new_id.setdefault(s, len(new_id))
+    out = spot.make_twa_graph(aut.get_dict())
+    out.copy_ap_of(aut)
+    out.copy_acceptance_of(aut)
+    out.prop_copy(aut, spot.twa_prop_set.all())
+    out.new_states(n)
+    out.set_init_state(0)
+    for s in sorted(range(n), key=new_id.__getitem__):
+        for e in reversed(list(aut.out(s))):
+            out.new_edge(new_id[s], new_id[e.dst], e.cond, e.acc)
+    return out
 
 
 def _parity_aut(text: str) -> spot.twa_graph:

@@ -2,9 +2,8 @@
 
 Guards are exported as one shared table of BDD nodes over the propositions the automaton
 actually reads, so a formula over 20+ propositions never needs a table of all 2^n letters:
-the monitor evaluates the nodes vectorized over the distinct letters of a batch. States are
-renumbered so that the undecided ones (neither dead nor accepting-forever) come first: a run
-then tells "decided yet?" by comparing state numbers, without a table lookup.
+the monitor evaluates the nodes vectorized over the distinct letters of a batch. States keep
+Spot's numbers (an added sink comes last), so monitor states match ``ltlkit automaton``.
 """
 from __future__ import annotations
 
@@ -55,8 +54,8 @@ class Tables:
 
     @functools.cached_property
     def n_open(self) -> int:
-        """The undecided states are exactly ``0 .. n_open-1`` (as :func:`export` numbers
-        them); -1 when the states are not so ordered."""
+        """When the undecided states are exactly ``0 .. n_open-1`` (as in many small
+        automata), their number; -1 otherwise."""
         undecided = self.status == 0
         count = int(undecided.sum())
         return count if undecided[:count].all() else -1
@@ -198,17 +197,11 @@ def export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
         good = np.zeros(n_total, dtype=bool)
         dead[:n] = ~_nonempty_states(aut, complement=False)
         good[:n] = ~_nonempty_states(aut, complement=True)
-    # undecided states first (stable), so that "undecided" is "state < n_open"
-    perm = np.argsort((good | dead), kind="stable")                       # new -> old
-    new_id = np.empty(n_total, dtype=np.int64)
-    new_id[perm] = np.arange(n_total)                                     # old -> new
-    return Tables(kind=kind, formula=text, aps=aps,
-                  initial=int(new_id[aut.get_init_state_number()]),
+    return Tables(kind=kind, formula=text, aps=aps, initial=int(aut.get_init_state_number()),
                   node_var=var, node_low=low, node_high=high,
-                  guard_root=np.array(roots, dtype=np.int64), edge_guard=edge_guard[perm],
-                  edge_dst=new_id[edge_dst[perm]], edge_color=edge_color[perm],
-                  sink=int(new_id[sink]) if incomplete else -1, accepting=accepting[perm],
-                  dead=dead[perm], good=good[perm])
+                  guard_root=np.array(roots, dtype=np.int64), edge_guard=edge_guard,
+                  edge_dst=edge_dst, edge_color=edge_color, sink=sink, accepting=accepting,
+                  dead=dead, good=good)
 
 
 def _can_reach(graph: list[list[int]], target: np.ndarray) -> np.ndarray:

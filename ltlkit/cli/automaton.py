@@ -30,7 +30,7 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Print the automaton; 0 on success."""
     from ltlkit._spot.automata import render
-    from ltlkit.cli.check import read_formula
+    from ltlkit.cli._common import read_formula
 
     print(render(read_formula(args.formula), args.kind, args.format).rstrip("\n"))
     return 0

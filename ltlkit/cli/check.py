@@ -143,17 +143,18 @@ def load_source(path: Path) -> Trace | Trajectory:
 
 
 def _is_trace_doc(doc: Any) -> bool:
-    """A trace document: ``{"trace": ...}``, or a list in which some element is a string or a
-    list holding a string (so a malformed trace reaches :meth:`Trace.load` and its message)."""
+    """A trace document: ``{"trace": ...}``, ``[]``, ``[[], ...]``, or a list whose elements
+    (steps, and the items of list steps) hold at least as many strings as numbers -- so a
+    malformed trace such as ``[["stove"], "bowl"]`` or ``[["stove"], [3]]`` reaches
+    :meth:`Trace.load` and its message, while ``[[0.1, 0.1], [0.2, "y"]]`` stays a trajectory."""
     if isinstance(doc, dict):
         return "trace" in doc
     if not isinstance(doc, list):
         return False
-    if all(isinstance(step, list) and not step for step in doc):
-        return True  # [] or [[], [], ...]: no step with anything true
-    return any(isinstance(step, str)
-               or (isinstance(step, list) and any(isinstance(a, str) for a in step))
-               for step in doc)
+    leaves = [a for step in doc for a in (step if isinstance(step, list) else [step])]
+    strings = sum(isinstance(a, str) for a in leaves)
+    numbers = sum(isinstance(a, (int, float)) and not isinstance(a, bool) for a in leaves)
+    return strings >= numbers if strings else not leaves
 
 
 def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace = "kitchen",

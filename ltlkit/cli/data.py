@@ -17,6 +17,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from ltlkit.cli._common import ensure_dir
 from ltlkit.errors import ConfigError
 
 __all__ = ["register", "run"]
@@ -64,8 +65,7 @@ def run_build(args: argparse.Namespace) -> int:
 
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(args.out)
     cache = Path(args.plan_cache) if args.plan_cache else default_cache_dir().parent / "plans"
     embedder = None
     if not args.no_speech:
@@ -166,6 +166,7 @@ def _plot(data: Any, path: Path, k: int) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ltlkit.cli._common import save_figure
     from ltlkit.neural.tasks import TASKS
     from ltlkit.workspace import Workspace
 
@@ -179,8 +180,7 @@ def _plot(data: Any, path: Path, k: int) -> None:
                              legend=[f"{s.task}: {s.instruction[:30]}" for s in chosen],
                              title=f"{len(chosen)} verified demonstrations")
     ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)
 
 
 def run_natsgld(args: argparse.Namespace) -> int:

@@ -38,12 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ltlkit.cli._common import ensure_dir
     from ltlkit.cli.generate import save_plot
     from ltlkit.generate import generate
     from ltlkit.neural.bundle import ModelBundle
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = ensure_dir(args.out)
     t0 = time.perf_counter()
     bundle = None if args.no_train else _model(args.retrain)
     print(f"models: {bundle if bundle is not None else 'none (zero-shot + planner)'}")
@@ -106,6 +106,8 @@ def _overview(results: list[Any], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from ltlkit.cli._common import save_figure
+
     fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 6),
                              constrained_layout=True)
     for ax, g in zip(axes, results):
@@ -113,5 +115,4 @@ def _overview(results: list[Any], path: Path) -> None:
                          title=f"{g.instruction}\n{g.formula}\n({g.source}, "
                                f"{g.certificate.verdict})")
         ax.title.set_fontsize(8)
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
+    save_figure(fig, path, dpi=110)

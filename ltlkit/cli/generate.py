@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ltlkit.cli._common import read_formula, save_figure
 from ltlkit.errors import InfeasibleError, LtlkitError
 
 if TYPE_CHECKING:
@@ -53,9 +54,7 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.instruction is None) == (args.formula is None):
         raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
-    formula = args.formula
-    if formula is not None and formula.startswith("@"):
-        formula = _read(Path(formula[1:]))
+    formula = None if args.formula is None else read_formula(args.formula)
     try:
         result = generate(args.instruction, formula=formula, workspace=args.workspace,
                           start=parse_point(args.start), n_samples=args.samples,
@@ -93,11 +92,13 @@ def summary(g: Generation) -> str:
 
 
 def save_plot(result: Generation, path: str | Path) -> None:
-    """Draw the generated trajectory over the kitchen workspace and save it."""
+    """Draw the generated trajectory over the kitchen workspace and save it (PNG, ...).
+
+    Raises :class:`~ltlkit.errors.DataError` naming ``path`` when it cannot be written.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
     from ltlkit.workspace import Workspace
 
@@ -106,12 +107,4 @@ def save_plot(result: Generation, path: str | Path) -> None:
                  title=f"{result.formula}\n({result.source}, {result.certificate.verdict})")
     fig = ax.get_figure(root=True)
     assert fig is not None
-    fig.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(fig)
-
-
-def _read(path: Path) -> str:
-    try:
-        return path.read_text().strip()
-    except OSError as exc:
-        raise LtlkitError(f"{path}: cannot read formula file: {exc.strerror}") from None
+    save_figure(fig, path, dpi=120)

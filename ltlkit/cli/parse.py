@@ -13,7 +13,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "parse", help="parse an LTL formula (Spot syntax) and describe it",
         description="Parse an LTL formula in Spot's syntax; print its canonical form, atomic "
                     "propositions, Manna-Pnueli class and any warnings.")
-    p.add_argument("formula", help="the formula, e.g. 'G(request -> F grant)'")
+    p.add_argument("formula", help="the formula, e.g. 'G(request -> F grant)', or @FILE")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -40,7 +40,9 @@ def describe(text: str) -> dict:
 
 def run(args: argparse.Namespace) -> int:
     """Print the description of ``args.formula``; 0 on success (errors exit 2 via main)."""
-    info = describe(args.formula)
+    from ltlkit.cli._common import read_formula
+
+    info = describe(read_formula(args.formula))
     if args.json:
         print(json.dumps(info))
         return 0

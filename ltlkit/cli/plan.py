@@ -23,7 +23,7 @@ def register(sub: Any) -> None:
                                    "automaton; the result is checked by the monitor.")
     p.add_argument("formula", metavar="FORMULA",
                    help="LTL formula (Spot syntax; under finite semantics X is the weak next, "
-                        "X[!] the strong next)")
+                        "X[!] the strong next) or @FILE")
     p.add_argument("--start", required=True, metavar="X,Y",
                    help="start point, comma-separated coordinates")
     p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
@@ -51,13 +51,13 @@ def _parse_start(text: str) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, write the outputs, print a summary; returns the exit status."""
-    from ltlkit.formula import Formula
+    from ltlkit.cli._common import parse_formula
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis.planner import plan, start_conflict, validate_start
     from ltlkit.workspace import Workspace
 
     ws = Workspace.resolve(args.workspace)
-    formula = Formula.coerce(args.formula)
+    formula = parse_formula(args.formula)  # @file; warnings as `warning: ...` on stderr
     start = validate_start(ws, _parse_start(args.start))
     if set(formula.aps) <= set(ws.aps):
         monitor = Monitor(formula, semantics=args.semantics, aps=ws.aps)
@@ -106,11 +106,11 @@ def _plot(ws: Any, result: Any, path: str) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+
+    from ltlkit.cli._common import save_figure
 
     ax = ws.plot(trajectories=[result.trajectory], title=f"plan: {result.formula}")
     wps = result.waypoints
     ax.plot(wps[:, 0], wps[:, 1], "--", color="0.35", lw=0.8, label="waypoints")
     ax.plot(wps[:, 0], wps[:, 1], "o", color="0.35", ms=3)
-    ax.figure.savefig(path, dpi=120, bbox_inches="tight")
-    plt.close(ax.figure)
+    save_figure(ax.figure, path, dpi=120)

@@ -33,7 +33,7 @@ def register(sub: Any) -> None:
                         "CasADi + IPOPT")
     p.add_argument("--jerk-weight", type=float, default=0.0,
                    help="weight of the squared third differences (default 0)")
-    p.add_argument("--formula", metavar="F", help="LTL formula the result must keep")
+    p.add_argument("--formula", metavar="F", help="LTL formula the result must keep (or @FILE)")
     p.add_argument("--workspace", default=None, metavar="kitchen|FILE",
                    help="workspace for --formula (default kitchen)")
     p.add_argument("--semantics", default="finite", choices=("finite", "lasso", "rv"),
@@ -83,10 +83,12 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _repair(args: argparse.Namespace, traj: Any, dt: float) -> int:
+    from ltlkit.cli._common import parse_formula
     from ltlkit.synthesis.repair import project
 
+    formula = parse_formula(args.formula)  # @file; warnings as `warning: ...` on stderr
     try:
-        proj = project(traj, args.formula, args.workspace or "kitchen", vmax=args.vmax,
+        proj = project(traj, formula, args.workspace or "kitchen", vmax=args.vmax,
                        amax=args.amax, dt=dt, semantics=args.semantics, norm=args.norm,
                        max_rounds=args.max_rounds, jerk_weight=args.jerk_weight)
     except InfeasibleError as exc:
