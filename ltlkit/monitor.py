@@ -366,6 +366,10 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
           semantics: Semantics = "finite") -> Verdict:
     """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace.
 
+    ``trajectory_or_trace``: a :class:`Trajectory`, float points ``(T, d)`` (with a
+    workspace), a :class:`Trace`, boolean valuations ``(T, n_ap)``, or a list of lists of
+    true propositions.
+
     With a workspace every proposition of the formula must be one of its propositions
     (FormulaError otherwise, catching typos); in a bare trace, unmentioned ones are false.
     """
@@ -373,6 +377,8 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
 
     data = trajectory_or_trace
     ws = None
+    if workspace is not None and isinstance(data, np.ndarray) and data.dtype.kind == "f":
+        data = Trajectory(data)  # float points (T, d) with a workspace: a trajectory
     if isinstance(data, Trajectory):
         from ltlkit.workspace import Workspace
 

@@ -97,7 +97,7 @@ def test_automaton_command_prints_each_kind_and_format(capsys):
 
 
 BAD = [  # (argv builder, words the error must contain)
-    (lambda f: ["check", "G (a", str(f["trace"])], "missing closing parenthesis"),
+    (lambda f: ["check", "G (a", str(f["trace"])], "expected ')'"),
     (lambda f: ["check", "F a", str(f["trace"].with_name("nope.json"))], "nope.json: no such"),
     (lambda f: ["check", "F bowl", str(f["traj"]), "--workspace", "moon.txt"], "moon.txt"),
     (lambda f: ["check", "F moon", str(f["traj"])], "'moon' of 'F moon'"),
@@ -121,7 +121,7 @@ BAD_PAIRS = [  # (file name, content, words)
     ("p.csv", "formula,trace\nF a,[[]]\nF b,\n", "p.csv row 2: missing column 'trajectory'"),
     ("p.csv", "formula,trace\nF a,[[\n", "row 1, column 'trace': not valid JSON"),
     ("p.jsonl", '{"formula": "F a", "trace": [["a"]]}\n[1]\n', "p.jsonl line 2: expected"),
-    ("p.jsonl", '{"formula": "F (a", "trace": [["a"]]}\n', "line 1: missing closing"),
+    ("p.jsonl", '{"formula": "F (a", "trace": [["a"]]}\n', "line 1: unexpected end of formula"),
     ("p.jsonl", '{"formula": "F a", "trajectory": "gone.csv"}\n', "gone.csv: no such file"),
     ("p.csv", "formula,trace\n", "no pairs"),
 ]

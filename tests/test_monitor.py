@@ -6,11 +6,13 @@ formula on the ltlkit side and the pair counts are sized to keep the file well u
 from __future__ import annotations
 
 import random
+import re
 
 import numpy as np
 import pytest
 import spot
 
+import ltlkit
 from ltlkit.errors import FormulaError, FormulaSyntaxError, TraceError, TranslationError
 from ltlkit.monitor import INCONCLUSIVE, SATISFIED, VIOLATED, Monitor, Verdict, check
 from ltlkit.trajectory import Trace, Trajectory
@@ -234,7 +236,7 @@ def test_lasso_uses_last_valuation_forever():
 
 
 BAD_INPUT = [
-    (FormulaSyntaxError, "missing closing parenthesis", lambda: Monitor("G (a")),
+    (FormulaSyntaxError, "expected .\).", lambda: Monitor("G (a")),
     (FormulaError, "unknown semantics", lambda: Monitor("a", "ltlf")),  # type: ignore[arg-type]
     (FormulaError, "not among the monitor", lambda: Monitor("a & b", aps=["a"])),
     (TraceError, "shape", lambda: Monitor("a").check_batch(np.zeros((2, 3, 2), bool))),
@@ -257,3 +259,19 @@ def test_verdict_validates_fields():
     with pytest.raises(ValueError, match="verdict must be"):
         Verdict("maybe", "finite", 0, frozenset(), "")  # type: ignore[arg-type]
     random.seed(0)  # (keeps the module's RNG use explicit)
+
+
+@pytest.mark.parametrize("text", ["& a b", "U a b", "G !stove &", "G(", "F {a}", "a &&& b"])
+def test_monitor_rejects_what_ltlkit_parse_rejects(text):
+    with pytest.raises(FormulaSyntaxError) as info:
+        ltlkit.parse(text)
+    with pytest.raises(FormulaSyntaxError, match=re.escape(info.value.reason)):
+        Monitor(text)
+
+
+@pytest.mark.parametrize("name", ["Goal", "Fridge", "Xa", "Uab"])
+def test_quoted_proposition_names_match_their_valuations(name):
+    monitor = Monitor(f'F "{name}"')
+    assert monitor.aps == (name,)
+    assert monitor.check([[], [name]]).verdict == "satisfied"
+    assert monitor.check([[], []]).verdict == "violated"

@@ -411,3 +411,13 @@ def test_cli_plan_reads_at_files_and_reports_warnings(tmp_path, capsys, content,
     assert "LtlWarning" not in captured.err
     if not err_words:
         assert captured.err == ""
+
+
+def test_regions_named_like_operators_plan_and_check() -> None:
+    # Spot prints such names in quotes ("Fridge", "Goal"); they must still match the regions
+    ws = Workspace([Region.box("Fridge", (0.7, 0.7), (0.9, 0.9)),
+                    Region.box("Goal", (0.1, 0.7), (0.3, 0.9))], name="odd")
+    spec = 'F ("Fridge" & F "Goal")'
+    p = plan(spec, ws, (0.1, 0.1))
+    assert check(spec, p.trajectory, ws).verdict == "satisfied"
+    assert check(spec, p.trajectory.points[:2], ws).verdict == "violated"

@@ -55,16 +55,20 @@ _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
 
 
 def parse(text: str) -> spot.formula:
-    """Parse Spot-syntax LTL text; raises FormulaSyntaxError with the column of the error."""
-    try:
-        formula = spot.formula(text)
-    except SyntaxError as exc:  # Spot's message: ">>> text", a caret line, the reason
-        lines = [line for line in str(exc).splitlines() if line.strip()]
-        carets = [line for line in lines if line.lstrip().startswith("^")]
-        column = len(carets[0]) - len(carets[0].lstrip()) - 3 if carets else 1
-        reasons = [line for line in lines if not line.startswith(">>>") and line not in carets]
-        raise FormulaSyntaxError(reasons[0] if reasons else "cannot parse formula", text=text,
-                                 column=max(column, 1)) from None
+    """Parse LTL text in Spot's infix syntax.
+
+    The fast path is Spot's own infix parser (never its LBT prefix fallback, so ``& a b`` is
+    rejected as by :func:`ltlkit.parse`); anything it does not accept cleanly goes through
+    ltlkit's Lark grammar, which agrees with Spot on what is a formula (tested
+    differentially) and raises :class:`FormulaSyntaxError` with the expected tokens and a
+    caret, or returns the Spot reading of a lone word such as ``FG``.
+    """
+    parsed = spot.parse_infix_psl(text)
+    formula = parsed.f
+    if parsed.errors or formula is None or "{" in text:  # braces: PSL, or a quoted name
+        from ltlkit.formula import parse as parse_ltl
+
+        formula = parse_ltl(text).to_spot()
     if not formula.is_ltl_formula():
         raise FormulaSyntaxError("not an LTL formula (PSL/SERE operators are not supported)",
                                  text=text)
@@ -73,7 +77,7 @@ def parse(text: str) -> spot.formula:
 
 def formula_aps(text: str) -> tuple[str, ...]:
     """The atomic propositions of a formula, sorted."""
-    return tuple(sorted(str(ap) for ap in spot.atomic_prop_collect(parse(text))))
+    return tuple(sorted(ap.ap_name() for ap in spot.atomic_prop_collect(parse(text))))
 
 
 @functools.lru_cache(maxsize=1024)

@@ -98,7 +98,7 @@ def _bdd_nodes(aut: spot.twa_graph, guards: list) -> tuple[tuple[str, ...], np.n
                                                            np.ndarray, np.ndarray, list[int]]:
     """Shared BDD node table for ``guards``; node var indices refer to the used APs."""
     bdd_dict = aut.get_dict()
-    name_of = {bdd_dict.varnum(ap): str(ap) for ap in aut.ap()}
+    name_of = {bdd_dict.varnum(ap): ap.ap_name() for ap in aut.ap()}
     nodes: list[tuple[int, int, int]] = [(-1, 0, 0), (-1, 1, 1)]
     memo: dict[int, int] = {0: 0, 1: 1}  # BuDDy's ids of false and true
 
