@@ -236,7 +236,7 @@ def test_lasso_uses_last_valuation_forever():
 
 
 BAD_INPUT = [
-    (FormulaSyntaxError, "expected .\).", lambda: Monitor("G (a")),
+    (FormulaSyntaxError, r"expected .\).", lambda: Monitor("G (a")),
     (FormulaError, "unknown semantics", lambda: Monitor("a", "ltlf")),  # type: ignore[arg-type]
     (FormulaError, "not among the monitor", lambda: Monitor("a & b", aps=["a"])),
     (TraceError, "shape", lambda: Monitor("a").check_batch(np.zeros((2, 3, 2), bool))),
