@@ -80,13 +80,13 @@ class NatsgldReport:
         return dict(Counter(r.reason for r in self.rejected).most_common())
 
     def to_dict(self) -> dict[str, object]:
-        """A JSON-ready summary (rejections counted, first 20 listed)."""
+        """A JSON-ready summary, every rejection listed with its reason."""
         return {"root": self.root, "utterances": self.utterances, "rows_read": self.rows_read,
                 "aligned": self.aligned, "rejected": len(self.rejected),
                 "rejected_by_reason": self.by_reason(), "alignment": dict(self.alignment),
                 "participants": dict(self.participants), "event_files": list(self.event_files),
                 "warnings": list(self.warnings),
-                "rejections": [r.__dict__ for r in self.rejected[:20]]}
+                "rejections": [r.__dict__ for r in self.rejected]}
 
     def summary(self) -> str:
         """A few human-readable lines."""
@@ -95,7 +95,12 @@ class NatsgldReport:
                  "  alignment: " + ", ".join(f"{k} {v}" for k, v in self.alignment.items()),
                  "  aligned per participant: " + ", ".join(
                      f"P{k} {v}" for k, v in sorted(self.participants.items()))]
-        lines += [f"  rejected ({reason}): {n}" for reason, n in self.by_reason().items()]
+        for reason, n in self.by_reason().items():
+            lines.append(f"  rejected ({reason}): {n}")
+            examples = [r for r in self.rejected if r.reason == reason][:3]
+            lines += [f"    {r.file} row {r.row}: {r.detail or r.text}"[:110] for r in examples]
+        if self.rejected:
+            lines.append("  (every rejection with its reason: --json)")
         lines += [f"  warning: {w}" for w in self.warnings[:10]]
         if len(self.warnings) > 10:
             lines.append(f"  ... {len(self.warnings) - 10} more warnings")

@@ -14,6 +14,8 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -66,6 +68,7 @@ def run_build(args: argparse.Namespace) -> int:
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
     out = ensure_dir(args.out)
+    t0 = time.perf_counter()
     cache = Path(args.plan_cache) if args.plan_cache else default_cache_dir().parent / "plans"
     embedder = None
     if not args.no_speech:
@@ -75,7 +78,12 @@ def run_build(args: argparse.Namespace) -> int:
     data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
                                 progress=True)
     verified = _verify(data)
-    summary = {**data.summary(), "monitor_recheck": verified}
+    summary = {**data.summary(), "monitor_recheck": verified,
+               "total_seconds": round(time.perf_counter() - t0, 1)}
+    empty = [name for name, split in summary["splits"].items() if not split["samples"]]
+    if empty:
+        print(f"warning: the {', '.join(empty)} split(s) are empty: {args.n} samples over "
+              f"too few participants; raise --n", file=sys.stderr)
     _write_csv(out / "samples.csv", data)
     np.savez_compressed(out / "arrays.npz", **_arrays(data))
     _scaler(data).save(out / "scaler.json")
@@ -88,7 +96,8 @@ def run_build(args: argparse.Namespace) -> int:
         sizes = ", ".join(f"{k} {v['samples']}" for k, v in summary["splits"].items())
         print(f"wrote {len(data)} samples to {out} ({sizes}); demonstrations verified by the "
               f"Monitor: {verified['satisfied']}/{verified['checked']}; "
-              f"{data.stats['build_seconds']:.1f} s")
+              f"{summary['total_seconds']:.1f} s in all (dataset "
+              f"{data.stats['build_seconds']:.1f} s, the rest speech embedding and files)")
     return 0 if verified["satisfied"] == verified["checked"] == len(data) else 1
 
 
