@@ -4,9 +4,11 @@ naive decoder that asks Lark's interactive parser for ``accepts()`` at every ste
 
 Each row picks uniformly among its allowed tokens until it emits ``<eos>``; the time counted is
 the constraint's (``mask`` + ``advance``), per sequence-token (one row, one step, while the row
-is still open). ``cold`` is the first batch of a fresh process (stack signatures evaluated on
-the way), ``warm`` the next batches. The baseline runs before and after; the faster run is
-the one compared (on a loaded machine that is the conservative choice).
+is still open). ``cold`` is the first batch of a fresh process, ``warm`` the next batches;
+construction (which precomputes every reachable stack signature) is timed apart, in the
+``build`` column, and ``misses`` counts signatures evaluated lazily inside the timed region.
+The baseline runs before and after; the faster run is the one compared (on a loaded machine
+that is the conservative choice).
 
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
 """
@@ -68,18 +70,23 @@ def main(argv: list[str] | None = None) -> dict:
     t0 = time.perf_counter()     # load swings, and the faster baseline is the conservative one)
     constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len)
     build = time.perf_counter() - t0
+    built = constraint.misses
     cold = _batch(constraint, a.batch, rng)
+    cold_misses = constraint.misses - built
     warm = [_batch(constraint, a.batch, rng) for _ in range(a.batches)]
+    warm_misses = constraint.misses - built - cold_misses
     base = min(first, _baseline(a.tokens), key=lambda r: r["us_per_token"])
     cold_us = cold[0] / cold[1] * 1e6
     warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
-    rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0),
-            (f"ltlkit cold (batch {a.batch})", cold_us, base["us_per_token"] / cold_us),
-            (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us)]
-    print(f"{'method':<30} {'us/seq-token':>13} {'speed-up':>9}")
-    for name, us, ratio in rows:
-        print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x")
-    print(f"constraint build {build * 1e3:.0f} ms; {cold[1]} + "
+    rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0, "-", "-"),
+            (f"ltlkit cold (batch {a.batch})", cold_us, base["us_per_token"] / cold_us,
+             f"{build * 1e3:.0f}", str(cold_misses)),
+            (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us, "-",
+             str(warm_misses))]
+    print(f"{'method':<30} {'us/seq-token':>13} {'speed-up':>9} {'build ms':>9} {'misses':>7}")
+    for name, us, ratio, built_ms, miss in rows:
+        print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x {built_ms:>9} {miss:>7}")
+    print(f"{cold[1]} + "
           f"{sum(w[1] for w in warm)} sequence-tokens, max_len {a.max_len}, "
           f"vocabulary {constraint.vocab_size}")
     result = {"benchmark": "masks", "batch": a.batch, "max_len": a.max_len,
@@ -87,7 +94,8 @@ def main(argv: list[str] | None = None) -> dict:
               "baseline_us_per_token": round(base["us_per_token"], 3),
               "ratio_cold": round(base["us_per_token"] / cold_us, 1),
               "ratio_warm": round(base["us_per_token"] / warm_us, 1),
-              "build_ms": round(build * 1e3, 1)}
+              "build_ms": round(build * 1e3, 1), "misses_cold": cold_misses,
+              "misses_warm": warm_misses}
     print(json.dumps(result))
     return result
 

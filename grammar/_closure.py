@@ -4,11 +4,14 @@
 :func:`close` walks every token sequence the masks allow, breadth first by length, and
 evaluates the signature of every stack position those sequences create (the same
 :meth:`SignatureTable.signature` calls :meth:`GrammarConstraint.advance` makes), so that
-decoding later only looks rows up. Stacks are deduplicated by their top ``window`` positions
-(state and summary id), reached first by the shortest prefix: the budget left there is the
-largest any prefix ending in that window has. The signature space is finite (summaries
-saturate at the length cap), but to keep construction bounded the walk stops after
-``limit`` signatures; whatever it did not reach is evaluated lazily, and counted as a miss.
+decoding later only looks rows up. Stacks are deduplicated by the states of their top
+``window`` positions and the summary ids of the top ``window + extra`` (reached first by the
+shortest prefix, so with the most budget left). That key is a heuristic, not an exact
+quotient of the stack (deeper positions resurface after long reductions); with the defaults
+10,000 random walks of the kitchen vocabulary at ``max_len=64`` miss no signature (tested).
+The signature space is finite (summaries saturate at the length cap), but to keep
+construction bounded the walk stops after ``limit`` signatures; whatever it did not reach is
+evaluated lazily, and counted as a miss.
 """
 from __future__ import annotations
 
@@ -48,8 +51,8 @@ def _feed(table: SignatureTable, states: list[int], sids: list[int],
     return row
 
 
-def close(table: SignatureTable, start_state: int, max_len: int, *, window: int = 8,
-          limit: int = 200_000) -> bool:
+def close(table: SignatureTable, start_state: int, max_len: int, *, window: int = 1,
+          extra: int = 3, limit: int = 200_000) -> bool:
     """Evaluate the signatures reachable within ``max_len`` (``<sos>`` and ``<eos>``
     included) from ``start_state``. True when the closure completed, False when it stopped
     at ``limit`` signatures (the rest stay lazy)."""
@@ -57,7 +60,7 @@ def close(table: SignatureTable, start_state: int, max_len: int, *, window: int 
     states = [bottom] * depth + [start_state]
     sids = [0] * depth + [table.root_sid]
     todo = deque([(states, sids, table.root_row, 1)])  # (stack, summary ids, row, length)
-    seen = {tuple(zip(states[-window:], sids[-window:]))}
+    seen = {(tuple(states[-window:]), tuple(sids[-window - extra:]))}
     n_terms = table.n_terms
     while todo:
         states, sids, row, length = todo.popleft()
@@ -70,7 +73,7 @@ def close(table: SignatureTable, start_state: int, max_len: int, *, window: int 
             new_row = _feed(table, st, sd, term)
             if new_row is None:
                 raise RuntimeError("internal error: a masked-in token failed to shift")
-            key = tuple(zip(st[-window:], sd[-window:]))
+            key = (tuple(st[-window:]), tuple(sd[-window - extra:]))
             if key not in seen:
                 seen.add(key)
                 todo.append((st, sd, new_row, length + 1))

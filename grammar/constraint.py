@@ -70,12 +70,15 @@ class GrammarConstraint:
     soft at the budget's edge: when a rejected formula has no alternative left within
     ``max_len`` its ``<eos>`` stays allowed, so decoding always ends with a valid formula.
     ``cache_size`` bounds the memoized parser stacks; past it, :meth:`start` clears them.
+    ``precompute`` (default) evaluates every reachable stack signature at construction
+    (:meth:`precompute`), so decoding only looks masks up; :attr:`misses` counts the
+    signatures evaluated lazily since.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
                  aps: Sequence[str] | None = None, reject: Sequence[Reject] = (),
                  semantics: Literal["finite", "infinite"] = "finite",
-                 cache_size: int = 1_000_000) -> None:
+                 cache_size: int = 1_000_000, precompute: bool = True) -> None:
         if not isinstance(tokenizer, LTLTokenizer):
             raise ConfigError(f"tokenizer must be an LTLTokenizer, got {type(tokenizer).__name__}")
         if isinstance(max_len, bool) or not isinstance(max_len, int) or max_len < 3:
@@ -103,11 +106,34 @@ class GrammarConstraint:
             self._allowed[ap_ids[ap]] = False
         self._available = {tokenizer.terminals[i] for i in np.flatnonzero(self._allowed)}
         self._verdicts: dict[str, bool] = {}
+        self._precompute, self._closed_rows = bool(precompute), 0
         self._reset(fresh=False)
         shortest = self._store.completion_rows[self._store.root_row]
         if shortest + 2 > max_len:
             raise ConfigError(f"max_len={max_len} is too short: the shortest formula needs "
                               f"{shortest} tokens plus <sos> and <eos>")
+        if self._precompute:
+            self.precompute()
+
+    def precompute(self) -> bool:
+        """Evaluate every stack signature a decode within ``max_len`` can reach (breadth
+        first over (stack, token) transitions; shared by constraints with the same terminals
+        and ``max_len``, so done once per process). True when the closure completed; False
+        when it stopped at its size limit and the rest stays lazy."""
+        from ltlkit.grammar._closure import close
+
+        store = self._store
+        if store.closed is None:
+            store.closed = close(store, self._tables.start_state, self.max_len)
+        self._closed_rows = len(store.need_rows)
+        self._sync()
+        return store.closed
+
+    @property
+    def misses(self) -> int:
+        """Stack signatures evaluated lazily during decoding (not precomputed), counted on
+        the signature table this constraint shares."""
+        return self._store.misses
 
     def _reset(self, *, fresh: bool) -> None:
         tables = _tables()
@@ -153,6 +179,8 @@ class GrammarConstraint:
         if len(self._store.need_rows) > self.cache_size:
             log.info("constraint cache past %d signatures: cleared", self.cache_size)
             self._reset(fresh=True)
+            if self._precompute and self.cache_size >= self._closed_rows:  # else: clear again
+                self.precompute()
         table, sos, B = self._store, self.tokenizer.sos_id, batch_size
         pad = table.depth  # columns below the bottom: the sentinel state, summary 0
         states = np.full((B, pad + self.max_len + 1), table.bottom, dtype=np.int64)  # (B, C)

@@ -241,3 +241,26 @@ def test_cache_reset_invalidates_old_states(tok: LTLTokenizer) -> None:
     assert c.mask(new).shape == (2, tok.vocab_size)
     with pytest.raises(ConfigError, match="predates a cache reset"):
         c.mask(old)
+
+
+def test_precomputed_signatures_leave_decoding_no_misses() -> None:
+    from ltlkit.workspace import Workspace
+
+    tok = LTLTokenizer(Workspace.kitchen().aps)
+    c = GrammarConstraint(tok, 64)
+    assert c.precompute() is True  # the closure completed (idempotent: no second walk)
+    before = c.misses
+    ids = _walk(c, 10_000, seed=3)
+    assert c.misses == before, f"{c.misses - before} signatures evaluated lazily"
+    assert all(parse(tok.decode_text(row)) is not None for row in ids[:200])
+
+
+def test_lazy_constraint_counts_misses_and_agrees_with_precomputed(tok: LTLTokenizer) -> None:
+    eager = GrammarConstraint(tok, 13)
+    lazy = GrammarConstraint(tok, 13, precompute=False, cache_size=10**9)
+    lazy._reset(fresh=True)  # its own table, not the precomputed one shared with ``eager``
+    assert lazy.misses == 0
+    ids = _walk(lazy, 500, seed=4)
+    assert lazy.misses > 0
+    for t in (2, 5, 9):
+        np.testing.assert_array_equal(eager.mask(ids[:, :t]), lazy.mask(ids[:, :t]))
