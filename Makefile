@@ -32,7 +32,7 @@ examples: setup
 	for f in examples/[0-9]*.py; do echo "== $$f"; LTLKIT_FAST=1 $(BIN)/python $$f || exit 1; done
 
 bench: setup
-	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+	for f in benchmarks/[a-z]*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 lint: setup
 	$(BIN)/ruff check ltlkit grammar synthesis neural tests

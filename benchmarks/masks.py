@@ -15,27 +15,20 @@ that is the conservative choice).
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import time
-from pathlib import Path
 
+import _baseline as _baselines
 import numpy as np
 
 from ltlkit.grammar.constraint import GrammarConstraint
 from ltlkit.grammar.tokenizer import LTLTokenizer
 
-BASELINE = Path(__file__).resolve().parents[2] / "shared" / "baselines" / "lark_accepts.py"
 APS = ("pot", "pan", "stove", "sink", "knife", "onion")
 
 
 def _baseline(n_tokens: int) -> dict:
-    spec = importlib.util.spec_from_file_location("lark_accepts", BASELINE)
-    if spec is None or spec.loader is None:
-        raise SystemExit(f"baseline not found at {BASELINE}")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module.run(n_tokens)
+    return _baselines.load("lark_accepts").run(n_tokens)
 
 
 def _batch(constraint: GrammarConstraint, batch: int, rng: np.random.Generator) -> tuple:

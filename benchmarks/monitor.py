@@ -14,23 +14,18 @@ the satisfied counts compared. Each side is timed ``--repeat`` times and the bes
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import random
 import time
-from pathlib import Path
 
+import _baseline
 import numpy as np
 
 LENGTH, N_FORMULAS = 50, 20
 
 
 def load_baseline():
-    path = Path(__file__).resolve().parents[2] / "shared" / "baselines" / "spot_words.py"
-    spec = importlib.util.spec_from_file_location("spot_words", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return _baseline.load("spot_words")
 
 
 def baseline_inputs(baseline, n_traces: int, seed: int) -> tuple[list[str], np.ndarray]:

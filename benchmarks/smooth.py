@@ -14,22 +14,17 @@ last line is JSON.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import json
 import time
-from pathlib import Path
 
+import _baseline
 import numpy as np
 
 T, DIM, DT, VMAX, AMAX = 50, 2, 0.1, 1.0, 2.0
 
 
 def load_baseline():
-    path = Path(__file__).resolve().parents[2] / "shared" / "baselines" / "cvxpy_smooth.py"
-    spec = importlib.util.spec_from_file_location("cvxpy_smooth", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return _baseline.load("cvxpy_smooth")
 
 
 def worst_excess(points: np.ndarray) -> float:
