@@ -81,6 +81,10 @@ class Embedder:
             except ImportError as exc:
                 raise MissingDependencyError("sentence-transformers", "neural") from exc
             log.info("loading sentence model %s", self.model_id)
+            if not self.progress:  # transformers draws a weight-loading bar of its own
+                from transformers.utils import logging as hf_logging
+
+                hf_logging.disable_progress_bar()
             try:
                 self._model = SentenceTransformer(self.model_id, device=self.device)
             except (OSError, ValueError) as exc:

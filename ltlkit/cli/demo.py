@@ -61,9 +61,10 @@ def run(args: argparse.Namespace) -> int:
         results.append(g)
     _overview(results, out / "overview.png")
     print(_table(rows))
+    first = out / f"1_{results[0].task or 'task'}"
     print(f"\nwrote {out}/: per instruction a trajectory (.csv), a plot (.png) and a certificate "
-          f"(.cert.json); overview.png. Re-check one with:\n  ltlkit check --certificate "
-          f"{out}/1_*.cert.json {out}/1_*.csv")
+          f"(.cert.json); overview.png. Re-check one independently with:\n  ltlkit check "
+          f"--certificate {first}.cert.json {first}.csv")
     print(f"total {time.perf_counter() - t0:.1f} s")
     return 0 if all(r["certified"] == "yes" for r in rows) else 1
 
