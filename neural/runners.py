@@ -60,17 +60,12 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
     return [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
 
 
-class LTLTask:
-    """Instruction → LTL: cross-entropy training, constrained decoding for metrics."""
+class _Task:
+    """What every training task shares with the Trainer: one model, its loaders, its optimizers
+    (``optimizers()``), and the training split."""
 
-    def __init__(self, model: InstructionToLTL, cfg: LTLConfig, loaders: dict[str, Any],
-                 tokenizer: Any) -> None:
-        self.model = model
-        self.cfg = cfg
-        self.loaders = loaders
-        self.tokenizer = tokenizer
-        self.opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr,
-                                     weight_decay=cfg.weight_decay)
+    model: Any  # the task's nn.Module (typed precisely by each task)
+    loaders: dict[str, Any]
 
     def modules(self) -> dict[str, nn.Module]:
         return {"model": self.model}
@@ -80,6 +75,23 @@ class LTLTask:
 
     def train_loader(self) -> Any:
         return self.loaders["train"]
+
+    def _adamw(self, cfg: Any) -> None:
+        """One AdamW over the model (the LTL and staged tasks)."""
+        self.opt = torch.optim.AdamW(self.model.parameters(), lr=cfg.lr,
+                                     weight_decay=cfg.weight_decay)
+
+
+class LTLTask(_Task):
+    """Instruction → LTL: cross-entropy training, constrained decoding for metrics."""
+
+    def __init__(self, model: InstructionToLTL, cfg: LTLConfig, loaders: dict[str, Any],
+                 tokenizer: Any) -> None:
+        self.model = model
+        self.cfg = cfg
+        self.loaders = loaders
+        self.tokenizer = tokenizer
+        self._adamw(cfg)
 
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
         _, loss = self.model(batch, batch["ltl_ids"])
@@ -172,7 +184,7 @@ def to_absolute(scaler: Any, scaled: np.ndarray, start: np.ndarray) -> np.ndarra
     return from_displacements(d, start)
 
 
-class _TrajectoryTask:
+class _TrajectoryTask(_Task):
     """Shared by the staged and adversarial tasks: scaled ↔ absolute, ADE/FDE, formal checks."""
 
     loaders: dict[str, Any]
@@ -232,17 +244,7 @@ class StagedTask(_TrajectoryTask):
         self.cfg = cfg
         self.loaders = loaders
         self.scaler = scaler
-        self.opt = torch.optim.AdamW(model.parameters(), lr=cfg.lr,
-                                     weight_decay=cfg.weight_decay)
-
-    def modules(self) -> dict[str, nn.Module]:
-        return {"model": self.model}
-
-    def optimizers(self) -> dict[str, torch.optim.Optimizer]:
-        return {"opt": self.opt}
-
-    def train_loader(self) -> Any:
-        return self.loaders["train"]
+        self._adamw(cfg)
 
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
         _, losses = self.model(batch, batch["traj"])
@@ -269,14 +271,8 @@ class GANTask(_TrajectoryTask):
         self.scaler = scaler
         self.opt_g, self.opt_d = model.optimizers()
 
-    def modules(self) -> dict[str, nn.Module]:
-        return {"model": self.model}
-
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
         return {"opt_g": self.opt_g, "opt_d": self.opt_d}
-
-    def train_loader(self) -> Any:
-        return self.loaders["train"]
 
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
         return self.model.train_step(batch, self.opt_g, self.opt_d)
