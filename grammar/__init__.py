@@ -6,8 +6,7 @@ is touched; torch is only ever imported by ``ltlkit.grammar.decoding``.
 """
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from ltlkit._lazy import lazy_exports
 
 # public name -> module of ltlkit.grammar that defines it
 _EXPORTS = {
@@ -51,17 +50,8 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
-        raise AttributeError(f"module 'ltlkit.grammar' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"ltlkit.grammar.{module}"), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return __all__
+__getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__,
+                                   prefix="ltlkit.grammar.")
 
 
 # decoding helpers (grammar/constraint.py, grammar/decoding.py; torch loads on first use)
