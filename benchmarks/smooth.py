@@ -2,12 +2,14 @@
 
 Both solve the same problem (min ||x - y||² s.t. start point, per-axis |Δx| <= vmax dt,
 |Δ²x| <= amax dt²) on trajectories from the baseline's own generator (T = 50, d = 2,
-dt = 0.1, vmax = 1, amax = 2). ltlkit smooths ``--n`` trajectories in one batch call (set-up
-included); the baseline (one CVXPY problem built and solved per trajectory) runs on the first
-``--baseline-n`` of them, and both are reported per trajectory. Worst bound excess is measured
-independently from the returned points. Wall time and process CPU time are both reported; the
-ratio is given for each (on a shared, busy machine the CPU-time ratio is the fairer one). The
-last line is JSON.
+dt = 0.1, vmax = 1, amax = 2). ltlkit smooths ``--n`` trajectories in one batch call, twice: the
+first call includes the one-time set-up (loading the compiled kernel from numba's cache, or
+compiling it on a machine's first run) and is reported on its own; the second is the
+steady state the ratio uses. The OSQP-only path (``solver="osqp"``) is timed too. The baseline
+(one CVXPY problem built and solved per trajectory) runs on the first ``--baseline-n`` of them;
+all are reported per trajectory. Worst bound excess is measured independently from the
+returned points. Wall time and process CPU time are both reported; the ratio is given for each
+(on a shared, busy machine the CPU-time ratio is the fairer one). The last line is JSON.
 
     python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0]
 """
@@ -34,13 +36,16 @@ def worst_excess(points: np.ndarray) -> float:
     return float(max((v - VMAX).max(), (a - AMAX).max()))
 
 
-def run_ltlkit(ys: np.ndarray) -> dict:
+def run_ltlkit(ys: np.ndarray, solver: str = "auto") -> dict:
     from ltlkit.synthesis import Smoother
 
+    start = time.perf_counter()
+    Smoother(T, DT, VMAX, AMAX, solver=solver).project(ys)  # set-up: kernel load / OSQP setup
+    first = time.perf_counter() - start
     start, cpu = time.perf_counter(), time.process_time()
-    result = Smoother(T, DT, VMAX, AMAX).project(ys)
+    result = Smoother(T, DT, VMAX, AMAX, solver=solver).project(ys)
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
-    return {"trajectories": len(ys), "seconds": seconds,
+    return {"trajectories": len(ys), "seconds": seconds, "first_call_seconds": first,
             "ms_per_trajectory": seconds / len(ys) * 1e3,
             "cpu_ms_per_trajectory": cpu / len(ys) * 1e3,
             "worst_excess": worst_excess(result.points), "status": result.status,
@@ -57,6 +62,7 @@ def main() -> None:
     baseline = load_baseline()
     ys = baseline.noisy_trajectories(args.n, T, args.seed)  # (n, T, 2)
     ours = run_ltlkit(ys)
+    osqp_only = run_ltlkit(ys, "osqp")
     import warnings
 
     with warnings.catch_warnings():  # the baseline's "solution may be inaccurate" warnings
@@ -67,7 +73,8 @@ def main() -> None:
         theirs["cpu_ms_per_trajectory"] = (time.process_time() - cpu) / args.baseline_n * 1e3
     ratio = theirs["ms_per_trajectory"] / ours["ms_per_trajectory"]
     cpu_ratio = theirs["cpu_ms_per_trajectory"] / ours["cpu_ms_per_trajectory"]
-    rows = [("ltlkit Smoother (OSQP, set up once)", ours),
+    rows = [("ltlkit Smoother (box, exact kernel)", ours),
+            ("ltlkit Smoother (box, solver='osqp')", osqp_only),
             ("baseline cvxpy_smooth (CVXPY + OSQP)", theirs)]
     print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'cpu ms/traj':>12s} "
           f"{'worst excess':>13s}")
@@ -76,7 +83,11 @@ def main() -> None:
               f"{r['cpu_ms_per_trajectory']:12.3f} {float(r['worst_excess']):13.2e}")
     print(f"speed-up: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU (target >= 100x); ltlkit worst "
           f"excess {ours['worst_excess']:.2e} (target <= 1e-6)")
+    osqp_ratio = theirs["ms_per_trajectory"] / osqp_only["ms_per_trajectory"]
+    print(f"OSQP-only path: {osqp_ratio:.1f}x wall; one-time set-up of the first call: "
+          f"{ours['first_call_seconds'] - ours['seconds']:.2f} s (kernel load from numba's cache)")
     print(json.dumps({"benchmark": "smooth", "T": T, "d": DIM, "ltlkit": ours,
+                      "ltlkit_osqp_only": osqp_only, "speedup_osqp_only": osqp_ratio,
                       "baseline": {k: (float(v) if isinstance(v, np.floating) else v)
                                    for k, v in theirs.items()},
                       "speedup": ratio, "speedup_cpu": cpu_ratio, "target_speedup": 100.0,

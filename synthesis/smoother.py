@@ -38,6 +38,10 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 Norm = Literal["box", "l2"]
+#: "auto": the compiled exact kernel (:mod:`ltlkit.synthesis._banded`) for plain box batches
+#: once it is loaded or when the batch is large, OSQP otherwise; "osqp": always OSQP;
+#: "kernel": the kernel for every plain box problem (OSQP still takes pins, cells, jerk).
+Solver = Literal["auto", "osqp", "kernel"]
 #: "solved": optimal to solver tolerance, bounds verified. "solved_inaccurate": the solver did
 #: not reach its tolerance; the bounds still hold (verified) but optimality is approximate.
 STATUSES = ("solved", "solved_inaccurate")
@@ -101,6 +105,7 @@ class SmootherConfig:
     norm: Norm = "box"  # "box": OSQP QP; "l2": CasADi + IPOPT NLP
     jerk_weight: float = 0.0  # weight of ||Δ³x||² added to ||x - y||²
     eps: float = 1e-3  # first-pass OSQP tolerance (tightened automatically when inexact)
+    solver: Solver = "auto"  # box only: "auto" | "osqp" | "kernel" (see Solver)
 
     def __post_init__(self) -> None:
         if isinstance(self.T, bool) or not isinstance(self.T, (int, np.integer)) or self.T < 3:
@@ -116,6 +121,8 @@ class SmootherConfig:
             raise ConfigError(f"jerk_weight must be >= 0, got {self.jerk_weight!r}")
         if not (0 < self.eps < 1):
             raise ConfigError(f"eps must be in (0, 1), got {self.eps!r}")
+        if self.solver not in ("auto", "osqp", "kernel"):
+            raise ConfigError(f"solver must be 'auto', 'osqp' or 'kernel', got {self.solver!r}")
 
     @property
     def dv(self) -> float:
@@ -175,16 +182,19 @@ class Pins:
 class Smoother:
     """Project trajectories onto velocity/acceleration bounds, keeping the start point.
 
-    ``Smoother(T, dt, vmax, amax, *, norm="box"|"l2", jerk_weight=0.0)``; then
+    ``Smoother(T, dt, vmax, amax, *, norm="box"|"l2", jerk_weight=0.0, solver="auto")``; then
     ``project(y)`` for ``y (T, d)`` or a batch ``(B, T, d)``. The backend for each ``d`` is
     set up once and reused; see :class:`~ltlkit.synthesis.smoother_box.BoxQP` and
-    :class:`ltlkit.synthesis.smoother_l2.L2NLP` for the problems solved.
+    :class:`ltlkit.synthesis.smoother_l2.L2NLP` for the problems solved. For the box norm,
+    ``solver`` picks between OSQP and the compiled exact kernel for plain problems (no pins,
+    no cells, ``jerk_weight=0``): both solve the same QP and every result is checked against
+    the bounds; see :data:`Solver`.
     """
 
     def __init__(self, T: int, dt: float, vmax: float, amax: float, *, norm: Norm = "box",
-                 jerk_weight: float = 0.0, eps: float = 1e-3) -> None:
+                 jerk_weight: float = 0.0, eps: float = 1e-3, solver: Solver = "auto") -> None:
         self.config = SmootherConfig(T, float(dt), float(vmax), float(amax), norm,
-                                     float(jerk_weight), float(eps))
+                                     float(jerk_weight), float(eps), solver)
         self._backends: dict[tuple[Any, ...], Any] = {}
 
     def __repr__(self) -> str:
@@ -232,8 +242,14 @@ class Smoother:
         backend = self._backend(d, cells_t, pins)
         t0 = time.perf_counter()
         out = np.empty_like(batch)
-        statuses, iterations = [], 0
-        for i, yb in enumerate(batch):
+        statuses, iterations = ["solved"] * len(batch), 0
+        todo: Any = range(len(batch))
+        plain = not cells_t and all(v is None for v in (pins.start_velocity, pins.end,
+                                                        pins.end_velocity))
+        if plain and self.config.norm == "box":  # the compiled kernel, where it pays off
+            todo, iterations = backend.solve_kernel(batch, out)
+        for i in todo:
+            yb = batch[i]
             try:
                 out[i], status, its = backend.solve(yb, pins)
             except InfeasibleError as exc:
@@ -242,7 +258,7 @@ class Smoother:
                 first = str(exc).splitlines()[0]
                 raise InfeasibleError(f"trajectory {i} of the batch: {first}",
                                       exc.reasons) from exc
-            statuses.append(status)
+            statuses[i] = status
             iterations += its
         elapsed = time.perf_counter() - t0
         return _result(self.config, batch, out, statuses, iterations, elapsed, single)

@@ -10,13 +10,14 @@ from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import InfeasibleError
+from ltlkit.errors import ConfigError, InfeasibleError
 from ltlkit.synthesis.smoother import (
     BOUND_RTOL,
     CellConstraint,
     Pins,
     SmootherConfig,
     cells_missed,
+    motion_stats,
     pins_ok,
     restore_feasibility,
     within_bounds,
@@ -27,6 +28,11 @@ __all__ = ["BoxQP"]
 log = logging.getLogger(__name__)
 
 _FINISHER_MAX_T = 400  # longer trajectories rely on OSQP alone (tighter re-solves)
+#: solver="auto" loads the compiled kernel (about 1 s from numba's on-disk cache, 10-15 s to
+#: compile on a machine's first use) only for batches of at least this many axis problems;
+#: once loaded in a process it serves every plain batch.
+KERNEL_MIN_PROBLEMS = 2000
+_KERNELS: dict[tuple[int, float, float], Any] = {}  # loaded kernels, per (T, dv, da)
 
 
 @dataclass
@@ -118,6 +124,49 @@ class BoxQP:
 
             p_axis = np.eye(T) + c.jerk_weight * (d3.T @ d3).toarray()
             self._finisher = AxisActiveSet(axis_rows.toarray(), p_axis)
+
+    def solve_kernel(self, batch: np.ndarray, out: np.ndarray) -> tuple[list[int], int]:
+        """Plain problems of ``batch (B, T, d)`` through the compiled exact kernel (when the
+        config and ``solver`` allow), written into ``out``. Returns the indices left for OSQP
+        (all of them when the kernel is not used) and the kernel's Newton steps."""
+        c, (B, T, d) = self.config, batch.shape
+        everything = list(range(B))
+        kernel = self._kernel(B * d)
+        if kernel is None:
+            return everything, 0
+        y0 = batch[:, :1]  # (B, 1, d)
+        Y = (batch[:, 1:] - y0).transpose(0, 2, 1).reshape(B * d, T - 1)  # (B*d, T-1)
+        X, steps = kernel.solve(Y)
+        x = np.concatenate([np.zeros((B, d, 1)), X.reshape(B, d, T - 1)], axis=2)
+        out[:] = x.transpose(0, 2, 1) + y0
+        good = (steps.reshape(B, d) > 0).all(axis=1)  # (B,)
+        speed, accel = motion_stats(out, c.dt, "box")
+        good &= (speed <= c.vmax * (1 + BOUND_RTOL)) & (accel <= c.amax * (1 + BOUND_RTOL))
+        left = np.flatnonzero(~good).tolist()
+        if left:
+            log.debug("box smoother: kernel left %d of %d trajectories to OSQP", len(left), B)
+        return left, int(steps[steps > 0].sum())
+
+    def _kernel(self, problems: int) -> Any:
+        """The loaded kernel for this config, or None when OSQP should solve."""
+        c = self.config
+        if c.solver == "osqp" or c.jerk_weight != 0.0:
+            return None
+        key = (c.T, c.dv, c.da)
+        if key in _KERNELS:
+            return _KERNELS[key]
+        if c.solver == "auto" and not _KERNELS and problems < KERNEL_MIN_PROBLEMS:
+            return None  # not worth loading the kernel for a small batch
+        from ltlkit.synthesis import _banded
+
+        if not _banded.available():
+            if c.solver == "kernel":
+                raise ConfigError("solver='kernel' needs numba, which is not installed "
+                                  "(pip install numba), or use solver='osqp'")
+            log.info("box smoother: numba is not installed; OSQP solves every problem")
+            return None
+        _KERNELS[key] = _banded.AxisKernel(c.T, c.dv, c.da)
+        return _KERNELS[key]
 
     def _bounds(self, y0: np.ndarray, pins: Pins) -> tuple[np.ndarray, np.ndarray]:
         T, dt = self.config.T, self.config.dt

@@ -88,6 +88,53 @@ def test_box_matches_cvxpy_on_the_baseline_problems(shared_dir):
     assert within(result, 1.0, 2.0)
 
 
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(y=trajectories, vmax=st.floats(0.05, 5.0), amax=st.floats(0.05, 10.0),
+       dt=st.sampled_from([0.05, 0.1, 0.5]))
+def test_kernel_meets_bounds_and_matches_osqp(y, vmax, amax, dt):
+    kernel = Smoother(y.shape[0], dt, vmax, amax, solver="kernel").project(y)
+    osqp = Smoother(y.shape[0], dt, vmax, amax, solver="osqp").project(y)
+    np.testing.assert_array_equal(kernel.points[0], y[0])
+    assert kernel.status == "solved" and within(kernel, vmax, amax)
+    scale = 1.0 + float(np.abs(y).max())
+    np.testing.assert_allclose(kernel.points, osqp.points, atol=1e-6 * scale)
+
+
+@pytest.mark.parametrize("T", [3, 4, 7, 50, 120])
+def test_kernel_matches_cvxpy_on_noisy_batches(T):
+    ys = np.cumsum(np.random.default_rng(T).normal(0, 0.15, (8, T, 2)), axis=1)
+    result = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
+    assert result.status == "solved" and within(result, 1.0, 2.0)
+    for y, x in zip(ys, result.points):
+        np.testing.assert_allclose(x, cvxpy_reference(y, 0.1, 1.0, 2.0), atol=1e-6)
+
+
+def test_kernel_result_is_a_kkt_point():
+    """Independent of any solver: the kernel's answer satisfies the KKT conditions, checked
+    through the active rows' least-squares multipliers."""
+    y = np.cumsum(np.random.default_rng(7).normal(0, 0.15, 40))  # one axis
+    T, dt, vmax, amax = 40, 0.1, 1.0, 2.0
+    x = Smoother(T, dt, vmax, amax, solver="kernel").project(y[:, None]).points[:, 0]
+    x, y = x - y[0], y - y[0]  # the start is fixed: translate it to the origin
+    eye = np.eye(T)
+    rows = np.vstack([(eye[1:] - eye[:-1]) / (vmax * dt),
+                      (eye[2:] - 2 * eye[1:-1] + eye[:-2]) / (amax * dt * dt)])[:, 1:]
+    z = rows @ x[1:]
+    assert np.abs(z).max() <= 1 + 1e-9
+    active = np.abs(np.abs(z) - 1) <= 1e-9
+    mult, *_ = np.linalg.lstsq(rows[active].T, (y - x)[1:], rcond=None)  # x = y - C_A^T mu
+    np.testing.assert_allclose(rows[active].T @ mult, (y - x)[1:], atol=1e-9)
+    assert (mult * np.sign(z[active]) >= -1e-9).all()  # each multiplier pushes inward
+
+
+def test_auto_solver_agrees_with_osqp_on_a_large_batch():
+    ys = np.cumsum(np.random.default_rng(5).normal(0, 0.15, (1100, 50, 2)), axis=1)
+    auto = Smoother(50, 0.1, 1.0, 2.0).project(ys)  # 2200 axis problems: the kernel
+    osqp = Smoother(50, 0.1, 1.0, 2.0, solver="osqp").project(ys[:40])
+    assert auto.status == "solved" and within(auto, 1.0, 2.0)
+    np.testing.assert_allclose(auto.points[:40], osqp.points, atol=1e-7)
+
+
 def test_jerk_weight_matches_cvxpy():
     y = np.cumsum(np.random.default_rng(3).normal(0, 0.1, (25, 2)), axis=0)
     result = Smoother(25, 0.1, 1.0, 3.0, jerk_weight=5.0).project(y)
@@ -188,13 +235,14 @@ BAD_CONFIG = [
     ("amax must be a positive", {"amax": float("inf")}),
     ("norm must be 'box' or 'l2'", {"norm": "l3"}),
     ("jerk_weight must be >= 0", {"jerk_weight": -1.0}),
+    ("solver must be 'auto', 'osqp' or 'kernel'", {"solver": "cplex"}),
 ]
 
 
 @pytest.mark.parametrize(("message", "change"), BAD_CONFIG)
 def test_bad_configuration_raises(message, change):
     kwargs = {"T": 10, "dt": 0.1, "vmax": 1.0, "amax": 1.0} | change
-    extra = {k: kwargs.pop(k) for k in ("norm", "jerk_weight") if k in kwargs}
+    extra = {k: kwargs.pop(k) for k in ("norm", "jerk_weight", "solver") if k in kwargs}
     with pytest.raises(ConfigError, match=message):
         Smoother(kwargs["T"], kwargs["dt"], kwargs["vmax"], kwargs["amax"], **extra)
 
