@@ -6,6 +6,9 @@ over (automaton state, cell) pairs that calls ``Monitor.step`` once per edge on 
 valuation (no label-class tabulation, no numpy frontiers). Both search the same 0.02 grid of the
 kitchen with the same Monitor; the labelling of the grid is shared and not timed for either.
 
+The tasks are the ``benchmark`` ones of :data:`ltlkit.synthesis.plan_tasks.KITCHEN_PLAN_TASKS`
+(the planner's tests plan all of them).
+
 Columns: cold = first plan() of a formula (Spot translation, grid labelling, search, resampling,
 monitor check); warm = median of repeated plan() calls (caches hot); search = ltlkit's product
 search alone; naive = the baseline search alone; ratio = naive / search. Last line: JSON.
@@ -23,22 +26,12 @@ import numpy as np
 from ltlkit import monitor as monitor_module
 from ltlkit.monitor import Monitor
 from ltlkit.synthesis import discretize, planner
+from ltlkit.synthesis.plan_tasks import KITCHEN_START, benchmark_tasks
 from ltlkit.synthesis.product import Product
 from ltlkit.workspace import Workspace
 
-TASKS = [
-    ("F onion & G !stove", "finite"),
-    ("F (onion & F (cutting_board & F pot)) & G !stove", "finite"),
-    ("F onion & F (cutting_board & X F pot) & G !stove", "finite"),
-    ("G F bowl", "lasso"),
-    ("!pot U onion", "finite"),
-    ("F sink & F bowl & G !stove", "finite"),
-    ("F (knife & F cutting_board) & G !hot", "finite"),
-    ("F (tomato & F pan) & G !burner_left", "finite"),
-    ("F lid & G !stove", "lasso"),
-    ("G (knife -> F spoon) & F knife & G !stove", "finite"),
-]
-START = np.array([0.1, 0.1])
+TASKS = [(t.formula, t.semantics) for t in benchmark_tasks()]  # the shared catalogue
+START = np.array(KITCHEN_START)
 RESOLUTION = 0.02
 
 

@@ -9,10 +9,13 @@
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
 4. the verified sample closest to the generator's mean is returned; if none verifies, the
-   repair loop (keep-in-cell constraints) runs on the best samples, then the best samples are
-   pulled toward the product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight
-   that verifies), then the plan itself is smoothed; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each stage
-   found.
+   repair loop (keep-in-cell constraints, :func:`ltlkit.synthesis.project`) runs on the best
+   samples that satisfy the formula as drawn, then the best samples are pulled toward the
+   product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight that verifies),
+   then the plan itself is smoothed by the repair loop. A stage that finds nothing (the repair
+   loop raising :class:`~ltlkit.errors.InfeasibleError`, say) adds its reason and the next
+   stage runs; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each
+   stage found. Samples with non-finite points are dropped (and counted in the reasons).
 
 Whatever is returned carries a :class:`~ltlkit.certificate.Certificate` that ``ltlkit check
 --certificate`` re-verifies independently.
@@ -224,6 +227,14 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
     if out.ndim != 3 or out.shape[0] == 0:
         reasons.append(f"generator: returned shape {out.shape}, expected (n, T, d)")
         return None
+    finite = np.isfinite(out).all(axis=(1, 2))  # (n,)
+    if not finite.all():
+        bad = np.flatnonzero(~finite)
+        reasons.append(f"generator: {len(bad)}/{len(out)} samples have non-finite points "
+                       f"(first: sample {int(bad[0])}); dropped")
+        if not finite.any():
+            return None
+        out = out[finite]
     out = out.copy()
     out[:, 0] = start  # the robot is where it is
     return out
@@ -257,22 +268,28 @@ def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
 
 def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
             reasons: list[str], *, tries: int = 3) -> _Found | None:
+    """Keep-in-cell repair of the samples that satisfy the formula as drawn (closest to the
+    mean first): project() keeps a sample's labels, so it cannot fix a violating one."""
+    from ltlkit.monitor import Monitor
     from ltlkit.synthesis import project
 
     t0 = time.perf_counter()
-    order = np.argsort(np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1))
+    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
+    raw_ok = monitor.check_batch(job.ws.label(samples)).satisfied  # (n,)
+    if not raw_ok.any():
+        reasons.append("repair: no sample satisfies the formula as drawn, and keep-in-cell "
+                       "repair only keeps a satisfying sample's labels; skipped")
+        return None
+    dist = np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1)  # (n,)
+    order = np.argsort(np.where(raw_ok, dist, np.inf))[:int(raw_ok.sum())]
     found = None
     for index in order[:tries]:
         counts["repair_tries"] += 1
-        try:
+        try:  # project() returns a certified trajectory or raises
             projection = project(samples[index], job.formula, job.ws, vmax=job.vmax,
                                  amax=job.amax, dt=job.dt, semantics=job.semantics)
         except InfeasibleError as exc:
-            reasons.append(f"repair of sample {int(index)}: {exc}".splitlines()[0])
-            continue
-        if not projection.certificate.ok:  # project() keeps a verdict "no worse" than y's
-            reasons.append(f"repair of sample {int(index)}: still "
-                           f"{projection.certificate.verdict} after {projection.rounds} round(s)")
+            reasons.append(f"repair of sample {int(index)}: {_why(exc)}")
             continue
         found = _Found(projection.trajectory, "repaired", int(projection.rounds),
                        projection.certificate.solver_statuses)
@@ -335,20 +352,25 @@ def _plan(job: _Job, route: np.ndarray, timings: dict[str, float],
     from ltlkit.synthesis import project
 
     t0 = time.perf_counter()
-    try:
+    try:  # project() returns a certified trajectory or raises
         projection = project(route, job.formula, job.ws, vmax=job.vmax, amax=job.amax,
                              dt=job.dt, semantics=job.semantics)
+    except InfeasibleError as exc:
+        reasons.append(f"planner + smoothing: {_why(exc)}")
+        return None
     except LtlkitError as exc:
         reasons.append(f"planner + smoothing: {exc}")
         return None
     finally:
         timings["plan_smooth"] = time.perf_counter() - t0
-    if not projection.certificate.ok:
-        reasons.append(f"planner + smoothing: the smoothed plan is "
-                       f"{projection.certificate.verdict} after {projection.rounds} round(s)")
-        return None
     return _Found(projection.trajectory, "planner", int(projection.rounds),
                   projection.certificate.solver_statuses)
+
+
+def _why(exc: InfeasibleError) -> str:
+    """An InfeasibleError on one line: its message and its last reason (what failed last)."""
+    head = str(exc).splitlines()[0]
+    return f"{head} [{exc.reasons[-1].splitlines()[0]}]" if exc.reasons else head
 
 
 def _result(job: _Job, found: _Found, instruction: str | None, task: str | None,

@@ -10,13 +10,24 @@ Three semantics (every verdict says which):
 
 A verdict's ``step`` (0-based) is where it was decided: for a violation, the first step after
 which no continuation can satisfy; for a satisfaction, the first after which every continuation
-satisfies; otherwise the last step. Checking never calls Spot: the letters of a batch are mapped
-to classes of the edge guards they satisfy (guards are BDDs over only the propositions the
-automaton reads, evaluated vectorized), then the run is one table gather per step.
+satisfies; otherwise the last step.
+
+A trace given by its propositions (a list of sets, a trace file) may mention propositions the
+formula does not use: they cannot change the verdict, so they are most likely typos (``bowel``
+for ``bowl``, which then reads as false). :meth:`Monitor.check` and :func:`check` log a warning
+naming them, the trace's file and the closest formula proposition; with ``strict=True`` they
+raise :class:`~ltlkit.errors.TraceError`. The formula's propositions that a trace never
+mentions are false (that is the semantics, not a warning). Traces labelled through a workspace
+are not screened: their propositions are the workspace's.
+
+Checking never calls Spot: the letters of a batch are mapped to classes of the edge guards
+they satisfy (guards are BDDs over only the propositions the automaton reads, evaluated
+vectorized), then the run is one table gather per step.
 """
 from __future__ import annotations
 
 import functools
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, get_args
@@ -34,6 +45,8 @@ from ltlkit._monitor_run import (
     loop_accepts,
     rv_codes,
 )
+from ltlkit._monitor_text import reason_text as _reason
+from ltlkit._monitor_text import unknown_aps_message
 from ltlkit.errors import FormulaError, TraceError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -49,7 +62,10 @@ __all__ = [
     "Semantics",
     "Verdict",
     "check",
+    "unknown_aps_message",
 ]
+
+log = logging.getLogger(__name__)
 
 Semantics = Literal["finite", "lasso", "rv"]
 VerdictName = Literal["satisfied", "violated", "inconclusive"]
@@ -235,11 +251,15 @@ class Monitor:
         return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics, lengths=lens,
                             decided=decided)
 
-    def check(self, trace: Any) -> Verdict:
+    def check(self, trace: Any, *, strict: bool = False) -> Verdict:
         """Check one trace: a Trace, a list of lists of true propositions, or an array
         ``(T, n_ap)`` bool in :attr:`aps` order. Propositions a trace does not mention are
-        false throughout."""
-        vals, points = self._valuations(trace)
+        false throughout.
+
+        Propositions a trace mentions that are not among :attr:`aps` are ignored with a logged
+        warning (a likely typo), or raise :class:`~ltlkit.errors.TraceError` when ``strict``.
+        """
+        vals, points = self._valuations(trace, strict=strict)
         where = None
         if points is not None:
             def where(step: int) -> str:
@@ -247,7 +267,8 @@ class Monitor:
         return self._verdict(vals, where)
 
     # -- internals ---------------------------------------------------------------------------
-    def _valuations(self, trace: Any) -> tuple[np.ndarray, np.ndarray | None]:
+    def _valuations(self, trace: Any, *,
+                    strict: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         from ltlkit.trajectory import Trace
 
         if isinstance(trace, np.ndarray):
@@ -261,9 +282,12 @@ class Monitor:
             if isinstance(trace, (str, bytes)) or not isinstance(trace, Sequence):
                 raise TraceError(f"expected a Trace, an array or a list of lists of true "
                                  f"propositions, got {type(trace).__name__}")
-            known = set(self.aps)
-            trace = Trace.from_sets([[a for a in _step_items(s, t) if a in known]
-                                     for t, s in enumerate(trace)], aps=self.aps)
+            trace = Trace.from_sets([_step_items(s, t) for t, s in enumerate(trace)])
+        message = unknown_aps_message(trace, self.aps, self.formula, strict=strict)
+        if message is not None:
+            if strict:
+                raise TraceError(message)
+            log.warning("%s", message)
         return trace.columns(self.aps), trace.points  # propositions it lacks are false
 
     def _verdict(self, vals: np.ndarray, where: Any = None) -> Verdict:
@@ -339,31 +363,8 @@ def _step_items(step: Any, t: int) -> list[str]:
     return list(step)
 
 
-def _reason(semantics: Semantics, code: int, decided: bool, at: str,
-            valuation: frozenset[str], formula: str, *, note_next: bool = False) -> str:
-    holds = ", ".join(sorted(valuation)) + " true" if valuation else "nothing true"
-    if code == INCONCLUSIVE:
-        return (f"inconclusive at {at} (end of trace, {holds}): some infinite extensions "
-                f"satisfy {formula} and some violate it")
-    if decided:
-        what = "no continuation can satisfy" if code == VIOLATED else \
-            "every continuation satisfies"
-        if semantics != "finite":
-            what = what.replace("continuation", "infinite continuation")
-        text = f"{_NAMES[code]} at {at} ({holds}): {what} {formula}"
-    elif semantics == "finite":
-        text = (f"violated: the trace ends at {at} ({holds}) before {formula} is satisfied"
-                if code == VIOLATED else f"satisfied at the end of the trace, {at} ({holds})")
-    else:  # lasso, decided by the repeated last letter
-        does = "does not satisfy" if code == VIOLATED else "satisfies"
-        text = f"{_NAMES[code]}: staying at {at} ({holds}) forever {does} {formula}"
-    if note_next:
-        text += " (finite semantics: X is the weak next, X[!] the strong next)"
-    return text
-
-
 def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | None = None,
-          semantics: Semantics = "finite") -> Verdict:
+          semantics: Semantics = "finite", *, strict: bool = False) -> Verdict:
     """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace.
 
     ``trajectory_or_trace``: a :class:`Trajectory`, float points ``(T, d)`` (with a
@@ -371,7 +372,10 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
     true propositions.
 
     With a workspace every proposition of the formula must be one of its propositions
-    (FormulaError otherwise, catching typos); in a bare trace, unmentioned ones are false.
+    (FormulaError otherwise, catching typos); in a bare trace, unmentioned ones are false, and
+    propositions the trace mentions but the formula does not use are ignored with a logged
+    warning, or raise :class:`~ltlkit.errors.TraceError` when ``strict`` (see
+    :func:`unknown_aps_message`).
     """
     from ltlkit.trajectory import Trace, Trajectory
 
@@ -395,7 +399,7 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
         if ws is None:
             raise
         raise FormulaError(f"{exc} (workspace {ws.name!r})") from None
-    vals, points = monitor._valuations(data)
+    vals, points = monitor._valuations(data, strict=strict)
     where = None
     if ws is not None and points is not None:
         def where(step: int) -> str:

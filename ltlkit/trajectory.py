@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -228,14 +228,18 @@ class Trace:
 
     ``aps`` are unique proposition names (any order; :meth:`columns` reorders); ``valuations``
     ``(T, n_ap)`` bool with T >= 1. ``points`` ``(T, d)`` and ``workspace`` (a name) are kept
-    when the trace came from a trajectory, so a verdict can say where something happened.
-    Raises :class:`~ltlkit.errors.TraceError` for bad input.
+    when the trace came from a trajectory, so a verdict can say where something happened;
+    ``source`` is the file it was read from (:meth:`load`), for messages. A trace's ``aps``
+    are the propositions it *mentions*; a monitor warns about those its formula does not use
+    (:meth:`ltlkit.monitor.Monitor.check`). Raises :class:`~ltlkit.errors.TraceError` for bad
+    input.
     """
 
     aps: tuple[str, ...]
     valuations: np.ndarray  # (T, n_ap) bool
     points: np.ndarray | None = field(default=None)  # (T, d)
     workspace: str | None = None
+    source: str | None = None  # the file it was read from, if any
 
     def __post_init__(self) -> None:
         aps = tuple(self.aps) if not isinstance(self.aps, str) else (self.aps,)
@@ -363,12 +367,14 @@ class Trace:
         path = Path(path)
         try:
             if path.suffix.lower() == ".json":
-                return _trace_io.from_json(_io.read_json(path, TraceError))
-            if path.suffix.lower() == ".csv":
-                return _trace_io.from_csv(_io.read_text(path, TraceError))
-            raise TraceError("unsupported trace format (use .json or .csv)")
+                trace = _trace_io.from_json(_io.read_json(path, TraceError))
+            elif path.suffix.lower() == ".csv":
+                trace = _trace_io.from_csv(_io.read_text(path, TraceError))
+            else:
+                raise TraceError("unsupported trace format (use .json or .csv)")
         except TraceError as exc:
             raise TraceError(_io.prefixed(path, exc)) from None
+        return replace(trace, source=str(path))
 
     def save(self, path: str | Path) -> Path:
         """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1).

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ltlkit.errors import WorkspaceError
+from ltlkit.errors import TrajectoryError, WorkspaceError
 from ltlkit.region import DISC_SIDES, TOLERANCE, Region, RegionKind
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -137,11 +137,13 @@ class Workspace:
 
     def label(self, points: Any) -> np.ndarray:
         """Valuations ``(..., n_ap)`` bool of points ``(..., d)`` (e.g. ``(B, T, d)``), columns
-        in :attr:`aps` order. Borders are inclusive; non-finite points are in no region."""
-        p = np.asarray(points, dtype=float)
-        if p.ndim == 0 or p.shape[-1] != self.dim:
-            raise WorkspaceError(f"workspace {self.name!r} is {self.dim}-D but the points have "
-                                 f"shape {p.shape} (dimension mismatch)")
+        in :attr:`aps` order. Borders are inclusive.
+
+        Raises :class:`~ltlkit.errors.TrajectoryError` naming the first non-finite point (its
+        step, and its trajectory in a batch): a NaN or infinite point lies in no region, so
+        labelling it would quietly satisfy every ``G !region``.
+        """
+        p = self._points(points)
         rows = self._membership_rows(p.reshape(-1, self.dim))  # (n_regions, N)
         out = np.zeros((len(self.aps), rows.shape[1]), dtype=bool)  # (n_ap, N)
         for inside, cols in zip(rows, self._columns):  # type: ignore[attr-defined]
@@ -151,13 +153,28 @@ class Workspace:
 
     def membership(self, points: Any) -> np.ndarray:
         """Region membership ``(..., n_regions)`` bool of points ``(..., d)``, columns in
-        region (file) order; borders inclusive."""
-        p = np.asarray(points, dtype=float)
+        region (file) order; borders inclusive. Non-finite points raise
+        :class:`~ltlkit.errors.TrajectoryError` as in :meth:`label`."""
+        p = self._points(points)
+        rows = self._membership_rows(p.reshape(-1, self.dim))  # (n_regions, N)
+        return np.ascontiguousarray(rows.T).reshape(p.shape[:-1] + (len(self.regions),))
+
+    def _points(self, points: Any) -> np.ndarray:
+        """Points ``(..., d)`` as floats: the workspace's dimension and finite."""
+        try:
+            p = np.asarray(points, dtype=float)
+        except (TypeError, ValueError) as exc:
+            raise TrajectoryError(f"points must be numbers: {exc}") from None
         if p.ndim == 0 or p.shape[-1] != self.dim:
             raise WorkspaceError(f"workspace {self.name!r} is {self.dim}-D but the points have "
                                  f"shape {p.shape} (dimension mismatch)")
-        rows = self._membership_rows(p.reshape(-1, self.dim))  # (n_regions, N)
-        return np.ascontiguousarray(rows.T).reshape(p.shape[:-1] + (len(self.regions),))
+        finite = np.isfinite(p).all(axis=-1)  # (...)
+        if not finite.all():
+            index = tuple(int(i) for i in np.argwhere(~finite)[0])
+            raise TrajectoryError(f"{_position(index)}: point "
+                                  f"({', '.join(f'{v:g}' for v in p[index])}) is not finite; "
+                                  "a NaN or infinite point cannot be labelled")
+        return p
 
     def _membership_rows(self, flat: np.ndarray) -> np.ndarray:
         """Membership ``(n_regions, N)`` of points ``(N, d)``, one coordinate column at a time
@@ -278,6 +295,16 @@ class Workspace:
 
         return _workspace_plot.plot(self, ax, trajectories, labels=labels, title=title,
                                     legend=legend)
+
+
+def _position(index: tuple[int, ...]) -> str:
+    """``step t`` (0-based, like verdict steps), with the trajectory's index in a batch."""
+    if not index:
+        return "the point"
+    if len(index) == 1:
+        return f"step {index[0]}"
+    lead = index[0] if len(index) == 2 else index[:-1]
+    return f"trajectory {lead}, step {index[-1]}"
 
 
 def _suggest(name: str, options: Sequence[str]) -> str:

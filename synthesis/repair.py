@@ -1,11 +1,22 @@
 """Verify-and-repair: smooth a trajectory without breaking its specification.
 
 :func:`project` smooths, labels the result through the workspace and runs the monitor. If
-smoothing made the verdict worse than the input's (say, a corner was cut through a forbidden
-region), each offending step -- a step whose formula propositions differ from the input's -- is
-confined to a convex cell: the inner cell (``Region.halfspaces()``) of the region it had and
-lost, or a halfspace separating it from the region it entered. Then it re-solves; a bounded
-number of rounds. The answer carries a :class:`~ltlkit.certificate.Certificate`.
+smoothing broke the specification (say, a corner was cut through a forbidden region), each
+offending step -- a step whose formula propositions differ from the input's -- is confined to a
+convex cell: the inner cell (``Region.halfspaces()``) of the region it had and lost, or a
+halfspace separating it from the region it entered. Then it re-solves; a bounded number of
+rounds. The answer is a trajectory whose :class:`~ltlkit.certificate.Certificate` is ``ok``
+(verdict satisfied, bounds held), or :class:`~ltlkit.errors.InfeasibleError` with one reason
+per round.
+
+Which verdicts count: only ``satisfied`` (``Certificate.ok``). An input that does not satisfy
+the formula can only come back if smoothing alone happens to make it satisfy: the repair keeps
+the input's labels, so it cannot fix a violating input (plan one first,
+:func:`ltlkit.synthesis.plan`). Under ``rv`` semantics an ``inconclusive`` verdict is not
+certified either: a prefix of a safety property such as ``G !stove`` is at best inconclusive
+there (some infinite continuation can still enter the stove), so certify such formulas under
+``finite`` or ``lasso`` semantics; ``rv`` certifies what no continuation can undo, such as a
+reached ``F goal``.
 """
 from __future__ import annotations
 
@@ -23,12 +34,13 @@ __all__ = ["Projection", "project"]
 
 log = logging.getLogger(__name__)
 
-_RANK = {"violated": 0, "inconclusive": 1, "satisfied": 2}
-
 
 @dataclass(frozen=True)
 class Projection:
-    """A smoothed trajectory with its certificate; ``rounds`` = repair rounds used (0: none)."""
+    """A smoothed trajectory with its certificate; ``rounds`` = repair rounds used (0: none).
+
+    :func:`project` only returns certified projections, so ``ok`` is always True for them.
+    """
 
     trajectory: Any  # ltlkit.trajectory.Trajectory
     certificate: Certificate
@@ -43,13 +55,14 @@ class Projection:
 def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
             dt: float | None = None, semantics: str = "finite", norm: Norm = "box",
             max_rounds: int = 5, jerk_weight: float = 0.0) -> Projection:
-    """Smooth ``y`` (a Trajectory or points ``(T, d)``) onto the bounds, keeping its verdict.
+    """Smooth ``y`` (a Trajectory or points ``(T, d)``) onto the bounds so that it satisfies
+    ``formula`` in ``workspace``; returns the trajectory with an ``ok`` certificate.
 
-    The result's verdict is at least as good as the input's (satisfied > inconclusive >
-    violated); a result that is only as good as a non-satisfying input is returned with that
-    verdict in its certificate. Raises :class:`InfeasibleError` (with one reason per round)
-    when ``max_rounds`` rounds of keep-in-cell constraints do not restore it, or the bounds
-    and cells admit no trajectory.
+    Raises :class:`InfeasibleError` (``reasons``: each round's verdict and what failed) when
+    the result does not satisfy the formula with the bounds held: ``max_rounds`` rounds of
+    keep-in-cell constraints did not restore a satisfying input's verdict, the bounds and
+    cells admit no trajectory, or the input itself does not satisfy the formula and smoothing
+    did not change that. ``inconclusive`` (``rv``) is not satisfied; see the module docstring.
     """
     from ltlkit.trajectory import Trajectory
     from ltlkit.workspace import Workspace
@@ -86,32 +99,64 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
         x = result.points
         x_vals = ws.label(x)
         verdict = monitor.check(x_vals[:, cols])
-        if _RANK[verdict.verdict] >= _RANK[target.verdict]:
+        if verdict.verdict == "satisfied":
             cert = Certificate.issue(x, monitor.formula, ws, vmax=vmax, amax=amax, dt=step_dt,
                                      semantics=semantics, norm=norm,
                                      solver_statuses=tuple(statuses), rounds=rounds)
-            log.info("project: %s after %d repair round(s)", cert.verdict, rounds)
-            return Projection(Trajectory(x, dt=step_dt), cert, rounds)
+            if cert.ok:
+                log.info("project: %s after %d repair round(s)", cert.verdict, rounds)
+                return Projection(Trajectory(x, dt=step_dt), cert, rounds)
+            reasons.append(f"round {rounds}: satisfied, but the bounds do not hold (max speed "
+                           f"{cert.max_speed:.6g}, max accel {cert.max_accel:.6g}; solver "
+                           f"status {result.status})")
+            break
         changed = x_vals[:, cols] != y_vals[:, cols]  # (T, n_formula_ap)
         offending = np.flatnonzero(changed.any(axis=1))
         reasons.append(f"round {rounds}: smoothed trajectory is {verdict.verdict} "
                        f"({verdict.reason}); {len(offending)} step(s) changed labels"
                        + (f": {offending[:8].tolist()}" if len(offending) else ""))
-        # first the steps that decided the verdict: up to the deciding step, and every step
-        # that entered a region it must not; later lost visits only if that adds nothing
-        gained = (x_vals[:, cols] & ~y_vals[:, cols]).any(axis=1)  # (T,)
-        first = [t for t in offending if t <= verdict.step or gained[t]]
-        added = 0
-        for group in (first, offending):
-            added = sum(_confine(ws, int(t), points[t], x[t], y_vals[t], x_vals[t], cols,
-                                 margin, cells) for t in group)
-            if added:
-                break
-        if not added:
+        if not target.ok:  # keeping the input's labels cannot make it satisfy
             break
-    raise InfeasibleError(f"smoothing onto vmax = {vmax:g}, amax = {amax:g} ({norm}) breaks "
-                          f"{monitor.formula!r} ({target.verdict} before) and keep-in-cell "
-                          f"repair did not restore it", reasons)
+        if not _confine_offending(ws, points, x, y_vals, x_vals, cols, verdict.step,
+                                  offending, margin, cells):
+            break
+    raise _failure(monitor.formula, target, vmax, amax, norm, semantics, reasons)
+
+
+def _confine_offending(ws: Any, points: np.ndarray, x: np.ndarray, y_vals: np.ndarray,
+                       x_vals: np.ndarray, cols: list[int], step: int, offending: np.ndarray,
+                       margin: float, cells: dict[int, list[tuple[np.ndarray, float]]]) -> int:
+    """Confine the offending steps to the input's labels; returns how many halfspaces were
+    added (0: nothing new to try).
+
+    First the steps that decided the verdict: up to the deciding step, and every step that
+    entered a region it must not; later lost visits only if that adds nothing.
+    """
+    gained = (x_vals[:, cols] & ~y_vals[:, cols]).any(axis=1)  # (T,)
+    first = [t for t in offending if t <= step or gained[t]]
+    for group in (first, offending):
+        added = sum(_confine(ws, int(t), points[t], x[t], y_vals[t], x_vals[t], cols,
+                             margin, cells) for t in group)
+        if added:
+            return added
+    return 0
+
+
+def _failure(formula: str, target: Any, vmax: float, amax: float, norm: str, semantics: str,
+             reasons: list[str]) -> InfeasibleError:
+    """The InfeasibleError of :func:`project`: what the input was, what each round found."""
+    bounds = f"vmax = {vmax:g}, amax = {amax:g} ({norm})"
+    if target.ok:
+        return InfeasibleError(f"smoothing onto {bounds} breaks {formula!r} (satisfied "
+                               "before) and keep-in-cell repair did not restore it", reasons)
+    hint = ("; under rv semantics a prefix of a safety property is at best inconclusive: "
+            "certify it under finite or lasso semantics"
+            if semantics == "rv" and target.verdict == "inconclusive" else
+            "; repair keeps the input's labels, so start from a satisfying trajectory "
+            "(e.g. ltlkit.synthesis.plan)")
+    return InfeasibleError(f"the input is {target.verdict} under {semantics} semantics, not "
+                           f"satisfied ({target.reason}), and smoothing onto {bounds} did not "
+                           f"make it satisfy {formula!r}" + hint, reasons)
 
 
 def _extent(ws: Any, points: np.ndarray) -> float:

@@ -212,3 +212,80 @@ def test_pairs_results_are_written_through_the_progress_bar(tmp_path, capsys, ro
     assert heads == list(range(1, rows + 1))
     # tqdm.write clears the bar before each line and redraws it after: one redraw per row
     assert captured.err.count(f"/{rows} ") >= rows and f"{rows}/{rows}" in captured.err
+
+
+# -- trace propositions the formula does not use: a warning, or an error with --strict ---------
+
+@pytest.fixture
+def typo(tmp_path: Path) -> dict[str, Path]:
+    """Logged runs that misspell `bowl`, as a JSON trace, a CSV trace and pairs files."""
+    out = {"json": tmp_path / "run.json", "csv": tmp_path / "run.csv",
+           "pairs": tmp_path / "pairs.csv", "jsonl": tmp_path / "pairs.jsonl"}
+    out["json"].write_text(json.dumps([["counter"], ["counter", "bowel"]]))
+    out["csv"].write_text("stove,bowel\n0,0\n0,1\n")
+    out["pairs"].write_text('formula,trajectory,trace\n'
+                            'F bowl,,"[[""bowel""]]"\n'
+                            'F bowl,run.json,\n'
+                            'G !stove & F bowl,traj.csv,\n')
+    out["jsonl"].write_text(json.dumps({"formula": "F bowl", "trace": [["bowl"]]}) + "\n")
+    (tmp_path / "traj.csv").write_text("x,y\n0.1,0.1\n0.5,0.21\n")
+    return out
+
+
+WARNED = [  # (argv builder, exit status, lines the stderr must hold, in order)
+    (lambda f: ["check", "F bowl", str(f["json"])], 1,
+     [("ltlkit: warning: {json}: the trace mentions 'bowel' (did you mean 'bowl'?), "
+       "'counter', which 'F bowl' does not use; they are ignored")]),
+    (lambda f: ["check", "F bowl & F counter", str(f["json"]), "--json"], 1,
+     ["ltlkit: warning: {json}: the trace mentions 'bowel' (did you mean 'bowl'?), which"]),
+    (lambda f: ["check", "G !stove & F bowl", str(f["csv"]), "--semantics", "rv"], 1,
+     ["ltlkit: warning: {csv}: the trace mentions 'bowel' (did you mean 'bowl'?), which"]),
+    (lambda f: ["check", "--pairs", str(f["pairs"])], 1,
+     ["ltlkit: warning: {pairs} row 1: the trace mentions 'bowel' (did you mean 'bowl'?)",
+      "ltlkit: warning: {pairs} row 2: {json}: the trace mentions 'bowel'"]),
+]
+
+
+@pytest.mark.parametrize("argv, code, lines", WARNED)
+def test_unknown_trace_propositions_warn_on_stderr(typo, capsys, argv, code, lines):
+    assert main(argv(typo)) == code
+    captured = capsys.readouterr()
+    err = captured.err.splitlines()
+    assert len(err) == len(lines)  # one line per trace, nothing else
+    for got, want in zip(err, lines):
+        assert got.startswith(want.format(**typo))
+    if "--json" in argv(typo):
+        assert json.loads(captured.out)["verdict"] == "violated"  # stdout stays clean JSON
+    else:
+        assert "ltlkit: warning" not in captured.out
+
+
+STRICT = [  # (argv builder, words of the error)
+    (lambda f: ["check", "F bowl", str(f["json"]), "--strict"],
+     ("ltlkit: error: {json}: the trace mentions 'bowel' (did you mean 'bowl'?), 'counter', "
+      "which 'F bowl' does not use (--strict)")),
+    (lambda f: ["check", "F bowl", str(f["csv"]), "--strict", "--json"],
+     ("ltlkit: error: {csv}: the trace mentions 'stove', 'bowel' (did you mean 'bowl'?), "
+      "which")),  # CSV: in column order
+    (lambda f: ["check", "--pairs", str(f["pairs"]), "--strict"],
+     "ltlkit: error: {pairs} row 1: the trace mentions 'bowel' (did you mean 'bowl'?)"),
+]
+
+
+@pytest.mark.parametrize("argv, words", STRICT)
+def test_strict_makes_unknown_trace_propositions_exit_2(typo, capsys, argv, words):
+    assert main(argv(typo)) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith(words.format(**typo)) and captured.out == ""
+
+
+@pytest.mark.parametrize("argv", [
+    lambda f: ["check", "F bowl & F sink", str(f["jsonl"].with_name("ok.json")), "--strict"],
+    lambda f: ["check", "--pairs", str(f["jsonl"]), "--strict"],
+    lambda f: ["check", "G !stove & F bowl", str(f["pairs"].with_name("traj.csv")), "--strict"],
+])
+def test_no_warning_for_unmentioned_formula_propositions_or_trajectories(typo, capsys, argv):
+    typo["jsonl"].with_name("ok.json").write_text(json.dumps([[], ["bowl"]]))  # no sink: false
+    code = main(argv(typo))
+    captured = capsys.readouterr()
+    assert code in (0, 1) and captured.err == ""

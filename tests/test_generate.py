@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -57,6 +58,33 @@ def test_samples_that_miss_the_goal_are_repaired_or_replanned():
     assert g.counts["satisfied_raw"] == 0
     assert g.source in ("repaired", "planner")
     _check_certified(g)
+
+
+class NaNSampler(PlanSampler):
+    """Like PlanSampler, but every other sample has a non-finite point (a diverged model)."""
+
+    def sample(self, task, speech, start, n):
+        out = super().sample(task, speech, start, n)
+        out[::2, 10] = np.nan
+        return out
+
+
+def test_non_finite_samples_are_dropped_not_labelled():
+    g = generate(formula=SPEC, model=NaNSampler(noise=0.0005), n_samples=8, **BOUNDS)
+    assert g.counts["samples"] == 4 and g.source == "generator"
+    _check_certified(g)
+
+
+def test_a_repair_that_raises_is_a_failed_stage_with_its_reason_kept():
+    """Bounds too tight for any route: project() raises for the repair and for the plan;
+    generate() goes on through every stage and reports each one."""
+    with pytest.raises(InfeasibleError, match="no verified trajectory") as info:
+        generate(formula=SPEC, model=PlanSampler(noise=0.0005), vmax=1.0, amax=0.05, dt=0.1)
+    reasons = info.value.reasons
+    repairs = [r for r in reasons if r.startswith("repair of sample")]
+    assert repairs and all(re.search(r"\[round \d+: [^\n]+\]$", r) for r in repairs)
+    assert any(r.startswith("blend toward the plan") for r in reasons)
+    assert any(r.startswith("planner + smoothing: ") for r in reasons)
 
 
 def test_infeasible_specification_lists_each_stage():
@@ -131,10 +159,12 @@ def test_demo_without_training_certifies_three_trajectories(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--out", "{tmp}/missing/x.csv"], "missing/x.csv: cannot write (No such file or directory)"),
+    (["--out", "{tmp}/missing/x.csv"], "missing/x.csv: cannot write (folder "),
     (["--out", "{tmp}/x.npz", "--certificate", "{tmp}/missing/c.json"],
-     "missing/c.json: cannot write ("),
-    (["--out", "{tmp}/x.json", "--plot", "{tmp}/missing/x.png"], "missing/x.png: cannot write ("),
+     "missing/c.json: cannot write (folder "),
+    (["--out", "{tmp}/x.json", "--plot", "{tmp}/missing/x.png"],
+     "missing/x.png: cannot write (folder "),
+    (["--out", "{tmp}/x.txt"], "x.txt: cannot write (unsupported format '.txt'"),
     (["--out", "{tmp}/x.csv", "--formula", "@{tmp}/empty.ltl"], "empty.ltl: empty formula file"),
     (["--out", "{tmp}/x.csv", "--formula", "@{tmp}/none.ltl"],
      "none.ltl: cannot read formula file"),
@@ -152,4 +182,4 @@ def test_cli_generate_bad_paths_exit_2_naming_the_file(tmp_path, capsys, extra, 
 def test_demo_output_folder_that_cannot_be_made_exits_2(tmp_path, capsys):
     (tmp_path / "file").write_text("not a folder")
     assert main(["demo", "--no-train", "--out", str(tmp_path / "file" / "demo")]) == 2
-    assert "file/demo: cannot create folder (Not a directory)" in capsys.readouterr().err
+    assert "file/demo: cannot write (" in capsys.readouterr().err  # before any training

@@ -275,3 +275,65 @@ def test_quoted_proposition_names_match_their_valuations(name):
     assert monitor.aps == (name,)
     assert monitor.check([[], [name]]).verdict == "satisfied"
     assert monitor.check([[], []]).verdict == "violated"
+
+
+# -- propositions a trace mentions that the formula does not use -------------------------------
+
+def _warnings(caplog) -> list[str]:
+    return [r.getMessage() for r in caplog.records
+            if r.name == "ltlkit.monitor" and r.levelname == "WARNING"]
+
+
+def test_unknown_trace_proposition_warns_with_a_suggestion(caplog):
+    caplog.set_level("WARNING", logger="ltlkit.monitor")
+    v = Monitor("F bowl").check([["counter"], ["bowel"]])
+    assert v.verdict == "violated"  # the typo reads as false, as before
+    (message,) = _warnings(caplog)
+    assert "'bowel' (did you mean 'bowl'?)" in message and "'counter'," in message
+    assert "which 'F bowl' does not use; they are ignored" in message
+
+
+def test_strict_makes_it_a_trace_error_naming_the_file(tmp_path, caplog):
+    path = tmp_path / "run.json"
+    path.write_text('[["counter"], ["bowel"]]')
+    trace = Trace.load(path)
+    with pytest.raises(TraceError, match=re.escape(f"{path}: the trace mentions 'bowel' (did "
+                                                   "you mean 'bowl'?), 'counter', which")):
+        check("F bowl", trace, strict=True)
+    with pytest.raises(TraceError, match="'bowel'"):
+        Monitor("F bowl").check(trace, strict=True)
+    caplog.set_level("WARNING", logger="ltlkit.monitor")
+    assert not check("F bowl", trace).ok
+    assert _warnings(caplog)[0].startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize("formula, trace, aps", [
+    ("F bowl & F sink", [["bowl"], []], None),          # sink never mentioned: just false
+    ("F bowl", Trace.from_sets([["bowl"]], aps=["bowl"]), None),
+    ("F bowl", [["sink"], ["bowl"]], ("bowl", "sink")),  # the monitor's own propositions
+    ("F bowl", np.array([[False], [True]]), None),       # arrays have no names to check
+    ("F bowl", Trace.from_trajectory(Trajectory(np.array([[0.1, 0.1], [0.5, 0.21]])),
+                                     "kitchen"), None),  # the workspace's vocabulary
+])
+def test_no_warning_when_nothing_is_unknown(caplog, formula, trace, aps):
+    caplog.set_level("WARNING", logger="ltlkit.monitor")
+    verdict = Monitor(formula, aps=aps).check(trace, strict=True)
+    if aps is None:  # the same through ltlkit.check
+        again = check(formula, trace, strict=True)
+        assert (again.verdict, again.step) == (verdict.verdict, verdict.step)
+    assert _warnings(caplog) == []
+
+
+STRICT_CASES = [  # (trace, words of the TraceError)
+    ([["a"], ["stvoe"]], "'stvoe' (did you mean 'stove'?)"),
+    ([["xyz"]], "mentions 'xyz', which"),  # no close match: no suggestion
+    (Trace.from_sets([[]], aps=["bowel"]), "'bowel' (did you mean 'bowl'?)"),  # declared only
+    ([[f"p{i}" for i in range(11)]], "'p6', and 3 more, which"),  # sorted: p10 is third
+    ([["a"], ["1x"]], "step 1: invalid proposition name '1x'"),  # no longer dropped silently
+]
+
+
+@pytest.mark.parametrize("trace, words", STRICT_CASES)
+def test_strict_bad_traces(trace, words):
+    with pytest.raises(TraceError, match=re.escape(words)):
+        Monitor("F bowl & G !stove", aps=["a", "bowl", "stove"]).check(trace, strict=True)

@@ -22,6 +22,12 @@ from ltlkit.synthesis.discretize import (
     shortcut,
 )
 from ltlkit.synthesis.explain import explain
+from ltlkit.synthesis.plan_tasks import (
+    KITCHEN_PLAN_TASKS,
+    KITCHEN_START,
+    PlanTask,
+    benchmark_tasks,
+)
 from ltlkit.synthesis.planner import Plan, plan
 from ltlkit.synthesis.product import Product
 from ltlkit.synthesis.timing import proportional, timing
@@ -188,25 +194,16 @@ def test_three_dimensional_workspace() -> None:
 
 # -- kitchen tasks ------------------------------------------------------------------------------
 
-KITCHEN_TASKS = [
-    ("F onion & G !stove", "finite"),
-    ("F (onion & F (cutting_board & F pot)) & G !stove", "finite"),
-    ("F onion & F (cutting_board & X F pot) & G !stove", "finite"),
-    ("G F bowl", "lasso"),
-    ("!pot U onion", "finite"),
-    ("F sink & F bowl & G !stove", "finite"),
-    ("F (knife & F cutting_board) & G !hot", "finite"),
-    ("F (tomato & F pan) & G !burner_left", "finite"),
-    ("F lid & G !stove", "lasso"),
-    ("F G shelf", "lasso"),
-    ("G (knife -> F spoon) & F knife & G !stove", "finite"),
-    ("(!sink U bowl) & F sink", "finite"),
-    ("F (salt & X X F pepper) & G !hot", "finite"),
-    ("F onion & F (cutting_board & X[!] F pot) & G !stove", "finite"),
-    ("F (pot & X[!] X[!] lid) & G !stove", "finite"),
-    ("G F pot & G !stove", "lasso"),
-    ("G F bowl", "finite"),
-]
+KITCHEN_TASKS = [(t.formula, t.semantics) for t in KITCHEN_PLAN_TASKS]
+
+
+def test_the_catalogue_is_shared_with_the_benchmark() -> None:
+    bench = benchmark_tasks()
+    assert len(bench) == 10 and set(bench) <= set(KITCHEN_PLAN_TASKS)
+    assert len(set(KITCHEN_PLAN_TASKS)) == len(KITCHEN_PLAN_TASKS)  # no task twice
+    assert KITCHEN_START == HAND
+    with pytest.raises(ValueError, match="semantics must be"):
+        PlanTask("F bowl", "rv")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("formula,semantics", KITCHEN_TASKS)
@@ -375,12 +372,12 @@ def test_cli_plan_json_and_exit_codes(tmp_path, capsys) -> None:
         assert err.startswith("ltlkit: error:") and message in err
 
 
-@pytest.mark.parametrize("option, name, message", [
-    ("--out", "missing/p.csv", "missing/p.csv: cannot write (No such file or directory)"),
-    ("--out", "missing/p.npz", "missing/p.npz: cannot write ("),
-    ("--out", "missing/p.json", "missing/p.json: cannot write ("),
-    ("--plot", "missing/p.png", "missing/p.png: cannot write (No such file or directory)"),
-    ("--plot", "p.xyz", "p.xyz: cannot write plot (Format 'xyz' is not supported"),
+@pytest.mark.parametrize("option, name, message", [  # checked before planning
+    ("--out", "missing/p.csv", "missing/p.csv: cannot write (folder "),
+    ("--out", "missing/p.npz", "missing/p.npz: cannot write (folder "),
+    ("--out", "missing/p.json", "missing/p.json: cannot write (folder "),
+    ("--plot", "missing/p.png", "missing/p.png: cannot write (folder "),
+    ("--plot", "p.xyz", "p.xyz: cannot write (unsupported format '.xyz'; use "),
 ])
 def test_cli_plan_unwritable_output_exits_2(tmp_path, capsys, option, name, message) -> None:
     from ltlkit.cli import main

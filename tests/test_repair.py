@@ -95,10 +95,49 @@ def test_zero_rounds_reports_the_broken_verdict(corner_ws):
         project(l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=0.2, dt=0.1, max_rounds=0)
 
 
-def test_violating_input_comes_back_with_an_honest_certificate(corner_ws):
+def test_violating_input_raises_with_each_rounds_verdict(corner_ws):
     y = np.linspace([0.1, 0.1], [0.7, 0.3], 30)  # ends inside the box
-    proj = project(y, REACH_AVOID, corner_ws, vmax=1.0, amax=2.0, dt=0.1)
-    assert proj.certificate.verdict == "violated" and not proj.ok
+    with pytest.raises(InfeasibleError, match="the input is violated under finite semantics, "
+                       "not satisfied") as info:
+        project(y, REACH_AVOID, corner_ws, vmax=1.0, amax=2.0, dt=0.1)
+    assert "start from a satisfying trajectory" in str(info.value)
+    assert info.value.reasons[0].startswith("round 0: smoothed trajectory is violated")
+    assert len(info.value.reasons) == 1  # keeping a violating input's labels cannot help
+
+
+def spiked_l_path() -> np.ndarray:
+    """The L path with one step poking into the box (violated); a gentle smoother removes it."""
+    y = l_path().copy()
+    y[12, 1] = 0.3
+    return y
+
+
+@pytest.mark.parametrize("amax, ok", [(0.5, True), (1.0, True), (2.0, False), (0.2, False)])
+def test_a_violating_input_is_returned_only_when_smoothing_makes_it_satisfy(corner_ws, amax, ok):
+    assert verdict(REACH_AVOID, corner_ws, spiked_l_path()) == "violated"
+    if ok:
+        proj = project(spiked_l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=amax, dt=0.1)
+        assert proj.ok and proj.rounds == 0
+        assert proj.certificate.verify(proj.trajectory, corner_ws) == []
+    else:
+        with pytest.raises(InfeasibleError, match="the input is violated"):
+            project(spiked_l_path(), REACH_AVOID, corner_ws, vmax=1.0, amax=amax, dt=0.1)
+
+
+@pytest.mark.parametrize("formula, certified", [
+    ("F goal", True),               # reached: no continuation can undo it
+    ("G !box", False),              # a safety prefix is at best inconclusive under rv
+    (REACH_AVOID, False),
+])
+def test_rv_certifies_only_satisfied(corner_ws, formula, certified):
+    if certified:
+        proj = project(l_path(), formula, corner_ws, vmax=1.0, amax=1.0, dt=0.1,
+                       semantics="rv")
+        assert proj.ok and proj.certificate.verdict == "satisfied"
+    else:
+        with pytest.raises(InfeasibleError, match="the input is inconclusive under rv "
+                           "semantics.*certify it under finite or lasso semantics"):
+            project(l_path(), formula, corner_ws, vmax=1.0, amax=1.0, dt=0.1, semantics="rv")
 
 
 def test_l2_repair(corner_ws):
@@ -139,6 +178,19 @@ def test_cli_smooth_infeasible_repair_exits_1(corner_ws, tmp_path, capsys):
     assert "infeasible" in capsys.readouterr().out
 
 
+def test_cli_smooth_violating_input_exits_1_and_writes_nothing(corner_ws, tmp_path, capsys):
+    ws_file, src, out = tmp_path / "ws.json", tmp_path / "in.csv", tmp_path / "o.csv"
+    corner_ws.save(ws_file)
+    Trajectory(np.linspace([0.1, 0.1], [0.7, 0.3], 30), dt=0.1).save(src)  # ends in the box
+    code = main(["smooth", str(src), "--vmax", "1", "--amax", "2", "--formula", REACH_AVOID,
+                 "--workspace", str(ws_file), "--out", str(out), "--certificate",
+                 str(tmp_path / "c.json"), "--json"])
+    assert code == 1 and not out.exists() and not (tmp_path / "c.json").exists()
+    doc = json.loads(capsys.readouterr().out)
+    assert not doc["feasible"] and doc["reason"].startswith("the input is violated")
+    assert doc["reasons"][0].startswith("round 0: smoothed trajectory is violated")
+
+
 def test_formula_with_a_proposition_the_workspace_lacks(corner_ws):
     with pytest.raises(FormulaError, match="not in workspace 'corner'"):
         project(l_path(), "F stove", corner_ws, vmax=1.0, amax=1.0)
@@ -156,9 +208,9 @@ def test_kitchen_reach_avoid_keeps_its_certificate():
 
 
 @pytest.mark.parametrize("formula, out, cert, code, words", [
-    (REACH_AVOID, "missing/o.csv", None, 2, "missing/o.csv: cannot write (No such file"),
-    (REACH_AVOID, "o.csv", "missing/c.json", 2, "missing/c.json: cannot write (No such file"),
-    (None, "missing/o.json", None, 2, "missing/o.json: cannot write ("),
+    (REACH_AVOID, "missing/o.csv", None, 2, "missing/o.csv: cannot write (folder "),
+    (REACH_AVOID, "o.csv", "missing/c.json", 2, "missing/c.json: cannot write (folder "),
+    (None, "missing/o.json", None, 2, "missing/o.json: cannot write (folder "),
     ("G !box & F goal & G !Fbox", "o.csv", None, 0, "warning: 'Fbox' is read as 'F box'"),
     ("@empty.ltl", "o.csv", None, 2, "empty.ltl: empty formula file"),
 ])

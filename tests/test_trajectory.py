@@ -109,6 +109,8 @@ BAD_JSON = [
     ("row 2: time 0 does not increase", {"points": [[0, 0], [1, 1]], "times": [0, 0]}),
     ("field 'dt' must be a number", {"points": [[0, 0]], "dt": "fast"}),
     ("row 1: expected a list of coordinates", [1, 2]),
+    ("row 2, coordinate 1: value is not finite", [[0, 0], [float("nan"), 0]]),  # NaN in JSON
+    ("row 1, coordinate 2: value is not finite", {"points": [[0, float("-inf")]]}),
 ]
 
 
@@ -182,6 +184,20 @@ def test_trace_plain_json_list(tmp_path: Path):
     path = tmp_path / "t.json"
     path.write_text('[["stove"], [], ["bowl", "counter"]]')
     assert Trace.load(path).sets() == [{"stove"}, set(), {"bowl", "counter"}]
+
+
+@pytest.mark.parametrize("name, content", [
+    ("t.json", '[["a"], ["a", "b"]]'),
+    ("t.json", '{"aps": ["a", "b", "c"], "trace": [["a"], ["b"]]}'),
+    ("t.csv", "a,b\n1,0\n1,1\n"),
+])
+def test_loaded_trace_remembers_its_file(tmp_path: Path, name, content):
+    path = tmp_path / name
+    path.write_text(content)
+    tr = Trace.load(path)
+    assert tr.source == str(path) and tr.workspace is None
+    assert tr == Trace(tr.aps, tr.valuations)  # the file is not part of the value
+    assert Trace.from_sets([["a"]]).source is None
 
 
 BAD_TRACES = [

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 from collections import deque
 from pathlib import Path
 
@@ -292,7 +293,45 @@ def test_membership_where_describe_and_bounds():
     assert ws.describe((0.9, 0.9)) == "(0.90, 0.90) in free space"
     assert ws.in_bounds(pts).tolist() == [[True, True], [True, False]]
     assert Workspace.resolve(ws) is ws
-    assert ws.label(np.array([[np.nan, 0.2]])).sum() == 0   # non-finite points: in no region
+
+
+def _with(shape: tuple[int, ...], index: tuple[int, ...], value: float) -> np.ndarray:
+    pts = np.full(shape, 0.25)
+    pts[index] = value
+    return pts
+
+
+NON_FINITE = [  # (points, words the TrajectoryError must contain)
+    (_with((4, 2), (2, 0), np.nan), "step 2: point (nan, 0.25) is not finite"),
+    (_with((4, 2), (0, 1), np.inf), "step 0: point (0.25, inf)"),
+    (_with((3, 5, 2), (1, 3, 1), -np.inf), "trajectory 1, step 3: point (0.25, -inf)"),
+    (_with((2, 3, 5, 2), (1, 2, 4, 0), np.nan), "trajectory (1, 2), step 4"),
+    (_with((2,), (1,), np.nan), "the point: point (0.25, nan)"),
+    (np.array([[0.25, 0.25], [np.nan, np.nan], [np.inf, 0.1]]), "step 1:"),  # the first one
+]
+
+
+@pytest.mark.parametrize("points, words", NON_FINITE)
+def test_non_finite_points_are_rejected_naming_the_first_step(points, words):
+    from ltlkit.errors import TrajectoryError
+
+    ws = _two_boxes()
+    for call in (ws.label, ws.membership):
+        with pytest.raises(TrajectoryError, match=re.escape(words)):
+            call(points)
+
+
+def test_non_finite_raw_points_do_not_reach_a_verdict():
+    """The paths that take raw arrays (certificates, batches) used to label NaN as 'in no
+    region', so `G !stove` held for a NaN trajectory."""
+    from ltlkit.certificate import Certificate
+    from ltlkit.errors import TrajectoryError
+
+    kitchen = Workspace.kitchen()
+    pts = np.linspace((0.1, 0.1), (0.3, 0.1), 6)
+    pts[4] = np.nan
+    with pytest.raises(TrajectoryError, match="step 4"):
+        Certificate.issue(pts, "G !stove", kitchen, vmax=10.0, amax=100.0, dt=0.1)
 
 
 def test_regions_are_values():

@@ -1,15 +1,18 @@
 """``ltlkit check``: does a trajectory (or trace) satisfy an LTL formula?
 
-    ltlkit check FORMULA TRAJECTORY [--workspace kitchen|FILE] [--semantics S] [--json]
-    ltlkit check --pairs FILE [--workspace ...] [--semantics S] [--json]
+    ltlkit check FORMULA TRAJECTORY [--workspace kitchen|FILE] [--semantics S] [--strict] [--json]
+    ltlkit check --pairs FILE [--workspace ...] [--semantics S] [--strict] [--json]
 
 FORMULA is Spot-syntax text or ``@file``. TRAJECTORY is a trajectory file (CSV with header
 ``x,y[,z][,t]``, NPZ, or JSON points) labelled through the workspace, or a trace file (JSON list
 of lists of true propositions, or CSV with one 0/1 column per proposition). ``--pairs`` reads a
 CSV (header row) or JSON Lines file whose rows have ``formula`` and either ``trajectory`` (a path,
 relative to the pairs file) or ``trace`` (an inline JSON list of lists); one result line per
-row, then a summary. Exit status: 0 every pair satisfied, 1 any violated or inconclusive,
-2 bad input (naming the file, row and column).
+row, then a summary. A trace that mentions a proposition the formula does not use (a typo
+such as ``bowel`` for ``bowl``?) gets a one-line ``ltlkit: warning: ...`` on stderr naming the
+file and the closest formula proposition; ``--strict`` makes it an error (exit 2). The
+formula's propositions that a trace never mentions are false. Exit status: 0 every pair
+satisfied, 1 any violated or inconclusive, 2 bad input (naming the file, row and column).
 
 Extension seam: :func:`check_source` returns a :class:`Checked` (verdict plus the loaded
 trajectory and workspace), so options such as ``--certificate`` can consume it in :func:`run`.
@@ -26,8 +29,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ltlkit._io import prefixed
-from ltlkit.cli._common import read_formula
-from ltlkit.errors import DataError, LtlkitError, TrajectoryError, WorkspaceError
+from ltlkit.cli._common import read_formula, warn
+from ltlkit.errors import DataError, LtlkitError, TraceError, TrajectoryError, WorkspaceError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.monitor import Verdict
@@ -41,12 +44,13 @@ _PROGRESS_MIN = 50  # show a progress bar on a terminal from this many pairs
 
 @dataclass(frozen=True)
 class Checked:
-    """One checked pair: the verdict and what it was computed from."""
+    """One checked pair: the verdict, what it was computed from, and warnings to show."""
 
     verdict: Verdict
     trace: Trace
     trajectory: Trajectory | None   # None when the input was a trace file or inline trace
     workspace: Workspace | None
+    warnings: tuple[str, ...] = ()  # e.g. trace propositions the formula does not use
 
 
 def register(sub: Any) -> None:
@@ -63,6 +67,9 @@ def register(sub: Any) -> None:
     p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite",
                    help="finite: LTLf, X weak / X[!] strong (default); lasso: last step "
                    "repeats forever; rv: 3-valued over infinite extensions")
+    p.add_argument("--strict", action="store_true",
+                   help="a trace that mentions a proposition the formula does not use is an "
+                   "error (exit 2), not a warning")
     p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
     p.add_argument("--progress", action="store_true",
                    help="with --pairs: always show a progress bar on stderr (default: only on "
@@ -84,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
     if not (args.formula and args.trajectory):
         raise DataError("give FORMULA and TRAJECTORY (or --pairs FILE)")
     checked = check_source(read_formula(args.formula), Path(args.trajectory),
-                           workspace=args.workspace, semantics=args.semantics)
+                           workspace=args.workspace, semantics=args.semantics,
+                           strict=args.strict)
+    for message in checked.warnings:
+        warn(message)
     _print(checked.verdict, args.json)
     return 0 if checked.verdict.ok else 1
 
@@ -158,8 +168,13 @@ def _is_trace_doc(doc: Any) -> bool:
 
 
 def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace = "kitchen",
-                 semantics: str = "finite") -> Checked:
-    """Check one trajectory/trace file (or an already loaded Trace/Trajectory/list of sets)."""
+                 semantics: str = "finite", strict: bool = False) -> Checked:
+    """Check one trajectory/trace file (or an already loaded Trace/Trajectory/list of sets).
+
+    A trace that mentions propositions the formula does not use raises :class:`TraceError`
+    when ``strict``, else the message is in :attr:`Checked.warnings` (for the caller to show)
+    and those propositions are ignored.
+    """
     from ltlkit.monitor import check
     from ltlkit.trajectory import Trace, Trajectory
     from ltlkit.workspace import Workspace
@@ -178,8 +193,30 @@ def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace
             if not isinstance(source, Path):
                 raise
             raise type(exc)(prefixed(source, exc)) from None
-    verdict = check(formula, data, workspace=ws, semantics=semantics)  # type: ignore[arg-type]
-    return Checked(verdict=verdict, trace=data, trajectory=trajectory, workspace=ws)
+    read: Any = data
+    notes: tuple[str, ...] = ()
+    if isinstance(data, Trace) and data.workspace is None:  # a trace file or inline trace
+        read, notes = _screen(formula, data, semantics, strict)
+    verdict = check(formula, read, workspace=ws, semantics=semantics)  # type: ignore[arg-type]
+    return Checked(verdict=verdict, trace=data, trajectory=trajectory, workspace=ws,
+                   warnings=notes)
+
+
+def _screen(formula: str, trace: Trace, semantics: str,
+            strict: bool) -> tuple[Trace, tuple[str, ...]]:
+    """The trace without the propositions the formula does not use, and the warning about
+    them (``TraceError`` instead when ``strict``)."""
+    from ltlkit.monitor import Monitor, unknown_aps_message
+    from ltlkit.trajectory import Trace
+
+    aps = Monitor(formula, semantics).aps  # type: ignore[arg-type]  # compiled once, cached
+    message = unknown_aps_message(trace, aps, formula, strict=strict)
+    if message is None:
+        return trace, ()
+    if strict:
+        raise TraceError(f"{message} (--strict)")
+    kept = tuple(a for a in trace.aps if a in aps)
+    return Trace(kept, trace.columns(kept), source=trace.source), (message,)
 
 
 def _line(verdict: Verdict, as_json: bool, row: int | None = None) -> str:
@@ -268,12 +305,14 @@ def _run_pairs(path: Path, args: argparse.Namespace) -> int:
     workspace: Workspace | None = None
     counts = {"satisfied": 0, "violated": 0, "inconclusive": 0}
     emit: Any = print
+    note: Any = None  # stderr lines: plain print, or through the bar
     bar = None
     if args.progress or (sys.stderr.isatty() and len(rows) >= _PROGRESS_MIN):
         from tqdm import tqdm
 
         bar = tqdm(total=len(rows), unit="pair", file=sys.stderr)
         emit = functools.partial(tqdm.write, file=sys.stdout)  # clears and redraws the bar
+        note = functools.partial(tqdm.write, file=sys.stderr)
     try:
         for number, row in rows:
             where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
@@ -283,9 +322,11 @@ def _run_pairs(path: Path, args: argparse.Namespace) -> int:
                 if workspace is None and isinstance(source, Path):
                     workspace = Workspace.resolve(args.workspace)
                 checked = check_source(formula, source, workspace=workspace or args.workspace,
-                                       semantics=args.semantics)
+                                       semantics=args.semantics, strict=args.strict)
             except LtlkitError as exc:
                 raise DataError(f"{where}: {exc}") from None
+            for message in checked.warnings:
+                warn(f"{where}: {message}", write=note)
             counts[checked.verdict.verdict] += 1
             emit(_line(checked.verdict, args.json, row=number))
             if bar is not None:

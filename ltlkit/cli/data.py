@@ -19,7 +19,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ltlkit.cli._common import ensure_dir
+from ltlkit.cli._common import Output, check_outputs, ensure_dir
 from ltlkit.errors import ConfigError
 
 __all__ = ["register", "run"]
@@ -67,6 +67,8 @@ def run_build(args: argparse.Namespace) -> int:
 
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
+    check_outputs(Output("--out", args.out, folder=True),
+                  Output("--plan-cache", args.plan_cache, folder=True))
     out = ensure_dir(args.out)
     t0 = time.perf_counter()
     cache = Path(args.plan_cache) if args.plan_cache else default_cache_dir().parent / "plans"

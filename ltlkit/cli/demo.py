@@ -38,11 +38,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlkit.cli._common import ensure_dir
+    from ltlkit.cli._common import Output, check_outputs, ensure_dir
     from ltlkit.cli.generate import save_plot
     from ltlkit.generate import generate
     from ltlkit.neural.bundle import ModelBundle
 
+    check_outputs(Output("--out", args.out, folder=True))
     out = ensure_dir(args.out)
     t0 = time.perf_counter()
     bundle = None if args.no_train else _model(args.retrain)
@@ -71,11 +72,13 @@ def run(args: argparse.Namespace) -> int:
 
 def _model(retrain: bool) -> Any:
     """The cached demo generator, trained now if missing (fast settings)."""
+    from ltlkit.cli._common import Output, check_outputs
     from ltlkit.neural.bundle import ModelBundle
     from ltlkit.neural.pretrained import default_run_dir, train_default
 
     run_dir = default_run_dir() / "gan-fast"
     if retrain or not (run_dir / "model.safetensors").is_file():
+        check_outputs(Output("the model cache ($LTLKIT_CACHE)", run_dir, folder=True))
         print(f"training the demo generator into {run_dir} (fast settings) ...")
         train_default("gan", run_dir, fast=True, force=retrain, progress=True)
     return ModelBundle.open(run_dir)

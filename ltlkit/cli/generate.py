@@ -11,7 +11,14 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ltlkit.cli._common import read_formula, save_figure
+from ltlkit.cli._common import (
+    TRAJECTORY_SUFFIXES,
+    Output,
+    check_outputs,
+    plot_suffixes,
+    read_formula,
+    save_figure,
+)
 from ltlkit.errors import InfeasibleError, LtlkitError
 
 if TYPE_CHECKING:
@@ -54,6 +61,9 @@ def run(args: argparse.Namespace) -> int:
 
     if (args.instruction is None) == (args.formula is None):
         raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
+    check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
+                  Output("--plot", args.plot, plot_suffixes() if args.plot else ()),
+                  Output("--certificate", args.certificate))
     formula = None if args.formula is None else read_formula(args.formula)
     try:
         result = generate(args.instruction, formula=formula, workspace=args.workspace,

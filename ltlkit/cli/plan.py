@@ -51,11 +51,19 @@ def _parse_start(text: str) -> list[float]:
 
 def run(args: argparse.Namespace) -> int:
     """Plan, write the outputs, print a summary; returns the exit status."""
-    from ltlkit.cli._common import parse_formula
+    from ltlkit.cli._common import (
+        TRAJECTORY_SUFFIXES,
+        Output,
+        check_outputs,
+        parse_formula,
+        plot_suffixes,
+    )
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis.planner import plan, start_conflict, validate_start
     from ltlkit.workspace import Workspace
 
+    check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
+                  Output("--plot", args.plot, plot_suffixes() if args.plot else ()))
     ws = Workspace.resolve(args.workspace)
     formula = parse_formula(args.formula)  # @file; warnings as `warning: ...` on stderr
     start = validate_start(ws, _parse_start(args.start))

@@ -1,9 +1,11 @@
 """``ltlkit smooth``: project a trajectory onto velocity and acceleration bounds.
 
 Without ``--formula`` it only smooths (exit 0). With ``--formula`` (and ``--workspace``) it runs
-verify-and-repair: the output keeps the input's verdict or the command fails; exit 0 when the
-certificate says satisfied, 1 when the result (or the repair) does not satisfy the formula,
-2 for bad input.
+verify-and-repair (:func:`ltlkit.synthesis.project`): exit 0 with an output that satisfies the
+formula within the bounds (and its certificate); exit 1, writing nothing, when no such output
+was found -- the repair failed, or the input itself does not satisfy the formula and smoothing
+did not change that (under ``rv`` an ``inconclusive`` result is not certified either); 2 for
+bad input. Every output path is checked before any work.
 """
 from __future__ import annotations
 
@@ -21,8 +23,8 @@ def register(sub: Any) -> None:
     p = sub.add_parser("smooth", help="project a trajectory onto velocity/acceleration bounds",
                        description="Smooth TRAJ onto |v| <= VMAX and |a| <= AMAX (finite "
                                    "differences), keeping the start point; with --formula, "
-                                   "repair the result so its verdict is not worse than the "
-                                   "input's and write a certificate.")
+                                   "repair the result so that it satisfies the formula (exit "
+                                   "1 when it cannot) and write a certificate.")
     p.add_argument("trajectory", metavar="TRAJ", help="input trajectory (.csv, .npz or .json)")
     p.add_argument("--vmax", type=float, required=True, help="speed bound")
     p.add_argument("--amax", type=float, required=True, help="acceleration bound")
@@ -47,12 +49,15 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Smooth (and repair), write the outputs, print a summary; returns the exit status."""
+    from ltlkit.cli._common import TRAJECTORY_SUFFIXES, Output, check_outputs
     from ltlkit.trajectory import Trajectory
 
     if args.certificate and not args.formula:
         raise ConfigError("--certificate needs --formula (a certificate states a verdict)")
     if args.workspace and not args.formula:
         raise ConfigError("--workspace is only used with --formula")
+    check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
+                  Output("--certificate", args.certificate))
     traj = Trajectory.load(args.trajectory, dt=args.dt)
     if args.dt is None and not traj.uniform:
         raise TrajectoryError(f"{args.trajectory}: the smoother needs a constant time step, "

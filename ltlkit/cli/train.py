@@ -38,6 +38,9 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     # idle OpenMP threads sleep instead of spinning: ~10x faster on shared CPUs (before torch)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    from ltlkit.cli._common import Output, check_outputs
+
+    check_outputs(Output("--out", args.out, folder=True))  # before the dataset and training
     from ltlkit.neural.config import load_run_config
     from ltlkit.neural.experiment import FAST_OVERRIDES, train_run
 
