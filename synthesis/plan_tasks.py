@@ -9,6 +9,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from ltlkit.errors import ConfigError
+
 __all__ = ["KITCHEN_PLAN_TASKS", "KITCHEN_START", "PlanTask", "benchmark_tasks"]
 
 #: where the robot's hand starts (normalized kitchen coordinates)
@@ -30,7 +32,7 @@ class PlanTask:
 
     def __post_init__(self) -> None:
         if self.semantics not in ("finite", "lasso"):
-            raise ValueError(f"semantics must be 'finite' or 'lasso' (the planner's), got "
+            raise ConfigError(f"semantics must be 'finite' or 'lasso' (the planner's), got "
                              f"{self.semantics!r}")
 
 
