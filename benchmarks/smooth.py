@@ -36,7 +36,7 @@ def worst_excess(points: np.ndarray) -> float:
     return float(max((v - VMAX).max(), (a - AMAX).max()))
 
 
-def run_ltlkit(ys: np.ndarray, solver: str = "auto") -> dict:
+def run_ltlkit(ys: np.ndarray, solver: str) -> dict:
     from ltlkit.synthesis import Smoother
 
     start = time.perf_counter()
@@ -61,7 +61,7 @@ def main() -> None:
     args = parser.parse_args()
     baseline = load_baseline()
     ys = baseline.noisy_trajectories(args.n, T, args.seed)  # (n, T, 2)
-    ours = run_ltlkit(ys)
+    ours = run_ltlkit(ys, "kernel")
     osqp_only = run_ltlkit(ys, "osqp")
     import warnings
 
@@ -73,7 +73,7 @@ def main() -> None:
         theirs["cpu_ms_per_trajectory"] = (time.process_time() - cpu) / args.baseline_n * 1e3
     ratio = theirs["ms_per_trajectory"] / ours["ms_per_trajectory"]
     cpu_ratio = theirs["cpu_ms_per_trajectory"] / ours["cpu_ms_per_trajectory"]
-    rows = [("ltlkit Smoother (box, exact kernel)", ours),
+    rows = [("ltlkit Smoother (box, solver='kernel')", ours),
             ("ltlkit Smoother (box, solver='osqp')", osqp_only),
             ("baseline cvxpy_smooth (CVXPY + OSQP)", theirs)]
     print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'cpu ms/traj':>12s} "
@@ -85,7 +85,8 @@ def main() -> None:
           f"excess {ours['worst_excess']:.2e} (target <= 1e-6)")
     osqp_ratio = theirs["ms_per_trajectory"] / osqp_only["ms_per_trajectory"]
     print(f"OSQP-only path: {osqp_ratio:.1f}x wall; one-time set-up of the first call: "
-          f"{ours['first_call_seconds'] - ours['seconds']:.2f} s (kernel load from numba's cache)")
+          f"{ours['first_call_seconds'] - ours['seconds']:.2f} s (loading the kernel from numba's "
+          f"cache, or compiling it on a machine's first run)")
     print(json.dumps({"benchmark": "smooth", "T": T, "d": DIM, "ltlkit": ours,
                       "ltlkit_osqp_only": osqp_only, "speedup_osqp_only": osqp_ratio,
                       "baseline": {k: (float(v) if isinstance(v, np.floating) else v)

@@ -149,22 +149,31 @@ def _step_length(w, s, rd, dd, rho, bp, dA, dB):  # type: ignore[no-untyped-def]
             B += rho * sr * sr
         if sr == 0.0:
             continue
+        inv = 1.0 / sr
         for bound in (1.0, -1.0):
-            tau = (bound - wr) / sr
+            tau = (bound - wr) * inv
             if 0.0 < tau < 1.0:
                 sign = 1.0 if (sr > 0.0) == (bound > 0.0) else -1.0  # moving outside or in
                 bp[k] = tau
                 dA[k] = sign * rho * sr * (wr - bound)
                 dB[k] = sign * rho * sr * sr
                 k += 1
-    if k:
-        order = np.argsort(bp[:k])
-        for i in range(k):
-            o = order[i]
-            if A + B * bp[o] >= 0.0:
-                return min(max(-A / B, 0.0), bp[o])
-            A += dA[o]
-            B += dB[o]
+    for i in range(1, k):  # insertion sort of the breakpoints (k is small), carrying dA, dB
+        t, a_, b_ = bp[i], dA[i], dB[i]
+        j = i - 1
+        while j >= 0 and bp[j] > t:
+            bp[j + 1] = bp[j]
+            dA[j + 1] = dA[j]
+            dB[j + 1] = dB[j]
+            j -= 1
+        bp[j + 1] = t
+        dA[j + 1] = a_
+        dB[j + 1] = b_
+    for i in range(k):
+        if A + B * bp[i] >= 0.0:
+            return min(max(-A / B, 0.0), bp[i])
+        A += dA[i]
+        B += dB[i]
     if A + B >= 0.0:
         return min(max(-A / B, 0.0), 1.0)
     return 1.0
@@ -322,6 +331,18 @@ def _solve_all(Y, rt, rc, rk, Gb, rhos, newton_max, outer_max, tol, X, steps, ws
 def available() -> bool:
     """True when numba is installed (the kernel is compiled); else callers use OSQP."""
     return _nb is not None
+
+
+def cached() -> bool:
+    """True when numba's on-disk cache holds a compiled kernel for this source (loading takes
+    about a second), False when the first call would compile it (10-15 s). Reads numba's cache
+    index (internal API): any surprise there counts as not cached."""
+    if _nb is None:
+        return False
+    try:
+        return bool(_solve_all._cache._cache_file._load_index())  # type: ignore[attr-defined]
+    except (AttributeError, OSError, EOFError, ValueError):
+        return False
 
 
 def _workspace(n: int, m: int, K: int) -> tuple[np.ndarray, ...]:

@@ -28,10 +28,12 @@ __all__ = ["BoxQP"]
 log = logging.getLogger(__name__)
 
 _FINISHER_MAX_T = 400  # longer trajectories rely on OSQP alone (tighter re-solves)
-#: solver="auto" loads the compiled kernel (about 1 s from numba's on-disk cache, 10-15 s to
-#: compile on a machine's first use) only for batches of at least this many axis problems;
-#: once loaded in a process it serves every plain batch.
+#: solver="auto" loads the compiled kernel only for batches of at least this many axis problems
+#: (about 1 s from numba's on-disk cache), or KERNEL_MIN_PROBLEMS_COMPILE when it would first
+#: have to be compiled (10-15 s on a machine's first use); once loaded in a process it serves
+#: every plain batch.
 KERNEL_MIN_PROBLEMS = 2000
+KERNEL_MIN_PROBLEMS_COMPILE = 40_000
 _KERNELS: dict[tuple[int, float, float], Any] = {}  # loaded kernels, per (T, dv, da)
 
 
@@ -165,6 +167,10 @@ class BoxQP:
                                   "(pip install numba), or use solver='osqp'")
             log.info("box smoother: numba is not installed; OSQP solves every problem")
             return None
+        if c.solver == "auto" and not _KERNELS and not _banded.cached():
+            if problems < KERNEL_MIN_PROBLEMS_COMPILE:
+                return None  # compiling would cost more than OSQP on this batch
+            log.info("box smoother: compiling the exact kernel once (10-15 s, then cached)")
         _KERNELS[key] = _banded.AxisKernel(c.T, c.dv, c.da)
         return _KERNELS[key]
 

@@ -129,7 +129,8 @@ def test_kernel_result_is_a_kkt_point():
 
 def test_auto_solver_agrees_with_osqp_on_a_large_batch():
     ys = np.cumsum(np.random.default_rng(5).normal(0, 0.15, (1100, 50, 2)), axis=1)
-    auto = Smoother(50, 0.1, 1.0, 2.0).project(ys)  # 2200 axis problems: the kernel
+    Smoother(50, 0.1, 1.0, 2.0, solver="kernel").project(ys[:1])  # loaded: "auto" now uses it
+    auto = Smoother(50, 0.1, 1.0, 2.0).project(ys)
     osqp = Smoother(50, 0.1, 1.0, 2.0, solver="osqp").project(ys[:40])
     assert auto.status == "solved" and within(auto, 1.0, 2.0)
     np.testing.assert_allclose(auto.points[:40], osqp.points, atol=1e-7)
