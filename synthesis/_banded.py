@@ -36,6 +36,7 @@ __all__ = ["AxisKernel", "available"]
 _RHOS = (0.03, 0.3, 3.0, 30.0, 300.0)  # continuation of the penalty; the last is the ALM ρ
 _NEWTON_MAX = 60  # Newton steps per ρ
 _OUTER_MAX = 8  # augmented-Lagrangian rounds at the last ρ (each ends in an exact solve)
+REG = 1e-12  # relative diagonal lift for degenerate active sets (least-norm multipliers)
 
 try:  # pragma: no cover - exercised implicitly
     import numba as _nb
@@ -235,9 +236,11 @@ def _newton(x, y, lam, rho, rt, rc, rk, max_iter, ws):  # type: ignore[no-untype
 
 
 @_jit
-def _exact(y, sgn, rt, rc, rk, Gb, tol, x, ws):  # type: ignore[no-untyped-def]
-    """Solve on the active set ``sgn`` (dependent rows are set to 0 in place) and check KKT.
-    Returns True when x (written) is optimal to ``tol``."""
+def _exact(y, sgn, rt, rc, rk, Gb, tol, x, ws, reg):  # type: ignore[no-untyped-def]
+    """Solve on the active set ``sgn`` and check KKT; True when x (written) is optimal to
+    ``tol``. With ``reg == 0`` a row that depends on earlier active rows is dropped (set to 0
+    in ``sgn``, in place); with ``reg > 0`` the diagonal is raised by that fraction instead,
+    which picks (nearly) the least-norm multipliers of a degenerate active set."""
     m = sgn.shape[0]
     n = x.shape[0]
     K = Gb.shape[1] - 1  # half-bandwidth of C C^T in the interleaved order
@@ -251,11 +254,11 @@ def _exact(y, sgn, rt, rc, rk, Gb, tol, x, ws):  # type: ignore[no-untyped-def]
             for q in range(max(j - K, p - K, 0), p):
                 v -= Lb[j, j - q] * Lb[p, p - q]
             Lb[j, i] = v / Lb[p, 0]
-        diag = Gb[j, 0] if act_j else 1.0
+        diag = Gb[j, 0] * (1.0 + reg) if act_j else 1.0
         dsq = diag
         for i in range(1, min(K, j) + 1):
             dsq -= Lb[j, i] * Lb[j, i]
-        if act_j and dsq <= 1e-9 * diag:  # depends on earlier active rows: drop it
+        if act_j and dsq <= (1e-9 if reg == 0.0 else 0.0) * diag:  # dependent row: drop it
             sgn[j] = 0.0
             for i in range(1, K + 1):
                 Lb[j, i] = 0.0
@@ -295,6 +298,7 @@ def _solve_all(Y, rt, rc, rk, Gb, rhos, newton_max, outer_max, tol, X, steps, ws
     m = rt.shape[0]
     lam = np.empty(m)
     sgn = np.empty(m)
+    sgn0 = np.empty(m)
     for i in range(N):
         y = Y[i]
         x = X[i]
@@ -322,7 +326,10 @@ def _solve_all(Y, rt, rc, rk, Gb, rhos, newton_max, outer_max, tol, X, steps, ws
             for r in range(m):
                 lam[r] = rho * _excess(ws[0][r] + lam[r] / rho)
                 sgn[r] = 1.0 if lam[r] > 0.0 else (-1.0 if lam[r] < 0.0 else 0.0)
-            if _exact(y, sgn, rt, rc, rk, Gb, tol, ws[16], ws):
+            sgn0[:] = sgn
+            if (_exact(y, sgn, rt, rc, rk, Gb, tol, ws[16], ws, 0.0)
+                    or (np.any(sgn != sgn0)  # a degenerate set: least-norm multipliers
+                        and _exact(y, sgn0, rt, rc, rk, Gb, tol, ws[16], ws, REG))):
                 x[:] = ws[16]
                 steps[i] = max(total, 1)
                 break
