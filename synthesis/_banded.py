@@ -29,6 +29,8 @@ Nothing here is trusted blindly: the caller re-checks the bounds of every return
 """
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 __all__ = ["AxisKernel", "available"]
@@ -38,7 +40,8 @@ _NEWTON_MAX = 60  # Newton steps per ρ
 _OUTER_MAX = 8  # augmented-Lagrangian rounds at the last ρ (each ends in an exact solve)
 REG = 1e-12  # relative diagonal lift for degenerate active sets (least-norm multipliers)
 
-try:  # pragma: no cover - exercised implicitly
+_nb: Any
+try:  # without numba the callers use OSQP (available() is False)
     import numba as _nb
 except ImportError:  # pragma: no cover
     _nb = None
