@@ -336,14 +336,25 @@ def restore_feasibility(x: np.ndarray, c: SmootherConfig) -> tuple[np.ndarray, f
 
     Speeds and accelerations are linear in ``x - x[0]``, so dividing the displacement by the
     largest bound ratio ``r`` makes every bound hold (for both norms); the start point is kept.
-    Returns the new points and the factor used (1.0 when nothing had to change).
+    The factor keeps a margin for the rounding of the points themselves: with coordinates much
+    larger than ``amax dt²`` the finite differences of rounded points are off by a few ulps of
+    the coordinates, so the margin grows until the bounds hold on the stored numbers (at worst
+    the trajectory stays at its start). Returns the new points and the factor (1.0 when nothing
+    had to change).
     """
     speed, accel = motion_stats(x, c.dt, c.norm)
     r = max(speed / c.vmax, accel / c.amax)
     if r <= 1.0:
         return x, 1.0
-    s = (1.0 - 4e-16 * x.shape[0]) / r
-    return x[0] + (x - x[0]) * s, s
+    ulp = np.finfo(float).eps * float(np.abs(x).max())
+    margin = 4e-16 * x.shape[0] + 8.0 * ulp / min(c.dv, c.da)
+    for _ in range(8):
+        s = max(1.0 - margin, 0.0) / r
+        out = x[0] + (x - x[0]) * s
+        if s == 0.0 or within_bounds(out, c):
+            return out, s
+        margin *= 4.0
+    return np.repeat(x[:1], x.shape[0], axis=0), 0.0
 
 
 def within_bounds(x: np.ndarray, c: SmootherConfig) -> bool:

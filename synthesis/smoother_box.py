@@ -220,21 +220,29 @@ class BoxQP:
         if stage:
             self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)
         if exact is not None:
-            return self._points(exact, y0), "solved", iters
+            x = self._points(exact, y0)
+            if within_bounds(x, c):
+                return x, "solved", iters
+            x, s = restore_feasibility(x, c)  # the rounding of large coordinates, at most
+            return x, ("solved" if 1.0 - s <= 1e-6 else "solved_inaccurate"), iters
         x = self._points(res.x, y0)
         where = f"{T} steps, vmax = {c.vmax:.6g}, amax = {c.amax:.6g}{_pin_text(pins)}"
-        if res.info.status_val != self._status_solved and "infeasible" in res.info.status:
+        infeasible = res.info.status_val != self._status_solved and "infeasible" in res.info.status
+        if infeasible and not plain:  # (a plain problem is feasible: staying put is)
             raise InfeasibleError("no trajectory meets the bounds and constraints",
                                   [f"OSQP: {res.info.status} ({where})"])
         violation = self._violation(res.x, lo, hi)
-        if violation > 10 * self.fallback_eps * (1.0 + float(np.abs(res.x).max())):
+        far = violation > 10 * self.fallback_eps * (1.0 + float(np.abs(res.x).max()))
+        if far and not plain:  # pins or cells that OSQP could not meet: (near-)infeasible
             reason = (f"OSQP found no feasible point in {iters} iterations (constraint "
-                      f"violation {violation:.3g}; {where})")  # (near-)infeasible
+                      f"violation {violation:.3g}; {where})")
             raise InfeasibleError("no trajectory meets the bounds and constraints", [reason])
         status = "solved" if res.info.status_val == self._status_solved else "solved_inaccurate"
-        if not within_bounds(x, c):
+        if not within_bounds(x, c):  # a plain problem is always feasible: scale into bounds
             x, s = restore_feasibility(x, c)
             log.debug("box smoother: restored feasibility by scaling %.3g", s)
+            if far or 1.0 - s > 1e-6:
+                status = "solved_inaccurate"  # feasible, but visibly short of optimal
         problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",

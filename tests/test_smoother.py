@@ -136,6 +136,28 @@ def test_auto_solver_agrees_with_osqp_on_a_large_batch():
     np.testing.assert_allclose(auto.points[:40], osqp.points, atol=1e-7)
 
 
+EXTREME = [  # (T, d, scale, vmax, amax, dt, kind): once raised, found by fuzzing both solvers
+    (169, 1, 3.37e3, 111.0, 0.01, 0.0583, "steps"),  # coordinates >> amax dt²: rounding
+    (139, 2, 855.0, 12.7, 0.00277, 0.0324, "noise"),  # OSQP found "no feasible point"
+    (132, 1, 0.757, 0.00135, 0.466, 0.0207, "walk"),
+    (76, 2, 343.0, 0.592, 89.1, 1.82, "walk"),
+]
+
+
+@pytest.mark.parametrize("solver", ["osqp", "kernel"])
+@pytest.mark.parametrize(("T", "d", "scale", "vmax", "amax", "dt", "kind"), EXTREME)
+def test_extreme_scales_still_meet_the_bounds(solver, T, d, scale, vmax, amax, dt, kind):
+    """A plain problem is always feasible (staying put is), so it never raises; rounding of
+    large coordinates is absorbed by the feasibility scaling."""
+    rng = np.random.default_rng(T)
+    noise = rng.normal(0, scale, (3, T, d))
+    ys = {"noise": noise, "walk": np.cumsum(noise, axis=1),
+          "steps": np.cumsum((rng.random((3, T, d)) < 0.1) * scale, axis=1)}[kind]
+    result = Smoother(T, dt, vmax, amax, solver=solver).project(ys)
+    assert within(result, vmax, amax) and result.status in STATUSES
+    np.testing.assert_array_equal(result.points[:, 0], ys[:, 0])
+
+
 def test_jerk_weight_matches_cvxpy():
     y = np.cumsum(np.random.default_rng(3).normal(0, 0.1, (25, 2)), axis=0)
     result = Smoother(25, 0.1, 1.0, 3.0, jerk_weight=5.0).project(y)
