@@ -312,6 +312,22 @@ def test_l2_is_a_true_speed_limit_where_box_is_not():
     assert l2.max_speed <= 1.0 * (1 + RTOL)
 
 
+EXTREME_L2 = [  # (T, d, scale, vmax, amax, dt): IPOPT once reported these infeasible
+    (67, 2, 19.5, 0.909, 0.09, 0.0621),
+    (63, 1, 0.403, 56.7, 0.0326, 0.109),
+    (9, 2, 0.0148, 0.0243, 1.79, 0.0212),
+]
+
+
+@pytest.mark.parametrize(("T", "d", "scale", "vmax", "amax", "dt"), EXTREME_L2)
+def test_l2_extreme_scales_still_meet_the_bounds(T, d, scale, vmax, amax, dt):
+    ys = np.cumsum(np.random.default_rng(T).normal(0, scale, (2, T, d)), axis=1)
+    result = Smoother(T, dt, vmax, amax, norm="l2").project(ys)
+    speed, accel = motion_stats(result.points, dt, "l2")
+    assert (speed <= vmax * (1 + RTOL)).all() and (accel <= amax * (1 + RTOL)).all()
+    assert result.status in STATUSES
+
+
 def test_l2_is_quiet(capfd):
     Smoother(8, 0.1, 1.0, 1.0, norm="l2").project(np.cumsum(np.ones((8, 2)), axis=0))
     out, err = capfd.readouterr()
