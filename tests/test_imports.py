@@ -1,5 +1,6 @@
 """Import hygiene: only ltlkit._spot imports spot; ``import ltlkit`` (and the CLI and parse)
-never import torch or casadi; the grammar file ships as package data."""
+never import torch, casadi or numba, nor does a small smoothing batch; the grammar file ships
+as package data."""
 from __future__ import annotations
 
 import re
@@ -41,7 +42,13 @@ def _modules_after(code: str) -> set[str]:
 ])
 def test_light_imports_never_pull_torch_or_casadi(code):
     loaded = _modules_after(code)
-    assert "torch" not in loaded and "casadi" not in loaded
+    assert not {"torch", "casadi", "numba"} & loaded
+
+
+def test_a_small_smoothing_batch_does_not_load_the_compiled_kernel():
+    loaded = _modules_after("import numpy as np\nfrom ltlkit.synthesis import Smoother\n"
+                            "Smoother(20, 0.1, 1.0, 2.0).project(np.zeros((8, 20, 2)))")
+    assert "osqp" in loaded and "numba" not in loaded
 
 
 def test_import_ltlkit_is_lazy():
