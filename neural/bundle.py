@@ -3,16 +3,33 @@ instruction→LTL translator, opened from run folders, sharing one speech embedd
 from __future__ import annotations
 
 import functools
-import json
+import logging
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import LtlkitError
+from ltlkit.errors import CheckpointError, LtlkitError
 from ltlkit.formula import Formula
 
-__all__ = ["ModelBundle", "shared_embedder"]
+__all__ = ["ModelBundle", "run_is_current", "shared_embedder"]
+
+log = logging.getLogger(__name__)
+
+
+def run_is_current(run_dir: str | Path) -> bool:
+    """Whether this ltlkit can load the run folder (False for a trajectory run trained by an
+    older version, or for a folder that is not a finished run: retrain it)."""
+    from .experiment import TRAJ_FORMAT, read_run
+
+    run = Path(run_dir)
+    if not (run / "model.safetensors").is_file():
+        return False
+    try:
+        cfg, meta = read_run(run)
+    except CheckpointError:
+        return False
+    return cfg.kind == "ltl" or meta.get("traj_format") == TRAJ_FORMAT
 
 
 class ModelBundle:
@@ -22,6 +39,10 @@ class ModelBundle:
     ``ltl``) or a folder holding such runs (``gan/``, ``ltl/``, or the demo's ``gan-fast/``,
     ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
     embedder is shared with the intent classifier.
+
+    A run this version cannot load (trained by an older ltlkit, see :func:`run_is_current`)
+    raises :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache
+    it is skipped with a warning instead, so :func:`ltlkit.generate` falls back to the planner.
     """
 
     def __init__(self, generator: Any = None, translator: Any = None) -> None:
@@ -44,9 +65,19 @@ class ModelBundle:
             if path is not None:
                 raise LtlkitError(f"{root}: no trained run (model.safetensors) found")
             return None
+        if path is None:
+            stale = [r for r in runs if not run_is_current(r)]
+            for run in stale:
+                log.warning("ignoring the cached run %s: this ltlkit cannot load it; retrain "
+                            "it (`ltlkit demo --retrain`)", run)
+            runs = [r for r in runs if r not in stale]
+            if not runs:
+                return None
+        from .experiment import read_run
+
         generator = translator = None
         for run in runs:
-            kind = json.loads((run / "config.json").read_text()).get("kind")
+            kind = read_run(run)[0].kind
             if kind in ("gan", "staged") and generator is None:
                 from ltlkit.neural.pretrained import load_generator
 

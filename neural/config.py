@@ -98,8 +98,11 @@ class LTLConfig:
     lr: float = 1e-3  # Adam(W) learning rate
     weight_decay: float = 0.01  # AdamW weight decay
     grad_clip: float = 1.0  # max gradient norm
-    decode: Literal["greedy", "beam"] = "greedy"  # grammar-constrained search at inference
+    # inference: "greedy" or "beam" grammar-constrained search, or "rerank": the greedy output
+    # and every task template scored by the decoder times the zero-shot intent prior
+    decode: Literal["greedy", "beam", "rerank"] = "rerank"
     beam_size: int = 4  # beams when decode == "beam"
+    prior_temperature: float = 0.05  # "rerank": prior = softmax(cosine / T), the classifier's T
 
     def __post_init__(self) -> None:
         _check_heads(self)
@@ -107,17 +110,31 @@ class LTLConfig:
                    "gesture_frames", "gesture_joints", "gesture_channels", "gesture_layers",
                    "max_len", "beam_size")
         _check_unit(self, "dropout", "modality_dropout", "label_smoothing")
-        _check_positive(self, "lr", "grad_clip")
+        _check_positive(self, "lr", "grad_clip", "prior_temperature")
         if self.weight_decay < 0:
             raise ConfigError(f"LTLConfig.weight_decay must be >= 0, got {self.weight_decay!r}")
-        if self.decode not in ("greedy", "beam"):
-            raise ConfigError(f"LTLConfig.decode must be 'greedy' or 'beam', got {self.decode!r}")
+        if self.decode not in ("greedy", "beam", "rerank"):
+            raise ConfigError(f"LTLConfig.decode must be 'greedy', 'beam' or 'rerank', "
+                              f"got {self.decode!r}")
         _check_modalities(self)
+
+
+_PARAMETRIZATIONS = ("displacement", "offset", "position")
+
+
+def _check_parametrization(obj: Any) -> None:
+    if obj.parametrization not in _PARAMETRIZATIONS:
+        raise ConfigError(f"{type(obj).__name__}.parametrization must be one of "
+                          f"{_PARAMETRIZATIONS}, got {obj.parametrization!r}")
 
 
 @dataclass(frozen=True)
 class StagedConfig:
-    """Staged LTL → trajectory decoder conditioned on an LTL encoding and the speech embedding."""
+    """Staged LTL → trajectory decoder conditioned on an LTL encoding and the speech embedding.
+
+    Loss (scaled units): position MSE + ``endpoint_weight`` · final-position MSE +
+    ``velocity_weight`` · displacement MSE + ``accel_weight`` · acceleration MSE (smoothness).
+    """
 
     d_model: int = 96  # latent size of the LTL encoder, the fusion and the decoder
     n_heads: int = 4  # attention heads
@@ -132,6 +149,11 @@ class StagedConfig:
     horizon: int = 50  # output steps (paper: 50 relative displacements)
     max_ltl_len: int = 48  # longest LTL token sequence the encoder reads
     autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
+    # what the output head predicts before differencing into displacements: "position"
+    # (absolute, the easiest target: endpoints depend on the task only), "offset" (relative to
+    # the start) or "displacement" (the paper's raw output; errors accumulate into FDE)
+    parametrization: Literal["displacement", "offset", "position"] = "position"
+    endpoint_weight: float = 1.0  # weight of the final-position MSE (what FDE measures)
     velocity_weight: float = 0.5  # weight of the velocity (displacement) matching penalty
     accel_weight: float = 0.5  # weight of the acceleration (smoothness) matching penalty
     lr: float = 1e-3  # AdamW learning rate
@@ -144,20 +166,28 @@ class StagedConfig:
                    "speech_dim", "horizon", "max_ltl_len")
         _check_unit(self, "dropout", "speech_dropout")
         _check_positive(self, "lr", "grad_clip")
-        for name in ("velocity_weight", "accel_weight", "weight_decay"):
+        for name in ("velocity_weight", "accel_weight", "weight_decay", "endpoint_weight"):
             if getattr(self, name) < 0:
                 raise ConfigError(f"StagedConfig.{name} must be >= 0, got "
                                   f"{getattr(self, name)!r}")
+        _check_parametrization(self)
 
 
 @dataclass(frozen=True)
 class GANConfig:
-    """Direct (adversarial) generator from symbolic intent + speech + noise, MLP discriminator."""
+    """Direct (adversarial) generator from symbolic intent + speech + noise, MLP discriminator.
+
+    Generator loss: the paper's ``alpha`` · adversarial + ``beta`` · reconstruction + ``gamma`` ·
+    consistency (velocity + smoothness), where reconstruction = position MSE +
+    ``endpoint_weight`` · final-position MSE (an addition to the paper: what FDE measures), and
+    with ``variety_k`` > 1 the reconstruction is taken on the best of k samples per condition
+    (Social GAN's variety loss; training cost grows k-fold).
+    """
 
     d_model: int = 96  # generator latent size
     n_heads: int = 4  # attention heads
     fusion_layers: int = 2  # fusion over [task, action, object, speech, start, noise] tokens
-    decoder_layers: int = 3  # transformer decoder layers over the 50 steps
+    decoder_layers: int = 2  # transformer decoder layers over the 50 steps (3: no better here)
     ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
     dropout: float = 0.05  # dropout in the generator's transformer layers
     speech_dim: int = 384  # sentence-embedding size
@@ -167,19 +197,23 @@ class GANConfig:
     noise_scale: float = 1.0  # std of z at inference (0 gives the deterministic mean sample)
     horizon: int = 50  # output steps (paper: 50 relative displacements)
     autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
+    parametrization: Literal["displacement", "offset", "position"] = "position"  # as Staged
     disc_hidden: tuple[int, ...] = (256, 128)  # MLP discriminator hidden widths
     disc_dropout: float = 0.2  # dropout in the discriminator
     conditional_disc: bool = True  # the discriminator also sees the intent and start
     alpha: float = 0.3  # weight of the adversarial term in L_G (paper: 0.3)
     beta: float = 1.0  # weight of the reconstruction term in L_G (paper: 1.0)
     gamma: float = 0.1  # weight of the consistency (velocity + smoothness) term (paper: 0.1)
-    lr_g: float = 1e-3  # generator Adam learning rate (paper: 1e-4; higher converges in budget)
+    lr_g: float = 2e-3  # generator Adam learning rate (paper: 1e-4; higher converges in budget)
     lr_d: float = 1e-4  # discriminator Adam learning rate (paper: 1e-4, also mentions 2e-4)
     adam_betas: tuple[float, float] = (0.5, 0.999)  # Adam betas usual for GANs
     grad_clip: float = 1.0  # max gradient norm for both networks
     d_steps: int = 1  # discriminator updates per generator update
     label_smoothing: float = 0.1  # real label = 1 - label_smoothing in the D loss
-    variety_k: int = 1  # >1: reconstruction on the best of k samples (Social-GAN variety loss)
+    # > 1: reconstruction on the best of k samples (Social GAN's variety loss); 2 lowers the
+    # best-of-20 ADE from 0.020 to 0.0185 on the kitchen data at twice the generator's cost
+    variety_k: int = 2
+    endpoint_weight: float = 1.0  # final-position MSE added to the reconstruction term
 
     def __post_init__(self) -> None:
         _check_heads(self)
@@ -187,7 +221,8 @@ class GANConfig:
                    "noise_dim", "horizon", "d_steps", "variety_k")
         _check_unit(self, "dropout", "disc_dropout", "label_smoothing", "speech_dropout")
         _check_positive(self, "lr_g", "lr_d", "grad_clip")
-        for name in ("alpha", "beta", "gamma", "noise_scale"):
+        _check_parametrization(self)
+        for name in ("alpha", "beta", "gamma", "noise_scale", "endpoint_weight"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or value < 0 or not math.isfinite(value):
                 raise ConfigError(f"GANConfig.{name} must be a finite number >= 0, got "
@@ -220,7 +255,9 @@ class TrainConfig:
     warmup_epochs: int = 1  # linear warm-up before the schedule (0 for none)
     min_lr_ratio: float = 0.05  # the cosine schedule ends at min_lr_ratio * lr
     num_threads: int = 2  # torch intra-op threads (the project's CPU budget)
-    eval_samples: int = 5  # samples per condition for the GAN's test metrics (best-of-K, mean)
+    # samples per condition for the GAN's test metrics: the mean over them and the best of
+    # them (K of best-of-K, minADE_K; 20 as in Social GAN's minADE_20)
+    eval_samples: int = 20
     plot: bool = True  # write loss / ADE-FDE / trajectory plots into the run directory
     n_plot: int = 6  # test trajectories drawn over the workspace
 

@@ -38,6 +38,7 @@ LTL_COLUMNS = (("exact", "exact_match", "%"), ("prefix", "prefix_accuracy", "%")
                ("balance", "paren_balance", "%"), ("valid", "validity", "%"),
                ("semantic", "semantic_accuracy", "%"),
                ("semantic held-out", "semantic_accuracy_heldout", "%"),
+               ("all held-out phrasings", "semantic_accuracy_suite", "%"),
                ("parse fail", "parse_failures", ".0f"), ("epochs", "epochs", "d"),
                ("train s", "train_time_s", ".0f"))
 
@@ -99,8 +100,9 @@ def format_tables(rows: list[dict[str, Any]]) -> str:
         parts.append("Instruction → LTL (kitchen held-out speakers; shares in %)\n"
                      + _table(ltl, LTL_COLUMNS)
                      + "\nsemantic: Spot language equivalence with the reference, parse "
-                       "failures counted as wrong; held-out: utterances using held-out "
-                       "phrasings.")
+                       "failures counted as wrong; held-out: test utterances using held-out "
+                       "phrasings; all held-out phrasings: every held-out phrasing of every "
+                       "task, each said by two unseen speakers.")
     return "\n\n".join(parts)
 
 

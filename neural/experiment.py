@@ -24,15 +24,21 @@ from .config import RunConfig
 __all__ = [
     "CONVENTION",
     "FAST_OVERRIDES",
+    "TRAJ_FORMAT",
     "build_model",
     "load_weights",
     "read_run",
     "retest_run",
     "save_weights",
     "train_run",
+    "trajectory_meta",
 ]
 
 log = logging.getLogger(__name__)
+
+# version of the trajectory models' weights and meta (2: parametrization and position_scale);
+# build_model refuses runs of another version with a CheckpointError that says to retrain
+TRAJ_FORMAT = 2
 
 CONVENTION = ("ADE/FDE in normalized workspace coordinates; 'ade'/'fde' = mean over steps, "
               "samples and conditions; 'ade_best'/'fde_best' = best of K samples per condition")
@@ -44,7 +50,7 @@ FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
     "staged": {"model": {"d_model": 64, "ltl_layers": 1, "decoder_layers": 2, "lr": 2e-3},
                "train": {"epochs": 20, "n_samples": 600, "participants": 8,
                          "batch_size": 16}},
-    "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3},
+    "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3, "variety_k": 1},
             "train": {"epochs": 20, "n_samples": 600, "participants": 8,
                       "batch_size": 16}},
 }
@@ -80,6 +86,14 @@ def load_weights(model: Any, path: Path) -> None:
         raise CheckpointError(f"{path}: weights do not match the model ({exc})") from None
 
 
+def trajectory_meta(scaler: Any) -> dict[str, Any]:
+    """What trajectory models need from the scaler, for ``meta.json``: ``traj_format`` and
+    ``position_scale`` (scaled units per workspace unit, per axis)."""
+    dim = len(scaler.lo)
+    one = scaler.transform(np.ones(dim)) - scaler.transform(np.zeros(dim))  # (dim,)
+    return {"traj_format": TRAJ_FORMAT, "position_scale": [float(v) for v in one]}
+
+
 def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
     """The untrained model of ``kind`` sized by ``meta`` (vocabulary and id tables)."""
     from .gan import AdversarialModel
@@ -88,11 +102,17 @@ def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
 
     if kind == "ltl":
         return InstructionToLTL(model_cfg, meta["vocab_size"], meta["pad_id"])
+    if meta.get("traj_format") != TRAJ_FORMAT:
+        raise CheckpointError(
+            f"this {kind!r} run was trained by an older ltlkit (trajectory model format "
+            f"{meta.get('traj_format', 1)}, this version reads {TRAJ_FORMAT}): train it again, "
+            "e.g. `ltlkit demo --retrain` for the demo's cached generator")
     first = tuple(meta["first_step"]) if meta.get("first_step") is not None else None
+    scale = tuple(meta["position_scale"])
     if kind == "staged":
-        return StagedModel(model_cfg, meta["vocab_size"], meta["pad_id"], first)
+        return StagedModel(model_cfg, meta["vocab_size"], meta["pad_id"], first, scale)
     return AdversarialModel(model_cfg, len(meta["tasks"]), len(meta["actions"]),
-                            len(meta["objects"]), first)
+                            len(meta["objects"]), first, scale)
 
 
 def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
@@ -139,7 +159,8 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress
     t0 = time.perf_counter()
     data = data if data is not None else build_data(cfg, progress=progress)
     data_s = time.perf_counter() - t0
-    meta = {**data.meta, "kind": cfg.kind, "data_seconds": round(data_s, 2)}
+    meta = {**data.meta, "kind": cfg.kind, "data_seconds": round(data_s, 2),
+            **trajectory_meta(data.scaler)}
     _write_json(out / "config.json", cfg.to_dict())
     _write_json(out / "meta.json", meta)
     data.scaler.save(out / "scaler.json")

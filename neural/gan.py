@@ -6,9 +6,13 @@ causal trajectory decoder (shared with the staged model) emits the displacements
 an MLP on the flattened trajectory (optionally concatenated with the intent and start).
 
 Generator loss ``L_G = α·L_adv + β·L_recon + γ·L_consistency`` with ``L_adv`` the
-non-saturating BCE, ``L_recon`` the position MSE and ``L_consistency`` = velocity + acceleration
-(smoothness) matching (:func:`~ltlkit.neural.traj_decoder.trajectory_loss`); the discriminator
-sees generator outputs detached. Each call with fresh noise gives another sample per condition.
+non-saturating BCE, ``L_recon`` the position MSE plus ``endpoint_weight`` times the
+final-position MSE and ``L_consistency`` = velocity + acceleration (smoothness) matching
+(:func:`~ltlkit.neural.traj_decoder.trajectory_loss`); the discriminator sees generator outputs
+detached. With ``variety_k`` > 1 the reconstruction terms use, per condition, the best of k
+samples (Social GAN's variety loss), so noise is free to spread samples over the unobservable
+variation (wobble, time warp) instead of collapsing onto the mean; the adversarial term and the
+discriminator see all k. Each call with fresh noise gives another sample per condition.
 """
 from __future__ import annotations
 
@@ -28,7 +32,8 @@ class Generator(nn.Module):
     """Intent (task, action, object ids) + speech + start + noise → displacements (B, T, 2)."""
 
     def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int,
-                 first_step: tuple[float, ...] | None = None) -> None:
+                 first_step: tuple[float, ...] | None = None,
+                 position_scale: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
         d = cfg.d_model
@@ -43,7 +48,8 @@ class Generator(nn.Module):
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
                                          cfg.dropout, cfg.horizon,
                                          autoregressive=cfg.autoregressive,
-                                         first_step=first_step)
+                                         first_step=first_step, position_scale=position_scale,
+                                         parametrization=cfg.parametrization)
 
     def sample_noise(self, b: int, device: torch.device | None = None,
                      generator: torch.Generator | None = None) -> Tensor:
@@ -65,7 +71,8 @@ class Generator(nn.Module):
             present.append(drop_rows(batch["has_speech"].bool(), self.cfg.speech_dropout,
                                      self.training))
         pooled, fused, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
-        return self.decoder(pooled, fused, ~keep, targets=targets)  # (B, T, 2)
+        return self.decoder(pooled, fused, ~keep, targets=targets,
+                            start=batch["start"])  # (B, T, 2)
 
 
 class Discriminator(nn.Module):
@@ -100,10 +107,12 @@ class AdversarialModel(nn.Module):
     """Generator and discriminator together, with the paper's losses and one training step."""
 
     def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int,
-                 first_step: tuple[float, ...] | None = None) -> None:
+                 first_step: tuple[float, ...] | None = None,
+                 position_scale: tuple[float, ...] | None = None) -> None:
         super().__init__()
         self.cfg = cfg
-        self.generator = Generator(cfg, n_tasks, n_actions, n_objects, first_step)
+        self.generator = Generator(cfg, n_tasks, n_actions, n_objects, first_step,
+                                   position_scale)
         self.discriminator = Discriminator(cfg, n_tasks, n_actions, n_objects)
 
     def optimizers(self) -> tuple[torch.optim.Optimizer, torch.optim.Optimizer]:
@@ -122,7 +131,7 @@ class AdversarialModel(nn.Module):
 
     def g_losses(self, fake: Tensor, real: Tensor, batch: dict[str, Tensor],
                  adv_on: tuple[Tensor, dict[str, Tensor]] | None = None) -> dict[str, Tensor]:
-        """α·adv + β·recon + γ·(velocity + accel), each term reported.
+        """α·adv + β·(recon + endpoint_weight·endpoint) + γ·(velocity + accel), each reported.
 
         ``adv_on`` (fakes, their batch) gives the adversarial term other samples than the
         reconstruction (the variety loss); by default both use ``fake``.
@@ -133,8 +142,9 @@ class AdversarialModel(nn.Module):
         logit = self.discriminator(adv_fake, adv_batch)
         terms["adv"] = F.binary_cross_entropy_with_logits(logit, torch.ones_like(logit))
         terms["consistency"] = terms["velocity"] + terms["accel"]
-        terms["loss"] = c.alpha * terms["adv"] + c.beta * terms["recon"] + \
-            c.gamma * terms["consistency"]
+        terms["loss"] = (c.alpha * terms["adv"]
+                         + c.beta * (terms["recon"] + c.endpoint_weight * terms["endpoint"])
+                         + c.gamma * terms["consistency"])
         return terms
 
     def _fakes(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, dict[str, Tensor]]:

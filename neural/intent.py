@@ -104,7 +104,28 @@ class IntentClassifier:
         emb = self.embedder.encode(list(texts))  # (N, E)
         if len(texts) == 0:
             return np.zeros((0, len(TASKS)), dtype=np.float32)
+        return self.embedding_similarities(emb)
+
+    @property
+    def embedding_dim(self) -> int:
+        """Size E of the embeddings the classifier compares."""
+        return int(self._protos[0].shape[1])
+
+    def embedding_similarities(self, emb: np.ndarray) -> np.ndarray:
+        """Cosine similarity ``(N, 28)`` of unit speech embeddings ``(N, E)`` (from this
+        classifier's embedder) with each task."""
+        emb = np.asarray(emb, dtype=np.float32)
+        if emb.ndim != 2 or emb.shape[1] != self.embedding_dim:
+            raise DataError(f"expected embeddings (N, {self.embedding_dim}), got {emb.shape}")
         return np.mean([emb @ p.T for p in self._protos], axis=0)  # (N, K)
+
+    def log_prior(self, emb: np.ndarray, temperature: float | None = None) -> np.ndarray:
+        """``log softmax(cosine / T)`` over the 28 tasks, ``(N, 28)``, for embeddings ``(N, E)``
+        (``T`` defaults to the classifier's temperature): the classifier as a prior."""
+        t = self.temperature if temperature is None else temperature
+        z = self.embedding_similarities(emb) / t  # (N, K)
+        z = z - z.max(axis=1, keepdims=True)
+        return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
 
     def predict(self, texts: Sequence[str] | str,
                 context: SessionContext | Literal["session"] | None = None) -> list[Intent]:

@@ -6,11 +6,20 @@ decoder with learned positions and causal self-attention cross-attends to the fu
 states and is conditioned on the pooled embedding. ``forward(batch, targets)`` uses teacher
 forcing and returns the token cross-entropy; inference (:meth:`InstructionToLTL.step_fn`) goes
 through the grammar constraint of :mod:`ltlkit.grammar.decoding`, so every output parses.
+
+:func:`rerank_templates` combines the decoder with the zero-shot intent classifier
+(:mod:`.intent`): the grammar-constrained output and every task template are scored by the
+decoder's log-likelihood plus the classifier's log-prior (a product of experts; the classifier
+is uniform over formulas outside the task library), and the best candidate is returned.
 """
 from __future__ import annotations
 
+import functools
+import logging
 from collections.abc import Callable
+from typing import Any
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
@@ -19,7 +28,9 @@ from .config import LTLConfig
 from .encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
 from .fusion import FusionTransformer
 
-__all__ = ["InstructionToLTL"]
+__all__ = ["InstructionToLTL", "rerank_templates"]
+
+log = logging.getLogger(__name__)
 
 
 class InstructionToLTL(nn.Module):
@@ -115,3 +126,76 @@ class InstructionToLTL(nn.Module):
                                memory.repeat_interleave(k, 0), pad.repeat_interleave(k, 0))
 
         return model
+
+    def sequence_logprobs(self, batch: dict[str, Tensor], candidates: Tensor, *,
+                          per_sample: bool = False) -> Tensor:
+        """Log-likelihood (B, N) of each candidate (N, L) ``<sos> ... <eos> <pad>...`` for every
+        sample (teacher forcing, padding ignored); with ``per_sample`` candidates is (B, L), one
+        per sample, and the result (B,)."""
+        pooled, memory, pad = self.encode(batch)
+        b, n = pooled.shape[0], candidates.shape[0]
+        if per_sample:
+            ids = candidates  # (B, L)
+        else:
+            ids = candidates.repeat(b, 1)  # (B * N, L), sample-major
+            pooled, memory, pad = (pooled.repeat_interleave(n, 0),
+                                   memory.repeat_interleave(n, 0), pad.repeat_interleave(n, 0))
+        logits = self.logits(ids[:, :-1], pooled, memory, pad)  # (B * N, L - 1, V)
+        logp = torch.log_softmax(logits, -1).gather(-1, ids[:, 1:, None])[..., 0]
+        total = (logp * (ids[:, 1:] != self.pad_id)).sum(1)  # (B * N,)
+        return total if per_sample else total.reshape(b, n)
+
+
+@functools.cache
+def _zero_shot() -> Any:
+    from .intent import IntentClassifier
+
+    return IntentClassifier()
+
+
+def _template_ids(tokenizer: Any) -> list[list[int]] | None:
+    from ltlkit.errors import LtlkitError
+
+    from .tasks import TASKS
+
+    try:
+        return [list(tokenizer.encode(t.formula)) for t in TASKS]
+    except LtlkitError:  # a vocabulary without the kitchen's propositions
+        return None
+
+
+def rerank_templates(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any,
+                     decoded: list[list[int]], *, temperature: float = 0.05) -> list[list[int]]:
+    """Choose, per sample, among its grammar-constrained output ``decoded`` and the 28 task
+    templates by ``log p_decoder + log p_zero-shot`` (prior ``softmax(cosine / temperature)``
+    from the speech embedding; uniform for a formula outside the library or without speech).
+
+    Every candidate is a valid formula; returns token ids ``<sos> ... <eos>`` per sample.
+    """
+    templates = _template_ids(tokenizer)
+    speech = batch["speech"].cpu().numpy()  # (B, E)
+    if templates is None or speech.shape[1] != _zero_shot().embedding_dim:
+        log.warning("rerank: no kitchen templates or another embedding size; output kept")
+        return decoded
+    k = len(templates)
+    with torch.no_grad():
+        ll = model.sequence_logprobs(batch, _pad(templates, tokenizer.pad_id)).cpu().numpy()
+        own = model.sequence_logprobs(batch, _pad(decoded, tokenizer.pad_id),
+                                      per_sample=True).cpu().numpy()  # (B,)
+    prior = _zero_shot().log_prior(speech, temperature)  # (B, K)
+    uniform = -float(np.log(k))
+    prior[~batch["has_speech"].cpu().numpy().astype(bool)] = uniform
+    out = []
+    for i, ids in enumerate(decoded):
+        scores = ll[i] + prior[i]  # (K,)
+        best = int(np.argmax(scores))
+        keep = ids not in templates and own[i] + uniform > scores[best]
+        out.append(list(ids) if keep else list(templates[best]))
+    return out
+
+
+def _pad(rows: list[list[int]], pad_id: int) -> Tensor:
+    ids = torch.full((len(rows), max(len(r) for r in rows)), pad_id, dtype=torch.long)  # (N, L)
+    for i, r in enumerate(rows):
+        ids[i, :len(r)] = torch.tensor(r, dtype=torch.long)
+    return ids

@@ -210,15 +210,16 @@ def train_default(kind: str, out: str | Path | None = None, fast: bool = False, 
     """Train ``kind`` with the default (or the demo's ``fast``) config once; returns the run.
 
     ``out`` defaults to ``default_run_dir() / kind`` (``kind-fast`` when fast). An existing
-    finished run (``test.json`` present) is reused unless ``force``.
+    finished run (``test.json`` present) this ltlkit can load is reused unless ``force``.
     """
+    from .bundle import run_is_current
     from .config import load_run_config
     from .experiment import FAST_OVERRIDES, train_run
 
     if kind not in FAST_OVERRIDES:
         raise ConfigError(f"unknown model kind {kind!r}; expected one of {sorted(FAST_OVERRIDES)}")
     run = Path(out) if out is not None else default_run_dir() / (f"{kind}-fast" if fast else kind)
-    if (run / "test.json").exists() and (run / "model.safetensors").exists() and not force:
+    if (run / "test.json").exists() and run_is_current(run) and not force:
         return run
     cfg = load_run_config(kind, overrides=FAST_OVERRIDES[kind] if fast else None)
     train_run(cfg, run, progress=progress)

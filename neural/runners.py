@@ -40,7 +40,8 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
 
     :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
     "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
-    row is a formula that parses, within ``cfg.max_len`` tokens.
+    row is a formula that parses, within ``cfg.max_len`` tokens; "rerank" then lets
+    :func:`~ltlkit.neural.ltl_decoder.rerank_templates` replace it by a task template.
     """
     from ltlkit.grammar.constraint import GrammarConstraint
     from ltlkit.grammar.decoding import beam_search, greedy_decode
@@ -56,8 +57,14 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
             ids = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
         else:
             ids = greedy_decode(fn, constraint, batch_size=b)  # (B, L)
+    rows = [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
+    if cfg.decode == "rerank":  # the output or a task template, with the zero-shot prior
+        from .ltl_decoder import rerank_templates
+
+        rows = rerank_templates(model, batch, tokenizer, rows,
+                                temperature=cfg.prior_temperature)
     model.train(was)
-    return [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
+    return rows
 
 
 class _Task:
@@ -143,6 +150,9 @@ class LTLTask(_Task):
                 out[f"n_{name}"] = len(idx)
         out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
                             "predicted": t} for s, t in list(zip(samples, texts))[:12]]
+        from .phrasing_eval import suite_report  # every held-out phrasing, unseen speakers
+
+        out.update(suite_report(self.model, tok))
         return out
 
 

@@ -139,3 +139,27 @@ def test_unknown_model_is_a_config_error(tmp_path):
         bad.encode(["hello there robot"])
     with pytest.raises(ConfigError, match="batch_size"):
         Embedder(batch_size=0)
+
+
+def test_embedder_removes_disfluencies_unless_told_not_to(embedder, tmp_path):
+    from ltlkit.neural.embed import Embedder
+
+    spoken, plain = "uh Baxter, grab the, grab the onion please", "grab the onion"
+    np.testing.assert_allclose(embedder.encode(spoken), embedder.encode(plain), atol=1e-6)
+    raw = Embedder(cache_dir=tmp_path, progress=False, clean=False)
+    assert float(raw.encode(spoken) @ raw.encode(plain)) < 0.999
+
+
+def test_log_prior_is_a_tempered_softmax_of_the_similarities(classifier, embedder):
+    texts = ["grab the onion", "stir the soup"]
+    emb = embedder.encode(texts)  # (2, E)
+    prior = classifier.log_prior(emb)
+    sims = classifier.similarities(texts)
+    np.testing.assert_allclose(np.exp(prior).sum(1), 1.0, rtol=1e-5)
+    assert (prior.argmax(1) == sims.argmax(1)).all()
+    by_hand = sims / classifier.temperature
+    by_hand = by_hand - np.log(np.exp(by_hand).sum(1, keepdims=True))
+    np.testing.assert_allclose(prior, by_hand, rtol=1e-4, atol=1e-4)
+    assert classifier.log_prior(emb, 1.0).max() < prior.max()  # a warmer prior is flatter
+    with pytest.raises(DataError, match="expected embeddings"):
+        classifier.log_prior(np.zeros((2, 7)))

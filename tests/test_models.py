@@ -110,7 +110,7 @@ def test_staged_model_shapes_and_teacher_forcing(autoregressive):
     batch = make_batch()
     pred, losses = model(batch, batch["traj"])
     assert pred.shape == (6, 50, 2)
-    assert set(losses) == {"recon", "velocity", "accel", "loss"}
+    assert set(losses) == {"recon", "endpoint", "velocity", "accel", "loss"}
     gen = model.generate(batch)
     assert gen.shape == (6, 50, 2) and model.training
 
@@ -124,6 +124,52 @@ def test_trajectory_loss_by_hand_and_mask():
     assert out["accel"].item() == pytest.approx(0.5 / 2)  # diffs -1, 0 on x
     masked = trajectory_loss(pred, target, torch.tensor([[False, True, True]]))
     assert masked["velocity"].item() == 0.0
+
+
+def test_endpoint_loss_is_taken_at_the_last_real_step():
+    target = torch.zeros(2, 3, 2)
+    pred = torch.tensor([[[1.0, 0.0], [0.0, 0.0], [1.0, 0.0]]]).repeat(2, 1, 1)  # x: 1, 1, 2
+    assert trajectory_loss(pred, target)["endpoint"].item() == pytest.approx(2.0)  # 2² / 2
+    mask = torch.tensor([[True, True, False], [True, True, True]])  # last real: step 1, step 2
+    out = trajectory_loss(pred, target, mask)
+    assert out["endpoint"].item() == pytest.approx((0.5 + 2.0) / 2)
+
+
+@pytest.mark.parametrize("parametrization", ["displacement", "offset", "position"])
+def test_decoder_parametrizations_by_hand(parametrization):
+    """A constant head: the decoded trajectory follows from the parametrization by hand."""
+    from ltlkit.neural.traj_decoder import _CENTRE, _GAIN, TrajectoryDecoder
+
+    first, scale = (-0.1, 0.2), (4.0, 8.0)
+    dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, first_step=first,
+                            position_scale=scale, parametrization=parametrization).eval()
+    with torch.no_grad():
+        dec.head.weight.zero_()
+        dec.head.bias.copy_(torch.tensor([0.5, -0.25]))
+    start = torch.tensor([[0.1, 0.2], [0.7, 0.4]])  # (B, 2)
+    disp = dec(torch.randn(2, 16), torch.randn(2, 3, 16), torch.zeros(2, 3, dtype=torch.bool),
+               start=start)  # (B, 5, 2) scaled
+    assert torch.allclose(disp[:, 0], torch.tensor(first).expand(2, 2))
+    raw = (disp - torch.tensor(first)) / torch.tensor(scale)  # workspace displacements
+    points = start[:, None] + raw.cumsum(1)  # (B, 5, 2)
+    out = torch.tensor([0.5, -0.25]) * _GAIN[parametrization]
+    if parametrization == "position":  # every later point at the same absolute place
+        expect = (_CENTRE + out / torch.tensor(scale)).expand(2, 4, 2)
+    elif parametrization == "offset":  # every later point at the same offset from the start
+        expect = start[:, None] + out / torch.tensor(scale)
+    else:  # a constant scaled displacement per step
+        expect = start[:, None] + (out - torch.tensor(first)) / torch.tensor(scale) \
+            * torch.arange(1, 5)[None, :, None]
+    assert torch.allclose(points[:, 1:], expect.expand(2, 4, 2), atol=1e-5)
+
+def test_decoder_refuses_bad_parametrization_inputs():
+    from ltlkit.neural.traj_decoder import TrajectoryDecoder
+
+    with pytest.raises(ValueError, match="parametrization must be one of"):
+        TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, parametrization="spline")  # type: ignore
+    dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, parametrization="position")
+    with pytest.raises(ValueError, match="needs the start point"):
+        dec(torch.randn(2, 16), torch.randn(2, 3, 16), torch.zeros(2, 3, dtype=torch.bool))
 
 
 def _fit(model, batch, steps, lr=3e-3):
@@ -177,6 +223,10 @@ def test_gan_loss_weights_are_the_papers():
     (LTLConfig, {"decode": "sample"}, "decode"),
     (StagedConfig, {"horizon": 0}, "horizon"),
     (StagedConfig, {"accel_weight": -1}, "accel_weight"),
+    (StagedConfig, {"endpoint_weight": -1}, "endpoint_weight"),
+    (StagedConfig, {"parametrization": "spline"}, "parametrization"),
+    (GANConfig, {"parametrization": "absolute"}, "parametrization"),
+    (GANConfig, {"endpoint_weight": float("inf")}, "endpoint_weight"),
     (GANConfig, {"lr_d": 0}, "lr_d"),
     (GANConfig, {"disc_hidden": ()}, "disc_hidden"),
     (GANConfig, {"alpha": float("nan")}, "alpha"),
@@ -242,3 +292,69 @@ def test_first_step_is_pinned_to_the_scaled_zero_displacement():
                 gan.sample(batch, 2)[1], gan.generator(batch, targets=batch["traj"])):
         assert torch.allclose(out[:, 0], torch.tensor(first).expand(out.shape[0], 2))
     assert "decoder.first_step" in staged.state_dict()  # saved with the weights
+
+
+def test_heldout_suite_report_of_an_untrained_ltl_model_is_valid_and_consistent():
+    pytest.importorskip("sentence_transformers")
+    from ltlkit.grammar.tokenizer import LTLTokenizer
+    from ltlkit.neural.phrasing_eval import suite_report
+    from ltlkit.neural.tasks import KITCHEN_APS
+
+    tok = LTLTokenizer(KITCHEN_APS)
+    torch.manual_seed(0)
+    model = InstructionToLTL(LTLConfig(**TINY, max_len=24), tok.vocab_size, tok.pad_id).eval()
+    report = suite_report(model, tok, renderings=1)
+    n = report["n_suite"]
+    assert n == 196 and report["validity_suite"] == 1.0
+    assert len(report["suite"]["errors"]) == round((1 - report["semantic_accuracy_suite"]) * n)
+    assert 0 <= report["semantic_accuracy_suite_speech"] <= 1
+    assert len(report["suite"]["per_task"]) == 28
+
+
+def test_sequence_logprobs_match_the_teacher_forced_loss():
+    model = InstructionToLTL(LTLConfig(**TINY, dropout=0.0), V, PAD).eval()
+    batch = make_batch()
+    ids = batch["ltl_ids"]
+    with torch.no_grad():
+        _, loss = model(batch, ids)
+        own = model.sequence_logprobs(batch, ids, per_sample=True)  # (B,)
+        cross = model.sequence_logprobs(batch, ids)  # (B, B)
+    n_tokens = int((ids[:, 1:] != PAD).sum())
+    assert own.shape == (6,) and cross.shape == (6, 6)
+    assert torch.allclose(-own.sum() / n_tokens, loss, atol=1e-5)
+    assert torch.allclose(torch.diagonal(cross), own, atol=1e-5)
+    assert (own < 0).all()
+
+
+def test_rerank_scores_decoder_likelihood_plus_zero_shot_prior_by_hand():
+    pytest.importorskip("sentence_transformers")
+    import numpy as np
+
+    from ltlkit.grammar.tokenizer import LTLTokenizer
+    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.intent import IntentClassifier
+    from ltlkit.neural.ltl_decoder import rerank_templates
+    from ltlkit.neural.tasks import KITCHEN_APS, TASKS
+
+    tok = LTLTokenizer(KITCHEN_APS)
+    model = InstructionToLTL(LTLConfig(**TINY, max_len=24), tok.vocab_size, tok.pad_id).eval()
+    torch.nn.init.zeros_(model.head.weight)
+    torch.nn.init.zeros_(model.head.bias)  # uniform next-token distribution
+    batch = make_batch(28)
+    emb = Embedder(progress=False).encode([t.paraphrases[0] for t in TASKS])  # (28, 384)
+    batch["speech"] = torch.from_numpy(emb)
+    batch["has_speech"][-1] = False
+    decoded = [list(tok.encode("F(apple & F(bowl & F(pot & F(pan & F sink))))"))] * 28
+    templates = [list(tok.encode(t.formula)) for t in TASKS]
+    out = rerank_templates(model, batch, tok, decoded)  # a valid non-template output
+    # by hand: log-likelihood = -(tokens after <sos>) * log V, prior = log softmax(cos / 0.05)
+    ll = -np.array([len(t) - 1 for t in templates + decoded[:1]]) * np.log(tok.vocab_size)
+    prior = IntentClassifier().log_prior(emb, 0.05)
+    prior[-1] = -np.log(28)
+    for i, o in enumerate(out):
+        scores = ll[:28] + prior[i]
+        own = ll[28] - np.log(28)
+        expected = decoded[0] if own > scores.max() else templates[int(np.argmax(scores))]
+        assert o == expected, (i, TASKS[i].label)
+    assert sum(o == templates[i] for i, o in enumerate(out)) >= 14  # the prior mostly decides
+    assert decoded[0] not in out  # the long non-template output always loses here

@@ -7,9 +7,9 @@ import re
 import numpy as np
 import pytest
 
-from ltlkit.errors import DataError, InfeasibleError
+from ltlkit.errors import ConfigError, DataError, InfeasibleError
 from ltlkit.neural.demos import START_CLUSTERS
-from ltlkit.neural.phrasing import SpeakerStyle, render
+from ltlkit.neural.phrasing import SpeakerStyle, clean_utterance, render, vary
 from ltlkit.neural.tasks import (
     ACTIONS,
     KITCHEN_APS,
@@ -153,3 +153,86 @@ def test_phrasing_split_validation():
         task("AddSalt").phrasings("test")
     with pytest.raises(DataError, match="SpeakerStyle.p_filler"):
         SpeakerStyle(p_filler=1.5)
+
+
+def test_heldout_phrasings_are_distinct_from_training_ones():
+    """A held-out phrasing is no training phrasing, referential phrase or part of one (else the
+    held-out subset of the test split would count training utterances)."""
+    train = [(t.label, _norm(p)) for t in TASKS for p in t.paraphrases + t.referential]
+    held = [(t.label, _norm(p)) for t in TASKS for p in t.heldout]
+    assert len(held) == len({h for _, h in held}) >= 28 * 7
+    for label, h in held:
+        inside = [(lab, p) for lab, p in train if h in p]
+        assert not inside, (label, h, inside)
+
+
+def test_vary_never_produces_a_heldout_phrasing():
+    held = [_norm(p) for t in TASKS for p in t.heldout]
+    rng = np.random.default_rng(3)
+    outputs = {vary(p, rng) for t in TASKS for p in t.paraphrases for _ in range(20)}
+    assert len(outputs) > 2000  # the rules do vary the phrasings
+    for text in outputs:
+        assert not any(h in _norm(text) for h in held), text
+    assert vary("grab the onion", np.random.default_rng(0), steps=0) == "grab the onion"
+
+
+def test_training_split_never_renders_a_heldout_phrasing():
+    held = [_norm(p) for t in TASKS for p in t.heldout]
+    rng = np.random.default_rng(11)
+    styles = [SpeakerStyle.sample(rng) for _ in range(8)]
+    for t in TASKS:
+        for i in range(60):
+            text = _norm(render(t, rng, styles[i % 8], split="train", allow_reference=i % 2 == 1))
+            assert not any(h in text for h in held), (t.label, text)
+
+
+def test_render_draws_one_number_from_the_callers_generator():
+    a, b = np.random.default_rng(4), np.random.default_rng(4)
+    render(task("AddSalt"), a, split="all", allow_reference=True)
+    b.integers(2**63)
+    assert a.random() == b.random()
+
+
+def test_kitchen_dataset_keeps_heldout_phrasings_to_test_speakers():
+    from ltlkit.neural.data import plan_cache_dir
+    from ltlkit.neural.dataset import KitchenDataset
+
+    data = KitchenDataset.build(400, seed=0, plan_cache=plan_cache_dir())
+    held = [_norm(p) for t in TASKS for p in t.heldout]
+    used = {name: sum(any(h in _norm(s.instruction) for h in held) for s in data.split(name))
+            for name in ("train", "val", "test")}
+    assert used["train"] == used["val"] == 0, used
+    assert used["test"] > 0, used
+
+
+@pytest.mark.parametrize("spoken, clean", [
+    ("uh Baxster, pick up the, pick up the potato", "pick up the potato"),
+    ("ok so can you throw some herbs into the soup", "throw some herbs into the soup"),
+    ("alright so could, could you get the frying pan hot", "get the frying pan hot"),
+    ("now Baxter twist the, twist the left knob back off", "twist the left knob back off"),
+    ("lid off please", "lid off"),
+    ("go to the left", "go to the left"),
+    ("pick up the knife and chop the onion", "pick up the knife and chop the onion"),
+    ("ok", "ok"),
+    ("the the pot", "the pot"),
+])
+def test_clean_utterance(spoken, clean):
+    assert clean_utterance(spoken) == clean
+
+
+def test_heldout_suite_covers_every_heldout_phrasing_once_per_rendering():
+    from ltlkit.neural.phrasing_eval import heldout_suite
+
+    suite = heldout_suite(2, seed=3)
+    assert len(suite) == 2 * sum(len(t.heldout) for t in TASKS)
+    for t in TASKS:
+        mine = [s for s in suite if s.task == t.label]
+        for phrase in t.heldout:
+            hits = [s for s in mine if _norm(phrase) in _norm(s.instruction)]
+            assert len(hits) >= 2, (t.label, phrase)
+        assert all(s.formula.equivalent(t.template) for s in mine)
+    assert 0.6 < np.mean([s.gesture is not None for s in suite]) < 0.95
+    again = heldout_suite(2, seed=3)
+    assert [s.instruction for s in again] == [s.instruction for s in suite]
+    with pytest.raises(ConfigError, match="renderings"):
+        heldout_suite(0)

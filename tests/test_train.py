@@ -245,3 +245,31 @@ def test_train_default_reuses_a_finished_run_and_checks_kind(runs, monkeypatch, 
         train_default("diffusion", tmp_path)
     monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
     assert default_run_dir() == tmp_path / "runs"
+
+
+def test_stale_cached_runs_are_refused_or_skipped(runs, monkeypatch, tmp_path):
+    """A generator trained by an older ltlkit: a clear CheckpointError, or skipped in the cache."""
+    import shutil
+
+    from ltlkit.neural.bundle import ModelBundle, run_is_current
+    from ltlkit.neural.pretrained import load_generator
+
+    cache = tmp_path / "runs"
+    old = cache / "gan-fast"
+    shutil.copytree(runs["gan"][0], old)
+    meta = json.loads((old / "meta.json").read_text())
+    for key in ("traj_format", "position_scale"):  # what runs of format 1 lacked
+        meta.pop(key)
+    (old / "meta.json").write_text(json.dumps(meta))
+    partial = cache / "ltl-fast"  # weights without a config: not a finished run
+    partial.mkdir()
+    shutil.copy(runs["ltl"][0] / "model.safetensors", partial)
+    assert run_is_current(runs["gan"][0]) and run_is_current(runs["ltl"][0])
+    assert not run_is_current(old) and not run_is_current(partial)
+    for load in (load_generator, ModelBundle.open):
+        with pytest.raises(CheckpointError, match="older ltlkit.*--retrain"):
+            load(old)
+    monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
+    assert ModelBundle.open() is None  # the default cache: stale runs are ignored
+    shutil.copytree(runs["gan"][0], cache / "gan")
+    assert ModelBundle.open().generator is not None

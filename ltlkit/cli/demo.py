@@ -71,16 +71,19 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _model(retrain: bool) -> Any:
-    """The cached demo generator, trained now if missing (fast settings)."""
+    """The cached demo generator, trained now if missing or made by an older ltlkit (fast
+    settings)."""
     from ltlkit.cli._common import Output, check_outputs
-    from ltlkit.neural.bundle import ModelBundle
+    from ltlkit.neural.bundle import ModelBundle, run_is_current
     from ltlkit.neural.pretrained import default_run_dir, train_default
 
     run_dir = default_run_dir() / "gan-fast"
-    if retrain or not (run_dir / "model.safetensors").is_file():
+    stale = (run_dir / "model.safetensors").is_file() and not run_is_current(run_dir)
+    if retrain or stale or not (run_dir / "model.safetensors").is_file():
         check_outputs(Output("the model cache ($LTLKIT_CACHE)", run_dir, folder=True))
-        print(f"training the demo generator into {run_dir} (fast settings) ...")
-        train_default("gan", run_dir, fast=True, force=retrain, progress=True)
+        why = " (the cached one was trained by an older ltlkit)" if stale else ""
+        print(f"training the demo generator into {run_dir} (fast settings){why} ...")
+        train_default("gan", run_dir, fast=True, force=retrain or stale, progress=True)
     return ModelBundle.open(run_dir)
 
 
