@@ -379,7 +379,6 @@ class AxisKernel:
         for i in range(self.K + 1):
             self.Gb[i:, i] = np.diagonal(G, -i)
         self.rhos = np.array(_RHOS)
-        self.ws = _workspace(self.n, self.m, self.K)
 
     def solve(self, Y: np.ndarray, tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
         """``Y (N, T-1)`` (start at the origin, removed) → ``(X (N, T-1), steps (N,))``;
@@ -387,6 +386,7 @@ class AxisKernel:
         Y = np.ascontiguousarray(Y, dtype=np.float64)
         X = np.empty_like(Y)
         steps = np.empty(Y.shape[0], dtype=np.int64)
+        ws = _workspace(self.n, self.m, self.K)  # per call: the kernel releases the GIL
         _solve_all(Y, self.rt, self.rc, self.rk, self.Gb, self.rhos, _NEWTON_MAX, _OUTER_MAX,
-                   float(tol), X, steps, self.ws)
+                   float(tol), X, steps, ws)
         return X, steps
