@@ -17,6 +17,7 @@ an exact feasibility-restoring scaling about the start point) and never reported
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -196,6 +197,7 @@ class Smoother:
         self.config = SmootherConfig(T, float(dt), float(vmax), float(amax), norm,
                                      float(jerk_weight), float(eps), solver)
         self._backends: dict[tuple[Any, ...], Any] = {}
+        self._lock = threading.Lock()  # OSQP and CasADi solver objects are not thread-safe
 
     def __repr__(self) -> str:
         c = self.config
@@ -239,7 +241,8 @@ class Smoother:
             if not 0 < c.step < self.config.T or c.A.shape[1] != d:
                 raise ConfigError(f"cell constraint at step {c.step} does not fit T="
                                   f"{self.config.T}, d={d} (step 0 is the fixed start)")
-        backend = self._backend(d, cells_t, pins)
+        with self._lock:
+            backend = self._backend(d, cells_t, pins)
         t0 = time.perf_counter()
         out = np.empty_like(batch)
         statuses, iterations = ["solved"] * len(batch), 0
@@ -248,18 +251,18 @@ class Smoother:
                                                         pins.end_velocity))
         if plain and self.config.norm == "box":  # the compiled kernel, where it pays off
             todo, iterations = backend.solve_kernel(batch, out)
-        for i in todo:
-            yb = batch[i]
-            try:
-                out[i], status, its = backend.solve(yb, pins)
-            except InfeasibleError as exc:
-                if single:
-                    raise
-                first = str(exc).splitlines()[0]
-                raise InfeasibleError(f"trajectory {i} of the batch: {first}",
-                                      exc.reasons) from exc
-            statuses[i] = status
-            iterations += its
+        with self._lock:  # the compiled kernel above runs unlocked
+            for i in todo:
+                try:
+                    out[i], status, its = backend.solve(batch[i], pins)
+                except InfeasibleError as exc:
+                    if single:
+                        raise
+                    first = str(exc).splitlines()[0]
+                    raise InfeasibleError(f"trajectory {i} of the batch: {first}",
+                                          exc.reasons) from exc
+                statuses[i] = status
+                iterations += its
         elapsed = time.perf_counter() - t0
         return _result(self.config, batch, out, statuses, iterations, elapsed, single)
 

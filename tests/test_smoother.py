@@ -158,6 +158,18 @@ def test_extreme_scales_still_meet_the_bounds(solver, T, d, scale, vmax, amax, d
     np.testing.assert_array_equal(result.points[:, 0], ys[:, 0])
 
 
+def test_a_smoother_is_safe_to_share_between_threads():
+    from concurrent.futures import ThreadPoolExecutor
+
+    ys = np.cumsum(np.random.default_rng(11).normal(0, 0.15, (4, 300, 50, 2)), axis=2)
+    smoother = Smoother(50, 0.1, 1.0, 2.0, solver="kernel")
+    alone = [smoother.project(y).points for y in ys]
+    with ThreadPoolExecutor(4) as pool:  # the kernel releases the GIL
+        together = list(pool.map(lambda y: smoother.project(y).points, ys))
+    for a, b in zip(alone, together):  # OSQP's warm starts depend on the order: round-off
+        np.testing.assert_allclose(a, b, atol=1e-9)
+
+
 def test_jerk_weight_matches_cvxpy():
     y = np.cumsum(np.random.default_rng(3).normal(0, 0.1, (25, 2)), axis=0)
     result = Smoother(25, 0.1, 1.0, 3.0, jerk_weight=5.0).project(y)
