@@ -322,8 +322,7 @@ def _result(c: SmootherConfig, y: np.ndarray, x: np.ndarray, statuses: list[str]
     obj = ((x - y) ** 2).sum(axis=(1, 2))
     if c.jerk_weight:
         obj = obj + c.jerk_weight * (np.diff(x, 3, axis=1) ** 2).sum(axis=(1, 2))
-    ok = bool((speed <= c.vmax * (1 + BOUND_RTOL)).all()
-              and (accel <= c.amax * (1 + BOUND_RTOL)).all())
+    ok = bool(within_bounds(x, c).all())
     if not ok:  # a bug, not a user error: the backends restore feasibility before returning
         raise RuntimeError("internal error: smoothed trajectory breaks the bounds")
     status = "solved" if all(s == "solved" for s in statuses) else "solved_inaccurate"
@@ -360,10 +359,11 @@ def restore_feasibility(x: np.ndarray, c: SmootherConfig) -> tuple[np.ndarray, f
     return np.repeat(x[:1], x.shape[0], axis=0), 0.0
 
 
-def within_bounds(x: np.ndarray, c: SmootherConfig) -> bool:
-    """True when ``x (T, d)`` meets vmax and amax to :data:`BOUND_RTOL` relative."""
+def within_bounds(x: np.ndarray, c: SmootherConfig) -> Any:
+    """Whether ``x (T, d)`` meets vmax and amax to :data:`BOUND_RTOL` relative: a bool, or a
+    bool array ``(B,)`` for a batch ``(B, T, d)``."""
     speed, accel = motion_stats(x, c.dt, c.norm)
-    return speed <= c.vmax * (1 + BOUND_RTOL) and accel <= c.amax * (1 + BOUND_RTOL)
+    return (speed <= c.vmax * (1 + BOUND_RTOL)) & (accel <= c.amax * (1 + BOUND_RTOL))
 
 
 def cells_missed(x: np.ndarray, cells: Sequence[CellConstraint]) -> list[str]:

@@ -17,7 +17,6 @@ from ltlkit.synthesis.smoother import (
     Pins,
     SmootherConfig,
     cells_missed,
-    motion_stats,
     pins_ok,
     restore_feasibility,
     within_bounds,
@@ -141,9 +140,7 @@ class BoxQP:
         X, steps = kernel.solve(Y)
         x = np.concatenate([np.zeros((B, d, 1)), X.reshape(B, d, T - 1)], axis=2)
         out[:] = x.transpose(0, 2, 1) + y0
-        good = (steps.reshape(B, d) > 0).all(axis=1)  # (B,)
-        speed, accel = motion_stats(out, c.dt, "box")
-        good &= (speed <= c.vmax * (1 + BOUND_RTOL)) & (accel <= c.amax * (1 + BOUND_RTOL))
+        good = (steps.reshape(B, d) > 0).all(axis=1) & within_bounds(out, c)  # (B,)
         left = np.flatnonzero(~good).tolist()
         if left:
             log.debug("box smoother: kernel left %d of %d trajectories to OSQP", len(left), B)
@@ -220,11 +217,8 @@ class BoxQP:
         if stage:
             self.solver.update_settings(eps_abs=c.eps, eps_rel=c.eps)
         if exact is not None:
-            x = self._points(exact, y0)
-            if within_bounds(x, c):
-                return x, "solved", iters
-            x, s = restore_feasibility(x, c)  # the rounding of large coordinates, at most
-            return x, ("solved" if 1.0 - s <= 1e-6 else "solved_inaccurate"), iters
+            x, status = _into_bounds(self._points(exact, y0), c, "solved")  # rounding, at most
+            return x, status, iters
         x = self._points(res.x, y0)
         where = f"{T} steps, vmax = {c.vmax:.6g}, amax = {c.amax:.6g}{_pin_text(pins)}"
         infeasible = res.info.status_val != self._status_solved and "infeasible" in res.info.status
@@ -238,11 +232,9 @@ class BoxQP:
                       f"violation {violation:.3g}; {where})")
             raise InfeasibleError("no trajectory meets the bounds and constraints", [reason])
         status = "solved" if res.info.status_val == self._status_solved else "solved_inaccurate"
-        if not within_bounds(x, c):  # a plain problem is always feasible: scale into bounds
-            x, s = restore_feasibility(x, c)
-            log.debug("box smoother: restored feasibility by scaling %.3g", s)
-            if far or 1.0 - s > 1e-6:
-                status = "solved_inaccurate"  # feasible, but visibly short of optimal
+        if far:
+            status = "solved_inaccurate"  # OSQP never got close: feasible only once scaled
+        x, status = _into_bounds(x, c, status)  # a plain problem is always feasible
         problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",
@@ -308,6 +300,16 @@ class BoxQP:
         x = xv.reshape(self.d, self.config.T).T + y0  # (T, w)
         x[0] = y0  # the start is pinned; drop OSQP's round-off there
         return x
+
+
+def _into_bounds(x: np.ndarray, c: SmootherConfig, status: str) -> tuple[np.ndarray, str]:
+    """``x (T, d)`` scaled about its start into the bounds when it is outside; a scaling that
+    moves it visibly (more than 1e-6 relative) makes the status "solved_inaccurate"."""
+    if within_bounds(x, c):
+        return x, status
+    x, s = restore_feasibility(x, c)
+    log.debug("box smoother: restored feasibility by scaling %.3g", s)
+    return x, (status if 1.0 - s <= 1e-6 else "solved_inaccurate")
 
 
 def _pin_text(pins: Pins) -> str:
