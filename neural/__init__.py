@@ -14,71 +14,71 @@ from ltlkit._lazy import lazy_exports
 # public name -> module that defines it
 _EXPORTS = {
     # data (H7)
-    "Task": "ltlkit.neural.tasks",
-    "TASKS": "ltlkit.neural.tasks",
-    "TASK_LABELS": "ltlkit.neural.tasks",
-    "ACTIONS": "ltlkit.neural.tasks",
-    "OBJECTS": "ltlkit.neural.tasks",
-    "KITCHEN_APS": "ltlkit.neural.tasks",
-    "task": "ltlkit.neural.tasks",
-    "Sample": "ltlkit.neural.sample",
-    "KitchenDataset": "ltlkit.neural.dataset",
-    "DatasetConfig": "ltlkit.neural.dataset",
-    "DemoConfig": "ltlkit.neural.demos",
-    "DemoGenerator": "ltlkit.neural.demos",
-    "load_natsgld": "ltlkit.neural.natsgld",
-    "NatsgldReport": "ltlkit.neural.natsgld",
-    "is_instruction": "ltlkit.neural.natsgld",
-    "load_nl2ltl": "ltlkit.neural.nl2ltl",
-    "Embedder": "ltlkit.neural.embed",
+    "Task": "ltlkit.neural.data.tasks",
+    "TASKS": "ltlkit.neural.data.tasks",
+    "TASK_LABELS": "ltlkit.neural.data.tasks",
+    "ACTIONS": "ltlkit.neural.data.tasks",
+    "OBJECTS": "ltlkit.neural.data.tasks",
+    "KITCHEN_APS": "ltlkit.neural.data.tasks",
+    "task": "ltlkit.neural.data.tasks",
+    "Sample": "ltlkit.neural.data.sample",
+    "KitchenDataset": "ltlkit.neural.data.kitchen",
+    "DatasetConfig": "ltlkit.neural.data.kitchen",
+    "DemoConfig": "ltlkit.neural.data.demonstrations",
+    "DemoGenerator": "ltlkit.neural.data.demonstrations",
+    "load_natsgld": "ltlkit.neural.data.natsgld",
+    "NatsgldReport": "ltlkit.neural.data.natsgld",
+    "is_instruction": "ltlkit.neural.data.natsgld",
+    "load_nl2ltl": "ltlkit.neural.data.nl2ltl",
+    "Embedder": "ltlkit.neural.data.embeddings",
     "IntentClassifier": "ltlkit.neural.intent",
     "Intent": "ltlkit.neural.intent",
     "SessionContext": "ltlkit.neural.intent",
     "evaluate_intent": "ltlkit.neural.intent",
-    "TrajectoryScaler": "ltlkit.neural.preprocess",
-    "preprocess_gesture": "ltlkit.neural.preprocess",
-    "synth_gesture": "ltlkit.neural.gesture",
-    "SampleDataset": "ltlkit.neural.torchdata",  # imports torch
-    "collate": "ltlkit.neural.torchdata",  # imports torch
-    "make_loader": "ltlkit.neural.torchdata",  # imports torch
+    "TrajectoryScaler": "ltlkit.neural.data.preprocess",
+    "preprocess_gesture": "ltlkit.neural.data.preprocess",
+    "synth_gesture": "ltlkit.neural.data.gestures",
+    "SampleDataset": "ltlkit.neural.data.loaders",  # imports torch
+    "collate": "ltlkit.neural.data.loaders",  # imports torch
+    "make_loader": "ltlkit.neural.data.loaders",  # imports torch
     # models, training, evaluation (H8); the model modules import torch
-    "InstructionToLTL": "ltlkit.neural.ltl_decoder",
-    "StagedModel": "ltlkit.neural.traj_decoder",
-    "TrajectoryDecoder": "ltlkit.neural.traj_decoder",
-    "trajectory_loss": "ltlkit.neural.traj_decoder",
-    "AdversarialModel": "ltlkit.neural.gan",
-    "Generator": "ltlkit.neural.gan",
-    "Discriminator": "ltlkit.neural.gan",
-    "FusionTransformer": "ltlkit.neural.fusion",
-    "SpeechEncoder": "ltlkit.neural.encoders",
-    "GestureEncoder": "ltlkit.neural.encoders",
-    "HistoryEncoder": "ltlkit.neural.encoders",
-    "LTLEncoder": "ltlkit.neural.encoders",
-    "LTLConfig": "ltlkit.neural.config",
-    "StagedConfig": "ltlkit.neural.config",
-    "GANConfig": "ltlkit.neural.config",
-    "TrainConfig": "ltlkit.neural.config",
-    "RunConfig": "ltlkit.neural.config",
-    "load_run_config": "ltlkit.neural.config",
-    "Trainer": "ltlkit.neural.train",
-    "train_run": "ltlkit.neural.experiment",
-    "retest_run": "ltlkit.neural.experiment",
+    "InstructionToLTL": "ltlkit.neural.models.ltl_decoder",
+    "StagedModel": "ltlkit.neural.models.traj_decoder",
+    "TrajectoryDecoder": "ltlkit.neural.models.traj_decoder",
+    "trajectory_loss": "ltlkit.neural.models.traj_decoder",
+    "AdversarialModel": "ltlkit.neural.models.gan",
+    "Generator": "ltlkit.neural.models.gan",
+    "Discriminator": "ltlkit.neural.models.gan",
+    "FusionTransformer": "ltlkit.neural.models.fusion",
+    "SpeechEncoder": "ltlkit.neural.models.encoders",
+    "GestureEncoder": "ltlkit.neural.models.encoders",
+    "HistoryEncoder": "ltlkit.neural.models.encoders",
+    "LTLEncoder": "ltlkit.neural.models.encoders",
+    "LTLConfig": "ltlkit.neural.models.config",
+    "StagedConfig": "ltlkit.neural.models.config",
+    "GANConfig": "ltlkit.neural.models.config",
+    "TrainConfig": "ltlkit.neural.models.config",
+    "RunConfig": "ltlkit.neural.models.config",
+    "load_run_config": "ltlkit.neural.models.config",
+    "Trainer": "ltlkit.neural.training.trainer",
+    "train_run": "ltlkit.neural.training.experiment",
+    "retest_run": "ltlkit.neural.training.experiment",
     "load_generator": "ltlkit.neural.pretrained",
     "load_ltl_model": "ltlkit.neural.pretrained",
     "default_run_dir": "ltlkit.neural.pretrained",
     "train_default": "ltlkit.neural.pretrained",
     "TrajectorySampler": "ltlkit.neural.pretrained",
     "LTLTranslator": "ltlkit.neural.pretrained",
-    "ade": "ltlkit.neural.metrics",
-    "fde": "ltlkit.neural.metrics",
-    "trajectory_errors": "ltlkit.neural.metrics",
-    "exact_match": "ltlkit.neural.metrics",
-    "prefix_accuracy": "ltlkit.neural.metrics",
-    "paren_balance": "ltlkit.neural.metrics",
-    "validity": "ltlkit.neural.metrics",
-    "semantic_accuracy": "ltlkit.neural.metrics",
-    "formal_report": "ltlkit.neural.formal_eval",
-    "compare_runs": "ltlkit.neural.evaluation",
+    "ade": "ltlkit.neural.evaluation.metrics",
+    "fde": "ltlkit.neural.evaluation.metrics",
+    "trajectory_errors": "ltlkit.neural.evaluation.metrics",
+    "exact_match": "ltlkit.neural.evaluation.metrics",
+    "prefix_accuracy": "ltlkit.neural.evaluation.metrics",
+    "paren_balance": "ltlkit.neural.evaluation.metrics",
+    "validity": "ltlkit.neural.evaluation.metrics",
+    "semantic_accuracy": "ltlkit.neural.evaluation.metrics",
+    "formal_report": "ltlkit.neural.evaluation.formal",
+    "compare_runs": "ltlkit.neural.evaluation.runs",
     "ModelBundle": "ltlkit.neural.bundle",
 }
 
@@ -155,14 +155,14 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit.neural.dataset import DatasetConfig, KitchenDataset
-    from ltlkit.neural.demos import DemoConfig, DemoGenerator
-    from ltlkit.neural.embed import Embedder
-    from ltlkit.neural.gesture import synth_gesture
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+    from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
+    from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.data.gestures import synth_gesture
     from ltlkit.neural.intent import Intent, IntentClassifier, SessionContext, evaluate_intent
-    from ltlkit.neural.natsgld import NatsgldReport, is_instruction, load_natsgld
-    from ltlkit.neural.nl2ltl import load_nl2ltl
-    from ltlkit.neural.preprocess import TrajectoryScaler, preprocess_gesture
-    from ltlkit.neural.sample import Sample
-    from ltlkit.neural.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS, TASKS, Task, task
-    from ltlkit.neural.torchdata import SampleDataset, collate, make_loader
+    from ltlkit.neural.data.natsgld import NatsgldReport, is_instruction, load_natsgld
+    from ltlkit.neural.data.nl2ltl import load_nl2ltl
+    from ltlkit.neural.data.preprocess import TrajectoryScaler, preprocess_gesture
+    from ltlkit.neural.data.sample import Sample
+    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS, TASKS, Task, task
+    from ltlkit.neural.data.loaders import SampleDataset, collate, make_loader

@@ -20,7 +20,7 @@ log = logging.getLogger(__name__)
 def run_is_current(run_dir: str | Path) -> bool:
     """Whether this ltlkit can load the run folder (False for a trajectory run trained by an
     older version, or for a folder that is not a finished run: retrain it)."""
-    from .experiment import TRAJ_FORMAT, read_run
+    from ltlkit.neural.training.experiment import TRAJ_FORMAT, read_run
 
     run = Path(run_dir)
     if not (run / "model.safetensors").is_file():
@@ -73,7 +73,7 @@ class ModelBundle:
             runs = [r for r in runs if r not in stale]
             if not runs:
                 return None
-        from .experiment import read_run
+        from ltlkit.neural.training.experiment import read_run
 
         generator = translator = None
         for run in runs:
@@ -102,6 +102,6 @@ class ModelBundle:
 
 @functools.cache
 def shared_embedder() -> Any:
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
 
     return Embedder(progress=False)

@@ -22,12 +22,12 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from ltlkit.errors import ConfigError, DataError
-from ltlkit.neural.tasks import TASKS, task
+from ltlkit.neural.data.tasks import TASKS, task
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
-    from ltlkit.neural.embed import Embedder
-    from ltlkit.neural.sample import Sample
+    from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.data.sample import Sample
 
 __all__ = ["Intent", "IntentClassifier", "IntentReport", "SessionContext", "evaluate_intent"]
 
@@ -85,7 +85,7 @@ class IntentClassifier:
         if temperature <= 0 or min(stay, advance, back) < 0 or not 0 < decay < 1:
             raise ConfigError("temperature > 0, stay/advance/back >= 0 and 0 < decay < 1 needed")
         if embedder is None:
-            from ltlkit.neural.embed import Embedder
+            from ltlkit.neural.data.embeddings import Embedder
 
             embedder = Embedder(progress=False)
         self.embedder = embedder

@@ -39,7 +39,7 @@ def default_run_dir() -> Path:
 
 
 def _load(run_dir: str | Path, kinds: tuple[str, ...]) -> tuple[Any, Any, dict[str, Any]]:
-    from .experiment import build_model, load_weights, read_run
+    from ltlkit.neural.training.experiment import build_model, load_weights, read_run
 
     run = Path(run_dir)
     cfg, meta = read_run(run)
@@ -52,8 +52,8 @@ def _load(run_dir: str | Path, kinds: tuple[str, ...]) -> tuple[Any, Any, dict[s
 
 
 def _resolve_task(task_or_intent: Any) -> Any:
-    """A :class:`~ltlkit.neural.tasks.Task` from a label, a Task or an Intent (``.task``)."""
-    from .tasks import Task, task
+    """A :class:`~ltlkit.neural.data.tasks.Task` from a label, a Task or an Intent (``.task``)."""
+    from ltlkit.neural.data.tasks import Task, task
 
     if isinstance(task_or_intent, Task):
         return task_or_intent
@@ -69,7 +69,7 @@ class TrajectorySampler:
     """A trained trajectory generator (adversarial or staged) in workspace coordinates."""
 
     def __init__(self, run_dir: str | Path) -> None:
-        from .preprocess import TrajectoryScaler
+        from ltlkit.neural.data.preprocess import TrajectoryScaler
 
         self.run_dir = Path(run_dir)
         self.config, self.model, self.meta = _load(self.run_dir, ("gan", "staged"))
@@ -129,7 +129,7 @@ class TrajectorySampler:
             else:
                 disp = self.model.generate(self._batch(t, speech_embedding, start_arr, 1))
                 disp = disp.expand(n_samples, -1, -1)  # (n, T, 2)
-        from .runners import to_absolute
+        from ltlkit.neural.training.pathways import to_absolute
 
         return to_absolute(self.scaler, disp.numpy(), start_arr[None])  # (n, T, 2)
 
@@ -151,7 +151,7 @@ class LTLTranslator:
     @property
     def embedder(self) -> Any:
         if self._embedder is None:
-            from .embed import Embedder
+            from ltlkit.neural.data.embeddings import Embedder
 
             self._embedder = Embedder(progress=False)
         return self._embedder
@@ -160,8 +160,8 @@ class LTLTranslator:
         """Formulas for samples (their speech and gesture, embedding speech where missing)."""
         from dataclasses import replace
 
-        from .runners import decode_ltl
-        from .torchdata import SampleDataset, collate
+        from ltlkit.neural.training.pathways import decode_ltl
+        from ltlkit.neural.data.loaders import SampleDataset, collate
 
         need = [i for i, s in enumerate(samples) if s.speech is None]
         if need:
@@ -169,7 +169,7 @@ class LTLTranslator:
             samples = list(samples)
             for i, e in zip(need, emb):
                 samples[i] = replace(samples[i], speech=e)
-        from .preprocess import TrajectoryScaler
+        from ltlkit.neural.data.preprocess import TrajectoryScaler
 
         ds = SampleDataset(samples, tokenizer=self.tokenizer, scaler=TrajectoryScaler(
             (0.0, 0.0), (1.0, 1.0)), speech_dim=int(self.meta["speech_dim"]))
@@ -183,8 +183,8 @@ class LTLTranslator:
 
     def translate(self, texts: Sequence[str] | str) -> list[Any]:
         """One :class:`~ltlkit.Formula` per instruction text (always a valid formula)."""
-        from .sample import Sample
-        from .tasks import TASKS
+        from ltlkit.neural.data.sample import Sample
+        from ltlkit.neural.data.tasks import TASKS
 
         items = [texts] if isinstance(texts, str) else list(texts)
         if not items:
@@ -212,9 +212,9 @@ def train_default(kind: str, out: str | Path | None = None, fast: bool = False, 
     ``out`` defaults to ``default_run_dir() / kind`` (``kind-fast`` when fast). An existing
     finished run (``test.json`` present) this ltlkit can load is reused unless ``force``.
     """
-    from .bundle import run_is_current
-    from .config import load_run_config
-    from .experiment import FAST_OVERRIDES, train_run
+    from ltlkit.neural.bundle import run_is_current
+    from ltlkit.neural.models.config import load_run_config
+    from ltlkit.neural.training.experiment import FAST_OVERRIDES, train_run
 
     if kind not in FAST_OVERRIDES:
         raise ConfigError(f"unknown model kind {kind!r}; expected one of {sorted(FAST_OVERRIDES)}")

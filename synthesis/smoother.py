@@ -39,7 +39,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 Norm = Literal["box", "l2"]
-#: "auto": the compiled exact kernel (:mod:`ltlkit.synthesis._banded`) for plain box batches
+#: "auto": the compiled exact kernel (:mod:`ltlkit.synthesis._exact_kernel`) for plain box batches
 #: once it is loaded or when the batch is large, OSQP otherwise; "osqp": always OSQP;
 #: "kernel": the kernel for every plain box problem (OSQP still takes pins, cells, jerk).
 Solver = Literal["auto", "osqp", "kernel"]

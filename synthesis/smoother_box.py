@@ -156,19 +156,19 @@ class BoxQP:
             return _KERNELS[key]
         if c.solver == "auto" and not _KERNELS and problems < KERNEL_MIN_PROBLEMS:
             return None  # not worth loading the kernel for a small batch
-        from ltlkit.synthesis import _banded
+        from ltlkit.synthesis import _exact_kernel
 
-        if not _banded.available():
+        if not _exact_kernel.available():
             if c.solver == "kernel":
                 raise ConfigError("solver='kernel' needs numba, which is not installed "
                                   "(pip install numba), or use solver='osqp'")
             log.info("box smoother: numba is not installed; OSQP solves every problem")
             return None
-        if c.solver == "auto" and not _KERNELS and not _banded.cached():
+        if c.solver == "auto" and not _KERNELS and not _exact_kernel.cached():
             if problems < KERNEL_MIN_PROBLEMS_COMPILE:
                 return None  # compiling would cost more than OSQP on this batch
             log.info("box smoother: compiling the exact kernel once (10-15 s, then cached)")
-        _KERNELS[key] = _banded.AxisKernel(c.T, c.dv, c.da)
+        _KERNELS[key] = _exact_kernel.AxisKernel(c.T, c.dv, c.da)
         return _KERNELS[key]
 
     def _bounds(self, y0: np.ndarray, pins: Pins) -> tuple[np.ndarray, np.ndarray]:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from .encoders import encoder_stack, masked_mean
+from ltlkit.neural.models.encoders import encoder_stack, masked_mean
 
 __all__ = ["FusionTransformer"]
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from ltlkit.errors import DataError
 
-from .config import RunConfig
+from ltlkit.neural.models.config import RunConfig
 
 __all__ = ["DataBundle", "build_data", "plan_cache_dir"]
 
@@ -31,7 +31,7 @@ class DataBundle:
 
 def plan_cache_dir() -> Path:
     """Where verified demonstration plans are cached between runs."""
-    from .embed import default_cache_dir
+    from ltlkit.neural.data.embeddings import default_cache_dir
 
     return default_cache_dir().parent / "plans"
 
@@ -42,16 +42,16 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
 
     Splits are by participant (test speakers unseen, using held-out phrasings too); the
     trajectory scaler is fitted on the training split only. ``dataset`` (a
-    :class:`~ltlkit.neural.dataset.DatasetConfig`) replaces the default dataset options.
+    :class:`~ltlkit.neural.data.kitchen.DatasetConfig`) replaces the default dataset options.
     """
     from torch.utils.data import DataLoader
 
     from ltlkit.workspace import Workspace
 
-    from .dataset import DatasetConfig, KitchenDataset
-    from .embed import Embedder
-    from .tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
-    from .torchdata import SampleDataset
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+    from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+    from ltlkit.neural.data.loaders import SampleDataset
 
     t = cfg.train
     dcfg = dataset or DatasetConfig(participants=t.participants, fractions=(

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ltlkit.errors import DataError
-from ltlkit.neural.sample import N_JOINTS
+from ltlkit.neural.data.sample import N_JOINTS
 
 __all__ = ["find_feature_files", "load_gestures"]
 

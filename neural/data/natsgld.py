@@ -25,8 +25,8 @@ from typing import Literal
 import numpy as np
 
 from ltlkit.errors import DataError
-from ltlkit.neural.sample import Sample
-from ltlkit.neural.tasks import normalize_label, task
+from ltlkit.neural.data.sample import Sample
+from ltlkit.neural.data.tasks import normalize_label, task
 
 __all__ = [
     "METADATA_COLUMNS",
@@ -309,7 +309,7 @@ def _metadata_rows(root: Path, events: dict[str, Events]) -> list[_Row]:
 
 def _features(root: Path) -> tuple[dict[tuple[str, int], np.ndarray], list[str]]:
     """Gestures from feature files, when present, and what was found but not read."""
-    from ltlkit.neural.natsgld_features import find_feature_files, load_gestures
+    from ltlkit.neural.data.natsgld_features import find_feature_files, load_gestures
 
     npz, archives = find_feature_files(root)
     gestures: dict[tuple[str, int], np.ndarray] = {}

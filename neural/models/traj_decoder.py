@@ -30,9 +30,9 @@ from typing import Literal
 import torch
 from torch import Tensor, nn
 
-from .config import StagedConfig
-from .encoders import HistoryEncoder, LTLEncoder, SpeechEncoder, causal_mask, drop_rows
-from .fusion import FusionTransformer
+from ltlkit.neural.models.config import StagedConfig
+from ltlkit.neural.models.encoders import HistoryEncoder, LTLEncoder, SpeechEncoder, causal_mask, drop_rows
+from ltlkit.neural.models.fusion import FusionTransformer
 
 __all__ = ["Parametrization", "StagedModel", "TrajectoryDecoder", "trajectory_loss"]
 

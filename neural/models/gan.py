@@ -8,7 +8,7 @@ an MLP on the flattened trajectory (optionally concatenated with the intent and 
 Generator loss ``L_G = α·L_adv + β·L_recon + γ·L_consistency`` with ``L_adv`` the
 non-saturating BCE, ``L_recon`` the position MSE plus ``endpoint_weight`` times the
 final-position MSE and ``L_consistency`` = velocity + acceleration (smoothness) matching
-(:func:`~ltlkit.neural.traj_decoder.trajectory_loss`); the discriminator sees generator outputs
+(:func:`~ltlkit.neural.models.traj_decoder.trajectory_loss`); the discriminator sees generator outputs
 detached. With ``variety_k`` > 1 the reconstruction terms use, per condition, the best of k
 samples (Social GAN's variety loss), so noise is free to spread samples over the unobservable
 variation (wobble, time warp) instead of collapsing onto the mean; the adversarial term and the
@@ -20,10 +20,10 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .config import GANConfig
-from .encoders import HistoryEncoder, SpeechEncoder, drop_rows
-from .fusion import FusionTransformer
-from .traj_decoder import TrajectoryDecoder, trajectory_loss
+from ltlkit.neural.models.config import GANConfig
+from ltlkit.neural.models.encoders import HistoryEncoder, SpeechEncoder, drop_rows
+from ltlkit.neural.models.fusion import FusionTransformer
+from ltlkit.neural.models.traj_decoder import TrajectoryDecoder, trajectory_loss
 
 __all__ = ["AdversarialModel", "Discriminator", "Generator"]
 

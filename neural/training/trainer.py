@@ -1,6 +1,6 @@
 """A training loop that knows nothing about the models (minGPT's ``Trainer``).
 
-:class:`Trainer` runs epochs over a :class:`TrainTask` (the per-model adapter: its modules,
+:class:`Trainer` runs epochs over a :class:`Pathway` (the per-model adapter: its modules,
 optimizers, one batch update and a validation pass), with tqdm progress bars, a learning-rate
 schedule, one row per epoch in ``RUN/metrics.csv`` and an atomic, resumable checkpoint
 ``RUN/checkpoint.pt`` after every epoch. Checkpoints hold tensors and plain values only and are
@@ -26,10 +26,10 @@ from torch import nn
 
 from ltlkit.errors import CheckpointError
 
-from .config import TrainConfig
+from ltlkit.neural.models.config import TrainConfig
 
 __all__ = [
-    "TrainTask",
+    "Pathway",
     "Trainer",
     "atomic_write",
     "load_checkpoint",
@@ -45,8 +45,8 @@ CHECKPOINT = "checkpoint.pt"
 METRICS = "metrics.csv"
 
 
-class TrainTask(Protocol):
-    """What the trainer needs from a model: see :mod:`ltlkit.neural.runners` for the three."""
+class Pathway(Protocol):
+    """What the trainer needs from a model (the three: :mod:`ltlkit.neural.training.pathways`)."""
 
     def modules(self) -> dict[str, nn.Module]: ...  # saved in checkpoints
     def optimizers(self) -> dict[str, torch.optim.Optimizer]: ...  # saved and scheduled
@@ -146,29 +146,29 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
 
 
 class Trainer:
-    """Epoch loop over a :class:`TrainTask`, writing ``metrics.csv`` and ``checkpoint.pt``."""
+    """Epoch loop over a :class:`Pathway`, writing ``metrics.csv`` and ``checkpoint.pt``."""
 
-    def __init__(self, task: TrainTask, cfg: TrainConfig, out: str | Path, *,
+    def __init__(self, pathway: Pathway, cfg: TrainConfig, out: str | Path, *,
                  progress: bool = True) -> None:
-        self.task = task
+        self.pathway = pathway
         self.cfg = cfg
         self.out = Path(out)
         self.progress = progress
         self.rows: list[dict[str, Any]] = []
         self._base_lrs = {name: [g["lr"] for g in opt.param_groups]
-                          for name, opt in task.optimizers().items()}
+                          for name, opt in pathway.optimizers().items()}
 
     def _set_lr(self, progress: float) -> float:
         factor = lr_factor(progress, self.cfg)
-        for name, opt in self.task.optimizers().items():
+        for name, opt in self.pathway.optimizers().items():
             for group, base in zip(opt.param_groups, self._base_lrs[name]):
                 group["lr"] = base * factor
         return factor
 
     def resume(self) -> int:
         """Load ``RUN/checkpoint.pt`` and the metrics so far; returns the epochs completed."""
-        done = load_checkpoint(self.out / CHECKPOINT, modules=self.task.modules(),
-                               optimizers=self.task.optimizers())
+        done = load_checkpoint(self.out / CHECKPOINT, modules=self.pathway.modules(),
+                               optimizers=self.pathway.optimizers())
         self.rows = [r for r in read_metrics(self.out / METRICS) if int(r["epoch"]) <= done]
         log.info("resumed %s at epoch %d", self.out, done)
         return done
@@ -176,15 +176,15 @@ class Trainer:
     def _epoch(self, epoch: int) -> dict[str, float]:
         from tqdm.auto import tqdm
 
-        for module in self.task.modules().values():
+        for module in self.pathway.modules().values():
             module.train()
-        loader = list(self.task.train_loader())
+        loader = list(self.pathway.train_loader())
         sums: dict[str, float] = {}
         bar = tqdm(loader, desc=f"epoch {epoch + 1}/{self.cfg.epochs}", leave=False,
                    disable=not self.progress)
         for i, batch in enumerate(bar):
             self._set_lr(epoch + i / max(len(loader), 1))
-            logs = self.task.train_batch(batch)
+            logs = self.pathway.train_batch(batch)
             for k, v in logs.items():
                 sums[k] = sums.get(k, 0.0) + v
             bar.set_postfix(loss=f"{logs['loss']:.4f}")
@@ -202,16 +202,16 @@ class Trainer:
             t0 = time.perf_counter()
             row: dict[str, Any] = {"epoch": epoch + 1}
             row.update(self._epoch(epoch))
-            for module in self.task.modules().values():
+            for module in self.pathway.modules().values():
                 module.eval()
             with torch.no_grad():
-                row.update(self.task.validate())
+                row.update(self.pathway.validate())
             row["lr_factor"] = lr_factor(epoch + 1, self.cfg)
             row["time_s"] = time.perf_counter() - t0
             self.rows.append(row)
             _write_metrics(self.out / METRICS, self.rows)
             save_checkpoint(self.out / CHECKPOINT, epoch=epoch + 1,
-                            modules=self.task.modules(), optimizers=self.task.optimizers())
+                            modules=self.pathway.modules(), optimizers=self.pathway.optimizers())
             log.info("epoch %d: %s", epoch + 1,
                      ", ".join(f"{k}={v:.4g}" for k, v in row.items() if isinstance(v, float)))
         return self.rows

@@ -19,7 +19,7 @@ import numpy as np
 
 from ltlkit.errors import CheckpointError
 
-from .config import RunConfig
+from ltlkit.neural.models.config import RunConfig
 
 __all__ = [
     "CONVENTION",
@@ -57,7 +57,7 @@ FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
 
 
 def _write_json(path: Path, doc: Any) -> None:
-    from .train import atomic_write
+    from ltlkit.neural.training.trainer import atomic_write
 
     atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True, default=str) + "\n").encode())
 
@@ -96,9 +96,9 @@ def trajectory_meta(scaler: Any) -> dict[str, Any]:
 
 def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
     """The untrained model of ``kind`` sized by ``meta`` (vocabulary and id tables)."""
-    from .gan import AdversarialModel
-    from .ltl_decoder import InstructionToLTL
-    from .traj_decoder import StagedModel
+    from ltlkit.neural.models.gan import AdversarialModel
+    from ltlkit.neural.models.ltl_decoder import InstructionToLTL
+    from ltlkit.neural.models.traj_decoder import StagedModel
 
     if kind == "ltl":
         return InstructionToLTL(model_cfg, meta["vocab_size"], meta["pad_id"])
@@ -130,27 +130,27 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
     return cfg, meta
 
 
-def _task(kind: str, model: Any, cfg: RunConfig, data: Any) -> Any:
-    from .runners import GANTask, LTLTask, StagedTask
+def _pathway(kind: str, model: Any, cfg: RunConfig, data: Any) -> Any:
+    from ltlkit.neural.training.pathways import GANPathway, LTLPathway, StagedPathway
 
     if kind == "ltl":
-        return LTLTask(model, cfg.model, data.loaders, data.tokenizer)
+        return LTLPathway(model, cfg.model, data.loaders, data.tokenizer)
     if kind == "staged":
-        return StagedTask(model, cfg.model, data.loaders, data.scaler)
-    return GANTask(model, cfg.model, data.loaders, data.scaler)
+        return StagedPathway(model, cfg.model, data.loaders, data.scaler)
+    return GANPathway(model, cfg.model, data.loaders, data.scaler)
 
 
 def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress: bool = True,
               data: Any = None) -> dict[str, Any]:
     """Train ``cfg`` into the folder ``out`` and test it; returns the ``test.json`` content.
 
-    ``data`` (a :class:`~ltlkit.neural.data.DataBundle` built for the same ``cfg.train``)
+    ``data`` (a :class:`~ltlkit.neural.training.run_data.DataBundle` built for the same ``cfg.train``)
     skips building the dataset, e.g. to train several models on one dataset.
     """
     import torch
 
-    from .data import build_data
-    from .train import Trainer, seed_everything
+    from ltlkit.neural.training.run_data import build_data
+    from ltlkit.neural.training.trainer import Trainer, seed_everything
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -166,11 +166,11 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress
     data.scaler.save(out / "scaler.json")
     seed_everything(cfg.train.seed)
     model = build_model(cfg.kind, cfg.model, meta)
-    task = _task(cfg.kind, model, cfg, data)
-    rows = Trainer(task, cfg.train, out, progress=progress).fit(resume=resume)
+    pathway = _pathway(cfg.kind, model, cfg, data)
+    rows = Trainer(pathway, cfg.train, out, progress=progress).fit(resume=resume)
     save_weights(model, out / "model.safetensors")
     model.eval()
-    result = _test(cfg, task, data)
+    result = _test(cfg, pathway, data)
     result.update(kind=cfg.kind, epochs=len(rows),
                   train_time_s=float(sum(float(r["time_s"]) for r in rows)),
                   final_train_loss=float(rows[-1]["train_loss"]),
@@ -179,7 +179,7 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress
                   torch_threads=torch.get_num_threads())
     _write_json(out / "test.json", result)
     if cfg.train.plot:
-        _plots(cfg, out, rows, task, data)
+        _plots(cfg, out, rows, pathway, data)
     return result
 
 
@@ -191,8 +191,8 @@ def retest_run(run_dir: str | Path, *, progress: bool = False) -> dict[str, Any]
     """
     import torch
 
-    from .data import build_data
-    from .train import read_metrics, seed_everything
+    from ltlkit.neural.training.run_data import build_data
+    from ltlkit.neural.training.trainer import read_metrics, seed_everything
 
     run = Path(run_dir)
     cfg, meta = read_run(run)
@@ -202,13 +202,13 @@ def retest_run(run_dir: str | Path, *, progress: bool = False) -> dict[str, Any]
     load_weights(model, run / "model.safetensors")
     model.eval()
     seed_everything(cfg.train.seed)
-    task = _task(cfg.kind, model, cfg, data)
+    pathway = _pathway(cfg.kind, model, cfg, data)
     old = json.loads((run / "test.json").read_text()) if (run / "test.json").exists() else {}
-    result = {**{k: old[k] for k in _TRAIN_FIELDS if k in old}, **_test(cfg, task, data)}
+    result = {**{k: old[k] for k in _TRAIN_FIELDS if k in old}, **_test(cfg, pathway, data)}
     result["kind"] = cfg.kind
     _write_json(run / "test.json", result)
     if cfg.train.plot:
-        _plots(cfg, run, read_metrics(run / "metrics.csv"), task, data)
+        _plots(cfg, run, read_metrics(run / "metrics.csv"), pathway, data)
     return result
 
 
@@ -216,25 +216,25 @@ _TRAIN_FIELDS = ("epochs", "train_time_s", "final_train_loss", "first_train_loss
                  "n_parameters", "torch_threads")
 
 
-def _test(cfg: RunConfig, task: Any, data: Any) -> dict[str, Any]:
+def _test(cfg: RunConfig, pathway: Any, data: Any) -> dict[str, Any]:
     if cfg.kind == "ltl":
-        return task.test(data.samples["test"])
+        return pathway.test(data.samples["test"])
     b = data.meta["bounds"]
-    out = task.test(data.samples["test"], n_samples=cfg.train.eval_samples if cfg.kind == "gan"
+    out = pathway.test(data.samples["test"], n_samples=cfg.train.eval_samples if cfg.kind == "gan"
                     else 1, workspace=data.workspace, dt=b["dt"], vmax=b["vmax"],
                     amax=b["amax"])
     out["convention"] = CONVENTION
     return out
 
 
-def _plots(cfg: RunConfig, out: Path, rows: list[dict[str, Any]], task: Any, data: Any) -> None:
-    from .plots import plot_ade_fde, plot_losses, plot_trajectories
+def _plots(cfg: RunConfig, out: Path, rows: list[dict[str, Any]], pathway: Any, data: Any) -> None:
+    from ltlkit.neural.evaluation.plots import plot_ade_fde, plot_losses, plot_trajectories
 
     plot_losses(rows, out / "loss.png", title=f"{cfg.kind}: training and validation loss")
     if cfg.kind == "ltl":
         return
     plot_ade_fde(rows, out / "ade_fde.png", title=f"{cfg.kind}: validation ADE / FDE")
-    gen, gt = task._last
+    gen, gt = pathway._last
     n = min(cfg.train.n_plot, gt.shape[0])
     idx = np.linspace(0, gt.shape[0] - 1, n).astype(int)
     titles = [data.samples["test"][i].task for i in idx]

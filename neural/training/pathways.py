@@ -1,11 +1,11 @@
-"""The three trainable pathways as :class:`~ltlkit.neural.train.TrainTask` adapters.
+"""The three trainable pathways as :class:`~ltlkit.neural.training.trainer.Pathway` adapters.
 
-:class:`LTLTask` (instruction → LTL), :class:`StagedTask` (LTL → trajectory) and
-:class:`GANTask` (intent → trajectory) each own their model and optimizers, one batch update,
+:class:`LTLPathway` (instruction → LTL), :class:`StagedPathway` (LTL → trajectory) and
+:class:`GANPathway` (intent → trajectory) each own their model and optimizers, one batch update,
 the per-epoch validation (``val_loss``; ``val_ade``/``val_fde`` for trajectories,
 ``val_exact``/``val_validity`` for LTL) and the held-out test (:meth:`test`). Building data,
 training a whole run folder and the demo's fast settings are in
-:mod:`ltlkit.neural.experiment`.
+:mod:`ltlkit.neural.training.experiment`.
 """
 from __future__ import annotations
 
@@ -17,12 +17,12 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from .config import GANConfig, LTLConfig, StagedConfig
-from .gan import AdversarialModel
-from .ltl_decoder import InstructionToLTL
-from .traj_decoder import StagedModel
+from ltlkit.neural.models.config import GANConfig, LTLConfig, StagedConfig
+from ltlkit.neural.models.gan import AdversarialModel
+from ltlkit.neural.models.ltl_decoder import InstructionToLTL
+from ltlkit.neural.models.traj_decoder import StagedModel
 
-__all__ = ["GANTask", "LTLTask", "StagedTask", "decode_ltl", "to_absolute"]
+__all__ = ["GANPathway", "LTLPathway", "StagedPathway", "decode_ltl", "to_absolute"]
 
 log = logging.getLogger(__name__)
 
@@ -41,7 +41,7 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
     :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
     "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
     row is a formula that parses, within ``cfg.max_len`` tokens; "rerank" then lets
-    :func:`~ltlkit.neural.ltl_decoder.rerank_templates` replace it by a task template.
+    :func:`~ltlkit.neural.models.ltl_decoder.rerank_templates` replace it by a task template.
     """
     from ltlkit.grammar.constraint import GrammarConstraint
     from ltlkit.grammar.decoding import beam_search, greedy_decode
@@ -59,7 +59,7 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
             ids = greedy_decode(fn, constraint, batch_size=b)  # (B, L)
     rows = [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
     if cfg.decode == "rerank":  # the output or a task template, with the zero-shot prior
-        from .ltl_decoder import rerank_templates
+        from ltlkit.neural.models.ltl_decoder import rerank_templates
 
         rows = rerank_templates(model, batch, tokenizer, rows,
                                 temperature=cfg.prior_temperature)
@@ -67,11 +67,11 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
     return rows
 
 
-class _Task:
-    """What every training task shares with the Trainer: one model, its loaders, its optimizers
+class _Pathway:
+    """What every training pathway shares with the Trainer: one model, its loaders, its optimizers
     (``optimizers()``), and the training split."""
 
-    model: Any  # the task's nn.Module (typed precisely by each task)
+    model: Any  # the pathway's nn.Module (typed precisely by each pathway)
     loaders: dict[str, Any]
 
     def modules(self) -> dict[str, nn.Module]:
@@ -84,12 +84,12 @@ class _Task:
         return self.loaders["train"]
 
     def _adamw(self, cfg: Any) -> None:
-        """One AdamW over the model (the LTL and staged tasks)."""
+        """One AdamW over the model (the LTL and staged pathways)."""
         self.opt = torch.optim.AdamW(self.model.parameters(), lr=cfg.lr,
                                      weight_decay=cfg.weight_decay)
 
 
-class LTLTask(_Task):
+class LTLPathway(_Pathway):
     """Instruction → LTL: cross-entropy training, constrained decoding for metrics."""
 
     def __init__(self, model: InstructionToLTL, cfg: LTLConfig, loaders: dict[str, Any],
@@ -122,7 +122,7 @@ class LTLTask(_Task):
 
     def test(self, samples: Sequence[Any]) -> dict[str, Any]:
         """Exact match, prefix accuracy, balance, validity, semantic accuracy on the test split."""
-        from .metrics import (
+        from ltlkit.neural.evaluation.metrics import (
             exact_match,
             paren_balance,
             prefix_accuracy,
@@ -150,7 +150,7 @@ class LTLTask(_Task):
                 out[f"n_{name}"] = len(idx)
         out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
                             "predicted": t} for s, t in list(zip(samples, texts))[:12]]
-        from .phrasing_eval import suite_report  # every held-out phrasing, unseen speakers
+        from ltlkit.neural.evaluation.phrasing import suite_report  # every held-out phrasing, unseen speakers
 
         out.update(suite_report(self.model, tok))
         return out
@@ -168,7 +168,7 @@ def _safe_decode(tokenizer: Any, ids: list[int]) -> str:
 
 def _phrasing_subsets(samples: Sequence[Any]) -> dict[str, list[int]]:
     """Indices of test samples using a held-out phrasing, and of referential ones."""
-    from .tasks import task
+    from ltlkit.neural.data.tasks import task
 
     heldout, referential = [], []
     for i, s in enumerate(samples):
@@ -187,15 +187,15 @@ def to_absolute(scaler: Any, scaled: np.ndarray, start: np.ndarray) -> np.ndarra
     The first displacement is zero by definition (``d[0] = 0``), so it is set to zero rather
     than read from the model: every output starts exactly at its start point.
     """
-    from .preprocess import from_displacements
+    from ltlkit.neural.data.preprocess import from_displacements
 
     d = scaler.inverse(scaled)  # (..., T, 2)
     d[..., 0, :] = 0.0
     return from_displacements(d, start)
 
 
-class _TrajectoryTask(_Task):
-    """Shared by the staged and adversarial tasks: scaled ↔ absolute, ADE/FDE, formal checks."""
+class _TrajectoryPathway(_Pathway):
+    """Shared by the staged and adversarial pathways: scaled ↔ absolute, ADE/FDE, formal checks."""
 
     loaders: dict[str, Any]
     scaler: Any
@@ -216,7 +216,7 @@ class _TrajectoryTask(_Task):
         return (np.concatenate(gens, axis=1), np.concatenate(gts), np.concatenate(masks))
 
     def _val_errors(self) -> dict[str, float]:
-        from .metrics import ade, fde
+        from ltlkit.neural.evaluation.metrics import ade, fde
 
         gen, gt, mask = self.predict("val", 1)
         return {"val_ade": ade(gen, gt, mask), "val_fde": fde(gen, gt, mask)}
@@ -224,15 +224,15 @@ class _TrajectoryTask(_Task):
     def test(self, samples: Sequence[Any], *, n_samples: int, workspace: Any, dt: float,
              vmax: float, amax: float) -> dict[str, Any]:
         """ADE/FDE (mean and best-of-K) and formula/bound satisfaction before/after smoothing."""
-        from .formal_eval import formal_report
-        from .metrics import trajectory_errors
+        from ltlkit.neural.evaluation.formal import formal_report
+        from ltlkit.neural.evaluation.metrics import trajectory_errors
 
         gen, gt, mask = self.predict("test", n_samples)
         out: dict[str, Any] = {"n": int(gt.shape[0]), "n_samples": int(gen.shape[0])}
         out.update(trajectory_errors(gen, gt, mask))
         formulas = [s.formula for s in samples]
         out.update(formal_report(gen, formulas, workspace, dt=dt, vmax=vmax, amax=amax))
-        from .preprocess import fit_trajectory
+        from ltlkit.neural.data.preprocess import fit_trajectory
 
         # the demonstrations themselves, in float64 (float32 rounding alone can break a bound
         # that a smoothed demonstration meets with equality)
@@ -245,7 +245,7 @@ class _TrajectoryTask(_Task):
         return out
 
 
-class StagedTask(_TrajectoryTask):
+class StagedPathway(_TrajectoryPathway):
     """LTL (+ speech, start) → trajectory with MSE + velocity + acceleration penalties."""
 
     def __init__(self, model: StagedModel, cfg: StagedConfig, loaders: dict[str, Any],
@@ -270,7 +270,7 @@ class StagedTask(_TrajectoryTask):
         return {"val_loss": float(np.mean(losses)), **self._val_errors()}
 
 
-class GANTask(_TrajectoryTask):
+class GANPathway(_TrajectoryPathway):
     """Adversarial generator with an MLP discriminator (the paper's direct pathway)."""
 
     def __init__(self, model: AdversarialModel, cfg: GANConfig, loaders: dict[str, Any],

@@ -24,7 +24,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from ltlkit.errors import DataError
-from ltlkit.neural.preprocess import (
+from ltlkit.neural.data.preprocess import (
     GESTURE_FRAMES,
     TRAJ_STEPS,
     TrajectoryScaler,
@@ -32,8 +32,8 @@ from ltlkit.neural.preprocess import (
     fit_trajectory,
     preprocess_gesture,
 )
-from ltlkit.neural.sample import N_JOINTS, Sample
-from ltlkit.neural.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+from ltlkit.neural.data.sample import N_JOINTS, Sample
+from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
 
 __all__ = ["BATCH_KEYS", "SampleDataset", "collate", "make_loader"]
 

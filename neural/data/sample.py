@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from ltlkit.errors import DataError
-from ltlkit.neural.tasks import TASK_LABELS, task
+from ltlkit.neural.data.tasks import TASK_LABELS, task
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula

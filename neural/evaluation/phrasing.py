@@ -41,10 +41,10 @@ def heldout_suite(renderings: int = 2, seed: int = 0, *, p_gesture: float = 0.8,
     """
     from ltlkit.workspace import Workspace
 
-    from .gesture import synth_gesture
-    from .phrasing import SpeakerStyle, speak
-    from .sample import Sample
-    from .tasks import TASKS
+    from ltlkit.neural.data.gestures import synth_gesture
+    from ltlkit.neural.data.phrasing import SpeakerStyle, speak
+    from ltlkit.neural.data.sample import Sample
+    from ltlkit.neural.data.tasks import TASKS
 
     if isinstance(renderings, bool) or not isinstance(renderings, int) or renderings < 1:
         raise ConfigError(f"renderings must be an integer >= 1, got {renderings!r}")
@@ -70,9 +70,9 @@ def heldout_suite(renderings: int = 2, seed: int = 0, *, p_gesture: float = 0.8,
 def translate_samples(model: Any, tokenizer: Any, samples: Sequence[Any], *, embedder: Any,
                       batch_size: int = 64) -> list[str]:
     """Formula texts decoded (grammar-constrained) for ``samples``, embedding their speech."""
-    from .preprocess import TrajectoryScaler
-    from .runners import decode_ltl
-    from .torchdata import SampleDataset, collate
+    from ltlkit.neural.data.preprocess import TrajectoryScaler
+    from ltlkit.neural.training.pathways import decode_ltl
+    from ltlkit.neural.data.loaders import SampleDataset, collate
 
     emb = embedder.encode([s.instruction for s in samples])  # (N, E)
     items = [replace(s, speech=e) for s, e in zip(samples, emb)]
@@ -93,8 +93,8 @@ def suite_report(model: Any, tokenizer: Any, *, embedder: Any = None, renderings
     Keys: ``n_suite``, ``semantic_accuracy_suite``, ``semantic_accuracy_suite_speech``,
     ``validity_suite`` (both passes) and ``suite`` (per-task accuracy and the errors).
     """
-    from .embed import Embedder
-    from .metrics import semantic_accuracy, validity
+    from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.evaluation.metrics import semantic_accuracy, validity
 
     embedder = embedder if embedder is not None else Embedder(progress=False)
     samples = heldout_suite(renderings, seed)

@@ -6,7 +6,7 @@ through the storyline, one to three utterances per task (later ones may refer ba
 it"). Each sample has the instruction, the task's formula, a demonstration of 50 steps
 (:mod:`.demos`: planner + smoother + variation, every one verified by the Monitor), usually a
 synthetic gesture toward the task's object (:mod:`.gesture`), and, when an
-:class:`~ltlkit.neural.embed.Embedder` is given, the speech embedding.
+:class:`~ltlkit.neural.data.embeddings.Embedder` is given, the speech embedding.
 
 Splits are by participant (test speakers are unseen); test participants also use the held-out
 phrasings. Everything is deterministic from ``seed``.
@@ -24,14 +24,14 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from ltlkit.errors import ConfigError, DataError, InfeasibleError
-from ltlkit.neural.demos import START_CLUSTERS, DemoConfig, DemoGenerator
-from ltlkit.neural.gesture import synth_gesture
-from ltlkit.neural.phrasing import SpeakerStyle, render
-from ltlkit.neural.sample import Sample
-from ltlkit.neural.tasks import TASKS, Task
+from ltlkit.neural.data.demonstrations import START_CLUSTERS, DemoConfig, DemoGenerator
+from ltlkit.neural.data.gestures import synth_gesture
+from ltlkit.neural.data.phrasing import SpeakerStyle, render
+from ltlkit.neural.data.sample import Sample
+from ltlkit.neural.data.tasks import TASKS, Task
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.workspace import Workspace
 
 __all__ = ["SPLITS", "DatasetConfig", "KitchenDataset", "Sample"]

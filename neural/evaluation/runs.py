@@ -109,10 +109,10 @@ def format_tables(rows: list[dict[str, Any]]) -> str:
 def natsgld_ltl_eval(run: str | Path, root: str | Path, *, embedder: Any = None
                      ) -> dict[str, Any]:
     """Semantic accuracy per participant on real NatSGLD utterances: model vs zero-shot."""
-    from .intent import IntentClassifier
-    from .metrics import semantic_accuracy, validity
-    from .natsgld import load_natsgld
-    from .pretrained import load_ltl_model
+    from ltlkit.neural.intent import IntentClassifier
+    from ltlkit.neural.evaluation.metrics import semantic_accuracy, validity
+    from ltlkit.neural.data.natsgld import load_natsgld
+    from ltlkit.neural.pretrained import load_ltl_model
 
     samples, report = load_natsgld(root)
     translator = load_ltl_model(run, embedder=embedder)

@@ -24,9 +24,9 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from .config import LTLConfig
-from .encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
-from .fusion import FusionTransformer
+from ltlkit.neural.models.config import LTLConfig
+from ltlkit.neural.models.encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
+from ltlkit.neural.models.fusion import FusionTransformer
 
 __all__ = ["InstructionToLTL", "rerank_templates"]
 
@@ -148,7 +148,7 @@ class InstructionToLTL(nn.Module):
 
 @functools.cache
 def _zero_shot() -> Any:
-    from .intent import IntentClassifier
+    from ltlkit.neural.intent import IntentClassifier
 
     return IntentClassifier()
 
@@ -156,7 +156,7 @@ def _zero_shot() -> Any:
 def _template_ids(tokenizer: Any) -> list[list[int]] | None:
     from ltlkit.errors import LtlkitError
 
-    from .tasks import TASKS
+    from ltlkit.neural.data.tasks import TASKS
 
     try:
         return [list(tokenizer.encode(t.formula)) for t in TASKS]

@@ -22,7 +22,7 @@ from typing import Literal
 import numpy as np
 
 from ltlkit.errors import DataError
-from ltlkit.neural.tasks import Task
+from ltlkit.neural.data.tasks import Task
 
 __all__ = ["FILLERS", "SYNONYMS", "SpeakerStyle", "clean_utterance", "render", "speak", "vary"]
 
@@ -92,7 +92,7 @@ def _synonym_pattern() -> re.Pattern[str]:
 
 @functools.cache
 def _heldout_texts() -> tuple[str, ...]:
-    from ltlkit.neural.tasks import TASKS
+    from ltlkit.neural.data.tasks import TASKS
 
     return tuple(sorted({_norm(p) for t in TASKS for p in t.heldout}))
 

@@ -1,0 +1,1 @@
+"""Evaluation: metrics, formal checks of generated trajectories, run comparison, plots."""

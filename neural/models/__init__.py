@@ -1,0 +1,1 @@
+"""The neural models: configs, modality encoders, fusion transformer, decoders and the GAN."""

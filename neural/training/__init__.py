@@ -1,0 +1,1 @@
+"""Training: the model-agnostic Trainer, the three pathways' adapters, one run end to end."""
