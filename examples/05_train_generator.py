@@ -12,8 +12,8 @@ import json
 import matplotlib.pyplot as plt
 from _common import FAST, OUT
 
-from ltlkit.neural.config import load_run_config
-from ltlkit.neural.experiment import train_run
+from ltlkit.neural.models.config import load_run_config
+from ltlkit.neural.training.experiment import train_run
 
 # A small config: fewer samples and epochs than the defaults (`ltlkit train gan`).
 train = {"epochs": 3 if FAST else 20, "n_samples": 600 if FAST else 1000, "participants": 8,

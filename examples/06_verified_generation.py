@@ -10,8 +10,8 @@ from _common import FAST, OUT
 
 import ltlkit
 from ltlkit import Workspace
-from ltlkit.neural.config import load_run_config
-from ltlkit.neural.experiment import train_run
+from ltlkit.neural.models.config import load_run_config
+from ltlkit.neural.training.experiment import train_run
 from ltlkit.neural.pretrained import default_run_dir, train_default
 
 kitchen = Workspace.kitchen()

@@ -27,8 +27,8 @@ _EXPORTS = {
     "Verdict": "ltlkit.monitor",
     "check": "ltlkit.monitor",
     "Certificate": "ltlkit.certificate",
-    "generate": "ltlkit.generate",
-    "Generation": "ltlkit.generate",
+    "generate": "ltlkit.generation",
+    "Generation": "ltlkit.generation",
     "LtlkitError": "ltlkit.errors",
     "FormulaSyntaxError": "ltlkit.errors",
     "FormulaError": "ltlkit.errors",
@@ -73,7 +73,7 @@ if TYPE_CHECKING:  # pragma: no cover
         WorkspaceError,
     )
     from ltlkit.formula import Formula, parse
-    from ltlkit.generate import Generation, generate
+    from ltlkit.generation import Generation, generate
     from ltlkit.grammar.lexer import LtlWarning
     from ltlkit.monitor import Monitor, Verdict, check
     from ltlkit.trajectory import Trace, Trajectory

@@ -186,7 +186,7 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any,
 def _task_of(spec: Formula) -> str | None:
     """The NatSGLD task whose template is ``spec`` (so the generator can be asked), if any."""
     try:
-        from ltlkit.neural.tasks import TASKS
+        from ltlkit.neural.data.tasks import TASKS
     except ImportError:
         return None
     return next((t.label for t in TASKS if t.formula == spec), None)

@@ -266,7 +266,7 @@ class Workspace:
 
     @classmethod
     def kitchen(cls) -> Workspace:
-        """The embedded kitchen (``ltlkit/data/kitchen.yaml``), normalized to [0, 1]^2."""
+        """The embedded kitchen (``ltlkit/resources/kitchen.yaml``), normalized to [0, 1]^2."""
         return _kitchen()
 
     @classmethod
@@ -318,7 +318,7 @@ def _kitchen() -> Workspace:
 
     from ltlkit import _workspace_io
 
-    res = resources.files("ltlkit").joinpath("data/kitchen.yaml")
+    res = resources.files("ltlkit").joinpath("resources/kitchen.yaml")
     return _workspace_io.parse_text(res.read_text(encoding="utf-8"), "kitchen.yaml", "yaml")
 
 

@@ -9,10 +9,10 @@ import pytest
 
 from ltlkit.errors import ConfigError, DataError
 from ltlkit.monitor import check
-from ltlkit.neural.dataset import DatasetConfig, KitchenDataset, Sample
-from ltlkit.neural.demos import DemoConfig, DemoGenerator
-from ltlkit.neural.gesture import synth_gesture
-from ltlkit.neural.tasks import TASK_LABELS, task
+from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset, Sample
+from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
+from ltlkit.neural.data.gestures import synth_gesture
+from ltlkit.neural.data.tasks import TASK_LABELS, task
 from ltlkit.workspace import Workspace
 
 
@@ -141,7 +141,7 @@ def test_generator_never_returns_unverified(plan_cache):
 
 def test_torch_batch_contract(data):
     torch = pytest.importorskip("torch")
-    from ltlkit.neural.torchdata import BATCH_KEYS, SampleDataset, make_loader
+    from ltlkit.neural.data.loaders import BATCH_KEYS, SampleDataset, make_loader
 
     speech = np.random.default_rng(0).normal(size=(len(data), 8)).astype(np.float32)
     samples = [s if i % 3 else _with(s, speech=speech[i]) for i, s in enumerate(data)]
@@ -177,7 +177,7 @@ def _with(s, **kw):
 
 def test_torch_dataset_without_trajectories_needs_scaler(data):
     pytest.importorskip("torch")
-    from ltlkit.neural.torchdata import SampleDataset, collate
+    from ltlkit.neural.data.loaders import SampleDataset, collate
 
     bare = [_with(s, trajectory=None) for s in list(data)[:4]]
     with pytest.raises(DataError, match="pass scaler"):

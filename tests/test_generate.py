@@ -10,7 +10,7 @@ import pytest
 import ltlkit
 from ltlkit.cli import main
 from ltlkit.errors import FormulaError, InfeasibleError
-from ltlkit.generate import generate
+from ltlkit.generation import generate
 from ltlkit.neural.bundle import ModelBundle
 from ltlkit.synthesis import plan
 

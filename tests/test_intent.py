@@ -6,15 +6,15 @@ import pytest
 
 from ltlkit.errors import ConfigError, DataError
 from ltlkit.neural.intent import IntentClassifier, SessionContext, evaluate_intent
-from ltlkit.neural.sample import Sample
-from ltlkit.neural.tasks import TASKS, task
+from ltlkit.neural.data.sample import Sample
+from ltlkit.neural.data.tasks import TASKS, task
 
 pytest.importorskip("sentence_transformers")
 
 
 @pytest.fixture(scope="session")
 def embedder():
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
 
     return Embedder(progress=False)  # default on-disk cache: reruns skip the model
 
@@ -25,7 +25,7 @@ def classifier(embedder):
 
 
 def test_embeddings_are_unit_vectors_and_cached(embedder, tmp_path):
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
 
     fresh = Embedder(cache_dir=tmp_path, progress=False)
     fresh._model = embedder.model  # share the loaded model; the cache is what is tested
@@ -89,7 +89,7 @@ def test_session_mode_follows_the_storyline(classifier):
 
 
 def test_session_context_helps_on_real_speech(classifier, shared_dir):
-    from ltlkit.neural.natsgld import is_instruction, load_natsgld
+    from ltlkit.neural.data.natsgld import is_instruction, load_natsgld
 
     root = shared_dir / "natsgld"
     if not root.is_dir():
@@ -132,7 +132,7 @@ def test_session_start_anywhere(embedder):
 
 
 def test_unknown_model_is_a_config_error(tmp_path):
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
 
     bad = Embedder(tmp_path / "no-such-model", cache=False, progress=False)
     with pytest.raises(ConfigError, match="cannot load sentence model"):
@@ -142,7 +142,7 @@ def test_unknown_model_is_a_config_error(tmp_path):
 
 
 def test_embedder_removes_disfluencies_unless_told_not_to(embedder, tmp_path):
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
 
     spoken, plain = "uh Baxter, grab the, grab the onion please", "grab the onion"
     np.testing.assert_allclose(embedder.encode(spoken), embedder.encode(plain), atol=1e-6)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ltlkit.neural.metrics import (
+from ltlkit.neural.evaluation.metrics import (
     ade,
     exact_match,
     fde,

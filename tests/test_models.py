@@ -8,7 +8,7 @@ import pytest
 torch = pytest.importorskip("torch")
 
 from ltlkit.errors import ConfigError
-from ltlkit.neural.config import (
+from ltlkit.neural.models.config import (
     GANConfig,
     LTLConfig,
     StagedConfig,
@@ -16,11 +16,11 @@ from ltlkit.neural.config import (
     config_from_dict,
     load_run_config,
 )
-from ltlkit.neural.encoders import GestureEncoder
-from ltlkit.neural.fusion import FusionTransformer
-from ltlkit.neural.gan import AdversarialModel
-from ltlkit.neural.ltl_decoder import InstructionToLTL
-from ltlkit.neural.traj_decoder import StagedModel, trajectory_loss
+from ltlkit.neural.models.encoders import GestureEncoder
+from ltlkit.neural.models.fusion import FusionTransformer
+from ltlkit.neural.models.gan import AdversarialModel
+from ltlkit.neural.models.ltl_decoder import InstructionToLTL
+from ltlkit.neural.models.traj_decoder import StagedModel, trajectory_loss
 
 torch.set_num_threads(2)
 V, PAD = 12, 0
@@ -28,7 +28,7 @@ TINY = {"d_model": 32, "n_heads": 2}
 
 
 def make_batch(b: int = 6, seed: int = 0) -> dict:
-    """A batch with the shapes and dtypes of ltlkit.neural.torchdata.collate."""
+    """A batch with the shapes and dtypes of ltlkit.neural.data.loaders.collate."""
     g = torch.Generator().manual_seed(seed)
     frames = torch.randint(1, 31, (b, 1), generator=g)
     ids = torch.randint(3, V, (b, 10), generator=g)
@@ -138,7 +138,7 @@ def test_endpoint_loss_is_taken_at_the_last_real_step():
 @pytest.mark.parametrize("parametrization", ["displacement", "offset", "position"])
 def test_decoder_parametrizations_by_hand(parametrization):
     """A constant head: the decoded trajectory follows from the parametrization by hand."""
-    from ltlkit.neural.traj_decoder import _CENTRE, _GAIN, TrajectoryDecoder
+    from ltlkit.neural.models.traj_decoder import _CENTRE, _GAIN, TrajectoryDecoder
 
     first, scale = (-0.1, 0.2), (4.0, 8.0)
     dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, first_step=first,
@@ -163,7 +163,7 @@ def test_decoder_parametrizations_by_hand(parametrization):
     assert torch.allclose(points[:, 1:], expect.expand(2, 4, 2), atol=1e-5)
 
 def test_decoder_refuses_bad_parametrization_inputs():
-    from ltlkit.neural.traj_decoder import TrajectoryDecoder
+    from ltlkit.neural.models.traj_decoder import TrajectoryDecoder
 
     with pytest.raises(ValueError, match="parametrization must be one of"):
         TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, parametrization="spline")  # type: ignore
@@ -297,8 +297,8 @@ def test_first_step_is_pinned_to_the_scaled_zero_displacement():
 def test_heldout_suite_report_of_an_untrained_ltl_model_is_valid_and_consistent():
     pytest.importorskip("sentence_transformers")
     from ltlkit.grammar.tokenizer import LTLTokenizer
-    from ltlkit.neural.phrasing_eval import suite_report
-    from ltlkit.neural.tasks import KITCHEN_APS
+    from ltlkit.neural.evaluation.phrasing import suite_report
+    from ltlkit.neural.data.tasks import KITCHEN_APS
 
     tok = LTLTokenizer(KITCHEN_APS)
     torch.manual_seed(0)
@@ -331,10 +331,10 @@ def test_rerank_scores_decoder_likelihood_plus_zero_shot_prior_by_hand():
     import numpy as np
 
     from ltlkit.grammar.tokenizer import LTLTokenizer
-    from ltlkit.neural.embed import Embedder
+    from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.neural.intent import IntentClassifier
-    from ltlkit.neural.ltl_decoder import rerank_templates
-    from ltlkit.neural.tasks import KITCHEN_APS, TASKS
+    from ltlkit.neural.models.ltl_decoder import rerank_templates
+    from ltlkit.neural.data.tasks import KITCHEN_APS, TASKS
 
     tok = LTLTokenizer(KITCHEN_APS)
     model = InstructionToLTL(LTLConfig(**TINY, max_len=24), tok.vocab_size, tok.pad_id).eval()

@@ -7,7 +7,7 @@ import shutil
 import pytest
 
 from ltlkit.errors import DataError
-from ltlkit.neural.natsgld import align, is_instruction, load_events, load_natsgld
+from ltlkit.neural.data.natsgld import align, is_instruction, load_events, load_natsgld
 
 HEADER = "ID,DBSN,PID,SID,AnnotationID,ST,ET,Speech"
 ANN = "0f3f3bbac43c47e7b4faef2e9f3c567f"

@@ -5,7 +5,7 @@ import pytest
 
 from ltlkit.errors import DataError
 from ltlkit.formula import parse
-from ltlkit.neural.nl2ltl import load_nl2ltl, prefix_to_infix
+from ltlkit.neural.data.nl2ltl import load_nl2ltl, prefix_to_infix
 
 
 @pytest.mark.parametrize("prefix, infix", [

@@ -22,11 +22,11 @@ from ltlkit.synthesis.discretize import (
     shortcut,
 )
 from ltlkit.synthesis.explain import explain
-from ltlkit.synthesis.plan_tasks import (
-    KITCHEN_PLAN_TASKS,
+from ltlkit.synthesis.plan_jobs import (
+    KITCHEN_PLAN_JOBS,
     KITCHEN_START,
-    PlanTask,
-    benchmark_tasks,
+    PlanJob,
+    benchmark_jobs,
 )
 from ltlkit.synthesis.planner import Plan, plan
 from ltlkit.synthesis.product import Product
@@ -194,16 +194,16 @@ def test_three_dimensional_workspace() -> None:
 
 # -- kitchen tasks ------------------------------------------------------------------------------
 
-KITCHEN_TASKS = [(t.formula, t.semantics) for t in KITCHEN_PLAN_TASKS]
+KITCHEN_TASKS = [(t.formula, t.semantics) for t in KITCHEN_PLAN_JOBS]
 
 
 def test_the_catalogue_is_shared_with_the_benchmark() -> None:
-    bench = benchmark_tasks()
-    assert len(bench) == 10 and set(bench) <= set(KITCHEN_PLAN_TASKS)
-    assert len(set(KITCHEN_PLAN_TASKS)) == len(KITCHEN_PLAN_TASKS)  # no task twice
+    bench = benchmark_jobs()
+    assert len(bench) == 10 and set(bench) <= set(KITCHEN_PLAN_JOBS)
+    assert len(set(KITCHEN_PLAN_JOBS)) == len(KITCHEN_PLAN_JOBS)  # no task twice
     assert KITCHEN_START == HAND
     with pytest.raises(ValueError, match="semantics must be"):
-        PlanTask("F bowl", "rv")  # type: ignore[arg-type]
+        PlanJob("F bowl", "rv")  # type: ignore[arg-type]
 
 
 @pytest.mark.parametrize("formula,semantics", KITCHEN_TASKS)

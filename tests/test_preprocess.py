@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from ltlkit.errors import ConfigError, DataError
-from ltlkit.neural.preprocess import (
+from ltlkit.neural.data.preprocess import (
     EPS,
     TrajectoryScaler,
     displacements,

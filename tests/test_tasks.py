@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from ltlkit.errors import ConfigError, DataError, InfeasibleError
-from ltlkit.neural.demos import START_CLUSTERS
-from ltlkit.neural.phrasing import SpeakerStyle, clean_utterance, render, vary
-from ltlkit.neural.tasks import (
+from ltlkit.neural.data.demonstrations import START_CLUSTERS
+from ltlkit.neural.data.phrasing import SpeakerStyle, clean_utterance, render, vary
+from ltlkit.neural.data.tasks import (
     ACTIONS,
     KITCHEN_APS,
     OBJECTS,
@@ -194,8 +194,8 @@ def test_render_draws_one_number_from_the_callers_generator():
 
 
 def test_kitchen_dataset_keeps_heldout_phrasings_to_test_speakers():
-    from ltlkit.neural.data import plan_cache_dir
-    from ltlkit.neural.dataset import KitchenDataset
+    from ltlkit.neural.training.run_data import plan_cache_dir
+    from ltlkit.neural.data.kitchen import KitchenDataset
 
     data = KitchenDataset.build(400, seed=0, plan_cache=plan_cache_dir())
     held = [_norm(p) for t in TASKS for p in t.heldout]
@@ -221,7 +221,7 @@ def test_clean_utterance(spoken, clean):
 
 
 def test_heldout_suite_covers_every_heldout_phrasing_once_per_rendering():
-    from ltlkit.neural.phrasing_eval import heldout_suite
+    from ltlkit.neural.evaluation.phrasing import heldout_suite
 
     suite = heldout_suite(2, seed=3)
     assert len(suite) == 2 * sum(len(t.heldout) for t in TASKS)

@@ -12,8 +12,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # no busy-waiting threads o
 torch = pytest.importorskip("torch")
 
 from ltlkit.errors import CheckpointError, ConfigError
-from ltlkit.neural.config import TrainConfig, load_run_config
-from ltlkit.neural.train import (
+from ltlkit.neural.models.config import TrainConfig, load_run_config
+from ltlkit.neural.training.trainer import (
     Trainer,
     load_checkpoint,
     lr_factor,
@@ -140,9 +140,9 @@ TRAIN = {"epochs": 3, "n_samples": 160, "batch_size": 32, "warmup_epochs": 0,
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Train each kind once on one shared small dataset."""
-    from ltlkit.neural.data import build_data
-    from ltlkit.neural.dataset import DatasetConfig
-    from ltlkit.neural.experiment import train_run
+    from ltlkit.neural.training.run_data import build_data
+    from ltlkit.neural.data.kitchen import DatasetConfig
+    from ltlkit.neural.training.experiment import train_run
 
     base = tmp_path_factory.mktemp("runs")
     small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6))
@@ -184,7 +184,7 @@ def test_ltl_run_decodes_valid_formulas(runs):
 
 def test_load_generator_samples_absolute_trajectories(runs):
     from ltlkit.neural.pretrained import load_generator
-    from ltlkit.neural.tasks import TASKS
+    from ltlkit.neural.data.tasks import TASKS
 
     gen = load_generator(runs["gan"][0])
     start = (0.1, 0.08)

@@ -62,8 +62,8 @@ def run_build(args: argparse.Namespace) -> int:
     """Build, verify and write the kitchen dataset."""
     import numpy as np
 
-    from ltlkit.neural.dataset import KitchenDataset
-    from ltlkit.neural.embed import default_cache_dir
+    from ltlkit.neural.data.kitchen import KitchenDataset
+    from ltlkit.neural.data.embeddings import default_cache_dir
 
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
@@ -74,7 +74,7 @@ def run_build(args: argparse.Namespace) -> int:
     cache = Path(args.plan_cache) if args.plan_cache else default_cache_dir().parent / "plans"
     embedder = None
     if not args.no_speech:
-        from ltlkit.neural.embed import Embedder
+        from ltlkit.neural.data.embeddings import Embedder
 
         embedder = Embedder(progress=True)
     data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
@@ -137,7 +137,7 @@ def _write_csv(path: Path, data: Any) -> None:
 def _arrays(data: Any) -> dict[str, Any]:
     import numpy as np
 
-    from ltlkit.neural.tasks import ACTIONS, OBJECTS, TASK_LABELS
+    from ltlkit.neural.data.tasks import ACTIONS, OBJECTS, TASK_LABELS
 
     samples = list(data)
     frames = max([len(s.gesture) for s in samples if s.gesture is not None] or [1])
@@ -164,7 +164,7 @@ def _arrays(data: Any) -> dict[str, Any]:
 def _scaler(data: Any) -> Any:
     import numpy as np
 
-    from ltlkit.neural.preprocess import TrajectoryScaler, displacements, fit_trajectory
+    from ltlkit.neural.data.preprocess import TrajectoryScaler, displacements, fit_trajectory
 
     fitted = [fit_trajectory(s.trajectory.points[:, :2]) for s in data.split("train") or data]
     return TrajectoryScaler.fit(np.stack([displacements(p) for p, _ in fitted]),
@@ -178,7 +178,7 @@ def _plot(data: Any, path: Path, k: int) -> None:
     import matplotlib.pyplot as plt
 
     from ltlkit.cli._common import save_figure
-    from ltlkit.neural.tasks import TASKS
+    from ltlkit.neural.data.tasks import TASKS
     from ltlkit.workspace import Workspace
 
     wanted = [TASKS[round(i * (len(TASKS) - 1) / max(k - 1, 1))].label for i in range(k)]
@@ -196,7 +196,7 @@ def _plot(data: Any, path: Path, k: int) -> None:
 
 def run_natsgld(args: argparse.Namespace) -> int:
     """Print the NatSGLD loader report and zero-shot intent accuracy per participant."""
-    from ltlkit.neural.natsgld import is_instruction, load_natsgld
+    from ltlkit.neural.data.natsgld import is_instruction, load_natsgld
 
     samples, report = load_natsgld(args.root, utterances=args.utterances)
     result: dict[str, Any] = {"report": report.to_dict()}

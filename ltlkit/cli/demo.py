@@ -40,7 +40,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from ltlkit.cli._common import Output, check_outputs, ensure_dir
     from ltlkit.cli.generate import save_plot
-    from ltlkit.generate import generate
+    from ltlkit.generation import generate
     from ltlkit.neural.bundle import ModelBundle
 
     check_outputs(Output("--out", args.out, folder=True))

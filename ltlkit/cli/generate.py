@@ -22,7 +22,7 @@ from ltlkit.cli._common import (
 from ltlkit.errors import InfeasibleError, LtlkitError
 
 if TYPE_CHECKING:
-    from ltlkit.generate import Generation
+    from ltlkit.generation import Generation
 
 __all__ = ["parse_point", "register", "run"]
 
@@ -57,7 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlkit.generate import generate
+    from ltlkit.generation import generate
 
     if (args.instruction is None) == (args.formula is None):
         raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def summary(g: Generation) -> str:
-    """Human-readable lines for one :class:`~ltlkit.generate.Generation`."""
+    """Human-readable lines for one :class:`~ltlkit.generation.Generation`."""
     c = g.certificate
     lines = []
     if g.instruction:

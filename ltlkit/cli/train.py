@@ -22,7 +22,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
     p.add_argument("--config", default=None, metavar="FILE",
-                   help="YAML/JSON with 'model' and 'train' sections (see ltlkit.neural.config)")
+                   help="YAML/JSON with 'model' and 'train' sections (see ltlkit.neural.models.config)")
     p.add_argument("--n-samples", type=int, default=None, metavar="N",
                    help="size of the generated kitchen dataset (train + val + test)")
     p.add_argument("--seed", type=int, default=None, help="seed of weights, noise and shuffling")
@@ -41,8 +41,8 @@ def run(args: argparse.Namespace) -> int:
     from ltlkit.cli._common import Output, check_outputs
 
     check_outputs(Output("--out", args.out, folder=True))  # before the dataset and training
-    from ltlkit.neural.config import load_run_config
-    from ltlkit.neural.experiment import FAST_OVERRIDES, train_run
+    from ltlkit.neural.models.config import load_run_config
+    from ltlkit.neural.training.experiment import FAST_OVERRIDES, train_run
 
     overrides: dict[str, dict[str, Any]] = {"model": {}, "train": {}}
     if args.fast:
