@@ -35,8 +35,11 @@ bench: setup
 	for f in benchmarks/[a-z]*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 lint: setup
-	$(BIN)/ruff check ltlkit grammar synthesis neural tests
-	$(BIN)/mypy ltlkit grammar synthesis
+	$(BIN)/ruff check ltlkit grammar synthesis neural tests benchmarks examples tools
+	$(BIN)/mypy ltlkit grammar synthesis neural
+	# the layering contracts of pyproject.toml, on the package as installed (see tools/lint_tree.py)
+	$(BIN)/python tools/lint_tree.py build/lint
+	cd build/lint && PYTHONPATH=. ../../$(BIN)/lint-imports ../../pyproject.toml
 
 clean:
 	rm -rf $(VENV) build dist *.egg-info .pytest_cache

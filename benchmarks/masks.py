@@ -7,8 +7,12 @@ the constraint's (``mask`` + ``advance``), per sequence-token (one row, one step
 is still open). ``cold`` is the first batch of a fresh process, ``warm`` the next batches;
 construction (which precomputes every reachable stack signature) is timed apart, in the
 ``build`` column, and ``misses`` counts signatures evaluated lazily inside the timed region.
-The baseline runs before and after; the faster run is the one compared (on a loaded machine
-that is the conservative choice).
+The ``incl. build`` row charges the build to this run's sequence-tokens (cold + warm), the
+ratio a process that builds the constraint and decodes only these batches gets; the break-even
+line says how many sequence-tokens pay the build back. (The baseline's own set-up, building
+its Lark parser, is not timed, so the set-up ratio is conservative.) The baseline runs before
+and after; the faster run is the one compared (on a loaded machine that is the conservative
+choice).
 
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
 """
@@ -71,22 +75,31 @@ def main(argv: list[str] | None = None) -> dict:
     base = min(first, _baseline(a.tokens), key=lambda r: r["us_per_token"])
     cold_us = cold[0] / cold[1] * 1e6
     warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
+    n_tokens = cold[1] + sum(w[1] for w in warm)
+    setup_us = (build + cold[0] + sum(w[0] for w in warm)) / n_tokens * 1e6
+    base_us = base["us_per_token"]
     rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0, "-", "-"),
             (f"ltlkit cold (batch {a.batch})", cold_us, base["us_per_token"] / cold_us,
              f"{build * 1e3:.0f}", str(cold_misses)),
             (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us, "-",
-             str(warm_misses))]
+             str(warm_misses)),
+            ("ltlkit incl. build (this run)", setup_us, base_us / setup_us,
+             f"{build * 1e3:.0f}", "-")]
     print(f"{'method':<30} {'us/seq-token':>13} {'speed-up':>9} {'build ms':>9} {'misses':>7}")
     for name, us, ratio, built_ms, miss in rows:
         print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x {built_ms:>9} {miss:>7}")
     print(f"{cold[1]} + "
           f"{sum(w[1] for w in warm)} sequence-tokens, max_len {a.max_len}, "
           f"vocabulary {constraint.vocab_size}")
+    print(f"break-even: the build is paid back after "
+          f"{build * 1e6 / max(base_us - warm_us, 1e-9):,.0f} sequence-tokens")
     result = {"benchmark": "masks", "batch": a.batch, "max_len": a.max_len,
               "us_per_token_cold": round(cold_us, 3), "us_per_token_warm": round(warm_us, 3),
               "baseline_us_per_token": round(base["us_per_token"], 3),
               "ratio_cold": round(base["us_per_token"] / cold_us, 1),
               "ratio_warm": round(base["us_per_token"] / warm_us, 1),
+              "us_per_token_incl_build": round(setup_us, 3),
+              "ratio_incl_build": round(base_us / setup_us, 1), "tokens": n_tokens,
               "build_ms": round(build * 1e3, 1), "misses_cold": cold_misses,
               "misses_warm": warm_misses}
     print(json.dumps(result))

@@ -1,17 +1,25 @@
 """Plan time for kitchen tasks: ltlkit's planner against a naive product BFS.
 
 There is no planning baseline in ../shared/baselines, so the baseline is written here and
-labelled as such: the product BFS a user would write without ltlkit's tricks — a Python deque
-over (automaton state, cell) pairs that calls ``Monitor.step`` once per edge on the cell's
-valuation (no label-class tabulation, no numpy frontiers). Both search the same 0.02 grid of the
-kitchen with the same Monitor; the labelling of the grid is shared and not timed for either.
+labelled as such: a Python deque over (automaton state, cell) pairs that calls ``Monitor.step``
+once per edge on the cell's valuation (no label-class tabulation, no numpy frontiers). It is
+NOT the same search problem as ltlkit's: the naive BFS steps the monitor on every cell it
+enters, has no wait moves, lets diagonal moves cut the corner of a third region and counts
+every move as 1, while ltlkit's product reads one letter per label segment, has wait
+(stutter) moves, forbids corner-cutting diagonals and runs Dijkstra on move lengths (1,
+sqrt 2, waits 0.25). Both search the same 0.02 grid of the kitchen with the same (already
+compiled) Monitor, but the ratio compares two different products; a like-for-like baseline
+is still to come.
 
-The tasks are the ``benchmark`` ones of :data:`ltlkit.synthesis.plan_tasks.KITCHEN_PLAN_TASKS`
+The jobs are the ``benchmark`` ones of :data:`ltlkit.synthesis.plan_jobs.KITCHEN_PLAN_JOBS`
 (the planner's tests plan all of them).
 
 Columns: cold = first plan() of a formula (Spot translation, grid labelling, search, resampling,
-monitor check); warm = median of repeated plan() calls (caches hot); search = ltlkit's product
-search alone; naive = the baseline search alone; ratio = naive / search. Last line: JSON.
+monitor check); warm = median of repeated plan() calls (caches hot); build = ltlkit's set-up of
+the search, ``Product.build`` with the grid labelling cache cleared (labelling, label classes,
+tabulating the monitor); search = ltlkit's product search alone; naive = the baseline search
+(it labels its own grid inside the timed call); ratio = naive / search; ratio+b = naive /
+(build + search), the ratio with ltlkit's set-up included. Last line: JSON.
 """
 from __future__ import annotations
 
@@ -26,11 +34,11 @@ import numpy as np
 from ltlkit import monitor as monitor_module
 from ltlkit.monitor import Monitor
 from ltlkit.synthesis import discretize, planner
-from ltlkit.synthesis.plan_tasks import KITCHEN_START, benchmark_tasks
+from ltlkit.synthesis.plan_jobs import KITCHEN_START, benchmark_jobs
 from ltlkit.synthesis.product import Product
 from ltlkit.workspace import Workspace
 
-TASKS = [(t.formula, t.semantics) for t in benchmark_tasks()]  # the shared catalogue
+TASKS = [(t.formula, t.semantics) for t in benchmark_jobs()]  # the shared catalogue
 START = np.array(KITCHEN_START)
 RESOLUTION = 0.02
 
@@ -64,6 +72,12 @@ def _clear_caches() -> None:
     discretize._LABELLED.clear()
 
 
+def _build(monitor: Monitor, ws: Workspace) -> Product:
+    """ltlkit's set-up of the search, grid labelling included (its cache cleared first)."""
+    discretize._LABELLED.clear()
+    return Product.build(monitor, ws, RESOLUTION, START)
+
+
 def _time(fn, repeat: int) -> float:
     times = []
     for _ in range(repeat):
@@ -86,32 +100,41 @@ def run(repeat: int = 5, naive: bool = True) -> dict:
         warm = _time(lambda f=formula, s=semantics: planner.plan(f, ws, START, semantics=s),
                      repeat)
         mon = Monitor(formula, semantics, aps=ws.aps)
+        build = _time(lambda m=mon: _build(m, ws), repeat)
         product = Product.build(mon, ws, RESOLUTION, START)
         search = _time(product.search, repeat)
         base = _time(lambda m=mon: naive_search(m, ws, RESOLUTION, START), 1) if naive else None
         rows.append({"task": formula, "semantics": semantics, "cold_ms": cold * 1e3,
-                     "warm_ms": warm * 1e3, "search_ms": search * 1e3,
+                     "warm_ms": warm * 1e3, "build_ms": build * 1e3,
+                     "search_ms": search * 1e3,
                      "naive_ms": None if base is None else base * 1e3,
                      "states": mon.n_states, "waypoints": len(result.waypoints)})
-    print(f"{'task':52s} {'sem':6s} {'Q':>3s} {'cold':>8s} {'warm':>8s} {'search':>8s} "
-          f"{'naive*':>9s} {'ratio':>7s}")
+    print(f"{'task':48s} {'sem':6s} {'Q':>3s} {'cold':>7s} {'warm':>7s} {'build':>7s} "
+          f"{'search':>8s} {'naive*':>8s} {'ratio':>6s} {'ratio+b':>7s}")
     for r in rows:
-        ratio = "" if r["naive_ms"] is None else f"{r['naive_ms'] / r['search_ms']:6.0f}x"
-        naive_txt = "" if r["naive_ms"] is None else f"{r['naive_ms']:7.0f}ms"
-        print(f"{r['task'][:52]:52s} {r['semantics']:6s} {r['states']:3d} {r['cold_ms']:6.0f}ms "
-              f"{r['warm_ms']:6.0f}ms {r['search_ms']:6.1f}ms {naive_txt:>9s} {ratio:>7s}")
+        ratio = "" if r["naive_ms"] is None else f"{r['naive_ms'] / r['search_ms']:5.0f}x"
+        ratio_b = "" if r["naive_ms"] is None else \
+            f"{r['naive_ms'] / (r['build_ms'] + r['search_ms']):6.0f}x"
+        naive_txt = "" if r["naive_ms"] is None else f"{r['naive_ms']:6.0f}ms"
+        print(f"{r['task'][:48]:48s} {r['semantics']:6s} {r['states']:3d} {r['cold_ms']:5.0f}ms "
+              f"{r['warm_ms']:5.0f}ms {r['build_ms']:5.1f}ms {r['search_ms']:6.1f}ms "
+              f"{naive_txt:>8s} {ratio:>6s} {ratio_b:>7s}")
     print("* naive = baseline written in this script (plain product BFS, one Monitor.step per "
-          "edge); ms are wall-clock on this machine")
+          "edge) over a different product (a letter per cell, no waits, corner cutting, unit "
+          "costs): not a like-for-like comparison; ms are wall-clock on this machine")
     summary = {
         "benchmark": "plan", "grid": "kitchen 50x50 (resolution 0.02)", "tasks": len(rows),
         "warm_ms_median": statistics.median(r["warm_ms"] for r in rows),
         "warm_ms_max": max(r["warm_ms"] for r in rows),
         "cold_ms_max": max(r["cold_ms"] for r in rows),
+        "build_ms_median": statistics.median(r["build_ms"] for r in rows),
         "search_ms_median": statistics.median(r["search_ms"] for r in rows),
     }
     if naive:
         summary["naive_ms_median"] = statistics.median(r["naive_ms"] for r in rows)
         summary["ratio_median"] = statistics.median(r["naive_ms"] / r["search_ms"] for r in rows)
+        summary["ratio_incl_build_median"] = statistics.median(
+            r["naive_ms"] / (r["build_ms"] + r["search_ms"]) for r in rows)
     return summary
 
 

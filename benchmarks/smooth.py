@@ -4,12 +4,14 @@ Both solve the same problem (min ||x - y||² s.t. start point, per-axis |Δx| <=
 |Δ²x| <= amax dt²) on trajectories from the baseline's own generator (T = 50, d = 2,
 dt = 0.1, vmax = 1, amax = 2). ltlkit smooths ``--n`` trajectories in one batch call, twice: the
 first call includes the one-time set-up (loading the compiled kernel from numba's cache, or
-compiling it on a machine's first run) and is reported on its own; the second is the
-steady state the ratio uses. The OSQP-only path (``solver="osqp"``) is timed too. The baseline
-(one CVXPY problem built and solved per trajectory) runs on the first ``--baseline-n`` of them;
-all are reported per trajectory. Worst bound excess is measured independently from the
-returned points. Wall time and process CPU time are both reported; the ratio is given for each
-(on a shared, busy machine the CPU-time ratio is the fairer one). The last line is JSON.
+compiling it on a machine's first run) and is reported in its own row, ``incl. set-up``, with
+its ratio; the second is the steady state of the headline ratio. The OSQP-only path
+(``solver="osqp"``) is timed too. The baseline (one CVXPY problem built and solved per
+trajectory) runs on the first ``--baseline-n`` of them, before and after ltlkit; the faster
+run is kept (on a loaded machine the conservative choice). All are reported per trajectory.
+Worst bound excess is measured independently from the returned points. Wall time and process
+CPU time are both reported; the ratio is given for each (on a shared, busy machine the
+CPU-time ratio is the fairer one). The last line is JSON.
 
     python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0]
 """
@@ -39,17 +41,31 @@ def worst_excess(points: np.ndarray) -> float:
 def run_ltlkit(ys: np.ndarray, solver: str) -> dict:
     from ltlkit.synthesis import Smoother
 
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     Smoother(T, DT, VMAX, AMAX, solver=solver).project(ys)  # set-up: kernel load / OSQP setup
-    first = time.perf_counter() - start
+    first, first_cpu = time.perf_counter() - start, time.process_time() - cpu
     start, cpu = time.perf_counter(), time.process_time()
     result = Smoother(T, DT, VMAX, AMAX, solver=solver).project(ys)
     seconds, cpu = time.perf_counter() - start, time.process_time() - cpu
     return {"trajectories": len(ys), "seconds": seconds, "first_call_seconds": first,
             "ms_per_trajectory": seconds / len(ys) * 1e3,
             "cpu_ms_per_trajectory": cpu / len(ys) * 1e3,
+            "first_call_ms_per_trajectory": first / len(ys) * 1e3,
+            "first_call_cpu_ms_per_trajectory": first_cpu / len(ys) * 1e3,
             "worst_excess": worst_excess(result.points), "status": result.status,
             "iterations_per_trajectory": result.iterations / len(ys)}
+
+
+def run_baseline(baseline, n: int, seed: int) -> dict:
+    """One run of the CVXPY baseline on the first ``n`` trajectories, with its CPU time."""
+    import warnings
+
+    with warnings.catch_warnings():  # the baseline's "solution may be inaccurate" warnings
+        warnings.simplefilter("ignore")
+        cpu = time.process_time()
+        theirs = baseline.run(n=n, length=T, dt=DT, vmax=VMAX, amax=AMAX, seed=seed)
+        theirs["cpu_ms_per_trajectory"] = (time.process_time() - cpu) / n * 1e3
+    return theirs
 
 
 def main() -> None:
@@ -61,27 +77,29 @@ def main() -> None:
     args = parser.parse_args()
     baseline = load_baseline()
     ys = baseline.noisy_trajectories(args.n, T, args.seed)  # (n, T, 2)
+    before = run_baseline(baseline, args.baseline_n, args.seed)
     ours = run_ltlkit(ys, "kernel")
     osqp_only = run_ltlkit(ys, "osqp")
-    import warnings
-
-    with warnings.catch_warnings():  # the baseline's "solution may be inaccurate" warnings
-        warnings.simplefilter("ignore")
-        cpu = time.process_time()
-        theirs = baseline.run(n=args.baseline_n, length=T, dt=DT, vmax=VMAX, amax=AMAX,
-                              seed=args.seed)
-        theirs["cpu_ms_per_trajectory"] = (time.process_time() - cpu) / args.baseline_n * 1e3
+    theirs = min(before, run_baseline(baseline, args.baseline_n, args.seed),
+                 key=lambda r: r["ms_per_trajectory"])
     ratio = theirs["ms_per_trajectory"] / ours["ms_per_trajectory"]
     cpu_ratio = theirs["cpu_ms_per_trajectory"] / ours["cpu_ms_per_trajectory"]
     rows = [("ltlkit Smoother (box, solver='kernel')", ours),
             ("ltlkit Smoother (box, solver='osqp')", osqp_only),
             ("baseline cvxpy_smooth (CVXPY + OSQP)", theirs)]
-    print(f"{'method':40s} {'trajectories':>12s} {'ms/traj':>9s} {'cpu ms/traj':>12s} "
-          f"{'worst excess':>13s}")
+    print(f"{'method':44s} {'trajectories':>12s} {'ms/traj':>9s} {'cpu ms/traj':>12s} "
+          f"{'worst excess':>13s} {'speed-up':>9s}")
     for name, r in rows:
-        print(f"{name:40s} {r['trajectories']:12d} {r['ms_per_trajectory']:9.3f} "
-              f"{r['cpu_ms_per_trajectory']:12.3f} {float(r['worst_excess']):13.2e}")
-    print(f"speed-up: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU (target >= 100x); ltlkit worst "
+        print(f"{name:44s} {r['trajectories']:12d} {r['ms_per_trajectory']:9.3f} "
+              f"{r['cpu_ms_per_trajectory']:12.3f} {float(r['worst_excess']):13.2e} "
+              f"{theirs['ms_per_trajectory'] / r['ms_per_trajectory']:8.1f}x")
+    setup_ms = ours["first_call_ms_per_trajectory"]
+    setup_ratio = theirs["ms_per_trajectory"] / setup_ms
+    print(f"{'ltlkit kernel, first call (incl. set-up)':44s} {ours['trajectories']:12d} "
+          f"{setup_ms:9.3f} {ours['first_call_cpu_ms_per_trajectory']:12.3f} {'-':>13s} "
+          f"{setup_ratio:8.1f}x")
+    print(f"speed-up: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU (target >= 100x) steady state; "
+          f"{setup_ratio:.1f}x wall including the one-time set-up; ltlkit worst "
           f"excess {ours['worst_excess']:.2e} (target <= 1e-6)")
     osqp_ratio = theirs["ms_per_trajectory"] / osqp_only["ms_per_trajectory"]
     print(f"OSQP-only path: {osqp_ratio:.1f}x wall; one-time set-up of the first call: "
@@ -91,7 +109,8 @@ def main() -> None:
                       "ltlkit_osqp_only": osqp_only, "speedup_osqp_only": osqp_ratio,
                       "baseline": {k: (float(v) if isinstance(v, np.floating) else v)
                                    for k, v in theirs.items()},
-                      "speedup": ratio, "speedup_cpu": cpu_ratio, "target_speedup": 100.0,
+                      "speedup": ratio, "speedup_cpu": cpu_ratio,
+                      "speedup_incl_setup": setup_ratio, "target_speedup": 100.0,
                       "meets_target": bool(ratio >= 100 and ours["worst_excess"] <= 1e-6)}))
 
 

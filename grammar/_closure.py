@@ -18,6 +18,7 @@ from __future__ import annotations
 import logging
 from collections import deque
 
+from ltlkit.errors import InternalError
 from ltlkit.grammar._lalr import SignatureTable
 
 log = logging.getLogger(__name__)
@@ -72,7 +73,7 @@ def close(table: SignatureTable, start_state: int, max_len: int, *, window: int 
             st, sd = states.copy(), sids.copy()
             new_row = _feed(table, st, sd, term)
             if new_row is None:
-                raise RuntimeError("internal error: a masked-in token failed to shift")
+                raise InternalError("internal error: a masked-in token failed to shift")
             key = (tuple(st[-window:]), tuple(sd[-window - extra:]))
             if key not in seen:
                 seen.add(key)

@@ -15,6 +15,8 @@ import numpy as np
 from lark import Lark
 from lark.parsers.lalr_analysis import LALR_Analyzer, Shift
 
+from ltlkit.errors import ConfigError, InternalError
+
 log = logging.getLogger(__name__)
 
 INF = 1 << 30  # "no completion": larger than any length budget
@@ -164,7 +166,7 @@ class SignatureTable:
         ml = tables.min_lengths(available)
         self.depth = max([k for _, k in tables.rules] + [1])
         if any(k == 0 for _, k in tables.rules):
-            raise ValueError("grammars with empty rules are not supported")
+            raise ConfigError("grammars with empty rules are not supported")
         self._shifts: list[list[tuple[int, int]]] = []
         self._reduces: list[list[tuple[int, str, int]]] = []
         self._end: list[tuple[str, int] | None] = []
@@ -269,7 +271,8 @@ class SignatureTable:
         if hit is None:
             hit = self._sig[(state, ctx)] = self._evaluate(state, ctx)
             if hit[0] >= 1 << self._bits:
-                raise RuntimeError("too many distinct stack summaries for the signature keys")
+                raise InternalError("internal error: too many distinct stack summaries for the "
+                                    "signature keys")
             key = state
             for c in ctx:
                 key = (key << self._bits) | c
@@ -293,7 +296,8 @@ class SignatureTable:
             if a in seen:
                 return
             if a in path:
-                raise ValueError(f"cyclic unit rules through {a!r}")
+                raise ConfigError(f"grammars with cyclic unit rules are not supported "
+                                  f"(through {a!r})")
             for b in sorted(deps[a] | set(end.get(a, ()))):
                 visit(b, path | {a})
             seen.add(a)

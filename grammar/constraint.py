@@ -28,7 +28,8 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
+from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError, InternalError
+from ltlkit.formula import parse
 from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar._state import DecodeState, Unconstrained, _as_numpy, _History
 from ltlkit.grammar.tokenizer import LTLTokenizer
@@ -248,8 +249,6 @@ class GrammarConstraint:
                 out[b, eos] = False
 
     def _judge(self, text: str) -> bool:
-        from ltlkit.formula import parse
-
         f = parse(text)
         if "unsatisfiable" in self.reject and f.equivalent("false", semantics=self.semantics):
             return False
@@ -304,7 +303,7 @@ class GrammarConstraint:
             flat[p] = table.chain_state_flat[key]
             code = table.chain_code_flat[key]
             if (code == -1).any():
-                raise RuntimeError("internal error: a masked-in token failed to shift")
+                raise InternalError("internal error: a masked-in token failed to shift")
             shift = code >= 0
             flat[p[shift] + 1] = code[shift]
             pos[live[shift]] = p[shift] + 1
@@ -334,7 +333,7 @@ class GrammarConstraint:
                     pos[i] = q + 1
                     break
                 if code == -1:
-                    raise RuntimeError("internal error: a masked-in token failed to shift")
+                    raise InternalError("internal error: a masked-in token failed to shift")
                 rule = -2 - code
                 q -= size[rule] - 1
                 flat[q] = goto[int(flat[q - 1])][origin[rule]]

@@ -19,7 +19,7 @@ import lark
 from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput, UnexpectedToken
 
-from ltlkit.errors import FormulaSyntaxError
+from ltlkit.errors import FormulaError, FormulaSyntaxError
 from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
 from ltlkit.grammar.lexer import LtlWarning, SpotLexer
 
@@ -213,7 +213,7 @@ def _parse_cached(text: str) -> tuple[Node, tuple[str, ...]]:
 def parse_with_warnings(text: str) -> tuple[Node, tuple[str, ...]]:
     """Parse ``text``; return the AST and the LtlWarning messages, without issuing them."""
     if not isinstance(text, str):
-        raise TypeError(f"an LTL formula must be a str, got {type(text).__name__}")
+        raise FormulaError(f"an LTL formula must be a str, got {type(text).__name__}")
     return _parse_cached(text)
 
 

@@ -20,14 +20,13 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Iterable, Sequence
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
-
-if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit.formula import Formula
+from ltlkit.formula import Formula, parse
+from ltlkit.grammar.lexer import tokenize
 
 __all__ = ["OPERATOR_SPELLINGS", "SPECIAL_TOKENS", "LTLTokenizer"]
 
@@ -72,8 +71,6 @@ class LTLTokenizer:
     eos_id = 2
 
     def __init__(self, aps: Iterable[str]) -> None:
-        from ltlkit.grammar.lexer import tokenize
-
         self.aps: tuple[str, ...] = tuple(aps) if not isinstance(aps, str) else (aps,)
         for ap in self.aps:
             if not isinstance(ap, str) or not ap:
@@ -153,9 +150,6 @@ class LTLTokenizer:
         Raises :class:`FormulaSyntaxError` for text that does not parse and
         :class:`FormulaError` for a proposition or operator outside the vocabulary.
         """
-        from ltlkit.formula import Formula, parse
-        from ltlkit.grammar.lexer import tokenize
-
         if isinstance(formula, Formula):
             text = str(formula)
         elif isinstance(formula, str):
@@ -238,8 +232,6 @@ class LTLTokenizer:
 
         Raises :class:`FormulaSyntaxError` if the tokens do not form a formula.
         """
-        from ltlkit.formula import parse
-
         return parse(self.decode_text(ids))
 
     def decode_batch(self, ids: Any, *, errors: Literal["raise", "none"] = "raise") -> list[Formula | None]:

@@ -37,6 +37,7 @@ _EXPORTS = {
     "TrajectoryError": "ltlkit.errors",
     "TraceError": "ltlkit.errors",
     "InfeasibleError": "ltlkit.errors",
+    "InternalError": "ltlkit.errors",
     "DataError": "ltlkit.errors",
     "ConfigError": "ltlkit.errors",
     "CheckpointError": "ltlkit.errors",
@@ -46,10 +47,10 @@ _EXPORTS = {
 
 __all__ = [
     "Certificate", "CheckpointError", "ConfigError", "DataError", "Formula", "FormulaError",
-    "FormulaSyntaxError", "Generation", "InfeasibleError", "LtlWarning", "LtlkitError",
-    "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError", "Trajectory",
-    "TrajectoryError", "TranslationError", "Verdict", "Workspace", "WorkspaceError",
-    "__version__", "check", "generate", "parse",
+    "FormulaSyntaxError", "Generation", "InfeasibleError", "InternalError", "LtlWarning",
+    "LtlkitError", "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError",
+    "Trajectory", "TrajectoryError", "TranslationError", "Verdict", "Workspace",
+    "WorkspaceError", "__version__", "check", "generate", "parse",
 ]
 
 
@@ -65,6 +66,7 @@ if TYPE_CHECKING:  # pragma: no cover
         FormulaError,
         FormulaSyntaxError,
         InfeasibleError,
+        InternalError,
         LtlkitError,
         MissingDependencyError,
         TraceError,

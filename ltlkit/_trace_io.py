@@ -20,7 +20,7 @@ def from_json(doc: Any) -> Trace:
     if isinstance(doc, dict):
         unknown = sorted(set(doc) - {"aps", "trace"})
         if unknown:
-            raise TraceError(f"unknown field {unknown[0]!r} (expected 'aps' and 'trace')")
+            raise TraceError(f"unknown field {_io.short(unknown[0])} (expected 'aps' and 'trace')")
         if "trace" not in doc:
             raise TraceError("missing field 'trace'")
         aps = doc.get("aps")
@@ -38,7 +38,7 @@ _FALSE = {"0", "false", "f", "no", ""}
 
 def from_csv(text: str) -> Trace:
     """A trace from CSV text: a header of propositions, rows of 0/1."""
-    rows = _io.csv_rows(text)
+    rows = _io.csv_rows(text, TraceError)
     if not rows:
         raise TraceError("empty file")
     header_line, header = rows[0]
@@ -58,7 +58,7 @@ def from_csv(text: str) -> Trace:
                 vals[t, j] = True
             elif c not in _FALSE or c == "":
                 raise TraceError(f"step {t} (line {line}), proposition {aps[j]!r}: "
-                                 f"expected 0 or 1, got {cell!r}")
+                                 f"expected 0 or 1, got {_io.short(cell)}")
     if vals.shape[0] == 0:
         raise TraceError("empty trace: no steps after the header")
     return Trace(tuple(aps), vals)
@@ -66,7 +66,8 @@ def from_csv(text: str) -> Trace:
 
 def write(trace: Trace, path: Path) -> None:
     """Write ``.json`` (``{"aps", "trace"}``) or ``.csv`` (0/1 columns) by suffix; raises
-    :class:`TraceError` ``"<path>: cannot write (<reason>)"`` when the file cannot be written."""
+    :class:`TraceError` ``"<path>: cannot write (<reason>)"`` when the file cannot be written.
+    The file is replaced atomically: a failed write leaves an earlier file intact."""
     suffix = path.suffix.lower()
     if suffix == ".json":
         doc = {"aps": list(trace.aps), "trace": [sorted(s) for s in trace.sets()]}

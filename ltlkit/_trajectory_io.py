@@ -37,23 +37,22 @@ def read(path: Path, *, dt: float | None = None) -> Trajectory:
 def write(traj: Trajectory, path: Path) -> None:
     """Write by suffix; time stamps are always written so the timing survives the round trip.
 
-    Raises :class:`TrajectoryError` ``"<path>: cannot write (<reason>)"`` when the file cannot
-    be written (a missing folder, no permission).
+    The file is replaced atomically (:func:`ltlkit._io.atomic_path`): a failed or killed write
+    leaves an earlier file intact. Raises :class:`TrajectoryError` ``"<path>: cannot write
+    (<reason>)"`` when the file cannot be written (a missing folder, no permission).
     """
     suffix = path.suffix.lower()
     if suffix == ".csv":
         if traj.dim > 3:
             raise TrajectoryError(f"{path}: CSV holds 1 to 3 coordinates, not {traj.dim}")
-        header = list(_COORDS[:traj.dim]) + ["t"]
+        header = [*_COORDS[:traj.dim], "t"]
         lines = [",".join(header)]
-        for p, t in zip(traj.points, traj.times):
+        for p, t in zip(traj.points, traj.times, strict=True):
             lines.append(",".join([*(repr(float(v)) for v in p), f"{t:.12g}"]))
         _io.write_text(path, "\n".join(lines) + "\n", TrajectoryError)
     elif suffix == ".npz":
-        try:
-            np.savez(path, points=traj.points, times=traj.times, dt=np.float64(traj.dt))
-        except OSError as exc:
-            raise _io.cannot_write(path, exc, TrajectoryError) from None
+        with _io.atomic_path(path, error=TrajectoryError) as tmp:
+            np.savez(tmp, points=traj.points, times=traj.times, dt=np.float64(traj.dt))
     elif suffix == ".json":
         doc = {"points": traj.points.tolist(), "times": traj.times.tolist(), "dt": traj.dt}
         _io.write_text(path, json.dumps(doc) + "\n", TrajectoryError)
@@ -69,7 +68,8 @@ def _header(line: int, cells: list[str]) -> tuple[list[int], int | None]:
     for j, name in enumerate(names):
         key = _TIME_NAMES.get(name, name)
         if key not in _COORDS and key != "t":
-            raise TrajectoryError(f"header (line {line}): unknown column {cells[j].strip()!r} "
+            raise TrajectoryError(f"header (line {line}): unknown column "
+                                  f"{_io.short(cells[j].strip())} "
                                   "(expected x, y, optional z and t)")
         if key in seen:
             raise TrajectoryError(f"header (line {line}): duplicate column {key!r}")
@@ -86,15 +86,17 @@ def _number(cell: str, where: str, column: str) -> float:
     try:
         value = float(cell)
     except ValueError:
-        raise TrajectoryError(f"{where}, column {column!r}: not a number: {cell.strip()!r}") \
+        raise TrajectoryError(f"{where}, column {column!r}: not a number: "
+                              f"{_io.short(cell.strip())}") \
             from None
     if not math.isfinite(value):
-        raise TrajectoryError(f"{where}, column {column!r}: value is not finite ({cell.strip()})")
+        raise TrajectoryError(f"{where}, column {column!r}: value is not finite "
+                              f"({_io.short(cell.strip())[1:-1]})")
     return value
 
 
 def _read_csv(text: str, dt: float | None) -> Trajectory:
-    rows = _io.csv_rows(text)
+    rows = _io.csv_rows(text, TrajectoryError)
     if not rows:
         raise TrajectoryError("empty file")
     header_line, header = rows[0]
@@ -130,7 +132,7 @@ def _read_npz(path: Path, dt: float | None) -> Trajectory:
         raise TrajectoryError(f"cannot read NPZ file: {exc}") from None
     unknown = sorted(set(arrays) - {"points", "times", "dt"})
     if unknown:
-        raise TrajectoryError(f"unknown array {unknown[0]!r} (expected points, times, dt)")
+        raise TrajectoryError(f"unknown array {_io.short(unknown[0])} (expected points, times, dt)")
     if "points" not in arrays:
         raise TrajectoryError("missing array 'points'")
     pts = arrays["points"]
@@ -146,13 +148,14 @@ def _from_doc(doc: Any, dt: float | None) -> Trajectory:
     if isinstance(doc, dict):
         unknown = sorted(set(doc) - {"points", "times", "dt"})
         if unknown:
-            raise TrajectoryError(f"unknown field {unknown[0]!r} (expected points, times, dt)")
+            raise TrajectoryError(f"unknown field {_io.short(unknown[0])} (expected points, "
+                                  "times, dt)")
         if "points" not in doc:
             raise TrajectoryError("missing field 'points'")
         times = doc.get("times")
         if "dt" in doc:
             if not isinstance(doc["dt"], (int, float)) or isinstance(doc["dt"], bool):
-                raise TrajectoryError(f"field 'dt' must be a number, got {doc['dt']!r}")
+                raise TrajectoryError(f"field 'dt' must be a number, got {_io.short(doc['dt'])}")
             step = float(doc["dt"])
         doc = doc["points"]
     if not isinstance(doc, list):
@@ -162,14 +165,14 @@ def _from_doc(doc: Any, dt: float | None) -> Trajectory:
     width = None
     for r, row in enumerate(doc, start=1):
         if not isinstance(row, list):
-            raise TrajectoryError(f"row {r}: expected a list of coordinates, got {row!r}")
+            raise TrajectoryError(f"row {r}: expected a list of coordinates, got {_io.short(row)}")
         width = len(row) if width is None else width
         if len(row) != width:
             raise TrajectoryError(f"row {r}: ragged rows: expected {width} coordinates, "
                                   f"got {len(row)}")
         for c, v in enumerate(row, start=1):
             if not isinstance(v, (int, float)) or isinstance(v, bool):
-                raise TrajectoryError(f"row {r}, coordinate {c}: not a number: {v!r}")
+                raise TrajectoryError(f"row {r}, coordinate {c}: not a number: {_io.short(v)}")
     if width not in (2, 3):
         raise TrajectoryError(f"row 1: wrong dimension: {width} coordinates (expected 2 or 3)")
     if times is not None and (not isinstance(times, list) or any(

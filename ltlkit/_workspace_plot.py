@@ -31,7 +31,8 @@ def _luminance(color: Any) -> float:
 def _patch(region: Region, color: str, z: float) -> Any:
     from matplotlib import patches
 
-    style: dict[str, Any] = {"facecolor": color, "edgecolor": "#333333", "linewidth": 0.8, "alpha": 0.92, "zorder": z}
+    style: dict[str, Any] = {"facecolor": color, "edgecolor": "#333333", "linewidth": 0.8,
+                             "alpha": 0.92, "zorder": z}
     if region.kind == "box":
         lo, hi = region.bbox
         return patches.Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], **style)
@@ -52,7 +53,7 @@ def plot(ws: Workspace, ax: Axes | None, trajectories: Any, *, labels: bool = Tr
     try:
         import matplotlib.pyplot as plt
     except ImportError as exc:  # pragma: no cover - matplotlib is a core dependency
-        raise MissingDependencyError("matplotlib", "plot") from exc
+        raise MissingDependencyError("matplotlib") from exc
     if ax is None:
         _, ax = plt.subplots(figsize=(7.0, 7.0 * _aspect(ws)), constrained_layout=True)
     # big regions first so that small ones stay visible on top

@@ -20,7 +20,7 @@ if TYPE_CHECKING:
 
 __all__ = ["Automaton", "Edge", "automaton"]
 
-Kind = Literal["finite", "monitor", "buchi"]
+AutomatonKind = Literal["finite", "monitor", "buchi"]
 
 
 @dataclass(frozen=True)
@@ -38,7 +38,7 @@ class Automaton:
     """An automaton of a formula: states ``0..states-1``, edges with Boolean guards."""
 
     formula: str
-    kind: Kind
+    kind: AutomatonKind
     states: int
     initial: int
     accepting: tuple[int, ...]
@@ -107,7 +107,7 @@ def _draw_edge(ax: Any, pos: np.ndarray, src: int, dst: int, text: str) -> None:
             bbox={"fc": "white", "ec": "none", "alpha": 0.8, "pad": 1})
 
 
-def automaton(formula: Any, kind: Kind = "finite") -> Automaton:
+def automaton(formula: Any, kind: AutomatonKind = "finite") -> Automaton:
     """The automaton of ``kind`` for ``formula`` (text or :class:`~ltlkit.Formula`)."""
     from ltlkit._spot.automata import graph
 

@@ -16,14 +16,15 @@ from typing import Any, Literal, get_args
 import numpy as np
 
 from ltlkit import _io
+from ltlkit._types import SEMANTICS as _SEMANTICS
 from ltlkit.errors import DataError
 
 __all__ = ["BOUND_RTOL", "Certificate", "workspace_monitor"]
 
 BOUND_RTOL = 1e-9  # relative tolerance on the speed and acceleration bounds
 SCHEMA = "ltlkit.certificate/1"
+MAX_BYTES = 1 << 20  # a certificate file larger than this (1 MiB) is refused unread
 Norm = Literal["box", "l2"]
-_SEMANTICS = ("finite", "lasso", "rv")
 _VERDICTS = ("satisfied", "violated", "inconclusive")
 
 
@@ -57,35 +58,36 @@ class Certificate:
 
     def __post_init__(self) -> None:
         if self.semantics not in _SEMANTICS:
-            raise DataError(f"certificate field 'semantics': {self.semantics!r} is not one of "
-                            f"{', '.join(_SEMANTICS)}")
+            raise DataError(f"certificate field 'semantics': {_io.short(self.semantics)} is not "
+                            f"one of {', '.join(_SEMANTICS)}")
         if self.verdict not in _VERDICTS:
-            raise DataError(f"certificate field 'verdict': {self.verdict!r} is not one of "
-                            f"{', '.join(_VERDICTS)}")
+            raise DataError(f"certificate field 'verdict': {_io.short(self.verdict)} is not "
+                            f"one of {', '.join(_VERDICTS)}")
         if self.norm not in get_args(Norm):
-            raise DataError(f"certificate field 'norm': {self.norm!r} is not 'box' or 'l2'")
+            raise DataError(f"certificate field 'norm': {_io.short(self.norm)} is not 'box' or "
+                            "'l2'")
         for name in ("vmax", "amax", "dt"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise DataError(f"certificate field {name!r}: expected a positive number, "
-                                f"got {value!r}")
+                                f"got {_io.short(value)}")
         for name in ("step", "length", "rounds"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 raise DataError(f"certificate field {name!r}: expected an integer >= 0, "
-                                f"got {value!r}")
+                                f"got {_io.short(value)}")
         for name in ("max_speed", "max_accel"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                 raise DataError(f"certificate field {name!r}: expected a number >= 0, "
-                                f"got {value!r}")
+                                f"got {_io.short(value)}")
         if not isinstance(self.bounds_ok, bool):
             raise DataError(f"certificate field 'bounds_ok': expected true or false, "
-                            f"got {self.bounds_ok!r}")
+                            f"got {_io.short(self.bounds_ok)}")
         for name in ("formula", "workspace", "workspace_hash"):
             if not isinstance(getattr(self, name), str):
                 raise DataError(f"certificate field {name!r}: expected text, "
-                                f"got {getattr(self, name)!r}")
+                                f"got {_io.short(getattr(self, name))}")
         object.__setattr__(self, "solver_statuses", tuple(str(s) for s in self.solver_statuses))
         if not self.ltlkit_version:
             object.__setattr__(self, "ltlkit_version", _version())
@@ -184,12 +186,14 @@ class Certificate:
             raise DataError(f"{source}: a certificate must be a JSON object")
         schema = doc.get("schema", SCHEMA)
         if schema != SCHEMA:
-            raise DataError(f"{source}: unknown certificate schema {schema!r} "
+            raise DataError(f"{source}: unknown certificate schema {_io.short(schema)} "
                             f"(expected {SCHEMA!r})")
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(doc) - known - {"schema"})
         if unknown:
-            raise DataError(f"{source}: unknown certificate field(s) {', '.join(unknown)}")
+            raise DataError(f"{source}: unknown certificate field(s) "
+                            f"{', '.join(_io.short(u) for u in unknown[:5])}"
+                            f"{', ...' if len(unknown) > 5 else ''}")
         required = [f.name for f in fields(cls)
                     if f.default is MISSING and f.default_factory is MISSING]
         missing = [name for name in required if name not in doc]
@@ -206,15 +210,16 @@ class Certificate:
     def from_json(cls, text: str, *, source: str = "<json>") -> Certificate:
         """Parse :meth:`to_json` output."""
         try:
-            doc = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise DataError(f"{source}: not JSON: {exc}") from None
+            doc = _io.loads_json(text, DataError)  # a key given twice is refused
+        except DataError as exc:
+            raise DataError(f"{source}: {exc}") from None
         return cls.from_dict(doc, source=source)
 
     def save(self, path: str | Path) -> Path:
         """Write the JSON to ``path``; returns the path.
 
-        Raises :class:`DataError` ``"<path>: cannot write (<reason>)"`` when it cannot.
+        The file is replaced atomically: a failed write leaves an earlier file intact. Raises
+        :class:`DataError` ``"<path>: cannot write (<reason>)"`` when it cannot.
         """
         p = Path(path)
         _io.write_text(p, self.to_json() + "\n", DataError)
@@ -225,9 +230,9 @@ class Certificate:
         """Read a certificate written by :meth:`save`."""
         p = Path(path)
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            raise DataError(f"cannot read certificate {p}: {exc.strerror}") from None
+            text = _io.read_text(p, DataError, limit=MAX_BYTES)
+        except DataError as exc:
+            raise DataError(f"cannot read certificate {p}: {exc}") from None
         return cls.from_json(text, source=str(p))
 
 

@@ -16,6 +16,7 @@ __all__ = [
     "FormulaError",
     "FormulaSyntaxError",
     "InfeasibleError",
+    "InternalError",
     "LtlkitError",
     "MissingDependencyError",
     "TraceError",
@@ -106,9 +107,24 @@ class CheckpointError(LtlkitError, RuntimeError):
 
 
 class MissingDependencyError(LtlkitError, ImportError):
-    """An optional dependency is not installed; the message names the extra to install."""
+    """A dependency is not installed; the message says what to install.
 
-    def __init__(self, package: str, extra: str) -> None:
+    ``extra`` names the ltlkit extra that brings ``package`` (``pip install 'ltlkit[neural]'``);
+    ``None`` for a core dependency, which a complete install of ltlkit already has (the message
+    then says ``pip install <package>``). ``alternative`` adds what works without it.
+    """
+
+    def __init__(self, package: str, extra: str | None = None, *, alternative: str = "") -> None:
         self.package = package
         self.extra = extra
-        super().__init__(f"{package} is required for this feature: pip install 'ltlkit[{extra}]'")
+        if extra is None:
+            install = f"pip install {package} (a core dependency of ltlkit)"
+        else:
+            install = f"pip install 'ltlkit[{extra}]'"
+        message = f"{package} is required for this feature: {install}"
+        super().__init__(message + (f", or {alternative}" if alternative else ""), name=package)
+
+
+class InternalError(LtlkitError, RuntimeError):
+    """A broken invariant inside ltlkit: a bug, not a mistake in the input (please report it
+    with the input that caused it). The message starts with ``internal error:``."""

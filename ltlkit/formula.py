@@ -8,6 +8,10 @@ Text is Spot's infix syntax (see ``grammar/ltl.lark``); ``str(f)`` is canonical 
 ``spot.formula`` reads back as the same formula.  Under finite-trace semantics (ltlkit's
 default for checking) ``X`` is the weak next (true at the last step) and ``X[!]`` the strong
 next, as in Spot's LTLf.
+
+:func:`parse` bounds its work: text over :data:`MAX_TEXT_LENGTH` characters, trees over
+:data:`MAX_NODES` nodes or nested over :data:`MAX_DEPTH` operators deep raise
+:class:`~ltlkit.errors.FormulaError` naming the limit (real specifications are far smaller).
 """
 from __future__ import annotations
 
@@ -16,16 +20,34 @@ import warnings
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from ltlkit._spot.limits import MAX_TEXT_LENGTH, check_text
 from ltlkit.errors import FormulaError
-from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary, atoms, walk
+from ltlkit.grammar.ast import (
+    Atom,
+    Binary,
+    Bounded,
+    Const,
+    NextN,
+    Node,
+    Unary,
+    atoms,
+    children,
+    walk,
+)
 from ltlkit.grammar.lexer import LtlWarning
 from ltlkit.grammar.parser import parse_with_warnings
 from ltlkit.grammar.printer import to_text
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit._spot.formulas import Semantics
+    from ltlkit._types import Logic
 
-__all__ = ["NEXT_NOTE", "Formula", "LtlWarning", "parse"]
+__all__ = ["MAX_DEPTH", "MAX_NODES", "MAX_TEXT_LENGTH", "NEXT_NOTE", "Formula", "LtlWarning",
+           "parse"]
+
+#: :func:`parse` refuses formulas nested deeper than this (operators inside operators)
+MAX_DEPTH = 1_000
+#: :func:`parse` refuses formulas whose syntax tree has more nodes than this
+MAX_NODES = 5_000
 
 NEXT_NOTE = ("under finite-trace semantics X is the weak next (true at the last step) and "
              "X[!] the strong next (false at the last step)")
@@ -102,7 +124,7 @@ class Formula:
             text = formulas.spot_text(spot_formula, full_parens=True)
         else:
             text = str(spot_formula)
-        return cls(parse_with_warnings(text)[0])
+        return cls(_parse_bounded(text)[0])
 
     def to_spot_text(self, syntax: str = "spot") -> str:
         """Spot's own printing of this formula: ``syntax`` is ``"spot"``, ``"spin"`` or
@@ -112,13 +134,13 @@ class Formula:
             raise FormulaError(f"syntax must be 'spot', 'spin' or 'lbt', got {syntax!r}")
         return formulas.spot_text(self.to_spot(), syntax)  # type: ignore[arg-type]
 
-    def equivalent(self, other: str | Formula, *, semantics: Semantics = "infinite") -> bool:
+    def equivalent(self, other: str | Formula, *, semantics: Logic = "infinite") -> bool:
         """True if both formulas have the same models (``"infinite"`` words, Spot's default,
         or ``"finite"`` traces, LTLf)."""
         from ltlkit._spot import formulas
         return formulas.equivalent(self.text, Formula.coerce(other).text, semantics)
 
-    def implies(self, other: str | Formula, *, semantics: Semantics = "infinite") -> bool:
+    def implies(self, other: str | Formula, *, semantics: Logic = "infinite") -> bool:
         """True if every model of this formula is a model of ``other``."""
         from ltlkit._spot import formulas
         return formulas.implies(self.text, Formula.coerce(other).text, semantics)
@@ -172,13 +194,43 @@ def parse(text: str) -> Formula:
     (``true false 1 0``), ``X[n]``, ``F[n:m]``, ``X[!]`` and quoted names all read as Spot reads
     them.  Raises :class:`~ltlkit.errors.FormulaSyntaxError` (line, column, expected tokens,
     caret) on bad input; issues an :class:`LtlWarning` where Spot's reading may surprise
-    (``Fridge`` is ``F ridge``).
+    (``Fridge`` is ``F ridge``). Raises :class:`~ltlkit.errors.FormulaError` for formulas over
+    :data:`MAX_TEXT_LENGTH` characters, :data:`MAX_NODES` nodes or :data:`MAX_DEPTH` levels.
     """
     if isinstance(text, Formula):
         return text
     if not isinstance(text, str):
         raise FormulaError(f"expected LTL text (str), got {type(text).__name__}")
-    node, notes = parse_with_warnings(text)
+    node, notes = _parse_bounded(text)
     for note in notes:
         warnings.warn(note, LtlWarning, stacklevel=2)
     return Formula(node, warnings=notes)
+
+
+def _parse_bounded(text: str) -> tuple[Node, tuple[str, ...]]:
+    """:func:`parse_with_warnings` within the limits (text length first, so that the parse
+    itself is bounded; then the tree's size and depth)."""
+    check_text(text)
+    node, notes = parse_with_warnings(text)
+    nodes, depth = _size(node)
+    if nodes > MAX_NODES:
+        raise FormulaError(f"formula too large: {nodes:,} syntax-tree nodes (limit MAX_NODES = "
+                           f"{MAX_NODES:,})")
+    if depth > MAX_DEPTH:
+        raise FormulaError(f"formula nested too deeply: {depth:,} levels of operators (limit "
+                           f"MAX_DEPTH = {MAX_DEPTH:,})")
+    return node, notes
+
+
+def _size(node: Node) -> tuple[int, int]:
+    """Number of nodes and operator nesting depth (an atom: 0, ``F a``: 1) of ``node``."""
+    nodes = depth = 0
+    stack = [(node, 0)]
+    while stack:
+        current, level = stack.pop()
+        nodes += 1
+        kids = children(current)
+        if kids:
+            depth = max(depth, level + 1)
+            stack.extend((child, level + 1) for child in kids)
+    return nodes, depth

@@ -30,18 +30,18 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ltlkit._types import Semantics
 from ltlkit.certificate import Certificate
 from ltlkit.errors import FormulaError, InfeasibleError, LtlkitError
 from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
-from ltlkit.workspace import Workspace
+from ltlkit.workspace import Workspace, validate_start
 
 __all__ = ["Generation", "generate"]
 
 log = logging.getLogger(__name__)
 
 Source = Literal["generator", "repaired", "planner"]
-Semantics = Literal["finite", "lasso", "rv"]
 
 
 @dataclass(frozen=True)
@@ -84,12 +84,14 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     ``model`` is a trained run directory (``ltlkit train``), an object with
     ``sample(task, speech, start, n_samples) -> (n, T, d)``, or None: then the default cached
     run is used if present, else the planner alone proposes. Raises
+    :class:`~ltlkit.errors.ConfigError` for a bad ``start``
+    (:func:`~ltlkit.workspace.validate_start`, the planner's and the CLI's check too) and
     :class:`~ltlkit.errors.InfeasibleError` with each stage's finding when nothing verifies.
     """
     if instruction is None and formula is None:
         raise FormulaError("generate needs an instruction or a formula")
     ws = Workspace.resolve(workspace if workspace is not None else "kitchen")
-    start_pt = _check_start(start, ws)
+    start_pt = validate_start(ws, start)
     timings: dict[str, float] = {}
     counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
     reasons: list[str] = []
@@ -144,17 +146,6 @@ class _Found:
 
 
 # -- stages ----------------------------------------------------------------------------------
-def _check_start(start: Any, ws: Workspace) -> np.ndarray:
-    point = np.asarray(start, dtype=float).reshape(-1)
-    if point.shape != (ws.dim,) or not np.all(np.isfinite(point)):
-        raise FormulaError(f"start must be {ws.dim} finite numbers, got {start!r}")
-    lo, hi = (np.asarray(b, dtype=float) for b in ws.bounds)
-    if np.any(point < lo) or np.any(point > hi):
-        raise FormulaError(f"start {tuple(point)} lies outside the workspace bounds "
-                           f"{tuple(lo)}..{tuple(hi)}")
-    return point
-
-
 def _resolve_model(model: Any) -> Any:
     """A run directory or bundle object, or the default cached run, or None."""
     if model is None or isinstance(model, (str, Path)):

@@ -47,7 +47,8 @@ from ltlkit._monitor_run import (
 )
 from ltlkit._monitor_text import reason_text as _reason
 from ltlkit._monitor_text import unknown_aps_message
-from ltlkit.errors import FormulaError, TraceError
+from ltlkit._types import Semantics
+from ltlkit.errors import ConfigError, FormulaError, TraceError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit._spot.automata import Tables
@@ -67,7 +68,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-Semantics = Literal["finite", "lasso", "rv"]
 VerdictName = Literal["satisfied", "violated", "inconclusive"]
 _NAMES: dict[int, VerdictName] = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive",
                                   VIOLATED: "violated"}
@@ -92,13 +92,13 @@ class Verdict:
 
     def __post_init__(self) -> None:
         if self.verdict not in get_args(VerdictName):
-            raise ValueError(f"verdict must be one of {get_args(VerdictName)}, "
-                             f"got {self.verdict!r}")
+            raise ConfigError(f"verdict must be one of {get_args(VerdictName)}, "
+                              f"got {self.verdict!r}")
         if self.semantics not in get_args(Semantics):
-            raise ValueError(f"semantics must be one of {get_args(Semantics)}, "
-                             f"got {self.semantics!r}")
+            raise ConfigError(f"semantics must be one of {get_args(Semantics)}, "
+                              f"got {self.semantics!r}")
         if self.step < 0:
-            raise ValueError(f"step must be >= 0, got {self.step}")
+            raise ConfigError(f"step must be >= 0, got {self.step}")
         object.__setattr__(self, "valuation", frozenset(self.valuation))
 
     @property
@@ -148,12 +148,20 @@ class BatchVerdict:
 class Monitor:
     """A formula compiled for one semantics; columns of valuations follow :attr:`aps`.
 
-    ``aps`` defaults to the formula's propositions, sorted; when given (e.g. a workspace's) it
-    must contain every proposition of the formula. Compilation is cached per
-    ``(formula, semantics, aps)``. Raises FormulaSyntaxError, FormulaError, TranslationError.
+    ``formula`` is LTL text or a :class:`~ltlkit.formula.Formula` (FormulaError for anything
+    else, e.g. ``None``). ``aps`` defaults to the formula's propositions, sorted; when given
+    (e.g. a workspace's) it must contain every proposition of the formula. Compilation is
+    cached per ``(formula, semantics, aps)``. Raises FormulaSyntaxError, FormulaError,
+    TranslationError.
+
+    Valuations are bool arrays (labels, e.g. :meth:`Workspace.label
+    <ltlkit.workspace.Workspace.label>`); any other dtype raises
+    :class:`~ltlkit.errors.TraceError` naming it, so raw points or 0/1 floats passed by mistake
+    are never read as truth values.
 
     Stepping API (deterministic integer states, for planners): :attr:`initial`,
-    :attr:`n_states`, :meth:`step`, :meth:`verdict_at_end`, :meth:`dead`.
+    :attr:`n_states`, :meth:`step`, :meth:`verdict_at_end`, :meth:`dead`; a state outside
+    ``0 .. n_states-1`` (or not an integer) raises TraceError.
     """
 
     def __init__(self, formula: Any, semantics: Semantics = "finite", *,
@@ -161,7 +169,7 @@ class Monitor:
         if semantics not in get_args(Semantics):
             raise FormulaError(f"unknown semantics {semantics!r}: use one of "
                                f"{', '.join(get_args(Semantics))}")
-        text = str(formula)
+        text = _formula_text(formula)
         self.formula = text
         self.semantics: Semantics = semantics
         self._tables, self.aps, self._cols = _compile(
@@ -184,47 +192,71 @@ class Monitor:
 
     def step(self, states: np.ndarray, vals: np.ndarray) -> np.ndarray:
         """Successors ``(N,)`` of ``states (N,)`` reading ``vals (N, n_ap)`` bool."""
-        cls, dst, _ = self._classify(self._letters(vals))
-        return dst[cls, np.asarray(states, dtype=np.int64)]
+        letters = self._letters(vals)
+        states = self._states(states, len(letters))
+        cls, dst, _ = self._classify(letters)
+        return dst[cls, states]
 
     def _letters(self, vals: np.ndarray) -> np.ndarray:
-        vals = np.asarray(vals, dtype=bool)
+        vals = np.asarray(vals)
         if vals.ndim != 2 or vals.shape[1] != len(self.aps):
             raise TraceError(f"letters must have shape (N, {len(self.aps)}) for aps "
                              f"{self.aps}, got {vals.shape}")
+        _require_bool(vals, "letters")
         return vals
+
+    def _states(self, states: Any, n: int | None = None) -> np.ndarray:
+        """``states`` as int64 ``(N,)``, each in ``0 .. n_states-1`` (``N = n`` if given)."""
+        arr = np.asarray(states)
+        if arr.dtype.kind not in "iu":
+            raise TraceError(f"monitor states must be integers, got dtype {arr.dtype}")
+        if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+            want = "(N,)" if n is None else f"({n},), one per letter"
+            raise TraceError(f"monitor states must have shape {want}, got {arr.shape}")
+        bad = (arr < 0) | (arr >= self.n_states)
+        if bad.any():
+            raise TraceError(f"monitor state {arr[bad][0]} out of range: states are "
+                             f"0..{self.n_states - 1}")
+        return arr.astype(np.int64, copy=False)
 
     def verdict_at_end(self, states: np.ndarray, last_vals: np.ndarray) -> np.ndarray:
         """Codes ``(N,)`` int8 if the trace ended in ``states``; ``last_vals (N, n_ap)`` is the
         last letter read (lasso repeats it forever)."""
-        states = np.asarray(states, dtype=np.int64)
+        letters = self._letters(last_vals)
+        states = self._states(states, len(letters))
         t = self._tables
         if self.semantics == "finite":
             return np.where(t.accepting[states], SATISFIED, VIOLATED).astype(np.int8)
         if self.semantics == "rv":
             return rv_codes(t, states)
-        cls, dst, color = self._classify(self._letters(last_vals))
+        cls, dst, color = self._classify(letters)
         loops = loop_accepts(dst, color)                                 # (C, n)
         return np.where(loops[cls, states], SATISFIED, VIOLATED).astype(np.int8)
 
     def dead(self, states: np.ndarray) -> np.ndarray:
         """``(N,)`` bool: no continuation from these states can satisfy the formula."""
-        return self._tables.dead[np.asarray(states, dtype=np.int64)]
+        return self._tables.dead[self._states(states)]
 
     # -- checking ----------------------------------------------------------------------------
     def check_batch(self, vals: np.ndarray, lengths: np.ndarray | None = None) -> BatchVerdict:
         """Check ``vals (B, T, n_ap)`` bool (columns in :attr:`aps` order); ``lengths (B,)``
-        gives each trace's length (default T; steps beyond are ignored)."""
+        integers gives each trace's length (default T; steps beyond are ignored).
+
+        Only bool valuations are read (TraceError naming the dtype otherwise): a float array
+        is most likely points that were never labelled through a workspace.
+        """
         vals = np.asarray(vals)
         if vals.ndim != 3 or vals.shape[2] != len(self.aps):
             raise TraceError(f"valuations must have shape (B, T, {len(self.aps)}) for aps "
                              f"{self.aps}, got {vals.shape}")
+        _require_bool(vals, "valuations")
         B, T = vals.shape[:2]
-        lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths,
-                                                                              dtype=np.int64)
-        if lens.shape != (B,) or (B and (lens.min() < 1 or lens.max() > T)):
-            raise TraceError(f"lengths must have shape ({B},) with values in 1..{T}")
-        vals = vals.astype(bool, copy=False)
+        lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths)
+        if (lens.dtype.kind not in "iu" or lens.shape != (B,)
+                or (B and (lens.min() < 1 or lens.max() > T))):
+            raise TraceError(f"lengths must be integers of shape ({B},) with values in 1..{T}, "
+                             f"got dtype {lens.dtype}, shape {lens.shape}")
+        lens = lens.astype(np.int64, copy=False)
         k = vals.shape[2]
         dst2 = None
         if k in (1, 2, 4) and T % 2 == 0 and vals.flags.c_contiguous:
@@ -277,7 +309,8 @@ class Monitor:
                                  f"{self.aps}, got {trace.shape}")
             if trace.shape[0] == 0:
                 raise TraceError("empty trace: no steps")
-            return trace.astype(bool), None
+            _require_bool(trace, "valuations")
+            return trace, None
         if not isinstance(trace, Trace):
             if isinstance(trace, (str, bytes)) or not isinstance(trace, Sequence):
                 raise TraceError(f"expected a Trace, an array or a list of lists of true "
@@ -294,7 +327,7 @@ class Monitor:
         batch = self.check_batch(vals[None])
         code, step = int(batch.codes[0]), int(batch.steps[0])
         T = vals.shape[0]
-        valuation = frozenset(a for a, v in zip(self.aps, vals[step]) if v)
+        valuation = frozenset(a for a, v in zip(self.aps, vals[step], strict=True) if v)
         at = f"step {step}" if where is None else where(step)
         from ltlkit._spot.automata import uses_next
 
@@ -355,6 +388,24 @@ def _compile(text: str, semantics: Semantics,
     tables = compile_tables(text, "finite" if semantics == "finite" else "parity")
     cols = np.array([aps.index(a) for a in tables.aps], dtype=np.int64)
     return tables, aps, cols
+
+
+def _formula_text(formula: Any) -> str:
+    """The text of a formula given as text, a Formula or an AST node (FormulaError else)."""
+    if isinstance(formula, str):
+        return formula
+    from ltlkit.formula import Formula  # the Lark grammar: loaded only for non-text formulas
+
+    return Formula.coerce(formula).text
+
+
+def _require_bool(vals: np.ndarray, what: str) -> None:
+    """TraceError unless ``vals`` is a bool array (no silent cast of floats, NaN, objects)."""
+    if vals.dtype != np.bool_:
+        hint = (" (points? label them through a workspace first: Workspace.label)"
+                if vals.dtype.kind in "fc" else "")
+        raise TraceError(f"{what} must be a bool array, got dtype {vals.dtype} with shape "
+                         f"{vals.shape}{hint}")
 
 
 def _step_items(step: Any, t: int) -> list[str]:

@@ -19,6 +19,7 @@ import functools
 import hashlib
 import json
 import logging
+import os
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from ltlkit.errors import TrajectoryError, WorkspaceError
+from ltlkit.errors import ConfigError, TrajectoryError, WorkspaceError
 from ltlkit.region import DISC_SIDES, TOLERANCE, Region, RegionKind
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -34,7 +35,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from ltlkit.trajectory import Trajectory
 
-__all__ = ["DISC_SIDES", "TOLERANCE", "Region", "RegionKind", "Workspace", "kitchen"]
+__all__ = ["DISC_SIDES", "TOLERANCE", "Region", "RegionKind", "Workspace", "kitchen",
+           "validate_start"]
 
 log = logging.getLogger(__name__)
 
@@ -271,11 +273,16 @@ class Workspace:
 
     @classmethod
     def resolve(cls, spec: Workspace | str | Path | None) -> Workspace:
-        """A Workspace from itself, ``None`` or ``"kitchen"`` (the default), or a file path."""
+        """A Workspace from itself, ``None`` or ``"kitchen"`` (the default), or a file path.
+
+        Anything else (a number, a dict...) raises :class:`~ltlkit.errors.WorkspaceError`."""
         if isinstance(spec, Workspace):
             return spec
         if spec is None or spec == "kitchen":
             return _kitchen()
+        if not isinstance(spec, (str, os.PathLike)):
+            raise WorkspaceError(f"expected a Workspace, 'kitchen' or a .yaml/.yml/.json file "
+                                 f"path, got {type(spec).__name__} {spec!r:.60}")
         path = Path(spec)
         if path.suffix.lower() not in (".yaml", ".yml", ".json"):
             raise WorkspaceError(f"unknown workspace {str(spec)!r}: use 'kitchen' or a "
@@ -325,3 +332,40 @@ def _kitchen() -> Workspace:
 def kitchen() -> Workspace:
     """The embedded default kitchen workspace (same as :meth:`Workspace.kitchen`)."""
     return _kitchen()
+
+
+def validate_start(workspace: Workspace, start: object) -> np.ndarray:
+    """``start`` as a point ``(d,)`` of ``workspace``: the one check of a start point, shared
+    by :func:`ltlkit.generate`, :func:`ltlkit.synthesis.plan` and ``ltlkit plan/generate``.
+
+    A bad start is a bad argument value: :class:`~ltlkit.errors.ConfigError`, ``start must be
+    d numbers`` (not numbers, text included), ``start must have d coordinates`` (wrong
+    dimension), ``start must be finite`` (NaN or infinite), or ``start (x, y) lies outside the
+    bounds of workspace ...`` (borders inclusive, :data:`TOLERANCE`).
+    """
+    d = workspace.dim
+    point = None if isinstance(start, (str, bytes)) else _floats(start)
+    if point is None:
+        raise ConfigError(f"start must be {d} numbers, got {start!r}")
+    if point.size != d:
+        raise ConfigError(f"start must have {d} coordinates for workspace `{workspace.name}`, "
+                          f"got {point.size}")
+    if not np.all(np.isfinite(point)):
+        raise ConfigError(f"start must be finite, got {_point_text(point)}")
+    if not bool(workspace.in_bounds(point)):
+        lo, hi = workspace.bounds
+        raise ConfigError(f"start {_point_text(point)} lies outside the bounds of workspace "
+                          f"`{workspace.name}` ({_point_text(lo)} .. {_point_text(hi)})")
+    return point
+
+
+def _floats(value: object) -> np.ndarray | None:
+    """``value`` as a flat float array, or None when it is not numbers."""
+    try:
+        return np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        return None
+
+
+def _point_text(point: Any) -> str:
+    return "(" + ", ".join(f"{v:g}" for v in np.asarray(point, dtype=float).reshape(-1)) + ")"

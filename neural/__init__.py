@@ -78,7 +78,7 @@ _EXPORTS = {
     "validity": "ltlkit.neural.evaluation.metrics",
     "semantic_accuracy": "ltlkit.neural.evaluation.metrics",
     "formal_report": "ltlkit.neural.evaluation.formal",
-    "compare_runs": "ltlkit.neural.evaluation.runs",
+    "compare_runs": "ltlkit.neural.reports",
     "ModelBundle": "ltlkit.neural.bundle",
 }
 
@@ -155,14 +155,22 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
     from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
     from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.neural.data.gestures import synth_gesture
-    from ltlkit.neural.intent import Intent, IntentClassifier, SessionContext, evaluate_intent
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+    from ltlkit.neural.data.loaders import SampleDataset, collate, make_loader
     from ltlkit.neural.data.natsgld import NatsgldReport, is_instruction, load_natsgld
     from ltlkit.neural.data.nl2ltl import load_nl2ltl
     from ltlkit.neural.data.preprocess import TrajectoryScaler, preprocess_gesture
     from ltlkit.neural.data.sample import Sample
-    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS, TASKS, Task, task
-    from ltlkit.neural.data.loaders import SampleDataset, collate, make_loader
+    from ltlkit.neural.data.tasks import (
+        ACTIONS,
+        KITCHEN_APS,
+        OBJECTS,
+        TASK_LABELS,
+        TASKS,
+        Task,
+        task,
+    )
+    from ltlkit.neural.intent import Intent, IntentClassifier, SessionContext, evaluate_intent

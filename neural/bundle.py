@@ -9,27 +9,12 @@ from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import CheckpointError, LtlkitError
+from ltlkit.errors import LtlkitError
 from ltlkit.formula import Formula
 
-__all__ = ["ModelBundle", "run_is_current", "shared_embedder"]
+__all__ = ["ModelBundle", "shared_embedder"]
 
 log = logging.getLogger(__name__)
-
-
-def run_is_current(run_dir: str | Path) -> bool:
-    """Whether this ltlkit can load the run folder (False for a trajectory run trained by an
-    older version, or for a folder that is not a finished run: retrain it)."""
-    from ltlkit.neural.training.experiment import TRAJ_FORMAT, read_run
-
-    run = Path(run_dir)
-    if not (run / "model.safetensors").is_file():
-        return False
-    try:
-        cfg, meta = read_run(run)
-    except CheckpointError:
-        return False
-    return cfg.kind == "ltl" or meta.get("traj_format") == TRAJ_FORMAT
 
 
 class ModelBundle:
@@ -40,7 +25,7 @@ class ModelBundle:
     ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
     embedder is shared with the intent classifier.
 
-    A run this version cannot load (trained by an older ltlkit, see :func:`run_is_current`)
+    A run this version cannot load (trained by an older ltlkit, see :func:`~ltlkit.neural.training.experiment.run_is_current`)
     raises :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache
     it is skipped with a warning instead, so :func:`ltlkit.generate` falls back to the planner.
     """
@@ -56,6 +41,7 @@ class ModelBundle:
     def open(cls, path: str | Path | None = None) -> ModelBundle | None:
         """The models under ``path`` (default: the cache), or None when there are none."""
         from ltlkit.neural.pretrained import default_run_dir
+        from ltlkit.neural.training.experiment import run_is_current
 
         root = Path(path) if path is not None else default_run_dir()
         runs = [root] if (root / "config.json").is_file() else [

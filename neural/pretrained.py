@@ -160,8 +160,8 @@ class LTLTranslator:
         """Formulas for samples (their speech and gesture, embedding speech where missing)."""
         from dataclasses import replace
 
-        from ltlkit.neural.training.pathways import decode_ltl
         from ltlkit.neural.data.loaders import SampleDataset, collate
+        from ltlkit.neural.models.ltl_decoder import decode_ltl
 
         need = [i for i, s in enumerate(samples) if s.speech is None]
         if need:
@@ -212,9 +212,8 @@ def train_default(kind: str, out: str | Path | None = None, fast: bool = False, 
     ``out`` defaults to ``default_run_dir() / kind`` (``kind-fast`` when fast). An existing
     finished run (``test.json`` present) this ltlkit can load is reused unless ``force``.
     """
-    from ltlkit.neural.bundle import run_is_current
     from ltlkit.neural.models.config import load_run_config
-    from ltlkit.neural.training.experiment import FAST_OVERRIDES, train_run
+    from ltlkit.neural.training.experiment import FAST_OVERRIDES, run_is_current, train_run
 
     if kind not in FAST_OVERRIDES:
         raise ConfigError(f"unknown model kind {kind!r}; expected one of {sorted(FAST_OVERRIDES)}")

@@ -31,7 +31,7 @@ from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.formula import Formula
 from ltlkit.monitor import Monitor, Verdict
 from ltlkit.trajectory import Trace, Trajectory
-from ltlkit.workspace import Workspace
+from ltlkit.workspace import Workspace, validate_start
 
 from .discretize import MAX_CELLS, Validator, runs, same_runs_as, sample_polyline, shortcut
 from .explain import explain, quote
@@ -100,25 +100,6 @@ class _NoTiming(Exception):
         super().__init__(message)
 
 
-def validate_start(workspace: Workspace, start: object) -> np.ndarray:
-    """The start as a float array (d,); ConfigError for a wrong dimension or outside the bounds."""
-    try:
-        x0 = np.asarray(start, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        raise ConfigError(f"start must be {workspace.dim} numbers, got {start!r}") from None
-    if x0.size != workspace.dim:
-        raise ConfigError(f"start must have {workspace.dim} coordinates for workspace "
-                          f"`{workspace.name}`, got {x0.size}")
-    if not np.all(np.isfinite(x0)):
-        raise ConfigError(f"start must be finite, got {x0.tolist()}")
-    lo = np.asarray(workspace.bounds[0], dtype=float)
-    hi = np.asarray(workspace.bounds[1], dtype=float)
-    if np.any(x0 < lo - 1e-12) or np.any(x0 > hi + 1e-12):
-        raise ConfigError(f"start {_fmt(x0)} lies outside the bounds of workspace "
-                          f"`{workspace.name}` ({_fmt(lo)} .. {_fmt(hi)})")
-    return x0
-
-
 def start_conflict(monitor: Monitor, workspace: Workspace, start: np.ndarray) -> str | None:
     """Why the start point alone already violates the specification, or None.
 
@@ -172,7 +153,8 @@ def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
     such as ``X F pot`` is met rather than discharged by the trace ending (``X`` is the weak
     next in LTLf); fall back to the plain finite reading. ``Plan.stays_satisfied`` says which.
 
-    Raises ConfigError for bad options or a start of the wrong dimension or outside the bounds,
+    Raises ConfigError for bad options or a bad start (not d finite numbers inside the bounds:
+    :func:`~ltlkit.workspace.validate_start`, the check generate and the CLI share too),
     FormulaError for propositions the workspace does not define, and InfeasibleError (with
     workspace-terms ``reasons``) when no trajectory satisfies the formula.
     """

@@ -25,7 +25,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
+from ltlkit.errors import ConfigError, InfeasibleError, InternalError, TrajectoryError
 
 __all__ = [
     "STATUSES",
@@ -48,6 +48,12 @@ Solver = Literal["auto", "osqp", "kernel"]
 STATUSES = ("solved", "solved_inaccurate")
 BOUND_RTOL = 1e-9  # relative bound tolerance every result is checked against
 PIN_RTOL = 1e-6  # relative tolerance for pinned start velocity / end point / end velocity
+#: accepted ranges (inclusive) of the settings, so that dt**2, vmax*dt, amax*dt**2 and the
+#: scaled problems of both backends stay far from float under- and overflow
+DT_RANGE = (1e-6, 1e6)  # seconds
+BOUND_RANGE = (1e-12, 1e12)  # vmax and amax, in units per second (per second squared)
+JERK_WEIGHT_MAX = 1e12
+COORD_MAX = 1e15  # the largest coordinate magnitude of a trajectory to smooth
 
 
 def motion_stats(points: np.ndarray, dt: float, norm: Norm = "box") -> tuple[Any, Any]:
@@ -97,12 +103,13 @@ class CellConstraint:
 
 @dataclass(frozen=True)
 class SmootherConfig:
-    """Validated smoother settings (see :class:`Smoother`)."""
+    """Validated smoother settings (see :class:`Smoother`, whose constructor also holds them
+    to the documented ranges: :meth:`check_ranges`)."""
 
     T: int  # number of points per trajectory (>= 3)
-    dt: float  # time step in seconds
-    vmax: float  # speed bound (per axis for "box", Euclidean for "l2")
-    amax: float  # acceleration bound (same convention)
+    dt: float  # time step in seconds, within DT_RANGE
+    vmax: float  # speed bound (per axis for "box", Euclidean for "l2"), within BOUND_RANGE
+    amax: float  # acceleration bound (same convention), within BOUND_RANGE
     norm: Norm = "box"  # "box": OSQP QP; "l2": CasADi + IPOPT NLP
     jerk_weight: float = 0.0  # weight of ||Δ³x||² added to ||x - y||²
     eps: float = 1e-3  # first-pass OSQP tolerance (tightened automatically when inexact)
@@ -124,6 +131,20 @@ class SmootherConfig:
             raise ConfigError(f"eps must be in (0, 1), got {self.eps!r}")
         if self.solver not in ("auto", "osqp", "kernel"):
             raise ConfigError(f"solver must be 'auto', 'osqp' or 'kernel', got {self.solver!r}")
+
+    def check_ranges(self) -> None:
+        """:class:`ConfigError` naming the field when ``dt``, ``vmax``, ``amax`` or
+        ``jerk_weight`` is outside :data:`DT_RANGE`, :data:`BOUND_RANGE` or
+        ``[0, JERK_WEIGHT_MAX]``: beyond them ``dt**2``, ``amax * dt**2`` or the scaled
+        problems come near float under- or overflow (``dt = 1e-200`` makes ``dt**2`` zero)."""
+        for name, (lo, hi) in (("dt", DT_RANGE), ("vmax", BOUND_RANGE), ("amax", BOUND_RANGE)):
+            value = getattr(self, name)
+            if not lo <= value <= hi:
+                raise ConfigError(f"{name} = {value:g} is outside the supported range "
+                                  f"[{lo:g}, {hi:g}] (change the units of time or length)")
+        if self.jerk_weight > JERK_WEIGHT_MAX:
+            raise ConfigError(f"jerk_weight = {self.jerk_weight:g} is above the supported "
+                              f"{JERK_WEIGHT_MAX:g}")
 
     @property
     def dv(self) -> float:
@@ -189,13 +210,28 @@ class Smoother:
     :class:`ltlkit.synthesis.smoother_l2.L2NLP` for the problems solved. For the box norm,
     ``solver`` picks between OSQP and the compiled exact kernel for plain problems (no pins,
     no cells, ``jerk_weight=0``): both solve the same QP and every result is checked against
-    the bounds; see :data:`Solver`.
+    the bounds; see :data:`Solver`. Settings outside the documented ranges
+    (:meth:`SmootherConfig.check_ranges`) raise :class:`ConfigError` naming the field.
     """
 
     def __init__(self, T: int, dt: float, vmax: float, amax: float, *, norm: Norm = "box",
                  jerk_weight: float = 0.0, eps: float = 1e-3, solver: Solver = "auto") -> None:
-        self.config = SmootherConfig(T, float(dt), float(vmax), float(amax), norm,
-                                     float(jerk_weight), float(eps), solver)
+        config = SmootherConfig(T, float(dt), float(vmax), float(amax), norm,
+                                float(jerk_weight), float(eps), solver)
+        config.check_ranges()
+        self._setup(config)
+
+    @classmethod
+    def from_config(cls, config: SmootherConfig) -> Smoother:
+        """A smoother for ``config`` as it is, not held to the ranges again (for a backend
+        that derives one from a checked config: the l2 backend's inner box smoother has the
+        bounds divided by sqrt(d), which may fall just below :data:`BOUND_RANGE`)."""
+        smoother = cls.__new__(cls)
+        smoother._setup(config)
+        return smoother
+
+    def _setup(self, config: SmootherConfig) -> None:
+        self.config = config
         self._backends: dict[tuple[Any, ...], Any] = {}
         self._lock = threading.Lock()  # OSQP and CasADi solver objects are not thread-safe
 
@@ -278,6 +314,9 @@ def _as_points(y: Any, T: int) -> np.ndarray:
                               f"got {arr.shape}")
     if not np.isfinite(arr).all():
         raise TrajectoryError("trajectory contains NaN or infinite values")
+    if arr.size and float(np.abs(arr).max()) > COORD_MAX:
+        raise TrajectoryError(f"trajectory coordinates up to {float(np.abs(arr).max()):.3g} are "
+                              f"beyond the supported {COORD_MAX:g} (change the unit of length)")
     return arr
 
 
@@ -324,7 +363,7 @@ def _result(c: SmootherConfig, y: np.ndarray, x: np.ndarray, statuses: list[str]
         obj = obj + c.jerk_weight * (np.diff(x, 3, axis=1) ** 2).sum(axis=(1, 2))
     ok = bool(within_bounds(x, c).all())
     if not ok:  # a bug, not a user error: the backends restore feasibility before returning
-        raise RuntimeError("internal error: smoothed trajectory breaks the bounds")
+        raise InternalError("internal error: smoothed trajectory breaks the bounds")
     status = "solved" if all(s == "solved" for s in statuses) else "solved_inaccurate"
     if single:
         return SmoothResult(x[0], status, float(speed[0]), float(accel[0]), float(obj[0]),

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import ConfigError, InfeasibleError
+from ltlkit.errors import InfeasibleError, MissingDependencyError
 from ltlkit.synthesis.smoother import (
     BOUND_RTOL,
     CellConstraint,
@@ -160,8 +160,7 @@ class BoxQP:
 
         if not _exact_kernel.available():
             if c.solver == "kernel":
-                raise ConfigError("solver='kernel' needs numba, which is not installed "
-                                  "(pip install numba), or use solver='osqp'")
+                raise MissingDependencyError("numba", alternative="use solver='osqp'")
             log.info("box smoother: numba is not installed; OSQP solves every problem")
             return None
         if c.solver == "auto" and not _KERNELS and not _exact_kernel.cached():

@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import InfeasibleError, MissingDependencyError
+from ltlkit.errors import InfeasibleError, InternalError, MissingDependencyError
 from ltlkit.synthesis.smoother import (
     CellConstraint,
     Pins,
@@ -68,7 +68,7 @@ class L2NLP:
         try:
             import casadi as ca
         except ImportError as exc:  # pragma: no cover - casadi is a core dependency
-            raise MissingDependencyError("casadi", "l2") from exc
+            raise MissingDependencyError("casadi") from exc
         c, T, d = self.config, self.config.T, self.d
         # scaled: x' = (x - y_0) / (vmax dt), so the speed bound is 1 and the start the origin
         opti = ca.Opti()
@@ -110,7 +110,8 @@ class L2NLP:
             from ltlkit.synthesis.smoother import Smoother
 
             c, k = self.config, float(np.sqrt(self.d))
-            self._box = Smoother(c.T, c.dt, c.vmax / k, c.amax / k, jerk_weight=c.jerk_weight)
+            inner = SmootherConfig(c.T, c.dt, c.vmax / k, c.amax / k, "box", c.jerk_weight)
+            self._box = Smoother.from_config(inner)  # may fall just below the checked ranges
         return np.asarray(self._box.project(y).points)
 
     def solve(self, y: np.ndarray, pins: Pins) -> tuple[np.ndarray, str, int]:
@@ -126,7 +127,7 @@ class L2NLP:
                   "end": None if pins.end is None else (pins.end - y0) / unit}
         for name, value in scaled.items():
             if (value is None) == (name in self._pin):
-                raise ValueError(f"internal error: pin {name} does not match this backend")
+                raise InternalError(f"internal error: pin {name} does not match this backend")
             if value is not None:
                 opti.set_value(self._pin[name], value.reshape(1, -1))
         for cell, b in zip(self.cells, self._cell_b):

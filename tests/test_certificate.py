@@ -88,7 +88,9 @@ def test_a_violating_trajectory_is_certified_as_violated(ws):
 
 
 BAD_DOCS = [
-    ("not JSON", "{"),
+    ("invalid JSON at line 1", "{"),
+    ("key 'verdict' given twice", '{"verdict": "violated", "verdict": "satisfied"}'),
+    ("nested too deeply", "[" * 100_000),
     ("must be a JSON object", "[1, 2]"),
     ("unknown certificate schema", '{"schema": "other/9"}'),
     ("lacks field", '{"formula": "a"}'),

@@ -1,4 +1,5 @@
-"""``ltlkit check`` and ``ltlkit automaton`` through ``main([...])``: exit codes, JSON, bad input."""
+"""``ltlkit check`` and ``ltlkit automaton`` through ``main([...])``: exit codes, JSON, bad
+input."""
 from __future__ import annotations
 
 import json
@@ -47,10 +48,33 @@ def test_json_output_and_trace_files(files, capsys):
     assert (doc["ok"], doc["step"], doc["valuation"]) == (True, 1, ["a", "b"])
 
 
-@pytest.mark.parametrize("semantics, code", [("finite", 1), ("lasso", 1), ("rv", 1)])
-def test_semantics_option(files, capsys, semantics, code):
-    assert main(["check", "G F a", str(files["trace"]), "--semantics", semantics]) == code
-    assert f", {semantics})" in capsys.readouterr().out
+DISAGREE = [  # (formula, trace, verdict per semantics): cases where the three semantics differ
+    # the README's example: the weak X holds at the last step; staying in the bowl never
+    # reaches the sink; some continuations go to the sink next, some do not
+    ("G (bowl -> X sink)", [[], ["bowl"]],
+     {"finite": "satisfied", "lasso": "violated", "rv": "inconclusive"}),
+    # the strong X[!] fails at the last step; staying in `a` forever keeps `a` next
+    ("G (a -> X[!] a)", [[], ["a"]],
+     {"finite": "violated", "lasso": "satisfied", "rv": "inconclusive"}),
+    # decided by the prefix: every semantics agrees, rv included
+    ("F a", [[], ["a"]], {"finite": "satisfied", "lasso": "satisfied", "rv": "satisfied"}),
+    ("G !a", [[], ["a"]], {"finite": "violated", "lasso": "violated", "rv": "violated"}),
+]
+
+
+@pytest.mark.parametrize("formula, trace, verdicts", DISAGREE)
+@pytest.mark.parametrize("semantics", ["finite", "lasso", "rv"])
+def test_semantics_option_gives_each_semantics_own_verdict(tmp_path, capsys, formula, trace,
+                                                           verdicts, semantics):
+    path = tmp_path / "trace.json"
+    path.write_text(json.dumps(trace))
+    want = verdicts[semantics]
+    code = main(["check", formula, str(path), "--semantics", semantics, "--json"])
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["verdict"], doc["semantics"], doc["step"]) == (want, semantics, 1)
+    assert code == (0 if want == "satisfied" else 1)
+    assert main(["check", formula, str(path), "--semantics", semantics]) == code
+    assert capsys.readouterr().out.startswith(f"{want} (step 1, {semantics})")
 
 
 def test_rv_inconclusive_is_exit_1(files, capsys):
@@ -252,7 +276,7 @@ def test_unknown_trace_propositions_warn_on_stderr(typo, capsys, argv, code, lin
     captured = capsys.readouterr()
     err = captured.err.splitlines()
     assert len(err) == len(lines)  # one line per trace, nothing else
-    for got, want in zip(err, lines):
+    for got, want in zip(err, lines, strict=True):
         assert got.startswith(want.format(**typo))
     if "--json" in argv(typo):
         assert json.loads(captured.out)["verdict"] == "violated"  # stdout stays clean JSON
@@ -279,13 +303,16 @@ def test_strict_makes_unknown_trace_propositions_exit_2(typo, capsys, argv, word
     assert captured.err.startswith(words.format(**typo)) and captured.out == ""
 
 
-@pytest.mark.parametrize("argv", [
-    lambda f: ["check", "F bowl & F sink", str(f["jsonl"].with_name("ok.json")), "--strict"],
-    lambda f: ["check", "--pairs", str(f["jsonl"]), "--strict"],
-    lambda f: ["check", "G !stove & F bowl", str(f["pairs"].with_name("traj.csv")), "--strict"],
+@pytest.mark.parametrize("argv, code, first", [
+    (lambda f: ["check", "F bowl & F sink", str(f["jsonl"].with_name("ok.json")), "--strict"],
+     1, "violated (step 1, finite)"),  # sink never holds
+    (lambda f: ["check", "--pairs", str(f["jsonl"]), "--strict"], 0, "1: satisfied"),
+    (lambda f: ["check", "G !stove & F bowl", str(f["pairs"].with_name("traj.csv")),
+                "--strict"], 0, "satisfied (step 1, finite)"),
 ])
-def test_no_warning_for_unmentioned_formula_propositions_or_trajectories(typo, capsys, argv):
+def test_no_warning_for_unmentioned_formula_propositions_or_trajectories(typo, capsys, argv,
+                                                                         code, first):
     typo["jsonl"].with_name("ok.json").write_text(json.dumps([[], ["bowl"]]))  # no sink: false
-    code = main(argv(typo))
+    assert main(argv(typo)) == code
     captured = capsys.readouterr()
-    assert code in (0, 1) and captured.err == ""
+    assert captured.out.startswith(first) and captured.err == ""

@@ -6,6 +6,10 @@ input trajectory): exit 2 with an error about the output path shows the path was
 from __future__ import annotations
 
 import os
+import shutil
+import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -74,30 +78,56 @@ def test_unwritable_outputs_exit_2_before_any_work(where, capsys, argv, words):
     assert sorted(os.listdir(where["tmp"])) == ["file.txt", "folder"]  # nothing was created
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write into read-only folders")
+@contextmanager
+def unwritable(path: Path) -> Iterator[Path]:
+    """``path`` (a file or folder) made unwritable for this process, root included.
+
+    Mode bits bind ordinary users; root ignores them, so for root the immutable flag
+    (``chattr +i``, which binds root too) is set as well, and cleared afterwards. Skips only
+    where neither works (root on a file system without the flag, or without ``chattr``).
+    """
+    mode = path.stat().st_mode & 0o777
+    path.chmod(0o555 if path.is_dir() else 0o444)
+    chattr = shutil.which("chattr")
+    flagged = False
+    try:
+        if os.access(path, os.W_OK) and chattr:  # root: mode bits do not stop it
+            flagged = subprocess.run([chattr, "+i", str(path)],
+                                     capture_output=True).returncode == 0
+        if os.access(path, os.W_OK):
+            pytest.skip(f"cannot make {path} unwritable for uid {os.geteuid()} (mode bits do "
+                        "not bind root and chattr +i is unavailable here)")
+        yield path
+    finally:
+        if flagged:
+            subprocess.run([chattr, "-i", str(path)], check=True)
+        path.chmod(mode)
+
+
 @pytest.mark.parametrize("target, words", [
     ("{folder}/t.csv", "folder '{folder}' is not writable"),
     ("{folder}", "the folder is not writable"),
     ("{folder}/new/run", "cannot create it: folder '{folder}' is not writable"),
 ])
 def test_read_only_folders(where, target, words):
-    folder = Path(where["folder"])
-    folder.chmod(0o555)
-    try:
+    with unwritable(Path(where["folder"])) as folder:
+        with pytest.raises(OSError):  # the check reports what writing would meet
+            (folder / "probe.csv").write_text("x")
         with pytest.raises(ConfigError, match=words.format(**where)):
             check_outputs(Output("--out", target.format(**where), TRAJECTORY_SUFFIXES,
                                  folder=not target.endswith(".csv")))
-    finally:
-        folder.chmod(0o755)
+    assert os.listdir(where["folder"]) == []
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root may write read-only files")
 def test_read_only_existing_file(where):
     path = Path(where["folder"]) / "old.csv"
     path.write_text("x,y\n0,0\n")
-    path.chmod(0o444)
-    with pytest.raises(ConfigError, match="the file is read-only"):
-        check_outputs(Output("--out", path, TRAJECTORY_SUFFIXES))
+    with unwritable(path):
+        with pytest.raises(OSError):
+            path.write_text("x,y\n1,1\n")
+        with pytest.raises(ConfigError, match="the file is read-only"):
+            check_outputs(Output("--out", path, TRAJECTORY_SUFFIXES))
+    assert path.read_text() == "x,y\n0,0\n"
 
 
 @pytest.mark.parametrize("outputs", [

@@ -9,9 +9,9 @@ import pytest
 
 from ltlkit.errors import ConfigError, DataError
 from ltlkit.monitor import check
-from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset, Sample
 from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
 from ltlkit.neural.data.gestures import synth_gesture
+from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset, Sample
 from ltlkit.neural.data.tasks import TASK_LABELS, task
 from ltlkit.workspace import Workspace
 

@@ -1,4 +1,5 @@
 """Torch decoding helpers and the transformers LogitsProcessor, on untrained models."""
+# ruff: noqa: E402  (imports follow pytest.importorskip: the file skips without torch)
 from __future__ import annotations
 
 import pytest
@@ -94,11 +95,22 @@ def test_beam_search_beats_greedy_on_total_log_probability(setup) -> None:
 
 
 def test_context_is_passed_and_repeated_per_beam(setup) -> None:
+    """Each row decodes under its own context: the batch gives what each row gives alone
+    (so the beams of row i see context i, not a neighbour's), and the context changes
+    what is decoded."""
     tok, c, model = setup
-    context = torch.randn(5, 16)
-    _all_valid(tok, greedy_decode(model, c, context=context))
-    _all_valid(tok, beam_search(model, c, context=context, beam_size=3))
-    assert greedy_decode(model, c, context=context).shape[0] == 5
+    context = 3 * torch.randn(5, 16, generator=torch.Generator().manual_seed(4))
+    with torch.no_grad():
+        greedy = tok.decode_batch(greedy_decode(model, c, context=context), errors="none")
+        beams = tok.decode_batch(beam_search(model, c, context=context, beam_size=3),
+                                 errors="none")
+        alone = [(tok.decode_batch(greedy_decode(model, c, context=row[None]))[0],
+                  tok.decode_batch(beam_search(model, c, context=row[None], beam_size=3))[0])
+                 for row in context]
+        plain = tok.decode_batch(greedy_decode(model, c, 5), errors="none")
+    assert None not in greedy and None not in beams
+    assert list(zip(greedy, beams, strict=True)) == alone
+    assert len(set(greedy)) > 1 and greedy != plain  # the context is read
 
 
 def test_unconstrained_model_mostly_emits_invalid_text(setup) -> None:

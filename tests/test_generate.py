@@ -9,7 +9,7 @@ import pytest
 
 import ltlkit
 from ltlkit.cli import main
-from ltlkit.errors import FormulaError, InfeasibleError
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.generation import generate
 from ltlkit.neural.bundle import ModelBundle
 from ltlkit.synthesis import plan
@@ -93,14 +93,14 @@ def test_infeasible_specification_lists_each_stage():
     assert any(r.startswith("planner") for r in info.value.reasons)
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    ({"formula": "F moon"}, "does not define: moon"),
-    ({"formula": SPEC, "start": (2.0, 0.1)}, "outside the workspace"),
-    ({"formula": SPEC, "start": (0.1,)}, "start must be 2 finite numbers"),
-    ({}, "needs an instruction or a formula"),
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"formula": "F moon"}, FormulaError, "does not define: moon"),
+    ({"formula": SPEC, "start": (2.0, 0.1)}, ConfigError, "outside the bounds of workspace"),
+    ({"formula": SPEC, "start": (0.1,)}, ConfigError, "start must have 2 coordinates"),
+    ({}, FormulaError, "needs an instruction or a formula"),
 ])
-def test_bad_requests_raise_typed_errors(kwargs, message):
-    with pytest.raises(FormulaError, match=message):
+def test_bad_requests_raise_typed_errors(kwargs, error, message):
+    with pytest.raises(error, match=message):
         generate(model=ModelBundle(), **kwargs)
 
 

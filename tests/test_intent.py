@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 from ltlkit.errors import ConfigError, DataError
-from ltlkit.neural.intent import IntentClassifier, SessionContext, evaluate_intent
 from ltlkit.neural.data.sample import Sample
 from ltlkit.neural.data.tasks import TASKS, task
+from ltlkit.neural.intent import IntentClassifier, SessionContext, evaluate_intent
 
 pytest.importorskip("sentence_transformers")
 

@@ -1,4 +1,5 @@
 """Models on synthetic tensors that follow the batch dict contract: shapes, masks, learning."""
+# ruff: noqa: E402  (imports follow pytest.importorskip: the file skips without torch)
 from __future__ import annotations
 
 import dataclasses
@@ -105,14 +106,42 @@ def test_fusion_modality_dropout_keeps_one_and_is_off_in_eval():
 
 
 @pytest.mark.parametrize("autoregressive", [False, True])
-def test_staged_model_shapes_and_teacher_forcing(autoregressive):
-    model = StagedModel(StagedConfig(**TINY, autoregressive=autoregressive), V, PAD)
+def test_staged_decoder_output_at_step_t_ignores_targets_after_t(autoregressive):
+    """Teacher forcing is causal: step s reads the true displacement of step s - 1 only
+    (autoregressive), or no target at all; so changing the targets from step k on leaves
+    steps 0..k as they were, and (autoregressive) changes step k + 1."""
+    torch.manual_seed(0)
+    model = StagedModel(StagedConfig(**TINY, autoregressive=autoregressive), V, PAD).eval()
     batch = make_batch()
-    pred, losses = model(batch, batch["traj"])
+    k = 20
+    changed = batch["traj"].clone()
+    changed[:, k:] += torch.randn(6, 50 - k, 2)
+    with torch.no_grad():
+        pred, losses = model(batch, batch["traj"])
+        other, _ = model(batch, changed)
     assert pred.shape == (6, 50, 2)
     assert set(losses) == {"recon", "endpoint", "velocity", "accel", "loss"}
-    gen = model.generate(batch)
-    assert gen.shape == (6, 50, 2) and model.training
+    assert torch.allclose(pred[:, :k + 1], other[:, :k + 1], atol=1e-6)
+    if autoregressive:
+        assert (pred[:, k + 1] - other[:, k + 1]).abs().max() > 1e-4
+    else:  # without autoregression the targets are no input at all
+        assert torch.allclose(pred, other, atol=1e-6)
+
+
+def test_teacher_forcing_on_its_own_output_reproduces_autoregressive_decoding():
+    """generate() feeds back its own displacements one step at a time; teacher forcing with
+    those displacements as targets must give the same trajectory in one pass."""
+    torch.manual_seed(0)
+    model = StagedModel(StagedConfig(**TINY, autoregressive=True), V, PAD)
+    batch = make_batch()
+    gen = model.generate(batch)  # (B, T, 2), eval mode inside
+    assert model.training  # generate() restores the mode
+    model.eval()
+    with torch.no_grad():
+        forced, _ = model(batch, gen)
+        other, _ = model(batch, torch.zeros_like(gen))
+    assert torch.allclose(forced, gen, atol=1e-5)
+    assert not torch.allclose(other, gen, atol=1e-4)  # the fed-back steps do matter
 
 
 def test_trajectory_loss_by_hand_and_mask():
@@ -190,8 +219,10 @@ def test_models_overfit_a_batch():
     batch = make_batch()
     ltl = _fit(InstructionToLTL(LTLConfig(**TINY), V, PAD), batch, 40)
     staged = _fit(StagedModel(StagedConfig(**TINY), V, PAD), batch, 40)
+    forced = _fit(StagedModel(StagedConfig(**TINY, autoregressive=True), V, PAD), batch, 40)
     assert ltl[-1] < 0.3 * ltl[0]
     assert staged[-1] < 0.5 * staged[0]
+    assert forced[-1] < 0.5 * forced[0]  # the teacher-forced loss falls too
 
 
 def test_gan_step_detaches_generator_for_discriminator_and_samples_vary():
@@ -214,6 +245,84 @@ def test_gan_step_detaches_generator_for_discriminator_and_samples_vary():
 def test_gan_loss_weights_are_the_papers():
     cfg = GANConfig()
     assert (cfg.alpha, cfg.beta, cfg.gamma) == (0.3, 1.0, 0.1)
+
+
+def _separable(b: int = 16) -> tuple[dict, torch.Tensor, torch.Tensor]:
+    """A batch, real trajectories and fakes a discriminator can tell apart (offset by 1)."""
+    batch = make_batch(b, seed=3)
+    real = batch["traj"]
+    return batch, real, real.flip(0) + 1.0
+
+
+def test_discriminator_loss_falls_when_d_learns_separable_data():
+    torch.manual_seed(0)
+    model = AdversarialModel(GANConfig(**TINY, disc_dropout=0.0), 28, 4, 5)
+    batch, real, fake = _separable()
+    opt = torch.optim.Adam(model.discriminator.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(40):
+        loss = model.d_loss(fake, real, batch)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[0] == pytest.approx(2 * float(torch.log(torch.tensor(2.0))), abs=0.1)
+    assert losses[-1] < 0.5 * losses[0]
+    with torch.no_grad():  # D now tells them apart: every real above every fake
+        assert model.discriminator(real, batch).min() > model.discriminator(fake, batch).max()
+
+
+def test_gan_losses_match_torch_reference_values_and_follow_the_discriminator():
+    """Against values computed here with torch.nn.functional (not the model's expression):
+    d_loss = BCE(real, 1 - smoothing) + BCE(fake, 0); adv = BCE(D(fake), 1) = -log sigmoid.
+    Raising D's score for every input by c lowers adv, raises the fake term of d_loss, and
+    moves the generator's total loss by exactly alpha times the change in adv."""
+    import torch.nn.functional as F
+
+    torch.manual_seed(0)
+    cfg = GANConfig(**TINY, disc_dropout=0.0, label_smoothing=0.1)
+    model = AdversarialModel(cfg, 28, 4, 5).double().eval()  # float64: exact differences
+    batch, real, fake = _separable(8)
+    batch = {k: v.double() if v.is_floating_point() else v for k, v in batch.items()}
+    real, fake = real.double(), fake.double()
+    bias = model.discriminator.mlp[-1].bias
+    advs, totals = [], []
+    for shift in (0.0, 1.0, 3.0):  # D's output bias: every score raised by the shift
+        with torch.no_grad():
+            bias.fill_(shift)
+            lr, lf = model.discriminator(real, batch), model.discriminator(fake, batch)
+            terms = model.g_losses(fake, real, batch)
+            d = model.d_loss(fake, real, batch)
+        want_adv = -F.logsigmoid(lf).mean()
+        want_d = (-(0.9 * F.logsigmoid(lr) + 0.1 * F.logsigmoid(-lr)).mean()
+                  - F.logsigmoid(-lf).mean())
+        assert terms["adv"].item() == pytest.approx(want_adv.item(), rel=1e-9)
+        assert d.item() == pytest.approx(want_d.item(), rel=1e-9)
+        advs.append(terms["adv"].item())
+        totals.append(terms["loss"].item())
+    assert advs[0] > advs[1] > advs[2]  # D scoring fakes higher: the adversarial loss falls
+    for i in (1, 2):  # only adv depends on D: the total moves by alpha times its change
+        assert totals[i] - totals[0] == pytest.approx(cfg.alpha * (advs[i] - advs[0]),
+                                                      rel=1e-9)
+
+
+def test_generator_adversarial_loss_falls_when_g_trains_against_a_fixed_d():
+    """The generator's gradient flows through D: a few steps on adv alone fool a fixed D."""
+    torch.manual_seed(0)
+    model = AdversarialModel(GANConfig(**TINY, disc_dropout=0.0, dropout=0.0), 28, 4, 5)
+    batch = make_batch(8)
+    for p in model.discriminator.parameters():
+        p.requires_grad_(False)
+    opt = torch.optim.Adam(model.generator.parameters(), lr=3e-3)
+    z = model.generator.sample_noise(8)
+    advs = []
+    for _ in range(20):
+        adv = model.g_losses(model.generator(batch, z=z), batch["traj"], batch)["adv"]
+        opt.zero_grad()
+        adv.backward()
+        opt.step()
+        advs.append(adv.item())
+    assert advs[-1] < 0.7 * advs[0]
 
 
 @pytest.mark.parametrize("cls, values, match", [
@@ -241,7 +350,7 @@ def test_bad_config_values(cls, values, match):
 
 
 def test_config_from_dict_names_unknown_fields():
-    with pytest.raises(ConfigError, match="unknown field.*'dmodel'"):
+    with pytest.raises(ConfigError, match=r"unknown field.*'dmodel'"):
         config_from_dict(LTLConfig, {"dmodel": 64})
     cfg = config_from_dict(GANConfig, {"disc_hidden": [64, 32]})
     assert cfg.disc_hidden == (64, 32)
@@ -297,8 +406,8 @@ def test_first_step_is_pinned_to_the_scaled_zero_displacement():
 def test_heldout_suite_report_of_an_untrained_ltl_model_is_valid_and_consistent():
     pytest.importorskip("sentence_transformers")
     from ltlkit.grammar.tokenizer import LTLTokenizer
-    from ltlkit.neural.evaluation.phrasing import suite_report
     from ltlkit.neural.data.tasks import KITCHEN_APS
+    from ltlkit.neural.evaluation.phrasing import suite_report
 
     tok = LTLTokenizer(KITCHEN_APS)
     torch.manual_seed(0)
@@ -332,9 +441,9 @@ def test_rerank_scores_decoder_likelihood_plus_zero_shot_prior_by_hand():
 
     from ltlkit.grammar.tokenizer import LTLTokenizer
     from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.data.tasks import KITCHEN_APS, TASKS
     from ltlkit.neural.intent import IntentClassifier
     from ltlkit.neural.models.ltl_decoder import rerank_templates
-    from ltlkit.neural.data.tasks import KITCHEN_APS, TASKS
 
     tok = LTLTokenizer(KITCHEN_APS)
     model = InstructionToLTL(LTLConfig(**TINY, max_len=24), tok.vocab_size, tok.pad_id).eval()

@@ -42,11 +42,11 @@ def _traces(k: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _letter(row: np.ndarray) -> str:
-    return "&".join(ap if v else "!" + ap for ap, v in zip(APS, row))
+    return "&".join(ap if v else "!" + ap for ap, v in zip(APS, row, strict=True))
 
 
 def _word(steps: list[str], cycle: str) -> spot.twa_graph:
-    text = ";".join(steps + [f"cycle{{{cycle}}}"])
+    text = ";".join([*steps, f"cycle{{{cycle}}}"])
     return spot.parse_word(text).as_automaton()
 
 
@@ -133,7 +133,7 @@ def test_stepping_api_agrees_with_check_batch(semantics):
 @pytest.mark.parametrize("n_props", [12, 25])
 def test_many_propositions_compile_and_check(n_props):
     props = [f"p{i}" for i in range(n_props)]
-    f = ("G((p0 & p1) -> X !p2) & (p5 U p6) & G(" + " | ".join(props[7:13] + ["p0"]) + ")"
+    f = ("G((p0 & p1) -> X !p2) & (p5 U p6) & G(" + " | ".join([*props[7:13], "p0"]) + ")"
          " & F(" + " & ".join(props[3:5] + props[13:]) + ")")
     m = Monitor(f, "finite")
     assert m.aps == tuple(sorted(props)) and len(m._tables.aps) == n_props
@@ -187,7 +187,7 @@ def test_pair_code_fast_path_matches_spot_and_general_path(aps):
         oracle = spot.translate(spot.from_ltlf(spot.formula(f)))
         finite = Monitor(f, "finite", aps=aps).check_batch(vals, lengths)
         for i in range(0, 60, 4):
-            steps = ["alive&" + "&".join(a if v else "!" + a for a, v in zip(aps, row))
+            steps = ["alive&" + "&".join(a if v else "!" + a for a, v in zip(aps, row, strict=True))
                      for row in vals[i, :lengths[i]]]
             assert finite.satisfied[i] == oracle.intersects(_word(steps, "!alive")), (f, i)
 
@@ -196,7 +196,7 @@ def test_translation_time_limit_raises_instead_of_hanging():
     from ltlkit._spot.automata import compile_tables
 
     chain = " & ".join(f"G(p{i} -> F p{i + 1})" for i in range(24))  # 2^24-state DFA
-    with pytest.raises(TranslationError, match="within 0.5 s"):
+    with pytest.raises(TranslationError, match=r"within 0\.5 s"):
         compile_tables(chain, "finite", 0.5)
 
 
@@ -246,6 +246,41 @@ BAD_INPUT = [
     (TraceError, "step 1", lambda: Monitor("a").check([["a"], "a"])),
     (TranslationError, "too large", lambda: Monitor(" & ".join(f"F(p{i} & X p{i + 1})"
                                                               for i in range(120)))),
+    (FormulaError, "got NoneType", lambda: Monitor(None)),
+    (FormulaError, "got int", lambda: Monitor(3)),
+    (FormulaError, "got list", lambda: Monitor(["F a"])),
+]
+
+_A = Monitor("F a")
+# (message, array): check_batch reads bool labels only, never casts points or 0/1 numbers
+NOT_BOOL = [
+    (r"dtype float64 with shape \(1, 2, 1\) \(points\?", np.array([[[0.2], [0.7]]])),
+    ("dtype float64", np.array([[[np.nan], [0.0]]])),
+    ("dtype int64", np.array([[[0], [1]]])),
+    ("dtype uint8", np.array([[[0], [1]]], dtype=np.uint8)),
+    ("dtype <U1", np.array([[["a"], [""]]])),
+    ("dtype object", np.array([[[None], [True]]], dtype=object)),
+    ("dtype complex128", np.ones((1, 2, 1), dtype=complex)),
+]
+# (message, call) for the stepping API and lengths
+BAD_STEPPING = [
+    ("state 7 out of range: states are 0..1", lambda: _A.step([7], np.ones((1, 1), bool))),
+    ("state -1 out of range", lambda: _A.step([-1], np.ones((1, 1), bool))),
+    ("state -1 out of range", lambda: _A.dead(np.array([-1]))),
+    ("state 2 out of range", lambda: _A.verdict_at_end([2], np.ones((1, 1), bool))),
+    ("states must be integers, got dtype float64", lambda: _A.step([0.5], np.ones((1, 1), bool))),
+    ("states must be integers, got dtype bool", lambda: _A.dead(np.array([True]))),
+    (r"states must have shape \(2,\)", lambda: _A.step([0], np.ones((2, 1), bool))),
+    (r"states must have shape \(N,\)", lambda: _A.dead(np.int64(0))),
+    ("letters must be a bool array, got dtype float64",
+     lambda: _A.step([0], np.ones((1, 1)))),
+    ("letters must be a bool array, got dtype int64",
+     lambda: _A.verdict_at_end([0], np.ones((1, 1), int))),
+    ("lengths must be integers .* got dtype float64",
+     lambda: _A.check_batch(np.ones((1, 2, 1), bool), [1.5])),
+    (r"valuations must be a bool array, got dtype float64 with shape \(2, 1\)",
+     lambda: _A.check(np.array([[0.2], [0.7]]))),
+    ("valuations must be a bool array", lambda: check("F a", np.array([[0.2], [0.7]]))),
 ]
 
 
@@ -253,6 +288,35 @@ BAD_INPUT = [
 def test_bad_input_raises_typed_errors(cls, message, call):
     with pytest.raises(cls, match=message):
         call()
+
+
+@pytest.mark.parametrize("message, vals", NOT_BOOL)
+def test_check_batch_accepts_only_bool_valuations(message, vals):
+    with pytest.raises(TraceError, match=message):
+        _A.check_batch(vals)
+    assert _A.check_batch(vals.astype(bool) if vals.dtype.kind != "O" else
+                          np.ones(vals.shape, bool)).codes.shape == (1,)  # bool: checked
+
+
+@pytest.mark.parametrize("message, call", BAD_STEPPING)
+def test_stepping_api_rejects_bad_states_and_letters(message, call):
+    with pytest.raises(TraceError, match=message):
+        call()
+
+
+def test_stepping_api_accepts_every_valid_state():
+    m = Monitor("a U b", aps=["a", "b"])
+    states = np.arange(m.n_states)  # (n,)
+    letters = np.zeros((m.n_states, 2), bool)
+    assert m.step(states, letters).shape == (m.n_states,)
+    assert m.dead(states.astype(np.uint8)).shape == (m.n_states,)
+    assert m.verdict_at_end(states.tolist(), letters).shape == (m.n_states,)
+
+
+def test_monitor_takes_text_or_formula():
+    formula = ltlkit.parse("F a")
+    assert Monitor(formula).formula == Monitor("F a").formula == "F a"
+    assert Monitor(formula.node).formula == "F a"
 
 
 def test_verdict_validates_fields():

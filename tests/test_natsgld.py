@@ -2,10 +2,13 @@
 from __future__ import annotations
 
 import json
+import pickle
 import shutil
+from pathlib import Path
 
 import pytest
 
+from ltlkit.cli import main
 from ltlkit.errors import DataError
 from ltlkit.neural.data.natsgld import align, is_instruction, load_events, load_natsgld
 
@@ -73,7 +76,7 @@ def _events(**extra):
 
 def _root(tmp_path, rows, events=None):
     (tmp_path / "events").mkdir(exist_ok=True)
-    (tmp_path / "natsgld_metadata_v1.1.csv").write_text("\r\n".join([HEADER] + rows))
+    (tmp_path / "natsgld_metadata_v1.1.csv").write_text("\r\n".join([HEADER, *rows]))
     text = events if isinstance(events, str) else json.dumps(events or _events())
     (tmp_path / "events" / "p40.dat").write_text(text)
     return tmp_path
@@ -178,16 +181,95 @@ def test_feature_npz_gestures_are_attached(tmp_path):
 
     root = _root(tmp_path, [f"1,1,40,0,{ANN},2000,3000,pick up the onion",
                             f"2,2,40,1,{ANN},2100,3100,grab it"])
-    fields = np.array(["DBSN", "PID", "SID", "Speech", "Gestures", "Gestures_len", "LTL",
-                       "GTA", "GTO"])
-    data = np.empty((3, 9), dtype=object)
-    data[0] = [1, 40, 0, "pick up the onion", np.zeros((7, 18, 2)), 5, "F x", "pick", "onion"]
-    data[1] = [2, 40, 1, "grab it", np.zeros((4, 36)), 4, "F x", "pick", "onion"]
-    data[2] = [3, 40, 2, "bad", np.zeros((4, 5)), 4, "F x", "pick", "onion"]
-    np.savez(root / "natsgld_LTL_v1.0_sample.npz", data=data, fields=fields)
+    gestures = np.zeros((4, 7, 36), np.float32)  # (N, F, 18*2), zero-padded to F = 7
+    np.savez(root / "natsgld_LTL_v1.0_sample.npz", PID=np.array([40, 40, 40, 40]),
+             SID=np.array([0, 1, 2, 3]), Gestures=gestures, Gestures_len=np.array([5, 4, 0, 9]),
+             LTL=np.array(["F x"] * 4))
     (root / "p40_keypoints.json.zip").write_bytes(b"PK")
     samples, report = load_natsgld(root)
     assert samples[0].gesture.shape == (5, 18, 3) and (samples[0].gesture[..., 2] == 1).all()
     assert samples[1].gesture.shape == (4, 18, 3)
-    assert any("row 2: gesture skipped" in w for w in report.warnings)
+    assert any("row 2: gesture skipped (natsgld_LTL_v1.0_sample.npz row 2: Gestures_len 0"
+               in w for w in report.warnings)
+    assert any("row 3: gesture skipped" in w and "within 1..7" in w for w in report.warnings)
     assert any("keypoint archive present, not read" in w for w in report.warnings)
+
+
+class _TouchOnUnpickle:
+    """Unpickling this creates the file ``path``: the stand-in for a payload's shell command."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __reduce__(self):
+        return (Path.touch, (Path(self.path),))
+
+
+def _pickled_table(path, marker):  # the loader scripts' layout: data (N, 9) of Python objects
+    import numpy as np
+
+    data = np.empty((1, 9), dtype=object)
+    data[0] = [1, 40, 0, "hi", _TouchOnUnpickle(marker), 5, "F x", "pick", "onion"]
+    np.savez(path, data=data, fields=np.array(["DBSN", "PID", "SID", "Speech", "Gestures",
+                                               "Gestures_len", "LTL", "GTA", "GTO"]))
+
+
+def _plain_pickle(path, marker):  # not an archive at all, just a pickle
+    path.write_bytes(pickle.dumps({"data": _TouchOnUnpickle(marker)}))
+
+
+def _object_column(path, marker):  # the safe layout, but one column holds objects
+    import numpy as np
+
+    np.savez(path, PID=np.array([40]), SID=np.array([0]),
+             Gestures=np.array([_TouchOnUnpickle(marker)], dtype=object))
+
+
+@pytest.mark.parametrize("make, words", [
+    (_pickled_table, "array 'data' holds Python objects"),
+    (_plain_pickle, "the file is a pickle"),
+    (_object_column, "array 'Gestures' holds Python objects"),
+])
+def test_feature_files_are_never_unpickled(tmp_path, make, words):
+    import numpy as np
+
+    root = _root(tmp_path, [f"1,1,40,0,{ANN},2000,3000,pick up the onion"])
+    marker = tmp_path / "MARKER"
+    path = root / "natsgld_LTL_v1.0_sample.npz"
+    make(path, marker)
+    with pytest.raises(DataError, match=f"natsgld_LTL_v1.0_sample.npz: {words}.*unpickling"):
+        load_natsgld(root)
+    assert main(["data", "natsgld", str(root), "--no-intent"]) == 2
+    assert not marker.exists()  # nothing was unpickled
+    if make is not _plain_pickle:  # the payload is live: numpy's unsafe mode would run it
+        with np.load(path, allow_pickle=True) as doc:
+            doc["data" if make is _pickled_table else "Gestures"]
+        assert marker.exists()
+
+
+@pytest.mark.parametrize("content, words", [
+    (b"PK\x03\x04 not really a zip", "cannot read NatSGLD feature file"),
+    (b"", "cannot read NatSGLD feature file"),
+])
+def test_unreadable_feature_files_raise_naming_the_file(tmp_path, content, words):
+    root = _root(tmp_path, [f"1,1,40,0,{ANN},2000,3000,pick up the onion"])
+    (root / "x_LTL.npz").write_bytes(content)
+    with pytest.raises(DataError, match=f"x_LTL.npz: {words}"):
+        load_natsgld(root)
+
+
+def test_feature_files_lacking_arrays_or_of_mismatched_length(tmp_path):
+    import numpy as np
+
+    root = _root(tmp_path, [f"1,1,40,0,{ANN},2000,3000,pick up the onion"])
+    path = root / "x_LTL.npz"
+    np.savez(path, PID=np.array([40]), fields=np.array(["PID"]))
+    with pytest.raises(DataError, match=r"x_LTL.npz: .*lacks the array.* SID, Gestures"):
+        load_natsgld(root)
+    np.savez(path, PID=np.array([40, 41]), SID=np.array([0]), Gestures=np.zeros((1, 3, 18, 2)))
+    with pytest.raises(DataError, match=r"x_LTL.npz: .*same N.*PID \(2,\)"):
+        load_natsgld(root)
+    np.save(root / "y_LTL.npy", np.zeros(3))
+    (root / "y_LTL.npy").rename(path)
+    with pytest.raises(DataError, match=r"x_LTL.npz: expected an .npz archive"):
+        load_natsgld(root)

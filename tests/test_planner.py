@@ -363,7 +363,7 @@ def test_cli_plan_json_and_exit_codes(tmp_path, capsys) -> None:
     for formula, start, message in [
             ("F pot & G !stove", "0.1", "2 coordinates"),
             ("F pot & G !stove", "2,0.1", "outside the bounds"),
-            ("F pot & G !stove", "a,b", "comma-separated numbers"),
+            ("F pot & G !stove", "a,b", "start must be 2 numbers, got 'a,b'"),
             ("F pot & G !stove", "0.5,0.6", "lies in `stove`"),
             ("F banana", "0.1,0.1", "`banana`, not a region"),
             ("F (pot", "0.1,0.1", "column")]:

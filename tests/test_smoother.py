@@ -82,7 +82,7 @@ def test_box_matches_cvxpy_on_the_baseline_problems(shared_dir):
     result = Smoother(50, 0.1, 1.0, 2.0).project(ys)
     assert result.status == "solved" and result.points.shape == ys.shape
     worst = 0.0
-    for y, x in zip(ys, result.points):
+    for y, x in zip(ys, result.points, strict=True):
         worst = max(worst, float(np.abs(x - cvxpy_reference(y, 0.1, 1.0, 2.0)).max()))
     assert worst < 1e-4
     assert within(result, 1.0, 2.0)
@@ -105,7 +105,7 @@ def test_kernel_matches_cvxpy_on_noisy_batches(T):
     ys = np.cumsum(np.random.default_rng(T).normal(0, 0.15, (8, T, 2)), axis=1)
     result = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
     assert result.status == "solved" and within(result, 1.0, 2.0)
-    for y, x in zip(ys, result.points):
+    for y, x in zip(ys, result.points, strict=True):
         np.testing.assert_allclose(x, cvxpy_reference(y, 0.1, 1.0, 2.0), atol=1e-6)
 
 
@@ -166,7 +166,8 @@ def test_a_smoother_is_safe_to_share_between_threads():
     alone = [smoother.project(y).points for y in ys]
     with ThreadPoolExecutor(4) as pool:  # the kernel releases the GIL
         together = list(pool.map(lambda y: smoother.project(y).points, ys))
-    for a, b in zip(alone, together):  # OSQP's warm starts depend on the order: round-off
+    # OSQP's warm starts depend on the order: round-off
+    for a, b in zip(alone, together, strict=True):
         np.testing.assert_allclose(a, b, atol=1e-9)
 
 
@@ -270,6 +271,15 @@ BAD_CONFIG = [
     ("amax must be a positive", {"amax": float("inf")}),
     ("norm must be 'box' or 'l2'", {"norm": "l3"}),
     ("jerk_weight must be >= 0", {"jerk_weight": -1.0}),
+    # out of the documented ranges: dt**2 would underflow (dt = 1e-200 gave a RuntimeError),
+    # or the scaled problems over- or underflow
+    (r"dt = 1e-200 is outside the supported range \[1e-06, 1e\+06\]", {"dt": 1e-200}),
+    (r"dt = 1e\+07 is outside", {"dt": 1e7}),
+    (r"vmax = 1e\+300 is outside the supported range \[1e-12, 1e\+12\]", {"vmax": 1e300}),
+    ("amax = 1e-300 is outside", {"amax": 1e-300}),
+    ("amax must be a positive", {"amax": float("nan")}),
+    ("jerk_weight must be >= 0", {"jerk_weight": float("nan")}),
+    ("jerk_weight = 1e\\+13 is above the supported 1e\\+12", {"jerk_weight": 1e13}),
     ("solver must be 'auto', 'osqp' or 'kernel'", {"solver": "cplex"}),
 ]
 
@@ -287,7 +297,26 @@ BAD_POINTS = [
     ("expected points of shape", np.zeros(10)),
     ("NaN or infinite", np.full((10, 2), np.nan)),
     ("numeric array", [["a", "b"]] * 10),
+    ("beyond the supported 1e", np.full((10, 2), 1e200)),  # the l2 problem overflowed
 ]
+
+
+@pytest.mark.parametrize("norm", ["box", "l2"])
+@pytest.mark.parametrize("dt, vmax, amax", [(1e-6, 1e-12, 1e12), (1e6, 1e12, 1e-12),
+                                            (1e-6, 1e12, 1e-12), (1e6, 1e-12, 1e12)])
+def test_the_ends_of_the_ranges_smooth_within_the_bounds(norm, dt, vmax, amax):
+    y = np.cumsum(np.random.default_rng(3).normal(size=(12, 2)), axis=0)
+    result = Smoother(12, dt, vmax, amax, norm=norm).project(y)
+    assert within(result, vmax, amax) and np.array_equal(result.points[0], y[0])
+
+
+def test_smooth_cli_refuses_a_tiny_dt(tmp_path, capsys):
+    Trajectory(np.linspace((0.1, 0.1), (0.5, 0.4), 8)).save(tmp_path / "in.csv")
+    argv = ["smooth", str(tmp_path / "in.csv"), "--vmax", "1", "--amax", "5", "--dt", "1e-200",
+            "--out", str(tmp_path / "out.csv")]
+    assert main(argv) == 2
+    assert "ltlkit: error: dt = 1e-200 is outside the supported range" in capsys.readouterr().err
+    assert not (tmp_path / "out.csv").exists()
 
 
 @pytest.mark.parametrize(("message", "y"), BAD_POINTS)
@@ -311,7 +340,7 @@ def test_l2_meets_euclidean_bounds_and_matches_cvxpy():
     a = np.linalg.norm(np.diff(result.points, 2, axis=1), axis=-1) / 0.01
     assert v.max() <= 1.0 * (1 + RTOL) and a.max() <= 2.0 * (1 + RTOL)
     np.testing.assert_array_equal(result.points[:, 0], ys[:, 0])
-    for y, x in zip(ys, result.points):
+    for y, x in zip(ys, result.points, strict=True):
         np.testing.assert_allclose(x, cvxpy_reference(y, 0.1, 1.0, 2.0, norm="l2"), atol=1e-4)
 
 

@@ -194,8 +194,8 @@ def test_render_draws_one_number_from_the_callers_generator():
 
 
 def test_kitchen_dataset_keeps_heldout_phrasings_to_test_speakers():
-    from ltlkit.neural.training.run_data import plan_cache_dir
     from ltlkit.neural.data.kitchen import KitchenDataset
+    from ltlkit.neural.training.run_data import plan_cache_dir
 
     data = KitchenDataset.build(400, seed=0, plan_cache=plan_cache_dir())
     held = [_norm(p) for t in TASKS for p in t.heldout]

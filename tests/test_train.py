@@ -1,4 +1,5 @@
 """The training loop, checkpoints, run folders, pretrained loaders and the train/evaluate CLIs."""
+# ruff: noqa: E402  (imports follow pytest.importorskip: the file skips without torch)
 from __future__ import annotations
 
 import json
@@ -125,6 +126,73 @@ def test_checkpoint_errors(tmp_path):
     assert load_checkpoint(tmp_path / "ok.pt", modules=task.modules()) == 3
 
 
+# -- every file of a run is written atomically -------------------------------------------
+
+def _run_writers():
+    """(file name, writer of that file given its path) for each kind of file a run writes."""
+    from ltlkit.neural.data.preprocess import TrajectoryScaler
+    from ltlkit.neural.evaluation.plots import plot_losses
+    from ltlkit.neural.training import trainer
+    from ltlkit.neural.training.experiment import _write_json, save_weights
+
+    task = LinearTask()
+    rows = [{"epoch": 1, "train_loss": 1.0, "val_loss": 2.0},
+            {"epoch": 2, "train_loss": 0.5, "val_loss": 1.0}]
+    return [
+        ("checkpoint.pt", lambda p: save_checkpoint(p, epoch=1, modules=task.modules(),
+                                                    optimizers=task.optimizers())),
+        ("metrics.csv", lambda p: trainer._write_metrics(p, rows)),
+        ("meta.json", lambda p: _write_json(p, {"kind": "gan"})),
+        ("model.safetensors", lambda p: save_weights(task.model, p)),
+        ("scaler.json", lambda p: TrajectoryScaler((0.0, 0.0), (1.0, 1.0)).save(p)),
+        ("loss.png", lambda p: plot_losses(rows, p)),
+    ]
+
+
+def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
+    import ltlkit._io
+
+    for name, write in _run_writers():
+        path = tmp_path / name
+        write(path)
+        before = path.read_bytes()
+        assert before
+
+        def fail(*args, **kwargs):  # the new content is written, then the disk fails
+            raise OSError(28, "No space left on device")
+
+        monkeypatch.setattr(ltlkit._io, "_fsync", fail)
+        with pytest.raises(OSError, match="No space left"):  # CheckpointError: "cannot write"
+            write(path)
+        monkeypatch.undo()
+        assert path.read_bytes() == before, name
+        assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
+            n for n, _ in _run_writers() if (tmp_path / n).exists()), name  # no temporaries
+
+
+def test_a_checkpoint_write_failing_half_way_leaves_the_previous_one(tmp_path, monkeypatch):
+    task = LinearTask()
+    path = tmp_path / "checkpoint.pt"
+    save_checkpoint(path, epoch=1, modules=task.modules(), optimizers=task.optimizers())
+    before = path.read_bytes()
+
+    def half(obj, f, *args, **kwargs):
+        with open(f, "wb") as fh:
+            fh.write(before[: len(before) // 2])
+        raise KeyboardInterrupt  # killed half-way through the write
+
+    monkeypatch.setattr(torch, "save", half)
+    with pytest.raises(KeyboardInterrupt):
+        save_checkpoint(path, epoch=2, modules=task.modules(), optimizers=task.optimizers())
+    assert path.read_bytes() == before and [p.name for p in tmp_path.iterdir()] == [path.name]
+    assert load_checkpoint(path, modules=task.modules()) == 1
+    monkeypatch.undo()
+    monkeypatch.setattr("ltlkit._io._fsync", lambda *a, **k: (_ for _ in ()).throw(
+        PermissionError(13, "Permission denied")))
+    with pytest.raises(CheckpointError, match=r"checkpoint.pt: cannot write \(Permission"):
+        save_checkpoint(path, epoch=2, modules=task.modules(), optimizers=task.optimizers())
+
+
 # -- whole runs on a small kitchen dataset -------------------------------------------------
 
 TINY = {"ltl": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers": 1,
@@ -140,9 +208,9 @@ TRAIN = {"epochs": 3, "n_samples": 160, "batch_size": 32, "warmup_epochs": 0,
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Train each kind once on one shared small dataset."""
-    from ltlkit.neural.training.run_data import build_data
     from ltlkit.neural.data.kitchen import DatasetConfig
     from ltlkit.neural.training.experiment import train_run
+    from ltlkit.neural.training.run_data import build_data
 
     base = tmp_path_factory.mktemp("runs")
     small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6))
@@ -164,11 +232,14 @@ def test_trajectory_runs_write_metrics_and_test(runs):
         assert len(rows) == 3 and {"val_ade", "val_fde", "val_loss"} <= set(rows[0])
         assert rows[-1]["train_loss"] < rows[0]["train_loss"]
         test = json.loads((run / "test.json").read_text())
-        for key in ("ade", "fde", "ade_best", "fde_best", "sat_before", "sat_after",
-                    "bounds_before", "bounds_after", "ok_after"):
-            assert 0 <= test[key] < 10, key
+        for key in ("ade", "fde", "ade_best", "fde_best"):
+            assert 0 < test[key] < 10, key  # errors of real predictions are never exactly 0
+        for when in ("before", "after"):  # shares; both ok = formula and bounds together
+            sat, bounds, ok = (test[f"{k}_{when}"] for k in ("sat", "bounds", "ok"))
+            assert 0 <= ok <= min(sat, bounds) <= 1, (when, sat, bounds, ok)
         assert test["bounds_after"] == 1.0  # the smoother enforces the bounds
-        assert test["ade_best"] <= test["ade"] + 1e-12
+        assert test["ade_best"] <= test["ade"] + 1e-12  # best of K never worse than the mean
+        assert test["fde_best"] <= test["fde"] + 1e-12
     assert runs["gan"][1]["n_samples"] == 3
     assert (runs["gan"][0] / "trajectories.png").stat().st_size > 0
     assert (runs["gan"][0] / "ade_fde.png").exists()
@@ -183,8 +254,8 @@ def test_ltl_run_decodes_valid_formulas(runs):
 
 
 def test_load_generator_samples_absolute_trajectories(runs):
-    from ltlkit.neural.pretrained import load_generator
     from ltlkit.neural.data.tasks import TASKS
+    from ltlkit.neural.pretrained import load_generator
 
     gen = load_generator(runs["gan"][0])
     start = (0.1, 0.08)
@@ -251,8 +322,9 @@ def test_stale_cached_runs_are_refused_or_skipped(runs, monkeypatch, tmp_path):
     """A generator trained by an older ltlkit: a clear CheckpointError, or skipped in the cache."""
     import shutil
 
-    from ltlkit.neural.bundle import ModelBundle, run_is_current
+    from ltlkit.neural.bundle import ModelBundle
     from ltlkit.neural.pretrained import load_generator
+    from ltlkit.neural.training.experiment import run_is_current
 
     cache = tmp_path / "runs"
     old = cache / "gan-fast"
@@ -267,7 +339,7 @@ def test_stale_cached_runs_are_refused_or_skipped(runs, monkeypatch, tmp_path):
     assert run_is_current(runs["gan"][0]) and run_is_current(runs["ltl"][0])
     assert not run_is_current(old) and not run_is_current(partial)
     for load in (load_generator, ModelBundle.open):
-        with pytest.raises(CheckpointError, match="older ltlkit.*--retrain"):
+        with pytest.raises(CheckpointError, match=r"older ltlkit.*--retrain"):
             load(old)
     monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
     assert ModelBundle.open() is None  # the default cache: stale runs are ignored

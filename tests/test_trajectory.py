@@ -56,7 +56,8 @@ def test_bad_trajectories(fragment, kwargs):
 @pytest.mark.parametrize("dim", [2, 3])
 def test_trajectory_round_trip(tmp_path: Path, suffix: str, dim: int):
     rng = np.random.default_rng(dim)
-    traj = Trajectory(rng.uniform(0, 1, size=(17, dim)), times=np.cumsum(rng.uniform(0.05, 0.2, 17)))
+    traj = Trajectory(rng.uniform(0, 1, size=(17, dim)),
+                      times=np.cumsum(rng.uniform(0.05, 0.2, 17)))
     back = Trajectory.load(traj.save(tmp_path / f"t{suffix}"))
     assert np.array_equal(back.points, traj.points)   # coordinates are written exactly
     np.testing.assert_allclose(back.times, traj.times, rtol=1e-11)
@@ -70,7 +71,7 @@ def test_csv_without_time_uses_dt(tmp_path: Path):
     np.testing.assert_allclose(traj.points, [[0, 0], [1, 2]])
     np.testing.assert_allclose(traj.times, [0, 0.25])
     assert Trajectory.load(path).dt == pytest.approx(0.1)
-    with pytest.raises(TrajectoryError, match="wrong dimension.*expected 3"):
+    with pytest.raises(TrajectoryError, match=r"wrong dimension.*expected 3"):
         Trajectory.load(path, dim=3)
 
 

@@ -247,6 +247,10 @@ def test_bad_yaml_names_line(tmp_path: Path):
 @pytest.mark.parametrize("fragment, call", [
     ("file not found", lambda p: Workspace.load(p / "missing.yaml")),
     ("unknown workspace 'kitchn'", lambda p: Workspace.resolve("kitchn")),
+    ("got int 123", lambda p: Workspace.resolve(123)),  # type: ignore[arg-type]
+    ("got float 0.5", lambda p: Workspace.resolve(0.5)),  # type: ignore[arg-type]
+    ("got dict", lambda p: Workspace.resolve({"regions": []})),  # type: ignore[arg-type]
+    ("got bytes", lambda p: Workspace.resolve(b"kitchen")),  # type: ignore[arg-type]
     ("unsupported workspace format", lambda p: Workspace.load(p / "w.txt")),
     ("no region 'sto'.*did you mean 'stove'", lambda p: Workspace.kitchen().region("sto")),
     ("no proposition 'hott'", lambda p: Workspace.kitchen().regions_with("hott")),

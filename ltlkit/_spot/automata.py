@@ -2,7 +2,8 @@
 
 Two deterministic automata serve the three semantics of :class:`ltlkit.monitor.Monitor`:
 
-- ``finite`` (LTLf): ``spot.from_ltlf(f)`` rewrites ``f`` over an extra ``alive`` proposition;
+- ``finite`` (LTLf): ``spot.from_ltlf(f, alive)`` rewrites ``f`` over an extra ``alive``
+  proposition (a fresh name, :func:`~ltlkit._spot.formulas.fresh_ap`, when ``f`` has its own);
   the rewritten formula is an obligation, so WDBA minimisation (``spot.minimize_wdba`` of
   Spot's tableau ``ltl_to_tgba_fm``; ``spot.translate(..., 'deterministic', 'sbacc')`` when the
   tableau is large and non-deterministic) gives the minimal weak deterministic Büchi
@@ -23,30 +24,33 @@ from __future__ import annotations
 
 import functools
 import logging
-import os
-import select
-import signal
 import time
 from collections.abc import Callable
 from typing import Any, Literal
 
 import spot
 
-from ltlkit._spot.tables import Kind, Tables, export
-from ltlkit.errors import FormulaSyntaxError, TranslationError
+from ltlkit._spot.formulas import fresh_ap, node_to_spot
+from ltlkit._spot.limits import (
+    IN_PROCESS_LENGTH,
+    MAX_LENGTH,
+    MAX_TEXT_LENGTH,
+    TIME_LIMIT,
+    check_text,
+    run_limited,
+)
+from ltlkit._spot.tables import TableKind, Tables, export
+from ltlkit.errors import ConfigError, FormulaSyntaxError, TranslationError
+from ltlkit.grammar.parser import parse_with_warnings
 
-__all__ = ["MAX_STATES", "Tables", "compile_tables", "formula_aps", "parse", "render", "uses_next"]
+__all__ = ["IN_PROCESS_LENGTH", "MAX_LENGTH", "MAX_STATES", "MAX_TEXT_LENGTH", "TIME_LIMIT",
+           "Tables", "compile_tables", "formula_aps", "parse", "render", "uses_next"]
 
 log = logging.getLogger(__name__)
 
-#: automata larger than this (states) are refused with TranslationError
+#: automata larger than this (states) are refused with TranslationError; the limits on
+#: formulas (MAX_TEXT_LENGTH, MAX_LENGTH, TIME_LIMIT) are in :mod:`ltlkit._spot.limits`
 MAX_STATES = 5000
-#: formulas larger than this (Spot's length: nodes of the syntax tree) are refused
-MAX_LENGTH = 400
-#: seconds Spot may spend on one translation before TranslationError
-TIME_LIMIT = 10.0
-#: formulas up to this length translate in-process (no fork, no time limit needed)
-IN_PROCESS_LENGTH = 20
 #: non-deterministic LTLf tableaux up to this many states are determinised by WDBA
 #: minimisation directly (at most 2^this subsets); larger ones go through spot.translate
 _POWERSET_STATES = 14
@@ -61,14 +65,14 @@ def parse(text: str) -> spot.formula:
     rejected as by :func:`ltlkit.parse`); anything it does not accept cleanly goes through
     ltlkit's Lark grammar, which agrees with Spot on what is a formula (tested
     differentially) and raises :class:`FormulaSyntaxError` with the expected tokens and a
-    caret, or returns the Spot reading of a lone word such as ``FG``.
+    caret, or returns the Spot reading of a lone word such as ``FG``. Text longer than
+    :data:`MAX_TEXT_LENGTH` raises FormulaError before Spot reads it.
     """
+    check_text(text)
     parsed = spot.parse_infix_psl(text)
     formula = parsed.f
     if parsed.errors or formula is None or "{" in text:  # braces: PSL, or a quoted name
-        from ltlkit.formula import parse as parse_ltl
-
-        formula = parse_ltl(text).to_spot()
+        formula = node_to_spot(parse_with_warnings(text)[0])
     if not formula.is_ltl_formula():
         raise FormulaSyntaxError("not an LTL formula (PSL/SERE operators are not supported)",
                                  text=text)
@@ -113,7 +117,9 @@ def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
 
 
 def _finite_aut(text: str) -> spot.twa_graph:
-    formula = spot.from_ltlf(parse(text), "alive")
+    user = parse(text)
+    alive = fresh_ap(user)  # a user proposition named "alive" keeps its meaning
+    formula = spot.from_ltlf(user, alive)
     _check_length(formula)
     # The rewritten formula is always an obligation (a DFA's language followed by !alive^ω),
     # so the minimal WDBA of any automaton for it is the minimal deterministic one: Spot's
@@ -128,7 +134,7 @@ def _finite_aut(text: str) -> spot.twa_graph:
                                    f"(limit {MAX_STATES})")
     else:
         aut = _translate(formula, "deterministic", "sbacc")
-    return _bfs_numbered(spot.to_finite(aut, "alive"))
+    return _bfs_numbered(spot.to_finite(aut, alive))
 
 
 def _bfs_numbered(aut: spot.twa_graph) -> spot.twa_graph:
@@ -188,7 +194,7 @@ def parity_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_grap
 
 
 @functools.lru_cache(maxsize=512)
-def compile_tables(text: str, kind: Kind, time_limit: float = TIME_LIMIT) -> Tables:
+def compile_tables(text: str, kind: TableKind, time_limit: float = TIME_LIMIT) -> Tables:
     """Translate once and export to :class:`Tables` (cached per formula text, kind, limit).
 
     Raises TranslationError when Spot needs more than ``time_limit`` seconds or the automaton
@@ -199,55 +205,29 @@ def compile_tables(text: str, kind: Kind, time_limit: float = TIME_LIMIT) -> Tab
     elif kind == "parity":
         aut = parity_automaton(text, time_limit)
     else:
-        raise ValueError(f"unknown automaton kind {kind!r}")
+        raise ConfigError(f"kind must be one of 'finite', 'parity', got {kind!r}")
     return export(aut, text, kind)
 
 
 def _limited(work: Callable[[str], spot.twa_graph], text: str,
              time_limit: float) -> spot.twa_graph:
-    """``work(text)`` (a translation) under a wall-clock limit.
-
-    Spot's C++ cannot be interrupted from Python, so on POSIX the translation runs in a forked
-    child that is killed at the deadline; elsewhere it runs in-process (size limits only).
-    Formulas of at most :data:`IN_PROCESS_LENGTH` nodes, which Spot translates in
-    milliseconds, run in-process: the fork would cost more than the translation.
+    """``work(text)`` (a translation) under a wall-clock limit (:func:`run_limited`: a forked
+    child that sends the automaton back as HOA). Formulas of at most
+    :data:`IN_PROCESS_LENGTH` nodes, which Spot translates in milliseconds, run in-process:
+    the fork would cost more than the translation.
     """
-    if not hasattr(os, "fork") or spot.length(parse(text)) <= IN_PROCESS_LENGTH:
+    if spot.length(parse(text)) <= IN_PROCESS_LENGTH:
         return work(text)
-    read_fd, write_fd = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # child: translate, send "ok\n<hoa>" or "error\n<message>", exit at once
-        os.close(read_fd)
-        try:
-            payload = b"ok\n" + str(work(text).to_str("hoa")).encode()
-        except BaseException as exc:  # noqa: BLE001 - reported to the parent as text
-            payload = b"error\n" + str(exc).encode()
-        with os.fdopen(write_fd, "wb") as pipe:
-            pipe.write(payload)
-        os._exit(0)
-    os.close(write_fd)
-    chunks: list[bytes] = []
-    deadline = time.monotonic() + time_limit
-    try:
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0 or not select.select([read_fd], [], [], left)[0]:
-                raise TranslationError(f"Spot did not translate {text} within {time_limit:g} s")
-            data = os.read(read_fd, 1 << 16)
-            if not data:
-                break
-            chunks.append(data)
-    finally:
-        os.close(read_fd)
-        os.kill(pid, signal.SIGKILL)  # harmless if it has already exited (not yet reaped)
-        os.waitpid(pid, 0)
-    status, _, body = b"".join(chunks).partition(b"\n")
-    if status != b"ok":
-        raise TranslationError(body.decode() or f"Spot failed to translate {text}")
-    return spot.automaton(body.decode())
+    hoa = run_limited(lambda: str(work(text).to_str("hoa")).encode(), f"translate {text}",
+                      time_limit)
+    return spot.automaton(hoa.decode())
 
 
 Render = Literal["hoa", "dot", "text"]
+
+
+def _bad_kind(kind: object) -> str:
+    return f"kind must be one of 'finite', 'monitor', 'buchi', got {kind!r}"
 
 
 def render(text: str, kind: Literal["buchi", "monitor", "finite"], fmt: Render) -> str:
@@ -264,7 +244,7 @@ def render(text: str, kind: Literal["buchi", "monitor", "finite"], fmt: Render) 
         parse(text)
         aut = _limited(_buchi_aut, text, TIME_LIMIT)
     else:
-        raise ValueError(f"unknown automaton kind {kind!r}")
+        raise ConfigError(_bad_kind(kind))
     if fmt == "hoa":
         return aut.to_str("hoa")
     if fmt == "dot":
@@ -298,7 +278,7 @@ def graph(text: str, kind: Literal["buchi", "monitor", "finite"]) -> dict[str, A
     elif kind == "buchi":
         aut = spot.translate(parse(text), "buchi", "sbacc", "small", xargs=_XARGS)
     else:
-        raise ValueError(f"unknown automaton kind {kind!r}")
+        raise ConfigError(_bad_kind(kind))
     bdd_dict = aut.get_dict()
     edges = [(int(s), int(e.dst), str(spot.bdd_format_formula(bdd_dict, e.cond)),
               tuple(int(m) for m in e.acc.sets()))

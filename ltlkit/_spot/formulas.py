@@ -3,7 +3,7 @@
 Functions take and return Spot-syntax text (or ``spot.formula`` objects where named so), so
 the rest of ltlkit never touches the ``spot`` module.  Semantics: ``"infinite"`` is LTL over
 infinite words (Spot's own); ``"finite"`` is LTLf, through ``spot.from_ltlf`` with a fresh
-``alive`` proposition.
+helper proposition (:func:`fresh_ap`: ``alive``, or ``_alive``, ... when the formula has one).
 """
 from __future__ import annotations
 
@@ -13,15 +13,18 @@ from typing import Literal
 
 import spot
 
-from ltlkit.errors import FormulaSyntaxError
+from ltlkit._spot.limits import IN_PROCESS_LENGTH, MAX_LENGTH, TIME_LIMIT, check_text, run_limited
+from ltlkit._types import Logic
+from ltlkit.errors import ConfigError, FormulaSyntaxError, TranslationError
 from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary, children
 
 __all__ = [
     "CLASS_NAMES",
-    "Semantics",
+    "Logic",
     "classes",
     "classification",
     "equivalent",
+    "fresh_ap",
     "implies",
     "infix_reading",
     "mp_class",
@@ -31,7 +34,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-Semantics = Literal["infinite", "finite"]
 
 # spot.mp_class letters (Manna-Pnueli hierarchy) -> ltlkit's names
 CLASS_NAMES = {
@@ -49,7 +51,9 @@ _WIDE_NAMES = {"S": "safety", "G": "guarantee", "O": "obligation", "P": "persist
 
 @functools.lru_cache(maxsize=4096)
 def to_spot(text: str) -> spot.formula:
-    """The ``spot.formula`` for Spot-syntax ``text`` (infix only, errors not recovered)."""
+    """The ``spot.formula`` for Spot-syntax ``text`` (infix only, errors not recovered; text
+    longer than :data:`~ltlkit._spot.limits.MAX_TEXT_LENGTH` raises FormulaError)."""
+    check_text(text)
     parsed = spot.parse_infix_psl(text)
     if parsed.errors or parsed.f is None:
         raise FormulaSyntaxError("Spot cannot parse this formula", text=text)
@@ -60,9 +64,27 @@ _F = spot.formula
 _STRONG_X = spot.formula("X[!]p").kind()  # the Python bindings do not export op::strong_X
 _UNARY = {"!": _F.Not, "X": _F.X, "F": _F.F, "G": _F.G,
           "X[!]": lambda f: _F.unop(_STRONG_X, f)}
-_BINARY = {"&": lambda a, b: _F.And([a, b]), "|": lambda a, b: _F.Or([a, b]),
-           "xor": _F.Xor, "->": _F.Implies, "<->": _F.Equiv,
+_BINARY = {"xor": _F.Xor, "->": _F.Implies, "<->": _F.Equiv,
            "U": _F.U, "R": _F.R, "W": _F.W, "M": _F.M}
+_NARY = {"&": _F.And, "|": _F.Or}  # built from a whole chain of operands at once
+
+
+def _operands(node: Node) -> tuple[Node, ...]:
+    """The subformulas Spot builds ``node`` from: its children, or for a chain of ``&`` (or
+    ``|``) all the chain's operands, left to right. One n-ary ``And`` of n operands is linear;
+    n nested binary ones are quadratic (Spot copies and sorts the flattened operands at every
+    link: 43 s for ``p0 & ... & p4999``)."""
+    if not (isinstance(node, Binary) and node.op in _NARY):
+        return children(node)
+    out: list[Node] = []
+    stack: list[Node] = [node]
+    while stack:
+        current = stack.pop()
+        if isinstance(current, Binary) and current.op == node.op:
+            stack.extend((current.right, current.left))
+        else:
+            out.append(current)
+    return tuple(out)
 
 
 def _build(node: Node, kids: list[spot.formula]) -> spot.formula:
@@ -71,6 +93,8 @@ def _build(node: Node, kids: list[spot.formula]) -> spot.formula:
     if isinstance(node, Atom):
         return _F.ap(node.name)
     if isinstance(node, Binary):
+        if node.op in _NARY:
+            return _NARY[node.op](kids)
         return _BINARY[node.op](kids[0], kids[1])
     if isinstance(node, Unary):
         return _UNARY[node.op](kids[0])
@@ -89,7 +113,7 @@ def node_to_spot(node: Node) -> spot.formula:
     stack: list[tuple[Node, bool]] = [(node, False)]
     while stack:
         current, ready = stack.pop()
-        kids = children(current)
+        kids = _operands(current)
         if kids and not ready:
             stack.append((current, True))
             stack.extend((child, False) for child in reversed(kids))
@@ -102,7 +126,9 @@ def node_to_spot(node: Node) -> spot.formula:
 
 def infix_reading(text: str) -> str | None:
     """Spot's reading of ``text`` in its infix syntax (its ``str``), or None if Spot reports
-    any error (Spot recovers from some errors; ltlkit counts those as rejections)."""
+    any error (Spot recovers from some errors; ltlkit counts those as rejections). Text longer
+    than :data:`~ltlkit._spot.limits.MAX_TEXT_LENGTH` raises FormulaError."""
+    check_text(text)
     parsed = spot.parse_infix_psl(text)
     if parsed.errors or parsed.f is None:
         return None
@@ -119,41 +145,72 @@ def spot_text(formula: spot.formula, syntax: Literal["spot", "spin", "lbt"] = "s
     return formula.to_str(syntax, full_parens)
 
 
-def _fresh_alive(*formulas: spot.formula) -> str:
+#: base name of the helper proposition ``spot.from_ltlf`` adds (made fresh by :func:`fresh_ap`)
+HELPER_AP = "alive"
+
+
+def fresh_ap(*formulas: spot.formula, base: str = HELPER_AP) -> str:
+    """A proposition name that occurs in none of ``formulas``: ``base``, else ``base`` with
+    as many leading underscores as needed (``_alive``, ``__alive``, ...).
+
+    Every helper proposition ltlkit hands to Spot (the ``alive`` of ``spot.from_ltlf`` and
+    ``spot.to_finite``) goes through here, so a user's proposition of the same name keeps its
+    meaning.
+    """
     used: set[str] = set()
     for f in formulas:
         used.update(ap.ap_name() for ap in spot.atomic_prop_collect(f))
-    name = "alive"
+    name = base
     while name in used:
         name = "_" + name
     return name
 
 
-def _under(semantics: Semantics, *formulas: spot.formula) -> list[spot.formula]:
+def _under(semantics: Logic, *formulas: spot.formula) -> list[spot.formula]:
     if semantics == "infinite":
         return list(formulas)
     if semantics == "finite":
-        alive = _fresh_alive(*formulas)
+        alive = fresh_ap(*formulas)
         return [spot.from_ltlf(f, alive) for f in formulas]
-    raise ValueError(f"semantics must be 'infinite' or 'finite', got {semantics!r}")
+    raise ConfigError(f"semantics must be 'infinite' or 'finite', got {semantics!r}")
 
 
-def equivalent(a: str, b: str, semantics: Semantics = "infinite") -> bool:
+def equivalent(a: str, b: str, semantics: Logic = "infinite") -> bool:
     """True if the two formulas have the same models under ``semantics``."""
     fa, fb = _under(semantics, to_spot(a), to_spot(b))
     return bool(spot.are_equivalent(fa, fb))
 
 
-def implies(a: str, b: str, semantics: Semantics = "infinite") -> bool:
+def implies(a: str, b: str, semantics: Logic = "infinite") -> bool:
     """True if every model of ``a`` is a model of ``b`` under ``semantics``."""
     fa, fb = _under(semantics, to_spot(a), to_spot(b))
     return bool(spot.language_containment_checker().contained(fa, fb))
 
 
+# every class a formula of the most specific class (the letter) belongs to, most specific first
+_WIDER = {"B": "GSOPRT", "S": "SOPRT", "G": "GOPRT", "O": "OPRT", "P": "PT", "R": "RT",
+          "T": "T"}
+
+
 @functools.lru_cache(maxsize=1024)
 def mp_class(text: str) -> str:
-    """Spot's Manna-Pnueli class letter: B S G O P R T (``spot.mp_class``)."""
-    return str(spot.mp_class(to_spot(text)))
+    """Spot's Manna-Pnueli class letter: B S G O P R T (``spot.mp_class``).
+
+    Spot classifies by building deterministic automata, exponential in the formula for some
+    (``F p0 & ... & F p11``: 2^12 states), so the work is bounded: TranslationError for a
+    formula over :data:`~ltlkit._spot.limits.MAX_LENGTH` nodes, or when Spot needs more than
+    :data:`~ltlkit._spot.limits.TIME_LIMIT` seconds.
+    """
+    formula = to_spot(text)
+    length = spot.length(formula)
+    if length > MAX_LENGTH:
+        raise TranslationError(f"formula too large to classify ({length} > {MAX_LENGTH} nodes, "
+                               "MAX_LENGTH)")
+    letter = run_limited(lambda: str(spot.mp_class(formula)).encode(), "classify the formula",
+                         TIME_LIMIT, in_process=length <= IN_PROCESS_LENGTH).decode()
+    if letter not in _WIDER:
+        raise TranslationError(f"unexpected class {letter!r} from spot.mp_class")
+    return letter
 
 
 def classification(text: str) -> str:
@@ -162,6 +219,6 @@ def classification(text: str) -> str:
 
 
 def classes(text: str) -> tuple[str, ...]:
-    """Every class of the hierarchy the formula belongs to, most specific first."""
-    letters = str(spot.mp_class(to_spot(text), "w"))
-    return tuple(_WIDE_NAMES[c] for c in letters if c in _WIDE_NAMES)
+    """Every class of the hierarchy the formula belongs to, most specific first (derived from
+    :func:`mp_class`: the hierarchy is fixed, so Spot need not classify twice)."""
+    return tuple(_WIDE_NAMES[c] for c in _WIDER[mp_class(text)])

@@ -15,9 +15,9 @@ import numpy as np
 import spot
 from spot import buddy
 
-__all__ = ["Kind", "Tables", "export"]
+__all__ = ["TableKind", "Tables", "export"]
 
-Kind = Literal["finite", "parity"]
+TableKind = Literal["finite", "parity"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -31,7 +31,7 @@ class Tables:
     children always precede parents. ``edge_*`` are padded with ``-1`` guards.
     """
 
-    kind: Kind
+    kind: TableKind
     formula: str
     aps: tuple[str, ...]            # the propositions the guards read, sorted
     initial: int
@@ -156,7 +156,7 @@ def _partial_states(aut: spot.twa_graph) -> np.ndarray:
     return np.array([c != buddy.bddtrue for c in covered], dtype=bool)
 
 
-def export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
+def export(aut: spot.twa_graph, text: str, kind: TableKind) -> Tables:
     """The :class:`Tables` of a deterministic automaton (finite acceptance on states for
     ``finite``, a complete colored parity-min-even one for ``parity``)."""
     n = aut.num_states()
@@ -184,7 +184,7 @@ def export(aut: spot.twa_graph, text: str, kind: Kind) -> Tables:
     if kind == "finite":
         accepting[:n] = [aut.state_is_accepting(s) for s in range(n)]
         graph: list[list[int]] = [[] for _ in range(n_total)]
-        for s, d in zip(src, dst):
+        for s, d in zip(src, dst, strict=True):
             graph[s].append(d)
         if incomplete:
             for state in np.flatnonzero(partial).tolist():

@@ -20,7 +20,6 @@ trajectory and workspace), so options such as ``--certificate`` can consume it i
 from __future__ import annotations
 
 import argparse
-import csv
 import functools
 import json
 import sys
@@ -28,7 +27,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ltlkit import _io
 from ltlkit._io import prefixed
+from ltlkit._progress import Progress, bars_enabled, progress, progress_lines
 from ltlkit.cli._common import read_formula, warn
 from ltlkit.errors import DataError, LtlkitError, TraceError, TrajectoryError, WorkspaceError
 
@@ -72,8 +73,9 @@ def register(sub: Any) -> None:
                    "error (exit 2), not a warning")
     p.add_argument("--json", action="store_true", help="JSON output (one object per line)")
     p.add_argument("--progress", action="store_true",
-                   help="with --pairs: always show a progress bar on stderr (default: only on "
-                   f"a terminal and from {_PROGRESS_MIN} pairs)")
+                   help="with --pairs: always report progress on stderr, as a bar on a terminal "
+                   "and as a few plain lines otherwise (default: a bar on a terminal from "
+                   f"{_PROGRESS_MIN} pairs)")
     p.add_argument("--certificate", metavar="CERT",
                    help="re-verify a certificate (JSON from generate/smooth) against "
                    "TRAJECTORY: formula, semantics and bounds come from the certificate")
@@ -136,16 +138,16 @@ def load_source(path: Path) -> Trace | Trajectory:
     suffix = path.suffix.lower()
     if suffix == ".json":
         try:
-            doc = json.loads(path.read_text(encoding="utf-8-sig"))
-        except (OSError, ValueError) as exc:  # UnicodeDecodeError is a ValueError
+            doc = _io.loads_json(_io.read_text(path, TrajectoryError), TrajectoryError)
+        except TrajectoryError as exc:
             raise TrajectoryError(f"{path}: not valid JSON ({exc})") from None
         return Trace.load(path) if _is_trace_doc(doc) else Trajectory.load(path)
     if suffix == ".csv":
-        try:
-            with path.open(newline="", encoding="utf-8-sig") as fh:  # BOM: Excel exports
-                header = next(csv.reader(fh), [])
-        except (OSError, UnicodeDecodeError) as exc:
-            raise TrajectoryError(f"{path}: cannot read file ({exc})") from None
+        try:  # the first record (BOM dropped: Excel exports); a malformed one names its line
+            text = _io.read_text(path, TrajectoryError)
+            header = next(_io.csv_records(text, TrajectoryError), (0, []))[1]
+        except TrajectoryError as exc:
+            raise TrajectoryError(_io.prefixed(path, exc)) from None
         names = {h.strip().lower() for h in header}
         return Trajectory.load(path) if names and names <= {"x", "y", "z", "t"} \
             else Trace.load(path)
@@ -246,21 +248,35 @@ def _read_pairs(path: Path) -> list[tuple[int, dict[str, Any]]]:
             if not line.strip():
                 continue
             try:
-                doc = json.loads(line)
-            except ValueError as exc:
+                doc = _io.loads_json(line, DataError)  # a key given twice is refused
+            except DataError as exc:
                 raise DataError(f"{path} line {number}: not valid JSON ({exc})") from None
             if not isinstance(doc, dict):
                 raise DataError(f"{path} line {number}: expected a JSON object")
             rows.append((number, doc))
     else:
-        reader = csv.DictReader(text.splitlines())
-        for number, fields in enumerate(reader, start=1):
-            if None in fields:  # DictReader keeps values beyond the header under None
-                raise DataError(f"{path} row {number}: {len(fields[None])} more field(s) than "
-                                f"the header {reader.fieldnames} (quote a formula with commas)")
-            rows.append((number, dict(fields)))
+        rows = _csv_pairs(path, text)
     if not rows:
         raise DataError(f"{path}: no pairs")
+    return rows
+
+
+def _csv_pairs(path: Path, text: str) -> list[tuple[int, dict[str, Any]]]:
+    """CSV rows as :class:`csv.DictReader` reads them (blank lines skipped, missing fields
+    None), numbered from 1 after the header; a malformed record names its line and column."""
+    records = (r for _, r in _io.csv_records(text, DataError) if r)
+    try:
+        header = next(records, [])
+        rows = []
+        for number, cells in enumerate(records, start=1):
+            if len(cells) > len(header):
+                raise DataError(f"{path} row {number}: {len(cells) - len(header)} more "
+                                f"field(s) than the header {header} (quote a formula with "
+                                "commas)")
+            fields = {**dict.fromkeys(header), **dict(zip(header, cells, strict=False))}
+            rows.append((number, fields))
+    except DataError as exc:
+        raise DataError(_io.prefixed(path, exc)) from None
     return rows
 
 
@@ -306,34 +322,32 @@ def _run_pairs(path: Path, args: argparse.Namespace) -> int:
     counts = {"satisfied": 0, "violated": 0, "inconclusive": 0}
     emit: Any = print
     note: Any = None  # stderr lines: plain print, or through the bar
-    bar = None
-    if args.progress or (sys.stderr.isatty() and len(rows) >= _PROGRESS_MIN):
-        from tqdm import tqdm
+    show = args.progress or (bars_enabled() and len(rows) >= _PROGRESS_MIN)
+    with progress_lines():  # where no bar can be drawn: a few plain lines on stderr instead
+        bar: Progress[Any] = progress(total=len(rows), desc=f"checking {path.name}",
+                                      unit="pair", enabled=show, leave=True)
+        if bar.is_bar:
+            from tqdm import tqdm
 
-        bar = tqdm(total=len(rows), unit="pair", file=sys.stderr)
-        emit = functools.partial(tqdm.write, file=sys.stdout)  # clears and redraws the bar
-        note = functools.partial(tqdm.write, file=sys.stderr)
-    try:
-        for number, row in rows:
-            where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
-            formula = _pair_formula(where, row)
-            source = _pair_source(path, where, row)
-            try:
-                if workspace is None and isinstance(source, Path):
-                    workspace = Workspace.resolve(args.workspace)
-                checked = check_source(formula, source, workspace=workspace or args.workspace,
-                                       semantics=args.semantics, strict=args.strict)
-            except LtlkitError as exc:
-                raise DataError(f"{where}: {exc}") from None
-            for message in checked.warnings:
-                warn(f"{where}: {message}", write=note)
-            counts[checked.verdict.verdict] += 1
-            emit(_line(checked.verdict, args.json, row=number))
-            if bar is not None:
+            emit = functools.partial(tqdm.write, file=sys.stdout)  # clears and redraws the bar
+            note = functools.partial(tqdm.write, file=sys.stderr)
+        with bar:
+            for number, row in rows:
+                where = f"{path} {'line' if path.suffix.lower() != '.csv' else 'row'} {number}"
+                formula = _pair_formula(where, row)
+                source = _pair_source(path, where, row)
+                try:
+                    if workspace is None and isinstance(source, Path):
+                        workspace = Workspace.resolve(args.workspace)
+                    checked = check_source(formula, source, workspace=workspace or args.workspace,
+                                           semantics=args.semantics, strict=args.strict)
+                except LtlkitError as exc:
+                    raise DataError(f"{where}: {exc}") from None
+                for message in checked.warnings:
+                    warn(f"{where}: {message}", write=note)
+                counts[checked.verdict.verdict] += 1
+                emit(_line(checked.verdict, args.json, row=number))
                 bar.update()
-    finally:
-        if bar is not None:
-            bar.close()
     total = sum(counts.values())
     if args.json:
         print(json.dumps({"summary": {"pairs": total, **counts}}))

@@ -13,14 +13,19 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import sys
 import time
 from pathlib import Path
 from typing import Any
 
+from ltlkit._io import atomic_path, atomic_write
 from ltlkit.cli._common import Output, check_outputs, ensure_dir
-from ltlkit.errors import ConfigError
+from ltlkit.errors import ConfigError, DataError
+
+#: the files ``data build`` writes into its --out folder
+BUILD_FILES = ("samples.csv", "arrays.npz", "scaler.json", "summary.json", "samples.png")
 
 __all__ = ["register", "run"]
 
@@ -62,12 +67,12 @@ def run_build(args: argparse.Namespace) -> int:
     """Build, verify and write the kitchen dataset."""
     import numpy as np
 
-    from ltlkit.neural.data.kitchen import KitchenDataset
     from ltlkit.neural.data.embeddings import default_cache_dir
+    from ltlkit.neural.data.kitchen import KitchenDataset
 
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
-    check_outputs(Output("--out", args.out, folder=True),
+    check_outputs(Output("--out", args.out, folder=True, writes=BUILD_FILES),
                   Output("--plan-cache", args.plan_cache, folder=True))
     out = ensure_dir(args.out)
     t0 = time.perf_counter()
@@ -86,12 +91,14 @@ def run_build(args: argparse.Namespace) -> int:
     if empty:
         print(f"warning: the {', '.join(empty)} split(s) are empty: {args.n} samples over "
               f"too few participants; raise --n", file=sys.stderr)
-    _write_csv(out / "samples.csv", data)
-    np.savez_compressed(out / "arrays.npz", **_arrays(data))
-    _scaler(data).save(out / "scaler.json")
+    _write_csv(out / "samples.csv", data)  # each file replaced atomically
+    with atomic_path(out / "arrays.npz", error=DataError) as tmp:
+        np.savez_compressed(tmp, **_arrays(data))
+    with atomic_path(out / "scaler.json", error=DataError) as tmp:
+        _scaler(data).save(tmp)
     if args.plot_samples > 0:
         _plot(data, out / "samples.png", args.plot_samples)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    atomic_write(out / "summary.json", json.dumps(summary, indent=2), error=DataError)
     if args.json:
         print(json.dumps(summary, indent=2))
     else:
@@ -128,10 +135,11 @@ def _verify(data: Any) -> dict[str, int]:
 def _write_csv(path: Path, data: Any) -> None:
     split_of = {p: name for name, ps in data.splits.items() for p in ps}
     rows = [{"split": split_of[s.participant], **s.to_row()} for s in data]
-    with path.open("w", newline="", encoding="utf-8") as fh:
-        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(path, buf.getvalue(), error=DataError)
 
 
 def _arrays(data: Any) -> dict[str, Any]:

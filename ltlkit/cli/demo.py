@@ -1,10 +1,10 @@
 """``ltlkit demo``: the whole method on the embedded kitchen, in a few minutes.
 
-Trains a small adversarial generator if none is cached (progress bars; a few minutes on two
-cores), then for three instructions: intent → LTL template → generator samples → smoothing
-onto the bounds → monitor, with repair and the planner as fall-backs. Writes each trajectory,
-its plot and its certificate, re-verifies every certificate independently, and prints a
-summary table.
+Trains a small adversarial generator if none is cached (a few minutes on two cores; progress
+bars on a terminal, one line per stage and epoch on stderr otherwise), then for three
+instructions: intent → LTL template → generator samples → smoothing onto the bounds → monitor,
+with repair and the planner as fall-backs. Writes each trajectory, its plot and its
+certificate, re-verifies every certificate independently, and prints a summary table.
 """
 from __future__ import annotations
 
@@ -38,12 +38,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ltlkit.cli._common import Output, check_outputs, ensure_dir
+    from ltlkit.cli._common import Input, Output, check_outputs, ensure_dir
     from ltlkit.cli.generate import save_plot
     from ltlkit.generation import generate
     from ltlkit.neural.bundle import ModelBundle
 
-    check_outputs(Output("--out", args.out, folder=True))
+    cache = None if args.no_train else _run_dir()  # read (and maybe trained) by _model
+    check_outputs(Output("--out", args.out, folder=True),
+                  inputs=[Input("the model cache ($LTLKIT_CACHE)", cache, folder=True)])
     out = ensure_dir(args.out)
     t0 = time.perf_counter()
     bundle = None if args.no_train else _model(args.retrain)
@@ -70,20 +72,30 @@ def run(args: argparse.Namespace) -> int:
     return 0 if all(r["certified"] == "yes" for r in rows) else 1
 
 
+def _run_dir() -> Path:
+    from ltlkit.neural.pretrained import default_run_dir
+
+    return default_run_dir() / "gan-fast"
+
+
 def _model(retrain: bool) -> Any:
     """The cached demo generator, trained now if missing or made by an older ltlkit (fast
     settings)."""
+    from ltlkit._progress import progress_lines
     from ltlkit.cli._common import Output, check_outputs
-    from ltlkit.neural.bundle import ModelBundle, run_is_current
-    from ltlkit.neural.pretrained import default_run_dir, train_default
+    from ltlkit.neural.bundle import ModelBundle
+    from ltlkit.neural.pretrained import train_default
+    from ltlkit.neural.training.experiment import run_is_current
 
-    run_dir = default_run_dir() / "gan-fast"
+    run_dir = _run_dir()
     stale = (run_dir / "model.safetensors").is_file() and not run_is_current(run_dir)
     if retrain or stale or not (run_dir / "model.safetensors").is_file():
         check_outputs(Output("the model cache ($LTLKIT_CACHE)", run_dir, folder=True))
         why = " (the cached one was trained by an older ltlkit)" if stale else ""
-        print(f"training the demo generator into {run_dir} (fast settings){why} ...")
-        train_default("gan", run_dir, fast=True, force=retrain or stale, progress=True)
+        print(f"training the demo generator into {run_dir} (fast settings){why} ...",
+              flush=True)  # before the progress lines on stderr, also when both go to one log
+        with progress_lines():
+            train_default("gan", run_dir, fast=True, force=retrain or stale, progress=True)
     return ModelBundle.open(run_dir)
 
 
@@ -117,7 +129,7 @@ def _overview(results: list[Any], path: Path) -> None:
 
     fig, axes = plt.subplots(1, len(results), figsize=(6 * len(results), 6),
                              constrained_layout=True)
-    for ax, g in zip(axes, results):
+    for ax, g in zip(axes, results, strict=True):
         g.workspace.plot(ax=ax, trajectories=[g.trajectory],
                          title=f"{g.instruction}\n{g.formula}\n({g.source}, "
                                f"{g.certificate.verdict})")

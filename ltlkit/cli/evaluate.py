@@ -40,7 +40,7 @@ def _natsgld_root(arg: str | None) -> Path | None:
 
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch: no spinning threads
-    from ltlkit.neural.evaluation.runs import (
+    from ltlkit.neural.reports import (
         compare_runs,
         format_natsgld,
         format_tables,

@@ -13,27 +13,22 @@ from typing import TYPE_CHECKING
 
 from ltlkit.cli._common import (
     TRAJECTORY_SUFFIXES,
+    Input,
     Output,
     check_outputs,
+    formula_input,
     plot_suffixes,
     read_formula,
     save_figure,
+    start_point,
+    workspace_input,
 )
 from ltlkit.errors import InfeasibleError, LtlkitError
 
 if TYPE_CHECKING:
     from ltlkit.generation import Generation
 
-__all__ = ["parse_point", "register", "run"]
-
-
-def parse_point(text: str) -> tuple[float, ...]:
-    """``"0.1,0.2"`` → ``(0.1, 0.2)``; raises :class:`LtlkitError` naming the value."""
-    try:
-        return tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise LtlkitError(f"--start: expected comma-separated numbers like 0.1,0.1, "
-                          f"got {text!r}") from None
+__all__ = ["register", "run"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -63,11 +58,13 @@ def run(args: argparse.Namespace) -> int:
         raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
     check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
                   Output("--plot", args.plot, plot_suffixes() if args.plot else ()),
-                  Output("--certificate", args.certificate))
+                  Output("--certificate", args.certificate),
+                  inputs=[workspace_input(args.workspace), formula_input("--formula", args.formula),
+                          Input("--model", args.model, folder=True)])
     formula = None if args.formula is None else read_formula(args.formula)
     try:
         result = generate(args.instruction, formula=formula, workspace=args.workspace,
-                          start=parse_point(args.start), n_samples=args.samples,
+                          start=start_point(args.start), n_samples=args.samples,
                           vmax=args.vmax, amax=args.amax, dt=args.dt,
                           semantics=args.semantics, model=args.model)
     except InfeasibleError as exc:

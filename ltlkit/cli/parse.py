@@ -19,22 +19,37 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def describe(text: str) -> dict:
-    """The facts ``ltlkit parse`` reports about ``text`` (raises FormulaSyntaxError)."""
+    """The facts ``ltlkit parse`` reports about ``text``.
+
+    Raises FormulaSyntaxError, or FormulaError for a formula over the parse limits
+    (:data:`~ltlkit.formula.MAX_TEXT_LENGTH`, ``MAX_NODES``, ``MAX_DEPTH``). A formula that
+    parses but that Spot cannot classify within its limits (``MAX_LENGTH`` nodes,
+    ``TIME_LIMIT`` seconds) is still described: ``class`` is None and a note says which
+    limit was hit.
+    """
     import warnings
 
+    from ltlkit.errors import TranslationError
     from ltlkit.formula import NEXT_NOTE, LtlWarning, parse
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", LtlWarning)  # reported below instead
         formula = parse(text)
+    notes = [NEXT_NOTE] if formula.has_next else []
+    try:
+        kind: str | None = formula.classification
+        classes = list(formula.classes)
+    except TranslationError as exc:
+        kind, classes = None, []
+        notes.append(f"class not computed: {exc}")
     return {
         "formula": str(formula),
         "aps": list(formula.aps),
-        "class": formula.classification,
-        "classes": list(formula.classes),
+        "class": kind,
+        "classes": classes,
         "spot": formula.to_spot_text(),
         "warnings": list(formula.warnings),
-        "notes": [NEXT_NOTE] if formula.has_next else [],
+        "notes": notes,
     }
 
 
@@ -48,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"formula:  {info['formula']}")
     print(f"aps:      {', '.join(info['aps']) if info['aps'] else '(none)'}")
-    print(f"class:    {info['class']}")
+    print(f"class:    {info['class'] or 'not computed (see the note)'}")
     for warning in info["warnings"]:
         print(f"warning:  {warning}")
     for note in info["notes"]:

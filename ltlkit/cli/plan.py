@@ -41,32 +41,28 @@ def register(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
-def _parse_start(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.replace(" ", "").split(",") if v != ""]
-    except ValueError:
-        raise ConfigError(f"--start must be comma-separated numbers such as 0.1,0.1, "
-                          f"got {text!r}") from None
-
-
 def run(args: argparse.Namespace) -> int:
     """Plan, write the outputs, print a summary; returns the exit status."""
     from ltlkit.cli._common import (
         TRAJECTORY_SUFFIXES,
         Output,
         check_outputs,
+        formula_input,
         parse_formula,
         plot_suffixes,
+        start_point,
+        workspace_input,
     )
     from ltlkit.monitor import Monitor
-    from ltlkit.synthesis.planner import plan, start_conflict, validate_start
-    from ltlkit.workspace import Workspace
+    from ltlkit.synthesis.planner import plan, start_conflict
+    from ltlkit.workspace import Workspace, validate_start
 
     check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
-                  Output("--plot", args.plot, plot_suffixes() if args.plot else ()))
+                  Output("--plot", args.plot, plot_suffixes() if args.plot else ()),
+                  inputs=[workspace_input(args.workspace), formula_input("FORMULA", args.formula)])
     ws = Workspace.resolve(args.workspace)
     formula = parse_formula(args.formula)  # @file; warnings as `warning: ...` on stderr
-    start = validate_start(ws, _parse_start(args.start))
+    start = validate_start(ws, start_point(args.start))  # the library's check and errors
     if set(formula.aps) <= set(ws.aps):
         monitor = Monitor(formula, semantics=args.semantics, aps=ws.aps)
         conflict = start_conflict(monitor, ws, start)

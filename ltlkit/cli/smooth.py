@@ -49,7 +49,14 @@ def register(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Smooth (and repair), write the outputs, print a summary; returns the exit status."""
-    from ltlkit.cli._common import TRAJECTORY_SUFFIXES, Output, check_outputs
+    from ltlkit.cli._common import (
+        TRAJECTORY_SUFFIXES,
+        Input,
+        Output,
+        check_outputs,
+        formula_input,
+        workspace_input,
+    )
     from ltlkit.trajectory import Trajectory
 
     if args.certificate and not args.formula:
@@ -57,7 +64,9 @@ def run(args: argparse.Namespace) -> int:
     if args.workspace and not args.formula:
         raise ConfigError("--workspace is only used with --formula")
     check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
-                  Output("--certificate", args.certificate))
+                  Output("--certificate", args.certificate),
+                  inputs=[Input("TRAJ", args.trajectory), workspace_input(args.workspace),
+                          formula_input("--formula", args.formula)])
     traj = Trajectory.load(args.trajectory, dt=args.dt)
     if args.dt is None and not traj.uniform:
         raise TrajectoryError(f"{args.trajectory}: the smoother needs a constant time step, "

@@ -10,7 +10,11 @@ import json
 import os
 from typing import Any
 
-__all__ = ["register", "run"]
+__all__ = ["RUN_FILES", "register", "run"]
+
+#: files of the run folder that no input may be (besides config.json and the plots)
+RUN_FILES = ("meta.json", "scaler.json", "metrics.csv", "checkpoint.pt", "model.safetensors",
+             "test.json")
 
 
 def register(sub: Any) -> None:
@@ -22,7 +26,8 @@ def register(sub: Any) -> None:
     p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
     p.add_argument("--config", default=None, metavar="FILE",
-                   help="YAML/JSON with 'model' and 'train' sections (see ltlkit.neural.models.config)")
+                   help="YAML/JSON with 'model' and 'train' sections (see "
+                        "ltlkit.neural.models.config)")
     p.add_argument("--n-samples", type=int, default=None, metavar="N",
                    help="size of the generated kitchen dataset (train + val + test)")
     p.add_argument("--seed", type=int, default=None, help="seed of weights, noise and shuffling")
@@ -38,9 +43,12 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     # idle OpenMP threads sleep instead of spinning: ~10x faster on shared CPUs (before torch)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
-    from ltlkit.cli._common import Output, check_outputs
+    from ltlkit.cli._common import Input, Output, check_outputs
 
-    check_outputs(Output("--out", args.out, folder=True))  # before the dataset and training
+    # before the dataset and training; config.json is rewritten from --config (resolved), so
+    # --config RUN/config.json --resume stays allowed
+    check_outputs(Output("--out", args.out, folder=True, writes=RUN_FILES),
+                  inputs=[Input("--config", args.config)])
     from ltlkit.neural.models.config import load_run_config
     from ltlkit.neural.training.experiment import FAST_OVERRIDES, train_run
 

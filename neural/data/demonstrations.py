@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from ltlkit._io import atomic_path
 from ltlkit.errors import ConfigError, DataError
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -96,8 +97,8 @@ class DemoGenerator:
             self.stats["plan_cache_hits"] += 1
             return self._plans[key]
         path = self._cache_file(key)
-        if path is not None and path.is_file():
-            pts = np.load(path)
+        pts = _read_plan(path) if path is not None else None
+        if pts is not None:
             self.stats["plan_cache_hits"] += 1
         else:
             from ltlkit.synthesis.planner import plan
@@ -109,8 +110,7 @@ class DemoGenerator:
             pts = self.smoother.project(pts, end=pts[-1]).points  # within the bounds
             self.stats["plans"] += 1
             if path is not None:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                np.save(path, pts)
+                _write_plan(path, pts)
         if not self.satisfied(key[0], pts[None])[0]:
             raise DataError(f"the smoothed plan for `{key[0]}` from {key[1]} does not satisfy "
                             "its formula; lower DemoConfig.vmax/amax constraints")
@@ -197,3 +197,27 @@ def _code_fingerprint() -> str:
         digest.update(Path(str(module.__file__)).read_bytes())
     return digest.hexdigest()[:16]
 
+
+def _read_plan(path: Path) -> np.ndarray | None:
+    """A cached plan ``(T, d)``, or None when absent or unreadable (then it is planned again)."""
+    if not path.is_file():
+        return None
+    try:
+        pts = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        log.warning("ignoring unreadable plan cache %s: %s", path, exc)
+        return None
+    if pts.ndim != 2 or pts.dtype != np.float64 or not np.isfinite(pts).all():
+        log.warning("ignoring plan cache %s: not a finite float64 (T, d) array", path)
+        return None
+    return pts
+
+
+def _write_plan(path: Path, pts: np.ndarray) -> None:
+    """Cache a plan atomically; a cache that cannot be written is logged, not raised."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with atomic_path(path) as tmp:
+            np.save(tmp, pts)
+    except OSError as exc:
+        log.warning("cannot write plan cache %s: %s", path, exc.strerror or exc)

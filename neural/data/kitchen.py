@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
+from ltlkit import _progress
 from ltlkit.errors import ConfigError, DataError, InfeasibleError
 from ltlkit.neural.data.demonstrations import START_CLUSTERS, DemoConfig, DemoGenerator
 from ltlkit.neural.data.gestures import synth_gesture
@@ -164,7 +165,8 @@ class KitchenDataset:
         """Build ``n`` samples deterministically from ``seed`` (see the module docstring).
 
         ``embedder`` adds speech embeddings; ``plan_cache`` keeps plans on disk between runs;
-        ``progress`` shows a progress bar over (task, start) groups.
+        ``progress`` reports progress over (task, start) groups (a bar on a terminal, a few
+        lines in a log: :func:`ltlkit._progress.progress`).
         """
         if n < 1:
             raise ConfigError(f"KitchenDataset.build needs n >= 1, got {n}")
@@ -204,13 +206,12 @@ class KitchenDataset:
 def _demonstrations(drafts: list[_Draft], gen: DemoGenerator, seed: int,
                     progress: bool) -> list[np.ndarray]:
     """One verified trajectory ``(T, 2)`` per draft, generated per (task, cluster) group."""
-    from tqdm.auto import tqdm
-
     groups: dict[tuple[int, int], list[int]] = defaultdict(list)
     for i, d in enumerate(drafts):
         groups[(d.task.index, d.cluster)].append(i)
     out: list[np.ndarray | None] = [None] * len(drafts)
-    for key in tqdm(sorted(groups), desc="demonstrations", unit="group", disable=not progress):
+    for key in _progress.progress(sorted(groups), desc="demonstrations", unit="group",
+                                  enabled=progress):
         idx = groups[key]
         task = TASKS[key[0]]
         rng = np.random.default_rng([seed, 2, *key])

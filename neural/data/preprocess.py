@@ -25,6 +25,7 @@ from typing import Literal
 
 import numpy as np
 
+from ltlkit._io import atomic_write
 from ltlkit.errors import ConfigError, DataError
 
 __all__ = [
@@ -200,9 +201,10 @@ class TrajectoryScaler:
                 "feature_range": list(self.feature_range)}
 
     def save(self, path: str | Path) -> Path:
-        """Write the fitted scaler as JSON."""
+        """Write the fitted scaler as JSON (atomically; DataError naming the file if it
+        cannot be written)."""
         path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=2))
+        atomic_write(path, json.dumps(self.to_dict(), indent=2) + "\n", error=DataError)
         return path
 
     @classmethod

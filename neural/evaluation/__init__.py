@@ -1,1 +1,2 @@
-"""Evaluation: metrics, formal checks of generated trajectories, run comparison, plots."""
+"""Evaluation: metrics, formal checks of generated trajectories, the phrasing suite, plots
+(comparing whole runs is :mod:`ltlkit.neural.reports`, above the trained-model layer)."""

@@ -12,6 +12,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ltlkit._types import Semantics
+
 __all__ = ["bounds_ok", "formal_report", "satisfied"]
 
 log = logging.getLogger(__name__)
@@ -31,7 +33,7 @@ def bounds_ok(points: np.ndarray, *, dt: float, vmax: float, amax: float,
 
 
 def satisfied(points: np.ndarray, formulas: Sequence[Any], workspace: Any, *,
-              semantics: str = "finite") -> np.ndarray:
+              semantics: Semantics = "finite") -> np.ndarray:
     """(B,) whether trajectory ``points[i]`` (T, d) satisfies ``formulas[i]``."""
     from ltlkit.monitor import Monitor
 

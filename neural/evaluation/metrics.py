@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from ltlkit.errors import LtlkitError
+from ltlkit.errors import ConfigError, DataError, FormulaError, LtlkitError, TrajectoryError
 
 __all__ = [
     "ade",
@@ -45,13 +45,13 @@ def _prepare(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray | None
     if pred.ndim == gt.ndim:
         pred = pred[None]  # (1, B, T, d)
     if pred.ndim != 4 or pred.shape[1:] != gt.shape:
-        raise ValueError(f"pred {pred.shape} does not match ground truth {gt.shape} "
-                         "(expected (B, T, d) or (K, B, T, d))")
+        raise TrajectoryError(f"pred {pred.shape} does not match ground truth {gt.shape} "
+                              "(expected (B, T, d) or (K, B, T, d))")
     m = np.ones(gt.shape[:2], bool) if mask is None else np.asarray(mask, bool)
     if m.shape != gt.shape[:2]:
-        raise ValueError(f"mask {m.shape} does not match trajectories {gt.shape[:2]}")
+        raise TrajectoryError(f"mask {m.shape} does not match trajectories {gt.shape[:2]}")
     if not m.any(1).all():
-        raise ValueError("every trajectory needs at least one real step in the mask")
+        raise TrajectoryError("every trajectory needs at least one real step in the mask")
     dist = np.linalg.norm(pred - gt[None], axis=-1)  # (K, B, T)
     return dist, m.astype(float)
 
@@ -62,7 +62,7 @@ def _reduce(per: np.ndarray, reduce: Reduce) -> float:
         return float(per.mean())
     if reduce == "best":
         return float(per.min(0).mean())
-    raise ValueError(f"reduce must be 'mean' or 'best', got {reduce!r}")
+    raise ConfigError(f"reduce must be 'mean' or 'best', got {reduce!r}")
 
 
 def ade(pred: np.ndarray, gt: np.ndarray, mask: np.ndarray | None = None, *,
@@ -92,9 +92,9 @@ def trajectory_errors(pred: np.ndarray, gt: np.ndarray,
 
 def _pairs(pred: Sequence, ref: Sequence) -> None:
     if len(pred) != len(ref):
-        raise ValueError(f"{len(pred)} predictions for {len(ref)} references")
+        raise DataError(f"{len(pred)} predictions for {len(ref)} references")
     if not len(ref):
-        raise ValueError("no sequences to score")
+        raise DataError("no sequences to score")
 
 
 def exact_match(pred: Sequence[Sequence[Hashable]], ref: Sequence[Sequence[Hashable]]) -> float:
@@ -136,7 +136,7 @@ def paren_balance(seqs: Sequence[Sequence[Hashable]]) -> float:
     A sequence is a string (each character a token) or a list of token strings.
     """
     if not len(seqs):
-        raise ValueError("no sequences to score")
+        raise DataError("no sequences to score")
     return float(np.mean([_balanced(list(s)) for s in seqs]))
 
 
@@ -152,7 +152,7 @@ def _try_parse(text: object):
 def validity(texts: Sequence[object]) -> float:
     """Share of outputs that parse as LTL formulas (``Formula`` objects count as valid)."""
     if not len(texts):
-        raise ValueError("no formulas to score")
+        raise DataError("no formulas to score")
     return float(np.mean([_try_parse(t) is not None for t in texts]))
 
 
@@ -171,6 +171,6 @@ def semantic_accuracy(pred: Sequence[object], ref: Sequence[object]) -> dict[str
             continue
         fr = _try_parse(r)
         if fr is None:
-            raise ValueError(f"reference formula {r!r} does not parse")
+            raise FormulaError(f"reference formula {r!r} does not parse")
         right += bool(fp.equivalent(fr))
     return {"semantic_accuracy": right / len(ref), "parse_failures": float(failures)}

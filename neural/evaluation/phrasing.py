@@ -39,12 +39,11 @@ def heldout_suite(renderings: int = 2, seed: int = 0, *, p_gesture: float = 0.8,
     Deterministic from ``seed``; each rendering has its own random speaker style. ``uid`` is
     ``"suite:<task>:<phrasing index>:<rendering>"``.
     """
-    from ltlkit.workspace import Workspace
-
     from ltlkit.neural.data.gestures import synth_gesture
     from ltlkit.neural.data.phrasing import SpeakerStyle, speak
     from ltlkit.neural.data.sample import Sample
     from ltlkit.neural.data.tasks import TASKS
+    from ltlkit.workspace import Workspace
 
     if isinstance(renderings, bool) or not isinstance(renderings, int) or renderings < 1:
         raise ConfigError(f"renderings must be an integer >= 1, got {renderings!r}")
@@ -70,9 +69,9 @@ def heldout_suite(renderings: int = 2, seed: int = 0, *, p_gesture: float = 0.8,
 def translate_samples(model: Any, tokenizer: Any, samples: Sequence[Any], *, embedder: Any,
                       batch_size: int = 64) -> list[str]:
     """Formula texts decoded (grammar-constrained) for ``samples``, embedding their speech."""
-    from ltlkit.neural.data.preprocess import TrajectoryScaler
-    from ltlkit.neural.training.pathways import decode_ltl
     from ltlkit.neural.data.loaders import SampleDataset, collate
+    from ltlkit.neural.data.preprocess import TrajectoryScaler
+    from ltlkit.neural.models.ltl_decoder import decode_ltl
 
     emb = embedder.encode([s.instruction for s in samples])  # (N, E)
     items = [replace(s, speech=e) for s, e in zip(samples, emb)]

@@ -10,6 +10,8 @@ from typing import Any
 
 import numpy as np
 
+from ltlkit._io import atomic_path
+
 __all__ = ["plot_ade_fde", "plot_losses", "plot_trajectories"]
 
 
@@ -26,8 +28,11 @@ def _save(fig: Any, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
     return path
 
 

@@ -14,6 +14,8 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from ltlkit.errors import DataError
+
 __all__ = [
     "GestureEncoder",
     "HistoryEncoder",
@@ -100,7 +102,7 @@ class GestureEncoder(nn.Module):
     def forward(self, gesture: Tensor, frame_mask: Tensor) -> Tensor:
         b, f = gesture.shape[:2]
         if f > self.frames:
-            raise ValueError(f"gesture has {f} frames; the encoder was built for {self.frames}")
+            raise DataError(f"gesture has {f} frames; the encoder was built for {self.frames}")
         x = self.proj(gesture.reshape(b, f, -1)) + self.pos[:f]  # (B, F, d)
         x = self.encoder(x, src_key_padding_mask=_safe_padding(frame_mask))  # (B, F, d)
         return masked_mean(x, frame_mask)  # (B, d)
@@ -120,7 +122,7 @@ class HistoryEncoder(nn.Module):
         parts = [start]  # (B, dim)
         if self.steps:
             if history is None or history.shape[1] != self.steps:
-                raise ValueError(f"history encoder expects {self.steps} displacement steps")
+                raise DataError(f"history encoder expects {self.steps} displacement steps")
             parts.append(history.flatten(1))  # (B, steps * dim)
         return self.norm(self.proj(torch.cat(parts, dim=-1)))  # (B, d)
 

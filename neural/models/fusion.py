@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
+from ltlkit.errors import DataError
 from ltlkit.neural.models.encoders import encoder_stack, masked_mean
 
 __all__ = ["FusionTransformer"]
@@ -47,7 +48,7 @@ class FusionTransformer(nn.Module):
         """
         b, m, _ = tokens.shape
         if m != self.n_modalities:
-            raise ValueError(f"fusion built for {self.n_modalities} modalities, got {m}")
+            raise DataError(f"fusion built for {self.n_modalities} modalities, got {m}")
         present = self.drop_modalities(present.bool())  # (B, M)
         fuse = tokens.new_zeros(b, 1, tokens.shape[-1])  # (B, 1, d)
         x = torch.cat([fuse, tokens], dim=1) + self.type_emb  # (B, M + 1, d)

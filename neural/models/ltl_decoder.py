@@ -24,6 +24,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from ltlkit.errors import DataError
 from ltlkit.neural.models.config import LTLConfig
 from ltlkit.neural.models.encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
 from ltlkit.neural.models.fusion import FusionTransformer
@@ -82,7 +83,7 @@ class InstructionToLTL(nn.Module):
         """Next-token logits (B, t, V) for the prefix ``ids`` (B, t)."""
         t = ids.shape[1]
         if t > self.cfg.max_len:
-            raise ValueError(f"LTL prefix of {t} tokens exceeds max_len {self.cfg.max_len}")
+            raise DataError(f"LTL prefix of {t} tokens exceeds max_len {self.cfg.max_len}")
         pos = torch.arange(t, device=ids.device)
         x = self.tok(ids) + self.pos(pos) + self.cond(pooled).unsqueeze(1)  # (B, t, d)
         h = self.decoder(x, memory, tgt_mask=causal_mask(t, ids.device),
@@ -119,7 +120,7 @@ class InstructionToLTL(nn.Module):
         def model(ids: Tensor) -> Tensor:
             k = ids.shape[0] // b
             if k * b != ids.shape[0]:
-                raise ValueError(f"prefix batch {ids.shape[0]} is not a multiple of {b}")
+                raise DataError(f"prefix batch {ids.shape[0]} is not a multiple of {b}")
             if k == 1:
                 return self.logits(ids, pooled, memory, pad)
             return self.logits(ids, pooled.repeat_interleave(k, 0),
@@ -155,7 +156,6 @@ def _zero_shot() -> Any:
 
 def _template_ids(tokenizer: Any) -> list[list[int]] | None:
     from ltlkit.errors import LtlkitError
-
     from ltlkit.neural.data.tasks import TASKS
 
     try:
@@ -199,3 +199,34 @@ def _pad(rows: list[list[int]], pad_id: int) -> Tensor:
     for i, r in enumerate(rows):
         ids[i, :len(r)] = torch.tensor(r, dtype=torch.long)
     return ids
+
+
+def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
+               ) -> list[list[int]]:
+    """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample.
+
+    :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
+    "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
+    row is a formula that parses, within ``cfg.max_len`` tokens; "rerank" then lets
+    :func:`rerank_templates` replace it by a task template.
+    """
+    from ltlkit.grammar.constraint import GrammarConstraint
+    from ltlkit.grammar.decoding import beam_search, greedy_decode
+
+    was = model.training
+    model.eval()
+    cfg = model.cfg
+    constraint = GrammarConstraint(tokenizer, cfg.max_len)
+    b = int(batch["speech"].shape[0])
+    with torch.no_grad():
+        fn = model.step_fn(batch)
+        if cfg.decode == "beam":
+            ids = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
+        else:
+            ids = greedy_decode(fn, constraint, batch_size=b)  # (B, L)
+    rows = [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
+    if cfg.decode == "rerank":  # the output or a task template, with the zero-shot prior
+        rows = rerank_templates(model, batch, tokenizer, rows,
+                                temperature=cfg.prior_temperature)
+    model.train(was)
+    return rows

@@ -30,8 +30,15 @@ from typing import Literal
 import torch
 from torch import Tensor, nn
 
+from ltlkit.errors import ConfigError
 from ltlkit.neural.models.config import StagedConfig
-from ltlkit.neural.models.encoders import HistoryEncoder, LTLEncoder, SpeechEncoder, causal_mask, drop_rows
+from ltlkit.neural.models.encoders import (
+    HistoryEncoder,
+    LTLEncoder,
+    SpeechEncoder,
+    causal_mask,
+    drop_rows,
+)
 from ltlkit.neural.models.fusion import FusionTransformer
 
 __all__ = ["Parametrization", "StagedModel", "TrajectoryDecoder", "trajectory_loss"]
@@ -46,6 +53,9 @@ _CENTRE = 0.5  # centre of the normalized workspace [0, 1]^d: absolute positions
 class TrajectoryDecoder(nn.Module):
     """Causal transformer decoder over ``horizon`` steps of ``dim``-D displacements."""
 
+    first_step: Tensor  # (dim,) buffer: the scaled displacement of step 0
+    position_scale: Tensor  # (dim,) buffer: absolute positions -> the head's space
+
     def __init__(self, d_model: int, n_heads: int, n_layers: int, ffn_mult: int, dropout: float,
                  horizon: int, dim: int = 2, autoregressive: bool = False,
                  first_step: tuple[float, ...] | None = None,
@@ -53,8 +63,8 @@ class TrajectoryDecoder(nn.Module):
                  parametrization: Parametrization = "displacement") -> None:
         super().__init__()
         if parametrization not in _GAIN:
-            raise ValueError(f"parametrization must be one of {sorted(_GAIN)}, "
-                             f"got {parametrization!r}")
+            raise ConfigError(f"parametrization must be one of {sorted(_GAIN)}, "
+                              f"got {parametrization!r}")
         self.horizon = horizon
         self.dim = dim
         self.autoregressive = autoregressive
@@ -83,7 +93,7 @@ class TrajectoryDecoder(nn.Module):
         if self.parametrization != "position":
             return like.new_zeros(b, self.dim)
         if start is None:
-            raise ValueError("the 'position' parametrization needs the start point")
+            raise ConfigError("the 'position' parametrization needs the start point")
         return (start - _CENTRE) * self.position_scale  # (B, dim)
 
     def _displacements(self, out: Tensor, origin: Tensor) -> Tensor:

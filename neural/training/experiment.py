@@ -10,15 +10,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import os
 import time
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ltlkit._io import atomic_path, atomic_write
 from ltlkit.errors import CheckpointError
-
 from ltlkit.neural.models.config import RunConfig
 
 __all__ = [
@@ -29,6 +28,7 @@ __all__ = [
     "load_weights",
     "read_run",
     "retest_run",
+    "run_is_current",
     "save_weights",
     "train_run",
     "trajectory_meta",
@@ -57,18 +57,16 @@ FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
 
 
 def _write_json(path: Path, doc: Any) -> None:
-    from ltlkit.neural.training.trainer import atomic_write
-
-    atomic_write(path, (json.dumps(doc, indent=2, sort_keys=True, default=str) + "\n").encode())
+    text = json.dumps(doc, indent=2, sort_keys=True, default=str) + "\n"
+    atomic_write(path, text, error=CheckpointError)
 
 
 def save_weights(model: Any, path: Path) -> None:
     """Atomically write the model's state dict as safetensors."""
     from safetensors.torch import save_file
 
-    tmp = path.with_name(path.name + ".tmp")
-    save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, str(tmp))
-    os.replace(tmp, path)
+    with atomic_path(path, error=CheckpointError) as tmp:
+        save_file({k: v.detach().contiguous() for k, v in model.state_dict().items()}, str(tmp))
 
 
 def load_weights(model: Any, path: Path) -> None:
@@ -245,3 +243,16 @@ def config_summary(cfg: RunConfig) -> dict[str, Any]:
     """Flat view of a config (for tables)."""
     return {**{f"model.{k}": v for k, v in dataclasses.asdict(cfg.model).items()},
             **{f"train.{k}": v for k, v in dataclasses.asdict(cfg.train).items()}}
+
+
+def run_is_current(run_dir: str | Path) -> bool:
+    """Whether this ltlkit can load the run folder (False for a trajectory run trained by an
+    older version, or for a folder that is not a finished run: retrain it)."""
+    run = Path(run_dir)
+    if not (run / "model.safetensors").is_file():
+        return False
+    try:
+        cfg, meta = read_run(run)
+    except CheckpointError:
+        return False
+    return cfg.kind == "ltl" or meta.get("traj_format") == TRAJ_FORMAT

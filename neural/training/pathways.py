@@ -19,10 +19,10 @@ from torch import Tensor, nn
 
 from ltlkit.neural.models.config import GANConfig, LTLConfig, StagedConfig
 from ltlkit.neural.models.gan import AdversarialModel
-from ltlkit.neural.models.ltl_decoder import InstructionToLTL
+from ltlkit.neural.models.ltl_decoder import InstructionToLTL, decode_ltl
 from ltlkit.neural.models.traj_decoder import StagedModel
 
-__all__ = ["GANPathway", "LTLPathway", "StagedPathway", "decode_ltl", "to_absolute"]
+__all__ = ["GANPathway", "LTLPathway", "StagedPathway", "to_absolute"]
 
 log = logging.getLogger(__name__)
 
@@ -32,39 +32,6 @@ def _step(loss: Tensor, model: nn.Module, opt: torch.optim.Optimizer, clip: floa
     loss.backward()
     nn.utils.clip_grad_norm_(model.parameters(), clip)
     opt.step()
-
-
-def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
-               ) -> list[list[int]]:
-    """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample.
-
-    :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
-    "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
-    row is a formula that parses, within ``cfg.max_len`` tokens; "rerank" then lets
-    :func:`~ltlkit.neural.models.ltl_decoder.rerank_templates` replace it by a task template.
-    """
-    from ltlkit.grammar.constraint import GrammarConstraint
-    from ltlkit.grammar.decoding import beam_search, greedy_decode
-
-    was = model.training
-    model.eval()
-    cfg = model.cfg
-    constraint = GrammarConstraint(tokenizer, cfg.max_len)
-    b = int(batch["speech"].shape[0])
-    with torch.no_grad():
-        fn = model.step_fn(batch)
-        if cfg.decode == "beam":
-            ids = beam_search(fn, constraint, batch_size=b, beam_size=cfg.beam_size)
-        else:
-            ids = greedy_decode(fn, constraint, batch_size=b)  # (B, L)
-    rows = [[int(t) for t in row if t != tokenizer.pad_id] for row in ids]
-    if cfg.decode == "rerank":  # the output or a task template, with the zero-shot prior
-        from ltlkit.neural.models.ltl_decoder import rerank_templates
-
-        rows = rerank_templates(model, batch, tokenizer, rows,
-                                temperature=cfg.prior_temperature)
-    model.train(was)
-    return rows
 
 
 class _Pathway:
@@ -150,7 +117,9 @@ class LTLPathway(_Pathway):
                 out[f"n_{name}"] = len(idx)
         out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
                             "predicted": t} for s, t in list(zip(samples, texts))[:12]]
-        from ltlkit.neural.evaluation.phrasing import suite_report  # every held-out phrasing, unseen speakers
+        from ltlkit.neural.evaluation.phrasing import (
+            suite_report,  # every held-out phrasing, unseen speakers
+        )
 
         out.update(suite_report(self.model, tok))
         return out

@@ -9,7 +9,6 @@ from typing import Any
 import numpy as np
 
 from ltlkit.errors import DataError
-
 from ltlkit.neural.models.config import RunConfig
 
 __all__ = ["DataBundle", "build_data", "plan_cache_dir"]
@@ -46,12 +45,11 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
     """
     from torch.utils.data import DataLoader
 
-    from ltlkit.workspace import Workspace
-
-    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
     from ltlkit.neural.data.embeddings import Embedder
-    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
     from ltlkit.neural.data.loaders import SampleDataset
+    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+    from ltlkit.workspace import Workspace
 
     t = cfg.train
     dcfg = dataset or DatasetConfig(participants=t.participants, fractions=(

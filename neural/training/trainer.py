@@ -1,10 +1,12 @@
 """A training loop that knows nothing about the models (minGPT's ``Trainer``).
 
 :class:`Trainer` runs epochs over a :class:`Pathway` (the per-model adapter: its modules,
-optimizers, one batch update and a validation pass), with tqdm progress bars, a learning-rate
-schedule, one row per epoch in ``RUN/metrics.csv`` and an atomic, resumable checkpoint
-``RUN/checkpoint.pt`` after every epoch. Checkpoints hold tensors and plain values only and are
-read back with ``torch.load(weights_only=True)``, so loading never runs arbitrary pickle code.
+optimizers, one batch update and a validation pass), with a progress bar per epoch on a
+terminal (one line per epoch in a log: :mod:`ltlkit._progress`), a learning-rate schedule, one
+row per epoch in ``RUN/metrics.csv`` and an atomic, resumable checkpoint ``RUN/checkpoint.pt``
+after every epoch (both written atomically through :mod:`ltlkit._io`). Checkpoints hold
+tensors and plain values only and are read back with ``torch.load(weights_only=True)``, so
+loading never runs arbitrary pickle code.
 """
 from __future__ import annotations
 
@@ -12,7 +14,6 @@ import csv
 import io
 import logging
 import math
-import os
 import pickle
 import random
 import time
@@ -24,14 +25,14 @@ import numpy as np
 import torch
 from torch import nn
 
+from ltlkit._io import atomic_path, atomic_write
+from ltlkit._progress import progress
 from ltlkit.errors import CheckpointError
-
 from ltlkit.neural.models.config import TrainConfig
 
 __all__ = [
     "Pathway",
     "Trainer",
-    "atomic_write",
     "load_checkpoint",
     "lr_factor",
     "read_metrics",
@@ -75,16 +76,6 @@ def lr_factor(progress: float, cfg: TrainConfig) -> float:
     return cfg.min_lr_ratio + (1 - cfg.min_lr_ratio) * 0.5 * (1 + math.cos(math.pi * frac))
 
 
-def atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and ``os.replace``."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def save_checkpoint(path: Path, *, epoch: int, modules: dict[str, nn.Module],
                     optimizers: dict[str, torch.optim.Optimizer]) -> None:
     """Atomically save weights, optimizer states, the epoch and torch's RNG state."""
@@ -92,9 +83,8 @@ def save_checkpoint(path: Path, *, epoch: int, modules: dict[str, nn.Module],
              "modules": {k: m.state_dict() for k, m in modules.items()},
              "optimizers": {k: o.state_dict() for k, o in optimizers.items()},
              "torch_rng": torch.get_rng_state()}
-    buf = io.BytesIO()
-    torch.save(state, buf)
-    atomic_write(path, buf.getvalue())
+    with atomic_path(path, error=CheckpointError) as tmp:
+        torch.save(state, tmp)
 
 
 def load_checkpoint(path: Path, *, modules: dict[str, nn.Module],
@@ -142,7 +132,7 @@ def _write_metrics(path: Path, rows: list[dict[str, Any]]) -> None:
     writer.writeheader()
     for row in rows:
         writer.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in row.items()})
-    atomic_write(path, buf.getvalue().encode())
+    atomic_write(path, buf.getvalue(), error=CheckpointError)
 
 
 class Trainer:
@@ -174,20 +164,18 @@ class Trainer:
         return done
 
     def _epoch(self, epoch: int) -> dict[str, float]:
-        from tqdm.auto import tqdm
-
         for module in self.pathway.modules().values():
             module.train()
         loader = list(self.pathway.train_loader())
         sums: dict[str, float] = {}
-        bar = tqdm(loader, desc=f"epoch {epoch + 1}/{self.cfg.epochs}", leave=False,
-                   disable=not self.progress)
+        bar = progress(loader, desc=f"epoch {epoch + 1}/{self.cfg.epochs}", unit="batch",
+                       enabled=self.progress, start_line=False)  # a log: one line per epoch
         for i, batch in enumerate(bar):
             self._set_lr(epoch + i / max(len(loader), 1))
             logs = self.pathway.train_batch(batch)
             for k, v in logs.items():
                 sums[k] = sums.get(k, 0.0) + v
-            bar.set_postfix(loss=f"{logs['loss']:.4f}")
+            bar.set_postfix(loss=f"{sums['loss'] / (i + 1):.4f}")  # mean of the epoch so far
         return {f"train_{k}": v / max(len(loader), 1) for k, v in sums.items()}
 
     def fit(self, *, resume: bool = False, until: int | None = None) -> list[dict[str, Any]]:

@@ -109,9 +109,9 @@ def format_tables(rows: list[dict[str, Any]]) -> str:
 def natsgld_ltl_eval(run: str | Path, root: str | Path, *, embedder: Any = None
                      ) -> dict[str, Any]:
     """Semantic accuracy per participant on real NatSGLD utterances: model vs zero-shot."""
-    from ltlkit.neural.intent import IntentClassifier
-    from ltlkit.neural.evaluation.metrics import semantic_accuracy, validity
     from ltlkit.neural.data.natsgld import load_natsgld
+    from ltlkit.neural.evaluation.metrics import semantic_accuracy, validity
+    from ltlkit.neural.intent import IntentClassifier
     from ltlkit.neural.pretrained import load_ltl_model
 
     samples, report = load_natsgld(root)
