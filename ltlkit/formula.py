@@ -223,14 +223,19 @@ def _parse_bounded(text: str) -> tuple[Node, tuple[str, ...]]:
 
 
 def _size(node: Node) -> tuple[int, int]:
-    """Number of nodes and operator nesting depth (an atom: 0, ``F a``: 1) of ``node``."""
+    """Number of nodes and operator nesting depth of ``node`` (an atom: 0, ``F a``: 1). As in
+    Spot, whose ``&`` and ``|`` are n-ary, a chain ``a & b & c`` is one level, not two."""
     nodes = depth = 0
-    stack = [(node, 0)]
+    stack: list[tuple[Node, int, str | None]] = [(node, 0, None)]  # (node, its level, parent op)
     while stack:
-        current, level = stack.pop()
+        current, level, parent = stack.pop()
         nodes += 1
         kids = children(current)
-        if kids:
-            depth = max(depth, level + 1)
-            stack.extend((child, level + 1) for child in kids)
+        if not kids:
+            continue
+        op = current.op if isinstance(current, Binary) and current.op in ("&", "|") else None
+        if op is None or op != parent:  # a new level (not the same & / | chain continued)
+            level += 1
+        depth = max(depth, level)
+        stack.extend((child, level, op) for child in kids)
     return nodes, depth

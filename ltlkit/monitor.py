@@ -432,13 +432,15 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
 
     data = trajectory_or_trace
     ws = None
+    points = None
     if workspace is not None and isinstance(data, np.ndarray) and data.dtype.kind == "f":
         data = Trajectory(data)  # float points (T, d) with a workspace: a trajectory
     if isinstance(data, Trajectory):
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
-        data = Trace.from_trajectory(data, ws)
+        points = data.points
+        data = ws.label(points)  # (T, n_ap) in ws.aps order, the monitor's (no Trace copy)
     elif workspace is not None and isinstance(data, Trace) and data.points is not None:
         from ltlkit.workspace import Workspace
 
@@ -450,7 +452,8 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
         if ws is None:
             raise
         raise FormulaError(f"{exc} (workspace {ws.name!r})") from None
-    vals, points = monitor._valuations(data, strict=strict)
+    vals, trace_points = monitor._valuations(data, strict=strict)
+    points = trace_points if points is None else points
     where = None
     if ws is not None and points is not None:
         def where(step: int) -> str:

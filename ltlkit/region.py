@@ -29,6 +29,15 @@ _KINDS = ("box", "disc", "polygon")
 
 
 def _vector(value: Any, what: str) -> tuple[float, ...]:
+    if isinstance(value, (list, tuple)) and value and all(
+            type(v) in (int, float) for v in value):  # the usual case, without numpy
+        try:
+            out = tuple(float(v) for v in value)
+        except OverflowError:  # an int beyond the float range
+            out = (math.inf,)
+        if all(math.isfinite(v) for v in out):
+            return out
+        raise WorkspaceError(f"{what} must be finite, got {value!r:.80}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -95,7 +104,7 @@ class Region:
         if len(lo) != len(hi):
             raise WorkspaceError(f"region {self.name!r}: lo has {len(lo)} coordinates but hi "
                                  f"has {len(hi)} (dimension mismatch)")
-        for k, (a, b) in enumerate(zip(lo, hi)):
+        for k, (a, b) in enumerate(zip(lo, hi, strict=True)):
             if not b > a:
                 raise WorkspaceError(f"region {self.name!r}: degenerate box: hi <= lo on axis "
                                      f"{k} ({b:g} <= {a:g})")

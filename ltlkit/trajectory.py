@@ -22,6 +22,7 @@ steps are counted from 0, like the steps of a verdict.
 from __future__ import annotations
 
 import re
+from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -247,7 +248,7 @@ class Trace:
             why = check_ap_name(ap)
             if why:
                 raise TraceError(why)
-        dup = sorted({a for a in aps if aps.count(a) > 1})
+        dup = sorted(a for a, n in Counter(aps).items() if n > 1)
         if dup:
             raise TraceError(f"duplicate proposition {dup[0]!r} in aps")
         vals = np.asarray(self.valuations)

@@ -40,6 +40,8 @@ __all__ = ["DISC_SIDES", "TOLERANCE", "Region", "RegionKind", "Workspace", "kitc
 
 log = logging.getLogger(__name__)
 
+_BLOCK = 1 << 22  # bools per temporary when boxes are tested in blocks (4 MiB)
+
 
 @dataclass(frozen=True, eq=False)
 class Workspace:
@@ -76,11 +78,13 @@ class Workspace:
                 raise WorkspaceError(f"workspace {self.name!r}: duplicate region name {r.name!r}")
             seen.add(r.name)
         lo, hi = self._check_bounds(d)
-        for r in regions:
-            rlo, rhi = r.bbox
-            if np.any(rlo < lo - TOLERANCE) or np.any(rhi > hi + TOLERANCE):
-                raise WorkspaceError(f"workspace {self.name!r}: region {r.name!r} extends "
-                                     f"outside the bounds {lo.tolist()}..{hi.tolist()}")
+        boxes = np.array([r.bbox for r in regions])  # (n_regions, 2, d): one test for all
+        outside = np.any(boxes[:, 0] < lo - TOLERANCE, axis=1) | np.any(
+            boxes[:, 1] > hi + TOLERANCE, axis=1)  # (n_regions,)
+        if outside.any():
+            r = regions[int(np.argmax(outside))]
+            raise WorkspaceError(f"workspace {self.name!r}: region {r.name!r} extends "
+                                 f"outside the bounds {lo.tolist()}..{hi.tolist()}")
         aps = tuple(sorted({a for r in regions for a in r.aps}))
         index = {a: j for j, a in enumerate(aps)}
         object.__setattr__(self, "regions", regions)
@@ -88,6 +92,14 @@ class Workspace:
         object.__setattr__(self, "_aps", aps)
         object.__setattr__(self, "_columns", [[index[a] for a in r.aps] for r in regions])
         object.__setattr__(self, "_by_name", {r.name: r for r in regions})
+        box_rows = [i for i, r in enumerate(regions) if r.kind == "box"]
+        box_lo = np.array([regions[i].lo for i in box_rows], dtype=float).reshape(-1, d)
+        box_hi = np.array([regions[i].hi for i in box_rows], dtype=float).reshape(-1, d)
+        # boxes are tested all at once, against bounds widened by the tolerance (n_box, d)
+        object.__setattr__(self, "_boxes", (np.array(box_rows, dtype=np.intp),
+                                            box_lo - TOLERANCE, box_hi + TOLERANCE))
+        object.__setattr__(self, "_others", [i for i, r in enumerate(regions)
+                                             if r.kind != "box"])
 
     def _check_bounds(self, d: int) -> tuple[np.ndarray, np.ndarray]:
         if self.bounds is None:
@@ -148,10 +160,10 @@ class Workspace:
         p = self._points(points)
         rows = self._membership_rows(p.reshape(-1, self.dim))  # (n_regions, N)
         out = np.zeros((len(self.aps), rows.shape[1]), dtype=bool)  # (n_ap, N)
-        for inside, cols in zip(rows, self._columns):  # type: ignore[attr-defined]
+        for inside, cols in zip(rows, self._columns, strict=True):  # type: ignore[attr-defined]
             for j in cols:
                 out[j] |= inside
-        return np.ascontiguousarray(out.T).reshape(p.shape[:-1] + (len(self.aps),))
+        return np.ascontiguousarray(out.T).reshape((*p.shape[:-1], len(self.aps)))
 
     def membership(self, points: Any) -> np.ndarray:
         """Region membership ``(..., n_regions)`` bool of points ``(..., d)``, columns in
@@ -159,7 +171,7 @@ class Workspace:
         :class:`~ltlkit.errors.TrajectoryError` as in :meth:`label`."""
         p = self._points(points)
         rows = self._membership_rows(p.reshape(-1, self.dim))  # (n_regions, N)
-        return np.ascontiguousarray(rows.T).reshape(p.shape[:-1] + (len(self.regions),))
+        return np.ascontiguousarray(rows.T).reshape((*p.shape[:-1], len(self.regions)))
 
     def _points(self, points: Any) -> np.ndarray:
         """Points ``(..., d)`` as floats: the workspace's dimension and finite."""
@@ -180,17 +192,23 @@ class Workspace:
 
     def _membership_rows(self, flat: np.ndarray) -> np.ndarray:
         """Membership ``(n_regions, N)`` of points ``(N, d)``, one coordinate column at a time
-        (no (N, d) temporaries per region)."""
+        (no (N, d) temporaries per region); boxes in blocks of rows at once, so ten thousand
+        regions cost a few numpy calls, not ten thousand."""
         coords = [np.ascontiguousarray(flat[:, k]) for k in range(self.dim)]  # d x (N,)
-        out = np.empty((len(self.regions), flat.shape[0]), dtype=bool)  # (n_regions, N)
-        for i, r in enumerate(self.regions):
-            row = out[i]
-            if r.kind == "box":
-                row[:] = True
-                for x, a, b in zip(coords, r.lo or (), r.hi or ()):
-                    row &= (x >= a - TOLERANCE) & (x <= b + TOLERANCE)
-            elif r.kind == "disc":
-                d2 = sum((x - c) ** 2 for x, c in zip(coords, r.center or ()))
+        N = flat.shape[0]
+        out = np.empty((len(self.regions), N), dtype=bool)  # (n_regions, N)
+        box_rows, lo, hi = self._boxes  # type: ignore[attr-defined]
+        step = max(1, _BLOCK // max(N, 1))  # boxes per block: temporaries of ~_BLOCK bools
+        for start in range(0, len(box_rows), step):
+            rows = slice(start, start + step)
+            inside = np.ones((len(box_rows[rows]), N), dtype=bool)  # (b, N)
+            for k, x in enumerate(coords):
+                inside &= (x >= lo[rows, k, None]) & (x <= hi[rows, k, None])
+            out[box_rows[rows]] = inside
+        for i in self._others:  # type: ignore[attr-defined]
+            r, row = self.regions[i], out[i]
+            if r.kind == "disc":
+                d2 = sum((x - c) ** 2 for x, c in zip(coords, r.center or (), strict=True))
                 np.less_equal(d2, (float(r.radius or 0.0) + TOLERANCE) ** 2, out=row)
             else:
                 row[:] = r.contains(flat)
@@ -199,7 +217,11 @@ class Workspace:
     def where(self, point: Sequence[float]) -> tuple[str, ...]:
         """Names of the regions that contain one point ``(d,)``, in file order."""
         p = np.asarray(point, dtype=float).reshape(1, -1)
-        return tuple(r.name for r in self.regions if bool(r.contains(p)[0]))
+        if p.shape[1] != self.dim:
+            raise WorkspaceError(f"workspace {self.name!r} is {self.dim}-D but the point has "
+                                 f"{p.shape[1]} coordinates (dimension mismatch)")
+        inside = self._membership_rows(p)[:, 0]  # (n_regions,)
+        return tuple(self.regions[i].name for i in np.flatnonzero(inside))
 
     def describe(self, point: Sequence[float]) -> str:
         """One-line description of a point, e.g. ``(0.50, 0.60) in stove, burner_left``."""

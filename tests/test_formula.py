@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import warnings
 
 import pytest
@@ -150,3 +151,112 @@ def test_formula_pickles_and_copies():
     g = pickle.loads(pickle.dumps(f))  # DataLoader workers pickle samples holding formulas
     assert g == f and hash(g) == hash(f) and str(g) == str(f)
     assert copy.deepcopy(f.node) == f.node
+
+
+# -- bounded work: parse limits, classification limits ----------------------------------------
+
+def _nested_until(n: int) -> str:
+    return "(b U " * n + "a" + ")" * n
+
+
+OVER_LIMIT = [  # (message naming the limit, over-limit text)
+    (r"text too long: 18,001 characters \(limit MAX_TEXT_LENGTH = 10,000\)", _nested_until(3000)),
+    (r"text too long: 10,001 characters", "a" * 10_001),
+    (r"too large: 5,001 syntax-tree nodes \(limit MAX_NODES = 5,000\)", "a&" * 2500 + "a"),
+    (r"nested too deeply: 1,001 levels of operators \(limit MAX_DEPTH = 1,000\)",
+     "!" * 1001 + "a"),
+    (r"nested too deeply: 1,001 levels", _nested_until(1001)),
+    (r"nested too deeply: 1,201 levels",  # & and | alternate: every one is a level
+     "a & " * 10 + "(b | c & " * 600 + "d" + ")" * 600),
+]
+
+
+@pytest.mark.parametrize("message, text", OVER_LIMIT)
+def test_parse_refuses_formulas_over_the_limits(message, text):
+    with pytest.raises(FormulaError, match=message):
+        parse(text)
+
+
+def test_parse_accepts_formulas_at_the_limits():
+    from ltlkit.formula import MAX_DEPTH, MAX_NODES
+
+    assert len(parse("!" * MAX_DEPTH + "a").aps) == 1
+    assert len(parse("a&" * ((MAX_NODES - 1) // 2) + "a").aps) == 1
+    deep = parse(_nested_until(MAX_DEPTH))
+    assert deep.aps == ("a", "b") and deep.to_spot() == spot.formula(_nested_until(MAX_DEPTH))
+    wide = parse(" & ".join(f"p{i}" for i in range(1200)))  # one n-ary level, as in Spot
+    assert len(wide.aps) == 1200
+
+
+def test_long_conjunctions_reach_spot_as_one_n_ary_node():
+    text = " & ".join(f"p{i}" for i in range(1200))  # quadratic when built link by link
+    f = parse(text)
+    assert f.to_spot() == spot.formula(text)
+    assert f.to_spot_text() == str(spot.formula(text))
+    mixed = "a & (b | c | d) & e | f & g"
+    assert parse(mixed).to_spot() == spot.formula(mixed)
+
+
+def test_spot_is_never_handed_text_that_could_crash_it():
+    """Spot's recursive parser segfaults on ~30,000 nested operators; a subprocess so that a
+    regression fails this test instead of killing the test run."""
+    import subprocess
+    import sys
+
+    code = ("from ltlkit.errors import FormulaError\nfrom ltlkit.monitor import Monitor\n"
+            "try:\n    Monitor('X' * 40000 + ' a')\nexcept FormulaError as exc:\n"
+            "    print(exc)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=False)
+    assert out.returncode == 0 and "MAX_TEXT_LENGTH" in out.stdout, out.stderr[-500:]
+
+
+def test_classification_over_the_size_limit_is_a_translation_error():
+    from ltlkit.errors import TranslationError
+
+    deep = parse(_nested_until(300))  # 601 nodes > MAX_LENGTH = 400
+    with pytest.raises(TranslationError, match=r"too large to classify \(601 > 400 nodes"):
+        _ = deep.classification
+    with pytest.raises(TranslationError, match="MAX_LENGTH"):
+        _ = deep.classes
+
+
+def test_classification_over_the_time_limit_is_a_translation_error(monkeypatch):
+    from ltlkit._spot import formulas
+    from ltlkit.errors import TranslationError
+
+    monkeypatch.setattr(formulas, "TIME_LIMIT", 0.3)
+    hard = parse(" & ".join(f"F q{i}" for i in range(13)))  # Spot needs 2^13 states
+    with pytest.raises(TranslationError, match=r"classify the formula within 0\.3 s"):
+        _ = hard.classification
+
+
+def test_classes_match_spot_over_random_formulas():
+    for f in spot.randltl(["a", "b", "c"], 150, seed=11, tree_size=(4, 16)):
+        want = tuple({"G": "guarantee", "S": "safety", "O": "obligation", "P": "persistence",
+                      "R": "recurrence", "T": "reactivity"}[c]
+                     for c in str(spot.mp_class(f, "w")))
+        got = Formula.from_spot(f)
+        assert got.classes == want, str(f)
+        assert got.classification == {"B": "safety guarantee", "S": "safety",
+                                      "G": "guarantee", "O": "obligation",
+                                      "P": "persistence", "R": "recurrence",
+                                      "T": "reactivity"}[spot.mp_class(f)], str(f)
+
+
+def test_cli_parse_reports_the_limit_it_hit(capsys, tmp_path):
+    from ltlkit.cli import main
+
+    path = tmp_path / "deep.ltl"
+    path.write_text(_nested_until(1000))  # parses; too large for Spot to classify
+    assert main(["parse", f"@{path}", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["class"] is None and info["classes"] == [] and info["aps"] == ["a", "b"]
+    assert any("class not computed" in n and "MAX_LENGTH" in n for n in info["notes"])
+    assert main(["parse", f"@{path}"]) == 0
+    assert "class:    not computed" in capsys.readouterr().out
+    path.write_text(_nested_until(3000))
+    assert main(["parse", f"@{path}"]) == 2
+    assert "MAX_TEXT_LENGTH" in capsys.readouterr().err
+    assert main(["parse", "!" * 1001 + "a"]) == 2
+    assert "MAX_DEPTH = 1,000" in capsys.readouterr().err

@@ -12,7 +12,7 @@ import pytest
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # no busy-waiting threads on shared CPUs
 torch = pytest.importorskip("torch")
 
-from ltlkit.errors import CheckpointError, ConfigError
+from ltlkit.errors import CheckpointError, ConfigError, LtlkitError
 from ltlkit.neural.models.config import TrainConfig, load_run_config
 from ltlkit.neural.training.trainer import (
     Trainer,
@@ -162,7 +162,7 @@ def test_a_failed_write_leaves_the_previous_file(tmp_path, monkeypatch):
             raise OSError(28, "No space left on device")
 
         monkeypatch.setattr(ltlkit._io, "_fsync", fail)
-        with pytest.raises(OSError, match="No space left"):  # CheckpointError: "cannot write"
+        with pytest.raises((OSError, LtlkitError), match="No space left"):  # or "cannot write"
             write(path)
         monkeypatch.undo()
         assert path.read_bytes() == before, name

@@ -12,7 +12,10 @@ import pytest
 from ltlkit.errors import WorkspaceError
 from ltlkit.workspace import DISC_SIDES, Region, Workspace
 
-KITCHEN_NAMES = ["counter", "stove", "burner_left", "burner_right", "knob_left", "knob_right", "pot", "pan", "lid", "cutting_board", "sink", "bowl", "shelf", "onion", "tomato", "carrot", "potato", "celery", "apple", "basil", "salt", "pepper", "oil", "spoon", "knife"]
+KITCHEN_NAMES = ["counter", "stove", "burner_left", "burner_right", "knob_left", "knob_right",
+                 "pot", "pan", "lid", "cutting_board", "sink", "bowl", "shelf", "onion", "tomato",
+                 "carrot", "potato", "celery", "apple", "basil", "salt", "pepper", "oil", "spoon",
+                 "knife"]
 
 
 def _two_boxes() -> Workspace:
@@ -38,7 +41,7 @@ def test_label_hand_computed(point, true_aps):
     ws = _two_boxes()
     row = ws.label(np.array(point))
     assert ws.aps == ("a", "b", "c", "warm")
-    assert {ap for ap, v in zip(ws.aps, row) if v} == true_aps
+    assert {ap for ap, v in zip(ws.aps, row, strict=True) if v} == true_aps
 
 
 def test_label_shapes_and_batch():
@@ -153,7 +156,7 @@ def _reachable_without_stove(k: Workspace, res: float = 0.02) -> np.ndarray:
 
 def test_kitchen_reachable_without_stove_on_planner_grid():
     k = Workspace.kitchen()
-    reach = dict(zip(k.aps, _reachable_without_stove(k)))
+    reach = dict(zip(k.aps, _reachable_without_stove(k), strict=True))
     assert {ap for ap, ok in reach.items() if not ok} == {"stove", "burner_left",
                                                           "burner_right", "hot"}
 
@@ -161,7 +164,8 @@ def test_kitchen_reachable_without_stove_on_planner_grid():
 def test_kitchen_items_on_shelf_and_burners_in_stove():
     k = Workspace.kitchen()
     shelf, stove = k.region("shelf"), k.region("stove")
-    for name in ["onion", "tomato", "carrot", "potato", "celery", "apple", "basil", "salt", "pepper", "oil"]:
+    for name in ["onion", "tomato", "carrot", "potato", "celery", "apple", "basil", "salt",
+                 "pepper", "oil"]:
         lo, hi = k.region(name).bbox
         assert shelf.contains(np.array([lo, hi])).all(), name
     for name in ("burner_left", "burner_right"):
@@ -353,7 +357,46 @@ def test_example_3d_workspace_file():
     assert ws.dim == 3 and ws.name == "lab3d"
     assert ws.bounds == ((0.0, 0.0, 0.0), (2.0, 1.0, 1.5))
     row = ws.label(np.array([1.4, 0.5, 0.95]))   # the top of the cup ball
-    assert {a for a, v in zip(ws.aps, row) if v} == {"cup", "graspable"}
+    assert {a for a, v in zip(ws.aps, row, strict=True) if v} == {"cup", "graspable"}
     # the cup rests on the table: the touching point is in both (borders inclusive)
     assert ws.where((1.4, 0.5, 0.75)) == ("table", "cup")
     assert ws.where((1.4, 0.5, 0.75 - 1e-6)) == ("table",)
+
+
+def test_ten_thousand_regions_load_label_and_check(tmp_path: Path):
+    """Loading and checking stay linear in the number of regions (no timing asserted)."""
+    from ltlkit.monitor import Monitor, check
+    from ltlkit.trajectory import Trajectory
+
+    n = 10_000
+    regions = [{"name": f"r{i}", "kind": "box", "lo": [(i % 100) / 100, (i // 100) / 100],
+                "hi": [(i % 100) / 100 + 0.005, (i // 100) / 100 + 0.005],
+                **({"props": ["tag"]} if i % 7 == 0 else {})} for i in range(n)]
+    path = tmp_path / "big.json"
+    path.write_text(json.dumps({"name": "big", "regions": regions}))
+    ws = Workspace.load(path)
+    assert len(ws.regions) == n and len(ws.aps) == n + 1 and ws.aps[0] == "r0"
+    assert ws.region("r9999").lo == (0.99, 0.99)
+    points = np.array([[0.001, 0.001], [0.5, 0.5], [0.992, 0.992], [0.0075, 0.0]])  # (4, 2)
+    vals = ws.label(points)  # (4, n + 1)
+    assert [tuple(a for a, v in zip(ws.aps, row, strict=True) if v) for row in vals] == [
+        ("r0", "tag"), ("r5050",), ("r9999",), ()]
+    monitor = Monitor("F r9999 & G !r5051", aps=ws.aps)
+    assert monitor.check_batch(vals[None]).satisfied.tolist() == [True]
+    verdict = check("F (r5050 & tag)", Trajectory(points), ws)
+    assert verdict.verdict == "violated" and "r5050" not in verdict.valuation
+    assert check("F (r0 & tag) & F r9999", Trajectory(points), ws).ok
+
+
+@pytest.mark.parametrize("ws", [Workspace.kitchen(), Workspace((
+    Region.box("a", (0.1, 0.1, 0.1), (0.4, 0.5, 0.6)), Region.disc("b", (0.5, 0.5, 0.5), 0.2),
+    Region.box("c", (0.3, 0.0, 0.0), (1.0, 0.2, 0.3), props=("hot",))))])
+def test_membership_of_all_boxes_at_once_matches_each_region(ws):
+    rng = np.random.default_rng(5)
+    corners = np.array([v for r in ws.regions if r.kind == "box" for v in (r.lo, r.hi)])
+    points = np.concatenate([rng.random((500, ws.dim)), corners,  # borders are inclusive
+                             corners + 2e-9, corners - 2e-9])  # (N, d)
+    want = np.stack([r.contains(points) for r in ws.regions], axis=1)  # (N, n_regions)
+    assert np.array_equal(ws.membership(points), want)
+    assert [ws.where(p) for p in points[-40:]] == [
+        tuple(r.name for r, v in zip(ws.regions, row, strict=True) if v) for row in want[-40:]]
