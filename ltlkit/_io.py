@@ -8,13 +8,15 @@ which is flushed to disk and then renamed over the target with :func:`os.replace
 that fails, or a process killed half-way, leaves the earlier file as it was (a kill can leave
 a ``.<name>.*.tmp<suffix>`` file behind, never a truncated target).
 
-Reading: :func:`read_text`, :func:`read_json` (duplicate keys refused), :func:`csv_rows` (a
-malformed record named by line and column). Each raises the caller's error class.
+Reading: :func:`read_text`, :func:`read_json` / :func:`loads_json` and :func:`loads_yaml`
+(keys given twice refused; YAML aliases too), :func:`csv_rows` (a malformed record named by
+line and column). Each raises the caller's error class.
 """
 from __future__ import annotations
 
 import contextlib
 import csv
+import functools
 import io
 import json
 import os
@@ -36,6 +38,7 @@ __all__ = [
     "csv_records",
     "csv_rows",
     "loads_json",
+    "loads_yaml",
     "prefixed",
     "read_json",
     "read_text",
@@ -235,6 +238,52 @@ def read_json(path: Path, error: type[Exception]) -> Any:
     if not text.strip():
         raise error("empty file")
     return loads_json(text, error)
+
+
+@functools.cache
+def _strict_yaml_loader() -> Any:
+    """yaml's safe loader (the C one when built) refusing aliases and repeated keys."""
+    import yaml
+    from yaml.constructor import ConstructorError
+
+    class StrictLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
+        def construct_object(self, node: Any, deep: bool = False) -> Any:
+            # the composer hands out an anchored node again for each alias of it
+            if node in self.constructed_objects or node in self.recursive_objects:
+                raise ConstructorError(None, None, "aliases (*name) are not allowed; write "
+                                       "the value out", node.start_mark)
+            return super().construct_object(node, deep=deep)
+
+        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
+            if isinstance(node, yaml.MappingNode):
+                seen: set[tuple[str, str]] = set()
+                for key, _ in node.value:
+                    if isinstance(key, yaml.ScalarNode):
+                        if (key.tag, key.value) in seen:
+                            raise ConstructorError(None, None, f"key {short(key.value)} given "
+                                                   "twice in one mapping", key.start_mark)
+                        seen.add((key.tag, key.value))
+            return super().construct_mapping(node, deep=deep)
+
+    return StrictLoader
+
+
+def loads_yaml(text: str, error: type[Exception]) -> Any:
+    """Parsed YAML, read with a safe loader that also refuses aliases (``*name``: a few lines
+    of them expand to an exponentially large value, a "billion laughs") and a key given twice
+    in one mapping (YAML would keep the last silently); ``error("invalid YAML at line L,
+    column C: ...")`` for these and any syntax error, or for nesting too deep."""
+    import yaml
+
+    try:
+        return yaml.load(text, Loader=_strict_yaml_loader())  # a safe loader, see above
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise error(f"invalid YAML{where}: {problem}") from None
+    except RecursionError:  # the pure-Python loader; libyaml stops at depth 1000 itself
+        raise error("invalid YAML: nested too deeply") from None
 
 
 def _oversized_column(lines: list[str], start: int) -> tuple[int, bool]:

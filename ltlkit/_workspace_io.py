@@ -64,51 +64,10 @@ def parse_text(text: str, source: str, fmt: str, *, default_name: str = "workspa
 
 
 def _load_yaml(text: str, source: str) -> Any:
-    import yaml
-
     try:
-        return yaml.load(text, Loader=_strict_loader())  # a safe loader (see below)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise WorkspaceError(f"{source}: invalid YAML{where}: {_clip(problem)}") from None
-    except RecursionError:  # the pure-Python loader; libyaml stops at depth 1000 itself
-        raise WorkspaceError(f"{source}: invalid YAML: nested too deeply") from None
-
-
-_LOADER: Any = None
-
-
-def _strict_loader() -> Any:
-    """yaml's safe loader (the C one when built) refusing aliases and repeated keys."""
-    global _LOADER
-    if _LOADER is not None:
-        return _LOADER
-    import yaml
-    from yaml.constructor import ConstructorError
-
-    class StrictLoader(getattr(yaml, "CSafeLoader", yaml.SafeLoader)):  # type: ignore[misc]
-        def construct_object(self, node: Any, deep: bool = False) -> Any:
-            # the composer hands out an anchored node again for each alias of it
-            if node in self.constructed_objects or node in self.recursive_objects:
-                raise ConstructorError(None, None, "aliases (*name) are not allowed in a "
-                                       "workspace file; write the value out", node.start_mark)
-            return super().construct_object(node, deep=deep)
-
-        def construct_mapping(self, node: Any, deep: bool = False) -> Any:
-            if isinstance(node, yaml.MappingNode):
-                seen: set[tuple[str, str]] = set()
-                for key, _ in node.value:
-                    if isinstance(key, yaml.ScalarNode):
-                        if (key.tag, key.value) in seen:
-                            raise ConstructorError(None, None, f"key {_short(key.value)} given "
-                                                   "twice in one mapping", key.start_mark)
-                        seen.add((key.tag, key.value))
-            return super().construct_mapping(node, deep=deep)
-
-    _LOADER = StrictLoader
-    return _LOADER
+        return _io.loads_yaml(text, WorkspaceError)  # safe; no aliases, no repeated keys
+    except WorkspaceError as exc:
+        raise WorkspaceError(f"{source}: {_clip(str(exc))}") from None
 
 
 def _clip(text: str, size: int = 300) -> str:

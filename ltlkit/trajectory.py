@@ -18,6 +18,13 @@ File formats (chosen by suffix; see ``docs/workspace.md``):
 
 Rows in trajectory files are counted from 1 (the header is line 1, row 1 is line 2); trace
 steps are counted from 0, like the steps of a verdict.
+
+Loops: ``Trajectory(points, loop=k)`` and ``Trace(aps, valuations, loop=k)`` describe an
+infinite behaviour ``u · v^ω`` with ``u = steps[:k]`` and ``v = steps[k:]``: after the last
+step comes step ``k`` again, forever. ``loop=None`` (the default) reads the last step as
+repeating forever (the robot stays where it stopped), which is the same infinite word as
+``loop=T-1``; the two are still told apart (``==``, files) so a file says what it was given.
+Every format carries the loop (``docs/formats.md``).
 """
 from __future__ import annotations
 
@@ -56,6 +63,19 @@ def check_ap_name(name: object) -> str | None:
 
 # ----------------------------------------------------------------------------- Trajectory
 
+def _check_loop(loop: Any, T: int, error: type[Exception]) -> int | None:
+    """``loop`` as an int in ``0 <= loop < T``, or None; ``error`` otherwise."""
+    if loop is None:
+        return None
+    if isinstance(loop, bool | np.bool_) or not isinstance(loop, int | np.integer):
+        raise error(f"loop must be a step index (an int) or None, got {loop!r}")
+    k = int(loop)
+    if not 0 <= k < T:
+        raise error(f"loop must be a step index in 0..{T - 1} (the step the last one goes "
+                    f"back to), got {k}")
+    return k
+
+
 def _check_times(times: np.ndarray, T: int) -> None:
     if times.shape != (T,):
         raise TrajectoryError(f"times must have shape ({T},) to match the points, got {times.shape}")
@@ -79,11 +99,16 @@ class Trajectory:
     ``dt`` was given) and ``dt`` is the mean step (the step itself when it is constant).
     Arrays are stored read-only as float64. Raises :class:`~ltlkit.errors.TrajectoryError` for
     empty, ragged or non-finite points and non-increasing times.
+
+    ``loop=k`` (``0 <= k < T``) makes the behaviour infinite: ``points[k:]`` repeat forever,
+    the last point stepping back to ``points[k]`` in one step of :attr:`seam_dt` seconds.
+    ``loop=None`` keeps the stay-at-the-end reading (the last point repeats).
     """
 
     points: np.ndarray  # (T, d)
     dt: float = 0.1
     times: Any = None  # (T,) float array after construction; None: steps of dt from 0
+    loop: int | None = None  # the step the last one goes back to; None: stay at the end
 
     def __post_init__(self) -> None:
         pts = _as_points(self.points)
@@ -100,11 +125,13 @@ class Trajectory:
                 raise TrajectoryError(f"times must be numbers: {exc}") from None
             _check_times(times, T)
             dt = float((times[-1] - times[0]) / (T - 1)) if T > 1 else float(self.dt)
+        loop = _check_loop(self.loop, T, TrajectoryError)
         pts.setflags(write=False)
         times.setflags(write=False)
         object.__setattr__(self, "points", pts)
         object.__setattr__(self, "times", times)
         object.__setattr__(self, "dt", dt)
+        object.__setattr__(self, "loop", loop)
 
     @property
     def T(self) -> int:
@@ -120,6 +147,19 @@ class Trajectory:
     def duration(self) -> float:
         """Time from the first to the last step (seconds)."""
         return float(self.times[-1] - self.times[0])
+
+    @property
+    def seam_dt(self) -> float:
+        """Seconds of the step from the last point back to ``points[loop]``: :attr:`dt` (the
+        constant step, or the mean step when ``times`` are given)."""
+        return self.dt
+
+    @property
+    def cycle(self) -> np.ndarray:
+        """The points that repeat forever ``(T - k, d)``: ``points[loop:]``, or the last point
+        when ``loop`` is None."""
+        k = self.T - 1 if self.loop is None else self.loop
+        return self.points[k:]
 
     @property
     def uniform(self) -> bool:
@@ -140,20 +180,38 @@ class Trajectory:
         return np.diff(v, axis=0) / half[:, None]  # (T-2, d)
 
     def with_points(self, points: np.ndarray) -> Trajectory:
-        """A trajectory with the same time stamps and new ``points`` ``(T, d')``."""
-        return Trajectory(points, dt=self.dt, times=self.times)
+        """A trajectory with the same time stamps, the same loop and new ``points`` ``(T, d')``
+        (T unchanged, so the loop still names the same step)."""
+        return Trajectory(points, dt=self.dt, times=self.times, loop=self.loop)
+
+    def with_loop(self, loop: int | None) -> Trajectory:
+        """The same points and times with ``loop`` (None: stay at the end)."""
+        return Trajectory(self.points, dt=self.dt, times=self.times, loop=loop)
+
+    def unrolled(self, steps: int) -> Trajectory:
+        """The first ``steps`` points of the infinite behaviour, as a finite trajectory (no
+        loop) with steps of :attr:`dt`: the cycle is repeated (or, with ``loop=None``, the
+        last point) until ``steps`` points are there; ``steps <= T`` truncates."""
+        if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 1:
+            raise TrajectoryError(f"steps must be a positive int, got {steps!r}")
+        k = self.T - 1 if self.loop is None else self.loop
+        idx = np.arange(int(steps))
+        idx = np.where(idx < self.T, idx, k + (idx - k) % (self.T - k))  # (steps,)
+        return Trajectory(self.points[idx], dt=self.dt)
 
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Trajectory):
             return NotImplemented
         return (self.points.shape == other.points.shape
+                and self.loop == other.loop
                 and bool(np.array_equal(self.points, other.points))
                 and bool(np.array_equal(self.times, other.times)))
 
     __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
-        return f"Trajectory(T={self.T}, dim={self.dim}, dt={self.dt:g})"
+        loop = "" if self.loop is None else f", loop={self.loop}"
+        return f"Trajectory(T={self.T}, dim={self.dim}, dt={self.dt:g}{loop})"
 
     # -- files ---------------------------------------------------------------------------
 
@@ -178,7 +236,9 @@ class Trajectory:
         return traj
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``.csv`` (header ``x,y[,z],t``), ``.npz`` or ``.json`` by suffix."""
+        """Write to ``.csv`` (header ``x,y[,z],t``), ``.npz`` or ``.json`` by suffix, replacing
+        the file atomically (a failed or killed write leaves an earlier file intact); raises
+        :class:`TrajectoryError` naming the file when it cannot be written."""
         from ltlkit import _trajectory_io
 
         path = Path(path)
@@ -232,8 +292,9 @@ class Trace:
     when the trace came from a trajectory, so a verdict can say where something happened;
     ``source`` is the file it was read from (:meth:`load`), for messages. A trace's ``aps``
     are the propositions it *mentions*; a monitor warns about those its formula does not use
-    (:meth:`ltlkit.monitor.Monitor.check`). Raises :class:`~ltlkit.errors.TraceError` for bad
-    input.
+    (:meth:`ltlkit.monitor.Monitor.check`). ``loop=k`` (``0 <= k < T``): the infinite word
+    ``u · v^ω`` with ``u = valuations[:k]``, ``v = valuations[k:]`` (``loop=None``: the last
+    valuation repeats). Raises :class:`~ltlkit.errors.TraceError` for bad input.
     """
 
     aps: tuple[str, ...]
@@ -241,6 +302,7 @@ class Trace:
     points: np.ndarray | None = field(default=None)  # (T, d)
     workspace: str | None = None
     source: str | None = None  # the file it was read from, if any
+    loop: int | None = None  # the step the last one goes back to; None: the last one repeats
 
     def __post_init__(self) -> None:
         aps = tuple(self.aps) if not isinstance(self.aps, str) else (self.aps,)
@@ -267,6 +329,7 @@ class Trace:
         vals.setflags(write=False)
         object.__setattr__(self, "aps", aps)
         object.__setattr__(self, "valuations", vals)
+        object.__setattr__(self, "loop", _check_loop(self.loop, vals.shape[0], TraceError))
         if self.points is not None:
             pts = np.array(self.points, dtype=float)
             if pts.ndim != 2 or pts.shape[0] != vals.shape[0]:
@@ -281,6 +344,15 @@ class Trace:
 
     def __len__(self) -> int:
         return self.T
+
+    @property
+    def lasso_loop(self) -> int:
+        """The step the infinite word goes back to: ``loop``, or ``T - 1`` when it is None."""
+        return self.T - 1 if self.loop is None else self.loop
+
+    def with_loop(self, loop: int | None) -> Trace:
+        """The same valuations (points, workspace, source) with ``loop``."""
+        return replace(self, loop=loop)
 
     def sets(self) -> list[frozenset[str]]:
         """The true propositions at each step."""
@@ -308,31 +380,34 @@ class Trace:
     def __eq__(self, other: object) -> bool:
         if not isinstance(other, Trace):
             return NotImplemented
-        return self.T == other.T and self.sets() == other.sets()
+        return self.T == other.T and self.loop == other.loop and self.sets() == other.sets()
 
     __hash__ = None  # type: ignore[assignment]
 
     def __repr__(self) -> str:
-        return f"Trace(T={self.T}, aps={self.aps})"
+        loop = "" if self.loop is None else f", loop={self.loop}"
+        return f"Trace(T={self.T}, aps={self.aps}{loop})"
 
     # -- constructors --------------------------------------------------------------------
 
     @classmethod
     def from_trajectory(cls, trajectory: Trajectory, workspace: Workspace | str) -> Trace:
         """Label every point of ``trajectory`` with ``workspace`` (a Workspace, ``"kitchen"`` or
-        a file); columns are ``workspace.aps``."""
+        a file); columns are ``workspace.aps``; the trace keeps the trajectory's loop."""
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
         vals = ws.label(trajectory.points)  # (T, n_ap)
-        return cls(ws.aps, vals, points=trajectory.points, workspace=ws.name)
+        return cls(ws.aps, vals, points=trajectory.points, workspace=ws.name,
+                   loop=trajectory.loop)
 
     @classmethod
-    def from_sets(cls, sets: Iterable[Iterable[str]], aps: Sequence[str] | None = None) -> Trace:
+    def from_sets(cls, sets: Iterable[Iterable[str]], aps: Sequence[str] | None = None, *,
+                  loop: int | None = None) -> Trace:
         """From one collection of true propositions per step.
 
         ``aps`` fixes the columns (and may list propositions that are never true); by default
-        it is the sorted union of all propositions that occur.
+        it is the sorted union of all propositions that occur. ``loop`` as in the class.
         """
         steps: list[list[str]] = []
         for t, step in enumerate(sets):
@@ -358,7 +433,7 @@ class Trace:
                     raise TraceError(f"step {t}: proposition {ap!r} is not one of the "
                                      f"declared aps {list(aps)}")
                 vals[t, j] = True
-        return cls(aps, vals)
+        return cls(aps, vals, loop=loop)
 
     @classmethod
     def load(cls, path: str | Path) -> Trace:
@@ -380,7 +455,8 @@ class Trace:
     def save(self, path: str | Path) -> Path:
         """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1).
 
-        Raises :class:`TraceError` naming the file when it cannot be written.
+        The file is replaced atomically; raises :class:`TraceError` naming the file when it
+        cannot be written.
         """
         from ltlkit import _trace_io
 

@@ -222,7 +222,7 @@ def test_ambiguous_extra_or_non_string_pair_rows_exit_2(tmp_path, capsys, name, 
 
 
 @pytest.mark.parametrize("rows, as_json", [(60, False), (60, True), (3, False)])
-def test_pairs_results_are_written_through_the_progress_bar(tmp_path, capsys, rows, as_json):
+def test_pairs_results_are_written_beside_progress_lines(tmp_path, capsys, rows, as_json):
     path = tmp_path / "p.jsonl"
     path.write_text("".join(json.dumps({"formula": "F a", "trace": [["b"], ["a"]]}) + "\n"
                             for _ in range(rows)))
@@ -234,8 +234,9 @@ def test_pairs_results_are_written_through_the_progress_bar(tmp_path, capsys, ro
     heads = [json.loads(line)["row"] for line in lines[:-1]] if as_json else \
         [int(line.split(":")[0]) for line in lines[:-1]]
     assert heads == list(range(1, rows + 1))
-    # tqdm.write clears the bar before each line and redraws it after: one redraw per row
-    assert captured.err.count(f"/{rows} ") >= rows and f"{rows}/{rows}" in captured.err
+    # stderr is not a terminal here: plain progress lines (the bar itself: test_progress.py),
+    # never carriage-return redraws, ending with the count of pairs checked
+    assert "\r" not in captured.err and f"{rows} pairs in" in captured.err
 
 
 # -- trace propositions the formula does not use: a warning, or an error with --strict ---------

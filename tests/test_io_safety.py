@@ -174,8 +174,11 @@ def test_a_figure_that_fails_keeps_the_old_plot(tmp_path, monkeypatch):
     path = tmp_path / "p.png"
     save_figure(plt.figure(), path)
     before = path.read_bytes()
-    monkeypatch.setattr(os, "replace", lambda a, b: (_ for _ in ()).throw(OSError(5, "EIO")))
-    with pytest.raises(DataError, match="p.png: cannot write"):
+    def refuse(src, dst):
+        raise OSError(5, "Input/output error")
+
+    monkeypatch.setattr(os, "replace", refuse)
+    with pytest.raises(DataError, match=r"p\.png: cannot write \(Input/output error\)"):
         save_figure(plt.figure(), path)
     assert path.read_bytes() == before and os.listdir(tmp_path) == ["p.png"]
 
@@ -223,7 +226,7 @@ def test_a_save_killed_mid_write_leaves_the_old_file_or_the_new_one(tmp_path):
             break
         time.sleep(0.0005)
     child.wait()
-    assert killed, "the child finished before it could be killed"
+    assert killed, f"the child ended (status {child.returncode}) before it could be killed"
     points = Trajectory.load(path).points  # a truncated or half-replaced file fails here
     assert points.shape in ((10, 2), (n, 2))
     assert all(name.startswith(".t.npz.") for name in _leftovers(tmp_path, "t.npz"))
@@ -271,6 +274,14 @@ def test_pairs_and_smooth_name_the_huge_cell(tmp_path, capsys):
     assert f"ltlkit: error: {traj}: line 2, column 1: field longer" in capsys.readouterr().err
 
 
+def test_a_deeply_nested_inline_trace_is_bad_input(tmp_path, capsys):
+    pairs = tmp_path / "p.csv"
+    pairs.write_text("formula,trace\nF a," + "[" * 100_000 + "\n")  # under the cell limit
+    assert main(["check", "--pairs", str(pairs)]) == 2  # was a RecursionError traceback
+    assert "row 1, column 'trace': not valid JSON (invalid JSON: nested too deeply)" \
+        in capsys.readouterr().err
+
+
 def test_pairs_csv_reads_as_before(tmp_path, capsys):
     pairs = tmp_path / "p.csv"
     pairs.write_bytes(b'formula,trace\r\n"F a",[["a"]]\r\n\r\nG a,[[]]\r')
@@ -304,7 +315,7 @@ HOSTILE = [  # (file name, text, words of the error)
      "field 'name': must be a string, got [[1, 2], [3, 4]]"),
     ("int.yaml", f"regions: [{{name: a, kind: box, lo: [0, 1{'0' * 400}], hi: [1, 1]}}]",
      "lo must be finite, got [0, 1000"),
-    ("keys.yaml", f"1: x\nregions: [{REGION}]\n", "unknown field 1"),
+    ("keys.yaml", f"1: x\nzz: y\nregions: [{REGION}]\n", "unknown field 1"),  # mixed types
     ("big.yaml", "# " + "x" * (5 << 20) + f"\nregions: [{REGION}]\n", "file too large"),
 ]
 

@@ -306,8 +306,8 @@ def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list:
         raise DataError(f"{where}: missing column 'trajectory' or 'trace'")
     if isinstance(trace, str):
         try:
-            trace = json.loads(trace)
-        except ValueError as exc:
+            trace = _io.loads_json(trace, DataError)  # nesting too deep is a DataError too
+        except DataError as exc:
             raise DataError(f"{where}, column 'trace': not valid JSON ({exc})") from None
     if not isinstance(trace, list):
         raise DataError(f"{where}, column 'trace': expected a list of lists of propositions")

@@ -9,6 +9,7 @@ after ``max_tries`` the verified plan itself is used. Nothing unverified is ever
 """
 from __future__ import annotations
 
+import copy
 import functools
 import hashlib
 import logging
@@ -45,6 +46,11 @@ class DemoConfig:
     wobble: float = 0.015  # std of the smooth lateral perturbation
     warp: float = 0.35  # time-warp strength in [0, 1)
     max_tries: int = 4  # redraws (each with half the variation) before using the plan
+    # episodes (v2): human-like variation of each episode's own plan
+    hesitate: float = 0.4  # probability of a hesitation (the hand slows almost to a stop)
+    detour: float = 0.03  # std of a lateral detour's amplitude
+    overshoot: float = 0.025  # largest overshoot past the end point (then back)
+    end_spread: float = 0.8  # how far (0 centroid .. 1 edge) the end point may move in its goal
     resolution: float = 0.02  # planner grid resolution
     semantics: Literal["finite", "lasso"] = "finite"
 
@@ -55,6 +61,10 @@ class DemoConfig:
             raise ConfigError("DemoConfig needs 0 <= warp < 1 and non-negative variation")
         if self.max_tries < 0:
             raise ConfigError("DemoConfig.max_tries must be >= 0")
+        if not 0 <= self.hesitate <= 1 or not 0 <= self.end_spread <= 1 \
+                or min(self.detour, self.overshoot) < 0:
+            raise ConfigError("DemoConfig needs hesitate and end_spread in [0, 1] and "
+                              "non-negative detour and overshoot")
 
 
 class DemoGenerator:
@@ -74,6 +84,14 @@ class DemoGenerator:
         self._plans: dict[tuple[str, tuple[float, ...]], np.ndarray] = {}
         self.stats = {"plans": 0, "plan_cache_hits": 0, "checked": 0, "redrawn": 0,
                       "fallback_to_plan": 0}
+
+    def with_workspace(self, workspace: Workspace) -> DemoGenerator:
+        """A generator for another workspace (a layout) sharing this one's smoother, plan
+        cache folder and statistics (cached plans are keyed by the workspace's content)."""
+        other = copy.copy(self)
+        other.workspace = workspace
+        other._plans = {}
+        return other
 
     def columns(self, formula: str) -> np.ndarray:
         """Workspace label columns of the formula's propositions (the Monitor's ``aps``)."""

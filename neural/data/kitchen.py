@@ -1,15 +1,19 @@
-"""The embedded kitchen dataset: instructions, gestures and verified demonstrations.
+"""The embedded kitchen dataset: instructions, gestures, scenes and verified demonstrations.
 
 ``KitchenDataset.build(n, seed)`` makes ``n`` samples of synthetic participants cooking the
 NatSGLD soup: each participant has a speaking style (:mod:`.phrasing`) and sessions that walk
 through the storyline, one to three utterances per task (later ones may refer back: "now chop
 it"). Each sample has the instruction, the task's formula, a demonstration of 50 steps
-(:mod:`.demos`: planner + smoother + variation, every one verified by the Monitor), usually a
-synthetic gesture toward the task's object (:mod:`.gesture`), and, when an
-:class:`~ltlkit.neural.data.embeddings.Embedder` is given, the speech embedding.
+(planner + smoother + variation, every one verified by the Monitor), usually a synthetic
+gesture (:mod:`.gestures`), and, when an :class:`~ltlkit.neural.data.embeddings.Embedder` is
+given, the speech embedding.
 
-Splits are by participant (test speakers are unseen); test participants also use the held-out
-phrasings. Everything is deterministic from ``seed``.
+Version 2 (the default, :mod:`.episode_dataset`): every sample is an episode in its own kitchen
+layout (:mod:`.layouts`) with a top-down scene image (:mod:`.scenes`), a gesture computed from
+that layout's geometry, and a demonstration planned in it; the splits are by layout, speaker and
+phrasing at once (val and test have their own held-out phrasings, no near-duplicates across
+splits). Version 1 (``DatasetConfig(version=1)``): the fixed kitchen, split by speaker, test
+speakers also using the held-out phrasings. Everything is deterministic from ``seed``.
 """
 from __future__ import annotations
 
@@ -26,14 +30,16 @@ import numpy as np
 from ltlkit import _progress
 from ltlkit.errors import ConfigError, DataError, InfeasibleError
 from ltlkit.neural.data.demonstrations import START_CLUSTERS, DemoConfig, DemoGenerator
+from ltlkit.neural.data.episode_dataset import build_episodes
 from ltlkit.neural.data.gestures import synth_gesture
+from ltlkit.neural.data.layouts import LayoutConfig, layout_id
 from ltlkit.neural.data.phrasing import SpeakerStyle, render
 from ltlkit.neural.data.sample import Sample
 from ltlkit.neural.data.tasks import TASKS, Task
+from ltlkit.workspace import Workspace
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.data.embeddings import Embedder
-    from ltlkit.workspace import Workspace
 
 __all__ = ["SPLITS", "DatasetConfig", "KitchenDataset", "Sample"]
 
@@ -53,8 +59,26 @@ class DatasetConfig:
     utterances_per_task: tuple[int, int] = (1, 3)  # min, max per task in a session
     tasks_per_session: tuple[int, int] = (4, 28)  # consecutive storyline tasks per session
     demo: DemoConfig = field(default_factory=DemoConfig)  # demonstration options
+    # 2: episodes, each in its own layout, split by layout, speaker and phrasing
+    # (:mod:`.episode_dataset`); 1: the fixed kitchen, split by speaker only
+    version: Literal[1, 2] = 2
+    layout: LayoutConfig = field(default_factory=LayoutConfig)  # v2: random layouts
+    p_deictic: float = 0.15  # v2: share of deictic utterances ("chop that one", pointing)
+    p_other: float = 0.5  # v2: "the other bowl" when the referent is a copy not nearest
+    p_iconic: float = 0.25  # v2: share of (non-deictic) gestures that mime the motion
+    p_scene: float = 1.0  # v2: share of samples with a scene image
+    observed: int = 10  # v2: H, the observed history length (predict the other 50 - H)
 
     def __post_init__(self) -> None:
+        if self.version not in (1, 2):
+            raise ConfigError(f"DatasetConfig.version must be 1 or 2, got {self.version!r}")
+        for key in ("p_deictic", "p_other", "p_iconic", "p_scene"):
+            if not 0 <= getattr(self, key) <= 1:
+                raise ConfigError(f"DatasetConfig.{key} must be in [0, 1]")
+        if isinstance(self.observed, bool) or not isinstance(self.observed, int) \
+                or not 1 <= self.observed < self.demo.steps:
+            raise ConfigError(f"DatasetConfig.observed must be an integer in "
+                              f"1..{self.demo.steps - 1}, got {self.observed!r}")
         if self.participants < 3:
             raise ConfigError("DatasetConfig.participants must be >= 3 (one per split)")
         if len(self.fractions) != 3 or min(self.fractions) <= 0:
@@ -151,6 +175,11 @@ class KitchenDataset:
         members = set(self.splits[name])
         return [s for s in self.samples if s.participant in members]
 
+    @property
+    def layouts(self) -> dict[str, set[str]]:
+        """Layout ids per split."""
+        return {name: {s.layout_id for s in self.split(name)} for name in SPLITS}
+
     def with_speech(self, embedder: Embedder) -> KitchenDataset:
         """A copy whose samples carry speech embeddings from ``embedder``."""
         emb = embedder.encode([s.instruction for s in self.samples])  # (N, E)
@@ -175,13 +204,19 @@ class KitchenDataset:
         rng = np.random.default_rng(seed)
         names = [f"K{i + 1:02d}" for i in range(cfg.participants)]
         splits = _split_participants(names, cfg.fractions, rng)
-        drafts = _drafts(n, cfg, rng, splits)
         gen = DemoGenerator(workspace, cfg.demo, cache_dir=plan_cache)
-        trajs = _demonstrations(drafts, gen, seed, progress)
-        samples = []
-        g_rng = np.random.default_rng([seed, 1])
-        for i, (d, pts) in enumerate(zip(drafts, trajs)):
-            samples.append(_sample(i, d, pts, gen, g_rng))
+        if cfg.version == 2:
+            if gen.workspace != Workspace.kitchen():
+                raise ConfigError("DatasetConfig(version=2) lays out the embedded kitchen; "
+                                  "use version=1 for another workspace")
+            samples = build_episodes(n, seed, cfg, gen, splits, rng, progress=progress)
+        else:
+            drafts = _drafts(n, cfg, rng, splits)
+            trajs = _demonstrations(drafts, gen, seed, progress)
+            g_rng = np.random.default_rng([seed, 1])
+            split_of = {p: name for name in SPLITS for p in splits[name]}
+            samples = [_sample(i, d, pts, gen, g_rng, split_of[d.participant])
+                       for i, (d, pts) in enumerate(zip(drafts, trajs))]
         stats = {**gen.stats, "build_seconds": round(time.perf_counter() - t0, 3)}
         data = cls(samples, splits, seed=seed, config=cfg, stats=stats)
         log.info("built %r in %.1f s (%s)", data, stats["build_seconds"], gen.stats)
@@ -197,6 +232,10 @@ class KitchenDataset:
                                "samples": len(self.split(s))}
                        for s in SPLITS},
                 "tasks": {t.label: per_task[t.label] for t in TASKS},
+                "layouts": {s: len(v) for s, v in self.layouts.items()},
+                "referential": {k: sum(s.referential == k for s in self.samples)
+                                for k in ("session", "deictic", "scene")},
+                "with_scene": sum(s.scene is not None for s in self.samples),
                 "with_gesture": sum(s.gesture is not None for s in self.samples),
                 "with_speech": sum(s.speech is not None for s in self.samples),
                 "verified_demonstrations": sum(s.trajectory is not None for s in self.samples),
@@ -247,12 +286,13 @@ def _target(task: Task, gen: DemoGenerator) -> np.ndarray:
 
 
 def _sample(i: int, d: _Draft, pts: np.ndarray, gen: DemoGenerator,
-            rng: np.random.Generator) -> Sample:
+            rng: np.random.Generator, split: Split) -> Sample:
     from ltlkit.trajectory import Trajectory
 
-    gesture = synth_gesture(_target(d.task, gen), d.task.action, rng) if d.gesture else None
+    gesture = synth_gesture(_target(d.task, gen), rng) if d.gesture else None
     return Sample(instruction=d.text, task=d.task.label, action=d.task.action,
                   object=d.task.object, formula=d.task.formula,
                   trajectory=Trajectory(pts, dt=gen.config.dt), gesture=gesture,
                   participant=d.participant, session=d.session, source="kitchen",
-                  uid=f"kitchen:{i}")
+                  uid=f"kitchen:{i}", workspace=gen.workspace,
+                  layout_id=layout_id(gen.workspace), split=split, referent=d.task.object)

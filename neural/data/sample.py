@@ -12,6 +12,7 @@ from ltlkit.neural.data.tasks import TASK_LABELS, task
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
     from ltlkit.trajectory import Trajectory
+    from ltlkit.workspace import Workspace
 
 __all__ = ["N_JOINTS", "Sample"]
 
@@ -26,6 +27,12 @@ class Sample:
     confidence in [0, 1]; ``speech`` an embedding ``(E,)``; ``trajectory`` a 2-D demonstration
     in normalized workspace coordinates. ``formula`` is the task's LTL (a :class:`Formula`;
     a string is parsed).
+
+    Kitchen v2 episodes also carry their layout (``workspace``, ``layout_id``), their split,
+    the top-down ``scene`` (:mod:`.scenes`), the observed history length ``observed`` (models
+    see steps ``0..H-1`` of ``trajectory`` and predict the rest), what resolves a referential
+    instruction (``referential``: "session" = an earlier step, "deictic" = the pointing
+    gesture, "scene" = the image, e.g. "the other bowl") and the region meant (``referent``).
     """
 
     instruction: str
@@ -42,6 +49,14 @@ class Sample:
     uid: str = ""  # unique id within its source, e.g. "natsgld:40:row12"
     start_ms: float | None = None  # utterance time in its session (NatSGLD)
     end_ms: float | None = None
+    # episodes (kitchen v2): the sample's own layout and what the checks use
+    workspace: Workspace | None = None  # its layout (None: the embedded kitchen / unknown)
+    layout_id: str = ""  # short stable id of the layout (layouts.layout_id)
+    split: Literal["", "train", "val", "test"] = ""  # "" when the source has no split
+    scene: np.ndarray | None = None  # (64, 64, 3) uint8 top-down image of the first frame
+    observed: int = 10  # H: the observed history length (steps 0..H-1 of the trajectory)
+    referential: Literal["", "session", "deictic", "scene"] = ""  # what resolves the object
+    referent: str = ""  # the region the instruction's object means (e.g. "bowl_2")
 
     def __post_init__(self) -> None:
         if self.task not in TASK_LABELS:
@@ -60,12 +75,31 @@ class Sample:
             if speech.ndim != 1:
                 raise DataError(f"Sample {self.uid!r}: speech must be (E,), got {speech.shape}")
             object.__setattr__(self, "speech", speech)
+        self._check_episode()
         if self.gesture is not None:
             gesture = np.asarray(self.gesture, dtype=np.float32)
             if gesture.ndim != 3 or gesture.shape[1:] != (N_JOINTS, 3) or len(gesture) == 0:
                 raise DataError(f"Sample {self.uid!r}: gesture must be (F, {N_JOINTS}, 3) with "
                                 f"F >= 1, got {gesture.shape}")
             object.__setattr__(self, "gesture", gesture)
+
+    def _check_episode(self) -> None:
+        if self.split not in ("", "train", "val", "test"):
+            raise DataError(f"Sample {self.uid!r}: split must be 'train', 'val', 'test' or '', "
+                            f"got {self.split!r}")
+        if self.referential not in ("", "session", "deictic", "scene"):
+            raise DataError(f"Sample {self.uid!r}: unknown referential kind "
+                            f"{self.referential!r}")
+        if isinstance(self.observed, bool) or not isinstance(self.observed, int) \
+                or self.observed < 1:
+            raise DataError(f"Sample {self.uid!r}: observed must be an integer >= 1, "
+                            f"got {self.observed!r}")
+        if self.scene is not None:
+            scene = np.asarray(self.scene)
+            if scene.ndim != 3 or scene.shape[2] != 3 or scene.dtype != np.uint8:
+                raise DataError(f"Sample {self.uid!r}: scene must be (S, S, 3) uint8, got "
+                                f"{scene.shape} {scene.dtype}")
+            object.__setattr__(self, "scene", scene)
 
     @property
     def task_index(self) -> int:
@@ -83,7 +117,10 @@ class Sample:
                 "start": "" if traj is None else _xy(traj.points[0]),
                 "end": "" if traj is None else _xy(traj.points[-1]),
                 "gesture_frames": 0 if self.gesture is None else len(self.gesture),
-                "has_speech": self.speech is not None}
+                "has_speech": self.speech is not None, "split": self.split,
+                "layout_id": self.layout_id, "has_scene": self.scene is not None,
+                "observed": self.observed, "referential": self.referential,
+                "referent": self.referent}
 
 
 def _xy(point: np.ndarray) -> str:

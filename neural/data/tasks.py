@@ -85,6 +85,12 @@ class Task:
         return (self.action, self.object)
 
     @property
+    def goal(self) -> str:
+        """The region the task ends in: the last one its template reaches (``F(a & F b)``
+        → ``b``)."""
+        return re.findall(r"F\s*\(?\s*([a-z_]+)", self.template)[-1]
+
+    @property
     def formula(self) -> Formula:
         """The template parsed by :func:`ltlkit.parse` (cached per template)."""
         return _parse(self.template)

@@ -57,7 +57,7 @@ def heldout_suite(renderings: int = 2, seed: int = 0, *, p_gesture: float = 0.8,
         for j, phrase in enumerate(t.heldout):
             for k in range(renderings):
                 style = SpeakerStyle.sample(rng)
-                gesture = synth_gesture(target, t.action, rng) if rng.random() < p_gesture \
+                gesture = synth_gesture(target, rng) if rng.random() < p_gesture \
                     else None
                 out.append(Sample(instruction=speak(phrase, rng, style), task=t.label,
                                   action=t.action, object=t.object, formula=t.formula,
