@@ -316,6 +316,30 @@ def _oversized_column(lines: list[str], start: int) -> tuple[int, bool]:
     return column, quoted
 
 
+def csv_dicts(text: str, error: type[Exception] = DataError
+              ) -> tuple[tuple[str, ...], list[dict[Any, Any]]]:
+    """(header, rows) of a CSV with a header line, read through :func:`csv_records` (so an
+    oversized field is ``error`` naming its line and column). Rows are dicts keyed by the
+    header exactly as :class:`csv.DictReader` makes them: a missing field is ``None``, extra
+    fields are a list under the key ``None``, so callers can reject such rows by name."""
+    records = csv_records(text, error)
+    first = next(records, None)
+    if first is None:
+        return (), []
+    header = tuple(first[1])
+    rows = []
+    for _, values in records:
+        if not values:  # a blank line, skipped as csv.DictReader does
+            continue
+        row: dict[Any, Any] = dict(zip(header, values, strict=False))
+        for name in header[len(values):]:
+            row[name] = None
+        if len(values) > len(header):
+            row[None] = values[len(header):]
+        rows.append(row)
+    return header, rows
+
+
 def csv_records(text: str, error: type[Exception] = DataError) -> Iterator[tuple[int, list[str]]]:
     """Every CSV record of ``text`` with the 1-based line it starts on. A field longer than
     :data:`CSV_FIELD_LIMIT` (often a quote left open, which swallows the rest of the file)

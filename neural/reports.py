@@ -8,12 +8,12 @@ them per participant next to the zero-shot template classifier.
 """
 from __future__ import annotations
 
-import json
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from ltlkit import _io
 from ltlkit.errors import CheckpointError
 
 __all__ = [
@@ -48,11 +48,11 @@ def compare_runs(runs: Sequence[str | Path]) -> list[dict[str, Any]]:
     rows = []
     for run in map(Path, runs):
         try:
-            test = json.loads((run / "test.json").read_text())
+            test = _io.loads_json((run / "test.json").read_text(), CheckpointError)
         except FileNotFoundError:
             raise CheckpointError(f"{run}: no test.json (is it a finished ltlkit train run?)") \
                 from None
-        except json.JSONDecodeError as exc:
+        except CheckpointError as exc:
             raise CheckpointError(f"{run}/test.json: malformed ({exc})") from None
         rows.append({"run": run.name or str(run), "path": str(run), **test})
     return rows

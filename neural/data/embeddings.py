@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
-import json
 import logging
 import os
 import threading
@@ -24,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from ltlkit import _io
 from ltlkit._io import atomic_path
 from ltlkit._progress import bars_enabled, progress
 from ltlkit.errors import ConfigError, DataError, MissingDependencyError
@@ -149,7 +149,7 @@ class Embedder:
                 with np.load(path, allow_pickle=False) as doc:
                     names, arr = [str(k) for k in doc["keys"]], doc["vectors"]
             elif (self.cache_path / "vectors.npy").is_file():  # the earlier two-file cache
-                names = json.loads((self.cache_path / "keys.json").read_text())
+                names = _io.loads_json((self.cache_path / "keys.json").read_text(), DataError)
                 arr = np.load(self.cache_path / "vectors.npy", allow_pickle=False)
             else:
                 return

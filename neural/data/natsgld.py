@@ -12,8 +12,6 @@ rejected with the reason (or raise with ``strict=True``).
 """
 from __future__ import annotations
 
-import csv
-import json
 import logging
 import re
 from collections import Counter
@@ -24,6 +22,7 @@ from typing import Literal
 
 import numpy as np
 
+from ltlkit import _io
 from ltlkit.errors import DataError
 from ltlkit.neural.data.sample import Sample
 from ltlkit.neural.data.tasks import normalize_label, task
@@ -130,12 +129,11 @@ def load_events(path: str | Path) -> Events:
     """Parse one ``events/pNN.dat`` (FEVA JSON). Raises :class:`DataError` naming file/uid/field."""
     path = Path(path)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
+        doc = _io.loads_json(path.read_text(encoding="utf-8"), DataError)
+    except DataError as exc:  # a syntax error, a key given twice, nesting too deep
+        raise DataError(f"{path}: not valid JSON ({exc})") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: cannot read events file: {exc}") from exc
-    except json.JSONDecodeError as exc:
-        raise DataError(f"{path}: not valid JSON (line {exc.lineno}, column {exc.colno}): "
-                        f"{exc.msg}") from exc
     if not isinstance(doc, dict) or not isinstance(doc.get("data"), dict):
         raise DataError(f"{path}: expected a JSON object with a 'data' object of events")
     speech: list[tuple[str, float, float, str]] = []
@@ -189,14 +187,15 @@ def is_instruction(text: str, *, min_words: int = 3) -> bool:
 
 def _read_metadata(path: Path) -> list[dict[str, str]]:
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            if tuple(reader.fieldnames or ()) != METADATA_COLUMNS:
-                raise DataError(f"{path}: header must be {','.join(METADATA_COLUMNS)}, got "
-                                f"{','.join(reader.fieldnames or ())}")
-            return list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        header, rows = _io.csv_dicts(path.read_text(encoding="utf-8"), DataError)
+    except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{path}: cannot read metadata CSV: {exc}") from exc
+    except DataError as exc:
+        raise DataError(f"{path}: {exc}") from None
+    if header != METADATA_COLUMNS:
+        raise DataError(f"{path}: header must be {','.join(METADATA_COLUMNS)}, got "
+                        f"{','.join(header)}")
+    return rows
 
 
 def _parse_row(row: Mapping[str, str | None]) -> tuple[dict[str, object], str | None]:

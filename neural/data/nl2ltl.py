@@ -7,10 +7,10 @@ returns the pairs with a report of rows that failed (and why).
 """
 from __future__ import annotations
 
-import csv
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ltlkit import _io
 from ltlkit.errors import DataError, LtlkitError
 
 __all__ = ["COLUMNS", "NL2LTLPair", "NL2LTLReport", "load_nl2ltl", "prefix_to_infix"]
@@ -90,14 +90,14 @@ def load_nl2ltl(path: str | Path) -> tuple[list[NL2LTLPair], NL2LTLReport]:
 
     file = _find(path)
     try:
-        with file.open(newline="", encoding="utf-8") as fh:
-            reader = csv.DictReader(fh)
-            if tuple(reader.fieldnames or ())[:4] != COLUMNS:
-                raise DataError(f"{file}: header must start with {','.join(COLUMNS)}, got "
-                                f"{','.join(reader.fieldnames or ())}")
-            rows = list(reader)
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        header, rows = _io.csv_dicts(file.read_text(encoding="utf-8"), DataError)
+    except (OSError, UnicodeDecodeError) as exc:
         raise DataError(f"{file}: cannot read: {exc}") from exc
+    except DataError as exc:
+        raise DataError(f"{file}: {exc}") from None
+    if header[:4] != COLUMNS:
+        raise DataError(f"{file}: header must start with {','.join(COLUMNS)}, got "
+                        f"{','.join(header)}")
     pairs, failed = [], []
     for n, row in enumerate(rows, start=1):
         utt, ltl = (row.get("utterance") or "").strip(), (row.get("ltl_formula") or "").strip()

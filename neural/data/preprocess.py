@@ -25,6 +25,7 @@ from typing import Literal
 
 import numpy as np
 
+from ltlkit import _io
 from ltlkit._io import atomic_write
 from ltlkit.errors import ConfigError, DataError
 
@@ -212,10 +213,10 @@ class TrajectoryScaler:
         """Read a scaler written by :meth:`save` (DataError naming the field if malformed)."""
         path = Path(path)
         try:
-            doc = json.loads(path.read_text())
+            doc = _io.loads_json(path.read_text(), DataError)
             return cls(tuple(map(float, doc["lo"])), tuple(map(float, doc["hi"])),
                        tuple(map(float, doc.get("feature_range", (-1.0, 1.0)))))  # type: ignore
-        except (OSError, json.JSONDecodeError) as exc:
-            raise DataError(f"{path}: cannot read trajectory scaler: {exc}") from exc
+        except (OSError, DataError) as exc:
+            raise DataError(f"{path}: cannot read trajectory scaler: {exc}") from None
         except (KeyError, TypeError, ValueError) as exc:
             raise DataError(f"{path}: malformed trajectory scaler field: {exc}") from exc

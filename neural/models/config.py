@@ -13,12 +13,12 @@ torch.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
+from ltlkit import _io
 from ltlkit.errors import ConfigError
 
 __all__ = [
@@ -171,6 +171,11 @@ class TrajectoryConfig(InputConfig):
     # "offset" (position relative to the start) or "position" (absolute, the ablation of the
     # earlier one-shot heads); always differenced into displacements
     parametrization: Literal["displacement", "offset", "position"] = "displacement"
+    # training passes that feed the decoder its own teacher-forced output (parallel scheduled
+    # sampling); 0 = pure teacher forcing, which learns to copy the last displacement and
+    # drifts at inference (synthetic scene task, tiny model: 0.8-1.0x the constant-velocity
+    # ADE with 0 passes, 0.10-0.12x with 2; each pass costs one forward without gradients)
+    rollout_passes: int = 2
     beta: float = 1.0  # weight of L_recon (paper: 1.0)
     gamma: float = 0.1  # weight of L_consistency (paper: 0.1)
     endpoint_weight: float = 1.0  # final-position MSE inside L_recon (what FDE measures)
@@ -183,6 +188,10 @@ class TrajectoryConfig(InputConfig):
         _check_unit(self, "dropout", "history_dropout")
         _check_positive(self, "grad_clip")
         _check_weights(self, "beta", "gamma", "endpoint_weight")
+        if isinstance(self.rollout_passes, bool) or not isinstance(self.rollout_passes, int) \
+                or self.rollout_passes < 0:
+            raise ConfigError(f"{type(self).__name__}.rollout_passes must be an integer >= 0, "
+                              f"got {self.rollout_passes!r}")
         if self.observed >= self.horizon:
             raise ConfigError(f"{type(self).__name__}.observed ({self.observed}) must be below "
                               f"horizon ({self.horizon}): at least one step is predicted")
@@ -375,15 +384,13 @@ def load_run_config(kind: str, path: str | Path | None = None, *,
 
 
 def _read_file(path: Path) -> dict[str, Any]:
-    import yaml
-
     try:
         text = path.read_text()
     except OSError as exc:
         raise ConfigError(f"cannot read config {path}: {exc.strerror}") from None
-    try:
-        data = json.loads(text) if path.suffix.lower() == ".json" else yaml.safe_load(text)
-    except (ValueError, yaml.YAMLError) as exc:  # json.JSONDecodeError is a ValueError
-        raise ConfigError(f"{path}: not valid {'JSON' if path.suffix == '.json' else 'YAML'}"
-                          f" ({exc})") from None
+    try:  # both refuse a key given twice; YAML also refuses aliases
+        data = (_io.loads_json(text, ConfigError) if path.suffix.lower() == ".json"
+                else _io.loads_yaml(text, ConfigError))
+    except ConfigError as exc:
+        raise ConfigError(f"{path}: {exc}") from None
     return data if data is not None else {}

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ltlkit import _io
 from ltlkit._io import atomic_path, atomic_write
 from ltlkit.errors import CheckpointError
 from ltlkit.neural.models.config import RunConfig
@@ -117,15 +118,20 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
     """(config, meta) of a run folder; CheckpointError naming what is missing."""
     run = Path(run_dir)
     try:
-        cfg = RunConfig.from_dict(json.loads((run / "config.json").read_text()),
-                                  where=str(run / "config.json"))
-        meta = json.loads((run / "meta.json").read_text())
+        cfg = RunConfig.from_dict(_run_json(run / "config.json"), where=str(run / "config.json"))
+        meta = _run_json(run / "meta.json")
     except FileNotFoundError as exc:
         raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
             from None
-    except json.JSONDecodeError as exc:
-        raise CheckpointError(f"{run}: malformed run file ({exc})") from None
     return cfg, meta
+
+
+def _run_json(path: Path) -> Any:
+    """A run's JSON file: CheckpointError naming it when malformed (or with a key twice)."""
+    try:
+        return _io.loads_json(path.read_text(), CheckpointError)
+    except CheckpointError as exc:
+        raise CheckpointError(f"{path}: malformed run file ({exc})") from None
 
 
 def _pathway(kind: str, model: Any, cfg: RunConfig, data: Any) -> Any:
@@ -201,7 +207,7 @@ def retest_run(run_dir: str | Path, *, progress: bool = False) -> dict[str, Any]
     model.eval()
     seed_everything(cfg.train.seed)
     pathway = _pathway(cfg.kind, model, cfg, data)
-    old = json.loads((run / "test.json").read_text()) if (run / "test.json").exists() else {}
+    old = _run_json(run / "test.json") if (run / "test.json").exists() else {}
     result = {**{k: old[k] for k in _TRAIN_FIELDS if k in old}, **_test(cfg, pathway, data)}
     result["kind"] = cfg.kind
     _write_json(run / "test.json", result)

@@ -25,6 +25,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from ltlkit import _io
 from ltlkit._io import atomic_path, atomic_write
 from ltlkit._progress import progress
 from ltlkit.errors import CheckpointError
@@ -111,8 +112,13 @@ def read_metrics(path: Path) -> list[dict[str, Any]]:
     """Rows of a ``metrics.csv`` with numbers parsed back (empty list if absent)."""
     if not path.exists():
         return []
-    with open(path, newline="") as fh:
-        return [{k: _number(v) for k, v in row.items()} for row in csv.DictReader(fh)]
+    try:
+        _, rows = _io.csv_dicts(path.read_text(encoding="utf-8"), CheckpointError)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"{path}: cannot read: {exc}") from None
+    except CheckpointError as exc:
+        raise CheckpointError(f"{path}: {exc}") from None
+    return [{k: _number(v) for k, v in row.items()} for row in rows]
 
 
 def _number(text: str) -> Any:
