@@ -32,7 +32,7 @@ import numpy as np
 
 from ltlkit._types import Semantics
 from ltlkit.certificate import Certificate
-from ltlkit.errors import FormulaError, InfeasibleError, LtlkitError
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError, LtlkitError
 from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
@@ -92,6 +92,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
         raise FormulaError("generate needs an instruction or a formula")
     ws = Workspace.resolve(workspace if workspace is not None else "kitchen")
     start_pt = validate_start(ws, start)
+    _check_settings(horizon, vmax, amax, dt, n_samples)
     timings: dict[str, float] = {}
     counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
     reasons: list[str] = []
@@ -121,6 +122,16 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
         return _result(job, planned, instruction, task, formula_source, counts, timings)
     where = ", ".join(f"{v:g}" for v in start_pt)
     raise InfeasibleError(f"no verified trajectory for {spec} from ({where})", reasons)
+
+
+def _check_settings(horizon: int, vmax: float, amax: float, dt: float, n_samples: int) -> None:
+    """ConfigError naming the setting, before any work: the smoother's ranges for ``dt``,
+    ``vmax`` and ``amax`` (a bad one would otherwise surface as "no verified trajectory")."""
+    from ltlkit.synthesis.smoother import SmootherConfig
+
+    if isinstance(n_samples, bool) or not isinstance(n_samples, int) or n_samples < 1:
+        raise ConfigError(f"n_samples must be a positive integer, got {n_samples!r}")
+    SmootherConfig(horizon, dt, vmax, amax).check_ranges()
 
 
 @dataclass(frozen=True)

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from ltlkit.errors import LtlkitError
+from ltlkit.errors import CheckpointError
 from ltlkit.formula import Formula
 
 __all__ = ["ModelBundle", "shared_embedder"]
@@ -25,8 +25,8 @@ class ModelBundle:
     ``ltl-fast/``); with no path, the default cache (``ltlkit demo`` trains it). The speech
     embedder is shared with the intent classifier.
 
-    A run this version cannot load (trained by an older ltlkit, see :func:`~ltlkit.neural.training.experiment.run_is_current`)
-    raises :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache
+    A run this version cannot load (trained by an older ltlkit, see
+    :func:`~ltlkit.neural.training.experiment.run_is_current`) raises :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache
     it is skipped with a warning instead, so :func:`ltlkit.generate` falls back to the planner.
     """
 
@@ -49,7 +49,7 @@ class ModelBundle:
         runs = [r for r in runs if (r / "model.safetensors").is_file()]
         if not runs:
             if path is not None:
-                raise LtlkitError(f"{root}: no trained run (model.safetensors) found")
+                raise CheckpointError(f"{root}: no trained run (model.safetensors) found")
             return None
         if path is None:
             stale = [r for r in runs if not run_is_current(r)]

@@ -3,7 +3,6 @@ alias or a CSV field over the size limit is a typed error naming the file, never
 guess or a ``_csv.Error`` traceback."""
 from __future__ import annotations
 
-
 import pytest
 
 from ltlkit._io import CSV_FIELD_LIMIT

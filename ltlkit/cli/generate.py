@@ -23,7 +23,7 @@ from ltlkit.cli._common import (
     start_point,
     workspace_input,
 )
-from ltlkit.errors import InfeasibleError, LtlkitError
+from ltlkit.errors import ConfigError, InfeasibleError
 
 if TYPE_CHECKING:
     from ltlkit.generation import Generation
@@ -55,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     from ltlkit.generation import generate
 
     if (args.instruction is None) == (args.formula is None):
-        raise LtlkitError("give either an INSTRUCTION or --formula, not both or neither")
+        raise ConfigError("give either an INSTRUCTION or --formula, not both or neither")
     check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
                   Output("--plot", args.plot, plot_suffixes() if args.plot else ()),
                   Output("--certificate", args.certificate),

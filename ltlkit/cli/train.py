@@ -61,7 +61,10 @@ def run(args: argparse.Namespace) -> int:
     if args.no_plots:
         overrides["train"]["plot"] = False
     cfg = load_run_config(args.kind, args.config, overrides=overrides)
-    result = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress)
+    from ltlkit._progress import progress_lines
+
+    with progress_lines():  # a bar on a terminal, else one line per epoch on stderr
+        result = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress)
     if args.json:
         print(json.dumps(result, indent=2, sort_keys=True))
         return 0
