@@ -26,8 +26,9 @@ class ModelBundle:
     embedder is shared with the intent classifier.
 
     A run this version cannot load (trained by an older ltlkit, see
-    :func:`~ltlkit.neural.training.experiment.run_is_current`) raises :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache
-    it is skipped with a warning instead, so :func:`ltlkit.generate` falls back to the planner.
+    :func:`~ltlkit.neural.training.experiment.run_is_current`) raises
+    :class:`~ltlkit.errors.CheckpointError` saying to retrain it; in the default cache it is
+    skipped with a warning instead, so :func:`ltlkit.generate` falls back to the planner.
     """
 
     def __init__(self, generator: Any = None, translator: Any = None) -> None:
