@@ -13,12 +13,14 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ltlkit import _io
 from ltlkit.errors import WorkspaceError
 from ltlkit.region import Region
-from ltlkit.workspace import Workspace
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.workspace import Workspace
 
 __all__ = ["from_dict", "load", "parse_text", "save"]
 
@@ -32,8 +34,9 @@ MAX_TEXT = 4096  # characters in a description or color
 _short = _io.short
 
 
-def load(path: Path) -> Workspace:
-    """Read a ``.yaml``/``.yml``/``.json`` file."""
+def load(path: Path, cls: type[Workspace]) -> Workspace:
+    """Read a ``.yaml``/``.yml``/``.json`` file into a ``cls`` (the Workspace class: passed in,
+    so this module sits below the type it builds)."""
     suffix = path.suffix.lower()
     if suffix not in (".yaml", ".yml", ".json"):
         raise WorkspaceError(f"{path}: unsupported workspace format {suffix!r} "
@@ -42,12 +45,13 @@ def load(path: Path) -> Workspace:
         text = _io.read_text(path, WorkspaceError, limit=MAX_BYTES)
     except WorkspaceError as exc:
         raise WorkspaceError(_io.prefixed(path, exc)) from None
-    return parse_text(text, str(path), "json" if suffix == ".json" else "yaml",
+    return parse_text(text, str(path), "json" if suffix == ".json" else "yaml", cls,
                       default_name=path.stem)
 
 
-def parse_text(text: str, source: str, fmt: str, *, default_name: str = "workspace") -> Workspace:
-    """Parse YAML or JSON text; ``source`` names it in errors."""
+def parse_text(text: str, source: str, fmt: str, cls: type[Workspace], *,
+               default_name: str = "workspace") -> Workspace:
+    """Parse YAML or JSON text into a ``cls``; ``source`` names it in errors."""
     if not text.strip():
         raise WorkspaceError(f"{source}: empty file")
     if len(text) > MAX_BYTES:
@@ -60,7 +64,7 @@ def parse_text(text: str, source: str, fmt: str, *, default_name: str = "workspa
             raise WorkspaceError(f"{source}: {exc}") from None
     else:
         doc = _load_yaml(text, source)
-    return from_dict(doc, source, default_name=default_name)
+    return from_dict(doc, source, cls, default_name=default_name)
 
 
 def _load_yaml(text: str, source: str) -> Any:
@@ -106,8 +110,9 @@ def _numbers(value: Any, what: str, *, count: int | None = None) -> list[float]:
     return out
 
 
-def from_dict(doc: Any, source: str, *, default_name: str = "workspace") -> Workspace:
-    """Validate a document field by field and build the Workspace."""
+def from_dict(doc: Any, source: str, cls: type[Workspace], *,
+              default_name: str = "workspace") -> Workspace:
+    """Validate a document field by field and build the Workspace (a ``cls``)."""
     if not isinstance(doc, dict):
         raise WorkspaceError(f"{source}: expected a mapping with 'regions', got "
                              f"{type(doc).__name__}")
@@ -137,7 +142,7 @@ def from_dict(doc: Any, source: str, *, default_name: str = "workspace") -> Work
     if dim is not None and (not isinstance(dim, int) or isinstance(dim, bool) or dim < 1):
         raise WorkspaceError(f"{source}: field 'dim': must be a positive integer")
     try:
-        ws = Workspace(tuple(regions), bounds=bounds,  # type: ignore[arg-type]
+        ws = cls(tuple(regions), bounds=bounds,  # type: ignore[arg-type]
                        name=name, description=description)
     except WorkspaceError as exc:
         raise WorkspaceError(f"{source}: {_clip(str(exc))}") from None

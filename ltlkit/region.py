@@ -15,8 +15,8 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ltlkit._names import check_ap_name
 from ltlkit.errors import WorkspaceError
-from ltlkit.trajectory import check_ap_name
 
 __all__ = ["DISC_SIDES", "TOLERANCE", "Region", "RegionKind"]
 

@@ -15,6 +15,8 @@ File formats (chosen by suffix; see ``docs/workspace.md``):
 - trace JSON: ``[["a", "b"], [], ["a"]]`` (a list of lists of true propositions) or
   ``{"aps": [...], "trace": [[...], ...]}`` to declare propositions that are never true.
 - trace CSV: a header of proposition names, then one row of ``0``/``1`` per step.
+- trace word (``.word``, or a string where a trace is read): Spot's word syntax,
+  ``a & !b; !a & b; cycle{c; d}`` (:meth:`Trace.from_word`, :meth:`Trace.to_word`).
 
 Rows in trajectory files are counted from 1 (the header is line 1, row 1 is line 2); trace
 steps are counted from 0, like the steps of a verdict.
@@ -28,7 +30,6 @@ Every format carries the loop (``docs/formats.md``).
 """
 from __future__ import annotations
 
-import re
 from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
@@ -38,32 +39,17 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ltlkit import _io
+from ltlkit._names import AP_PATTERN, check_ap_name
 from ltlkit.errors import TraceError, TrajectoryError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.workspace import Workspace
 
-__all__ = ["AP_PATTERN", "Trace", "Trajectory", "check_ap_name"]
-
-#: What an atomic proposition may be called (an identifier; Spot reads it back unchanged).
-AP_PATTERN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
-_RESERVED = frozenset({"true", "false", "F", "G", "X", "U", "R", "W", "M"})
-
-
-def check_ap_name(name: object) -> str | None:
-    """Why ``name`` cannot be an atomic proposition, or None when it can."""
-    if not isinstance(name, str):
-        return f"proposition {name!r} is not a string"
-    if not AP_PATTERN.match(name):
-        return f"invalid proposition name {name!r} (letters, digits and _, not starting with a digit)"
-    if name in _RESERVED:
-        return f"proposition name {name!r} is an LTL keyword"
-    return None
-
+__all__ = ["AP_PATTERN", "Trace", "Trajectory", "check_ap_name", "check_loop"]
 
 # ----------------------------------------------------------------------------- Trajectory
 
-def _check_loop(loop: Any, T: int, error: type[Exception]) -> int | None:
+def check_loop(loop: Any, T: int, error: type[Exception]) -> int | None:
     """``loop`` as an int in ``0 <= loop < T``, or None; ``error`` otherwise."""
     if loop is None:
         return None
@@ -78,7 +64,8 @@ def _check_loop(loop: Any, T: int, error: type[Exception]) -> int | None:
 
 def _check_times(times: np.ndarray, T: int) -> None:
     if times.shape != (T,):
-        raise TrajectoryError(f"times must have shape ({T},) to match the points, got {times.shape}")
+        raise TrajectoryError(f"times must have shape ({T},) to match the points, got "
+                              f"{times.shape}")
     bad = np.flatnonzero(~np.isfinite(times))
     if bad.size:
         raise TrajectoryError(f"row {bad[0] + 1}: time is not finite ({times[bad[0]]})")
@@ -125,7 +112,7 @@ class Trajectory:
                 raise TrajectoryError(f"times must be numbers: {exc}") from None
             _check_times(times, T)
             dt = float((times[-1] - times[0]) / (T - 1)) if T > 1 else float(self.dt)
-        loop = _check_loop(self.loop, T, TrajectoryError)
+        loop = check_loop(self.loop, T, TrajectoryError)
         pts.setflags(write=False)
         times.setflags(write=False)
         object.__setattr__(self, "points", pts)
@@ -329,7 +316,7 @@ class Trace:
         vals.setflags(write=False)
         object.__setattr__(self, "aps", aps)
         object.__setattr__(self, "valuations", vals)
-        object.__setattr__(self, "loop", _check_loop(self.loop, vals.shape[0], TraceError))
+        object.__setattr__(self, "loop", check_loop(self.loop, vals.shape[0], TraceError))
         if self.points is not None:
             pts = np.array(self.points, dtype=float)
             if pts.ndim != 2 or pts.shape[0] != vals.shape[0]:
@@ -436,8 +423,27 @@ class Trace:
         return cls(aps, vals, loop=loop)
 
     @classmethod
+    def from_word(cls, text: str, aps: Sequence[str] | None = None) -> Trace:
+        """From Spot's word syntax: ``"a; !a & b; cycle{c; d}"`` is the prefix ``a``,
+        ``!a & b`` then ``c; d`` forever (``loop=2``). A step is a conjunction of literals
+        (``1`` for nothing true); propositions a step does not name are false. Text without
+        ``cycle{...}`` is a finite trace (``loop=None``). ``aps`` fixes the columns (default:
+        the propositions the word names, sorted)."""
+        from ltlkit import _trace_io
+
+        return _trace_io.from_word(text, aps=aps)
+
+    def to_word(self) -> str:
+        """Spot's word syntax, every proposition named in every step (``a & !b; cycle{!a &
+        b}``); ``spot.parse_word`` reads it when the trace has a loop. Without a loop there is
+        no ``cycle{...}``: write ``trace.with_loop(trace.T - 1)`` for the lasso reading."""
+        from ltlkit import _trace_io
+
+        return _trace_io.to_word(self)
+
+    @classmethod
     def load(cls, path: str | Path) -> Trace:
-        """Read a trace from ``.json`` or ``.csv`` (see the module docstring)."""
+        """Read a trace from ``.json``, ``.csv`` or ``.word`` (see the module docstring)."""
         from ltlkit import _trace_io
 
         path = Path(path)
@@ -446,14 +452,17 @@ class Trace:
                 trace = _trace_io.from_json(_io.read_json(path, TraceError))
             elif path.suffix.lower() == ".csv":
                 trace = _trace_io.from_csv(_io.read_text(path, TraceError))
+            elif path.suffix.lower() == _trace_io.WORD_SUFFIX:
+                trace = _trace_io.from_word(_io.read_text(path, TraceError))
             else:
-                raise TraceError("unsupported trace format (use .json or .csv)")
+                raise TraceError("unsupported trace format (use .json, .csv or .word)")
         except TraceError as exc:
             raise TraceError(_io.prefixed(path, exc)) from None
         return replace(trace, source=str(path))
 
     def save(self, path: str | Path) -> Path:
-        """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...]}``) or ``.csv`` (0/1).
+        """Write to ``.json`` (``{"aps": [...], "trace": [[...], ...], "loop": k}``), ``.csv``
+        (0/1, a ``# loop: k`` line first) or ``.word`` (:meth:`to_word`); ``loop`` only when set.
 
         The file is replaced atomically; raises :class:`TraceError` naming the file when it
         cannot be written.

@@ -273,14 +273,14 @@ class Workspace:
         """Build from a file document; errors name ``source`` and the field."""
         from ltlkit import _workspace_io
 
-        return _workspace_io.from_dict(doc, source)
+        return _workspace_io.from_dict(doc, source, cls)
 
     @classmethod
     def load(cls, path: str | Path) -> Workspace:
         """Read a ``.yaml``/``.yml`` or ``.json`` workspace file (``docs/workspace.md``)."""
         from ltlkit import _workspace_io
 
-        return _workspace_io.load(Path(path))
+        return _workspace_io.load(Path(path), cls)
 
     def save(self, path: str | Path) -> Path:
         """Write as YAML (``.yaml``/``.yml``) or JSON (``.json``)."""
@@ -348,7 +348,8 @@ def _kitchen() -> Workspace:
     from ltlkit import _workspace_io
 
     res = resources.files("ltlkit").joinpath("resources/kitchen.yaml")
-    return _workspace_io.parse_text(res.read_text(encoding="utf-8"), "kitchen.yaml", "yaml")
+    return _workspace_io.parse_text(res.read_text(encoding="utf-8"), "kitchen.yaml", "yaml",
+                                    Workspace)
 
 
 def kitchen() -> Workspace:
