@@ -3,7 +3,10 @@
 Pure numpy over :class:`ltlkit._spot.automata.Tables` (no Spot calls): a batch's letters become
 integer codes, runs are one table gather per letter (two letters per gather when the composed
 table is small), and dead / accepting-forever states being absorbing makes the deciding step a
-binary search.
+binary search. Lassos ``u · v^ω`` (:func:`lasso_codes`) run the cycle lap after lap from the
+state reached after ``u`` until a lap starts in a state some earlier lap started in: the laps
+from there on repeat forever, so the least colour on them decides (the automaton is
+deterministic and complete, so this is exact; at most ``n_states`` laps).
 """
 from __future__ import annotations
 
@@ -84,7 +87,11 @@ class Run:
 
     def letter(self, t: np.ndarray) -> np.ndarray:
         """Class ``(B,)`` of letter ``t (B,)`` of each trace."""
-        rows = np.arange(self.B)
+        return self.letters(np.arange(self.B), t)
+
+    def letters(self, rows: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Classes of letters ``t`` of traces ``rows`` (broadcast together, e.g. ``(R, 1)``
+        rows and ``(R, m)`` steps)."""
         if self.cls is not None:
             return self.cls.ravel().take(rows * self.T + t).astype(np.intp, copy=False)
         assert self.pairs is not None
@@ -155,6 +162,109 @@ def loop_accepts(dst: np.ndarray, color: np.ndarray) -> np.ndarray:
         jump = jump[rows, jump]
     on_cycle = jump                              # 2^k >= n steps in: on the cycle
     return low[rows, on_cycle] % 2 == 0
+
+
+def lasso_codes(run: Run, dst: np.ndarray, color: np.ndarray, status: np.ndarray,
+                loops: np.ndarray, lens: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Verdicts of the lassos ``u · v^ω``, ``u`` the first ``loops[b]`` letters of trace b and
+    ``v`` its letters ``loops[b] .. lens[b]-1``, on a deterministic complete parity-min-even
+    automaton ``dst, color (C, n)`` with per-state ``status (n,)`` (1 good, -1 dead).
+
+    Returns ``codes (B,)`` int8, and where the verdict became certain in a lap after the first
+    (the letters as written are :func:`deciding_steps`' business): ``laps (B,)`` (1 for the
+    second lap, ...; 0 when no later lap decided) and the step ``at (B,)`` (-1 likewise).
+
+    A lap that starts in a good or dead state decides its row (those states are absorbing);
+    the others run lap after lap until one starts where an earlier lap started. Rows are
+    kept sorted by cycle length, longest first, so the rows still inside their cycle at a
+    step are a leading slice (no masks).
+    """
+    B, n = run.B, dst.shape[1]
+    order = np.argsort(-(lens - loops), kind="stable")                   # longest cycle first
+    loops, lens = loops[order], lens[order]
+    cycle = lens - loops                                                  # (B,) >= 1
+    m = int(cycle.max(initial=1))
+    pos = loops[:, None] + np.minimum(np.arange(m)[None, :], (cycle - 1)[:, None])
+    letters = run.letters(order[:, None], pos) * n                        # (B, m) row offsets
+    flat_dst, flat_color = dst.ravel(), color.ravel()
+    big = int(color.max(initial=0)) + 1
+    codes = np.zeros(B, dtype=np.int8)
+    laps = np.zeros(B, dtype=np.int64)
+    at = np.full(B, -1, dtype=np.int64)
+    active = np.arange(B)
+    state = _after_sorted(run, order, loops)
+    starts: list[np.ndarray] = []        # starts[p][i]: the state lap p of row active[i] starts in
+    lows: list[np.ndarray] = []          # lows[p][i]: the least colour seen on that lap
+    lap = 0
+    while active.size:
+        known = status[state] != 0
+        if known.any():                  # good or dead: the verdict holds from here on
+            rows = active[known]
+            codes[rows] = status[state[known]]
+            if lap >= 2:                 # became certain during lap lap-1 (not the first)
+                first = starts[-1][known]
+                at[rows] = loops[rows] + _first_certain(letters[rows], cycle[rows], first,
+                                                        flat_dst, status)
+                laps[rows] = lap - 1
+            keep = ~known
+            active, state = active[keep], state[keep]
+            starts = [s[keep] for s in starts]
+            lows = [lo[keep] for lo in lows]
+        if lap and active.size:          # a lap starting where an earlier one started
+            seen = np.stack(starts) == state[None, :]                     # (lap, A)
+            closed = seen.any(axis=0)
+            if closed.any():
+                period = np.stack(lows)[:, closed]                        # (lap, R)
+                on = np.arange(lap)[:, None] >= seen.argmax(axis=0)[closed][None, :]
+                least = np.where(on, period, big).min(axis=0)
+                codes[active[closed]] = np.where(least % 2 == 0, SATISFIED, VIOLATED)
+                keep = ~closed
+                active, state = active[keep], state[keep]
+                starts = [s[keep] for s in starts]
+                lows = [lo[keep] for lo in lows]
+        if not active.size:
+            break
+        starts.append(state)
+        state, low = _lap(letters[active], cycle[active], state, flat_dst, flat_color, big)
+        lows.append(low)
+        lap += 1
+    out_codes, out_laps, out_at = (np.empty_like(x) for x in (codes, laps, at))
+    out_codes[order], out_laps[order], out_at[order] = codes, laps, at
+    return out_codes, out_laps, out_at
+
+
+def _after_sorted(run: Run, order: np.ndarray, loops: np.ndarray) -> np.ndarray:
+    """States after ``loops[i]`` letters of trace ``order[i]``."""
+    unsorted = np.empty_like(loops)
+    unsorted[order] = loops
+    return run.after(unsorted)[order]
+
+
+def _lap(letters: np.ndarray, cycle: np.ndarray, state: np.ndarray, flat_dst: np.ndarray,
+         flat_color: np.ndarray, big: int) -> tuple[np.ndarray, np.ndarray]:
+    """One lap of each row's cycle (``letters (A, m)`` offsets, ``cycle (A,)`` descending) from
+    ``state (A,)``: the states it ends in and the least colour seen."""
+    state = state.copy()
+    low = np.full(state.shape[0], big, dtype=flat_color.dtype)
+    counts = np.count_nonzero(cycle[:, None] > np.arange(int(cycle.max(initial=0))), axis=0)
+    for j, c in enumerate(counts.tolist()):  # rows still in their cycle: a leading slice
+        index = letters[:c, j] + state[:c]
+        np.minimum(low[:c], flat_color.take(index), out=low[:c])
+        state[:c] = flat_dst.take(index)
+    return state, low
+
+
+def _first_certain(letters: np.ndarray, cycle: np.ndarray, state: np.ndarray,
+                   flat_dst: np.ndarray, status: np.ndarray) -> np.ndarray:
+    """The first cycle step (from 0) after which each row's state is good or dead, in a lap
+    from ``state`` known to end in one."""
+    state = state.copy()
+    first = np.full(state.shape[0], -1, dtype=np.int64)
+    for j in range(int(cycle.max(initial=0))):
+        inside = j < cycle
+        state = np.where(inside, flat_dst.take(letters[:, j] + state), state)
+        first = np.where((first < 0) & inside & (status[state] != 0), j, first)
+    return first
 
 
 def rv_codes(t: Tables, states: np.ndarray) -> np.ndarray:

@@ -10,16 +10,55 @@ from ltlkit._monitor_run import INCONCLUSIVE, SATISFIED, VIOLATED
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.trajectory import Trace
 
-__all__ = ["reason_text", "unknown_aps_message"]
+__all__ = ["loop_refused", "reason_text", "unknown_aps_message"]
 
 _NAMES = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive", VIOLATED: "violated"}
 
 
+def loop_refused(semantics: str, loop: int, what: str) -> str:
+    """Why ``what`` (a trace with a loop at step ``loop``) is not read under ``semantics``."""
+    return (f"{what} has a loop (step {loop}): an infinite word, which semantics "
+            f"{semantics!r} does not read; check it under 'lasso', or drop the loop "
+            "(Trace.with_loop(None)) to read its steps as a finite trace")
+
+
+def _steps(first: int, last: int) -> str:
+    return f"step {first}" if first == last else f"steps {first}..{last}"
+
+
+def _lasso_text(code: int, decided: bool, at: str, holds: str, formula: str, *, loop: int,
+                length: int, step: int, lap: int) -> str:
+    """A lasso verdict over ``u · v^ω`` (``v`` the steps from ``loop``), naming the prefix or
+    the cycle (and the lap past the first) the deciding step is in."""
+    name = _NAMES[code]
+    cycle = _steps(loop, length - 1)
+    if decided:
+        if step < loop:
+            part = f"in the prefix at {at} (prefix {_steps(0, loop - 1)}; {holds})"
+        else:
+            lap_text = f", lap {lap + 1}" if lap else ""
+            part = f"in the cycle at {at} (cycle {cycle}{lap_text}; {holds})"
+        what = ("no infinite continuation can satisfy" if code == VIOLATED
+                else "every infinite continuation satisfies")
+        return f"{name} {part}: {what} {formula}"
+    does = "does not satisfy" if code == VIOLATED else "satisfies"
+    if loop == length - 1:
+        return f"{name}: staying at {at} ({holds}) forever {does} {formula}"
+    after = f" after the prefix ({_steps(0, loop - 1)})" if loop else ""
+    return f"{name}: repeating the cycle ({cycle}) forever{after} {does} {formula}"
+
+
 def reason_text(semantics: str, code: int, decided: bool, at: str,
-                valuation: frozenset[str], formula: str, *, note_next: bool = False) -> str:
+                valuation: frozenset[str], formula: str, *, note_next: bool = False,
+                loop: int | None = None, length: int = 0, step: int = 0, lap: int = 0) -> str:
     """One line: the verdict ``code`` under ``semantics``, decided at ``at`` (a step, maybe
-    with a position) where ``valuation`` held; ``decided``: certain there, not by the end."""
+    with a position) where ``valuation`` held; ``decided``: certain there, not by the end.
+    With a ``loop`` (lasso over ``u · v^ω``, ``length`` steps) the line names the prefix or
+    the cycle ``step`` is in, and its ``lap`` past the first."""
     holds = ", ".join(sorted(valuation)) + " true" if valuation else "nothing true"
+    if loop is not None:
+        return _lasso_text(code, decided, at, holds, formula, loop=loop, length=length,
+                           step=step, lap=lap)
     if code == INCONCLUSIVE:
         return (f"inconclusive at {at} (end of trace, {holds}): some infinite extensions "
                 f"satisfy {formula} and some violate it")

@@ -13,7 +13,7 @@ import json
 import re
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -21,7 +21,9 @@ from ltlkit import _io
 from ltlkit._names import check_ap_name
 from ltlkit._trajectory_io import csv_loop, loop_header
 from ltlkit.errors import TraceError
-from ltlkit.trajectory import Trace
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.trajectory import Trace
 
 __all__ = ["from_csv", "from_json", "from_word", "to_word", "write"]
 
@@ -29,9 +31,10 @@ __all__ = ["from_csv", "from_json", "from_word", "to_word", "write"]
 WORD_SUFFIX = ".word"
 
 
-def from_json(doc: Any) -> Trace:
-    """A trace from a parsed JSON document: a list of lists of true propositions, a Spot word
-    (a string), or ``{"aps": [...], "trace": <list or word>, "loop": k}``."""
+def from_json(doc: Any, cls: type[Trace]) -> Trace:
+    """A trace (a ``cls``: the Trace class, passed in so this module sits below the type it
+    builds) from a parsed JSON document: a list of lists of true propositions, a Spot word (a
+    string), or ``{"aps": [...], "trace": <list or word>, "loop": k}``."""
     aps = None
     loop = None
     if isinstance(doc, dict):
@@ -53,18 +56,19 @@ def from_json(doc: Any) -> Trace:
         if loop is not None:
             raise TraceError("field 'loop' given with a Spot word: the word's cycle{...} is "
                              "its loop; give one of them")
-        return from_word(doc, aps=aps)
+        return from_word(doc, cls, aps=aps)
     if not isinstance(doc, list):
         raise TraceError("expected a list of lists of true propositions (or a Spot word)")
-    return Trace.from_sets(doc, aps=aps, loop=loop)
+    return cls.from_sets(doc, aps=aps, loop=loop)
 
 
 _TRUE = {"1", "true", "t", "yes"}
 _FALSE = {"0", "false", "f", "no", ""}
 
 
-def from_csv(text: str) -> Trace:
-    """A trace from CSV text: a header of propositions, rows of 0/1, maybe a ``# loop: k``."""
+def from_csv(text: str, cls: type[Trace]) -> Trace:
+    """A trace (a ``cls``) from CSV text: a header of propositions, rows of 0/1, maybe a
+    ``# loop: k`` line."""
     rows = _io.csv_rows(text, TraceError)
     if not rows:
         raise TraceError("empty file")
@@ -88,7 +92,7 @@ def from_csv(text: str) -> Trace:
                                  f"expected 0 or 1, got {_io.short(cell)}")
     if vals.shape[0] == 0:
         raise TraceError("empty trace: no steps after the header")
-    return Trace(tuple(aps), vals, loop=csv_loop(text, vals.shape[0], TraceError))
+    return cls(tuple(aps), vals, loop=csv_loop(text, vals.shape[0], TraceError))
 
 
 # ----------------------------------------------------------------------------- Spot words
@@ -197,9 +201,10 @@ class _WordReader:
         literals[text] = value
 
 
-def from_word(text: str, aps: Sequence[str] | None = None) -> Trace:
-    """A trace from Spot's word syntax (``a; !a & b; cycle{c; d}``); ``aps`` fixes the
-    columns (default: every proposition the word names, sorted). TraceError with the column."""
+def from_word(text: str, cls: type[Trace], aps: Sequence[str] | None = None) -> Trace:
+    """A trace (a ``cls``) from Spot's word syntax (``a; !a & b; cycle{c; d}``); ``aps`` fixes
+    the columns (default: every proposition the word names, sorted). TraceError with the
+    column."""
     if not isinstance(text, str):
         raise TraceError(f"a Spot word must be text, got {type(text).__name__}")
     text = text.strip()
@@ -217,7 +222,7 @@ def from_word(text: str, aps: Sequence[str] | None = None) -> Trace:
                 raise TraceError(f"Spot word, step {t}: proposition {ap!r} is not one of the "
                                  f"declared aps {names}")
             vals[t, j] = value
-    return Trace(tuple(names), vals, loop=loop)
+    return cls(tuple(names), vals, loop=loop)
 
 
 def to_word(trace: Trace) -> str:

@@ -4,6 +4,12 @@ A :class:`Certificate` records the formula and semantics, the monitor's verdict 
 step, the workspace (name and content hash), the motion bounds and the measured maxima, and the
 solver statuses. :meth:`Certificate.verify` recomputes every claim from the trajectory and the
 workspace and lists each mismatch; an empty list means the trajectory is certified.
+
+A trajectory with a loop (``Trajectory(..., loop=k)``, semantics ``lasso``) is certified as the
+infinite behaviour: the certificate records ``loop``, the verdict is the monitor's over
+``u · v^ω``, and the measured maxima include the seam, the step from the last point back to
+``points[k]`` (one ``dt``) and the accelerations on either side of it. The ``loop`` field is
+written only when set, so certificates without one read as before.
 """
 from __future__ import annotations
 
@@ -55,6 +61,7 @@ class Certificate:
     ltlkit_version: str = ""
     length: int = 0  # T, the number of points (0: not recorded)
     rounds: int = 0  # repair rounds that were needed (0: plain smoothing sufficed)
+    loop: int | None = None  # the step the last point goes back to (None: no loop)
 
     def __post_init__(self) -> None:
         if self.semantics not in _SEMANTICS:
@@ -81,6 +88,17 @@ class Certificate:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0:
                 raise DataError(f"certificate field {name!r}: expected a number >= 0, "
                                 f"got {_io.short(value)}")
+        if self.loop is not None:
+            if isinstance(self.loop, bool) or not isinstance(self.loop, int) or self.loop < 0:
+                raise DataError(f"certificate field 'loop': expected a step number (an integer "
+                                f">= 0) or null, got {_io.short(self.loop)}")
+            if self.length and self.loop >= self.length:
+                raise DataError(f"certificate field 'loop': step {self.loop} is past the last "
+                                f"point (length {self.length})")
+            if self.semantics != "lasso":
+                raise DataError(f"certificate field 'loop': a loop is an infinite behaviour, "
+                                f"certified under semantics 'lasso', not "
+                                f"{_io.short(self.semantics)}")
         if not isinstance(self.bounds_ok, bool):
             raise DataError(f"certificate field 'bounds_ok': expected true or false, "
                             f"got {_io.short(self.bounds_ok)}")
@@ -102,29 +120,33 @@ class Certificate:
     def issue(cls, trajectory: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
               dt: float | None = None, semantics: str = "finite", norm: str = "box",
               solver_statuses: tuple[str, ...] = (), rounds: int = 0) -> Certificate:
-        """Check ``trajectory`` now (monitor and bounds) and record the outcome."""
+        """Check ``trajectory`` now (monitor and bounds) and record the outcome; its loop, if
+        any, is recorded and checked (semantics ``lasso``, bounds across the seam)."""
         from ltlkit.workspace import Workspace
 
         ws = Workspace.resolve(workspace)
         points = _points(trajectory)
+        loop = getattr(trajectory, "loop", None)
         step_dt = float(dt if dt is not None else getattr(trajectory, "dt", 0.1))
         monitor, cols = workspace_monitor(formula, semantics, ws)
-        verdict = monitor.check(ws.label(points)[:, cols])
-        speed, accel = _motion(points, step_dt, norm)
+        verdict = monitor.check(ws.label(points)[:, cols], loop=loop)
+        speed, accel = _motion(points, step_dt, norm, loop)
         ok = speed <= vmax * (1 + BOUND_RTOL) and accel <= amax * (1 + BOUND_RTOL)
         return cls(formula=monitor.formula, semantics=semantics, verdict=verdict.verdict,
                    step=int(verdict.step), workspace=ws.name,
                    workspace_hash=ws.content_hash(), vmax=float(vmax), amax=float(amax),
                    dt=step_dt, norm=norm, max_speed=speed, max_accel=accel, bounds_ok=bool(ok),
                    solver_statuses=tuple(solver_statuses), length=int(points.shape[0]),
-                   rounds=rounds)
+                   rounds=rounds, loop=loop)
 
     # -- checking ----------------------------------------------------------------------------
     def verify(self, trajectory: Any, workspace: Any) -> list[str]:
         """Every way ``trajectory`` and ``workspace`` disagree with this certificate.
 
-        Recomputes the workspace hash, length, time step, maximum speed and acceleration,
-        whether the bounds hold, and the monitor's verdict and step. Empty list = certified.
+        Recomputes the workspace hash, length, loop, time step, maximum speed and
+        acceleration, whether the bounds hold, and the monitor's verdict and step. Empty list =
+        certified. A trajectory with a loop must have the certificate's loop; a bare array of
+        points is read with the certificate's loop.
         """
         from ltlkit.workspace import Workspace
 
@@ -138,6 +160,14 @@ class Certificate:
         if self.length and points.shape[0] != self.length:
             problems.append(f"trajectory has {points.shape[0]} points, certificate says "
                             f"{self.length}")
+        loop = getattr(trajectory, "loop", self.loop)
+        if loop != self.loop:
+            problems.append(f"trajectory loop is {_loop_text(loop)}, certificate loop is "
+                            f"{_loop_text(self.loop)}")
+        elif loop is not None and loop >= points.shape[0]:
+            problems.append(f"certificate loop {loop} is past the trajectory's last point "
+                            f"({points.shape[0]} points)")
+            return problems
         traj_dt = getattr(trajectory, "dt", None)
         if traj_dt is not None and not math.isclose(float(traj_dt), self.dt, rel_tol=1e-9):
             problems.append(f"trajectory dt = {float(traj_dt):.6g}, certificate dt = "
@@ -146,7 +176,7 @@ class Certificate:
         if problems and any("workspace" in p for p in problems):
             return problems  # labels of another workspace mean nothing here
         monitor, cols = workspace_monitor(self.formula, self.semantics, ws)
-        verdict = monitor.check(ws.label(points)[:, cols])
+        verdict = monitor.check(ws.label(points)[:, cols], loop=self.loop)
         if verdict.verdict != self.verdict or verdict.step != self.step:
             problems.append(f"monitor says {verdict.verdict} at step {verdict.step} "
                             f"({verdict.reason}); certificate says {self.verdict} at step "
@@ -155,7 +185,7 @@ class Certificate:
 
     def _check_bounds(self, points: np.ndarray) -> list[str]:
         problems = []
-        speed, accel = _motion(points, self.dt, self.norm)
+        speed, accel = _motion(points, self.dt, self.norm, self.loop)
         for what, got, claimed, bound in (("speed", speed, self.max_speed, self.vmax),
                                           ("acceleration", accel, self.max_accel, self.amax)):
             if not math.isclose(got, claimed, rel_tol=1e-6, abs_tol=1e-12):
@@ -173,6 +203,8 @@ class Certificate:
         """A JSON-ready dict (with a ``schema`` tag)."""
         doc = asdict(self)
         doc["solver_statuses"] = list(self.solver_statuses)
+        if self.loop is None:
+            del doc["loop"]  # certificates without a loop read as before
         return {"schema": SCHEMA, **doc}
 
     def to_json(self, indent: int | None = 2) -> str:
@@ -259,9 +291,19 @@ def _points(trajectory: Any) -> np.ndarray:
     return pts
 
 
-def _motion(points: np.ndarray, dt: float, norm: str) -> tuple[float, float]:
+def _loop_text(loop: int | None) -> str:
+    return "none" if loop is None else f"step {loop}"
+
+
+def _motion(points: np.ndarray, dt: float, norm: str,
+            loop: int | None = None) -> tuple[float, float]:
     """Max speed and acceleration of ``points (T, d)`` by finite differences, as the smoothers
-    measure them: per-axis magnitude for ``box``, Euclidean norm for ``l2``."""
+    measure them: per-axis magnitude for ``box``, Euclidean norm for ``l2``. With a loop ``k``
+    the points are followed by ``points[k]`` and the point after it in the cycle, which adds
+    every difference of the infinite behaviour that crosses the seam."""
+    if loop is not None:
+        T = points.shape[0]
+        points = points[[*range(T), loop, loop + 1 if loop + 1 < T else loop]]  # (T+2, d)
     def biggest(diffs: np.ndarray) -> float:
         if not diffs.size:
             return 0.0

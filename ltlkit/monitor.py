@@ -4,13 +4,25 @@ Three semantics (every verdict says which):
 
 - ``finite`` (LTLf, default): the trace is the whole behaviour. As in Spot, ``X`` is the *weak*
   next (``X a`` holds at the last step) and ``X[!]`` the *strong* next (false at the last step).
-- ``lasso``: infinite-word LTL over ``prefix · last^ω`` (the robot stays where it stopped).
+- ``lasso``: infinite-word LTL over ``prefix · last^ω`` (the robot stays where it stopped),
+  or, for a trace with a loop (``Trace(..., loop=k)``, ``Trajectory(..., loop=k)``, ``loops=``
+  of :meth:`Monitor.check_batch`), over ``u · v^ω`` with ``u`` the steps before ``k`` and
+  ``v`` the steps from ``k`` to the end: exactly, by running the formula's deterministic parity
+  automaton over the prefix and then over the cycle, lap after lap, until a lap starts in a
+  state an earlier lap started in.
 - ``rv``: 3-valued runtime verification: satisfied if every infinite extension of the trace
   satisfies the formula, violated if none does, inconclusive otherwise.
 
 A verdict's ``step`` (0-based) is where it was decided: for a violation, the first step after
 which no continuation can satisfy; for a satisfaction, the first after which every continuation
-satisfies; otherwise the last step.
+satisfies; otherwise the last step. With a loop the step is in the prefix or in the cycle
+(the verdict and its reason say which, and in which lap of the cycle when not the first); a
+lasso verdict that no single step decides (``G F a`` over a cycle) is given at the last step,
+and its reason names the cycle.
+
+A loop is an infinite word, so ``finite`` and ``rv`` refuse it (:class:`TraceError`): they read
+finite traces. To read a looped trace's T steps as a finite trace drop the loop first
+(``trace.with_loop(None)``).
 
 A trace given by its propositions (a list of sets, a trace file) may mention propositions the
 formula does not use: they cannot change the verdict, so they are most likely typos (``bowel``
@@ -41,12 +53,13 @@ from ltlkit._monitor_run import (
     Run,
     deciding_steps,
     dense_successors,
+    lasso_codes,
     letter_codes,
     loop_accepts,
     rv_codes,
 )
+from ltlkit._monitor_text import loop_refused, unknown_aps_message
 from ltlkit._monitor_text import reason_text as _reason
-from ltlkit._monitor_text import unknown_aps_message
 from ltlkit._types import Semantics
 from ltlkit.errors import ConfigError, FormulaError, TraceError
 
@@ -80,6 +93,8 @@ class Verdict:
 
     ``step`` is the 0-based deciding step, ``valuation`` the propositions true there, ``reason``
     one line of explanation (naming regions and the position when a workspace was used).
+    ``loop`` is the trace's loop (None: none); ``lap`` the lap of the cycle ``step`` is in when
+    it is past the first (0: in the prefix, the first lap, or no loop; 1: the second lap, ...).
     """
 
     verdict: VerdictName
@@ -89,6 +104,8 @@ class Verdict:
     reason: str
     formula: str = ""
     length: int = 0
+    loop: int | None = None
+    lap: int = 0
 
     def __post_init__(self) -> None:
         if self.verdict not in get_args(VerdictName):
@@ -110,7 +127,13 @@ class Verdict:
         """A JSON-ready dict."""
         return {"verdict": self.verdict, "ok": self.ok, "semantics": self.semantics,
                 "step": self.step, "valuation": sorted(self.valuation), "reason": self.reason,
-                "formula": self.formula, "length": self.length}
+                "formula": self.formula, "length": self.length, "loop": self.loop,
+                "lap": self.lap}
+
+    @property
+    def in_cycle(self) -> bool:
+        """Whether ``step`` is in the cycle of a loop (False without a loop)."""
+        return self.loop is not None and self.step >= self.loop
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,6 +148,10 @@ class BatchVerdict:
     #: (B,) bool: the verdict was already certain at ``steps`` (a dead or accepting-forever
     #: state), rather than decided by where the trace ends
     decided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    #: (B,) int64: each trace's loop (-1: none); empty when no trace has a loop
+    loops: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: (B,) int64: the lap of the cycle ``steps`` is in, past the first (0: prefix or first lap)
+    laps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def satisfied(self) -> np.ndarray:
@@ -238,12 +265,16 @@ class Monitor:
         return self._tables.dead[self._states(states)]
 
     # -- checking ----------------------------------------------------------------------------
-    def check_batch(self, vals: np.ndarray, lengths: np.ndarray | None = None) -> BatchVerdict:
+    def check_batch(self, vals: np.ndarray, lengths: np.ndarray | None = None, *,
+                    loops: np.ndarray | None = None) -> BatchVerdict:
         """Check ``vals (B, T, n_ap)`` bool (columns in :attr:`aps` order); ``lengths (B,)``
         integers gives each trace's length (default T; steps beyond are ignored).
 
-        Only bool valuations are read (TraceError naming the dtype otherwise): a float array
-        is most likely points that were never labelled through a workspace.
+        ``loops (B,)`` integers (``lasso`` only): trace b is the infinite word ``u · v^ω`` with
+        ``v`` its steps ``loops[b] .. lengths[b]-1``; ``-1`` is no loop (the last step repeats,
+        as without ``loops``). Only bool valuations are read (TraceError naming the dtype
+        otherwise): a float array is most likely points that were never labelled through a
+        workspace.
         """
         vals = np.asarray(vals)
         if vals.ndim != 3 or vals.shape[2] != len(self.aps):
@@ -257,6 +288,7 @@ class Monitor:
             raise TraceError(f"lengths must be integers of shape ({B},) with values in 1..{T}, "
                              f"got dtype {lens.dtype}, shape {lens.shape}")
         lens = lens.astype(np.int64, copy=False)
+        loop_arr = self._loops(loops, lens)
         k = vals.shape[2]
         dst2 = None
         if k in (1, 2, 4) and T % 2 == 0 and vals.flags.c_contiguous:
@@ -275,32 +307,81 @@ class Monitor:
             codes = np.where(t.accepting[final], SATISFIED, VIOLATED).astype(np.int8)
         elif self.semantics == "rv":
             codes = rv_codes(t, final)
-        else:
+        elif loop_arr is None:
             last = run.letter(lens - 1)
-            loops = loop_accepts(dst, color)                             # (C, n)
-            codes = np.where(loops[last, final], SATISFIED, VIOLATED).astype(np.int8)
+            stays = loop_accepts(dst, color)                             # (C, n)
+            codes = np.where(stays[last, final], SATISFIED, VIOLATED).astype(np.int8)
+        else:
+            starts = np.where(loop_arr < 0, lens - 1, loop_arr)
+            codes, laps, at = lasso_codes(run, dst, color, t.status, starts, lens)
         steps, decided = deciding_steps(t, run, final, codes, lens)
-        return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics, lengths=lens,
-                            decided=decided)
+        if loop_arr is None:
+            return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics,
+                                lengths=lens, decided=decided)
+        later = ~decided & (at >= 0) & (loop_arr >= 0)  # certain only in a later lap
+        return BatchVerdict(codes=codes, steps=np.where(later, at, steps),
+                            semantics=self.semantics, lengths=lens, decided=decided | later,
+                            loops=loop_arr, laps=np.where(later, laps, 0))
 
-    def check(self, trace: Any, *, strict: bool = False) -> Verdict:
+    def _loops(self, loops: Any, lens: np.ndarray) -> np.ndarray | None:
+        """``loops`` as int64 ``(B,)`` in ``-1 .. lens-1``, or None when no trace has one;
+        TraceError for bad values, and for a loop under ``finite`` / ``rv``."""
+        if loops is None:
+            return None
+        arr = np.asarray(loops)
+        B = lens.shape[0]
+        if arr.dtype.kind not in "iu" or arr.shape != (B,):
+            raise TraceError(f"loops must be integers of shape ({B},) (-1: no loop), got "
+                             f"dtype {arr.dtype}, shape {arr.shape}")
+        arr = arr.astype(np.int64)
+        bad = np.flatnonzero((arr < -1) | (arr >= lens))
+        if bad.size:
+            b = int(bad[0])
+            raise TraceError(f"trace {b}: loop {arr[b]} is not a step of the trace (0.."
+                             f"{lens[b] - 1}, or -1 for no loop)")
+        if not (arr >= 0).any():
+            return None
+        if self.semantics != "lasso":
+            b = int(np.flatnonzero(arr >= 0)[0])
+            raise TraceError(loop_refused(self.semantics, int(arr[b]),
+                                           f"trace {b}" if B > 1 else "the trace"))
+        return arr
+
+    def check(self, trace: Any, *, strict: bool = False, loop: int | None = None) -> Verdict:
         """Check one trace: a Trace, a list of lists of true propositions, or an array
         ``(T, n_ap)`` bool in :attr:`aps` order. Propositions a trace does not mention are
-        false throughout.
+        false throughout. A Trace brings its own loop; ``loop`` gives one to an array or a
+        list (a Trace with another loop raises TraceError).
 
         Propositions a trace mentions that are not among :attr:`aps` are ignored with a logged
         warning (a likely typo), or raise :class:`~ltlkit.errors.TraceError` when ``strict``.
         """
-        vals, points = self._valuations(trace, strict=strict)
+        vals, points, loop = self._valuations(trace, strict=strict, loop=loop)
         where = None
         if points is not None:
             def where(step: int) -> str:
                 return f"step {step} at ({', '.join(f'{v:.2f}' for v in points[step])})"
-        return self._verdict(vals, where)
+        return self._verdict(vals, where, loop)
 
     # -- internals ---------------------------------------------------------------------------
-    def _valuations(self, trace: Any, *,
-                    strict: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
+    def _valuations(self, trace: Any, *, strict: bool = False, loop: int | None = None
+                    ) -> tuple[np.ndarray, np.ndarray | None, int | None]:
+        """Valuations ``(T, n_ap)`` in :attr:`aps` order, the points (if any) and the loop."""
+        from ltlkit.trajectory import Trace
+
+        if isinstance(trace, Trace):
+            if loop is not None and trace.loop != loop:
+                raise TraceError(f"loop={loop} given for a trace whose loop is {trace.loop}")
+            loop = trace.loop
+        vals, points = self._columns(trace, strict=strict)
+        if loop is not None:
+            from ltlkit.trajectory import check_loop
+
+            loop = check_loop(loop, vals.shape[0], TraceError)
+        return vals, points, loop
+
+    def _columns(self, trace: Any, *,
+                 strict: bool = False) -> tuple[np.ndarray, np.ndarray | None]:
         from ltlkit.trajectory import Trace
 
         if isinstance(trace, np.ndarray):
@@ -323,9 +404,11 @@ class Monitor:
             log.warning("%s", message)
         return trace.columns(self.aps), trace.points  # propositions it lacks are false
 
-    def _verdict(self, vals: np.ndarray, where: Any = None) -> Verdict:
-        batch = self.check_batch(vals[None])
+    def _verdict(self, vals: np.ndarray, where: Any = None, loop: int | None = None) -> Verdict:
+        loops = None if loop is None else np.array([loop], dtype=np.int64)
+        batch = self.check_batch(vals[None], loops=loops)
         code, step = int(batch.codes[0]), int(batch.steps[0])
+        lap = int(batch.laps[0]) if batch.laps.size else 0
         T = vals.shape[0]
         valuation = frozenset(a for a, v in zip(self.aps, vals[step], strict=True) if v)
         at = f"step {step}" if where is None else where(step)
@@ -333,9 +416,10 @@ class Monitor:
 
         note = self.semantics == "finite" and uses_next(self.formula)
         reason = _reason(self.semantics, code, bool(batch.decided[0]), at, valuation,
-                         self.formula, note_next=note)
+                         self.formula, note_next=note, loop=loop, length=T, step=step, lap=lap)
         return Verdict(verdict=_NAMES[code], semantics=self.semantics, step=step,
-                       valuation=valuation, reason=reason, formula=self.formula, length=T)
+                       valuation=valuation, reason=reason, formula=self.formula, length=T,
+                       loop=loop, lap=lap)
 
     def _classify(self, vals: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Letter classes ``(...)`` of ``vals (..., n_ap)`` and successor tables ``(C, n)``.
@@ -415,12 +499,14 @@ def _step_items(step: Any, t: int) -> list[str]:
 
 
 def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | None = None,
-          semantics: Semantics = "finite", *, strict: bool = False) -> Verdict:
+          semantics: Semantics = "finite", *, strict: bool = False,
+          loop: int | None = None) -> Verdict:
     """Check one trajectory (labelled through ``workspace``, default the kitchen) or trace.
 
     ``trajectory_or_trace``: a :class:`Trajectory`, float points ``(T, d)`` (with a
     workspace), a :class:`Trace`, boolean valuations ``(T, n_ap)``, or a list of lists of
-    true propositions.
+    true propositions. A Trajectory or Trace brings its loop; ``loop`` gives one to points,
+    valuations or lists (``lasso`` only, see the module docstring).
 
     With a workspace every proposition of the formula must be one of its propositions
     (FormulaError otherwise, catching typos); in a bare trace, unmentioned ones are false, and
@@ -438,6 +524,9 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
     if isinstance(data, Trajectory):
         from ltlkit.workspace import Workspace
 
+        if loop is not None and data.loop != loop:
+            raise TraceError(f"loop={loop} given for a trajectory whose loop is {data.loop}")
+        loop = data.loop
         ws = Workspace.resolve(workspace)
         points = data.points
         data = ws.label(points)  # (T, n_ap) in ws.aps order, the monitor's (no Trace copy)
@@ -452,10 +541,10 @@ def check(formula: Any, trajectory_or_trace: Any, workspace: Workspace | str | N
         if ws is None:
             raise
         raise FormulaError(f"{exc} (workspace {ws.name!r})") from None
-    vals, trace_points = monitor._valuations(data, strict=strict)
+    vals, trace_points, loop = monitor._valuations(data, strict=strict, loop=loop)
     points = trace_points if points is None else points
     where = None
     if ws is not None and points is not None:
         def where(step: int) -> str:
             return f"step {step}, {ws.describe(points[step])}"
-    return monitor._verdict(vals, where)
+    return monitor._verdict(vals, where, loop)

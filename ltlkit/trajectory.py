@@ -26,7 +26,7 @@ infinite behaviour ``u · v^ω`` with ``u = steps[:k]`` and ``v = steps[k:]``: a
 step comes step ``k`` again, forever. ``loop=None`` (the default) reads the last step as
 repeating forever (the robot stays where it stopped), which is the same infinite word as
 ``loop=T-1``; the two are still told apart (``==``, files) so a file says what it was given.
-Every format carries the loop (``docs/formats.md``).
+Every format carries the loop (docs/workspace.md, "Loops").
 """
 from __future__ import annotations
 
@@ -214,7 +214,7 @@ class Trajectory:
 
         path = Path(path)
         try:
-            traj = _trajectory_io.read(path, dt=dt)
+            traj = _trajectory_io.read(path, cls, dt=dt)
         except TrajectoryError as exc:
             raise TrajectoryError(_io.prefixed(path, exc)) from None
         if dim is not None and traj.dim != dim:
@@ -431,7 +431,7 @@ class Trace:
         the propositions the word names, sorted)."""
         from ltlkit import _trace_io
 
-        return _trace_io.from_word(text, aps=aps)
+        return _trace_io.from_word(text, cls, aps=aps)
 
     def to_word(self) -> str:
         """Spot's word syntax, every proposition named in every step (``a & !b; cycle{!a &
@@ -449,11 +449,11 @@ class Trace:
         path = Path(path)
         try:
             if path.suffix.lower() == ".json":
-                trace = _trace_io.from_json(_io.read_json(path, TraceError))
+                trace = _trace_io.from_json(_io.read_json(path, TraceError), cls)
             elif path.suffix.lower() == ".csv":
-                trace = _trace_io.from_csv(_io.read_text(path, TraceError))
+                trace = _trace_io.from_csv(_io.read_text(path, TraceError), cls)
             elif path.suffix.lower() == _trace_io.WORD_SUFFIX:
-                trace = _trace_io.from_word(_io.read_text(path, TraceError))
+                trace = _trace_io.from_word(_io.read_text(path, TraceError), cls)
             else:
                 raise TraceError("unsupported trace format (use .json, .csv or .word)")
         except TraceError as exc:

@@ -305,3 +305,129 @@ def test_utf8_bom_does_not_corrupt_the_first_header(tmp_path: Path, name, text, 
     path.write_text(text, encoding="utf-8")
     got = load(path)
     assert (got.T if isinstance(got, Trajectory) else got.aps) == expect
+
+
+# ----------------------------------------------------------------------------- loops
+
+@pytest.mark.parametrize("suffix", [".csv", ".npz", ".json"])
+@pytest.mark.parametrize("loop", [None, 0, 3, 6])
+def test_trajectory_loop_round_trip(tmp_path: Path, suffix: str, loop):
+    traj = Trajectory(np.random.default_rng(1).uniform(0, 1, size=(7, 2)), dt=0.25, loop=loop)
+    back = Trajectory.load(traj.save(tmp_path / f"t{suffix}"))
+    assert back.loop == loop and np.array_equal(back.points, traj.points)
+    assert back == Trajectory(back.points, times=back.times, loop=loop)
+
+
+@pytest.mark.parametrize("suffix", [".json", ".csv", ".word"])
+@pytest.mark.parametrize("loop", [None, 0, 2])
+def test_trace_loop_round_trip(tmp_path: Path, suffix: str, loop):
+    tr = Trace.from_sets([["a"], [], ["a", "c"]], aps=["a", "b", "c"], loop=loop)
+    back = Trace.load(tr.save(tmp_path / f"tr{suffix}"))
+    assert back == tr and back.loop == loop and back.aps == tr.aps
+
+
+def test_loop_attributes_and_copies():
+    traj = Trajectory([[0, 0], [1, 0], [1, 1], [0, 1]], dt=0.5, loop=1)
+    assert traj.loop == 1 and repr(traj).endswith("loop=1)") and traj.seam_dt == 0.5
+    assert np.array_equal(traj.cycle, traj.points[1:])
+    assert traj.with_points(traj.points * 2).loop == 1           # same steps: loop kept
+    assert traj.with_loop(None).loop is None and traj.with_loop(None) != traj
+    assert traj.unrolled(9).loop is None
+    assert traj.unrolled(9).points[:, 0].tolist() == [0, 1, 1, 0, 1, 1, 0, 1, 1]
+    assert traj.with_loop(None).unrolled(6).points[-1].tolist() == [0, 1]  # stays at the end
+    tr = Trace.from_trajectory(traj, Workspace([Region.box("a", (0.5, 0), (1, 1))]))
+    assert tr.loop == 1 and tr.lasso_loop == 1 and tr.with_loop(None).lasso_loop == 3
+    assert tr.with_loop(0).loop == 0 and tr.with_loop(0) != tr
+
+
+@pytest.mark.parametrize("loop, fragment", [
+    (4, r"loop must be a step index in 0..3"),
+    (-1, r"loop must be a step index in 0..3"),
+    (True, "loop must be a step index .an int. or None"),
+    (1.0, "loop must be a step index .an int. or None"),
+    ("1", "loop must be a step index .an int. or None"),
+])
+def test_bad_loops(loop, fragment):
+    with pytest.raises(TrajectoryError, match=fragment):
+        Trajectory(np.zeros((4, 2)), loop=loop)
+    with pytest.raises(TraceError, match=fragment):
+        Trace(("a",), np.zeros((4, 1), dtype=bool), loop=loop)
+    assert Trajectory(np.zeros((4, 2)), loop=np.int64(3)).loop == 3
+
+
+@pytest.mark.parametrize("name, content, fragment", [
+    ("t.csv", "# loop: 2\nx,y\n0,0\n1,1\n", "line 1: '# loop: 2' names step 2, but the file "
+     "has 2 steps"),
+    ("t.csv", "# loop: -1\nx,y\n0,0\n", "'# loop:' needs a step number"),
+    ("t.csv", "x,y\n0,0\n# loop: 0\n# loop: 0\n", "line 4: a second '# loop:' comment"),
+    ("t.json", '{"points": [[0, 0]], "loop": "0"}', "field 'loop' must be a step number"),
+    ("t.json", '{"points": [[0, 0]], "loop": true}', "field 'loop' must be a step number"),
+    ("t.json", '{"points": [[0, 0]], "loop": 1}', "loop must be a step index in 0..0"),
+])
+def test_bad_loops_in_trajectory_files(tmp_path: Path, name, content, fragment):
+    path = tmp_path / name
+    path.write_text(content)
+    with pytest.raises(TrajectoryError, match=re.escape(fragment)):
+        Trajectory.load(path)
+
+
+@pytest.mark.parametrize("loop", [np.float64(1.0), np.array([0, 1])])
+def test_bad_loop_arrays_in_npz(tmp_path: Path, loop):
+    path = tmp_path / "t.npz"
+    np.savez(path, points=np.zeros((3, 2)), loop=loop)
+    with pytest.raises(TrajectoryError, match="array 'loop' must be one integer"):
+        Trajectory.load(path)
+
+
+WORDS = [  # (Spot word, sets per step, loop)
+    ("a; !a & b; cycle{c; d}", [{"a"}, {"b"}, {"c"}, {"d"}], 2),
+    ("cycle{a & b}", [{"a", "b"}], 0),
+    ("(a & !b); 1; cycle{true}", [{"a"}, set(), set()], 2),
+    ("a; b", [{"a"}, {"b"}], None),                    # no cycle: a finite trace
+    ("x1 & !cycle; cycle{!x1 & cycle}", [{"x1"}, {"cycle"}], 1),
+]
+
+
+@pytest.mark.parametrize("text, sets, loop", WORDS)
+def test_spot_words_read_and_written(text, sets, loop):
+    import spot
+
+    tr = Trace.from_word(text)
+    assert tr.sets() == sets and tr.loop == loop
+    assert Trace.from_word(tr.to_word(), aps=tr.aps) == tr
+    if loop is not None:  # Spot reads what ltlkit writes, and ltlkit what Spot prints
+        printed = str(spot.parse_word(tr.to_word()))
+        assert Trace.from_word(printed, aps=tr.aps) == tr
+        assert Trace.from_word(str(spot.parse_word(text)), aps=tr.aps) == tr
+
+
+@pytest.mark.parametrize("text, fragment", [
+    ("a; b | c; cycle{d}", "column 6: a trace step is one valuation: use & and ! only"),
+    ("a; cycle{}", "column 10: expected a proposition, got '}'"),
+    ("a;; b", "column 3: expected a proposition"),
+    ("a & !a", "column 6: 'a' is both true and false in one step"),
+    ("cycle{a}; b", "column 9: nothing may follow cycle{...}"),
+    ("0", "column 1: a step cannot be false"),
+    ("(a & b", "column 7: expected ')'"),
+    ("a b", "column 3: expected ';', got 'b'"),
+    ("a; X", "column 4: proposition name 'X' is an LTL keyword"),
+    ("a @ b", "column 3: expected ';', got '@'"),
+    ("", "empty trace: the Spot word has no steps"),
+])
+def test_bad_spot_words(text, fragment):
+    with pytest.raises(TraceError, match=re.escape(fragment)):
+        Trace.from_word(text)
+
+
+@pytest.mark.parametrize("name, content, fragment", [
+    ("t.json", '{"trace": "a; cycle{b}", "loop": 0}', "field 'loop' given with a Spot word"),
+    ("t.json", '{"trace": "a; cycle{b}", "aps": ["a"]}', "'b' is not one of the declared"),
+    ("t.json", '{"trace": [["a"]], "loop": 1.5}', "field 'loop' must be a step number"),
+    ("t.csv", "# loop: 1\na\n1\n", "'# loop: 1' names step 1, but the file has 1 step "),
+    ("t.word", "a; cycle{b", "column 11: expected '}'"),
+])
+def test_bad_loops_in_trace_files(tmp_path: Path, name, content, fragment):
+    path = tmp_path / name
+    path.write_text(content)
+    with pytest.raises(TraceError, match=re.escape(fragment)):
+        Trace.load(path)

@@ -5,9 +5,12 @@
 
 FORMULA is Spot-syntax text or ``@file``. TRAJECTORY is a trajectory file (CSV with header
 ``x,y[,z][,t]``, NPZ, or JSON points) labelled through the workspace, or a trace file (JSON list
-of lists of true propositions, or CSV with one 0/1 column per proposition). ``--pairs`` reads a
-CSV (header row) or JSON Lines file whose rows have ``formula`` and either ``trajectory`` (a path,
-relative to the pairs file) or ``trace`` (an inline JSON list of lists); one result line per
+of lists of true propositions, CSV with one 0/1 column per proposition, or a ``.word`` file in
+Spot's word syntax ``a; !a & b; cycle{c; d}``). A file's loop (``# loop: k`` in CSV, ``loop``
+in JSON and NPZ, ``cycle{...}`` in a word) is checked as the infinite word ``u · v^ω`` under
+``--semantics lasso``; finite and rv refuse a loop. ``--pairs`` reads a CSV (header row) or
+JSON Lines file whose rows have ``formula`` and either ``trajectory`` (a path, relative to the
+pairs file) or ``trace`` (an inline JSON list of lists, or a Spot word); one result line per
 row, then a summary. A trace that mentions a proposition the formula does not use (a typo
 such as ``bowel`` for ``bowl``?) gets a one-line ``ltlkit: warning: ...`` on stderr naming the
 file and the closest formula proposition; ``--strict`` makes it an error (exit 2). The
@@ -66,8 +69,9 @@ def register(sub: Any) -> None:
     p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
                    help="workspace labelling trajectory points (default: kitchen)")
     p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite",
-                   help="finite: LTLf, X weak / X[!] strong (default); lasso: last step "
-                   "repeats forever; rv: 3-valued over infinite extensions")
+                   help="finite: LTLf, X weak / X[!] strong (default); lasso: the file's "
+                   "loop repeats forever (no loop: the last step); rv: 3-valued over "
+                   "infinite extensions")
     p.add_argument("--strict", action="store_true",
                    help="a trace that mentions a proposition the formula does not use is an "
                    "error (exit 2), not a warning")
@@ -112,13 +116,14 @@ def _run_certificate(args: argparse.Namespace) -> int:
                         "certificate)")
     cert = Certificate.load(args.certificate)
     trajectory = Trajectory.load(given[0])
-    problems = cert.verify(trajectory, args.workspace)
+    problems = cert.verify(trajectory, args.workspace)  # a loop must match the certificate's
     ok = not problems and cert.ok
     if args.json:
         print(json.dumps({"certified": ok, "problems": problems,
                           "certificate": cert.to_dict()}))
     elif ok:
-        print(f"certified: {cert.formula} {cert.verdict} ({cert.semantics}) at step "
+        cycle = "" if cert.loop is None else f", looping back to step {cert.loop}"
+        print(f"certified: {cert.formula} {cert.verdict} ({cert.semantics}{cycle}) at step "
               f"{cert.step}; max speed {cert.max_speed:.4g} <= {cert.vmax:g}, max accel "
               f"{cert.max_accel:.4g} <= {cert.amax:g}")
     else:
@@ -142,10 +147,15 @@ def load_source(path: Path) -> Trace | Trajectory:
         except TrajectoryError as exc:
             raise TrajectoryError(f"{path}: not valid JSON ({exc})") from None
         return Trace.load(path) if _is_trace_doc(doc) else Trajectory.load(path)
+    if suffix == ".word":
+        return Trace.load(path)
     if suffix == ".csv":
-        try:  # the first record (BOM dropped: Excel exports); a malformed one names its line
+        try:  # the first record that is not a comment (such as '# loop: 3'; BOM dropped:
+            # Excel exports); a malformed one names its line
             text = _io.read_text(path, TrajectoryError)
-            header = next(_io.csv_records(text, TrajectoryError), (0, []))[1]
+            records = (cells for _, cells in _io.csv_records(text, TrajectoryError)
+                       if cells and not cells[0].lstrip().startswith("#"))
+            header = next(records, [])
         except TrajectoryError as exc:
             raise TrajectoryError(_io.prefixed(path, exc)) from None
         names = {h.strip().lower() for h in header}
@@ -155,12 +165,15 @@ def load_source(path: Path) -> Trace | Trajectory:
 
 
 def _is_trace_doc(doc: Any) -> bool:
-    """A trace document: ``{"trace": ...}``, ``[]``, ``[[], ...]``, or a list whose elements
+    """A trace document: ``{"trace": ...}``, a Spot word (a string), ``[]``, ``[[], ...]``, or
+    a list whose elements
     (steps, and the items of list steps) hold at least as many strings as numbers -- so a
     malformed trace such as ``[["stove"], "bowl"]`` or ``[["stove"], [3]]`` reaches
     :meth:`Trace.load` and its message, while ``[[0.1, 0.1], [0.2, "y"]]`` stays a trajectory."""
     if isinstance(doc, dict):
         return "trace" in doc
+    if isinstance(doc, str):
+        return True
     if not isinstance(doc, list):
         return False
     leaves = [a for step in doc for a in (step if isinstance(step, list) else [step])]
@@ -218,7 +231,7 @@ def _screen(formula: str, trace: Trace, semantics: str,
     if strict:
         raise TraceError(f"{message} (--strict)")
     kept = tuple(a for a in trace.aps if a in aps)
-    return Trace(kept, trace.columns(kept), source=trace.source), (message,)
+    return Trace(kept, trace.columns(kept), source=trace.source, loop=trace.loop), (message,)
 
 
 def _line(verdict: Verdict, as_json: bool, row: int | None = None) -> str:
@@ -295,7 +308,7 @@ def _pair_formula(where: str, row: dict[str, Any]) -> str:
     return formula
 
 
-def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list:
+def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list | Trace:
     trajectory, trace = row.get("trajectory"), row.get("trace")
     if _given(trajectory) and _given(trace):
         raise DataError(f"{where}: both 'trajectory' and 'trace' given (ambiguous); give one")
@@ -305,13 +318,28 @@ def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list:
     if not _given(trace):
         raise DataError(f"{where}: missing column 'trajectory' or 'trace'")
     if isinstance(trace, str):
+        if not trace.lstrip().startswith(("[", "{", '"')):  # not JSON: a Spot word
+            return _word(where, trace)
         try:
             trace = _io.loads_json(trace, DataError)  # nesting too deep is a DataError too
         except DataError as exc:
             raise DataError(f"{where}, column 'trace': not valid JSON ({exc})") from None
+        if isinstance(trace, str):
+            return _word(where, trace)
     if not isinstance(trace, list):
-        raise DataError(f"{where}, column 'trace': expected a list of lists of propositions")
+        raise DataError(f"{where}, column 'trace': expected a list of lists of propositions "
+                        "or a Spot word")
     return trace
+
+
+def _word(where: str, text: str) -> Trace:
+    """A pairs row's ``trace`` given as a Spot word (``a; cycle{b}``)."""
+    from ltlkit.trajectory import Trace
+
+    try:
+        return Trace.from_word(text)
+    except TraceError as exc:
+        raise DataError(f"{where}, column 'trace': {exc}") from None
 
 
 def _run_pairs(path: Path, args: argparse.Namespace) -> int:
