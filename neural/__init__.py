@@ -38,6 +38,15 @@ _EXPORTS = {
     "TrajectoryScaler": "ltlkit.neural.data.preprocess",
     "preprocess_gesture": "ltlkit.neural.data.preprocess",
     "synth_gesture": "ltlkit.neural.data.gestures",
+    "point_at": "ltlkit.neural.data.gestures",
+    "mime": "ltlkit.neural.data.gestures",
+    "Person": "ltlkit.neural.data.gestures",
+    "LayoutConfig": "ltlkit.neural.data.layouts",
+    "random_layout": "ltlkit.neural.data.layouts",
+    "layout_id": "ltlkit.neural.data.layouts",
+    "render_scene": "ltlkit.neural.data.scenes",
+    "Episode": "ltlkit.neural.data.episodes",
+    "EpisodeMaker": "ltlkit.neural.data.episodes",
     "SampleDataset": "ltlkit.neural.data.loaders",  # imports torch
     "collate": "ltlkit.neural.data.loaders",  # imports torch
     "make_loader": "ltlkit.neural.data.loaders",  # imports torch
@@ -78,7 +87,15 @@ _EXPORTS = {
     "validity": "ltlkit.neural.evaluation.metrics",
     "semantic_accuracy": "ltlkit.neural.evaluation.metrics",
     "formal_report": "ltlkit.neural.evaluation.formal",
+    # the kitchen benchmark (issue 13): baselines, the planner reference, rows and targets
+    "constant_velocity": "ltlkit.neural.evaluation.baselines",
+    "straight_line": "ltlkit.neural.evaluation.baselines",
+    "nearest_episode": "ltlkit.neural.evaluation.baselines",
+    "planner_reference": "ltlkit.neural.evaluation.baselines",
     "compare_runs": "ltlkit.neural.reports",
+    "benchmark_rows": "ltlkit.neural.reports",
+    "format_benchmark": "ltlkit.neural.reports",
+    "check_targets": "ltlkit.neural.reports",
     "ModelBundle": "ltlkit.neural.bundle",
 }
 
@@ -94,6 +111,8 @@ __all__ = [
     "DemoGenerator",
     "Discriminator",
     "Embedder",
+    "Episode",
+    "EpisodeMaker",
     "FusionTransformer",
     "GANConfig",
     "Generator",
@@ -106,8 +125,10 @@ __all__ = [
     "LTLConfig",
     "LTLEncoder",
     "LTLTranslator",
+    "LayoutConfig",
     "ModelBundle",
     "NatsgldReport",
+    "Person",
     "RunConfig",
     "Sample",
     "SampleDataset",
@@ -122,25 +143,37 @@ __all__ = [
     "TrajectorySampler",
     "TrajectoryScaler",
     "ade",
+    "benchmark_rows",
+    "check_targets",
     "collate",
     "compare_runs",
+    "constant_velocity",
     "default_run_dir",
     "evaluate_intent",
     "exact_match",
     "fde",
     "formal_report",
+    "format_benchmark",
     "is_instruction",
+    "layout_id",
     "load_generator",
     "load_ltl_model",
     "load_natsgld",
     "load_nl2ltl",
     "load_run_config",
     "make_loader",
+    "mime",
+    "nearest_episode",
     "paren_balance",
+    "planner_reference",
+    "point_at",
     "prefix_accuracy",
     "preprocess_gesture",
+    "random_layout",
+    "render_scene",
     "retest_run",
     "semantic_accuracy",
+    "straight_line",
     "synth_gesture",
     "task",
     "train_default",
@@ -157,13 +190,16 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
     from ltlkit.neural.data.embeddings import Embedder
-    from ltlkit.neural.data.gestures import synth_gesture
+    from ltlkit.neural.data.episodes import Episode, EpisodeMaker
+    from ltlkit.neural.data.gestures import Person, mime, point_at, synth_gesture
     from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+    from ltlkit.neural.data.layouts import LayoutConfig, layout_id, random_layout
     from ltlkit.neural.data.loaders import SampleDataset, collate, make_loader
     from ltlkit.neural.data.natsgld import NatsgldReport, is_instruction, load_natsgld
     from ltlkit.neural.data.nl2ltl import load_nl2ltl
     from ltlkit.neural.data.preprocess import TrajectoryScaler, preprocess_gesture
     from ltlkit.neural.data.sample import Sample
+    from ltlkit.neural.data.scenes import render_scene
     from ltlkit.neural.data.tasks import (
         ACTIONS,
         KITCHEN_APS,

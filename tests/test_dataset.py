@@ -1,4 +1,7 @@
-"""Kitchen dataset: determinism, splits, verified demonstrations, gestures, torch batches, CLI."""
+"""Kitchen dataset: determinism, splits, verified demonstrations, gestures, torch batches, CLI.
+
+The v2 episodes themselves (layouts, scenes, geometric gestures, leak tests) are in
+tests/test_episodes.py."""
 from __future__ import annotations
 
 import csv
@@ -10,7 +13,7 @@ import pytest
 from ltlkit.errors import ConfigError, DataError
 from ltlkit.monitor import check
 from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
-from ltlkit.neural.data.gestures import synth_gesture
+from ltlkit.neural.data.gestures import pointing_ray, synth_gesture
 from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset, Sample
 from ltlkit.neural.data.tasks import TASK_LABELS, task
 from ltlkit.workspace import Workspace
@@ -21,21 +24,29 @@ def plan_cache(tmp_path_factory):
     return tmp_path_factory.mktemp("plans")
 
 
+# a few short sessions of six speakers: every split has samples
+SMALL = DatasetConfig(participants=6, tasks_per_session=(2, 5))
+
+
 @pytest.fixture(scope="module")
 def data(plan_cache):
-    return KitchenDataset.build(90, seed=7, plan_cache=plan_cache)
+    return KitchenDataset.build(60, seed=7, config=SMALL, plan_cache=plan_cache)
 
 
 def test_build_is_deterministic(data, plan_cache):
-    again = KitchenDataset.build(90, seed=7)  # planned afresh: same as with cached plans
+    again = KitchenDataset.build(60, seed=7, config=SMALL)  # planned afresh: same as cached
     assert [s.instruction for s in again] == [s.instruction for s in data]
-    for a, b in zip(again, data):
+    for a, b in zip(again, data, strict=True):
         np.testing.assert_array_equal(a.trajectory.points, b.trajectory.points)
         assert (a.gesture is None) == (b.gesture is None)
         if a.gesture is not None:
             np.testing.assert_array_equal(a.gesture, b.gesture)
-    other = KitchenDataset.build(90, seed=8, plan_cache=plan_cache)
+        assert a.layout_id == b.layout_id and a.split == b.split
+        np.testing.assert_array_equal(a.scene, b.scene)
+    other = KitchenDataset.build(20, seed=8, config=SMALL, plan_cache=plan_cache)
     assert [s.instruction for s in other] != [s.instruction for s in data]
+    cached = KitchenDataset.build(20, seed=8, config=SMALL, plan_cache=plan_cache)
+    assert cached.stats["plans"] == 0 and cached.stats["plan_cache_hits"] == 20  # keyed by layout
 
 
 def test_splits_are_by_participant(data):
@@ -43,16 +54,17 @@ def test_splits_are_by_participant(data):
     assert not parts["train"] & parts["val"] and not parts["train"] & parts["test"]
     assert not parts["val"] & parts["test"]
     assert sum(len(p) for p in parts.values()) == data.config.participants
-    assert sum(len(data.split(s)) for s in ("train", "val", "test")) == len(data) == 90
+    assert sum(len(data.split(s)) for s in ("train", "val", "test")) == len(data) == 60
     for name, members in parts.items():
         assert {s.participant for s in data.split(name)} <= members
+        assert data.split(name) and all(s.split == name for s in data.split(name))
     with pytest.raises(ConfigError, match="split must be one of"):
         data.split("dev")
 
 
 def test_every_demonstration_satisfies_its_formula(data):
-    ws = Workspace.kitchen()
     for s in data:
+        ws = s.workspace  # the episode's own layout
         assert s.trajectory.T == 50 and s.trajectory.dim == 2
         verdict = check(s.formula, s.trajectory, ws)
         assert verdict.ok, (s.uid, s.task, verdict.reason)
@@ -82,19 +94,21 @@ def test_samples_fields(data):
         if s.gesture is not None:
             assert s.gesture.shape[1:] == (18, 3) and 18 <= len(s.gesture) <= 60
             assert (s.gesture[..., 2] >= 0).all() and (s.gesture[..., 2] <= 1).all()
-    assert sum(s.gesture is not None for s in data) > 45
+    assert sum(s.gesture is not None for s in data) > len(data) / 2
+    assert all(s.observed == 10 and s.scene is not None for s in data)
     for order in sessions.values():  # sessions follow the storyline
         assert order == sorted(order)
 
 
 def test_gesture_points_toward_the_object():
     rng = np.random.default_rng(0)
-    left = synth_gesture(np.array([0.05, 0.88]), "pick", rng, frames=40, noise=0.0)
-    right = synth_gesture(np.array([0.95, 0.2]), "pick", rng, frames=40, noise=0.0)
-    # object on the left of the kitchen: the right wrist (joint 4) moves left and up
-    assert left[20, 4, 0] < left[0, 4, 0] and left[20, 4, 1] > left[0, 4, 1]
-    assert right[20, 7, 0] > right[0, 7, 0]  # object on the right: the left wrist moves right
-    assert left.shape == (40, 18, 3)
+    for target in ([0.05, 0.88], [0.95, 0.2], [0.5, 0.6]):
+        g = synth_gesture(np.array(target), rng, frames=40, noise=0.0)
+        elbow, ray = pointing_ray(g)
+        to_target = np.array(target) - elbow
+        cos = ray @ to_target / np.linalg.norm(to_target)
+        assert cos > np.cos(np.deg2rad(2)), (target, cos)
+        assert g.shape == (40, 18, 3)
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -103,6 +117,11 @@ def test_gesture_points_toward_the_object():
     ({"gesture": np.zeros((5, 17, 3))}, "gesture must be"),
     ({"gesture": np.zeros((0, 18, 3))}, "gesture must be"),
     ({"speech": np.zeros((2, 3))}, "speech must be"),
+    ({"split": "dev"}, "split must be"),
+    ({"scene": np.zeros((64, 64, 3))}, "scene must be"),
+    ({"scene": np.zeros((64, 64), np.uint8)}, "scene must be"),
+    ({"observed": 0}, "observed must be"),
+    ({"referential": "vague"}, "unknown referential kind"),
 ])
 def test_sample_validation(kwargs, message):
     base = {"instruction": "chop it", "task": "CuttingOnion", "action": "cut", "object": "onion",
@@ -115,6 +134,9 @@ def test_sample_validation(kwargs, message):
     ({"participants": 2}, "participants"), ({"p_gesture": 2.0}, "p_gesture"),
     ({"utterances_per_task": (2, 1)}, "utterances_per_task"),
     ({"tasks_per_session": (1, 40)}, "tasks_per_session"),
+    ({"version": 3}, "version"), ({"p_deictic": -0.1}, "p_deictic"),
+    ({"p_scene": 1.5}, "p_scene"), ({"observed": 50}, "observed"), ({"observed": 0}, "observed"),
+    ({"workers": 0}, "workers"),
 ])
 def test_config_validation(kwargs, message):
     with pytest.raises(ConfigError, match=message):
@@ -152,13 +174,19 @@ def test_torch_batch_contract(data):
     assert tuple(batch) == BATCH_KEYS
     shapes = {"speech": (16, 8), "gesture": (16, 30, 18, 3), "gesture_mask": (16, 30),
               "traj": (16, 50, 2), "traj_mask": (16, 50), "start": (16, 2),
-              "traj_abs": (16, 50, 2), "task_id": (16,), "has_speech": (16,)}
+              "traj_abs": (16, 50, 2), "task_id": (16,), "has_speech": (16,),
+              "scene": (16, 3, 64, 64), "has_scene": (16,), "observed": (16,)}
     for key, shape in shapes.items():
         assert tuple(batch[key].shape) == shape, key
-    for key in ("has_speech", "has_gesture", "gesture_mask", "traj_mask"):
+    for key in ("has_speech", "has_gesture", "gesture_mask", "traj_mask", "has_scene"):
         assert batch[key].dtype == torch.bool
-    for key in ("ltl_ids", "task_id", "action_id", "object_id"):
+    for key in ("ltl_ids", "task_id", "action_id", "object_id", "observed"):
         assert batch[key].dtype == torch.long
+    assert batch["scene"].dtype == torch.float32
+    assert 0 <= float(batch["scene"].min()) and float(batch["scene"].max()) <= 1
+    assert batch["has_scene"].all() and (batch["observed"] == 10).all()
+    first = torch.from_numpy(samples[0].scene).permute(2, 0, 1).float() / 255
+    assert torch.allclose(batch["scene"][0], first)
     assert (batch["ltl_ids"][:, 0] == ds.tokenizer.sos_id).all()
     assert batch["has_gesture"].tolist() == [s.gesture is not None for s in samples[:16]]
     assert batch["has_speech"].tolist() == [s.speech is not None for s in samples[:16]]
@@ -179,12 +207,13 @@ def test_torch_dataset_without_trajectories_needs_scaler(data):
     pytest.importorskip("torch")
     from ltlkit.neural.data.loaders import SampleDataset, collate
 
-    bare = [_with(s, trajectory=None) for s in list(data)[:4]]
+    bare = [_with(s, trajectory=None, scene=None) for s in list(data)[:4]]
     with pytest.raises(DataError, match="pass scaler"):
         SampleDataset(bare)
     ds = SampleDataset(bare, scaler=SampleDataset(list(data)[:4]).scaler)
     batch = collate([ds[0], ds[1]])
     assert not batch["traj_mask"].any() and not batch["traj"].any()
+    assert not batch["has_scene"].any() and not batch["scene"].any()  # missing scene: zeros
     with pytest.raises(DataError, match="empty batch"):
         collate([])
 
@@ -199,9 +228,17 @@ def test_cli_build_writes_readable_files(tmp_path, capsys, plan_cache):
     assert "demonstrations verified by the Monitor: 30/30" in capsys.readouterr().out
     with (out / "samples.csv").open() as fh:
         rows = list(csv.DictReader(fh))
-    assert len(rows) == 30 and {"instruction", "task", "formula", "split"} <= set(rows[0])
-    arrays = np.load(out / "arrays.npz")
+    assert len(rows) == 30 and {"instruction", "task", "formula", "split", "layout_id",
+                                "referential"} <= set(rows[0])
+    arrays = np.load(out / "arrays.npz", allow_pickle=False)
     assert arrays["traj"].shape == (30, 50, 2) and "speech" not in arrays
+    assert arrays["scene"].shape == (30, 64, 64, 3) and arrays["scene"].dtype == np.uint8
+    assert arrays["has_scene"].all() and (arrays["observed"] == 10).all()
+    assert [r["layout_id"] for r in rows] == arrays["layout_id"].tolist()
+    layouts = json.loads((out / "layouts.json").read_text())
+    for row in rows[:3]:  # each layout id names its workspace's geometry
+        ws = Workspace.from_dict(layouts[row["layout_id"]])
+        assert ws.content_hash().startswith(row["layout_id"])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["monitor_recheck"] == {"checked": 30, "satisfied": 30}
     assert (out / "samples.png").stat().st_size > 10_000

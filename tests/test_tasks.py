@@ -193,16 +193,22 @@ def test_render_draws_one_number_from_the_callers_generator():
     assert a.random() == b.random()
 
 
-def test_kitchen_dataset_keeps_heldout_phrasings_to_test_speakers():
-    from ltlkit.neural.data.kitchen import KitchenDataset
+def test_kitchen_dataset_keeps_heldout_phrasings_to_their_split():
+    """Train speakers never say a held-out phrasing; val and test speakers each say only the
+    held-out phrasings of their own split (references.pool)."""
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+    from ltlkit.neural.data.references import pool
     from ltlkit.neural.training.run_data import plan_cache_dir
 
-    data = KitchenDataset.build(400, seed=0, plan_cache=plan_cache_dir())
-    held = [_norm(p) for t in TASKS for p in t.heldout]
-    used = {name: sum(any(h in _norm(s.instruction) for h in held) for s in data.split(name))
-            for name in ("train", "val", "test")}
-    assert used["train"] == used["val"] == 0, used
-    assert used["test"] > 0, used
+    data = KitchenDataset.build(72, seed=0, plan_cache=plan_cache_dir(),
+                                config=DatasetConfig(participants=6, tasks_per_session=(2, 5)))
+    held = {name: [_norm(p) for t in TASKS for p in pool(t, name)] for name in ("val", "test")}
+    used = {(name, pool_name): sum(any(h in _norm(s.instruction) for h in hs)
+                                   for s in data.split(name))
+            for name in ("train", "val", "test") for pool_name, hs in held.items()}
+    assert used[("train", "val")] == used[("train", "test")] == 0, used
+    assert used[("val", "test")] == used[("test", "val")] == 0, used
+    assert used[("val", "val")] > 0 and used[("test", "test")] > 0, used
 
 
 @pytest.mark.parametrize("spoken, clean", [

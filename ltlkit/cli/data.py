@@ -1,10 +1,13 @@
 """``ltlkit data``: build the embedded kitchen dataset, or load and measure NatSGLD.
 
 ``ltlkit data build [--n N] [--seed S] --out DIR`` writes ``samples.csv`` (one readable row per
-sample), ``arrays.npz`` (trajectories, gestures, speech embeddings, ids), ``scaler.json`` (the
-trajectory scaler fitted on the training split), ``summary.json`` and ``samples.png`` (a few
-demonstrations over the workspace). Every demonstration is re-checked by the Monitor before
-anything is written; exit status 1 if one fails.
+sample: split, layout id, instruction, task, formula, ...), ``arrays.npz`` (trajectories,
+gestures, scene images ``(N, 64, 64, 3)`` uint8 with ``has_scene``, speech embeddings, ids,
+splits, layout ids, observed lengths), ``layouts.json`` (each layout id's workspace document),
+``scaler.json`` (the trajectory scaler fitted on the training split), ``summary.json`` and
+``samples.png`` (a contact sheet: a few layouts with their demonstrations, and their scenes).
+Every demonstration is re-checked by the Monitor in its own layout before anything is written;
+exit status 1 if one fails. ``--workers K`` draws episodes in K processes (same samples).
 
 ``ltlkit data natsgld ROOT`` prints the loader report (rows read / aligned / rejected by reason)
 and the zero-shot intent accuracy per participant, without and with session context.
@@ -25,7 +28,8 @@ from ltlkit.cli._common import Output, check_outputs, ensure_dir
 from ltlkit.errors import ConfigError, DataError
 
 #: the files ``data build`` writes into its --out folder
-BUILD_FILES = ("samples.csv", "arrays.npz", "scaler.json", "summary.json", "samples.png")
+BUILD_FILES = ("samples.csv", "arrays.npz", "layouts.json", "scaler.json", "summary.json",
+               "samples.png")
 
 __all__ = ["register", "run"]
 
@@ -46,6 +50,8 @@ def register(sub: Any) -> None:
                    help="keep plans here between runs (default ~/.cache/ltlkit/plans)")
     b.add_argument("--plot-samples", type=int, default=6, metavar="K",
                    help="demonstrations drawn in samples.png (default 6; 0 = no plot)")
+    b.add_argument("--workers", type=int, default=1, metavar="K",
+                   help="processes drawing episodes (default 1; the samples do not depend on it)")
     b.add_argument("--json", action="store_true", help="print the summary as JSON")
     b.set_defaults(func=run_build)
     n = inner.add_parser("natsgld", help="load NatSGLD: report and zero-shot intent accuracy")
@@ -68,10 +74,12 @@ def run_build(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ltlkit.neural.data.embeddings import default_cache_dir
-    from ltlkit.neural.data.kitchen import KitchenDataset
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
 
     if args.n < 1:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
+    if args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
     check_outputs(Output("--out", args.out, folder=True, writes=BUILD_FILES),
                   Output("--plan-cache", args.plan_cache, folder=True))
     out = ensure_dir(args.out)
@@ -82,8 +90,11 @@ def run_build(args: argparse.Namespace) -> int:
         from ltlkit.neural.data.embeddings import Embedder
 
         embedder = Embedder(progress=True)
-    data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
-                                progress=True)
+    from ltlkit._progress import progress_lines
+
+    with progress_lines():  # a bar on a terminal, else a line per stage on stderr
+        data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
+                                    progress=True, config=DatasetConfig(workers=args.workers))
     verified = _verify(data)
     summary = {**data.summary(), "monitor_recheck": verified,
                "total_seconds": round(time.perf_counter() - t0, 1)}
@@ -94,6 +105,8 @@ def run_build(args: argparse.Namespace) -> int:
     _write_csv(out / "samples.csv", data)  # each file replaced atomically
     with atomic_path(out / "arrays.npz", error=DataError) as tmp:
         np.savez_compressed(tmp, **_arrays(data))
+    layouts = {s.layout_id: s.workspace.to_dict() for s in data if s.workspace is not None}
+    atomic_write(out / "layouts.json", json.dumps(layouts, sort_keys=True), error=DataError)
     with atomic_path(out / "scaler.json", error=DataError) as tmp:
         _scaler(data).save(tmp)
     if args.plot_samples > 0:
@@ -111,30 +124,28 @@ def run_build(args: argparse.Namespace) -> int:
 
 
 def _verify(data: Any) -> dict[str, int]:
-    """Re-check every demonstration with a fresh Monitor per formula (batch)."""
-    from collections import defaultdict
-
+    """Re-check every demonstration in its own layout with a fresh Monitor per formula."""
     import numpy as np
 
     from ltlkit.monitor import Monitor
     from ltlkit.workspace import Workspace
 
-    ws = Workspace.kitchen()
-    groups: dict[str, list[Any]] = defaultdict(list)
+    kitchen = Workspace.kitchen()
+    checked = ok = 0
     for s in data:
-        if s.trajectory is not None:
-            groups[str(s.formula)].append(s.trajectory.points)
-    ok = 0
-    for formula, pts in groups.items():
-        mon = Monitor(formula, "finite")
+        if s.trajectory is None:
+            continue
+        ws = s.workspace or kitchen
+        mon = Monitor(str(s.formula), "finite")
         cols = [ws.aps.index(a) for a in mon.aps]
-        ok += int(mon.check_batch(ws.label(np.stack(pts))[..., cols]).satisfied.sum())
-    return {"checked": sum(len(v) for v in groups.values()), "satisfied": ok}
+        checked += 1
+        ok += int(mon.check_batch(ws.label(np.asarray(s.trajectory.points)[None])[..., cols])
+                  .satisfied[0])
+    return {"checked": checked, "satisfied": ok}
 
 
 def _write_csv(path: Path, data: Any) -> None:
-    split_of = {p: name for name, ps in data.splits.items() for p in ps}
-    rows = [{"split": split_of[s.participant], **s.to_row()} for s in data]
+    rows = [s.to_row() for s in data]
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(rows[0]))
     writer.writeheader()
@@ -155,14 +166,21 @@ def _arrays(data: Any) -> dict[str, Any]:
         if s.gesture is not None:
             gest[i, :len(s.gesture)] = s.gesture
             glen[i] = len(s.gesture)
-    split_of = {p: k for k, name in enumerate(("train", "val", "test"))
-                for p in data.splits[name]}
+    size = next((s.scene.shape[0] for s in samples if s.scene is not None), 64)
+    scene = np.zeros((len(samples), size, size, 3), np.uint8)  # (N, S, S, 3)
+    for i, s in enumerate(samples):
+        if s.scene is not None:
+            scene[i] = s.scene
+    splits = ("train", "val", "test")
     out = {"traj": np.stack([s.trajectory.points for s in samples]).astype(np.float32),
-           "gesture": gest, "gesture_len": glen,
+           "gesture": gest, "gesture_len": glen, "scene": scene,
+           "has_scene": np.array([s.scene is not None for s in samples]),
            "task_id": np.array([TASK_LABELS.index(s.task) for s in samples]),
            "action_id": np.array([ACTIONS.index(s.action) for s in samples]),
            "object_id": np.array([OBJECTS.index(s.object) for s in samples]),
-           "split": np.array([split_of[s.participant] for s in samples]),
+           "split": np.array([splits.index(s.split) for s in samples]),
+           "observed": np.array([s.observed for s in samples], np.int64),
+           "layout_id": np.array([s.layout_id for s in samples]),
            "uid": np.array([s.uid for s in samples])}
     if all(s.speech is not None for s in samples):
         out["speech"] = np.stack([s.speech for s in samples])  # (N, E)
@@ -180,6 +198,7 @@ def _scaler(data: Any) -> Any:
 
 
 def _plot(data: Any, path: Path, k: int) -> None:
+    """A contact sheet: ``k`` episodes of different tasks over their layouts, their scenes."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -194,11 +213,18 @@ def _plot(data: Any, path: Path, k: int) -> None:
     for s in data:
         first.setdefault(s.task, s)
     chosen = [first[t] for t in dict.fromkeys(wanted) if t in first]
-    fig, ax = plt.subplots(figsize=(7, 7))
-    Workspace.kitchen().plot(ax, [s.trajectory for s in chosen],
-                             legend=[f"{s.task}: {s.instruction[:30]}" for s in chosen],
-                             title=f"{len(chosen)} verified demonstrations")
-    ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8)
+    fig, axes = plt.subplots(2, len(chosen), figsize=(3.2 * len(chosen), 6.6), squeeze=False)
+    for j, s in enumerate(chosen):
+        ws = s.workspace or Workspace.kitchen()
+        ws.plot(axes[0, j], [s.trajectory], title=f"{s.task} ({s.split})\n{s.instruction[:34]}")
+        axes[0, j].title.set_fontsize(7)
+        axes[0, j].tick_params(labelsize=6)
+        if s.scene is not None:
+            axes[1, j].imshow(s.scene)
+        axes[1, j].set_title(f"scene {s.layout_id}", fontsize=7)
+        axes[1, j].axis("off")
+    fig.suptitle(f"{len(chosen)} episodes: layout with its verified demonstration, and the "
+                 "top-down scene", fontsize=9)
     save_figure(fig, path, dpi=110)
 
 

@@ -148,10 +148,10 @@ class DemoGenerator:
         """``count`` verified demonstrations ``(count, T, 2)`` near the plan from ``start``."""
         base = self.plan_points(formula, start)  # (T, 2)
         cols = self.columns(formula)
-        out = np.empty((count,) + base.shape)
+        out = np.empty((count, *base.shape))
         todo = np.arange(count)
         scale = 1.0
-        for attempt in range(self.config.max_tries + 1):
+        for _ in range(self.config.max_tries + 1):
             if not len(todo):
                 break
             cand = self._perturb(base, len(todo), rng, scale, cols)  # (b, T, 2)

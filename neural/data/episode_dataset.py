@@ -21,9 +21,11 @@ never change another's.
 from __future__ import annotations
 
 import logging
+import multiprocessing
 from collections import defaultdict
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -32,16 +34,17 @@ from ltlkit.errors import DataError
 from ltlkit.neural.data.demonstrations import START_CLUSTERS
 from ltlkit.neural.data.episodes import Episode, EpisodeMaker
 from ltlkit.neural.data.gestures import Person, mime, point_at
-from ltlkit.neural.data.layouts import instances, layout_id
+from ltlkit.neural.data.layouts import LayoutConfig, instances, layout_id
 from ltlkit.neural.data.leaks import TextIndex
 from ltlkit.neural.data.phrasing import SpeakerStyle, speak, vary
 from ltlkit.neural.data.references import deictic, other_reference, pool
 from ltlkit.neural.data.sample import Sample
 from ltlkit.neural.data.scenes import render_scene
 from ltlkit.neural.data.tasks import TASKS, Task
+from ltlkit.neural.data.tasks import task as task_of
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit.neural.data.demonstrations import DemoGenerator
+    from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
     from ltlkit.neural.data.kitchen import DatasetConfig
 
 __all__ = ["build_episodes"]
@@ -50,7 +53,7 @@ log = logging.getLogger(__name__)
 
 Split = Literal["train", "val", "test"]
 Kind = Literal["", "session", "deictic", "scene"]
-_RETEXT = 40  # redraws of an utterance that nearly duplicates an earlier split's
+_RETEXT = 20  # redraws of an utterance that nearly duplicates an earlier split's
 
 
 @dataclass(frozen=True)
@@ -68,7 +71,7 @@ class _Draft:
 def _drafts(n: int, cfg: DatasetConfig, rng: np.random.Generator,
             splits: dict[str, tuple[str, ...]]) -> list[_Draft]:
     """The text side of ``n`` samples: sessions of participants walking the storyline."""
-    split_of = {p: s for s in ("train", "val", "test") for p in splits[s]}
+    split_of: dict[str, Split] = {p: s for s in ("train", "val", "test") for p in splits[s]}
     names = sorted(split_of)
     styles = {p: SpeakerStyle.sample(rng) for p in names}
     sessions: dict[str, int] = defaultdict(int)
@@ -88,8 +91,8 @@ def _drafts(n: int, cfg: DatasetConfig, rng: np.random.Generator,
                 if refer:  # a back-reference: val and test speakers use their deictic phrasings
                     kind = "session" if split_of[pid] == "train" else "deictic"
                 gesture = kind == "deictic" or rng.random() < cfg.p_gesture
-                out.append(_Draft(t, pid, f"{pid}-s{sessions[pid]}", split_of[pid],  # type: ignore
-                                  cluster, kind, gesture, styles[pid]))
+                out.append(_Draft(t, pid, f"{pid}-s{sessions[pid]}", split_of[pid], cluster,
+                                  kind, gesture, styles[pid]))
                 if len(out) == n:
                     return out
             cluster = int(rng.integers(len(START_CLUSTERS))) if rng.random() < 0.3 else cluster
@@ -134,25 +137,72 @@ def _gesture(d: _Draft, ep: Episode, rng: np.random.Generator, p_iconic: float
     return point_at(here, rng, person=person)
 
 
-def _episodes(drafts: list[_Draft], maker: EpisodeMaker, seed: int, progress: bool
-              ) -> list[Episode]:
+_WORKER: dict[str, EpisodeMaker] = {}
+
+
+def _init_worker(demo: DemoConfig, layout: LayoutConfig, cache_dir: str | None) -> None:
+    """A worker process's own maker (its smoother, plan cache folder and statistics)."""
+    from ltlkit.neural.data.demonstrations import DemoGenerator
+
+    _WORKER["maker"] = EpisodeMaker(DemoGenerator("kitchen", demo, cache_dir=cache_dir), layout)
+
+
+def _one(job: tuple[str, int, int, int]) -> tuple[Episode, dict[str, int]]:
+    """One episode in a worker; returns it and the worker's statistics so far (then reset)."""
+    maker = _WORKER["maker"]
+    label, cluster, seed, i = job
+    ep = maker.make(task_of(label), np.random.default_rng([seed, 3, i]), cluster=cluster)
+    stats = dict(maker.gen.stats)
+    for k in maker.gen.stats:
+        maker.gen.stats[k] = 0
+    return ep, stats
+
+
+def _episodes(drafts: list[_Draft], maker: EpisodeMaker, seed: int, progress: bool,
+              workers: int) -> list[Episode]:
+    """One episode per draft, in ``workers`` processes or here; the same either way: each is
+    drawn from its own stream, and a repeated layout id is redrawn here afterwards."""
+    jobs = [(d.task.label, d.cluster, seed, i) for i, d in enumerate(drafts)]
+    bar: _progress.Progress[Any] = _progress.progress(total=len(jobs), desc="demonstrations",
+                                                      unit="episode", enabled=progress)
+    out: list[Episode] = []
+    if workers > 1 and len(jobs) > 1:
+        gen = maker.gen
+        # fork as torch's DataLoader workers do (spawn would re-run a caller's main script)
+        methods = multiprocessing.get_all_start_methods()
+        ctx = multiprocessing.get_context("fork" if "fork" in methods else "spawn")
+        with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                 initargs=(gen.config, maker.layout_config,
+                                           str(gen.cache_dir) if gen.cache_dir else None)) as ex:
+            for ep, stats in ex.map(_one, jobs, chunksize=8):
+                for k, v in stats.items():
+                    gen.stats[k] = gen.stats.get(k, 0) + v
+                out.append(ep)
+                bar.update(1)
+    else:
+        for label, cluster, _, i in jobs:
+            out.append(maker.make(task_of(label), np.random.default_rng([seed, 3, i]),
+                                  cluster=cluster))
+            bar.update(1)
+    bar.close()
     taken: set[str] = set()
-    out = []
-    for i in _progress.progress(range(len(drafts)), desc="episodes", unit="episode",
-                                enabled=progress):
-        d = drafts[i]
-        ep = maker.make(d.task, np.random.default_rng([seed, 3, i]), cluster=d.cluster,
-                        taken=taken)
-        taken.add(layout_id(ep.layout))
-        out.append(ep)
+    for i, ep in enumerate(out):
+        if layout_id(ep.layout) in taken:  # practically never: redraw it, knowing the others
+            out[i] = maker.make(drafts[i].task, np.random.default_rng([seed, 3, i, 1]),
+                                cluster=drafts[i].cluster, taken=taken)
+        taken.add(layout_id(out[i].layout))
     return out
 
 
 def _texts(drafts: list[_Draft], others: list[bool], seed: int) -> list[str]:
-    """Utterances, with val and test ones redrawn off near-duplicates of earlier splits."""
+    """Utterances, with val and test ones redrawn off near-duplicates of earlier splits.
+
+    A draft whose every redraw collides becomes deictic (with a pointing gesture): the deictic
+    phrasings of each split share no content words with another split's. ``drafts`` is
+    updated in place."""
     texts = [_utterance(d, np.random.default_rng([seed, 5, i, 0]), o)
-             for i, (d, o) in enumerate(zip(drafts, others))]
-    index = TextIndex(t for t, d in zip(texts, drafts) if d.split == "train")
+             for i, (d, o) in enumerate(zip(drafts, others, strict=True))]
+    index = TextIndex(t for t, d in zip(texts, drafts, strict=True) if d.split == "train")
     redrawn = 0
     for split in ("val", "test"):
         mine = [i for i, d in enumerate(drafts) if d.split == split]
@@ -160,7 +210,10 @@ def _texts(drafts: list[_Draft], others: list[bool], seed: int) -> list[str]:
             attempt = 0
             while index.hits(texts[i]):
                 attempt += 1
-                if attempt > _RETEXT:
+                if attempt == _RETEXT and drafts[i].kind != "deictic":
+                    drafts[i] = replace(drafts[i], kind="deictic", gesture=True)
+                    others[i] = False
+                elif attempt > 2 * _RETEXT:
                     raise DataError(f"sample {i} ({drafts[i].task.label}, {split}): every "
                                     f"phrasing nearly duplicates an earlier split's")
                 texts[i] = _utterance(drafts[i], np.random.default_rng([seed, 5, i, attempt]),
@@ -180,12 +233,12 @@ def build_episodes(n: int, seed: int, cfg: DatasetConfig, gen: DemoGenerator,
 
     drafts = _drafts(n, cfg, rng, splits)
     maker = EpisodeMaker(gen, cfg.layout)
-    episodes = _episodes(drafts, maker, seed, progress)
+    episodes = _episodes(drafts, maker, seed, progress, cfg.workers)
     others = [_says_other(d, ep, np.random.default_rng([seed, 4, i]), cfg.p_other)
-              for i, (d, ep) in enumerate(zip(drafts, episodes))]
+              for i, (d, ep) in enumerate(zip(drafts, episodes, strict=True))]
     texts = _texts(drafts, others, seed)
     samples = []
-    for i, (d, ep, text, other) in enumerate(zip(drafts, episodes, texts, others)):
+    for i, (d, ep, text, other) in enumerate(zip(drafts, episodes, texts, others, strict=True)):
         g_rng = np.random.default_rng([seed, 6, i])
         gesture = _gesture(d, ep, g_rng, cfg.p_iconic)
         scene = render_scene(ep.layout) if g_rng.random() < cfg.p_scene else None

@@ -135,50 +135,76 @@ class EpisodeMaker:
         """Human-like candidates ``(b, T, 2)`` of ``base (T, 2)`` (see the module docstring)."""
         c = self.gen.config
         scale = np.array(_SCALES)[:, None]  # (b, 1)
-        b, T = len(scale), base.shape[0]
-        s = np.linspace(0.0, 1.0, T)  # (T,)
-        t = np.arange(T)
-        # speed profile and hesitation: u(s) = normalized integral of a positive speed
-        speed = 1 + rng.uniform(-0.3, 0.6, (b, 1)) * scale * np.sin(np.pi * s) ** 2  # (b, T)
-        pause = (rng.random((b, 1)) < c.hesitate) * rng.uniform(0.5, 0.9, (b, 1))
-        where, width = rng.uniform(0.2, 0.8, (b, 1)), rng.uniform(0.03, 0.08, (b, 1))
-        speed *= 1 - np.minimum(1.0, 2 * scale) * pause * np.exp(-((s - where) / width) ** 2)
-        speed = np.clip(speed, 0.05, None)
-        u = np.concatenate([np.zeros((b, 1)), np.cumsum(speed[:, 1:] + speed[:, :-1], 1)], 1)
-        u /= u[:, -1:]  # (b, T): the share of the path done at each step
         cols = g.columns(formula)
         keys = _key_steps(g.workspace.label(base)[:, cols])
+        u = _progress(rng, scale, base.shape[0], c.hesitate)  # (b, T)
         path = np.stack([_warp(base, ub, keys) for ub in u])  # (b, T, 2)
-        damp = g._damping(path, cols)[..., None]  # (b, T, 1)
-        # a lateral detour and a wobble, faded where a formula proposition changes
-        tang = np.gradient(path, axis=1)  # (b, T, 2)
-        normal = np.stack([-tang[..., 1], tang[..., 0]], -1)
-        normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
-        centre, sigma = rng.uniform(0.25, 0.75, (b, 1)) * (T - 1), rng.uniform(3, 8, (b, 1))
-        amp = rng.normal(0.0, c.detour, (b, 1)) * scale
-        detour = (amp * np.exp(-((t - centre) / sigma) ** 2))[..., None] * normal
-        k = np.arange(1, 4)
-        coef = rng.normal(0.0, c.wobble, (b, 3, 2)) * scale[..., None] / k[None, :, None]
-        wobble = np.einsum("tk,bkd->btd", np.sin(np.pi * s[:, None] * k[None]), coef)
-        path = path + (detour + wobble) * damp
+        damp = g._damping(path, cols)[..., None]  # (b, T, 1): 0 where a proposition changes
+        path = path + _lateral(rng, path, scale, c.detour, c.wobble) * damp
         # the end point moves inside the goal region; the final approach bends toward it
-        centroid = goal.centroid
-        inner = goal.sample(b, rng)  # (b, 2)
-        target = centroid + rng.uniform(0.0, c.end_spread, (b, 1)) * (inner - centroid)
-        delta = (target - path[:, -1]) * scale  # (b, 2)
+        inner = goal.sample(len(scale), rng)  # (b, 2)
+        target = goal.centroid + rng.uniform(0.0, c.end_spread, scale.shape) * (
+            inner - goal.centroid)
         t0 = _approach_start(g.workspace.label(path)[..., cols])  # (b,)
-        ramp = np.clip((t[None] - t0[:, None]) / np.maximum(T - 1 - t0[:, None], 1), 0, 1)
-        path = path + (3 * ramp**2 - 2 * ramp**3)[..., None] * delta[:, None]
-        # an overshoot past the end and back over the last k steps
-        heading = path[:, -1] - path[:, -6]
-        heading /= np.linalg.norm(heading, axis=-1, keepdims=True) + 1e-12
-        last = rng.integers(4, 9, (b, 1))
-        bump = np.where(t >= T - 1 - last, np.sin(np.pi * (t - (T - 1 - last)) / last), 0.0)
-        beta = rng.uniform(0.0, c.overshoot, (b, 1)) * (rng.random((b, 1)) < 0.5) * scale
-        path = path + (beta * bump)[..., None] * heading[:, None]
+        path = path + _ramp(t0, base.shape[0])[..., None] * (
+            (target - path[:, -1]) * scale)[:, None]
+        path = path + _overshoot(rng, path, scale, c.overshoot)
         lo, hi = (np.asarray(v, dtype=float) for v in g.workspace.bounds)
         path[:, 0] = base[0]
         return np.clip(path, lo, hi)
+
+
+def _progress(rng: np.random.Generator, scale: np.ndarray, T: int, hesitate: float
+              ) -> np.ndarray:
+    """The share of the path done at each step ``(b, T)``: the normalized integral of a positive
+    speed with a profile (faster or slower mid-way) and, with probability ``hesitate``, a dip
+    almost to a stop."""
+    b = len(scale)
+    s = np.linspace(0.0, 1.0, T)  # (T,)
+    speed = 1 + rng.uniform(-0.3, 0.6, (b, 1)) * scale * np.sin(np.pi * s) ** 2  # (b, T)
+    pause = (rng.random((b, 1)) < hesitate) * rng.uniform(0.5, 0.9, (b, 1))
+    where, width = rng.uniform(0.2, 0.8, (b, 1)), rng.uniform(0.03, 0.08, (b, 1))
+    speed *= 1 - np.minimum(1.0, 2 * scale) * pause * np.exp(-((s - where) / width) ** 2)
+    speed = np.clip(speed, 0.05, None)
+    u = np.concatenate([np.zeros((b, 1)), np.cumsum(speed[:, 1:] + speed[:, :-1], 1)], 1)
+    return u / u[:, -1:]
+
+
+def _lateral(rng: np.random.Generator, path: np.ndarray, scale: np.ndarray, detour: float,
+             wobble: float) -> np.ndarray:
+    """A detour (a bump across the path somewhere mid-way) plus a smooth wobble, ``(b, T, 2)``."""
+    b, T = path.shape[:2]
+    s, t = np.linspace(0.0, 1.0, T), np.arange(T)
+    tang = np.gradient(path, axis=1)  # (b, T, 2)
+    normal = np.stack([-tang[..., 1], tang[..., 0]], -1)
+    normal /= np.linalg.norm(normal, axis=-1, keepdims=True) + 1e-12
+    centre, sigma = rng.uniform(0.25, 0.75, (b, 1)) * (T - 1), rng.uniform(3, 8, (b, 1))
+    amp = rng.normal(0.0, detour, (b, 1)) * scale
+    bump = (amp * np.exp(-((t - centre) / sigma) ** 2))[..., None] * normal
+    k = np.arange(1, 4)  # sine modes vanishing at both ends
+    coef = rng.normal(0.0, wobble, (b, 3, 2)) * scale[..., None] / k[None, :, None]
+    return bump + np.einsum("tk,bkd->btd", np.sin(np.pi * s[:, None] * k[None]), coef)
+
+
+def _ramp(t0: np.ndarray, T: int) -> np.ndarray:
+    """Smoothstep weights ``(b, T)``: 0 up to step ``t0 (b,)``, rising to 1 at the last step."""
+    t = np.arange(T)
+    r = np.clip((t[None] - t0[:, None]) / np.maximum(T - 1 - t0[:, None], 1), 0, 1)
+    return 3 * r**2 - 2 * r**3
+
+
+def _overshoot(rng: np.random.Generator, path: np.ndarray, scale: np.ndarray, most: float
+               ) -> np.ndarray:
+    """For about half the paths, a push past the end along the approach over the last 4-8
+    steps and back (zero at the end), up to ``most``; ``(b, T, 2)``."""
+    b, T = path.shape[:2]
+    t = np.arange(T)
+    heading = path[:, -1] - path[:, -6]
+    heading /= np.linalg.norm(heading, axis=-1, keepdims=True) + 1e-12
+    last = rng.integers(4, 9, (b, 1))
+    bump = np.where(t >= T - 1 - last, np.sin(np.pi * (t - (T - 1 - last)) / last), 0.0)
+    beta = rng.uniform(0.0, most, (b, 1)) * (rng.random((b, 1)) < 0.5) * scale
+    return (beta * bump)[..., None] * heading[:, None]
 
 
 def _key_steps(labels: np.ndarray) -> np.ndarray:
@@ -212,7 +238,7 @@ def _warp(base: np.ndarray, u: np.ndarray, keys: np.ndarray) -> np.ndarray:
 def _approach_start(labels: np.ndarray) -> np.ndarray:
     """Per trajectory ``labels (b, T, k)``: the first step of the free stretch (no formula
     proposition true) just before the final run of labels, else the final run's start."""
-    b, T = labels.shape[:2]
+    b = labels.shape[0]
     out = np.zeros(b, dtype=int)
     for i in range(b):
         change = np.flatnonzero((labels[i, 1:] != labels[i, :-1]).any(-1)) + 1

@@ -75,17 +75,20 @@ class Person:
                                                              + _REST[:, 1:] * right))
 
 
-def pointing_ray(gesture: np.ndarray, frame: int | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """The pointing arm's wrist ``(2,)`` and unit elbow → wrist direction ``(2,)`` at
-    ``frame`` (default: the frame where a wrist is farthest from its shoulder)."""
+def pointing_ray(gesture: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The pointing arm's elbow ``(2,)`` and unit elbow → wrist direction ``(2,)``, averaged
+    over the hold: the frames where a detected wrist is at least 95% of its farthest from its
+    shoulder (the arm on the side that reaches farthest)."""
     g = np.asarray(gesture, dtype=np.float64)
-    reach = {side: np.linalg.norm(g[:, w, :2] - g[:, s, :2], axis=-1)
-             for side, (s, _, w) in _ARM.items()}  # (F,) each
+    seen = g[..., 2] > 0  # (F, 18): a joint with confidence 0 was not detected
+    reach = {side: np.where(seen[:, s] & seen[:, e] & seen[:, w],
+                            np.linalg.norm(g[:, w, :2] - g[:, s, :2], axis=-1), -np.inf)
+             for side, (s, e, w) in _ARM.items()}  # (F,) each
     side = max(reach, key=lambda k: float(reach[k].max()))
-    f = int(np.argmax(reach[side])) if frame is None else frame
+    hold = reach[side] >= 0.95 * reach[side].max()  # (F,)
     _, e, w = _ARM[side]
-    d = g[f, w, :2] - g[f, e, :2]
-    return g[f, w, :2], d / (np.linalg.norm(d) + 1e-12)
+    d = (g[hold, w, :2] - g[hold, e, :2]).mean(0)
+    return g[hold, e, :2].mean(0), d / (np.linalg.norm(d) + 1e-12)
 
 
 def _envelope(frames: int, rng: np.random.Generator) -> np.ndarray:
@@ -137,13 +140,14 @@ def point_at(target: Sequence[float], rng: np.random.Generator, *, person: Perso
     """
     person = person if person is not None else Person.sample(rng)
     n = _frames(frames, rng)
-    target = np.asarray(target, dtype=np.float64)[:2]
+    goal = np.asarray(target, dtype=np.float64)[:2]
     rest = person.rest()
-    side = _arm_side(person, target)
+    side = _arm_side(person, goal)
     s, e, w = _ARM[side]
-    ray = target - rest[s]
+    ray = goal - rest[s]
     u = ray / (np.linalg.norm(ray) + 1e-12)
-    length = person.arm * rng.uniform(0.9, 1.0)  # the arm a little bent, or straight
+    # the arm a little bent, or straight; never past a target within reach
+    length = min(person.arm * rng.uniform(0.9, 1.0), 0.8 * float(np.linalg.norm(ray)))
     env = _envelope(n, rng)[:, None]  # (F, 1)
     pose = np.repeat(rest[None], n, axis=0)  # (F, 18, 2)
     pose[:, w] = (1 - env) * rest[w] + env * (rest[s] + length * u)

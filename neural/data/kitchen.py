@@ -68,10 +68,15 @@ class DatasetConfig:
     p_iconic: float = 0.25  # v2: share of (non-deictic) gestures that mime the motion
     p_scene: float = 1.0  # v2: share of samples with a scene image
     observed: int = 10  # v2: H, the observed history length (predict the other 50 - H)
+    workers: int = 1  # v2: processes drawing episodes (the samples do not depend on it)
 
     def __post_init__(self) -> None:
         if self.version not in (1, 2):
             raise ConfigError(f"DatasetConfig.version must be 1 or 2, got {self.version!r}")
+        if isinstance(self.workers, bool) or not isinstance(self.workers, int) \
+                or self.workers < 1:
+            raise ConfigError(f"DatasetConfig.workers must be an integer >= 1, "
+                              f"got {self.workers!r}")
         for key in ("p_deictic", "p_other", "p_iconic", "p_scene"):
             if not 0 <= getattr(self, key) <= 1:
                 raise ConfigError(f"DatasetConfig.{key} must be in [0, 1]")
@@ -169,7 +174,8 @@ class KitchenDataset:
         return f"KitchenDataset(n={len(self)}, seed={self.seed}, {sizes})"
 
     def split(self, name: Split) -> list[Sample]:
-        """Samples of the participants in split ``name`` ("train", "val", "test")."""
+        """Samples of the participants in split ``name`` ("train", "val", "test"); in v2 also
+        the split of their layouts and phrasings (``Sample.split``)."""
         if name not in SPLITS:
             raise ConfigError(f"split must be one of {SPLITS}, got {name!r}")
         members = set(self.splits[name])
@@ -183,7 +189,7 @@ class KitchenDataset:
     def with_speech(self, embedder: Embedder) -> KitchenDataset:
         """A copy whose samples carry speech embeddings from ``embedder``."""
         emb = embedder.encode([s.instruction for s in self.samples])  # (N, E)
-        samples = [replace(s, speech=e) for s, e in zip(self.samples, emb)]
+        samples = [replace(s, speech=e) for s, e in zip(self.samples, emb, strict=True)]
         return KitchenDataset(samples, self.splits, seed=self.seed, config=self.config,
                               stats=self.stats)
 
@@ -216,7 +222,7 @@ class KitchenDataset:
             g_rng = np.random.default_rng([seed, 1])
             split_of = {p: name for name in SPLITS for p in splits[name]}
             samples = [_sample(i, d, pts, gen, g_rng, split_of[d.participant])
-                       for i, (d, pts) in enumerate(zip(drafts, trajs))]
+                       for i, (d, pts) in enumerate(zip(drafts, trajs, strict=True))]
         stats = {**gen.stats, "build_seconds": round(time.perf_counter() - t0, 3)}
         data = cls(samples, splits, seed=seed, config=cfg, stats=stats)
         log.info("built %r in %.1f s (%s)", data, stats["build_seconds"], gen.stats)
@@ -268,7 +274,7 @@ def _demonstrations(drafts: list[_Draft], gen: DemoGenerator, seed: int,
                          START_CLUSTERS[c])
         if pts is None:
             raise InfeasibleError(f"no demonstration for task {task.label}", reasons)
-        for i, p in zip(idx, pts):
+        for i, p in zip(idx, pts, strict=True):
             out[i] = p
     if any(p is None for p in out):
         raise DataError("internal: a sample got no demonstration")

@@ -46,6 +46,7 @@ _SHELF_ITEMS = ("onion", "tomato", "carrot", "potato", "celery", "apple", "basil
 _OPTIONAL = ("pan", "pot", "lid", "cutting_board", "knife", "spoon", "bowl", *_SHELF_ITEMS)
 _DUPLICABLE = ("bowl", *_SHELF_ITEMS)
 _AVOIDED = frozenset({"stove", "knob_left", "knob_right", "pan", "pot"})
+_KITCHEN_NAMES = frozenset(_STRUCTURE + _OPTIONAL)
 
 
 @dataclass(frozen=True)
@@ -86,9 +87,6 @@ def region_class(region: Region) -> str:
 def instances(workspace: Workspace, cls: str) -> tuple[Region, ...]:
     """The regions of object class ``cls`` (the object and its distractor copies)."""
     return tuple(r for r in workspace.regions if region_class(r) == cls)
-
-
-_KITCHEN_NAMES = frozenset(_STRUCTURE + _OPTIONAL)
 
 
 def random_layout(rng: np.random.Generator, base: Workspace | None = None, *,
@@ -159,14 +157,14 @@ def _shape(r: Region, center: Sequence[float], scale: float | Sequence[float], *
     props = tuple(r.props if props is None else props)
     if r.kind == "box":
         half = (np.array(r.hi) - np.array(r.lo)) / 2 * np.asarray(scale, dtype=float)
-        return Region.box(name, np.round(c - half, 4), np.round(c + half, 4), props=props,
-                          color=r.color)
+        return Region.box(name, np.round(c - half, 4).tolist(), np.round(c + half, 4).tolist(),
+                          props=props, color=r.color)
     s = float(np.mean(scale))
     if r.kind == "disc":
         return Region.disc(name, c, round(float(r.radius) * s, 4), props=props,  # type: ignore
                            color=r.color)
     v = (np.array(r.vertices) - r.centroid) * s + c
-    return Region.polygon(name, np.round(v, 4), props=props, color=r.color)
+    return Region.polygon(name, np.round(v, 4).tolist(), props=props, color=r.color)
 
 
 def _size(r: Region, scale: float | Sequence[float]) -> np.ndarray:
@@ -185,7 +183,7 @@ def _pack(rng: np.random.Generator, widths: Sequence[float], lo: float, hi: floa
         raise _NoFit
     share = rng.dirichlet(np.ones(len(widths) + 1)) * free  # (n + 1,)
     edges, x = [], lo + share[0]
-    for w, s in zip(widths, share[1:]):
+    for w, s in zip(widths, share[1:], strict=True):
         edges.append(x)
         x += w + gap + s
     return edges
@@ -210,8 +208,8 @@ def _draw(rng: np.random.Generator, base: Workspace, keep: frozenset[str],
     # stove, burners inside it, knobs in front of the burners
     cx, width = rng.uniform(0.45, 0.55), rng.uniform(0.22, 0.25)
     ylo, yhi = rng.uniform(0.44, 0.47), rng.uniform(0.68, 0.715)
-    out["stove"] = Region.box("stove", np.round([cx - width / 2, ylo], 4),
-                              np.round([cx + width / 2, yhi], 4), color=R("stove").color)
+    out["stove"] = Region.box("stove", np.round([cx - width / 2, ylo], 4).tolist(),
+                              np.round([cx + width / 2, yhi], 4).tolist(), color=R("stove").color)
     radius = min(rng.uniform(0.038, 0.046), width / 4 - 0.012)
     knob = rng.uniform(0.05, 0.06)
     knob_top = ylo - rng.uniform(0.05, 0.07)
@@ -258,9 +256,9 @@ def _row(out: dict[str, Region], rng: np.random.Generator, base: Workspace, name
     if not names:
         return
     scales = [sc() for _ in names]
-    sizes = [_size(base.region(n), s) for n, s in zip(names, scales)]
+    sizes = [_size(base.region(n), s) for n, s in zip(names, scales, strict=True)]
     edges = _pack(rng, [float(s[0]) for s in sizes], *span, gap)
-    for n, s, size, x in zip(names, scales, sizes, edges):
+    for n, s, size, x in zip(names, scales, sizes, edges, strict=True):
         y = min(rng.uniform(*ys), top - size[1] / 2)
         out[n] = _shape(base.region(n), (x + size[0] / 2, y), s)
 
@@ -274,18 +272,18 @@ def _prep_row(out: dict[str, Region], rng: np.random.Generator, base: Workspace,
     if not names:
         return
     bottoms = [rng.uniform(0.245, 0.26) for _ in names]
-    scales = []
-    for n, b in zip(names, bottoms):
+    scales: list[float | tuple[float, float]] = []
+    for n, b in zip(names, bottoms, strict=True):
         r = base.region(n)
         s, height = sc(), float(_size(r, 1.0)[1])
         fit = (top - b) / height
         if fit < (0.6 if r.kind == "box" else 0.75):
             raise _NoFit
         scales.append((s, min(s, fit)) if r.kind == "box" else min(s, fit))
-    sizes = [_size(base.region(n), s) for n, s in zip(names, scales)]
-    edges = _pack(rng, [float(s[0]) for s in sizes], *span, _GAP)
-    for n, s, size, x, b in zip(names, scales, sizes, edges, bottoms):
-        out[n] = _shape(base.region(n), (x + size[0] / 2, b + size[1] / 2), s)
+    sizes = [_size(base.region(n), f) for n, f in zip(names, scales, strict=True)]
+    edges = _pack(rng, [float(z[0]) for z in sizes], *span, _GAP)
+    for n, f, size, x, b in zip(names, scales, sizes, edges, bottoms, strict=True):
+        out[n] = _shape(base.region(n), (x + size[0] / 2, b + size[1] / 2), f)
 
 
 def _front_row(out: dict[str, Region], rng: np.random.Generator, base: Workspace,
@@ -293,10 +291,10 @@ def _front_row(out: dict[str, Region], rng: np.random.Generator, base: Workspace
     if not bowls:
         return
     bowl = base.region("bowl")
-    scales = [min(sc(), 0.04 / float(bowl.radius)) for _ in bowls]
+    scales = [min(sc(), 0.04 / float(bowl.radius or 0.04)) for _ in bowls]
     sizes = [_size(bowl, s) for s in scales]
     edges = _pack(rng, [float(s[0]) for s in sizes], 0.06, 0.94, _GAP)
-    for (name, cls), s, size, x in zip(bowls, scales, sizes, edges):
+    for (name, cls), s, size, x in zip(bowls, scales, sizes, edges, strict=True):
         props = bowl.props if name == cls else (cls, *bowl.props)
         out[name] = _shape(bowl, (x + size[0] / 2, rng.uniform(0.185, 0.195)), s, name=name,
                            props=props)
@@ -307,13 +305,13 @@ def _shelf_row(out: dict[str, Region], rng: np.random.Generator, base: Workspace
     if not items:
         return
     scales = [sc() for _ in items]
-    widths = [float(_size(base.region(c), s)[0]) for (_, c), s in zip(items, scales)]
+    widths = [float(_size(base.region(c), s)[0]) for (_, c), s in zip(items, scales, strict=True)]
     room = 0.92 - _SHELF_GAP * (len(items) - 1)
     if sum(widths) > room:  # a full shelf: everything a little smaller
         shrink = room / sum(widths) * 0.98
         scales, widths = [s * shrink for s in scales], [w * shrink for w in widths]
     edges = _pack(rng, widths, 0.04, 0.96, _SHELF_GAP)
-    for (name, cls), s, w, x in zip(items, scales, widths, edges):
+    for (name, cls), s, w, x in zip(items, scales, widths, edges, strict=True):
         r = base.region(cls)
         props = r.props if name == cls else (cls, *r.props)
         out[name] = _shape(r, (x + w / 2, rng.uniform(0.87, 0.89)), s, name=name, props=props)

@@ -6,8 +6,11 @@ Every batch is exactly::
     gesture (B, 30, 18, 3) float, gesture_mask (B, 30) bool (True = real frame), has_gesture (B,),
     traj (B, 50, 2) scaled relative displacements, traj_mask (B, 50) bool, start (B, 2),
     traj_abs (B, 50, 2) absolute normalized coordinates (ground truth for ADE/FDE),
-    ltl_ids (B, L) long (<sos> ... <eos> <pad>...), task_id (B,) long, action_id, object_id (B,)
+    ltl_ids (B, L) long (<sos> ... <eos> <pad>...), task_id (B,) long, action_id, object_id (B,),
+    scene (B, 3, 64, 64) float in [0, 1], has_scene (B,) bool, observed (B,) long
 
+``traj`` and ``traj_abs`` hold all 50 steps; a model observes the history ``traj[:, :H]`` /
+``traj_abs[:, :H]`` with ``H = observed`` (per sample, default 10) and predicts the rest.
 Missing modalities are zeros with their ``has_*`` flag (or mask) False. Preprocessing
 (:mod:`.preprocess`) happens once, when the dataset is made; the :class:`TrajectoryScaler` is
 fitted on the dataset's own trajectories unless one is given (give the training set's scaler
@@ -35,10 +38,12 @@ from ltlkit.neural.data.preprocess import (
 from ltlkit.neural.data.sample import N_JOINTS, Sample
 from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
 
-__all__ = ["BATCH_KEYS", "SampleDataset", "collate", "make_loader"]
+__all__ = ["BATCH_KEYS", "SCENE_SIZE", "SampleDataset", "collate", "make_loader", "scene_pixels"]
 
 BATCH_KEYS = ("speech", "has_speech", "gesture", "gesture_mask", "has_gesture", "traj",
-              "traj_mask", "start", "traj_abs", "ltl_ids", "task_id", "action_id", "object_id")
+              "traj_mask", "start", "traj_abs", "ltl_ids", "task_id", "action_id", "object_id",
+              "scene", "has_scene", "observed")
+SCENE_SIZE = 64  # scene images are (3, 64, 64) in a batch
 
 
 def _default_tokenizer() -> Any:
@@ -75,7 +80,7 @@ class SampleDataset(Dataset):
             scaler = TrajectoryScaler.fit(np.stack([displacements(a) for a, _ in real]),
                                           np.stack([m for _, m in real]))
         self.scaler = scaler
-        self.items = [self._item(s, t) for s, t in zip(self.samples, trajs)]
+        self.items = [self._item(s, t) for s, t in zip(self.samples, trajs, strict=True)]
         self.collate = functools.partial(collate, pad_id=int(self.tokenizer.pad_id))
 
     def __len__(self) -> int:
@@ -107,6 +112,9 @@ class SampleDataset(Dataset):
             abs_pts, tmask = traj
             scaled = self.scaler.transform(displacements(abs_pts)) * tmask[:, None]
         ids = self.tokenizer.encode(s.formula)
+        # kept as uint8 (3, 64, 64) per item; collate scales the batch to [0, 1]
+        scene = (np.zeros((3, SCENE_SIZE, SCENE_SIZE), np.uint8) if s.scene is None
+                 else scene_pixels(s.scene))
         return {
             "speech": torch.from_numpy(speech), "has_speech": torch.tensor(s.speech is not None),
             "gesture": torch.from_numpy(np.ascontiguousarray(gesture, dtype=np.float32)),
@@ -120,7 +128,22 @@ class SampleDataset(Dataset):
             "task_id": torch.tensor(TASK_LABELS.index(s.task), dtype=torch.long),
             "action_id": torch.tensor(ACTIONS.index(s.action), dtype=torch.long),
             "object_id": torch.tensor(OBJECTS.index(s.object), dtype=torch.long),
+            "scene": torch.from_numpy(scene), "has_scene": torch.tensor(s.scene is not None),
+            "observed": torch.tensor(min(s.observed, self.steps - 1), dtype=torch.long),
         }
+
+
+def scene_pixels(scene: np.ndarray) -> np.ndarray:
+    """A ``(S, S, 3)`` uint8 image as ``(3, 64, 64)`` uint8 (nearest-pixel resize when S is
+    not 64); ``collate`` turns a batch of them into floats in [0, 1]."""
+    img = np.asarray(scene)
+    if img.ndim != 3 or img.shape[2] != 3:
+        raise DataError(f"scene must be (S, S, 3), got {img.shape}")
+    if img.shape[:2] != (SCENE_SIZE, SCENE_SIZE):
+        rows = np.arange(SCENE_SIZE) * img.shape[0] // SCENE_SIZE
+        cols = np.arange(SCENE_SIZE) * img.shape[1] // SCENE_SIZE
+        img = img[rows][:, cols]
+    return np.ascontiguousarray(img.transpose(2, 0, 1), dtype=np.uint8)
 
 
 def collate(items: Sequence[dict[str, torch.Tensor]], *, pad_id: int = 0
@@ -129,6 +152,7 @@ def collate(items: Sequence[dict[str, torch.Tensor]], *, pad_id: int = 0
     if not items:
         raise DataError("collate: empty batch")
     batch = {k: torch.stack([it[k] for it in items]) for k in BATCH_KEYS if k != "ltl_ids"}
+    batch["scene"] = batch["scene"].float() / 255.0  # (B, 3, 64, 64) in [0, 1]
     length = max(len(it["ltl_ids"]) for it in items)
     ids = torch.full((len(items), length), pad_id, dtype=torch.long)  # (B, L)
     for i, it in enumerate(items):

@@ -24,7 +24,8 @@ import numpy as np
 from ltlkit.errors import DataError
 from ltlkit.neural.data.tasks import Task
 
-__all__ = ["FILLERS", "SYNONYMS", "SpeakerStyle", "clean_utterance", "render", "speak", "vary"]
+__all__ = ["AFFIXES", "FILLERS", "SYNONYMS", "SpeakerStyle", "clean_utterance", "render", "speak",
+           "vary"]
 
 FILLERS = ("uh", "um", "ok", "alright", "so", "now", "and", "ok so", "alright so", "oh")
 _NAMES = ("Baxter", "Baxster", "robot")
@@ -48,6 +49,7 @@ _OPENERS = ("i need you to", "go ahead and", "you can", "time to", "next", "then
             "try to", "we should")
 _CLOSERS = ("for me", "now", "please", "real quick", "right now", "when you can", "if you can",
             "thanks", "thank you")
+AFFIXES = _OPENERS + _CLOSERS  # what :func:`vary` may put before or after a phrasing
 _FRONTED = re.compile(r"(?P<verb>[a-z]+(?: up)?) (?P<np>(?:the|a|an|some|that) [a-z]+(?: [a-z]+)?)")
 
 

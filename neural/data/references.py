@@ -24,7 +24,7 @@ import numpy as np
 
 from ltlkit.errors import DataError
 from ltlkit.neural.data.leaks import content_words, jaccard
-from ltlkit.neural.data.phrasing import SpeakerStyle, speak
+from ltlkit.neural.data.phrasing import AFFIXES, SpeakerStyle, speak
 from ltlkit.neural.data.tasks import TASKS, Task
 
 __all__ = ["DEICTIC", "PhrasingSplit", "canonical_words", "deictic", "other_reference", "pool"]
@@ -50,7 +50,8 @@ DEICTIC: dict[str, dict[str, tuple[str, ...]]] = {
     "remove": {"train": ("take that off", "lift this off"),
                "val": ("pull that one away",), "test": ("raise that up and away",)},
     "pour": {"train": ("pour that into the {goal}", "dump this in the {goal}"),
-             "val": ("empty that one into the {goal}",), "test": ("tip the one there over the {goal}",)},
+             "val": ("empty that one into the {goal}",),
+             "test": ("tip the one there over the {goal}",)},
     "sprinkle": {"train": ("sprinkle that on", "shake this into the {goal}"),
                  "val": ("add a pinch of that",), "test": ("season the {goal} using that",)},
     "grind": {"train": ("grind that over the {goal}", "twist this one"),
@@ -59,7 +60,7 @@ DEICTIC: dict[str, dict[str, tuple[str, ...]]] = {
              "val": ("swirl that around",), "test": ("give the one there a whirl",)},
     "serve": {"train": ("serve into that", "fill this one"),
               "val": ("ladle soup into that one",), "test": ("dish out into the one there",)},
-    "clean": {"train": ("put that in the sink", "wash this one"),
+    "clean": {"train": ("clean that up", "wash this one"),
               "val": ("rinse that off",), "test": ("scrub the one over there",)},
 }
 # "the other <noun>" (scene-resolved), per split
@@ -76,9 +77,15 @@ _CANON = {w: g[0] for g in (
 _NEAR = 0.7  # canonical-word Jaccard that keeps a held-out phrasing out of the val/test pools
 
 
+# words that the training variations add around a phrasing (openers and closers of vary)
+_AFFIX_WORDS = frozenset(w for t in AFFIXES for w in t.split())
+
+
 def canonical_words(text: str) -> frozenset[str]:
-    """Content words with interchangeable kitchen words identified ("dice" → "chop")."""
-    return frozenset(_CANON.get(w, w) for w in content_words(text) if w != "frying")
+    """Content words with interchangeable kitchen words identified ("dice" → "chop") and the
+    words of the training variations' openers and closers ("next", "quick") dropped."""
+    return frozenset(_CANON.get(w, w) for w in content_words(text)
+                     if w != "frying" and w not in _AFFIX_WORDS)
 
 
 @functools.cache
@@ -113,7 +120,8 @@ def deictic(task: Task, rng: np.random.Generator, style: SpeakerStyle | None = N
     """A deictic utterance for ``task`` in ``split``'s phrasings ("chop that one")."""
     if split not in _SPLITS:
         raise DataError(f"unknown phrasing split {split!r}; expected one of {_SPLITS}")
-    core = str(rng.choice(DEICTIC[task.action][split])).replace("{goal}", task.goal.replace("_", " "))
+    goal = task.goal.replace("_", " ")
+    core = str(rng.choice(DEICTIC[task.action][split])).replace("{goal}", goal)
     return speak(core, rng, style, polite=False)
 
 

@@ -1,11 +1,11 @@
 """Top-down scene images: a layout as a camera over the counter sees it at the first frame.
 
 :func:`render_scene` paints every region of a :class:`~ltlkit.workspace.Workspace` in the colour
-of its object class (:data:`CLASS_COLORS`, the embedded kitchen's colours; a distractor
-``bowl_2`` looks like a bowl), later regions over earlier ones (file order: the counter first,
-the burners over the stove), on a floor colour, under a soft light gradient with a little
-sensor noise. Light and noise are seeded from the layout's content hash, so an image is a pure
-function of the layout.
+of its object class (:func:`class_colors`: the embedded kitchen's colours, a few made easier to
+see; a distractor ``bowl_2`` looks like a bowl), later regions over earlier ones (file order:
+the counter first, the burners over the stove), on a floor colour, under a soft light gradient
+with a little sensor noise. Light and noise are seeded from the layout's content hash, so an
+image is a pure function of the layout.
 
 Image convention: ``scene[r, c]`` is the pixel centred at workspace point
 ``x = (c + 0.5) / size``, ``y = 1 - (r + 0.5) / size`` (the robot's side at the bottom of the
@@ -32,14 +32,21 @@ SCENE_SIZE = 64
 FLOOR = (92, 86, 80)  # RGB of everything outside the regions (the kitchen floor)
 
 
+# classes whose plotting colour would vanish in a camera image (a white bowl on a cream
+# counter, grey knobs beside a grey knife): the camera sees these colours instead
+_CAMERA = {"bowl": (96, 150, 205), "spoon": (176, 128, 80), "knob_left": (64, 68, 74),
+           "knob_right": (64, 68, 74)}
+
+
 @functools.cache
 def class_colors() -> dict[str, tuple[int, int, int]]:
-    """RGB (0-255) per object class: the embedded kitchen's region colours."""
+    """RGB (0-255) per object class: the embedded kitchen's region colours, a few made
+    distinct from their surroundings."""
     out = {}
     for r in Workspace.kitchen().regions:
         hexa = (r.color or "#808080").lstrip("#")
         out[r.name] = (int(hexa[0:2], 16), int(hexa[2:4], 16), int(hexa[4:6], 16))
-    return out
+    return {**out, **_CAMERA}
 
 
 def pixel_points(size: int = SCENE_SIZE, bounds: tuple = ((0.0, 0.0), (1.0, 1.0))

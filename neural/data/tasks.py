@@ -121,7 +121,7 @@ def _cut(label: str, index: int, obj: str, noun: str, plural: str, extra: tuple[
         (f"chop the {noun}", f"cut the {noun}", f"cut up the {noun} on the cutting board",
          f"slice the {noun}", f"take the knife and chop the {noun}",
          f"we're going to cut the {noun} now", f"could you chop up the {plural}",
-         f"grab the knife and cut the {noun} into pieces") + extra,
+         f"grab the knife and cut the {noun} into pieces", *extra),
         held, ("now chop it", "and cut it up", "cut that one", "ok now slice it"))
 
 
