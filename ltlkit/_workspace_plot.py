@@ -113,9 +113,32 @@ def _draw_trajectories(ax: Axes, trajectories: Any, legend: Sequence[str] | None
         p = _as_points(item)  # (T, d)
         color = _TRAJ_COLORS[k % len(_TRAJ_COLORS)]
         name = legend[k] if legend is not None and k < len(legend) else None
+        loop = getattr(item, "loop", None)
+        ax.plot(p[0, 0], p[0, 1], "o", mfc="white", mec=color, mew=1.8, ms=8, zorder=11)
+        if loop is not None and loop < len(p) - 1:
+            _draw_lasso(ax, p, int(loop), color, name)
+            continue
         ax.plot(p[:, 0], p[:, 1], "-", color=color, lw=1.8, zorder=10, label=name)
         ax.plot(p[:, 0], p[:, 1], ".", color=color, ms=3, zorder=10)
-        ax.plot(p[0, 0], p[0, 1], "o", mfc="white", mec=color, mew=1.8, ms=8, zorder=11)
         ax.plot(p[-1, 0], p[-1, 1], "s", color=color, ms=7, zorder=11)
     if legend:
         ax.legend(loc="lower right", fontsize=8, framealpha=0.9)
+
+
+def _draw_lasso(ax: Axes, p: np.ndarray, loop: int, color: str, name: str | None) -> None:
+    """A looped trajectory ``p (T, d)``: the prefix dashed, the cycle solid and closed back to
+    ``p[loop]`` (a diamond) with arrows along it and on the step from the last point back."""
+    head = p[:loop + 1]
+    lap = np.concatenate([p[loop:], p[loop:loop + 1]])  # (T - loop + 1, d), closed
+    ax.plot(head[:, 0], head[:, 1], "--", color=color, lw=1.4, zorder=10,
+            label=None if name is None else f"{name}: prefix")
+    ax.plot(lap[:, 0], lap[:, 1], "-", color=color, lw=2.2, zorder=10,
+            label=None if name is None else f"{name}: cycle (repeats)")
+    ax.plot(p[:, 0], p[:, 1], ".", color=color, ms=3, zorder=10)
+    ax.plot(p[loop, 0], p[loop, 1], "D", color=color, ms=7, zorder=11)
+    style = {"arrowstyle": "-|>", "color": color, "lw": 1.6, "mutation_scale": 16}
+    n = len(lap) - 1
+    for i in sorted({n // 3, (2 * n) // 3, n - 1}):  # direction along the cycle, then the seam
+        if np.linalg.norm(lap[i + 1, :2] - lap[i, :2]) > 0:
+            ax.annotate("", xy=(lap[i + 1, 0], lap[i + 1, 1]), xytext=(lap[i, 0], lap[i, 1]),
+                        arrowprops=style, zorder=12)

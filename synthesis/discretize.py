@@ -53,7 +53,7 @@ class Grid:
         lo = np.asarray(workspace.bounds[0], dtype=float).reshape(-1)
         hi = np.asarray(workspace.bounds[1], dtype=float).reshape(-1)
         shape = tuple(int(max(1, np.ceil((h - low) / resolution - 1e-9)))
-                      for low, h in zip(lo, hi))
+                      for low, h in zip(lo, hi, strict=True))
         if int(np.prod(shape)) > MAX_CELLS:
             raise ConfigError(f"resolution {resolution} gives {int(np.prod(shape))} cells, "
                               f"more than {MAX_CELLS}; use a coarser resolution")
@@ -92,6 +92,10 @@ class Grid:
         idx = np.floor((pts - self.lo) / self.cell_size).astype(np.int64)
         idx = np.clip(idx, 0, np.asarray(self.shape) - 1)
         return np.ravel_multi_index(tuple(idx.T), self.shape)
+
+    def offsets(self) -> np.ndarray:
+        """The index offset of each move of :meth:`neighbours`, ``(D, d)`` int (row 0: wait)."""
+        return np.array(self._offsets(), dtype=np.int64).reshape(-1, self.dim)
 
     def move_lengths(self) -> np.ndarray:
         """Length in cells of each move of :meth:`neighbours`, (D,): 0 (wait), 1, sqrt 2 ..."""
@@ -139,7 +143,8 @@ class Grid:
 
 
 def label_classes(vals: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct valuations and the class index of each row: ``(classes (K, n_ap), inverse (M,))``."""
+    """Distinct valuations and the class index of each row:
+    ``(classes (K, n_ap), inverse (M,))``."""
     vals = np.asarray(vals, dtype=bool)
     n_ap = vals.shape[1]
     if n_ap == 0:

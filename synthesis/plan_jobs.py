@@ -56,6 +56,9 @@ KITCHEN_PLAN_JOBS: tuple[PlanJob, ...] = (
              "counted steps between regions"),
     PlanJob("G F pot & G !stove", "lasso", False, "recurrence with safety"),
     PlanJob("G F bowl", "finite", False, "recurrence read on a finite trace"),
+    PlanJob("G F sink & G F stove & G !knife", "lasso", False, "patrol: a real cycle"),
+    PlanJob("G F sink & G F cutting_board & G F shelf & G !stove", "lasso", False,
+            "patrol of three places round the stove"),
 )
 
 

@@ -1,22 +1,23 @@
 """Product-automaton planning: a trajectory that satisfies an LTL formula in a workspace.
 
 ``plan(formula, workspace, start)`` discretizes the workspace into grid cells, builds the
-product of the grid (king moves plus waiting) with the monitor's deterministic automaton and
-finds a shortest run that ends in an accepting product state (see :mod:`.product`). The run's
-cell centres are shortcut by line of sight: first wherever the monitor, reading the straight
-line's label segments, ends in the same state as along the route (so incidental regions may
-change but the run stays accepting), else only where the label segments are exactly the
-route's. The polyline is resampled to ``horizon`` steps: every label segment keeps at least one
-sample, and the number of samples per segment (its *timing*) is chosen by a small dynamic
-program over the automaton so that stuttering cannot break formulas that count steps (``X``).
-The trajectory is checked by the Monitor before it is returned; on failure the grid is refined.
+product of the grid (king moves plus waiting) with an automaton of the formula, searches it and
+turns the run into a trajectory of ``horizon`` steps (shortcuts, resampling and timing:
+:mod:`.realize`). The trajectory is checked by the Monitor before it is returned; on failure
+the grid is refined.
 
 Semantics: ``finite`` (LTLf) reads the trajectory as the whole behaviour, the last sample is the
-last letter; ``lasso`` reads ``prefix . last^omega``: the robot stays where it stopped, so the
-"cycle" of an accepting lasso is the final cell repeated and ``G F bowl`` means the plan ends in
-``bowl``. Under ``finite`` the planner first looks for a plan that satisfies both readings (the
-robot does stay where it stops), so weak-next obligations such as ``X F pot`` are met rather
-than discharged by the end of the trace.
+last letter: a shortest run to an accepting state of the monitor's deterministic automaton
+(:mod:`.product`). Under ``finite`` the planner first looks for a plan that also holds while the
+robot stays where it stops, so weak-next obligations such as ``X F pot`` are met rather than
+discharged by the end of the trace.
+
+``lasso`` plans an infinite behaviour ``u · v^ω``: a prefix–suffix run on the product with the
+formula's Büchi automaton (:mod:`.lasso_product`, as LOMAP and P_MAS_TG), minimizing the prefix
+cost plus ``suffix_weight`` times the cost of one lap of the cycle. The plan's trajectory has
+``loop=k``: ``points[k:]`` repeat forever, so ``G F sink & G F stove`` is a patrol between the
+two. When the cheapest cycle stays in one cell the plan ends there (``loop = T - 1``, the robot
+stays where it stopped), as the stay-at-the-end reading always did.
 """
 from __future__ import annotations
 
@@ -27,16 +28,18 @@ from typing import Literal
 
 import numpy as np
 
+from ltlkit._types import ACCEPTANCES, Acceptance
 from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.formula import Formula
 from ltlkit.monitor import Monitor, Verdict
-from ltlkit.trajectory import Trace, Trajectory
+from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
 
-from .discretize import MAX_CELLS, Validator, runs, same_runs_as, sample_polyline, shortcut
-from .explain import explain, quote
+from .discretize import MAX_CELLS
+from .explain import explain, explain_lasso, quote
+from .lasso_product import LassoProduct, LassoRun
 from .product import Product
-from .timing import timing
+from .realize import NoTiming, Realized, realize, realize_lasso
 
 __all__ = ["Plan", "plan", "start_conflict", "validate_start"]
 
@@ -49,7 +52,12 @@ _UNSAT = "the formula is unsatisfiable: no sequence of regions satisfies it"
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """A planned trajectory and the accepting automaton run behind it."""
+    """A planned trajectory and the accepting automaton run behind it.
+
+    Lasso plans (``semantics="lasso"``): ``trajectory.loop`` is set; ``waypoints`` run from
+    the start to the cycle's anchor and once round the cycle back to it, ``segments`` likewise
+    (the cycle's from ``loop_segment``), and ``cost`` is the objective the search minimized.
+    """
 
     waypoints: np.ndarray  # (n, d): the start, shortcut cell centres, the final cell centre
     automaton_states: tuple[int, ...]  # monitor state after each trajectory step, (T,)
@@ -61,6 +69,12 @@ class Plan:
     resolution: float = 0.02  # grid resolution that produced the plan
     stays_satisfied: bool = False  # also satisfied if the robot stays at its end forever (lasso)
     plan_time: float = field(default=0.0, compare=False)  # seconds spent in plan()
+    #: lasso plans: the product run's prefix cost d(s, u) and the cost of one lap of its
+    #: cycle (workspace units; waiting costs WAIT_COST cell sides), the weight of the lap
+    prefix_cost: float | None = None
+    suffix_cost: float | None = None
+    suffix_weight: float | None = None
+    loop_segment: int | None = None  # lasso plans: index of the first segment of the cycle
 
     def __post_init__(self) -> None:
         wps = np.array(self.waypoints, dtype=float)
@@ -71,14 +85,26 @@ class Plan:
             raise ConfigError("Plan.automaton_states must have one state per trajectory step")
         if self.semantics not in _SEMANTICS:
             raise ConfigError(f"Plan.semantics must be one of {_SEMANTICS}, got {self.semantics!r}")
+        if self.semantics == "lasso" and self.trajectory.loop is None:
+            raise ConfigError("Plan.trajectory of a lasso plan must have a loop")
         wps.setflags(write=False)
         object.__setattr__(self, "waypoints", wps)
         object.__setattr__(self, "automaton_states", tuple(int(q) for q in self.automaton_states))
 
     def __repr__(self) -> str:
         verdict = None if self.verdict is None else self.verdict.verdict
+        loop = "" if self.trajectory.loop is None else f", loop={self.trajectory.loop}"
         return (f"Plan({str(self.formula)!r}, semantics={self.semantics!r}, "
-                f"T={self.trajectory.T}, waypoints={len(self.waypoints)}, verdict={verdict!r})")
+                f"T={self.trajectory.T}{loop}, waypoints={len(self.waypoints)}, "
+                f"verdict={verdict!r})")
+
+    @property
+    def cost(self) -> float | None:
+        """Lasso plans: ``prefix_cost + suffix_weight * suffix_cost``, the objective the
+        product search minimized; None for finite plans."""
+        if self.prefix_cost is None or self.suffix_cost is None or self.suffix_weight is None:
+            return None
+        return self.prefix_cost + self.suffix_weight * self.suffix_cost
 
     def to_dict(self) -> dict:
         """A JSON-ready summary (no dense points)."""
@@ -89,15 +115,10 @@ class Plan:
                 "segments": [list(s) for s in self.segments],
                 "automaton_states": list(self.automaton_states),
                 "resolution": self.resolution, "stays_satisfied": self.stays_satisfied,
+                "loop": self.trajectory.loop, "loop_segment": self.loop_segment,
+                "prefix_cost": self.prefix_cost, "suffix_cost": self.suffix_cost,
+                "suffix_weight": self.suffix_weight, "cost": self.cost,
                 "plan_time_s": round(self.plan_time, 6)}
-
-
-class _NoTiming(Exception):
-    """A route whose resampling the monitor rejects (internal; the planner retries)."""
-
-    def __init__(self, message: str, *, fatal: bool = False) -> None:
-        self.fatal = fatal
-        super().__init__(message)
 
 
 def start_conflict(monitor: Monitor, workspace: Workspace, start: np.ndarray) -> str | None:
@@ -120,15 +141,12 @@ def start_conflict(monitor: Monitor, workspace: Workspace, start: np.ndarray) ->
     return f"the start {_fmt(start)} {where}, so the specification is violated from the first step"
 
 
-def _steps(n: int) -> str:
-    return f"{n} step" if n == 1 else f"{n} steps"
-
-
 def _fmt(x: np.ndarray) -> str:
     return "(" + ", ".join(f"{v:g}" for v in np.asarray(x).reshape(-1)) + ")"
 
 
-def _check_options(semantics: str, resolution: float, horizon: int, dt: float) -> None:
+def _check_options(semantics: str, resolution: float, horizon: int, dt: float,
+                   suffix_weight: float, acceptance: str) -> None:
     if semantics not in _SEMANTICS:
         raise ConfigError(f"semantics must be one of {', '.join(_SEMANTICS)}, got {semantics!r}")
     if not (isinstance(resolution, (int, float)) and np.isfinite(resolution) and resolution > 0):
@@ -137,11 +155,17 @@ def _check_options(semantics: str, resolution: float, horizon: int, dt: float) -
         raise ConfigError(f"horizon must be a positive integer, got {horizon!r}")
     if not (isinstance(dt, (int, float)) and np.isfinite(dt) and dt > 0):
         raise ConfigError(f"dt must be a positive number, got {dt!r}")
+    if (isinstance(suffix_weight, bool) or not isinstance(suffix_weight, (int, float))
+            or not np.isfinite(suffix_weight) or suffix_weight <= 0):
+        raise ConfigError(f"suffix_weight must be a positive number, got {suffix_weight!r}")
+    if acceptance not in ACCEPTANCES:
+        raise ConfigError(f"acceptance must be 'transition' or 'state', got {acceptance!r}")
 
 
 def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
          semantics: PlanSemantics = "finite", resolution: float = 0.02, horizon: int = 50,
-         dt: float = 0.1, max_refinements: int = 2, prefer_staying: bool = True) -> Plan:
+         dt: float = 0.1, max_refinements: int = 2, prefer_staying: bool = True,
+         suffix_weight: float = 10.0, acceptance: Acceptance = "transition") -> Plan:
     """Plan a trajectory of ``horizon`` steps from ``start`` that satisfies ``formula``.
 
     ``workspace`` is a Workspace, ``"kitchen"`` or a file. The grid has cells of side at most
@@ -153,6 +177,12 @@ def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
     such as ``X F pot`` is met rather than discharged by the trace ending (``X`` is the weak
     next in LTLf); fall back to the plain finite reading. ``Plan.stays_satisfied`` says which.
 
+    ``semantics="lasso"``: the trajectory has ``loop=k`` (``points[k:]`` repeat forever), from
+    the prefix–suffix run minimizing ``prefix cost + suffix_weight * cycle cost`` on the product
+    with the formula's Büchi automaton (``acceptance``: Spot's transition-based or state-based
+    Büchi acceptance); see :mod:`.lasso_product`. The default weight 10 follows P_MAS_TG: the
+    cycle is driven forever, the prefix once.
+
     Raises ConfigError for bad options or a bad start (not d finite numbers inside the bounds:
     :func:`~ltlkit.workspace.validate_start`, the check generate and the CLI share too),
     FormulaError for propositions the workspace does not define, and InfeasibleError (with
@@ -161,9 +191,21 @@ def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
     t_start = time.perf_counter()
     f = Formula.coerce(formula)
     ws = Workspace.resolve(workspace)
-    monitor, x0, head = _prepare(f, ws, start, semantics, resolution, horizon, dt)
+    _check_options(semantics, resolution, horizon, dt, suffix_weight, acceptance)
+    monitor, x0, head = _prepare(f, ws, start, semantics)
+    if semantics == "lasso":
+        res, done, run = _search_lasso(f, ws, x0, monitor, resolution, max_refinements, head,
+                                       horizon=horizon, dt=dt, suffix_weight=suffix_weight,
+                                       acceptance=acceptance)
+        traj = done.trajectory
+        return Plan(done.waypoints, done.states, traj, f, semantics, verdict=done.verdict,
+                    segments=done.segments, resolution=res,
+                    stays_satisfied=traj.loop == traj.T - 1,
+                    plan_time=time.perf_counter() - t_start, prefix_cost=run.prefix_cost,
+                    suffix_cost=run.suffix_cost, suffix_weight=run.suffix_weight,
+                    loop_segment=done.loop_segment)
     found = None
-    if semantics == "finite" and prefer_staying:
+    if prefer_staying:
         lasso = Monitor(f, semantics="lasso", aps=ws.aps)
         if start_conflict(lasso, ws, x0) is None:
             try:
@@ -175,15 +217,15 @@ def plan(formula: Formula | str, workspace: Workspace | str, start: object, *,
     if found is None:
         found = _search(f, ws, x0, monitor, monitor, resolution, max_refinements, head,
                         horizon=horizon, dt=dt)
-    res, (wps, states, traj, verdict, segments) = found
-    return Plan(wps, states, traj, f, semantics, verdict=verdict, segments=segments,
-                resolution=res, stays_satisfied=staying or semantics == "lasso",
-                plan_time=time.perf_counter() - t_start)
+    res, done = found
+    return Plan(done.waypoints, done.states, done.trajectory, f, semantics,
+                verdict=done.verdict, segments=done.segments, resolution=res,
+                stays_satisfied=staying, plan_time=time.perf_counter() - t_start)
 
 
 def _search(f: Formula, ws: Workspace, x0: np.ndarray, monitor: Monitor, checker: Monitor,
             resolution: float, max_refinements: int, head: str, *, horizon: int,
-            dt: float) -> tuple[float, tuple]:
+            dt: float) -> tuple[float, Realized]:
     """Search with ``monitor``, realize and check with both monitors, refining the grid."""
     if bool(monitor.dead(np.array([monitor.initial]))[0]):
         raise InfeasibleError(head, [_UNSAT])
@@ -194,28 +236,69 @@ def _search(f: Formula, ws: Workspace, x0: np.ndarray, monitor: Monitor, checker
         product = Product.build(monitor, ws, res, x0)
         path = product.search()
         if path is None:
-            reasons, refine = explain(product, ws.aps, f.aps, res, checker.semantics)
+            reasons, refine = explain(product, ws.aps, f.aps, res)
             if refine and not last:
                 res /= 2
                 continue
             raise InfeasibleError(head, reasons + failures)
         try:
-            return res, _realize(product, monitor, checker, ws, x0, path, horizon=horizon,
-                                 dt=dt)
-        except _NoTiming as exc:
+            return res, realize(product, monitor, checker, ws, x0, path, horizon=horizon,
+                                dt=dt)
+        except NoTiming as exc:
             failures.append(f"at resolution {res:g}: {exc}")
             if exc.fatal or last:
                 break
             log.info("plan: %s; refining the grid", exc)
             res /= 2
-    raise InfeasibleError(head + " (accepting routes exist, but none could be resampled into "
-                          f"{_steps(horizon)} that the monitor accepts)", failures)
+    raise _unrealizable(head, horizon, failures)
 
 
-def _prepare(f: Formula, ws: Workspace, start: object, semantics: str, resolution: float,
-             horizon: int, dt: float) -> tuple[Monitor, np.ndarray, str]:
+def _search_lasso(f: Formula, ws: Workspace, x0: np.ndarray, monitor: Monitor,
+                  resolution: float, max_refinements: int, head: str, *, horizon: int,
+                  dt: float, suffix_weight: float,
+                  acceptance: Acceptance) -> tuple[float, Realized, LassoRun]:
+    """The optimal lasso on the Büchi product, realized and checked by ``monitor`` (lasso
+    semantics, explicit loop), refining the grid."""
+    from ltlkit._spot.buchi import buchi_tables  # Spot: `import ltlkit.synthesis` stays light
+
+    buchi = buchi_tables(f.text, acceptance)
+    failures: list[str] = []
+    res = float(resolution)
+    for attempt in range(max_refinements + 1):
+        last = attempt == max_refinements or not _can_refine(ws, res)
+        product = LassoProduct.build(buchi, ws, res, x0)
+        run = product.search(suffix_weight)
+        if run is None:
+            reasons, refine = explain_lasso(product, buchi, Product.build(monitor, ws, res, x0),
+                                            ws.aps, f.aps, res)
+            if refine and not last:
+                res /= 2
+                continue
+            raise InfeasibleError(head, reasons + failures)
+        try:
+            done = realize_lasso(product, run, monitor, ws, x0, res, horizon=horizon, dt=dt)
+            log.info("plan: lasso of cost %.4g (prefix %.4g + %g x cycle %.4g), loop at step "
+                     "%s of %d", run.cost, run.prefix_cost, suffix_weight, run.suffix_cost,
+                     done.trajectory.loop, horizon)
+            return res, done, run
+        except NoTiming as exc:
+            failures.append(f"at resolution {res:g}: {exc}")
+            if exc.fatal or last:
+                break
+            log.info("plan: %s; refining the grid", exc)
+            res /= 2
+    raise _unrealizable(head, horizon, failures)
+
+
+def _unrealizable(head: str, horizon: int, failures: list[str]) -> InfeasibleError:
+    steps = f"{horizon} step" if horizon == 1 else f"{horizon} steps"
+    return InfeasibleError(head + " (accepting routes exist, but none could be resampled into "
+                           f"{steps} that the monitor accepts)", failures)
+
+
+def _prepare(f: Formula, ws: Workspace, start: object,
+             semantics: str) -> tuple[Monitor, np.ndarray, str]:
     """Validate the request: the Monitor, the start (d,) and the head of infeasibility errors."""
-    _check_options(semantics, resolution, horizon, dt)
     unknown = [a for a in f.aps if a not in ws.aps]
     if unknown:
         raise FormulaError(f"formula mentions {quote(unknown, 'and')}, not a region or property "
@@ -235,84 +318,3 @@ def _prepare(f: Formula, ws: Workspace, start: object, semantics: str, resolutio
 def _can_refine(ws: Workspace, res: float) -> bool:
     lo, hi = (np.asarray(b, dtype=float) for b in ws.bounds)  # type: ignore[union-attr]
     return float(np.prod(np.ceil((hi - lo) / (res / 2)))) <= MAX_CELLS
-
-
-def _realize(product: Product, monitor: Monitor, checker: Monitor, ws: Workspace,
-             x0: np.ndarray, path: np.ndarray, *, horizon: int, dt: float) -> tuple:
-    """Waypoints, states, trajectory, verdict and segments for a product run, or _NoTiming.
-
-    ``monitor`` searched the product and times the resampling; ``checker`` (the requested
-    semantics; may be the same) must accept the trajectory too.
-    """
-    grid = product.grid
-    cells, states = path % grid.n_cells, path // grid.n_cells  # (L,), (L,)
-    pts = grid.centre_of(cells)  # (L, d)
-    pts[0] = x0
-    first = np.flatnonzero(np.concatenate([[True], cells[1:] != cells[:-1]]))  # drop waits
-    last = np.append(first[1:] - 1, len(cells) - 1)
-    letters = product.classes[product.cell_class[cells[first]]]  # (n, n_ap)
-    step = float(grid.cell_size.min()) / 8  # shortcut tests and resampling see the same points
-    error = None
-    for valid in (_same_states(monitor, letters, states[first], states[last]),
-                  same_runs_as(letters)):
-        wps = shortcut(pts[first], ws, valid, step=step)
-        try:
-            return _resample(wps, monitor, checker, ws, horizon=horizon, dt=dt, step=step)
-        except _NoTiming as exc:
-            error = exc
-    assert error is not None
-    raise error
-
-
-def _same_states(monitor: Monitor, letters: np.ndarray, arrive: np.ndarray,
-                 depart: np.ndarray) -> Validator:
-    """Shortcut test: along ``i -> j`` the monitor, leaving waypoint ``i`` in ``depart[i]`` and
-    reading each new segment once, stays live and arrives at ``j`` in ``arrive[j]``."""
-    def valid(i: int, j: int, seg_runs: np.ndarray) -> bool:
-        if not np.array_equal(seg_runs[0], letters[i]):
-            return False
-        q = np.array([depart[i]])
-        for row in seg_runs[1:]:
-            q = monitor.step(q, row[None])
-            if monitor.dead(q)[0]:
-                return False
-        return int(q[0]) == int(arrive[j])
-
-    return valid
-
-
-def _resample(wps: np.ndarray, monitor: Monitor, checker: Monitor, ws: Workspace, *,
-              horizon: int, dt: float, step: float) -> tuple:
-    """Resample the polyline ``wps`` to ``horizon`` samples that both monitors accept."""
-    fine = sample_polyline(wps, step)  # (M, d)
-    starts, run_vals = runs(ws.label(fine))
-    lengths = np.diff(np.append(starts, len(fine)))  # (r,)
-    if len(starts) > horizon:
-        raise _NoTiming(f"the route crosses {len(starts)} label segments but the horizon has "
-                        f"only {_steps(horizon)}; raise the horizon to at least {len(starts)}",
-                        fatal=True)
-    mult = timing(monitor, run_vals, lengths, horizon)
-    if mult is None:
-        raise _NoTiming(f"no timing of the route's {len(starts)} label segments in "
-                        f"{_steps(horizon)} is accepted")
-    idx = np.concatenate([s + np.minimum(((np.arange(m) + 0.5) * n / m).astype(np.int64), n - 1)
-                          for s, n, m in zip(starts, lengths, mult)])  # (T,)
-    idx[0], idx[-1] = 0, len(fine) - 1
-    traj = Trajectory(fine[idx], dt=dt)
-    trace = Trace.from_trajectory(traj, ws)
-    for m in (monitor, checker):
-        verdict = m.check(trace)
-        if not verdict.ok:
-            raise _NoTiming(f"the monitor rejected the resampled route: {verdict.reason}")
-    states = _run_states(checker, trace.valuations)
-    segments = tuple(tuple(a for a, v in zip(ws.aps, row) if v) for row in run_vals)
-    return wps, states, traj, verdict, segments
-
-
-def _run_states(monitor: Monitor, vals: np.ndarray) -> tuple[int, ...]:
-    q = np.array([monitor.initial])
-    out = []
-    for row in vals:
-        q = monitor.step(q, row[None])
-        out.append(int(q[0]))
-    return tuple(out)

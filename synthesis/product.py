@@ -26,7 +26,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.monitor import Monitor
     from ltlkit.workspace import Workspace
 
-__all__ = ["MAX_EDGES", "SATISFIED", "WAIT_COST", "Product"]
+__all__ = ["MAX_EDGES", "SATISFIED", "WAIT_COST", "Product", "allowed_moves",
+           "labelled_with_start"]
 
 log = logging.getLogger(__name__)
 
@@ -52,16 +53,8 @@ class Product:
     def build(cls, monitor: Monitor, workspace: Workspace, resolution: float,
               start: np.ndarray) -> Product:
         """Label the grid, group cells into label classes and tabulate the monitor on them."""
-        grid, classes, cell_class = labelled_grid(workspace, resolution)
-        v0 = workspace.label(start[None])  # (1, n_ap)
-        same = np.flatnonzero(np.all(classes == v0, axis=1))
-        if same.size:
-            k0 = int(same[0])
-        else:
-            classes, k0 = np.concatenate([classes, v0], axis=0), len(classes)
-        start_cell = int(grid.cell_of(start[None])[0])
-        cell_class = cell_class.copy()
-        cell_class[start_cell] = k0
+        grid, classes, cell_class, start_cell, k0 = labelled_with_start(workspace, resolution,
+                                                                        start)
         Q, K = int(monitor.n_states), len(classes)
         states = np.repeat(np.arange(Q), K)  # (Q*K,)
         letters = np.tile(classes, (Q, 1))  # (Q*K, n_ap)
@@ -132,11 +125,7 @@ class Product:
         cls_to = np.where(cells >= 0, self.cell_class[cells], -1)  # (D, M)
         same = cls_to == cls_here[None, :]
         same[0] = False  # waiting reads the letter again
-        ok = cells >= 0
-        for row, sides in enumerate(self.grid.between_moves()):  # no cutting a third corner
-            if sides:
-                side = self.cell_class[np.maximum(moves[sides][:, here], 0)]  # (s, M)
-                ok[row] &= np.all((side == cls_here) | (side == cls_to[row]), axis=0)
+        ok = allowed_moves(self.grid, self.cell_class)[:, here]  # (D, M)
         cells, src, cost, same = cells[ok], src[ok], cost[ok], same[ok]
         q = src // N
         states = np.where(same, q, next_state[q, cells])
@@ -153,3 +142,35 @@ class Product:
             if reach[nxt].all():
                 return np.flatnonzero(reach)
             reach[nxt] = True
+
+
+def labelled_with_start(workspace: Workspace, resolution: float,
+                        start: np.ndarray) -> tuple[Grid, np.ndarray, np.ndarray, int, int]:
+    """The labelled grid with the start cell given the start point's own valuation:
+    ``(grid, classes (K, n_ap), cell_class (N,), start_cell, start_class)`` (a class is
+    added when the start's valuation labels no cell centre)."""
+    grid, classes, cell_class = labelled_grid(workspace, resolution)
+    v0 = workspace.label(start[None])  # (1, n_ap)
+    same = np.flatnonzero(np.all(classes == v0, axis=1))
+    if same.size:
+        k0 = int(same[0])
+    else:
+        classes, k0 = np.concatenate([classes, v0], axis=0), len(classes)
+    start_cell = int(grid.cell_of(start[None])[0])
+    cell_class = cell_class.copy()
+    cell_class[start_cell] = k0
+    return grid, classes, cell_class, start_cell, k0
+
+
+def allowed_moves(grid: Grid, cell_class: np.ndarray) -> np.ndarray:
+    """``(D, N)`` bool: move ``row`` of :meth:`Grid.neighbours` from each cell stays on the
+    grid and, when diagonal, does not cut the corner of a third label class (the cells it
+    passes between carry one of its two end labels)."""
+    moves = grid.neighbours()  # (D, N)
+    ok = moves >= 0
+    cls_to = np.where(ok, cell_class[np.maximum(moves, 0)], -1)  # (D, N)
+    for row, sides in enumerate(grid.between_moves()):
+        if sides:
+            side = cell_class[np.maximum(moves[sides], 0)]  # (s, N)
+            ok[row] &= np.all((side == cell_class) | (side == cls_to[row]), axis=0)
+    return ok

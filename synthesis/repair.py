@@ -28,7 +28,8 @@ import numpy as np
 
 from ltlkit.certificate import Certificate, workspace_monitor
 from ltlkit.errors import ConfigError, InfeasibleError, TrajectoryError
-from ltlkit.synthesis.smoother import CellConstraint, Norm, Smoother
+
+from .smoother import CellConstraint, Norm, Smoother
 
 __all__ = ["Projection", "project"]
 
@@ -53,10 +54,15 @@ class Projection:
 
 
 def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
-            dt: float | None = None, semantics: str = "finite", norm: Norm = "box",
+            dt: float | None = None, semantics: str | None = None, norm: Norm = "box",
             max_rounds: int = 5, jerk_weight: float = 0.0) -> Projection:
     """Smooth ``y`` (a Trajectory or points ``(T, d)``) onto the bounds so that it satisfies
     ``formula`` in ``workspace``; returns the trajectory with an ``ok`` certificate.
+
+    ``semantics`` defaults to ``lasso`` for a trajectory with a loop and ``finite`` otherwise.
+    A loop ``k`` is smoothed periodically (the bounds hold across the seam from the last point
+    back to ``points[k]``, :class:`~ltlkit.synthesis.Smoother` ``loop=k``), checked as the
+    infinite behaviour, and kept by the result's trajectory and certificate.
 
     Raises :class:`InfeasibleError` (``reasons``: each round's verdict and what failed) when
     the result does not satisfy the formula with the bounds held: ``max_rounds`` rounds of
@@ -76,12 +82,17 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
         raise TrajectoryError("the smoother needs a constant time step, but the trajectory's "
                               "time stamps are not equally spaced (pass dt= to override)")
     step_dt = float(dt if dt is not None else traj.dt)
+    loop = traj.loop
+    semantics = semantics or ("finite" if loop is None else "lasso")
+    if loop is not None and semantics != "lasso":
+        raise ConfigError(f"the trajectory loops back to step {loop}, an infinite behaviour: "
+                          f"check it under lasso semantics, not {semantics}")
     points = np.asarray(traj.points, dtype=float)  # (T, d)
     monitor, cols = workspace_monitor(formula, semantics, ws)
     y_vals = ws.label(points)  # (T, n_ap) in ws.aps order; the monitor reads y_vals[:, cols]
-    target = monitor.check(y_vals[:, cols])
+    target = monitor.check(y_vals[:, cols], loop=loop)
     smoother = Smoother(points.shape[0], step_dt, vmax, amax, norm=norm,
-                        jerk_weight=jerk_weight)
+                        jerk_weight=jerk_weight, loop=loop)
     margin = 1e-5 * (1.0 + _extent(ws, points))
     cells: dict[int, list[tuple[np.ndarray, float]]] = {}
     statuses: list[str] = []
@@ -98,14 +109,15 @@ def project(y: Any, formula: Any, workspace: Any, *, vmax: float, amax: float,
         statuses.append(result.status)
         x = result.points
         x_vals = ws.label(x)
-        verdict = monitor.check(x_vals[:, cols])
+        verdict = monitor.check(x_vals[:, cols], loop=loop)
         if verdict.verdict == "satisfied":
-            cert = Certificate.issue(x, monitor.formula, ws, vmax=vmax, amax=amax, dt=step_dt,
-                                     semantics=semantics, norm=norm,
+            smoothed = Trajectory(x, dt=step_dt, loop=loop)
+            cert = Certificate.issue(smoothed, monitor.formula, ws, vmax=vmax, amax=amax,
+                                     dt=step_dt, semantics=semantics, norm=norm,
                                      solver_statuses=tuple(statuses), rounds=rounds)
             if cert.ok:
                 log.info("project: %s after %d repair round(s)", cert.verdict, rounds)
-                return Projection(Trajectory(x, dt=step_dt), cert, rounds)
+                return Projection(smoothed, cert, rounds)
             reasons.append(f"round {rounds}: satisfied, but the bounds do not hold (max speed "
                            f"{cert.max_speed:.6g}, max accel {cert.max_accel:.6g}; solver "
                            f"status {result.status})")
@@ -184,7 +196,7 @@ def _confine(ws: Any, t: int, yt: np.ndarray, xt: np.ndarray, y_val: np.ndarray,
             had = [r for r in ws.regions_with(ap) if r.contains(yt)]
             if had:
                 A, b = had[0].halfspaces()
-                for a_row, b_i in zip(A, b):
+                for a_row, b_i in zip(A, b, strict=True):
                     add(a_row, b_i - margin)
         elif x_val[col] and not y_val[col]:  # entered a region it must avoid: separate
             for region in ws.regions_with(ap):

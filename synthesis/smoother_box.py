@@ -11,7 +11,8 @@ from typing import Any
 import numpy as np
 
 from ltlkit.errors import InfeasibleError, MissingDependencyError
-from ltlkit.synthesis.smoother import (
+
+from .smoother_base import (
     BOUND_RTOL,
     CellConstraint,
     Pins,
@@ -19,6 +20,7 @@ from ltlkit.synthesis.smoother import (
     cells_missed,
     pins_ok,
     restore_feasibility,
+    seam_rows,
     within_bounds,
 )
 
@@ -50,11 +52,12 @@ class BoxQP:
         |x_{t+2,k} - 2x_{t+1,k} + x_{t,k}| \le a_{\max}\,\Delta t^2,
 
     optionally ``x_1 - x_0 = v_0 \Delta t``, ``x_{T-1} - x_{T-2} = v_{end} \Delta t``,
-    ``x_{T-1} = x_{end}`` (pins) and ``A_c x_{t_c} \le b_c`` (cells). In OSQP form:
-    ``P = I + w D_3^\top D_3`` per axis, ``q = -(y - y_0)``; rows per axis (axis-major) are
-    start (1), velocity (T-1), acceleration (T-2), end point (1, only when pinned), then the
-    cell rows. Between trajectories only ``q`` changes (``l``, ``u`` too when pins or cells
-    do); OSQP warm-starts from its last iterate.
+    ``x_{T-1} = x_{end}`` (pins), ``A_c x_{t_c} \le b_c`` (cells) and, with a loop, the same
+    bounds on the differences across the seam (:func:`~.smoother_base.seam_rows`). In OSQP
+    form: ``P = I + w D_3^\top D_3`` per axis, ``q = -(y - y_0)``; rows per axis (axis-major)
+    are start (1), velocity (T-1), acceleration (T-2), seam velocity and accelerations (with a
+    loop), end point (1, only when pinned), then the cell rows. Between trajectories only ``q``
+    changes (``l``, ``u`` too when pins or cells do); OSQP warm-starts from its last iterate.
 
     Exactness: ADMM runs to a loose ``eps`` with polishing. An answer counts as exact only if
     it meets every row to 1e-9 relative and passes a KKT check (stationarity, complementary
@@ -84,7 +87,9 @@ class BoxQP:
         d3 = d2[1:] - d2[:-1]  # (T-3, T)
         e0 = sp.csr_matrix(([1.0], ([0], [0])), shape=(1, T))
         e_end = sp.csr_matrix(([1.0], ([0], [T - 1])), shape=(1, T))
-        axis_rows = sp.vstack([e0, d1, d2] + [e_end] * self.with_end)  # (R, T)
+        seam_v, seam_a = seam_rows(T, c.loop)  # (s_v, T), (s_a, T); empty without a loop
+        seam = [sp.csr_matrix(np.vstack([seam_v, seam_a]))] if c.loop is not None else []
+        axis_rows = sp.vstack([e0, d1, d2, *seam] + [e_end] * self.with_end)  # (R, T)
         self._rows = axis_rows.shape[0]  # R = 2T-2 (+1 with an end row)
         blocks = [sp.kron(sp.identity(d), axis_rows, format="csr")]
         rows, cols, vals = [], [], []
@@ -103,6 +108,7 @@ class BoxQP:
         P = sp.triu(sp.kron(sp.identity(d), P), format="csc")
         inf = np.inf
         one_l = np.concatenate([[0.0], np.full(T - 1, -c.dv), np.full(T - 2, -c.da),
+                                np.full(len(seam_v), -c.dv), np.full(len(seam_a), -c.da),
                                 [-inf] * self.with_end])
         self._l0 = np.concatenate([np.tile(one_l, d), np.full(self._n_cell_rows, -inf)])
         self._u0 = np.abs(self._l0)  # start rows: l = u = 0 (x'_0 = 0)
@@ -237,7 +243,7 @@ class BoxQP:
         problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",
-                                  [f"OSQP: {res.info.status}"] + problems)
+                                  [f"OSQP: {res.info.status}", *problems])
         return x, status, iters
 
     def _exact(self, res: Any, q: np.ndarray, lo: np.ndarray, hi: np.ndarray,

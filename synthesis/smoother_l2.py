@@ -11,15 +11,18 @@ from typing import Any
 import numpy as np
 
 from ltlkit.errors import InfeasibleError, InternalError, MissingDependencyError
-from ltlkit.synthesis.smoother import (
+
+from .smoother_base import (
     CellConstraint,
     Pins,
     SmootherConfig,
     cells_missed,
     pins_ok,
     restore_feasibility,
+    seam_rows,
     within_bounds,
 )
+from .smoother_box import BoxQP
 
 __all__ = ["L2NLP"]
 
@@ -46,7 +49,8 @@ class L2NLP:
         \|x_{t+1} - x_t\|_2^2 \le (v_{\max}\,\Delta t)^2,\;
         \|x_{t+2} - 2x_{t+1} + x_t\|_2^2 \le (a_{\max}\,\Delta t^2)^2,
 
-    plus the optional pins and ``A_c x_{t_c} \le b_c`` cells of the box backend. The problem
+    plus the optional pins, the ``A_c x_{t_c} \le b_c`` cells of the box backend and, with a
+    loop, the same bounds across the seam (:func:`~.smoother_base.seam_rows`). The problem
     is built once, in scaled coordinates ``x' = (x - y_0)/(v_{\max}\Delta t)`` (speed bound 1,
     start at the origin, objective weighted to O(1): IPOPT's tolerances then mean the same
     thing at any scale), with ``y`` as a parameter. Plain problems warm-start from the box
@@ -85,6 +89,10 @@ class L2NLP:
         self._unit = _unit(c)
         opti.subject_to(ca.sum2(v ** 2) * (self._unit / c.dv) ** 2 <= 1)  # normalized bounds
         opti.subject_to(ca.sum2(a ** 2) * (self._unit / c.da) ** 2 <= 1)
+        for rows, bound in zip(seam_rows(T, c.loop), (c.dv, c.da), strict=True):  # the seam
+            if len(rows):
+                seam = ca.mtimes(ca.DM(rows), x)  # (s, d)
+                opti.subject_to(ca.sum2(seam ** 2) * (self._unit / bound) ** 2 <= 1)
         self._cell_b = []
         for cell in self.cells:  # A x_t <= b becomes A x'_t <= (b - A y_0) / (vmax dt)
             b = opti.parameter(len(cell.b))
@@ -106,13 +114,12 @@ class L2NLP:
     def _inner_box(self, y: np.ndarray) -> np.ndarray:
         """The box smoother's answer with both bounds divided by sqrt(d): every per-axis
         bound then implies the Euclidean one, so it is feasible here."""
-        if self._box is None:
-            from ltlkit.synthesis.smoother import Smoother
-
+        if self._box is None:  # the bounds may fall just below the checked ranges
             c, k = self.config, float(np.sqrt(self.d))
-            inner = SmootherConfig(c.T, c.dt, c.vmax / k, c.amax / k, "box", c.jerk_weight)
-            self._box = Smoother.from_config(inner)  # may fall just below the checked ranges
-        return np.asarray(self._box.project(y).points)
+            inner = SmootherConfig(c.T, c.dt, c.vmax / k, c.amax / k, "box", c.jerk_weight,
+                                   loop=c.loop)
+            self._box = BoxQP(inner, self.d)
+        return np.asarray(self._box.solve(y, Pins())[0])
 
     def solve(self, y: np.ndarray, pins: Pins) -> tuple[np.ndarray, str, int]:
         """Smooth one ``y (T, d)``; returns ``(x (T, d), status, iterations)``."""
@@ -130,7 +137,7 @@ class L2NLP:
                 raise InternalError(f"internal error: pin {name} does not match this backend")
             if value is not None:
                 opti.set_value(self._pin[name], value.reshape(1, -1))
-        for cell, b in zip(self.cells, self._cell_b):
+        for cell, b in zip(self.cells, self._cell_b, strict=True):
             opti.set_value(b, (cell.b - cell.A @ y0) / unit)
         plain = not self.cells and not any(self.pinned)
         if plain:  # the box solution inside the ball: feasible and close to the optimum
@@ -163,5 +170,5 @@ class L2NLP:
         problems = pins_ok(x, c, pins) + cells_missed(x, self.cells)
         if problems:
             raise InfeasibleError("the smoother could not meet the constraints",
-                                  [f"IPOPT: {ret}"] + problems)
+                                  [f"IPOPT: {ret}", *problems])
         return x, ("solved" if ret in _OK else "solved_inaccurate"), iters

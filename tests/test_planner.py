@@ -142,7 +142,7 @@ def test_walled_goal_is_explained(room: Workspace) -> None:
     reasons, refine = explain(product, room.aps, ("goal", "wall"), 0.02)
     assert refine  # a finer grid might find a gap in the wall
     assert reasons == ["every route from the start to `goal` enters `wall` (on the 0.02 grid)"]
-    with pytest.raises(InfeasibleError, match="enters `wall` \\(on the 0.01 grid\\)"):
+    with pytest.raises(InfeasibleError, match=r"enters `wall` \(on the 0\.01 grid\)"):
         plan("F goal & G !wall", room, (0.1, 0.1), resolution=0.04)  # refined 0.04 -> 0.01
 
 
@@ -162,7 +162,7 @@ def test_region_missed_by_coarse_grid_is_found_by_refining() -> None:
                     Region.box("b", (0.1, 0.1), (0.2, 0.2))), name="tiny")
     p = plan("F tiny", ws, (0.05, 0.05), resolution=0.05)
     assert p.resolution == 0.025 and check("F tiny", p.trajectory, ws).ok
-    with pytest.raises(InfeasibleError, match="`tiny` covers no cell of the 0.05 grid"):
+    with pytest.raises(InfeasibleError, match=r"`tiny` covers no cell of the 0\.05 grid"):
         plan("F tiny", ws, (0.05, 0.05), resolution=0.05, max_refinements=0)
 
 
@@ -220,8 +220,11 @@ def test_kitchen_task_plan_satisfies_formula(formula: str, semantics: str) -> No
     monitor = Monitor(formula, semantics, aps=KITCHEN.aps)
     last = KITCHEN.label(traj.points[-1:])
     assert len(p.automaton_states) == traj.T
-    assert monitor.verdict_at_end(np.array(p.automaton_states[-1:]), last)[0] == 1
-    assert len(p.waypoints) <= 8  # shortcut: no staircase of cell centres
+    if traj.loop is None or traj.loop == traj.T - 1:  # it stays at its end
+        assert monitor.verdict_at_end(np.array(p.automaton_states[-1:]), last)[0] == 1
+    assert (traj.loop is None) == (semantics == "finite")
+    staying = traj.loop is None or traj.loop == traj.T - 1
+    assert len(p.waypoints) <= (8 if staying else 16)  # shortcut: no staircase of cell centres
     assert p.plan_time < 2.0
 
 
@@ -293,7 +296,8 @@ def test_horizon_too_short_says_so() -> None:
     ("F stove & G !stove", r"unsatisfiable"),
     ("F burner_left & G !stove", r"every cell of `burner_left` also lies in `stove`"),
     ("F (pot & X[!] lid) & G !stove", r"no route visits them in an order"),
-    ("G F bowl & G F sink", r"robot stays where it stops"),
+    ("G F sink & F G stove", r"every accepting cycle of its Büchi automaton reads "
+                             r"`sink & stove`, which no cell satisfies"),
 ])
 def test_infeasible_specifications_raise(formula: str, message: str) -> None:
     semantics = "lasso" if "G F" in formula else "finite"

@@ -135,8 +135,8 @@ def test_rv_certifies_only_satisfied(corner_ws, formula, certified):
                        semantics="rv")
         assert proj.ok and proj.certificate.verdict == "satisfied"
     else:
-        with pytest.raises(InfeasibleError, match="the input is inconclusive under rv "
-                           "semantics.*certify it under finite or lasso semantics"):
+        with pytest.raises(InfeasibleError, match=r"the input is inconclusive under rv "
+                           r"semantics.*certify it under finite or lasso semantics"):
             project(l_path(), formula, corner_ws, vmax=1.0, amax=1.0, dt=0.1, semantics="rv")
 
 
@@ -235,3 +235,24 @@ def test_cli_smooth_bad_paths_and_warnings_go_to_stderr(corner_ws, tmp_path, cap
         assert main(argv) == code
     err = capsys.readouterr().err
     assert words in err and "Traceback" not in err
+
+
+# -- loops: periodic smoothing keeps the cycle ------------------------------------------------
+
+def test_project_smooths_a_patrol_across_its_seam_and_keeps_the_loop():
+    from ltlkit.synthesis import plan
+
+    kitchen, patrol = Workspace.kitchen(), "G F sink & G F stove & G !knife"
+    traj = plan(patrol, kitchen, (0.1, 0.1), semantics="lasso", horizon=60).trajectory
+    vmax, amax, dt = 0.5, 2.0, 0.1
+    result = project(traj, patrol, kitchen, vmax=vmax, amax=amax, dt=dt)
+    out, cert = result.trajectory, result.certificate
+    assert out.loop == traj.loop and cert.loop == traj.loop and cert.semantics == "lasso"
+    assert result.ok and cert.verify(out, kitchen) == []
+    k, x = out.loop, out.points
+    seam_v = np.abs(x[k] - x[-1]).max() / dt
+    seam_a = max(np.abs(x[k] - 2 * x[-1] + x[-2]).max(),
+                 np.abs(x[k + 1] - 2 * x[k] + x[-1]).max()) / dt ** 2
+    assert seam_v <= vmax * (1 + 1e-6) and seam_a <= amax * (1 + 1e-6)
+    with pytest.raises(ConfigError, match="under lasso semantics, not finite"):
+        project(traj, patrol, kitchen, vmax=vmax, amax=amax, semantics="finite")

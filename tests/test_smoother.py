@@ -25,11 +25,17 @@ def within(result: SmoothResult, vmax: float, amax: float) -> bool:
 
 
 def cvxpy_reference(y: np.ndarray, dt: float, vmax: float, amax: float, *, norm: str = "box",
-                    jerk_weight: float = 0.0) -> np.ndarray:
-    """The baseline's problem (cvxpy_smooth.py), solved tightly with CLARABEL."""
+                    jerk_weight: float = 0.0, loop: int | None = None) -> np.ndarray:
+    """The baseline's problem (cvxpy_smooth.py), solved tightly with CLARABEL; with ``loop``
+    the differences also wrap around the cycle (x[T-1] -> x[loop], written out here)."""
     T, d = y.shape
     x = cp.Variable((T, d))
     v, a = x[1:] - x[:-1], x[2:] - 2 * x[1:-1] + x[:-2]
+    if loop is not None:
+        after = x[loop + 1] if loop + 1 < T else x[loop]
+        v = cp.vstack([v, cp.reshape(x[loop] - x[T - 1], (1, d), order="C")])
+        a = cp.vstack([a, cp.reshape(x[loop] - 2 * x[T - 1] + x[T - 2], (1, d), order="C"),
+                       cp.reshape(after - 2 * x[loop] + x[T - 1], (1, d), order="C")])
     if norm == "box":
         cons = [x[0] == y[0], cp.abs(v) <= vmax * dt, cp.abs(a) <= amax * dt * dt]
     else:
@@ -406,3 +412,65 @@ def test_cli_smooth_rejects_uneven_time_stamps(tmp_path, capsys):
                  str(tmp_path / "o.csv")])
     assert code == 2
     assert "not equally spaced" in capsys.readouterr().err
+
+
+# -- periodic smoothing: a loop's seam --------------------------------------------------------
+
+def seam_motion(x: np.ndarray, loop: int, dt: float, norm: str) -> tuple[float, float]:
+    """Speed of the step from the last point back to ``x[loop]`` and the accelerations on
+    either side of it, written out (not through the library's rows)."""
+    nxt = loop + 1 if loop + 1 < len(x) else loop
+    v = (x[loop] - x[-1]) / dt
+    a = np.stack([x[loop] - 2 * x[-1] + x[-2], x[nxt] - 2 * x[loop] + x[-1]]) / dt ** 2
+    size = (lambda u: np.abs(u).max(axis=-1)) if norm == "box" else (
+        lambda u: np.linalg.norm(u, axis=-1))
+    return float(size(v)), float(np.max(size(a)))
+
+
+@pytest.mark.parametrize("norm", ["box", "l2"])
+@pytest.mark.parametrize("loop", [0, 1, 9, 18, 19])  # T = 20: 18 a two-point cycle, 19 a stop
+def test_periodic_smoothing_holds_the_bounds_across_the_seam(norm, loop):
+    y = np.cumsum(np.random.default_rng(loop).normal(0, 0.2, (20, 2)), axis=0)
+    vmax, amax, dt = 0.5, 2.0, 0.1
+    result = Smoother(20, dt, vmax, amax, norm=norm, loop=loop).project(y)
+    speed, accel = seam_motion(result.points, loop, dt, norm)
+    assert speed <= vmax * (1 + 1e-6) and accel <= amax * (1 + 1e-6)  # seam bounds
+    assert within(result, vmax, amax) and result.bounds_ok
+    np.testing.assert_array_equal(result.points[0], y[0])
+    assert (result.max_speed, result.max_accel) == pytest.approx(
+        motion_stats(result.points, dt, norm, loop))
+    plain = Smoother(20, dt, vmax, amax, norm=norm).project(y)  # blind to the seam
+    speed, accel = seam_motion(plain.points, loop, dt, norm)
+    assert max(speed / vmax, accel / amax) > 1.05  # so the test above bites
+
+
+@pytest.mark.parametrize("loop", [0, 6, 13, 14])
+def test_periodic_box_smoothing_matches_cvxpy(loop):
+    y = np.cumsum(np.random.default_rng(40 + loop).normal(0, 0.15, (15, 2)), axis=0)
+    result = Smoother(15, 0.1, 1.0, 2.0, loop=loop).project(y)
+    ref = cvxpy_reference(y, 0.1, 1.0, 2.0, loop=loop)
+    assert result.status == "solved"
+    np.testing.assert_allclose(result.points, ref, atol=1e-5)
+
+
+def test_periodic_smoothing_of_a_trajectory_needs_its_loop():
+    traj = Trajectory(np.cumsum(np.ones((10, 2)) * 0.01, axis=0), dt=0.1, loop=4)
+    assert Smoother(10, 0.1, 1.0, 2.0, loop=4).project(traj).bounds_ok
+    with pytest.raises(ConfigError, match=r"loops back to step 4 .* loop=None"):
+        Smoother(10, 0.1, 1.0, 2.0).project(traj)
+    for bad in (-1, 10, 2.5, True):
+        with pytest.raises(ConfigError, match=r"loop must be a step in 0\.\.9"):
+            Smoother(10, 0.1, 1.0, 2.0, loop=bad)
+    assert "loop=4" in repr(Smoother(10, 0.1, 1.0, 2.0, loop=4))
+
+
+def test_cli_smooth_keeps_a_loop_and_its_seam_bounds(tmp_path, capsys):
+    src, out = tmp_path / "loop.csv", tmp_path / "out.csv"
+    pts = np.cumsum(np.random.default_rng(5).normal(0, 0.1, (30, 2)), axis=0)
+    Trajectory(pts, dt=0.1, loop=12).save(src)
+    assert main(["smooth", str(src), "--vmax", "0.5", "--amax", "1", "--out", str(out)]) == 0
+    capsys.readouterr()
+    smoothed = Trajectory.load(out)
+    assert smoothed.loop == 12
+    speed, accel = seam_motion(smoothed.points, 12, 0.1, "box")
+    assert speed <= 0.5 * (1 + 1e-6) and accel <= 1.0 * (1 + 1e-6)

@@ -2,7 +2,9 @@
 
 Exit status 0 with a trajectory file (and optionally a plot), 1 when no trajectory satisfies the
 formula (the reason on stdout), 2 for bad input (a start of the wrong dimension, outside the
-workspace, or inside a region the formula forbids).
+workspace, or inside a region the formula forbids). Under ``--semantics lasso`` the plan is a
+prefix then a cycle repeated forever: the file records the loop, the plot draws the prefix
+dashed and the cycle solid with arrows back to where it starts.
 """
 from __future__ import annotations
 
@@ -29,7 +31,12 @@ def register(sub: Any) -> None:
     p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
                    help="workspace: 'kitchen' (default) or a YAML/JSON file")
     p.add_argument("--semantics", default="finite", choices=("finite", "lasso"),
-                   help="finite (LTLf, default) or lasso (the robot stays where it stops)")
+                   help="finite (LTLf, default) or lasso (an infinite behaviour: a prefix, then "
+                        "a cycle repeated forever; the trajectory file records the loop)")
+    p.add_argument("--suffix-weight", type=float, default=10.0, metavar="W",
+                   help="lasso: minimize prefix cost + W x cycle cost (default 10)")
+    p.add_argument("--acceptance", default="transition", choices=("transition", "state"),
+                   help="lasso: Spot's Büchi acceptance on transitions (default) or states")
     p.add_argument("--horizon", type=int, default=50, metavar="T",
                    help="trajectory steps (default 50)")
     p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
@@ -70,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
             raise ConfigError(f"--start: {conflict}")
     try:
         result = plan(formula, ws, start, semantics=args.semantics, horizon=args.horizon,
-                      dt=args.dt, resolution=args.resolution)
+                      dt=args.dt, resolution=args.resolution, suffix_weight=args.suffix_weight,
+                      acceptance=args.acceptance)
     except InfeasibleError as exc:
         if args.json:
             print(json.dumps({"feasible": False, "formula": str(formula),
@@ -92,14 +100,27 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print_summary(result: Any, args: argparse.Namespace) -> None:
-    route = " -> ".join("+".join(s) if s else "free" for s in result.segments)
+    def route(segments: Any) -> str:
+        return " -> ".join("+".join(s) if s else "free" for s in segments)
+
+    traj = result.trajectory
     print(f"plan: {result.verdict.verdict if result.verdict else '?'} under {result.semantics} "
-          f"semantics: {result.trajectory.T} steps, {len(result.waypoints)} waypoints, "
+          f"semantics: {traj.T} steps, {len(result.waypoints)} waypoints, "
           f"{result.plan_time * 1e3:.0f} ms")
-    print(f"route: {route}")
     if result.semantics == "finite":
+        print(f"route: {route(result.segments)}")
         print("also holds if the robot stays at its end forever (lasso reading): "
               + ("yes" if result.stays_satisfied else "no"))
+    else:
+        k = result.loop_segment
+        print(f"prefix: {route(result.segments[:k + (traj.loop == traj.T - 1)])}")
+        if traj.loop == traj.T - 1:
+            print(f"cycle: stays at the last point (loop at step {traj.loop})")
+        else:
+            print(f"cycle: {route(result.segments[k:])}, steps {traj.loop}..{traj.T - 1} "
+                  f"repeated forever (loop at step {traj.loop})")
+        print(f"cost: {result.prefix_cost:.4g} + {result.suffix_weight:g} x "
+              f"{result.suffix_cost:.4g} (prefix + weight x cycle) = {result.cost:.4g}")
     if args.out:
         print(f"wrote {args.out}")
     if args.plot:
@@ -113,8 +134,12 @@ def _plot(ws: Any, result: Any, path: str) -> None:
 
     from ltlkit.cli._common import save_figure
 
-    ax = ws.plot(trajectories=[result.trajectory], title=f"plan: {result.formula}")
+    traj = result.trajectory
+    lasso = traj.loop is not None and traj.loop < traj.T - 1
+    title = f"plan: {result.formula}" + (f"  (cycle from step {traj.loop})" if lasso else "")
+    ax = ws.plot(trajectories=[traj], title=title, legend=["plan"] if lasso else None)
     wps = result.waypoints
-    ax.plot(wps[:, 0], wps[:, 1], "--", color="0.35", lw=0.8, label="waypoints")
+    if not lasso:  # a lasso's dashed prefix would be confused with this line
+        ax.plot(wps[:, 0], wps[:, 1], "--", color="0.35", lw=0.8, label="waypoints")
     ax.plot(wps[:, 0], wps[:, 1], "o", color="0.35", ms=3)
     save_figure(ax.figure, path, dpi=120)

@@ -5,7 +5,8 @@ verify-and-repair (:func:`ltlkit.synthesis.project`): exit 0 with an output that
 formula within the bounds (and its certificate); exit 1, writing nothing, when no such output
 was found -- the repair failed, or the input itself does not satisfy the formula and smoothing
 did not change that (under ``rv`` an ``inconclusive`` result is not certified either); 2 for
-bad input. Every output path is checked before any work.
+bad input. Every output path is checked before any work. A trajectory with a loop is smoothed
+periodically (the bounds hold across the seam back to ``points[k]``) and written with its loop.
 """
 from __future__ import annotations
 
@@ -38,8 +39,9 @@ def register(sub: Any) -> None:
     p.add_argument("--formula", metavar="F", help="LTL formula the result must keep (or @FILE)")
     p.add_argument("--workspace", default=None, metavar="kitchen|FILE",
                    help="workspace for --formula (default kitchen)")
-    p.add_argument("--semantics", default="finite", choices=("finite", "lasso", "rv"),
-                   help="semantics for --formula (default finite; X is the weak next there)")
+    p.add_argument("--semantics", default=None, choices=("finite", "lasso", "rv"),
+                   help="semantics for --formula (default finite, where X is the weak next; "
+                        "lasso for a trajectory with a loop)")
     p.add_argument("--max-rounds", type=int, default=5, help="repair rounds (default 5)")
     p.add_argument("--out", required=True, metavar="OUT", help="output trajectory file")
     p.add_argument("--certificate", metavar="CERT", help="write the certificate (JSON)")
@@ -78,10 +80,10 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         result = Smoother(traj.T, dt, args.vmax, args.amax, norm=args.norm,
-                          jerk_weight=args.jerk_weight).project(traj.points)
+                          jerk_weight=args.jerk_weight, loop=traj.loop).project(traj)
     except InfeasibleError as exc:
         return _infeasible(args, exc)
-    Trajectory(result.points, dt=dt).save(args.out)
+    Trajectory(result.points, dt=dt, loop=traj.loop).save(args.out)  # periodic with a loop
     doc = {"feasible": True, "status": result.status, "norm": args.norm, "T": traj.T,
            "dt": dt, "vmax": args.vmax, "amax": args.amax, "max_speed": result.max_speed,
            "max_accel": result.max_accel, "objective": result.objective,
