@@ -301,8 +301,9 @@ def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dic
 
 
 def _route(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float],
-           reasons: list[str]) -> np.ndarray | None:
-    """The product-automaton planner's trajectory ``(T, d)`` (monitor-checked), or None."""
+           reasons: list[str]) -> Trajectory | None:
+    """The product-automaton planner's trajectory (monitor-checked; under lasso semantics it
+    may be a real cycle, ``loop`` set), or None."""
     from ltlkit.synthesis import plan
 
     t0 = time.perf_counter()
@@ -314,21 +315,27 @@ def _route(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float]
         return None
     finally:
         timings["plan"] = time.perf_counter() - t0
-    return np.asarray(planned.trajectory.points, dtype=float)
+    return planned.trajectory
 
 
 #: weights tried when pulling generator samples toward the plan (0 = sample, 1 = plan)
 BLEND_WEIGHTS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 
 
-def _blend(job: _Job, samples: np.ndarray, route: np.ndarray, counts: dict[str, int],
+def _blend(job: _Job, samples: np.ndarray, plan: Trajectory, counts: dict[str, int],
            timings: dict[str, float], reasons: list[str], *, top: int = 4) -> _Found | None:
     """Repair by pulling the best samples toward the plan: ``(1 - w)·y + w·plan`` for
     increasing ``w``, smoothed and checked in one batch; the smallest ``w`` that verifies
-    keeps the most of the generator's motion."""
+    keeps the most of the generator's motion. Not for a plan that is a real cycle (the
+    samples have no loop to blend with)."""
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis import Smoother
 
+    if plan.loop is not None and plan.loop < plan.T - 1:
+        reasons.append("blend toward the plan: skipped, the plan is a cycle "
+                       f"(loop at step {plan.loop}) and the samples are not")
+        return None
+    route = np.asarray(plan.points, dtype=float)                     # (T, d)
     t0 = time.perf_counter()
     order = np.argsort(np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1))
     picked = samples[order[:top]]                                    # (k, T, d)
@@ -348,9 +355,10 @@ def _blend(job: _Job, samples: np.ndarray, route: np.ndarray, counts: dict[str, 
     return _Found(Trajectory(points[best], dt=job.dt), "repaired", 0, (f"osqp:{status}",))
 
 
-def _plan(job: _Job, route: np.ndarray, timings: dict[str, float],
+def _plan(job: _Job, route: Trajectory, timings: dict[str, float],
           reasons: list[str]) -> _Found | None:
-    """The plan itself, projected onto the bounds by the verify-and-repair loop."""
+    """The plan itself (its loop kept), projected onto the bounds by the verify-and-repair
+    loop."""
     from ltlkit.synthesis import project
 
     t0 = time.perf_counter()

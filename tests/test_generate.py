@@ -45,6 +45,19 @@ def test_formula_without_model_comes_from_the_planner():
     _check_certified(g)
 
 
+def test_a_patrol_is_generated_as_a_certified_cycle():
+    # the stay-at-the-end reading cannot satisfy it: the plan (and its certificate) is a loop
+    patrol = "G F sink & G F stove & G !knife"
+    g = generate(formula=patrol, model=ModelBundle(), semantics="lasso", **BOUNDS)
+    assert g.source == "planner"
+    loop = g.trajectory.loop
+    assert loop is not None and loop < g.trajectory.T - 1
+    assert g.certificate.ok and g.certificate.to_dict()["loop"] == loop
+    assert g.certificate.verify(g.trajectory, g.workspace) == []
+    assert ltlkit.check(patrol, g.trajectory.with_loop(None), g.workspace,
+                        "lasso").verdict == "violated"
+
+
 def test_good_samples_are_returned_as_generator_output():
     g = generate(formula=SPEC, model=PlanSampler(noise=0.0005), **BOUNDS)
     assert g.source == "generator"

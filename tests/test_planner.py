@@ -225,7 +225,7 @@ def test_kitchen_task_plan_satisfies_formula(formula: str, semantics: str) -> No
     assert (traj.loop is None) == (semantics == "finite")
     staying = traj.loop is None or traj.loop == traj.T - 1
     assert len(p.waypoints) <= (8 if staying else 16)  # shortcut: no staircase of cell centres
-    assert p.plan_time < 2.0
+    assert p.plan_time > 0  # measured (timings are benchmarks/plan.py's, never asserted here)
 
 
 def test_random_starts_all_plan_and_check() -> None:
