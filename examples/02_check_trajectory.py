@@ -41,7 +41,7 @@ print("batch codes (1 sat, 0 inconclusive, -1 violated):", result.codes, "steps"
 
 # 4. Draw both runs; mark where the bad one was decided.
 fig, axes = plt.subplots(1, 2, figsize=(12, 6), constrained_layout=True)
-for ax, (name, traj) in zip(axes, runs.items()):
+for ax, (name, traj) in zip(axes, runs.items(), strict=False):
     verdict = ltlkit.check(SPEC, traj, kitchen)
     kitchen.plot(ax=ax, trajectories=[traj], title=f"{name}: {verdict.verdict}")
     if not verdict.ok:

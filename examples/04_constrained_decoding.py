@@ -1,8 +1,9 @@
 """Example 4: an untrained model writes only valid LTL when the grammar masks its choices.
 
 A randomly initialized next-token model over the kitchen's LTL vocabulary emits gibberish
-such as ``G ) & ( pot U`` (and, fed no input, greedy decoding repeats one choice). The same model, decoded through ``GrammarConstraint`` (the LALR
-table of ``grammar/ltl.lark`` masking every step), emits only formulas that parse and fit
+such as ``G ) & ( pot U`` (and, fed no input, greedy decoding repeats one choice). The same
+model, decoded through ``GrammarConstraint`` (the LALR table of ``grammar/ltl.lark`` masking
+every step), emits only formulas that parse and fit
 the length budget, under greedy, sampling and beam search alike. Semantic filters can also
 refuse formulas Spot finds unsatisfiable or valid. We decode side by side and plot the share
 of valid formulas and their lengths.
@@ -56,9 +57,10 @@ valid, lengths = {}, {}
 for name, ids in runs.items():
     formulas = tok.decode_batch(ids, errors="none")  # None where the text does not parse
     valid[name] = 100.0 * sum(f is not None for f in formulas) / len(formulas)
-    lengths[name] = [len(tok.formula_ids(r)) for r, f in zip(ids, formulas) if f is not None]
+    lengths[name] = [len(tok.formula_ids(r))
+                     for r, f in zip(ids, formulas, strict=True) if f is not None]
     shown = [str(f) if f is not None else "INVALID: " + " ".join(tok.tokens(r)[1:8])
-             for r, f in zip(ids[:2], formulas[:2])]
+             for r, f in zip(ids[:2], formulas[:2], strict=False)]
     print(f"{name:>16}: {valid[name]:5.1f}% valid   e.g. {shown[0]!r}, {shown[1]!r}")
 
 trivial = [f for f in tok.decode_batch(runs["+ Spot filters"])

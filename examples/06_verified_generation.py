@@ -11,8 +11,8 @@ from _common import FAST, OUT
 import ltlkit
 from ltlkit import Workspace
 from ltlkit.neural.models.config import load_run_config
-from ltlkit.neural.training.experiment import train_run
 from ltlkit.neural.pretrained import default_run_dir, train_default
+from ltlkit.neural.training.experiment import train_run
 
 kitchen = Workspace.kitchen()
 # The demo's cached generator, trained now if missing (`ltlkit demo` does the same); under
@@ -30,7 +30,7 @@ else:
 instructions = ["pick up the, pick up the potato", "uh Baxter, put the lid on the pot",
                 "now stir the pan"]
 fig, axes = plt.subplots(1, 3, figsize=(18, 6), constrained_layout=True)
-for ax, text in zip(axes, instructions):
+for ax, text in zip(axes, instructions, strict=False):
     g = ltlkit.generate(text, workspace=kitchen, start=(0.1, 0.1), n_samples=16,
                         vmax=1.0, amax=8.0, model=run)
     cert = g.certificate

@@ -325,7 +325,7 @@ class SignatureTable:
             need += dots(s, 1) + local(s, 1)
             for _, s2 in self._gotos[s]:
                 need += dots(s2, 2)
-        return max([0] + need)
+        return max([0, *need])
 
     # -- signatures --------------------------------------------------------------------------
     def _mc(self, u: int, hcs: list[dict[str, int]]) -> int:
@@ -340,7 +340,7 @@ class SignatureTable:
     def _hc(self, u: int, tail: list[dict[str, int]]) -> dict[str, int]:
         """Fixed point of hc for a node in state ``u`` (left recursion makes it cyclic)."""
         hc = {a: self.cap for a, _ in self._gotos[u]}
-        hcs = [hc] + tail
+        hcs = [hc, *tail]
         changed = True
         while changed:
             changed = False
@@ -372,8 +372,8 @@ class SignatureTable:
         hc = self._hc(u, tail)
         own = Summary(hc, {}, {})
         for a, s in self._gotos[u]:
-            hc_v = self._hc(s, [hc] + tail)
-            need, acc = self._need(s, hc_v, [own] + anc)
+            hc_v = self._hc(s, [hc, *tail])
+            need, acc = self._need(s, hc_v, [own, *anc])
             own.gn[a] = tuple(need)
             own.ge[a] = s == self.tables.end_state or acc
         key = own.key()

@@ -99,7 +99,7 @@ class _Base:
                 continue
             if type(a) is not type(b) or a._hash != b._hash or a._fields() != b._fields():
                 return False
-            stack.extend(zip(children(a), children(b)))  # type: ignore[arg-type]
+            stack.extend(zip(children(a), children(b), strict=False))  # type: ignore[arg-type]
         return True
 
 

@@ -323,7 +323,7 @@ class GrammarConstraint:
         """The loop of :meth:`_step` for rows ``live`` (at flat tops ``p``, terminals ``t``),
         one row at a time, in place."""
         chain_state, chain_code, goto, origin, size = self._store.lists()
-        for i, q, term in zip(live.tolist(), p.tolist(), t.tolist()):
+        for i, q, term in zip(live.tolist(), p.tolist(), t.tolist(), strict=False):
             while True:
                 s, u = int(flat[q]), int(flat[q - 1])
                 ns, code = chain_state[u][s][term], chain_code[u][s][term]

@@ -234,7 +234,8 @@ class LTLTokenizer:
         """
         return parse(self.decode_text(ids))
 
-    def decode_batch(self, ids: Any, *, errors: Literal["raise", "none"] = "raise") -> list[Formula | None]:
+    def decode_batch(self, ids: Any, *, errors: Literal["raise", "none"] = "raise"
+                     ) -> list[Formula | None]:
         """:meth:`decode` for each row of ``ids`` (B, L); ``errors="none"`` gives ``None``
         for rows that do not decode instead of raising."""
         if errors not in ("raise", "none"):

@@ -137,7 +137,7 @@ class IntentClassifier:
         items = [texts] if isinstance(texts, str) else list(texts)
         sims = self.similarities(items)  # (N, K)
         if context is None:
-            return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims)]
+            return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
             context = SessionContext()
         if not isinstance(context, SessionContext):
@@ -145,7 +145,7 @@ class IntentClassifier:
                               f"got {context!r}")
         prior = self._initial(context)  # (K,) belief before the next utterance
         out = []
-        for text, sim in zip(items, sims):
+        for text, sim in zip(items, sims, strict=False):
             post = self._posterior(prior, sim)
             out.append(self._intent(text, post, sim, "session"))
             prior = post @ self.transition
@@ -233,7 +233,7 @@ def evaluate_intent(classifier: IntentClassifier, samples: Iterable[Sample], *,
         group.sort(key=lambda s: (s.start_ms if s.start_ms is not None else 0.0))
         ctx = SessionContext(participant=pid) if context == "session" else None
         preds = classifier.predict([s.instruction for s in group], context=ctx)
-        for s, p in zip(group, preds):
+        for s, p in zip(group, preds, strict=False):
             per[pid][0] += int(p.task == s.task)
             per[pid][1] += 1
     correct, n = sum(c for c, _ in per.values()), sum(m for _, m in per.values())

@@ -153,7 +153,8 @@ def test_stateless_mask_matches_incremental_and_torch_roundtrip(tok: LTLTokenize
         np.testing.assert_array_equal(c.mask(ids[:, :j]), c.mask(state))
         state = c.advance(state, ids[:, j])
     out = c.mask(torch.from_numpy(ids[:, :3]))
-    assert isinstance(out, torch.Tensor) and out.dtype == torch.bool and out.shape == (16, tok.vocab_size)
+    assert isinstance(out, torch.Tensor) and out.dtype == torch.bool
+    assert out.shape == (16, tok.vocab_size)
 
 
 def test_select_reorders_rows_and_history(tok: LTLTokenizer) -> None:

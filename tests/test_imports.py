@@ -30,7 +30,8 @@ def test_only_the_spot_bridge_imports_spot():
 
 
 def _modules_after(code: str) -> set[str]:
-    out = subprocess.run([sys.executable, "-c", code + "\nimport sys\nprint(' '.join(sys.modules))"],
+    probe = code + "\nimport sys\nprint(' '.join(sys.modules))"
+    out = subprocess.run([sys.executable, "-c", probe],
                          capture_output=True, text=True, check=True, cwd=REPO, timeout=120)
     return set(out.stdout.split())
 

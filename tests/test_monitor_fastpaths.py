@@ -11,8 +11,9 @@ from ltlkit.monitor import Monitor
 
 
 def _word(aps: list[str], rows: np.ndarray) -> spot.twa_graph:
-    steps = ["alive&" + "&".join(p if v else "!" + p for p, v in zip(aps, row)) for row in rows]
-    return spot.parse_word(";".join(steps + ["cycle{!alive}"])).as_automaton()
+    steps = ["alive&" + "&".join(p if v else "!" + p for p, v in zip(aps, row, strict=True))
+             for row in rows]
+    return spot.parse_word(";".join([*steps, "cycle{!alive}"])).as_automaton()
 
 
 @pytest.mark.parametrize("n_aps", [3, 4, 8])

@@ -151,7 +151,7 @@ def test_referential_only_when_allowed():
 def test_phrasing_split_validation():
     with pytest.raises(DataError, match="unknown phrasing split"):
         task("AddSalt").phrasings("test")
-    with pytest.raises(DataError, match="SpeakerStyle.p_filler"):
+    with pytest.raises(DataError, match=r"SpeakerStyle\.p_filler"):
         SpeakerStyle(p_filler=1.5)
 
 

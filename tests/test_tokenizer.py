@@ -87,7 +87,7 @@ def test_batches(tok: LTLTokenizer) -> None:
     assert arr.shape == (2, 9) and arr.dtype == np.int64
     assert list(arr[0]) == [1, tok.ap_ids["a"], 2] + [0] * 6
     assert tok.encode_batch(["a"], length=5).shape == (1, 5)
-    out = tok.decode_batch(np.array([tok.encode("a") + [0, 0], [1, 4, 2, 0, 0]]),
+    out = tok.decode_batch(np.array([[*tok.encode("a"), 0, 0], [1, 4, 2, 0, 0]]),
                            errors="none")
     assert str(out[0]) == "a" and out[1] is None
     with pytest.raises(FormulaError, match="needs 9 tokens, more than length=4"):

@@ -171,7 +171,7 @@ def align(scenes: tuple[tuple[float, float, str], ...], start: float, end: float
     ``window_ms`` after the end), or ``None``.
     """
     overlaps = [(min(end, e) - max(start, s), s, label, s <= start and end <= e)
-                for s, e, label in scenes if s < end and e > start or s <= start == end <= e]
+                for s, e, label in scenes if (s < end and e > start) or s <= start == end <= e]
     if overlaps:
         best = max(overlaps, key=lambda o: (o[0], -o[1]))
         return best[2], "inside" if any(o[3] for o in overlaps) else "boundary"

@@ -107,7 +107,7 @@ def fit_length(x: np.ndarray, length: int, *,
                else np.arange(length))
         mask[:] = True
         return x[idx].copy(), mask
-    out = np.zeros((length,) + x.shape[1:], dtype=x.dtype)
+    out = np.zeros((length, *x.shape[1:]), dtype=x.dtype)
     out[:frames] = x
     mask[:frames] = True
     return out, mask
@@ -159,7 +159,7 @@ class TrajectoryScaler:
     def __post_init__(self) -> None:
         if len(self.lo) != len(self.hi) or not self.lo:
             raise ConfigError("TrajectoryScaler lo and hi must be non-empty and of equal length")
-        if any(h < lo for lo, h in zip(self.lo, self.hi)):
+        if any(h < lo for lo, h in zip(self.lo, self.hi, strict=False)):
             raise ConfigError(f"TrajectoryScaler needs hi >= lo, got lo={self.lo} hi={self.hi}")
         if not self.feature_range[0] < self.feature_range[1]:
             raise ConfigError(f"feature_range must be increasing, got {self.feature_range}")
