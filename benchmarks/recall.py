@@ -1,7 +1,7 @@
 """What the kitchen split's test set shares with training: ADE/FDE of recall baselines.
 
-Builds the dataset of the README's kitchen table (the ``TrainConfig`` defaults: 1,500 samples,
-data seed 0, split by speaker) and scores, on the test split, two baselines that learn
+Builds the dataset of the README's kitchen table (version 1, ``DatasetConfig(version=1)``:
+the fixed kitchen; the ``TrainConfig`` defaults: 1,500 samples, data seed 0, split by speaker) and scores, on the test split, two baselines that learn
 nothing but look the answer up in training, in the table's metric (normalized coordinates,
 mean over steps and conditions, 50 steps):
 
@@ -51,8 +51,8 @@ def _arrays(samples: list) -> tuple[list[str], np.ndarray, np.ndarray]:
 
 def run(n: int, seed: int) -> dict:
     t = TrainConfig()
-    cfg = DatasetConfig(participants=t.participants, fractions=(
-        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction))
+    cfg = DatasetConfig(participants=t.participants, fractions=(  # the table's v1 dataset
+        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction), version=1)
     t0 = time.perf_counter()
     data = KitchenDataset.build(n, seed, config=cfg)
     build_s = time.perf_counter() - t0

@@ -167,7 +167,7 @@ class LTLTranslator:
         if need:
             emb = self.embedder.encode([samples[i].instruction for i in need])
             samples = list(samples)
-            for i, e in zip(need, emb):
+            for i, e in zip(need, emb, strict=False):
                 samples[i] = replace(samples[i], speech=e)
         from ltlkit.neural.data.preprocess import TrajectoryScaler
 

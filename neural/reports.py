@@ -74,11 +74,12 @@ def _table(rows: list[dict[str, Any]], columns: Sequence[tuple[str, str, str]]) 
     head = ["run", "pathway"] + [c[0] for c in columns]
     body = [[r["run"], PATHWAY.get(r.get("kind", ""), "?")]
             + [_cell(r.get(key), fmt) for _, key, fmt in columns] for r in rows]
-    widths = [max(len(str(x)) for x in col) for col in zip(head, *body)]
-    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths)),
+    widths = [max(len(str(x)) for x in col) for col in zip(head, *body, strict=False)]
+    lines = ["  ".join(h.ljust(w) for h, w in zip(head, widths, strict=False)),
              "  ".join("-" * w for w in widths)]
     lines += ["  ".join(str(x).rjust(w) if i > 1 else str(x).ljust(w)
-                        for i, (x, w) in enumerate(zip(line, widths))) for line in body]
+                        for i, (x, w) in enumerate(zip(line, widths, strict=False)))
+              for line in body]
     return "\n".join(lines)
 
 

@@ -100,7 +100,7 @@ def _pairs(pred: Sequence, ref: Sequence) -> None:
 def exact_match(pred: Sequence[Sequence[Hashable]], ref: Sequence[Sequence[Hashable]]) -> float:
     """Share of predictions identical to their reference (token lists or strings)."""
     _pairs(pred, ref)
-    return float(np.mean([list(p) == list(r) for p, r in zip(pred, ref)]))
+    return float(np.mean([list(p) == list(r) for p, r in zip(pred, ref, strict=False)]))
 
 
 def prefix_accuracy(pred: Sequence[Sequence[Hashable]],
@@ -112,7 +112,7 @@ def prefix_accuracy(pred: Sequence[Sequence[Hashable]],
     """
     _pairs(pred, ref)
     scores = []
-    for p, r in zip(pred, ref):
+    for p, r in zip(pred, ref, strict=False):
         p, r = list(p), list(r)
         n = 0
         while n < min(len(p), len(r)) and p[n] == r[n]:
@@ -164,7 +164,7 @@ def semantic_accuracy(pred: Sequence[object], ref: Sequence[object]) -> dict[str
     """
     _pairs(pred, ref)
     right = failures = 0
-    for p, r in zip(pred, ref):
+    for p, r in zip(pred, ref, strict=False):
         fp = _try_parse(p)
         if fp is None:
             failures += 1

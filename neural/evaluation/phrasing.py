@@ -74,7 +74,7 @@ def translate_samples(model: Any, tokenizer: Any, samples: Sequence[Any], *, emb
     from ltlkit.neural.models.ltl_decoder import decode_ltl
 
     emb = embedder.encode([s.instruction for s in samples])  # (N, E)
-    items = [replace(s, speech=e) for s, e in zip(samples, emb)]
+    items = [replace(s, speech=e) for s, e in zip(samples, emb, strict=False)]
     ds = SampleDataset(items, tokenizer=tokenizer, scaler=TrajectoryScaler((0.0, 0.0), (1.0, 1.0)),
                        speech_dim=int(emb.shape[1]))
     out: list[str] = []
@@ -101,14 +101,14 @@ def suite_report(model: Any, tokenizer: Any, *, embedder: Any = None, renderings
     with_gesture = translate_samples(model, tokenizer, samples, embedder=embedder)
     speech_only = translate_samples(model, tokenizer, [replace(s, gesture=None) for s in samples],
                                     embedder=embedder)
-    right = [bool(_equivalent(p, r)) for p, r in zip(with_gesture, ref)]
+    right = [bool(_equivalent(p, r)) for p, r in zip(with_gesture, ref, strict=False)]
     per_task: dict[str, list[int]] = defaultdict(lambda: [0, 0])
-    for s, ok in zip(samples, right):
+    for s, ok in zip(samples, right, strict=False):
         per_task[s.task][0] += ok
         per_task[s.task][1] += 1
     errors = [{"instruction": s.instruction, "task": s.task, "reference": str(s.formula),
                "predicted": p, "gesture": s.gesture is not None}
-              for s, p, ok in zip(samples, with_gesture, right) if not ok]
+              for s, p, ok in zip(samples, with_gesture, right, strict=False) if not ok]
     return {"n_suite": len(samples),
             "semantic_accuracy_suite": float(np.mean(right)),
             "semantic_accuracy_suite_speech": semantic_accuracy(speech_only, ref)[

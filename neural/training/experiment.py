@@ -148,8 +148,8 @@ def train_run(cfg: RunConfig, out: str | Path, *, resume: bool = False, progress
               data: Any = None) -> dict[str, Any]:
     """Train ``cfg`` into the folder ``out`` and test it; returns the ``test.json`` content.
 
-    ``data`` (a :class:`~ltlkit.neural.training.run_data.DataBundle` built for the same ``cfg.train``)
-    skips building the dataset, e.g. to train several models on one dataset.
+    ``data`` (a :class:`~ltlkit.neural.training.run_data.DataBundle` built for the same
+    ``cfg.train``) skips building the dataset, e.g. to train several models on one dataset.
     """
     import torch
 

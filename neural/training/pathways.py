@@ -84,7 +84,7 @@ class LTLPathway(_Pathway):
     def validate(self) -> dict[str, float]:
         losses = [float(self.model(b, b["ltl_ids"])[1]) for b in self.loaders["val"]]
         pred, ref = self.predict("val")
-        exact = float(np.mean([p == r for p, r in zip(pred, ref)]))
+        exact = float(np.mean([p == r for p, r in zip(pred, ref, strict=False)]))
         return {"val_loss": float(np.mean(losses)), "val_exact": exact}
 
     def test(self, samples: Sequence[Any]) -> dict[str, Any]:
@@ -116,7 +116,8 @@ class LTLPathway(_Pathway):
                 out[f"semantic_accuracy_{name}"] = sub["semantic_accuracy"]
                 out[f"n_{name}"] = len(idx)
         out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
-                            "predicted": t} for s, t in list(zip(samples, texts))[:12]]
+                            "predicted": t}
+                           for s, t in list(zip(samples, texts, strict=False))[:12]]
         from ltlkit.neural.evaluation.phrasing import (
             suite_report,  # every held-out phrasing, unseen speakers
         )

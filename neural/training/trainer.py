@@ -157,7 +157,7 @@ class Trainer:
     def _set_lr(self, progress: float) -> float:
         factor = lr_factor(progress, self.cfg)
         for name, opt in self.pathway.optimizers().items():
-            for group, base in zip(opt.param_groups, self._base_lrs[name]):
+            for group, base in zip(opt.param_groups, self._base_lrs[name], strict=False):
                 group["lr"] = base * factor
         return factor
 
