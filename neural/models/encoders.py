@@ -3,19 +3,13 @@
 - speech: a frozen sentence embedding (B, E) → linear → (B, d)
 - gesture: keypoint frames (B, F, J, C) → linear per frame → transformer temporal encoder with a
   key-padding mask over padded frames → masked mean → (B, d)
-- scene: a top-down image (B, 3, S, S) in [0, 1] → small CNN trained from scratch (no
-  pretrained weights can be had offline), with coordinate channels so that *where* things are
-  survives the convolutions → (B, d)
-- trajectory history: the last H observed relative displacements (B, H, 2) with their mask and
-  the start point → MLP → (B, d)
+- trajectory history: the start point and optional relative displacements → linear → (B, d)
 - LTL tokens: learned embeddings + learned positions (+ optional transformer) → masked mean
 
 A missing modality is not zero-filled silently: every encoder's output goes to the fusion
 together with a ``present`` flag, and the fusion masks absent tokens out of attention and pooling.
 """
 from __future__ import annotations
-
-import itertools
 
 import torch
 from torch import Tensor, nn
@@ -26,11 +20,10 @@ __all__ = [
     "GestureEncoder",
     "HistoryEncoder",
     "LTLEncoder",
-    "SceneEncoder",
     "SpeechEncoder",
     "causal_mask",
+    "drop_rows",
     "encoder_stack",
-    "history_window",
     "masked_mean",
 ]
 
@@ -56,6 +49,13 @@ def encoder_stack(d_model: int, n_heads: int, n_layers: int, ffn_mult: int,
                                        activation="gelu", batch_first=True, norm_first=True)
     return nn.TransformerEncoder(layer, n_layers, norm=nn.LayerNorm(d_model),
                                  enable_nested_tensor=False)
+
+
+def drop_rows(present: Tensor, p: float, training: bool) -> Tensor:
+    """Training-time masking of a modality: each row's flag is cleared with chance ``p``."""
+    if not training or p <= 0:
+        return present
+    return present & (torch.rand(present.shape, device=present.device) >= p)
 
 
 def _safe_padding(keep: Tensor) -> Tensor:
@@ -108,76 +108,23 @@ class GestureEncoder(nn.Module):
         return masked_mean(x, frame_mask)  # (B, d)
 
 
-class SceneEncoder(nn.Module):
-    """Top-down scene image (B, 3, S, S) in [0, 1] → (B, d), a CNN trained from scratch.
-
-    Two coordinate channels (x, y in [0, 1]) are appended to the image (CoordConv), four
-    stride-2 convolutions halve the resolution each, an adaptive average pool keeps a 4×4 grid
-    (so any S works) and a linear layer over the flattened grid keeps the layout's geometry.
-    """
-
-    def __init__(self, d_model: int, channels: int = 16, in_channels: int = 3) -> None:
-        super().__init__()
-        c = channels
-        widths = [in_channels + 2, c, 2 * c, 2 * c, 2 * c]
-        layers: list[nn.Module] = []
-        for i, (a, b) in enumerate(itertools.pairwise(widths)):
-            k = 5 if i == 0 else 3
-            layers += [nn.Conv2d(a, b, k, stride=2, padding=k // 2), nn.GELU()]
-        self.cnn = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(4))
-        self.proj = nn.Linear(2 * c * 16, d_model)
-        self.norm = nn.LayerNorm(d_model)
-
-    def forward(self, scene: Tensor) -> Tensor:
-        b, _, h, w = scene.shape
-        ys = torch.linspace(0, 1, h, device=scene.device, dtype=scene.dtype)
-        xs = torch.linspace(0, 1, w, device=scene.device, dtype=scene.dtype)
-        grid = torch.stack(torch.meshgrid(xs, ys, indexing="xy"))  # (2, H, W)
-        x = torch.cat([scene, grid.expand(b, 2, h, w)], dim=1)  # (B, 3 + 2, H, W)
-        x = self.cnn(x)  # (B, 2c, 4, 4)
-        return self.norm(self.proj(x.flatten(1)))  # (B, d)
-
-
-def history_window(traj: Tensor | None, observed: Tensor, steps: int
-                   ) -> tuple[Tensor, Tensor]:
-    """The last ``steps`` observed displacements, right-aligned: (B, steps, dim) and a mask.
-
-    ``traj`` (B, T, dim) scaled displacements (None: nothing observed but the start);
-    ``observed`` (B,) the H of each row: steps ``1 .. H - 1`` are observed displacements (step 0
-    is the start, no motion). Window slot ``k`` holds step ``H - steps + k``; slots before step 1
-    are masked (False) and zero.
-    """
-    b, dev = observed.shape[0], observed.device
-    if traj is None:
-        return (torch.zeros(b, steps, 2, device=dev),
-                torch.zeros(b, steps, dtype=torch.bool, device=dev))
-    idx = observed[:, None] - steps + torch.arange(steps, device=traj.device)  # (B, steps)
-    valid = idx >= 1  # (B, steps)
-    gathered = traj.gather(1, idx.clamp_min(0)[..., None].expand(-1, -1, traj.shape[-1]))
-    return gathered * valid[..., None].to(traj.dtype), valid  # (B, steps, dim), (B, steps)
-
-
 class HistoryEncoder(nn.Module):
-    """Observed trajectory history → (B, d): the last ``steps`` relative displacements with
-    their mask (B, steps, dim), (B, steps) and the start point (B, dim), through a 2-layer MLP.
+    """Trajectory history → (B, d): the start point (B, 2) and, if ``steps`` > 0, the last
+    ``steps`` relative displacements (B, steps, 2), flattened through one linear layer."""
 
-    The mask is an input channel: a short history (few observed steps) is told apart from a
-    history of standing still.
-    """
-
-    def __init__(self, d_model: int, steps: int, dim: int = 2) -> None:
+    def __init__(self, d_model: int, dim: int = 2, steps: int = 0) -> None:
         super().__init__()
         self.steps = steps
-        self.mlp = nn.Sequential(nn.Linear(steps * (dim + 1) + dim, d_model), nn.GELU(),
-                                 nn.Linear(d_model, d_model))
+        self.proj = nn.Linear(dim * (1 + steps), d_model)
         self.norm = nn.LayerNorm(d_model)
 
-    def forward(self, disp: Tensor, valid: Tensor, start: Tensor) -> Tensor:
-        if disp.shape[1] != self.steps:
-            raise DataError(f"history encoder expects {self.steps} steps, got {disp.shape[1]}")
-        mask = valid.to(disp.dtype).unsqueeze(-1)  # (B, steps, 1)
-        x = torch.cat([(disp * mask).flatten(1), mask.flatten(1), start], dim=-1)
-        return self.norm(self.mlp(x))  # (B, d)
+    def forward(self, start: Tensor, history: Tensor | None = None) -> Tensor:
+        parts = [start]  # (B, dim)
+        if self.steps:
+            if history is None or history.shape[1] != self.steps:
+                raise DataError(f"history encoder expects {self.steps} displacement steps")
+            parts.append(history.flatten(1))  # (B, steps * dim)
+        return self.norm(self.proj(torch.cat(parts, dim=-1)))  # (B, d)
 
 
 class LTLEncoder(nn.Module):
