@@ -1,7 +1,8 @@
 """What the kitchen split's test set shares with training: ADE/FDE of recall baselines.
 
 Builds the dataset of the README's kitchen table (version 1, ``DatasetConfig(version=1)``:
-the fixed kitchen; the ``TrainConfig`` defaults: 1,500 samples, data seed 0, split by speaker) and scores, on the test split, two baselines that learn
+the fixed kitchen; the ``TrainConfig`` defaults: 1,500 samples, data seed 0, split by speaker)
+and scores, on the test split, two baselines that learn
 nothing but look the answer up in training, in the table's metric (normalized coordinates,
 mean over steps and conditions, 50 steps):
 
