@@ -364,8 +364,8 @@ def test_load_run_config_files(tmp_path):
     assert dataclasses.asdict(run.model)["n_heads"] == 4
     cases = [("bad.json", '{"model": {"d_model": 64}, "optim": {}}', "unknown field.*'optim'"),
              ("bad2.json", '{"model": {"n_heads": "four"}}', "n_heads"),
-             ("bad3.json", "{not json", "not valid JSON"),
-             ("bad4.yaml", "model: [1, 2", "not valid YAML"),
+             ("bad3.json", "{not json", "invalid JSON at line 1"),
+             ("bad4.yaml", "model: [1, 2", "invalid YAML at line"),
              ("bad5.json", '{"kind": "gan"}', "does not match")]
     for name, text, match in cases:
         path = tmp_path / name
