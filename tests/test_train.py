@@ -213,7 +213,8 @@ def runs(tmp_path_factory):
     from ltlkit.neural.training.run_data import build_data
 
     base = tmp_path_factory.mktemp("runs")
-    small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6))
+    small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6),
+                          version=1)  # what build_data trains on (see its comment)
     data = build_data(load_run_config("gan", overrides={"train": TRAIN}), progress=False,
                       dataset=small)
     out = {}

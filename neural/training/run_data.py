@@ -52,8 +52,11 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
     from ltlkit.workspace import Workspace
 
     t = cfg.train
+    # version 1 (the fixed kitchen) until the pathways read each episode's own layout: their
+    # formal checks label every trajectory with one workspace (DataBundle.workspace), which
+    # is only right when every episode shares it
     dcfg = dataset or DatasetConfig(participants=t.participants, fractions=(
-        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction))
+        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction), version=1)
     embedder = embedder or Embedder(progress=progress)
     data = KitchenDataset.build(t.n_samples, t.data_seed, config=dcfg, embedder=embedder,
                                 plan_cache=plan_cache_dir(), progress=progress)
