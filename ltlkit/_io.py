@@ -340,6 +340,18 @@ def csv_dicts(text: str, error: type[Exception] = DataError
     return header, rows
 
 
+def read_csv_dicts(path: Path, error: type[Exception], *, what: str = "file"
+                   ) -> tuple[tuple[str, ...], list[dict[Any, Any]]]:
+    """:func:`csv_dicts` of a UTF-8 file; every error is ``error`` naming ``path`` (``what``
+    says what the file is in the message when it cannot be read)."""
+    try:
+        return csv_dicts(path.read_text(encoding="utf-8"), error)
+    except (OSError, UnicodeDecodeError) as exc:
+        raise error(f"{path}: cannot read {what}: {exc}") from None
+    except error as exc:
+        raise error(f"{path}: {exc}") from None
+
+
 def csv_records(text: str, error: type[Exception] = DataError) -> Iterator[tuple[int, list[str]]]:
     """Every CSV record of ``text`` with the 1-based line it starts on. A field longer than
     :data:`CSV_FIELD_LIMIT` (often a quote left open, which swallows the rest of the file)

@@ -186,12 +186,7 @@ def is_instruction(text: str, *, min_words: int = 3) -> bool:
 
 
 def _read_metadata(path: Path) -> list[dict[str, str]]:
-    try:
-        header, rows = _io.csv_dicts(path.read_text(encoding="utf-8"), DataError)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{path}: cannot read metadata CSV: {exc}") from exc
-    except DataError as exc:
-        raise DataError(f"{path}: {exc}") from None
+    header, rows = _io.read_csv_dicts(path, DataError, what="metadata CSV")
     if header != METADATA_COLUMNS:
         raise DataError(f"{path}: header must be {','.join(METADATA_COLUMNS)}, got "
                         f"{','.join(header)}")

@@ -18,8 +18,9 @@ it and the array. The same content in plain arrays, one per field, is read:
 - ``Gestures_len`` (N,) integers, the real frames of each row (optional: all F);
 
 other keys (``LTL``, ``Speech``, ... as string arrays) are ignored. A one-off conversion, in a
-session that trusts the file: ``d = np.load(f, allow_pickle=True)``, then ``np.savez`` of each
-column of ``d["data"]`` stacked as a plain array (gestures zero-padded to the longest).
+session that trusts the file (load it with numpy's pickle-enabled loader there, never through
+ltlkit), then ``np.savez`` of each column of ``d["data"]`` stacked as a plain array (gestures
+zero-padded to the longest).
 """
 from __future__ import annotations
 

@@ -89,12 +89,7 @@ def load_nl2ltl(path: str | Path) -> tuple[list[NL2LTLPair], NL2LTLReport]:
     from ltlkit.formula import parse
 
     file = _find(path)
-    try:
-        header, rows = _io.csv_dicts(file.read_text(encoding="utf-8"), DataError)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise DataError(f"{file}: cannot read: {exc}") from exc
-    except DataError as exc:
-        raise DataError(f"{file}: {exc}") from None
+    header, rows = _io.read_csv_dicts(file, DataError)
     if header[:4] != COLUMNS:
         raise DataError(f"{file}: header must start with {','.join(COLUMNS)}, got "
                         f"{','.join(header)}")

@@ -112,12 +112,7 @@ def read_metrics(path: Path) -> list[dict[str, Any]]:
     """Rows of a ``metrics.csv`` with numbers parsed back (empty list if absent)."""
     if not path.exists():
         return []
-    try:
-        _, rows = _io.csv_dicts(path.read_text(encoding="utf-8"), CheckpointError)
-    except (OSError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"{path}: cannot read: {exc}") from None
-    except CheckpointError as exc:
-        raise CheckpointError(f"{path}: {exc}") from None
+    _, rows = _io.read_csv_dicts(path, CheckpointError)
     return [{k: _number(v) for k, v in row.items()} for row in rows]
 
 
