@@ -1,7 +1,8 @@
 """Example 5: train the adversarial trajectory generator on the kitchen dataset.
 
-The direct pathway of the paper: symbolic intent + speech embedding + noise → a transformer
-generator of 50 relative displacements, judged by an MLP discriminator, with
+The direct pathway of the paper: symbolic intent + context (speech, gesture, scene, the observed
+history) + noise → an autoregressive transformer that continues the 10 observed steps one
+relative displacement at a time up to 50, judged by an MLP discriminator, with
 L_G = 0.3·adversarial + 1.0·reconstruction + 0.1·(velocity + smoothness). Every number here
 comes from a real (small) CPU run; then we ask what the paper never did: how many generated
 trajectories satisfy their LTL formula and the motion bounds, before and after smoothing.

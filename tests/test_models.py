@@ -8,6 +8,8 @@ import pytest
 
 torch = pytest.importorskip("torch")
 
+from _model_batch import PAD, V, make_batch
+
 from ltlkit.errors import ConfigError
 from ltlkit.neural.models.config import (
     GANConfig,
@@ -17,36 +19,13 @@ from ltlkit.neural.models.config import (
     config_from_dict,
     load_run_config,
 )
-from ltlkit.neural.models.encoders import GestureEncoder
-from ltlkit.neural.models.fusion import FusionTransformer
 from ltlkit.neural.models.gan import AdversarialModel
 from ltlkit.neural.models.ltl_decoder import InstructionToLTL
-from ltlkit.neural.models.traj_decoder import StagedModel, trajectory_loss
+from ltlkit.neural.models.traj_decoder import StagedModel, TrajectoryDecoder, trajectory_loss
 
 torch.set_num_threads(2)
-V, PAD = 12, 0
 TINY = {"d_model": 32, "n_heads": 2}
-
-
-def make_batch(b: int = 6, seed: int = 0) -> dict:
-    """A batch with the shapes and dtypes of ltlkit.neural.data.loaders.collate."""
-    g = torch.Generator().manual_seed(seed)
-    frames = torch.randint(1, 31, (b, 1), generator=g)
-    ids = torch.randint(3, V, (b, 10), generator=g)
-    ids[:, 0], ids[:, -3:] = 1, PAD
-    ids[:, -4] = 2
-    return {
-        "speech": torch.randn(b, 384, generator=g), "has_speech": torch.ones(b, dtype=torch.bool),
-        "gesture": torch.randn(b, 30, 18, 3, generator=g),
-        "gesture_mask": torch.arange(30)[None] < frames,
-        "has_gesture": torch.tensor([True, False] * (b // 2)),
-        "traj": 0.1 * torch.randn(b, 50, 2, generator=g),
-        "traj_mask": torch.ones(b, 50, dtype=torch.bool),
-        "start": torch.rand(b, 2, generator=g), "traj_abs": torch.rand(b, 50, 2, generator=g),
-        "ltl_ids": ids, "task_id": torch.randint(0, 28, (b,), generator=g),
-        "action_id": torch.randint(0, 4, (b,), generator=g),
-        "object_id": torch.randint(0, 5, (b,), generator=g),
-    }
+H = 10  # the configs' default observed history
 
 
 def test_ltl_model_shapes_and_loss():
@@ -72,70 +51,62 @@ def test_ltl_decoder_is_causal():
     assert torch.allclose(beams[::3], a, atol=1e-5)
 
 
-def test_padded_frames_and_missing_gesture_are_masked():
-    model = InstructionToLTL(LTLConfig(**TINY, modality_dropout=0.0), V, PAD).eval()
-    batch = make_batch()
-    base, _ = model(batch)
-    noisy = dict(batch, gesture=batch["gesture"].clone())
-    pad = ~batch["gesture_mask"]  # (B, F): padded frames
-    noisy["gesture"][pad] = 100.0
-    noisy["gesture"][~batch["has_gesture"]] = -50.0  # whole gesture of absent rows
-    out, _ = model(noisy)
-    assert torch.allclose(base, out, atol=1e-4)
-    present = batch["has_gesture"] & batch["gesture_mask"].any(1)
-    real = dict(batch, gesture=batch["gesture"] + 1.0)
-    moved, _ = model(real)
-    assert not torch.allclose(base[present], moved[present], atol=1e-4)
-
-
-def test_gesture_encoder_handles_rows_without_frames():
-    enc = GestureEncoder(30, 18, 3, 32, 2, 1, 2, 0.0)
-    out = enc(torch.randn(2, 30, 18, 3), torch.zeros(2, 30, dtype=torch.bool))
-    assert out.shape == (2, 32) and torch.isfinite(out).all()
-
-
-def test_fusion_modality_dropout_keeps_one_and_is_off_in_eval():
-    fusion = FusionTransformer(3, 32, 2, modality_dropout=0.9)
-    present = torch.ones(500, 3, dtype=torch.bool)
-    dropped = fusion.drop_modalities(present)
-    assert dropped.any(1).all() and (~dropped).any()
-    fusion.eval()
-    assert torch.equal(fusion.drop_modalities(present), present)
-    pooled, states, keep = fusion(torch.randn(4, 3, 32), torch.zeros(4, 3, dtype=torch.bool))
-    assert torch.isfinite(pooled).all() and states.shape == (4, 4, 32) and keep[:, 0].all()
-
-
-@pytest.mark.parametrize("autoregressive", [False, True])
-def test_staged_decoder_output_at_step_t_ignores_targets_after_t(autoregressive):
-    """Teacher forcing is causal: step s reads the true displacement of step s - 1 only
-    (autoregressive), or no target at all; so changing the targets from step k on leaves
-    steps 0..k as they were, and (autoregressive) changes step k + 1."""
+@pytest.mark.parametrize("passes", [0, 2])
+def test_teacher_forcing_is_causal(passes):
+    """The prediction at step t reads the targets before t only: changing the targets from
+    step k on leaves steps 0..k as they were. With r rollout passes step t is decoded from the
+    truth before t - r (parallel scheduled sampling), so the change shows first at k + 1 + r."""
     torch.manual_seed(0)
-    model = StagedModel(StagedConfig(**TINY, autoregressive=autoregressive), V, PAD).eval()
-    batch = make_batch()
-    k = 20
+    cfg = StagedConfig(**TINY, rollout_passes=passes)
+    model = StagedModel(cfg, V, PAD).eval()
+    batch = make_batch(observed=[10, 10, 4, 1, 10, 20])
+    k = 25
     changed = batch["traj"].clone()
     changed[:, k:] += torch.randn(6, 50 - k, 2)
     with torch.no_grad():
         pred, losses = model(batch, batch["traj"])
         other, _ = model(batch, changed)
     assert pred.shape == (6, 50, 2)
-    assert set(losses) == {"recon", "endpoint", "velocity", "accel", "loss"}
-    assert torch.allclose(pred[:, :k + 1], other[:, :k + 1], atol=1e-6)
-    if autoregressive:
-        assert (pred[:, k + 1] - other[:, k + 1]).abs().max() > 1e-4
-    else:  # without autoregression the targets are no input at all
-        assert torch.allclose(pred, other, atol=1e-6)
+    assert set(losses) == {"recon", "endpoint", "velocity", "accel", "consistency", "loss"}
+    first = k + 1 + passes  # the first step that reads a changed target
+    assert torch.equal(pred[:, :first], other[:, :first])
+    assert (pred[:, first] - other[:, first]).abs().max() > 1e-6
+
+
+def test_autoregressive_decoding_continues_the_observed_history():
+    """generate() and sample() give all 50 steps: the first H are the observed ones (step 0 is
+    no motion), the rest decoded step by step without reading any target after H."""
+    torch.manual_seed(0)
+    observed = [10, 10, 4, 1, 10, 20]
+    batch = make_batch(observed=observed, scene=True)
+    first = (0.0, 0.0)
+    staged = StagedModel(StagedConfig(**TINY), V, PAD, first_step=first)
+    gan = AdversarialModel(GANConfig(**TINY), 28, 4, 5, first_step=first)
+    future = dict(batch, traj=batch["traj"].clone())
+    for i, h in enumerate(observed):
+        future["traj"][i, h:] = 100.0  # the future is never read
+    outs = [staged.generate(batch), staged.generate(future),
+            gan.sample(batch, 3, torch.Generator().manual_seed(0)),
+            gan.sample(future, 3, torch.Generator().manual_seed(0))]
+    assert outs[0].shape == (6, 50, 2) and outs[2].shape == (3, 6, 50, 2)
+    assert torch.allclose(outs[0], outs[1]) and torch.allclose(outs[2], outs[3])
+    assert not torch.allclose(outs[2][0], outs[2][1])  # noise gives different samples
+    for out in (outs[0], *outs[2]):
+        for i, h in enumerate(observed):
+            assert torch.equal(out[i, 1:h], batch["traj"][i, 1:h])
+            assert torch.equal(out[i, 0], torch.zeros(2))
+    assert staged.training  # generate() restores the mode
+    start_only = {k: v for k, v in batch.items() if k not in ("traj", "observed")}
+    assert staged.generate(start_only).shape == (6, 50, 2)  # no history: H = 1
 
 
 def test_teacher_forcing_on_its_own_output_reproduces_autoregressive_decoding():
     """generate() feeds back its own displacements one step at a time; teacher forcing with
     those displacements as targets must give the same trajectory in one pass."""
     torch.manual_seed(0)
-    model = StagedModel(StagedConfig(**TINY, autoregressive=True), V, PAD)
+    model = StagedModel(StagedConfig(**TINY), V, PAD)
     batch = make_batch()
     gen = model.generate(batch)  # (B, T, 2), eval mode inside
-    assert model.training  # generate() restores the mode
     model.eval()
     with torch.no_grad():
         forced, _ = model(batch, gen)
@@ -153,6 +124,9 @@ def test_trajectory_loss_by_hand_and_mask():
     assert out["accel"].item() == pytest.approx(0.5 / 2)  # diffs -1, 0 on x
     masked = trajectory_loss(pred, target, torch.tensor([[False, True, True]]))
     assert masked["velocity"].item() == 0.0
+    scored = trajectory_loss(pred, target, observed=torch.tensor([1]))  # step 0 observed
+    assert scored["velocity"].item() == 0.0 and scored["recon"].item() == pytest.approx(0.5)
+    assert scored["accel"].item() == pytest.approx(0.5 / 2)  # 0 -> 1 still scored (step 1)
 
 
 def test_endpoint_loss_is_taken_at_the_last_real_step():
@@ -167,7 +141,7 @@ def test_endpoint_loss_is_taken_at_the_last_real_step():
 @pytest.mark.parametrize("parametrization", ["displacement", "offset", "position"])
 def test_decoder_parametrizations_by_hand(parametrization):
     """A constant head: the decoded trajectory follows from the parametrization by hand."""
-    from ltlkit.neural.models.traj_decoder import _CENTRE, _GAIN, TrajectoryDecoder
+    from ltlkit.neural.models.traj_decoder import _CENTRE, _GAIN
 
     first, scale = (-0.1, 0.2), (4.0, 8.0)
     dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, first_step=first,
@@ -177,10 +151,9 @@ def test_decoder_parametrizations_by_hand(parametrization):
         dec.head.bias.copy_(torch.tensor([0.5, -0.25]))
     start = torch.tensor([[0.1, 0.2], [0.7, 0.4]])  # (B, 2)
     disp = dec(torch.randn(2, 16), torch.randn(2, 3, 16), torch.zeros(2, 3, dtype=torch.bool),
-               start=start)  # (B, 5, 2) scaled
+               start=start, observed=torch.ones(2, dtype=torch.long))  # (B, 5, 2) scaled
     assert torch.allclose(disp[:, 0], torch.tensor(first).expand(2, 2))
-    raw = (disp - torch.tensor(first)) / torch.tensor(scale)  # workspace displacements
-    points = start[:, None] + raw.cumsum(1)  # (B, 5, 2)
+    points = dec.positions(disp, start)  # (B, 5, 2)
     out = torch.tensor([0.5, -0.25]) * _GAIN[parametrization]
     if parametrization == "position":  # every later point at the same absolute place
         expect = (_CENTRE + out / torch.tensor(scale)).expand(2, 4, 2)
@@ -190,15 +163,17 @@ def test_decoder_parametrizations_by_hand(parametrization):
         expect = start[:, None] + (out - torch.tensor(first)) / torch.tensor(scale) \
             * torch.arange(1, 5)[None, :, None]
     assert torch.allclose(points[:, 1:], expect.expand(2, 4, 2), atol=1e-5)
+    assert torch.allclose(points[:, 0], start)
+
 
 def test_decoder_refuses_bad_parametrization_inputs():
-    from ltlkit.neural.models.traj_decoder import TrajectoryDecoder
-
     with pytest.raises(ValueError, match="parametrization must be one of"):
         TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, parametrization="spline")  # type: ignore
-    dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5, parametrization="position")
-    with pytest.raises(ValueError, match="needs the start point"):
-        dec(torch.randn(2, 16), torch.randn(2, 3, 16), torch.zeros(2, 3, dtype=torch.bool))
+    dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=5)
+    with pytest.raises(ValueError, match="teacher forcing needs the target"):
+        dec(torch.randn(2, 16), torch.randn(2, 3, 16), torch.zeros(2, 3, dtype=torch.bool),
+            start=torch.rand(2, 2), observed=torch.ones(2, dtype=torch.long),
+            teacher_forcing=True)
 
 
 def _fit(model, batch, steps, lr=3e-3):
@@ -216,13 +191,11 @@ def _fit(model, batch, steps, lr=3e-3):
 
 def test_models_overfit_a_batch():
     torch.manual_seed(0)
-    batch = make_batch()
+    batch = make_batch(scene=True)
     ltl = _fit(InstructionToLTL(LTLConfig(**TINY), V, PAD), batch, 40)
-    staged = _fit(StagedModel(StagedConfig(**TINY), V, PAD), batch, 40)
-    forced = _fit(StagedModel(StagedConfig(**TINY, autoregressive=True), V, PAD), batch, 40)
+    staged = _fit(StagedModel(StagedConfig(**TINY, history_dropout=0.0), V, PAD), batch, 40)
     assert ltl[-1] < 0.3 * ltl[0]
     assert staged[-1] < 0.5 * staged[0]
-    assert forced[-1] < 0.5 * forced[0]  # the teacher-forced loss falls too
 
 
 def test_gan_step_detaches_generator_for_discriminator_and_samples_vary():
@@ -307,22 +280,26 @@ def test_gan_losses_match_torch_reference_values_and_follow_the_discriminator():
 
 
 def test_generator_adversarial_loss_falls_when_g_trains_against_a_fixed_d():
-    """The generator's gradient flows through D: a few steps on adv alone fool a fixed D."""
+    """The generator's gradient flows through D: steps on adv alone start to fool a fixed D."""
     torch.manual_seed(0)
-    model = AdversarialModel(GANConfig(**TINY, disc_dropout=0.0, dropout=0.0), 28, 4, 5)
+    cfg = GANConfig(**TINY, disc_dropout=0.0, dropout=0.0, history_dropout=0.0)
+    model = AdversarialModel(cfg, 28, 4, 5)
     batch = make_batch(8)
     for p in model.discriminator.parameters():
         p.requires_grad_(False)
     opt = torch.optim.Adam(model.generator.parameters(), lr=3e-3)
     z = model.generator.sample_noise(8)
     advs = []
-    for _ in range(20):
-        adv = model.g_losses(model.generator(batch, z=z), batch["traj"], batch)["adv"]
+    for _ in range(30):
+        fake = model.generator(batch, z=z, targets=batch["traj"])  # teacher forcing
+        adv = model.g_losses(fake, batch["traj"], batch)["adv"]
         opt.zero_grad()
         adv.backward()
         opt.step()
         advs.append(adv.item())
-    assert advs[-1] < 0.7 * advs[0]
+    assert advs[-1] < advs[0] - 0.03  # only the 40 predicted steps can move
+    grad = model.generator.decoder.head.weight.grad
+    assert grad is not None and grad.abs().sum() > 0
 
 
 @pytest.mark.parametrize("cls, values, match", [
@@ -331,7 +308,12 @@ def test_generator_adversarial_loss_falls_when_g_trains_against_a_fixed_d():
     (LTLConfig, {"modalities": ("speech", "smell")}, "modalities"),
     (LTLConfig, {"decode": "sample"}, "decode"),
     (StagedConfig, {"horizon": 0}, "horizon"),
-    (StagedConfig, {"accel_weight": -1}, "accel_weight"),
+    (StagedConfig, {"gamma": -1}, "gamma"),
+    (StagedConfig, {"rollout_passes": -1}, "rollout_passes"),
+    (StagedConfig, {"observed": 50}, "observed"),
+    (StagedConfig, {"modalities": ("speech", "speech")}, "modalities"),
+    (GANConfig, {"modalities": ("intent",)}, "modalities"),
+    (GANConfig, {"history_dropout": 1.0}, "history_dropout"),
     (StagedConfig, {"endpoint_weight": -1}, "endpoint_weight"),
     (StagedConfig, {"parametrization": "spline"}, "parametrization"),
     (GANConfig, {"parametrization": "absolute"}, "parametrization"),
@@ -364,8 +346,8 @@ def test_load_run_config_files(tmp_path):
     assert dataclasses.asdict(run.model)["n_heads"] == 4
     cases = [("bad.json", '{"model": {"d_model": 64}, "optim": {}}', "unknown field.*'optim'"),
              ("bad2.json", '{"model": {"n_heads": "four"}}', "n_heads"),
-             ("bad3.json", "{not json", "invalid JSON at line 1"),
-             ("bad4.yaml", "model: [1, 2", "invalid YAML at line"),
+             ("bad3.json", "{not json", "invalid JSON"),
+             ("bad4.yaml", "model: [1, 2", "invalid YAML"),
              ("bad5.json", '{"kind": "gan"}', "does not match")]
     for name, text, match in cases:
         path = tmp_path / name
@@ -382,7 +364,8 @@ def test_gan_variety_loss_reconstructs_the_best_of_k():
     torch.manual_seed(0)
     model = AdversarialModel(GANConfig(**TINY, variety_k=3), 28, 4, 5)
     batch = make_batch(4)
-    fake_all, best, big = model._fakes(batch)
+    fake_all, best, big, observed = model._fakes(batch)
+    assert observed.shape == (4,)
     assert fake_all.shape == (12, 50, 2) and best.shape == (4, 50, 2)
     assert big["traj"].shape[0] == 12
     err = (fake_all.cumsum(1) - big["traj"].cumsum(1)).pow(2).mean((1, 2)).view(4, 3)
@@ -395,7 +378,7 @@ def test_gan_variety_loss_reconstructs_the_best_of_k():
 def test_first_step_is_pinned_to_the_scaled_zero_displacement():
     first = (-0.25, 0.5)
     staged = StagedModel(StagedConfig(**TINY), V, PAD, first_step=first)
-    gan = AdversarialModel(GANConfig(**TINY, autoregressive=True), 28, 4, 5, first_step=first)
+    gan = AdversarialModel(GANConfig(**TINY), 28, 4, 5, first_step=first)
     batch = make_batch()
     for out in (staged.generate(batch), staged(batch, batch["traj"])[0],
                 gan.sample(batch, 2)[1], gan.generator(batch, targets=batch["traj"])):

@@ -193,6 +193,91 @@ def test_a_checkpoint_write_failing_half_way_leaves_the_previous_one(tmp_path, m
         save_checkpoint(path, epoch=2, modules=task.modules(), optimizers=task.optimizers())
 
 
+# -- a tiny synthetic split where the future depends on the scene ---------------------------
+
+def _scene_split(n: int, seed: int, scaler=None):
+    """Episodes whose future (steps 10..49) runs to a red square drawn in the scene, after an
+    observed history (steps 0..9) heading in a random direction: neither the history nor the
+    start tells where the square is; the scene does. Returns (batch, scaler)."""
+    from ltlkit.neural.data.preprocess import TrajectoryScaler, displacements
+
+    rng = np.random.default_rng(seed)
+    h, t = 10, 50
+    target = rng.uniform(0.15, 0.85, (n, 2))
+    ang = rng.uniform(0, 2 * np.pi, n)
+    pts = np.zeros((n, t, 2))
+    pts[:, :h] = rng.uniform(0.2, 0.8, (n, 1, 2)) + 0.01 * np.arange(h)[None, :, None] \
+        * np.stack([np.cos(ang), np.sin(ang)], 1)[:, None]
+    s = (np.arange(h, t) - (h - 1)) / (t - h)
+    s = s * s * (3 - 2 * s)  # a smooth start and stop
+    pts[:, h:] = pts[:, h - 1:h] + (target - pts[:, h - 1])[:, None] * s[None, :, None]
+    scene = np.zeros((n, 3, 64, 64), np.float32)
+    for i, (x, y) in enumerate((target * 64).astype(int)):
+        scene[i, 0, max(y - 3, 0):y + 3, max(x - 3, 0):x + 3] = 1.0
+    scaler = scaler or TrajectoryScaler.fit(displacements(pts))
+    zeros = torch.zeros(n, dtype=torch.long)
+    batch = {"traj": torch.from_numpy(scaler.transform(displacements(pts))),
+             "traj_mask": torch.ones(n, t, dtype=torch.bool),
+             "traj_abs": torch.from_numpy(pts.astype(np.float32)),
+             "start": torch.from_numpy(pts[:, 0].astype(np.float32)),
+             "scene": torch.from_numpy(scene), "has_scene": torch.ones(n, dtype=torch.bool),
+             "observed": torch.full((n,), h), "ltl_ids": torch.ones(n, 3, dtype=torch.long),
+             "task_id": zeros, "action_id": zeros, "object_id": zeros}
+    return batch, scaler
+
+
+def _chunks(batch, size):
+    n = batch["traj"].shape[0]
+    return [{k: v[i:i + size] for k, v in batch.items()} for i in range(0, n, size)]
+
+
+@pytest.mark.parametrize("kind", ["staged", "gan"])
+def test_tiny_models_beat_constant_velocity_on_a_scene_task(kind, tmp_path):
+    """Trained through the pathway and the Trainer (tiny config, a few seconds of 2 cores),
+    both decoders beat constant velocity (the last observed displacement extrapolated) by far
+    on held-out episodes, and lose that when the scene is dropped at test time."""
+    from ltlkit.neural.evaluation.metrics import ade
+    from ltlkit.neural.models.config import GANConfig, StagedConfig
+    from ltlkit.neural.models.gan import AdversarialModel
+    from ltlkit.neural.models.traj_decoder import StagedModel
+    from ltlkit.neural.training.experiment import trajectory_meta
+    from ltlkit.neural.training.pathways import GANPathway, StagedPathway
+
+    train, scaler = _scene_split(256, 0)
+    test, _ = _scene_split(64, 1, scaler)
+    loaders = {"train": _chunks(train, 32), "val": _chunks(test, 16)[:1],
+               "test": _chunks(test, 64)}
+    first = tuple(float(v) for v in scaler.transform(np.zeros(2)))
+    scale = tuple(trajectory_meta(scaler)["position_scale"])
+    kw = dict(d_model=32, n_heads=2, fusion_layers=1, decoder_layers=1, dropout=0.0,
+              modalities=("scene", "history"), history_dropout=0.0, modality_dropout=0.0)
+    seed_everything(0)
+    if kind == "staged":
+        cfg = StagedConfig(**kw, ltl_layers=1, lr=3e-3)
+        pathway = StagedPathway(StagedModel(cfg, 4, 0, first, scale), cfg, loaders, scaler)
+    else:
+        cfg = GANConfig(**kw, variety_k=1, lr_g=3e-3)
+        pathway = GANPathway(AdversarialModel(cfg, 1, 1, 1, first, scale), cfg, loaders,
+                             scaler)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # tiny matrices: a second thread only waits (more on busy cores)
+    try:
+        Trainer(pathway, TrainConfig(epochs=12, warmup_epochs=0, schedule="none"), tmp_path,
+                progress=False).fit()
+        gen, gt, mask = pathway.predict("test")  # (1, N, T, 2), (N, T, 2), (N, T)
+        blind = pathway.predict("test", drop_modalities=("scene",))[0]
+    finally:
+        torch.set_num_threads(threads)
+    assert np.allclose(gen[0, :, :10], gt[:, :10], atol=1e-5)  # the observed steps kept
+    assert not mask[:, :10].any() and mask[:, 10:].all()  # scored: the predicted steps
+    last = gt[:, 9] - gt[:, 8]  # (N, 2)
+    cv = gt[:, 9:10] + np.arange(41)[None, :, None] * last[:, None]  # (N, 41, 2)
+    cv = np.concatenate([gt[:, :9], cv], 1)  # (N, T, 2)
+    model_ade, cv_ade = ade(gen, gt, mask), ade(cv, gt, mask)
+    assert model_ade < 0.5 * cv_ade, (model_ade, cv_ade)
+    assert ade(blind, gt, mask) > 1.5 * model_ade  # without the scene the target is unknown
+
+
 # -- whole runs on a small kitchen dataset -------------------------------------------------
 
 TINY = {"ltl": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers": 1,
@@ -213,8 +298,7 @@ def runs(tmp_path_factory):
     from ltlkit.neural.training.run_data import build_data
 
     base = tmp_path_factory.mktemp("runs")
-    small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6),
-                          version=1)  # what build_data trains on (see its comment)
+    small = DatasetConfig(participants=6, fractions=(0.5, 0.25, 0.25), tasks_per_session=(3, 6))
     data = build_data(load_run_config("gan", overrides={"train": TRAIN}), progress=False,
                       dataset=small)
     out = {}
@@ -324,7 +408,7 @@ def test_stale_cached_runs_are_refused_or_skipped(runs, monkeypatch, tmp_path):
     import shutil
 
     from ltlkit.neural.bundle import ModelBundle
-    from ltlkit.neural.pretrained import load_generator
+    from ltlkit.neural.pretrained import load_generator, load_ltl_model
     from ltlkit.neural.training.experiment import run_is_current
 
     cache = tmp_path / "runs"
@@ -337,11 +421,25 @@ def test_stale_cached_runs_are_refused_or_skipped(runs, monkeypatch, tmp_path):
     partial = cache / "ltl-fast"  # weights without a config: not a finished run
     partial.mkdir()
     shutil.copy(runs["ltl"][0] / "model.safetensors", partial)
+    staged = cache / "staged"  # format 2: one-shot heads, a config field since removed
+    shutil.copytree(runs["staged"][0], staged)
+    config = json.loads((staged / "config.json").read_text())
+    config["model"]["speech_dropout"] = 0.5
+    (staged / "config.json").write_text(json.dumps(config))
+    meta = json.loads((staged / "meta.json").read_text())
+    (staged / "meta.json").write_text(json.dumps({**meta, "traj_format": 2}))
+    ltl = tmp_path / "ltl-old"  # an LTL run from before the shared context encoders
+    shutil.copytree(runs["ltl"][0], ltl)
+    meta = json.loads((ltl / "meta.json").read_text())
+    meta.pop("ltl_format")
+    (ltl / "meta.json").write_text(json.dumps(meta))
     assert run_is_current(runs["gan"][0]) and run_is_current(runs["ltl"][0])
-    assert not run_is_current(old) and not run_is_current(partial)
-    for load in (load_generator, ModelBundle.open):
+    for stale in (old, partial, staged, ltl):
+        assert not run_is_current(stale), stale
+    for load, run in ((load_generator, old), (ModelBundle.open, old),
+                      (load_generator, staged), (load_ltl_model, ltl)):
         with pytest.raises(CheckpointError, match=r"older ltlkit.*--retrain"):
-            load(old)
+            load(run)
     monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
     assert ModelBundle.open() is None  # the default cache: stale runs are ignored
     shutil.copytree(runs["gan"][0], cache / "gan")

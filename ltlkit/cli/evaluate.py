@@ -1,10 +1,19 @@
-"""``ltlkit evaluate RUN...``: compare trained runs in one table (like the paper's Table 5).
+"""``ltlkit evaluate RUN...``: the kitchen benchmark and the per-run tables of trained runs.
 
-Trajectory runs show ADE/FDE (convention stated under the table) and the shares of
-trajectories that satisfy their formula and exceed the bounds, before and after smoothing;
-instruction → LTL runs show exact match, prefix accuracy, balance, validity and semantic
-accuracy, and, when NatSGLD is found (``--natsgld ROOT``, or ``../shared/natsgld``), the
-accuracy on the real utterances per participant next to the zero-shot template classifier.
+The benchmark table puts the learned pathways (``staged``, ``gan``: ADE/FDE on the predicted
+steps after the observed history, the generator's best-of-K stated as such, the shares
+satisfying their formula in the episode's own layout before and after smoothing, bound
+violations), their ablations (``ablation:no-vision``, ``-gesture``, ``-speech``, ``-history``:
+one modality removed at test time), the baselines (``baseline:cv``, ``baseline:straight``,
+``baseline:nearest``) and the planner given the gold formula (``reference:planner``) on the
+same test episodes, scored once at the end of each run; instruction → LTL runs add their
+accuracy on referential utterances, speech only vs with gesture and scene. Below it, the
+per-run tables (like the paper's Table 5) and, when NatSGLD is found (``--natsgld ROOT``, or
+``../shared/natsgld``), the accuracy of ltl runs on the real utterances per participant next to
+the zero-shot template classifier.
+
+``--json`` prints ``{"rows": [...], "ltl_rows": [...], "runs": [...], "natsgld": [...]}``; every
+row of ``rows`` has ``name``, ``ade``, ``fde``, ``split`` and the table's other columns.
 """
 from __future__ import annotations
 
@@ -18,7 +27,7 @@ __all__ = ["register", "run"]
 
 
 def register(sub: Any) -> None:
-    p = sub.add_parser("evaluate", help="compare trained runs (Table 5 style)",
+    p = sub.add_parser("evaluate", help="the kitchen benchmark of trained runs",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("runs", nargs="+", metavar="RUN", help="run folders of `ltlkit train`")
     p.add_argument("--natsgld", default=None, metavar="ROOT",
@@ -41,13 +50,16 @@ def _natsgld_root(arg: str | None) -> Path | None:
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch: no spinning threads
     from ltlkit.neural.reports import (
+        benchmark_rows,
         compare_runs,
+        format_benchmark,
         format_natsgld,
         format_tables,
         natsgld_ltl_eval,
     )
 
     rows = compare_runs(args.runs)
+    bench = benchmark_rows(rows)
     root = None if args.no_natsgld else _natsgld_root(args.natsgld)
     natsgld = []
     if root is not None:
@@ -55,9 +67,13 @@ def run(args: argparse.Namespace) -> int:
             if row.get("kind") == "ltl":
                 natsgld.append(natsgld_ltl_eval(row["path"], root))
     if args.json:
-        print(json.dumps({"runs": rows, "natsgld": natsgld}, indent=2, sort_keys=True,
-                         default=str))
+        runs = [{k: v for k, v in r.items() if k != "benchmark"} for r in rows]
+        print(json.dumps({"rows": bench["rows"], "ltl_rows": bench["ltl"], "runs": runs,
+                          "natsgld": natsgld}, indent=2, sort_keys=True, default=str))
         return 0
+    if bench["rows"] or bench["ltl"]:
+        print(format_benchmark(bench))
+        print()
     print(format_tables(rows))
     for result in natsgld:
         print()

@@ -3,6 +3,10 @@
 :func:`formal_report` labels every trajectory with the workspace, checks it with a Spot
 :class:`~ltlkit.Monitor` (batched per formula), checks the velocity and acceleration bounds, then
 projects the batch with the spec-free :class:`~ltlkit.synthesis.Smoother` and checks both again.
+
+``workspace`` is one :class:`~ltlkit.workspace.Workspace` for every trajectory, or one per
+condition (kitchen v2 episodes each have their own layout: a trajectory is checked in the
+layout of its episode, ``sample.workspace``).
 """
 from __future__ import annotations
 
@@ -13,6 +17,8 @@ from typing import Any, Literal
 import numpy as np
 
 from ltlkit._types import Semantics
+from ltlkit.errors import DataError
+from ltlkit.workspace import Workspace
 
 __all__ = ["bounds_ok", "formal_report", "satisfied"]
 
@@ -32,19 +38,33 @@ def bounds_ok(points: np.ndarray, *, dt: float, vmax: float, amax: float,
     return (np.asarray(speed) <= vmax * (1 + rtol)) & (np.asarray(accel) <= amax * (1 + rtol))
 
 
+def _per_row(workspace: Any, n: int) -> list[Any]:
+    """One workspace per row: ``workspace`` repeated, or the sequence itself (length ``n``)."""
+    if isinstance(workspace, Workspace):
+        return [workspace] * n
+    spaces = list(workspace)
+    if len(spaces) != n:
+        raise DataError(f"{len(spaces)} workspaces for {n} trajectories")
+    return spaces
+
+
 def satisfied(points: np.ndarray, formulas: Sequence[Any], workspace: Any, *,
               semantics: Semantics = "finite") -> np.ndarray:
-    """(B,) whether trajectory ``points[i]`` (T, d) satisfies ``formulas[i]``."""
+    """(B,) whether trajectory ``points[i]`` (T, d) satisfies ``formulas[i]`` in its workspace
+    (``workspace``: one for all rows, or a sequence of B, one per row)."""
     from ltlkit.monitor import Monitor
 
-    vals = workspace.label(points)  # (B, T, n_ap)
+    points = np.asarray(points, dtype=float)
+    spaces = _per_row(workspace, len(formulas))
     out = np.zeros(len(formulas), dtype=bool)
-    groups: dict[str, list[int]] = {}
-    for i, f in enumerate(formulas):
-        groups.setdefault(str(f), []).append(i)
+    groups: dict[tuple[int, str], list[int]] = {}
+    for i, (f, ws) in enumerate(zip(formulas, spaces, strict=True)):
+        groups.setdefault((id(ws), str(f)), []).append(i)
     for idx in groups.values():
-        monitor = Monitor(formulas[idx[0]], semantics=semantics, aps=workspace.aps)
-        out[idx] = np.asarray(monitor.check_batch(vals[idx]).satisfied, dtype=bool)
+        ws = spaces[idx[0]]
+        vals = ws.label(points[idx])  # (b, T, n_ap)
+        monitor = Monitor(formulas[idx[0]], semantics=semantics, aps=ws.aps)
+        out[idx] = np.asarray(monitor.check_batch(vals).satisfied, dtype=bool)
     return out
 
 
@@ -54,14 +74,16 @@ def formal_report(points: np.ndarray, formulas: Sequence[Any], workspace: Any, *
     """Shares of trajectories satisfying formula / bounds / both, before and after smoothing.
 
     ``points`` (B, T, d) or (K, B, T, d) in workspace coordinates, ``formulas`` one per
-    condition (length B). Keys: ``sat_before``, ``bounds_before``, ``ok_before``, and with
-    ``smooth`` the same ``*_after`` plus ``smooth_inaccurate`` (share the QP solved only
-    approximately).
+    condition (length B), ``workspace`` one for all or one per condition. Keys: ``sat_before``,
+    ``bounds_before``, ``ok_before``, and with ``smooth`` the same ``*_after`` plus
+    ``smooth_inaccurate`` (share the QP solved only approximately).
     """
     pts = np.asarray(points, dtype=float)
     if pts.ndim == 4:
         k = pts.shape[0]
         formulas = list(formulas) * k
+        if not isinstance(workspace, Workspace):
+            workspace = list(workspace) * k
         pts = pts.reshape(-1, *pts.shape[2:])  # (K * B, T, d)
     report: dict[str, float] = {}
     sat = satisfied(pts, formulas, workspace)

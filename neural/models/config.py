@@ -22,19 +22,24 @@ from ltlkit import _io
 from ltlkit.errors import ConfigError
 
 __all__ = [
+    "CONTEXT_MODALITIES",
     "MODEL_CONFIGS",
     "GANConfig",
+    "InputConfig",
     "LTLConfig",
     "ModelKind",
     "RunConfig",
     "StagedConfig",
     "TrainConfig",
+    "TrajectoryConfig",
     "config_from_dict",
     "load_run_config",
 ]
 
 ModelKind = Literal["ltl", "staged", "gan"]
-_MODALITIES = ("speech", "gesture", "history")
+# the context modalities every model can read besides its own LTL tokens / symbolic intent
+CONTEXT_MODALITIES = ("speech", "gesture", "scene", "history")
+_PARAMETRIZATIONS = ("displacement", "offset", "position")
 
 
 def _check_positive(obj: object, *names: str) -> None:
@@ -60,6 +65,15 @@ def _check_unit(obj: object, *names: str) -> None:
             raise ConfigError(f"{type(obj).__name__}.{name} must be in [0, 1), got {value!r}")
 
 
+def _check_weights(obj: object, *names: str) -> None:
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or value < 0 \
+                or not math.isfinite(value):
+            raise ConfigError(f"{type(obj).__name__}.{name} must be a finite number >= 0, "
+                              f"got {value!r}")
+
+
 def _check_heads(obj: Any) -> None:
     _check_int(obj, "d_model", "n_heads")
     if obj.d_model % obj.n_heads:
@@ -67,17 +81,36 @@ def _check_heads(obj: Any) -> None:
                           f"n_heads ({obj.n_heads})")
 
 
-def _check_modalities(obj: Any) -> None:
-    mods = tuple(obj.modalities)
-    bad = [m for m in mods if m not in _MODALITIES]
-    if bad or not mods:
-        raise ConfigError(f"{type(obj).__name__}.modalities must be a non-empty subset of "
-                          f"{_MODALITIES}, got {mods!r}")
-    object.__setattr__(obj, "modalities", mods)
+@dataclass(frozen=True)
+class InputConfig:
+    """What the context encoders read (shared by the three model configs, see encoders.py)."""
+
+    speech_dim: int = 384  # sentence-embedding size (all-MiniLM-L6-v2 gives 384)
+    gesture_frames: int = 30  # gesture frames after padding/truncation (paper: 30)
+    gesture_joints: int = 18  # body keypoints per frame (paper: 18)
+    gesture_channels: int = 3  # x, y, confidence per joint
+    gesture_layers: int = 1  # temporal transformer layers in the gesture encoder
+    scene_channels: int = 16  # width of the scene CNN's first stage (then 2x, trained from scratch)
+    # H, observed history steps (the start included) where the batch has no "observed": the
+    # decoders predict the other 50 - H steps, the history encoder reads the last H
+    observed: int = 10
+    modalities: tuple[str, ...] = CONTEXT_MODALITIES  # context encoders that feed the fusion
+    modality_dropout: float = 0.1  # training-time chance to mask a present context modality
+
+    def __post_init__(self) -> None:
+        _check_int(self, "speech_dim", "gesture_frames", "gesture_joints", "gesture_channels",
+                   "gesture_layers", "scene_channels", "observed")
+        _check_unit(self, "modality_dropout")
+        mods = tuple(self.modalities)
+        bad = [m for m in mods if m not in CONTEXT_MODALITIES]
+        if bad or len(set(mods)) != len(mods):
+            raise ConfigError(f"{type(self).__name__}.modalities must be distinct names of "
+                              f"{CONTEXT_MODALITIES}, got {mods!r}")
+        object.__setattr__(self, "modalities", mods)
 
 
 @dataclass(frozen=True)
-class LTLConfig:
+class LTLConfig(InputConfig):
     """Instruction → LTL: modality encoders, fusion transformer and an autoregressive decoder."""
 
     d_model: int = 128  # latent size of every encoder, the fusion and the decoder
@@ -86,13 +119,8 @@ class LTLConfig:
     decoder_layers: int = 2  # transformer decoder layers over LTL tokens
     ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
     dropout: float = 0.1  # dropout inside every transformer layer
-    modality_dropout: float = 0.1  # training-time chance to mask one present non-speech modality
-    modalities: tuple[str, ...] = ("speech", "gesture")  # which encoders feed the fusion
-    speech_dim: int = 384  # sentence-embedding size (all-MiniLM-L6-v2 gives 384)
-    gesture_frames: int = 30  # gesture frames after padding/truncation (paper: 30)
-    gesture_joints: int = 18  # body keypoints per frame (paper: 18)
-    gesture_channels: int = 3  # x, y, confidence per joint
-    gesture_layers: int = 1  # temporal transformer layers in the gesture encoder
+    # speech plus what resolves referential utterances ("put it there"): pointing and the scene
+    modalities: tuple[str, ...] = ("speech", "gesture", "scene")
     max_len: int = 48  # longest LTL token sequence decoded, <sos> and <eos> included
     label_smoothing: float = 0.0  # cross-entropy label smoothing on LTL tokens
     lr: float = 1e-3  # Adam(W) learning rate
@@ -105,128 +133,119 @@ class LTLConfig:
     prior_temperature: float = 0.05  # "rerank": prior = softmax(cosine / T), the classifier's T
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         _check_heads(self)
-        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
-                   "gesture_frames", "gesture_joints", "gesture_channels", "gesture_layers",
-                   "max_len", "beam_size")
-        _check_unit(self, "dropout", "modality_dropout", "label_smoothing")
+        if not self.modalities:
+            raise ConfigError("LTLConfig.modalities must name at least one modality")
+        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "max_len", "beam_size")
+        _check_unit(self, "dropout", "label_smoothing")
         _check_positive(self, "lr", "grad_clip", "prior_temperature")
-        if self.weight_decay < 0:
-            raise ConfigError(f"LTLConfig.weight_decay must be >= 0, got {self.weight_decay!r}")
+        _check_weights(self, "weight_decay")
         if self.decode not in ("greedy", "beam", "rerank"):
             raise ConfigError(f"LTLConfig.decode must be 'greedy', 'beam' or 'rerank', "
                               f"got {self.decode!r}")
-        _check_modalities(self)
-
-
-_PARAMETRIZATIONS = ("displacement", "offset", "position")
-
-
-def _check_parametrization(obj: Any) -> None:
-    if obj.parametrization not in _PARAMETRIZATIONS:
-        raise ConfigError(f"{type(obj).__name__}.parametrization must be one of "
-                          f"{_PARAMETRIZATIONS}, got {obj.parametrization!r}")
 
 
 @dataclass(frozen=True)
-class StagedConfig:
-    """Staged LTL → trajectory decoder conditioned on an LTL encoding and the speech embedding.
+class TrajectoryConfig(InputConfig):
+    """What the staged decoder and the generator share: the autoregressive trajectory decoder.
 
-    Loss (scaled units): position MSE + ``endpoint_weight`` · final-position MSE +
-    ``velocity_weight`` · displacement MSE + ``accel_weight`` · acceleration MSE (smoothness).
+    Both decode the 50 - H steps after the observed history one relative displacement at a
+    time (teacher forcing in training), conditioned on the fusion of the context modalities
+    and the LTL tokens (staged) or the symbolic intent (generator). Reconstruction
+    ``L_recon`` = position MSE + ``endpoint_weight`` · final-position MSE, consistency
+    ``L_consistency`` = velocity + acceleration (smoothness) MSE, on the predicted steps.
     """
 
-    d_model: int = 96  # latent size of the LTL encoder, the fusion and the decoder
+    d_model: int = 96  # latent size of the encoders, the fusion and the decoder
     n_heads: int = 4  # attention heads
-    ltl_layers: int = 2  # transformer encoder layers over LTL tokens before pooling
-    fusion_layers: int = 2  # fusion transformer over [ltl, speech, start] tokens
-    decoder_layers: int = 3  # transformer decoder layers over the 50 displacement steps
+    fusion_layers: int = 2  # the paper's 2-layer fusion transformer encoder
+    decoder_layers: int = 2  # causal transformer decoder layers over the 50 steps
     ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
     dropout: float = 0.05  # dropout inside every transformer layer
-    speech_dim: int = 384  # sentence-embedding size
-    use_speech: bool = True  # condition on the speech embedding as well as on the formula
-    speech_dropout: float = 0.5  # training-time chance to mask the speech token (vs overfitting)
-    horizon: int = 50  # output steps (paper: 50 relative displacements)
-    max_ltl_len: int = 48  # longest LTL token sequence the encoder reads
-    autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
-    # what the output head predicts before differencing into displacements: "position"
-    # (absolute, the easiest target: endpoints depend on the task only), "offset" (relative to
-    # the start) or "displacement" (the paper's raw output; errors accumulate into FDE)
-    parametrization: Literal["displacement", "offset", "position"] = "position"
-    endpoint_weight: float = 1.0  # weight of the final-position MSE (what FDE measures)
-    velocity_weight: float = 0.5  # weight of the velocity (displacement) matching penalty
-    accel_weight: float = 0.5  # weight of the acceleration (smoothness) matching penalty
-    lr: float = 1e-3  # AdamW learning rate
-    weight_decay: float = 0.01  # AdamW weight decay
+    horizon: int = 50  # steps of the whole trajectory, observed ones included (paper: 50)
+    # training-time chance that a row observes its start only (H = 1), so that the model also
+    # generates from a start point alone (ltlkit generate and the demo have no history)
+    history_dropout: float = 0.1
+    # what the head predicts at each step: "displacement" (the paper's relative motion),
+    # "offset" (position relative to the start) or "position" (absolute, the ablation of the
+    # earlier one-shot heads); always differenced into displacements
+    parametrization: Literal["displacement", "offset", "position"] = "displacement"
+    # training passes that feed the decoder its own teacher-forced output (parallel scheduled
+    # sampling); 0 = pure teacher forcing, which learns to copy the last displacement and
+    # drifts at inference (synthetic scene task, tiny model: 0.8-1.0x the constant-velocity
+    # ADE with 0 passes, 0.10-0.12x with 2; each pass costs one forward without gradients)
+    rollout_passes: int = 2
+    beta: float = 1.0  # weight of L_recon (paper: 1.0)
+    gamma: float = 0.1  # weight of L_consistency (paper: 0.1)
+    endpoint_weight: float = 1.0  # final-position MSE inside L_recon (what FDE measures)
     grad_clip: float = 1.0  # max gradient norm
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         _check_heads(self)
-        _check_int(self, "ltl_layers", "fusion_layers", "decoder_layers", "ffn_mult",
-                   "speech_dim", "horizon", "max_ltl_len")
-        _check_unit(self, "dropout", "speech_dropout")
-        _check_positive(self, "lr", "grad_clip")
-        for name in ("velocity_weight", "accel_weight", "weight_decay", "endpoint_weight"):
-            if getattr(self, name) < 0:
-                raise ConfigError(f"StagedConfig.{name} must be >= 0, got "
-                                  f"{getattr(self, name)!r}")
-        _check_parametrization(self)
+        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "horizon")
+        _check_unit(self, "dropout", "history_dropout")
+        _check_positive(self, "grad_clip")
+        _check_weights(self, "beta", "gamma", "endpoint_weight")
+        if isinstance(self.rollout_passes, bool) or not isinstance(self.rollout_passes, int) \
+                or self.rollout_passes < 0:
+            raise ConfigError(f"{type(self).__name__}.rollout_passes must be an integer >= 0, "
+                              f"got {self.rollout_passes!r}")
+        if self.observed >= self.horizon:
+            raise ConfigError(f"{type(self).__name__}.observed ({self.observed}) must be below "
+                              f"horizon ({self.horizon}): at least one step is predicted")
+        if self.parametrization not in _PARAMETRIZATIONS:
+            raise ConfigError(f"{type(self).__name__}.parametrization must be one of "
+                              f"{_PARAMETRIZATIONS}, got {self.parametrization!r}")
 
 
 @dataclass(frozen=True)
-class GANConfig:
-    """Direct (adversarial) generator from symbolic intent + speech + noise, MLP discriminator.
+class StagedConfig(TrajectoryConfig):
+    """Staged LTL → trajectory decoder: ``L = β·L_recon + γ·L_consistency`` (no adversary)."""
+
+    ltl_layers: int = 2  # transformer encoder layers over LTL tokens before pooling
+    max_ltl_len: int = 48  # longest LTL token sequence the encoder reads
+    lr: float = 1e-3  # AdamW learning rate
+    weight_decay: float = 0.01  # AdamW weight decay
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        _check_int(self, "ltl_layers", "max_ltl_len")
+        _check_positive(self, "lr")
+        _check_weights(self, "weight_decay")
+
+
+@dataclass(frozen=True)
+class GANConfig(TrajectoryConfig):
+    """Direct (adversarial) generator from symbolic intent + context + noise, MLP discriminator.
 
     Generator loss: the paper's ``alpha`` · adversarial + ``beta`` · reconstruction + ``gamma`` ·
-    consistency (velocity + smoothness), where reconstruction = position MSE +
-    ``endpoint_weight`` · final-position MSE (an addition to the paper: what FDE measures), and
-    with ``variety_k`` > 1 the reconstruction is taken on the best of k samples per condition
-    (Social GAN's variety loss; training cost grows k-fold).
+    consistency; with ``variety_k`` > 1 the reconstruction is taken on the best of k samples
+    per condition (Social GAN's variety loss; training cost grows k-fold).
     """
 
-    d_model: int = 96  # generator latent size
-    n_heads: int = 4  # attention heads
-    fusion_layers: int = 2  # fusion over [task, action, object, speech, start, noise] tokens
-    decoder_layers: int = 2  # transformer decoder layers over the 50 steps (3: no better here)
-    ffn_mult: int = 2  # feed-forward width = ffn_mult * d_model
-    dropout: float = 0.05  # dropout in the generator's transformer layers
-    speech_dim: int = 384  # sentence-embedding size
-    use_speech: bool = True  # condition on the speech embedding
-    speech_dropout: float = 0.5  # training-time chance to mask the speech token (vs overfitting)
     noise_dim: int = 16  # latent noise z ~ N(0, I) per sample
     noise_scale: float = 1.0  # std of z at inference (0 gives the deterministic mean sample)
-    horizon: int = 50  # output steps (paper: 50 relative displacements)
-    autoregressive: bool = False  # True: feed the previous displacement (teacher forcing)
-    parametrization: Literal["displacement", "offset", "position"] = "position"  # as Staged
     disc_hidden: tuple[int, ...] = (256, 128)  # MLP discriminator hidden widths
     disc_dropout: float = 0.2  # dropout in the discriminator
     conditional_disc: bool = True  # the discriminator also sees the intent and start
     alpha: float = 0.3  # weight of the adversarial term in L_G (paper: 0.3)
-    beta: float = 1.0  # weight of the reconstruction term in L_G (paper: 1.0)
-    gamma: float = 0.1  # weight of the consistency (velocity + smoothness) term (paper: 0.1)
     lr_g: float = 2e-3  # generator Adam learning rate (paper: 1e-4; higher converges in budget)
     lr_d: float = 1e-4  # discriminator Adam learning rate (paper: 1e-4, also mentions 2e-4)
     adam_betas: tuple[float, float] = (0.5, 0.999)  # Adam betas usual for GANs
-    grad_clip: float = 1.0  # max gradient norm for both networks
     d_steps: int = 1  # discriminator updates per generator update
     label_smoothing: float = 0.1  # real label = 1 - label_smoothing in the D loss
-    # > 1: reconstruction on the best of k samples (Social GAN's variety loss); 2 lowers the
-    # best-of-20 ADE from 0.020 to 0.0185 on the kitchen data at twice the generator's cost
+    # > 1: reconstruction on the best of k samples (Social GAN's variety loss), so the noise
+    # spreads samples over what the inputs leave open instead of collapsing onto the mean
     variety_k: int = 2
-    endpoint_weight: float = 1.0  # final-position MSE added to the reconstruction term
 
     def __post_init__(self) -> None:
-        _check_heads(self)
-        _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "speech_dim",
-                   "noise_dim", "horizon", "d_steps", "variety_k")
-        _check_unit(self, "dropout", "disc_dropout", "label_smoothing", "speech_dropout")
-        _check_positive(self, "lr_g", "lr_d", "grad_clip")
-        _check_parametrization(self)
-        for name in ("alpha", "beta", "gamma", "noise_scale", "endpoint_weight"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or value < 0 or not math.isfinite(value):
-                raise ConfigError(f"GANConfig.{name} must be a finite number >= 0, got "
-                                  f"{value!r}")
+        super().__post_init__()
+        _check_int(self, "noise_dim", "d_steps", "variety_k")
+        _check_unit(self, "disc_dropout", "label_smoothing")
+        _check_positive(self, "lr_g", "lr_d")
+        _check_weights(self, "alpha", "noise_scale")
         hidden = tuple(self.disc_hidden)
         if not hidden or any(isinstance(h, bool) or not isinstance(h, int) or h < 1
                              for h in hidden):

@@ -1,35 +1,46 @@
-"""Direct (adversarial) pathway: symbolic intent + speech + noise → 50 relative displacements.
+"""Direct (adversarial) pathway: symbolic intent + context + noise → the 50-step trajectory.
 
-Generator: embeddings of the task, action and object ids, the speech embedding, the start point
-and a noise vector z become modality tokens; the masked fusion transformer mixes them and the
-causal trajectory decoder (shared with the staged model) emits the displacements. Discriminator:
-an MLP on the flattened trajectory (optionally concatenated with the intent and start).
+Generator: one token for the symbolic intent (task + action + object embeddings, ``has_intent``
+default True), one per context modality (speech, gesture, scene, history: see
+:class:`~ltlkit.neural.models.fusion.ContextEncoder`) and one for the noise z; the masked fusion
+transformer mixes them and the autoregressive trajectory decoder (shared with the staged model)
+continues the observed history one relative displacement at a time (teacher forcing in
+training, step by step at inference, fresh noise per sample). Discriminator: an MLP on the
+flattened trajectory (optionally concatenated with the intent and start).
 
 Generator loss ``L_G = α·L_adv + β·L_recon + γ·L_consistency`` with ``L_adv`` the
 non-saturating BCE, ``L_recon`` the position MSE plus ``endpoint_weight`` times the
-final-position MSE and ``L_consistency`` = velocity + acceleration (smoothness) matching
-(:func:`~ltlkit.neural.models.traj_decoder.trajectory_loss`); the discriminator sees generator
-outputs detached. With ``variety_k`` > 1 the reconstruction terms use, per condition, the best of k
-samples (Social GAN's variety loss), so noise is free to spread samples over the unobservable
-variation (wobble, time warp) instead of collapsing onto the mean; the adversarial term and the
-discriminator see all k. Each call with fresh noise gives another sample per condition.
+final-position MSE and ``L_consistency`` = velocity + acceleration (smoothness) matching, on the
+predicted steps (:func:`~ltlkit.neural.models.traj_decoder.trajectory_loss`); the discriminator
+sees generator outputs detached. With ``variety_k`` > 1 the reconstruction terms use, per
+condition, the best of k samples (Social GAN's variety loss), so noise is free to spread samples
+over what the inputs leave open instead of collapsing onto the mean; the adversarial term and
+the discriminator see all k.
 """
 from __future__ import annotations
+
+from collections.abc import Collection
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from ltlkit.neural.models.config import GANConfig
-from ltlkit.neural.models.encoders import HistoryEncoder, SpeechEncoder, drop_rows
-from ltlkit.neural.models.fusion import FusionTransformer
-from ltlkit.neural.models.traj_decoder import TrajectoryDecoder, trajectory_loss
+from ltlkit.neural.models.config import CONTEXT_MODALITIES, GANConfig
+from ltlkit.neural.models.fusion import ContextEncoder, FusionTransformer, drop_inputs
+from ltlkit.neural.models.traj_decoder import (
+    TrajectoryDecoder,
+    train_observed,
+    trajectory_loss,
+    weighted_loss,
+)
 
 __all__ = ["AdversarialModel", "Discriminator", "Generator"]
 
 
 class Generator(nn.Module):
-    """Intent (task, action, object ids) + speech + start + noise → displacements (B, T, 2)."""
+    """Intent + context + noise → displacements (B, T, 2) continuing the observed history."""
+
+    modality_names = ("intent", *CONTEXT_MODALITIES)
 
     def __init__(self, cfg: GANConfig, n_tasks: int, n_actions: int, n_objects: int,
                  first_step: tuple[float, ...] | None = None,
@@ -40,39 +51,64 @@ class Generator(nn.Module):
         self.task = nn.Embedding(n_tasks, d)
         self.action = nn.Embedding(n_actions, d)
         self.object = nn.Embedding(n_objects, d)
-        self.speech = SpeechEncoder(cfg.speech_dim, d) if cfg.use_speech else None
-        self.start = HistoryEncoder(d)
+        self.context = ContextEncoder(cfg.modalities, cfg, d, cfg.n_heads, cfg.ffn_mult,
+                                      cfg.dropout)
         self.noise = nn.Linear(cfg.noise_dim, d)
-        self.fusion = FusionTransformer(6 if cfg.use_speech else 5, d, cfg.n_heads,
-                                        cfg.fusion_layers, cfg.ffn_mult, cfg.dropout)
+        n_tok = 2 + len(cfg.modalities)  # intent, context..., noise
+        self.fusion = FusionTransformer(n_tok, d, cfg.n_heads, cfg.fusion_layers, cfg.ffn_mult,
+                                        cfg.dropout, cfg.modality_dropout)
+        droppable = torch.zeros(n_tok, dtype=torch.bool)
+        droppable[1:-1] = True  # the context modalities; never the intent or the noise
+        self.register_buffer("droppable", droppable, persistent=False)
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
-                                         cfg.dropout, cfg.horizon,
-                                         autoregressive=cfg.autoregressive,
-                                         first_step=first_step, position_scale=position_scale,
-                                         parametrization=cfg.parametrization)
+                                         cfg.dropout, cfg.horizon, first_step=first_step,
+                                         position_scale=position_scale,
+                                         parametrization=cfg.parametrization,
+                                         rollout_passes=cfg.rollout_passes)
 
     def sample_noise(self, b: int, device: torch.device | None = None,
                      generator: torch.Generator | None = None) -> Tensor:
         """z ~ N(0, noise_scale² I), (B, noise_dim)."""
-        z = torch.randn(b, self.cfg.noise_dim, device=device, generator=generator)
+        z = torch.randn(b, self.cfg.noise_dim, generator=generator).to(device)
         return z * self.cfg.noise_scale
 
+    def observed(self, batch: dict[str, Tensor]) -> Tensor:
+        """(B,) H per row (in training, cut to 1 with chance ``history_dropout``)."""
+        return train_observed(batch, self.cfg, self.training)
+
     def forward(self, batch: dict[str, Tensor], z: Tensor | None = None,
-                targets: Tensor | None = None) -> Tensor:
-        """Displacements (B, T, 2); fresh noise unless ``z`` (B, noise_dim) is given."""
-        b = batch["start"].shape[0]
+                targets: Tensor | None = None, *, observed: Tensor | None = None,
+                drop_modalities: Collection[str] = ()) -> Tensor:
+        """Displacements (B, T, 2); fresh noise unless ``z`` (B, noise_dim) is given.
+
+        ``z`` (K, B, noise_dim) gives K samples per row, (K, B, T, 2), in one batched decoding
+        with the context encoded once. ``targets`` (B, T, 2): teacher forcing; ``observed``
+        (B,): H per row (default from the batch, see :meth:`observed`); ``drop_modalities``:
+        ``"intent"`` or context names.
+        """
+        batch = drop_inputs(batch, drop_modalities, self.modality_names)
+        start = batch["start"]
+        b = start.shape[0]
         if z is None:
-            z = torch.randn(b, self.cfg.noise_dim, device=batch["start"].device)
-        tokens = [self.task(batch["task_id"]), self.action(batch["action_id"]),
-                  self.object(batch["object_id"]), self.start(batch["start"]), self.noise(z)]
-        present = [torch.ones(b, dtype=torch.bool, device=z.device)] * 5
-        if self.speech is not None:
-            tokens.append(self.speech(batch["speech"]))
-            present.append(drop_rows(batch["has_speech"].bool(), self.cfg.speech_dropout,
-                                     self.training))
-        pooled, fused, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
-        return self.decoder(pooled, fused, ~keep, targets=targets,
-                            start=batch["start"])  # (B, T, 2)
+            z = torch.randn(b, self.cfg.noise_dim, device=start.device)
+        k = z.shape[0] if z.dim() == 3 else 1
+        if observed is None:
+            observed = self.observed(batch)
+        traj = targets if targets is not None else batch.get("traj")
+        intent = (self.task(batch["task_id"]) + self.action(batch["action_id"])
+                  + self.object(batch["object_id"]))  # (B, d)
+        ctx, ctx_present = self.context(batch, observed, traj)  # (B, m, d), (B, m)
+        tokens = torch.cat([intent.unsqueeze(1), ctx], 1).repeat(k, 1, 1)  # (K·B, 1 + m, d)
+        tokens = torch.cat([tokens, self.noise(z.reshape(k * b, -1)).unsqueeze(1)], 1)
+        ones = torch.ones(b, 1, dtype=torch.bool, device=start.device)
+        has_intent = batch.get("has_intent", ones[:, 0]).bool().unsqueeze(1)  # (B, 1)
+        present = torch.cat([has_intent, ctx_present, ones], 1).repeat(k, 1)  # (K·B, 2 + m)
+        pooled, fused, keep = self.fusion(tokens, present, self.droppable)
+        out = self.decoder(pooled, fused, ~keep, start=start.repeat(k, 1),
+                           observed=observed.repeat(k),
+                           traj=None if traj is None else traj.repeat(k, 1, 1),
+                           teacher_forcing=targets is not None)  # (K·B, T, 2)
+        return out if z.dim() == 2 else out.view(k, b, *out.shape[1:])
 
 
 class Discriminator(nn.Module):
@@ -130,45 +166,52 @@ class AdversarialModel(nn.Module):
                 + F.binary_cross_entropy_with_logits(lf, torch.zeros_like(lf)))
 
     def g_losses(self, fake: Tensor, real: Tensor, batch: dict[str, Tensor],
-                 adv_on: tuple[Tensor, dict[str, Tensor]] | None = None) -> dict[str, Tensor]:
+                 adv_on: tuple[Tensor, dict[str, Tensor]] | None = None,
+                 observed: Tensor | None = None) -> dict[str, Tensor]:
         """α·adv + β·(recon + endpoint_weight·endpoint) + γ·(velocity + accel), each reported.
 
         ``adv_on`` (fakes, their batch) gives the adversarial term other samples than the
-        reconstruction (the variety loss); by default both use ``fake``.
+        reconstruction (the variety loss); by default both use ``fake``. ``observed`` (B,): the
+        H the fakes were decoded with (default the batch's; only later steps are scored).
         """
-        c = self.cfg
-        terms = trajectory_loss(fake, real, batch.get("traj_mask"))
+        if observed is None:
+            observed = train_observed(batch, self.cfg, training=False)
+        terms = weighted_loss(trajectory_loss(fake, real, batch.get("traj_mask"), observed),
+                              self.cfg)
         adv_fake, adv_batch = adv_on if adv_on is not None else (fake, batch)
         logit = self.discriminator(adv_fake, adv_batch)
         terms["adv"] = F.binary_cross_entropy_with_logits(logit, torch.ones_like(logit))
-        terms["consistency"] = terms["velocity"] + terms["accel"]
-        terms["loss"] = (c.alpha * terms["adv"]
-                         + c.beta * (terms["recon"] + c.endpoint_weight * terms["endpoint"])
-                         + c.gamma * terms["consistency"])
+        terms["loss"] = terms["loss"] + self.cfg.alpha * terms["adv"]
         return terms
 
-    def _fakes(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, dict[str, Tensor]]:
-        """(fakes, best fakes, batch) with ``variety_k`` samples per condition.
+    def _fakes(self, batch: dict[str, Tensor]
+               ) -> tuple[Tensor, Tensor, dict[str, Tensor], Tensor]:
+        """(fakes, best fakes, batch, observed) with ``variety_k`` samples per condition.
 
-        The fakes (B·k, T, 2) go to the adversarial term and the discriminator; the sample
-        closest to the ground truth per condition (B, T, 2) to the reconstruction terms.
+        The fakes (B·k, T, 2, condition-major), teacher-forced, go to the adversarial term and
+        the discriminator with the batch repeated to match; the sample closest to the ground
+        truth per condition (B, T, 2) to the reconstruction terms; ``observed`` (B,) is the H
+        they were decoded with.
         """
-        c = self.cfg
-        k = c.variety_k
-        big = batch if k == 1 else {key: v.repeat_interleave(k, 0) for key, v in batch.items()}
-        real = big["traj"]  # (B·k, T, 2)
-        fake = self.generator(big, targets=real if c.autoregressive else None)
+        k = self.cfg.variety_k
+        observed = self.generator.observed(batch)  # (B,): one H per condition
+        real = batch["traj"]  # (B, T, 2)
+        b = real.shape[0]
+        z = torch.randn(k, b, self.cfg.noise_dim, device=real.device)
+        fake = self.generator(batch, z=z, targets=real, observed=observed)  # (k, B, T, 2)
         if k == 1:
-            return fake, fake, big
-        err = (fake.cumsum(1) - real.cumsum(1)).pow(2).mean((1, 2)).view(-1, k)  # (B, k)
-        best = err.argmin(1) + torch.arange(err.shape[0], device=err.device) * k  # (B,)
-        return fake, fake[best], big
+            return fake[0], fake[0], batch, observed
+        fake = fake.transpose(0, 1).reshape(b * k, *real.shape[1:])  # (B·k, T, 2)
+        big = {key: v.repeat_interleave(k, 0) for key, v in batch.items()}
+        err = (fake.cumsum(1) - big["traj"].cumsum(1)).pow(2).mean((1, 2)).view(b, k)
+        best = err.argmin(1) + torch.arange(b, device=err.device) * k  # (B,)
+        return fake, fake[best], big, observed
 
     def train_step(self, batch: dict[str, Tensor], opt_g: torch.optim.Optimizer,
                    opt_d: torch.optim.Optimizer) -> dict[str, float]:
         """``d_steps`` discriminator updates on detached fakes, then one generator update."""
         c = self.cfg
-        fake_all, fake, big = self._fakes(batch)
+        fake_all, fake, big, observed = self._fakes(batch)
         real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
         for _ in range(c.d_steps):
             loss_d = self.d_loss(fake_all, real_all, big)
@@ -176,7 +219,7 @@ class AdversarialModel(nn.Module):
             loss_d.backward()
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
-        terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big))
+        terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
         opt_g.zero_grad(set_to_none=True)
         terms["loss"].backward()
         nn.utils.clip_grad_norm_(self.generator.parameters(), c.grad_clip)
@@ -187,12 +230,15 @@ class AdversarialModel(nn.Module):
 
     @torch.no_grad()
     def sample(self, batch: dict[str, Tensor], n_samples: int = 1,
-               generator: torch.Generator | None = None) -> Tensor:
-        """(n_samples, B, T, 2) displacements, one noise draw per sample (eval mode)."""
+               generator: torch.Generator | None = None, *,
+               drop_modalities: Collection[str] = ()) -> Tensor:
+        """(n_samples, B, T, 2) displacements, one noise draw per sample (eval mode), decoded
+        together in one batch."""
         was = self.training
         self.eval()
         b = batch["start"].shape[0]
-        out = torch.stack([self.generator(batch, z=self.generator.sample_noise(
-            b, batch["start"].device, generator)) for _ in range(n_samples)])
+        z = torch.randn(n_samples, b, self.cfg.noise_dim, generator=generator)
+        z = z.to(batch["start"].device) * self.cfg.noise_scale
+        out = self.generator(batch, z=z, drop_modalities=drop_modalities)
         self.train(was)
         return out

@@ -1,11 +1,13 @@
 """Instruction → LTL: modality encoders, fusion transformer, autoregressive LTL decoder.
 
-Speech (a frozen sentence embedding), gesture keypoints and the trajectory history are encoded
-into one latent size and fused by a masked 2-layer transformer. An autoregressive transformer
-decoder with learned positions and causal self-attention cross-attends to the fused modality
-states and is conditioned on the pooled embedding. ``forward(batch, targets)`` uses teacher
-forcing and returns the token cross-entropy; inference (:meth:`InstructionToLTL.step_fn`) goes
-through the grammar constraint of :mod:`ltlkit.grammar.decoding`, so every output parses.
+Speech (a frozen sentence embedding), gesture keypoints, the scene image and (optionally) the
+trajectory history are encoded into one latent size and fused by a masked 2-layer transformer
+(:mod:`.fusion`; a modality whose ``has_*`` flag is False is masked out). An autoregressive
+transformer decoder with learned positions and causal self-attention cross-attends to the fused
+modality states and is conditioned on the pooled embedding. ``forward(batch, targets)`` uses
+teacher forcing and returns the token cross-entropy; inference
+(:meth:`InstructionToLTL.step_fn`) goes through the grammar constraint of
+:mod:`ltlkit.grammar.decoding`, so every output parses.
 
 :func:`rerank_templates` combines the decoder with the zero-shot intent classifier
 (:mod:`.intent`): the grammar-constrained output and every task template are scored by the
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import functools
 import logging
-from collections.abc import Callable
+from collections.abc import Callable, Collection
 from typing import Any
 
 import numpy as np
@@ -25,9 +27,14 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from ltlkit.errors import DataError
-from ltlkit.neural.models.config import LTLConfig
-from ltlkit.neural.models.encoders import GestureEncoder, HistoryEncoder, SpeechEncoder, causal_mask
-from ltlkit.neural.models.fusion import FusionTransformer
+from ltlkit.neural.models.config import CONTEXT_MODALITIES, LTLConfig
+from ltlkit.neural.models.encoders import causal_mask, no_attention_dropout
+from ltlkit.neural.models.fusion import (
+    ContextEncoder,
+    FusionTransformer,
+    drop_inputs,
+    observed_steps,
+)
 
 __all__ = ["InstructionToLTL", "rerank_templates"]
 
@@ -43,40 +50,27 @@ class InstructionToLTL(nn.Module):
         self.vocab_size = vocab_size
         self.pad_id = pad_id
         d = cfg.d_model
-        self.encoders = nn.ModuleDict()
-        if "speech" in cfg.modalities:
-            self.encoders["speech"] = SpeechEncoder(cfg.speech_dim, d)
-        if "gesture" in cfg.modalities:
-            self.encoders["gesture"] = GestureEncoder(
-                cfg.gesture_frames, cfg.gesture_joints, cfg.gesture_channels, d, cfg.n_heads,
-                cfg.gesture_layers, cfg.ffn_mult, cfg.dropout)
-        if "history" in cfg.modalities:
-            self.encoders["history"] = HistoryEncoder(d)
-        self.fusion = FusionTransformer(len(self.encoders), d, cfg.n_heads, cfg.fusion_layers,
+        self.context = ContextEncoder(cfg.modalities, cfg, d, cfg.n_heads, cfg.ffn_mult,
+                                      cfg.dropout)
+        self.fusion = FusionTransformer(len(cfg.modalities), d, cfg.n_heads, cfg.fusion_layers,
                                         cfg.ffn_mult, cfg.dropout, cfg.modality_dropout)
         self.tok = nn.Embedding(vocab_size, d, padding_idx=pad_id)
         self.pos = nn.Embedding(cfg.max_len, d)
         self.cond = nn.Linear(d, d)
         layer = nn.TransformerDecoderLayer(d, cfg.n_heads, cfg.ffn_mult * d, cfg.dropout,
                                            activation="gelu", batch_first=True, norm_first=True)
-        self.decoder = nn.TransformerDecoder(layer, cfg.decoder_layers, norm=nn.LayerNorm(d))
+        self.decoder = no_attention_dropout(nn.TransformerDecoder(layer, cfg.decoder_layers,
+                                                                  norm=nn.LayerNorm(d)))
         self.head = nn.Linear(d, vocab_size)
 
     def encode(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
-        """(pooled (B, d), memory (B, M + 1, d), memory_pad (B, M + 1) True = absent)."""
-        tokens, present = [], []
-        for name, enc in self.encoders.items():
-            if name == "speech":
-                tokens.append(enc(batch["speech"]))
-                present.append(batch["has_speech"].bool())
-            elif name == "gesture":
-                mask = batch["gesture_mask"].bool()  # (B, F)
-                tokens.append(enc(batch["gesture"], mask))
-                present.append(batch["has_gesture"].bool() & mask.any(1))
-            else:
-                tokens.append(enc(batch["start"]))
-                present.append(torch.ones_like(batch["has_speech"], dtype=torch.bool))
-        pooled, states, keep = self.fusion(torch.stack(tokens, 1), torch.stack(present, 1))
+        """(pooled (B, d), memory (B, M + 1, d), memory_pad (B, M + 1) True = absent).
+
+        Ablations: pass ``drop_inputs(batch, names)`` (:func:`decode_ltl` takes the names).
+        """
+        observed = observed_steps(batch, self.cfg.observed)  # (B,) for the history modality
+        tokens, present = self.context(batch, observed)  # (B, M, d), (B, M)
+        pooled, states, keep = self.fusion(tokens, present)
         return pooled, states, ~keep
 
     def logits(self, ids: Tensor, pooled: Tensor, memory: Tensor, memory_pad: Tensor) -> Tensor:
@@ -201,9 +195,13 @@ def _pad(rows: list[list[int]], pad_id: int) -> Tensor:
     return ids
 
 
-def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
-               ) -> list[list[int]]:
+def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any, *,
+               drop_modalities: Collection[str] = ()) -> list[list[int]]:
     """Grammar-constrained decoding of a batch: token ids ``<sos> ... <eos>`` per sample.
+
+    ``drop_modalities`` (context names, e.g. ``("gesture", "scene")`` for speech only) masks
+    those modalities for this call: an ablation at test time (the re-ranking's zero-shot prior
+    is uniform when speech is dropped).
 
     :func:`ltlkit.grammar.decoding.greedy_decode` (or ``beam_search`` when ``cfg.decode`` is
     "beam") masks every token the :class:`GrammarConstraint` forbids before choosing, so each
@@ -213,6 +211,7 @@ def decode_ltl(model: InstructionToLTL, batch: dict[str, Tensor], tokenizer: Any
     from ltlkit.grammar.constraint import GrammarConstraint
     from ltlkit.grammar.decoding import beam_search, greedy_decode
 
+    batch = drop_inputs(batch, drop_modalities, CONTEXT_MODALITIES)
     was = model.training
     model.eval()
     cfg = model.cfg

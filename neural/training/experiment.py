@@ -24,6 +24,7 @@ from ltlkit.neural.models.config import RunConfig
 __all__ = [
     "CONVENTION",
     "FAST_OVERRIDES",
+    "LTL_FORMAT",
     "TRAJ_FORMAT",
     "build_model",
     "load_weights",
@@ -37,22 +38,30 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-# version of the trajectory models' weights and meta (2: parametrization and position_scale);
-# build_model refuses runs of another version with a CheckpointError that says to retrain
-TRAJ_FORMAT = 2
+# versions of the models' weights and meta; read_run (so build_model, the loaders and the demo's
+# cache) refuses a run of another version with a CheckpointError that says to retrain it.
+# trajectory models: 2 = parametrization and position_scale; 3 = autoregressive decoding of the
+# steps after an observed history, context encoders (speech, gesture, scene, history)
+TRAJ_FORMAT = 3
+# instruction -> LTL: 2 = the context encoders shared with the trajectory models (scene)
+LTL_FORMAT = 2
 
 CONVENTION = ("ADE/FDE in normalized workspace coordinates; 'ade'/'fde' = mean over steps, "
               "samples and conditions; 'ade_best'/'fde_best' = best of K samples per condition")
 
-# The demo's quick settings: a small model and few epochs (well under 3 minutes on 2 cores).
+# The demo's quick settings: a small model and few epochs. The fast generator trains in about
+# 75 s on 2 busy cores (12 epochs; no dropout: its Bernoulli masks cost a sixth of a step, and
+# 20 epochs with dropout took 165 s for a test ADE of 0.076 instead of 0.084).
 FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
     "ltl": {"model": {"d_model": 96, "lr": 2e-3},
             "train": {"epochs": 20, "n_samples": 900, "participants": 10, "batch_size": 16}},
-    "staged": {"model": {"d_model": 64, "ltl_layers": 1, "decoder_layers": 2, "lr": 2e-3},
-               "train": {"epochs": 20, "n_samples": 600, "participants": 8,
+    "staged": {"model": {"d_model": 64, "ltl_layers": 1, "decoder_layers": 2, "lr": 2e-3,
+                         "dropout": 0.0},
+               "train": {"epochs": 12, "n_samples": 600, "participants": 8,
                          "batch_size": 16}},
-    "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3, "variety_k": 1},
-            "train": {"epochs": 20, "n_samples": 600, "participants": 8,
+    "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3, "variety_k": 1,
+                      "dropout": 0.0},
+            "train": {"epochs": 12, "n_samples": 600, "participants": 8,
                       "batch_size": 16}},
 }
 
@@ -86,11 +95,23 @@ def load_weights(model: Any, path: Path) -> None:
 
 
 def trajectory_meta(scaler: Any) -> dict[str, Any]:
-    """What trajectory models need from the scaler, for ``meta.json``: ``traj_format`` and
-    ``position_scale`` (scaled units per workspace unit, per axis)."""
+    """What the models need from the scaler, for ``meta.json``: the formats (``traj_format``,
+    ``ltl_format``) and ``position_scale`` (scaled units per workspace unit, per axis)."""
     dim = len(scaler.lo)
     one = scaler.transform(np.ones(dim)) - scaler.transform(np.zeros(dim))  # (dim,)
-    return {"traj_format": TRAJ_FORMAT, "position_scale": [float(v) for v in one]}
+    return {"traj_format": TRAJ_FORMAT, "ltl_format": LTL_FORMAT,
+            "position_scale": [float(v) for v in one]}
+
+
+def _stale(kind: Any, meta: dict[str, Any]) -> str | None:
+    """Why a run of ``kind`` with ``meta`` cannot be loaded by this version, or None."""
+    key, want = ("ltl_format", LTL_FORMAT) if kind == "ltl" else ("traj_format", TRAJ_FORMAT)
+    have = meta.get(key, 1)
+    if have == want:
+        return None
+    return (f"this {kind!r} run was trained by an older ltlkit (model format {have}, this "
+            f"version reads {want}): train it again, e.g. `ltlkit demo --retrain` for the "
+            "demo's cached generator")
 
 
 def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
@@ -99,13 +120,11 @@ def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
     from ltlkit.neural.models.ltl_decoder import InstructionToLTL
     from ltlkit.neural.models.traj_decoder import StagedModel
 
+    why = _stale(kind, meta)
+    if why is not None:
+        raise CheckpointError(why)
     if kind == "ltl":
         return InstructionToLTL(model_cfg, meta["vocab_size"], meta["pad_id"])
-    if meta.get("traj_format") != TRAJ_FORMAT:
-        raise CheckpointError(
-            f"this {kind!r} run was trained by an older ltlkit (trajectory model format "
-            f"{meta.get('traj_format', 1)}, this version reads {TRAJ_FORMAT}): train it again, "
-            "e.g. `ltlkit demo --retrain` for the demo's cached generator")
     first = tuple(meta["first_step"]) if meta.get("first_step") is not None else None
     scale = tuple(meta["position_scale"])
     if kind == "staged":
@@ -115,11 +134,16 @@ def build_model(kind: str, model_cfg: Any, meta: dict[str, Any]) -> Any:
 
 
 def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
-    """(config, meta) of a run folder; CheckpointError naming what is missing."""
+    """(config, meta) of a run folder; CheckpointError naming what is missing, or saying to
+    retrain a run of an older model format (whose config may not even parse any more)."""
     run = Path(run_dir)
     try:
-        cfg = RunConfig.from_dict(_run_json(run / "config.json"), where=str(run / "config.json"))
+        raw = _run_json(run / "config.json")
         meta = _run_json(run / "meta.json")
+        why = _stale(raw.get("kind") if isinstance(raw, dict) else None, meta)
+        if why is not None:
+            raise CheckpointError(f"{run}: {why}")
+        cfg = RunConfig.from_dict(raw, where=str(run / "config.json"))
     except FileNotFoundError as exc:
         raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
             from None
@@ -221,14 +245,34 @@ _TRAIN_FIELDS = ("epochs", "train_time_s", "final_train_loss", "first_train_loss
 
 
 def _test(cfg: RunConfig, pathway: Any, data: Any) -> dict[str, Any]:
+    """The final test (the only time the test split is scored): the pathway's own report and
+    the benchmark rows (:mod:`.final_test`: ablations, baselines, planner reference)."""
+    from ltlkit.neural.training.final_test import benchmark
+
     if cfg.kind == "ltl":
-        return pathway.test(data.samples["test"])
+        out = pathway.test(data.samples["test"])
+        out["benchmark"] = benchmark(cfg.kind, pathway, data, bounds={}, n_samples=1)
+        return out
     b = data.meta["bounds"]
-    out = pathway.test(data.samples["test"], n_samples=cfg.train.eval_samples if cfg.kind == "gan"
-                    else 1, workspace=data.workspace, dt=b["dt"], vmax=b["vmax"],
-                    amax=b["amax"])
+    k = cfg.train.eval_samples if cfg.kind == "gan" else 1
+    out = pathway.test(data.samples["test"], n_samples=k, workspace=data.workspace,
+                       dt=b["dt"], vmax=b["vmax"], amax=b["amax"])
     out["convention"] = CONVENTION
+    out["benchmark"] = benchmark(cfg.kind, pathway, data, bounds=b, n_samples=k,
+                                 full=pathway._last[0], gen=_planner(data))
     return out
+
+
+def _planner(data: Any) -> Any:
+    """A demonstration generator with the run's plan cache (the planner reference's plans are
+    the demonstrations' own, so they come from the cache), or None without a dataset config."""
+    from ltlkit.neural.data.demonstrations import DemoGenerator
+    from ltlkit.neural.training.run_data import plan_cache_dir
+
+    dataset = getattr(data, "dataset", None)
+    if dataset is None:
+        return None
+    return DemoGenerator("kitchen", dataset.demo, cache_dir=plan_cache_dir())
 
 
 def _plots(cfg: RunConfig, out: Path, rows: list[dict[str, Any]], pathway: Any, data: Any) -> None:
@@ -258,7 +302,7 @@ def run_is_current(run_dir: str | Path) -> bool:
     if not (run / "model.safetensors").is_file():
         return False
     try:
-        cfg, meta = read_run(run)
+        read_run(run)
     except CheckpointError:
         return False
-    return cfg.kind == "ltl" or meta.get("traj_format") == TRAJ_FORMAT
+    return True

@@ -3,14 +3,17 @@
 :class:`LTLPathway` (instruction → LTL), :class:`StagedPathway` (LTL → trajectory) and
 :class:`GANPathway` (intent → trajectory) each own their model and optimizers, one batch update,
 the per-epoch validation (``val_loss``; ``val_ade``/``val_fde`` for trajectories,
-``val_exact``/``val_validity`` for LTL) and the held-out test (:meth:`test`). Building data,
+``val_exact``/``val_validity`` for LTL) and the held-out test (:meth:`test`). Trajectory errors
+are taken on the predicted steps (after the H observed ones); every ``test`` and ``predict``
+takes ``drop_modalities``, the names of modalities removed at test time (an ablation). Building
+data,
 training a whole run folder and the demo's fast settings are in
 :mod:`ltlkit.neural.training.experiment`.
 """
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import Any
 
 import numpy as np
@@ -72,11 +75,13 @@ class LTLPathway(_Pathway):
         _step(loss, self.model, self.opt, self.cfg.grad_clip)
         return {"loss": float(loss.detach())}
 
-    def predict(self, split: str) -> tuple[list[list[int]], list[list[int]]]:
+    def predict(self, split: str, drop_modalities: Collection[str] = ()
+                ) -> tuple[list[list[int]], list[list[int]]]:
         """(decoded ids, reference ids) over a split, in loader order."""
         pred, ref = [], []
         for batch in self.loaders[split]:
-            pred += decode_ltl(self.model, batch, self.tokenizer)
+            pred += decode_ltl(self.model, batch, self.tokenizer,
+                               drop_modalities=drop_modalities)
             ref += [[int(t) for t in row if t != self.tokenizer.pad_id]
                     for row in batch["ltl_ids"]]
         return pred, ref
@@ -84,11 +89,13 @@ class LTLPathway(_Pathway):
     def validate(self) -> dict[str, float]:
         losses = [float(self.model(b, b["ltl_ids"])[1]) for b in self.loaders["val"]]
         pred, ref = self.predict("val")
-        exact = float(np.mean([p == r for p, r in zip(pred, ref, strict=False)]))
+        exact = float(np.mean([p == r for p, r in zip(pred, ref, strict=True)]))
         return {"val_loss": float(np.mean(losses)), "val_exact": exact}
 
-    def test(self, samples: Sequence[Any]) -> dict[str, Any]:
-        """Exact match, prefix accuracy, balance, validity, semantic accuracy on the test split."""
+    def test(self, samples: Sequence[Any], *, drop_modalities: Collection[str] = ()
+             ) -> dict[str, Any]:
+        """Exact match, prefix accuracy, balance, validity, semantic accuracy on the test split
+        (with ``drop_modalities`` masked, e.g. ``("gesture", "scene")`` for speech only)."""
         from ltlkit.neural.evaluation.metrics import (
             exact_match,
             paren_balance,
@@ -98,7 +105,7 @@ class LTLPathway(_Pathway):
         )
 
         self.model.eval()
-        pred, ref = self.predict("test")
+        pred, ref = self.predict("test", drop_modalities)
         tok = self.tokenizer
         texts = [_safe_decode(tok, p) for p in pred]
         ref_f = [s.formula for s in samples]
@@ -116,8 +123,7 @@ class LTLPathway(_Pathway):
                 out[f"semantic_accuracy_{name}"] = sub["semantic_accuracy"]
                 out[f"n_{name}"] = len(idx)
         out["examples"] = [{"instruction": s.instruction, "reference": str(s.formula),
-                            "predicted": t}
-                           for s, t in list(zip(samples, texts, strict=False))[:12]]
+                            "predicted": t} for s, t in list(zip(samples, texts, strict=True))[:12]]
         from ltlkit.neural.evaluation.phrasing import (
             suite_report,  # every held-out phrasing, unseen speakers
         )
@@ -169,20 +175,31 @@ class _TrajectoryPathway(_Pathway):
 
     loaders: dict[str, Any]
     scaler: Any
+    cfg: Any  # StagedConfig | GANConfig
 
-    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
+    def generate(self, batch: dict[str, Tensor], n_samples: int,
+                 drop_modalities: Collection[str] = ()) -> Tensor:
         raise NotImplementedError
 
-    def predict(self, split: str, n_samples: int = 1
+    def predict(self, split: str, n_samples: int = 1, drop_modalities: Collection[str] = ()
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(generated (K, N, T, 2), ground truth (N, T, 2), mask (N, T)) in workspace coords."""
+        """(generated (K, N, T, 2), ground truth (N, T, 2), scored (N, T)) in workspace coords.
+
+        The trajectories have all T steps (the first H observed); ``scored`` is True at the
+        real steps the decoder predicts (``t >= H``, H of the batch, not of an ablation).
+        """
+        from ltlkit.neural.models.fusion import observed_steps
+        from ltlkit.neural.models.traj_decoder import predicted_mask
+
         gens, gts, masks = [], [], []
         for batch in self.loaders[split]:
-            disp = self.generate(batch, n_samples)  # (K, B, T, 2)
+            disp = self.generate(batch, n_samples, drop_modalities)  # (K, B, T, 2)
             start = batch["start"].cpu().numpy()  # (B, 2)
             gens.append(to_absolute(self.scaler, disp.cpu().numpy(), start[None]))
             gts.append(batch["traj_abs"].cpu().numpy())
-            masks.append(batch["traj_mask"].cpu().numpy())
+            observed = observed_steps(batch, self.cfg.observed, self.cfg.horizon)  # (B,)
+            masks.append(predicted_mask(batch["traj_mask"], observed,
+                                        disp.shape[2]).cpu().numpy())
         return (np.concatenate(gens, axis=1), np.concatenate(gts), np.concatenate(masks))
 
     def _val_errors(self) -> dict[str, float]:
@@ -192,15 +209,21 @@ class _TrajectoryPathway(_Pathway):
         return {"val_ade": ade(gen, gt, mask), "val_fde": fde(gen, gt, mask)}
 
     def test(self, samples: Sequence[Any], *, n_samples: int, workspace: Any, dt: float,
-             vmax: float, amax: float) -> dict[str, Any]:
-        """ADE/FDE (mean and best-of-K) and formula/bound satisfaction before/after smoothing."""
+             vmax: float, amax: float, drop_modalities: Collection[str] = ()
+             ) -> dict[str, Any]:
+        """ADE/FDE on the predicted steps (mean and best-of-K) and formula/bound satisfaction of
+        the whole trajectories before/after smoothing; ``drop_modalities`` for an ablation."""
         from ltlkit.neural.evaluation.formal import formal_report
         from ltlkit.neural.evaluation.metrics import trajectory_errors
 
-        gen, gt, mask = self.predict("test", n_samples)
-        out: dict[str, Any] = {"n": int(gt.shape[0]), "n_samples": int(gen.shape[0])}
+        gen, gt, mask = self.predict("test", n_samples, drop_modalities)
+        out: dict[str, Any] = {"n": int(gt.shape[0]), "n_samples": int(gen.shape[0]),
+                               "observed": self.cfg.observed, "scored": "steps t >= H",
+                               "dropped": sorted(drop_modalities)}
         out.update(trajectory_errors(gen, gt, mask))
         formulas = [s.formula for s in samples]
+        # each episode is checked in its own layout (v2), else in the run's workspace
+        workspace = [s.workspace if s.workspace is not None else workspace for s in samples]
         out.update(formal_report(gen, formulas, workspace, dt=dt, vmax=vmax, amax=amax))
         from ltlkit.neural.data.preprocess import fit_trajectory
 
@@ -216,7 +239,7 @@ class _TrajectoryPathway(_Pathway):
 
 
 class StagedPathway(_TrajectoryPathway):
-    """LTL (+ speech, start) → trajectory with MSE + velocity + acceleration penalties."""
+    """LTL + context → trajectory: β·(position + endpoint MSE) + γ·(velocity + accel MSE)."""
 
     def __init__(self, model: StagedModel, cfg: StagedConfig, loaders: dict[str, Any],
                  scaler: Any) -> None:
@@ -232,8 +255,10 @@ class StagedPathway(_TrajectoryPathway):
         _step(losses["loss"], self.model, self.opt, self.cfg.grad_clip)
         return {k: float(v.detach()) for k, v in losses.items()}
 
-    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
-        return self.model.generate(batch).unsqueeze(0)  # (1, B, T, 2): deterministic
+    def generate(self, batch: dict[str, Tensor], n_samples: int,
+                 drop_modalities: Collection[str] = ()) -> Tensor:
+        # (1, B, T, 2): deterministic
+        return self.model.generate(batch, drop_modalities=drop_modalities).unsqueeze(0)
 
     def validate(self) -> dict[str, float]:
         losses = [float(self.model(b, b["traj"])[1]["loss"]) for b in self.loaders["val"]]
@@ -257,12 +282,13 @@ class GANPathway(_TrajectoryPathway):
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
         return self.model.train_step(batch, self.opt_g, self.opt_d)
 
-    def generate(self, batch: dict[str, Tensor], n_samples: int) -> Tensor:
-        return self.model.sample(batch, n_samples)  # (K, B, T, 2)
+    def generate(self, batch: dict[str, Tensor], n_samples: int,
+                 drop_modalities: Collection[str] = ()) -> Tensor:
+        return self.model.sample(batch, n_samples, drop_modalities=drop_modalities)  # (K, B, T, 2)
 
     def validate(self) -> dict[str, float]:
         losses = []
-        for b in self.loaders["val"]:
-            fake = self.model.generator(b)
+        for b in self.loaders["val"]:  # the training objective: teacher forcing + rollouts
+            fake = self.model.generator(b, targets=b["traj"])
             losses.append(float(self.model.g_losses(fake, b["traj"], b)["loss"]))
         return {"val_loss": float(np.mean(losses)), **self._val_errors()}

@@ -26,6 +26,7 @@ class DataBundle:
     scaler: Any
     workspace: Any
     meta: dict[str, Any]
+    dataset: Any = None  # the DatasetConfig the samples were built with (its DemoConfig plans)
 
 
 def plan_cache_dir() -> Path:
@@ -52,11 +53,8 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
     from ltlkit.workspace import Workspace
 
     t = cfg.train
-    # version 1 (the fixed kitchen) until the pathways read each episode's own layout: their
-    # formal checks label every trajectory with one workspace (DataBundle.workspace), which
-    # is only right when every episode shares it
     dcfg = dataset or DatasetConfig(participants=t.participants, fractions=(
-        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction), version=1)
+        1 - t.val_fraction - t.test_fraction, t.val_fraction, t.test_fraction))
     embedder = embedder or Embedder(progress=progress)
     data = KitchenDataset.build(t.n_samples, t.data_seed, config=dcfg, embedder=embedder,
                                 plan_cache=plan_cache_dir(), progress=progress)
@@ -72,8 +70,11 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
     sets = {"train": train_ds}
     for s in ("val", "test"):
         sets[s] = SampleDataset(samples[s], tokenizer=tokenizer, scaler=train_ds.scaler)
-    # shuffling draws from torch's global RNG, which checkpoints save: resumed runs repeat
-    loaders = {s: DataLoader(ds, batch_size=t.batch_size, shuffle=s == "train",
+    # shuffling draws from torch's global RNG, which checkpoints save: resumed runs repeat;
+    # val and test in batches of at least 128: the trajectory decoders run one step per loop
+    # iteration over the whole batch, so fewer batches mean fewer loops (same predictions)
+    loaders = {s: DataLoader(ds, batch_size=t.batch_size if s == "train"
+                             else max(t.batch_size, 128), shuffle=s == "train",
                              collate_fn=ds.collate) for s, ds in sets.items()}
     demo = dcfg.demo
     meta = {"aps": list(KITCHEN_APS), "vocab_size": int(tokenizer.vocab_size),
@@ -87,4 +88,5 @@ def build_data(cfg: RunConfig, *, progress: bool = True, embedder: Any = None,
             "participants": {s: list(data.splits[s]) for s in data.splits},
             "dataset_stats": data.stats}
     log.info("data: %s", meta["splits"])
-    return DataBundle(samples, loaders, tokenizer, train_ds.scaler, Workspace.kitchen(), meta)
+    return DataBundle(samples, loaders, tokenizer, train_ds.scaler, Workspace.kitchen(), meta,
+                      dcfg)
