@@ -2,10 +2,24 @@
 from __future__ import annotations
 
 import importlib.util
+import os
 from pathlib import Path
 from types import ModuleType
 
-BASELINES = Path(__file__).resolve().parents[2] / "shared" / "baselines"
+
+def _find() -> Path:
+    """``$LTLKIT_BASELINES``, else the first ``shared/baselines`` beside the repository or
+    beside one of its parent folders (a worktree may sit one level deeper than the main one)."""
+    if os.environ.get("LTLKIT_BASELINES"):
+        return Path(os.environ["LTLKIT_BASELINES"])
+    parents = Path(__file__).resolve().parents
+    for folder in parents[2:]:
+        if (folder / "shared" / "baselines").is_dir():
+            return folder / "shared" / "baselines"
+    return parents[2] / "shared" / "baselines"
+
+
+BASELINES = _find()
 
 
 def load(name: str) -> ModuleType:

@@ -13,6 +13,12 @@ as the baseline's translation is. The per-formula compile time is printed. Each 
 ``--repeat`` times and the best run kept (load on a shared machine only ever slows a run
 down). The last line is JSON.
 
+Rows: the baseline's own workload (``--baseline-traces`` per formula, every formula compiled
+afresh) on the numpy path that a fresh process takes (``engine="auto"``), the same plus the
+one-time kernel set-up (numba import and load), and on the compiled kernel once loaded; then
+``--traces`` per formula at steady state on the compiled kernel (compilation of every formula
+included) and check only, and the numpy path for comparison.
+
     python benchmarks/monitor.py [--traces 10000] [--baseline-traces 50] [--repeat 3]
 """
 from __future__ import annotations
@@ -43,7 +49,8 @@ def baseline_inputs(baseline, n_traces: int, seed: int) -> tuple[list[str], np.n
     return formulas, vals
 
 
-def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str]) -> dict:
+def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str],
+               engine: str = "auto") -> dict:
     from ltlkit.monitor import Monitor
 
     compile_s = check_s = 0.0
@@ -52,7 +59,7 @@ def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str]) -> dict:
         t0 = time.perf_counter()
         monitor = Monitor(f, "finite", aps=aps)
         t1 = time.perf_counter()
-        satisfied += int(monitor.check_batch(vals).satisfied.sum())
+        satisfied += int(monitor.check_batch(vals, engine=engine).satisfied.sum())
         t2 = time.perf_counter()
         compile_s += t1 - t0
         check_s += t2 - t1
@@ -64,12 +71,44 @@ def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str]) -> dict:
 
 def _clear_caches() -> None:
     """Forget every compiled formula, so the next Monitor pays Spot translation again."""
+    from ltlkit import _monitor_run, monitor
     from ltlkit._spot import automata
-    from ltlkit.monitor import _compile
 
     automata.compile_tables.cache_clear()
     automata.finite_automaton.cache_clear()
-    _compile.cache_clear()
+    monitor._compile.cache_clear()
+    monitor._kernel_tables.cache_clear()
+    _monitor_run.dense_successors.cache_clear()
+
+
+def kernel_setup_s(aps: list[str]) -> float:
+    """Seconds of the first compiled check in this process: importing numba and loading the
+    kernel from numba's on-disk cache (compiling it, the very first time on a machine)."""
+    from ltlkit.monitor import Monitor
+
+    monitor = Monitor("a U b", aps=aps)
+    one = np.zeros((1, 2, len(aps)), dtype=bool)
+    start = time.perf_counter()
+    monitor.check_batch(one, engine="compiled")
+    return time.perf_counter() - start
+
+
+def best(runs: list[dict]) -> dict:
+    """The fastest run, with the fastest check-only time of all runs."""
+    out = dict(min(runs, key=lambda r: r["seconds"]))
+    out["check_s"] = min(r["check_s"] for r in runs)
+    out["check_steps_per_s"] = out["steps"] / out["check_s"]
+    return out
+
+
+def timed(formulas: list[str], vals: np.ndarray, aps: list[str], engine: str,
+          repeat: int) -> dict:
+    """Best of ``repeat`` runs, each compiling every formula afresh (caches cleared)."""
+    runs = []
+    for _ in range(repeat):
+        _clear_caches()
+        runs.append(run_ltlkit(formulas, vals, aps, engine))
+    return best(runs)
 
 
 def main() -> None:
@@ -82,55 +121,55 @@ def main() -> None:
                         help="best of this many runs for each side (shared machines drift)")
     args = parser.parse_args()
     baseline = load_baseline()
+    aps = baseline.APS
 
-    # agreement on the baseline's own inputs
     formulas, small = baseline_inputs(baseline, args.baseline_traces, args.seed)
     runs = [baseline.run(N_FORMULAS, args.baseline_traces, LENGTH, args.seed)
             for _ in range(args.repeat)]
     base = min(runs, key=lambda r: r["seconds"])
-    same = []
-    for _ in range(args.repeat):  # the baseline's workload, compiling afresh each time
-        _clear_caches()
-        same.append(run_ltlkit(formulas, small, baseline.APS))
-    same_work = min(same, key=lambda r: r["seconds"])
-    agree = same_work["satisfied"] == base["satisfied"]
+    # the baseline's own workload, nothing loaded yet: engine auto takes the numpy path here
+    same = timed(formulas, small, aps, "auto", args.repeat)
+    setup = kernel_setup_s(aps)              # numba import + kernel load, once per process
+    same_kernel = timed(formulas, small, aps, "compiled", args.repeat)
+    agree = same["satisfied"] == base["satisfied"] == same_kernel["satisfied"]
 
     rng = np.random.default_rng(args.seed)
-    vals = rng.random((args.traces, LENGTH, len(baseline.APS))) < 0.5        # (B, T, 4)
-    measured = []
-    for _ in range(args.repeat):  # caches cleared: every repeat compiles again
-        _clear_caches()
-        measured.append(run_ltlkit(formulas, vals, baseline.APS))
-    ours = min(measured, key=lambda r: r["seconds"])
-    ours["check_s"] = min(r["check_s"] for r in measured)
-    ours["check_steps_per_s"] = ours["steps"] / ours["check_s"]
+    vals = rng.random((args.traces, LENGTH, len(aps))) < 0.5                # (B, T, 4)
+    ours = timed(formulas, vals, aps, "compiled", args.repeat)
+    numpy_path = timed(formulas, vals, aps, "numpy", args.repeat)
+    agree = agree and ours["satisfied"] == numpy_path["satisfied"]
 
-    ratio = ours["steps_per_s"] / base["steps_per_s"]
-    same_ratio = same_work["steps_per_s"] / base["steps_per_s"]
-    rows = [("spot_words (baseline)", base["steps"], base["seconds"], base["steps_per_s"]),
-            ("ltlkit same workload", same_work["steps"], same_work["seconds"],
-             same_work["steps_per_s"]),
-            ("ltlkit compile+check", ours["steps"], ours["seconds"], ours["steps_per_s"]),
-            ("ltlkit check only", ours["steps"], ours["check_s"], ours["check_steps_per_s"])]
-    print(f"{'':24} {'steps':>10} {'seconds':>9} {'steps/s':>14} {'vs baseline':>12}")
-    for name, steps, seconds, rate in rows:
-        print(f"{name:24} {steps:>10} {seconds:>9.3f} {rate:>14,.0f} "
-              f"{rate / base['steps_per_s']:>11,.0f}x")
-    print(f"compile: {ours['compile_s'] / N_FORMULAS * 1e3:.1f} ms per formula "
-          f"({ours['compile_s']:.2f} s of {ours['seconds']:.2f} s at {args.traces} traces, "
-          f"{same_work['compile_s']:.2f} s of {same_work['seconds']:.2f} s at "
-          f"{args.baseline_traces})")
-    print(f"ratio (compile+check vs baseline, per step): {ratio:,.0f}x at {args.traces} traces "
-          f"per formula, {same_ratio:,.0f}x on the baseline's own {args.baseline_traces}; "
-          f"verdicts agree with baseline on its traces: {agree}")
+    rate = base["steps_per_s"]
+    rows = [("spot_words (baseline)", base["steps"], base["seconds"], rate),
+            ("same workload, numpy", same["steps"], same["seconds"], same["steps_per_s"]),
+            ("same workload, +kernel", same["steps"], same["seconds"] + setup,
+             same["steps"] / (same["seconds"] + setup)),
+            ("same workload, compiled", same_kernel["steps"], same_kernel["seconds"],
+             same_kernel["steps_per_s"]),
+            (f"{args.traces} traces, compiled", ours["steps"], ours["seconds"],
+             ours["steps_per_s"]),
+            ("  check only", ours["steps"], ours["check_s"], ours["check_steps_per_s"]),
+            (f"{args.traces} traces, numpy", numpy_path["steps"], numpy_path["seconds"],
+             numpy_path["steps_per_s"]),
+            ("  check only", numpy_path["steps"], numpy_path["check_s"],
+             numpy_path["check_steps_per_s"])]
+    print(f"{'':28} {'steps':>10} {'seconds':>9} {'steps/s':>14} {'vs baseline':>12}")
+    for name, steps, seconds, r in rows:
+        print(f"{name:28} {steps:>10} {seconds:>9.3f} {r:>14,.0f} {r / rate:>11,.0f}x")
+    print(f"compile: {ours['compile_s'] / N_FORMULAS * 1e3:.2f} ms per formula; kernel set-up "
+          f"(numba import + load, once per process): {setup:.3f} s; verdicts agree with the "
+          f"baseline on its traces and numpy = compiled: {agree}")
     print(json.dumps({"benchmark": "monitor", "formulas": N_FORMULAS, "traces": args.traces,
                       "length": LENGTH, "baseline_traces": args.baseline_traces,
-                      "repeat": args.repeat,
+                      "repeat": args.repeat, "baseline_steps_per_s": rate,
                       "steps_per_s": ours["steps_per_s"],
                       "check_steps_per_s": ours["check_steps_per_s"],
-                      "baseline_steps_per_s": base["steps_per_s"], "ratio": ratio,
-                      "ratio_check_only": ours["check_steps_per_s"] / base["steps_per_s"],
-                      "ratio_same_workload": same_ratio,
+                      "ratio": ours["steps_per_s"] / rate,
+                      "ratio_check_only": ours["check_steps_per_s"] / rate,
+                      "ratio_same_workload": same["steps_per_s"] / rate,
+                      "ratio_same_workload_compiled": same_kernel["steps_per_s"] / rate,
+                      "ratio_numpy": numpy_path["steps_per_s"] / rate,
+                      "kernel_setup_s": setup,
                       "compile_ms_per_formula": ours["compile_s"] / N_FORMULAS * 1e3,
                       "agree": agree}))
 

@@ -40,12 +40,14 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 
+from ltlkit import _monitor_kernel
 from ltlkit._monitor_run import (
     INCONCLUSIVE,
     SATISFIED,
@@ -61,10 +63,11 @@ from ltlkit._monitor_run import (
 from ltlkit._monitor_text import loop_refused, unknown_aps_message
 from ltlkit._monitor_text import reason_text as _reason
 from ltlkit._types import Semantics
-from ltlkit.errors import ConfigError, FormulaError, TraceError
+from ltlkit.errors import ConfigError, FormulaError, MissingDependencyError, TraceError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit._spot.automata import Tables
+    from ltlkit._spot.tables import TableKind
     from ltlkit.workspace import Workspace
 
 __all__ = [
@@ -85,6 +88,13 @@ VerdictName = Literal["satisfied", "violated", "inconclusive"]
 _NAMES: dict[int, VerdictName] = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive",
                                   VIOLATED: "violated"}
 _DENSE_APS = 10  # up to this many propositions, precompute successors of all 2^m letters
+#: ``engine="auto"`` runs a batch of at least this many steps (B * T) on the compiled kernel
+#: even when that first imports numba and loads the kernel (about a second): the numpy path
+#: needs about as long for it
+AUTO_IMPORT_STEPS = 50_000_000
+#: once the kernel is loaded in the process, ``engine="auto"`` uses it from this many steps
+AUTO_LOADED_STEPS = 256
+Engine = Literal["auto", "numpy", "compiled"]
 
 
 @dataclass(frozen=True)
@@ -178,8 +188,10 @@ class Monitor:
     ``formula`` is LTL text or a :class:`~ltlkit.formula.Formula` (FormulaError for anything
     else, e.g. ``None``). ``aps`` defaults to the formula's propositions, sorted; when given
     (e.g. a workspace's) it must contain every proposition of the formula. Compilation is
-    cached per ``(formula, semantics, aps)``. Raises FormulaSyntaxError, FormulaError,
-    TranslationError.
+    cached in the process per ``(formula, semantics, aps)``, and on disk in ``cache_dir``
+    (default ``$LTLKIT_CACHE_DIR/monitor`` when that variable is set, else no disk cache;
+    :mod:`ltlkit._monitor_cache`), so repeated checks of one formula translate it once.
+    Raises FormulaSyntaxError, FormulaError, TranslationError.
 
     Valuations are bool arrays (labels, e.g. :meth:`Workspace.label
     <ltlkit.workspace.Workspace.label>`); any other dtype raises
@@ -192,15 +204,20 @@ class Monitor:
     """
 
     def __init__(self, formula: Any, semantics: Semantics = "finite", *,
-                 aps: Sequence[str] | None = None) -> None:
+                 aps: Sequence[str] | None = None,
+                 cache_dir: str | os.PathLike[str] | None = None) -> None:
         if semantics not in get_args(Semantics):
             raise FormulaError(f"unknown semantics {semantics!r}: use one of "
                                f"{', '.join(get_args(Semantics))}")
         text = _formula_text(formula)
         self.formula = text
         self.semantics: Semantics = semantics
+        from ltlkit._monitor_cache import cache_folder
+
+        folder = cache_folder(cache_dir)
         self._tables, self.aps, self._cols = _compile(
-            text, semantics, None if aps is None else tuple(aps))
+            text, semantics, None if aps is None else tuple(aps),
+            None if folder is None else str(folder))
 
     def __repr__(self) -> str:
         return (f"Monitor({self.formula!r}, semantics={self.semantics!r}, "
@@ -266,7 +283,7 @@ class Monitor:
 
     # -- checking ----------------------------------------------------------------------------
     def check_batch(self, vals: np.ndarray, lengths: np.ndarray | None = None, *,
-                    loops: np.ndarray | None = None) -> BatchVerdict:
+                    loops: np.ndarray | None = None, engine: Engine = "auto") -> BatchVerdict:
         """Check ``vals (B, T, n_ap)`` bool (columns in :attr:`aps` order); ``lengths (B,)``
         integers gives each trace's length (default T; steps beyond are ignored).
 
@@ -275,7 +292,17 @@ class Monitor:
         as without ``loops``). Only bool valuations are read (TraceError naming the dtype
         otherwise): a float array is most likely points that were never labelled through a
         workspace.
+
+        ``engine``: ``"compiled"`` walks each trace once with numba (verdict and deciding step
+        in one pass, stopping at the first decided state; :mod:`ltlkit._monitor_kernel`),
+        ``"numpy"`` runs the vectorized table gathers; both give identical results. Lassos
+        with a loop and automata reading more than ``_monitor_kernel.MAX_BITS`` propositions
+        always take the numpy path. ``"auto"`` (default) takes the compiled one once its
+        kernel is loaded in the process, or for batches of :data:`AUTO_IMPORT_STEPS` steps,
+        so small checks never pay numba's start-up.
         """
+        if engine not in get_args(Engine):
+            raise ConfigError(f"engine must be one of {get_args(Engine)}, got {engine!r}")
         vals = np.asarray(vals)
         if vals.ndim != 3 or vals.shape[2] != len(self.aps):
             raise TraceError(f"valuations must have shape (B, T, {len(self.aps)}) for aps "
@@ -289,6 +316,10 @@ class Monitor:
                              f"got dtype {lens.dtype}, shape {lens.shape}")
         lens = lens.astype(np.int64, copy=False)
         loop_arr = self._loops(loops, lens)
+        if loop_arr is None and self._compiled(engine, B * T):
+            codes, steps, decided = _monitor_kernel.run(vals, lens, *self._kernel_tables())
+            return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics,
+                                lengths=lens, decided=decided)
         k = vals.shape[2]
         dst2 = None
         if k in (1, 2, 4) and T % 2 == 0 and vals.flags.c_contiguous:
@@ -322,6 +353,22 @@ class Monitor:
         return BatchVerdict(codes=codes, steps=np.where(later, at, steps),
                             semantics=self.semantics, lengths=lens, decided=decided | later,
                             loops=loop_arr, laps=np.where(later, laps, 0))
+
+    def _compiled(self, engine: Engine, steps: int) -> bool:
+        """Whether this batch runs on the compiled kernel (see :meth:`check_batch`)."""
+        if engine == "numpy" or len(self._tables.aps) > _monitor_kernel.MAX_BITS:
+            return False
+        if engine == "compiled":
+            if not _monitor_kernel.available():
+                raise MissingDependencyError("numba", alternative="use engine='numpy'")
+            return True
+        if not steps or not _monitor_kernel.available():
+            return False
+        return steps >= (AUTO_LOADED_STEPS if _monitor_kernel.loaded() else AUTO_IMPORT_STEPS)
+
+    def _kernel_tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+        """``cols, dst, status, end, initial`` for :func:`ltlkit._monitor_kernel.run`."""
+        return _kernel_tables(self._tables, self.semantics, tuple(self._cols.tolist()))
 
     def _loops(self, loops: Any, lens: np.ndarray) -> np.ndarray | None:
         """``loops`` as int64 ``(B,)`` in ``-1 .. lens-1``, or None when no trace has one;
@@ -456,8 +503,8 @@ class Monitor:
 
 
 @functools.lru_cache(maxsize=256)
-def _compile(text: str, semantics: Semantics,
-             aps: tuple[str, ...] | None) -> tuple[Tables, tuple[str, ...], np.ndarray]:
+def _compile(text: str, semantics: Semantics, aps: tuple[str, ...] | None,
+             folder: str | None = None) -> tuple[Tables, tuple[str, ...], np.ndarray]:
     from ltlkit._spot.automata import compile_tables, formula_aps
 
     own = formula_aps(text)
@@ -469,9 +516,35 @@ def _compile(text: str, semantics: Semantics,
                            f"monitor's propositions {list(aps)}")
     if len(set(aps)) != len(aps):
         raise FormulaError(f"duplicate propositions in aps {list(aps)}")
-    tables = compile_tables(text, "finite" if semantics == "finite" else "parity")
+    kind: TableKind = "finite" if semantics == "finite" else "parity"
+    if folder is None:
+        tables = compile_tables(text, kind)
+    else:
+        from pathlib import Path
+
+        from ltlkit._monitor_cache import cached_tables
+
+        tables = cached_tables(text, kind, Path(folder), compile_tables)
     cols = np.array([aps.index(a) for a in tables.aps], dtype=np.int64)
     return tables, aps, cols
+
+
+@functools.lru_cache(maxsize=256)
+def _kernel_tables(t: Tables, semantics: Semantics, cols: tuple[int, ...]
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
+    """The kernel's tables: letters coded over the ``m`` propositions the automaton reads
+    (bit j = monitor column ``cols[j]``), ``dst (2^m, n)``, and ``end (2^m, n)`` int8 the
+    verdict of a trace ending undecided in a state after a letter."""
+    m = len(cols)
+    dst, color = dense_successors(t, tuple(range(m)), m)                # (2^m, n)
+    if semantics == "finite":
+        end = np.where(t.accepting, SATISFIED, VIOLATED)[None, :].repeat(dst.shape[0], 0)
+    elif semantics == "rv":
+        end = t.status[None, :].repeat(dst.shape[0], 0)
+    else:
+        end = np.where(loop_accepts(dst, color), SATISFIED, VIOLATED)
+    return (np.array(cols, dtype=np.int64), dst.astype(np.int32), t.status.astype(np.int8),
+            np.ascontiguousarray(end, dtype=np.int8), t.initial)
 
 
 def _formula_text(formula: Any) -> str:

@@ -15,7 +15,7 @@ import numpy as np
 import spot
 from spot import buddy
 
-__all__ = ["TableKind", "Tables", "export"]
+__all__ = ["TableKind", "Tables", "export", "spot_version"]
 
 TableKind = Literal["finite", "parity"]
 
@@ -92,6 +92,11 @@ class Tables:
         odd = int(self.edge_color.max(initial=0)) | 1
         color = np.where(hit, self.edge_color[rows, which], odd)
         return dst.T.copy(), color.T.copy()                              # (C, n)
+
+
+def spot_version() -> str:
+    """The version of the Spot library that builds the tables (part of cache keys)."""
+    return str(spot.version())
 
 
 def _bdd_nodes(aut: spot.twa_graph, guards: list) -> tuple[tuple[str, ...], np.ndarray,
