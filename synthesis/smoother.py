@@ -43,7 +43,7 @@ from .smoother_base import (
     restore_feasibility,
     within_bounds,
 )
-from .smoother_box import BoxQP
+from .smoother_box import BoxQP, dense_applies, solve_dense
 from .smoother_l2 import L2NLP
 
 __all__ = [
@@ -144,15 +144,24 @@ class Smoother:
             if not 0 < c.step < self.config.T or c.A.shape[1] != d:
                 raise ConfigError(f"cell constraint at step {c.step} does not fit T="
                                   f"{self.config.T}, d={d} (step 0 is the fixed start)")
-        with self._lock:
-            backend = self._backend(d, cells_t, pins)
         t0 = time.perf_counter()
         out = np.empty_like(batch)
         statuses, iterations = ["solved"] * len(batch), 0
         todo: Any = range(len(batch))
         plain = not cells_t and all(v is None for v in (pins.start_velocity, pins.end,
                                                         pins.end_velocity))
-        if plain and self.config.norm == "box" and self.config.loop is None:
+        box_plain = plain and self.config.norm == "box" and self.config.loop is None
+        if box_plain and dense_applies(self.config, batch.shape[0] * d):
+            # small batch: exact without OSQP's or the kernel's set-up (left-overs: OSQP)
+            todo, iterations = solve_dense(self.config, batch, out)
+            if not todo:
+                return _result(self.config, batch, out, statuses, iterations,
+                               time.perf_counter() - t0, single)
+        with self._lock:
+            backend = self._backend(d, cells_t, pins)
+        if len(todo) == len(batch):  # set-up not timed, as before
+            t0 = time.perf_counter()
+        if box_plain and len(todo) == len(batch):
             # the compiled kernel, where it pays off (it knows no seam rows)
             todo, iterations = backend.solve_kernel(batch, out)
         with self._lock:  # the compiled kernel above runs unlocked

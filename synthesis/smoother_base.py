@@ -48,7 +48,9 @@ __all__ = [
 
 Norm = Literal["box", "l2"]
 #: "auto": the compiled exact kernel (:mod:`ltlkit.synthesis._exact_kernel`) for plain box batches
-#: once it is loaded or when the batch is large, OSQP otherwise; "osqp": always OSQP;
+#: once it is loaded or when the batch is large, the set-up-free numpy solver
+#: (:mod:`ltlkit.synthesis._small_exact`) for small plain batches before either is loaded
+#: (``smoother_box.DENSE_MAX_PROBLEMS``), OSQP otherwise; "osqp": always OSQP;
 #: "kernel": the kernel for every plain box problem (OSQP still takes pins, cells, jerk).
 Solver = Literal["auto", "osqp", "kernel"]
 #: "solved": optimal to solver tolerance, bounds verified. "solved_inaccurate": the solver did

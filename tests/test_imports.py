@@ -48,8 +48,16 @@ def test_light_imports_never_pull_torch_or_casadi(code):
 
 def test_a_small_smoothing_batch_does_not_load_the_compiled_kernel():
     loaded = _modules_after("import numpy as np\nfrom ltlkit.synthesis import Smoother\n"
-                            "Smoother(20, 0.1, 1.0, 2.0).project(np.zeros((8, 20, 2)))")
+                            "Smoother(20, 0.1, 1.0, 2.0).project(np.zeros((40, 20, 2)))")
     assert "osqp" in loaded and "numba" not in loaded
+
+
+def test_a_tiny_smoothing_batch_needs_no_solver_set_up():
+    """A few plain trajectories (ltlkit smooth on one file) take the numpy-only exact path."""
+    loaded = _modules_after("import numpy as np\nfrom ltlkit.synthesis import Smoother\n"
+                            "y = np.cumsum(np.full((4, 20, 2), 0.3), axis=1)\n"
+                            "Smoother(20, 0.1, 1.0, 2.0).project(y)")
+    assert not {"osqp", "scipy", "numba", "lark", "spot"} & loaded
 
 
 def test_import_ltlkit_is_lazy():

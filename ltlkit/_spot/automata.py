@@ -41,7 +41,6 @@ from ltlkit._spot.limits import (
 )
 from ltlkit._spot.tables import TableKind, Tables, export
 from ltlkit.errors import ConfigError, FormulaSyntaxError, TranslationError
-from ltlkit.grammar.parser import parse_with_warnings
 
 __all__ = ["IN_PROCESS_LENGTH", "MAX_LENGTH", "MAX_STATES", "MAX_TEXT_LENGTH", "TIME_LIMIT",
            "Tables", "compile_tables", "formula_aps", "parse", "render", "uses_next"]
@@ -72,6 +71,9 @@ def parse(text: str) -> spot.formula:
     parsed = spot.parse_infix_psl(text)
     formula = parsed.f
     if parsed.errors or formula is None or "{" in text:  # braces: PSL, or a quoted name
+        # the Lark grammar (a quarter of a second to import) only for text Spot refuses
+        from ltlkit.grammar.parser import parse_with_warnings
+
         formula = node_to_spot(parse_with_warnings(text)[0])
     if not formula.is_ltl_formula():
         raise FormulaSyntaxError("not an LTL formula (PSL/SERE operators are not supported)",

@@ -192,7 +192,6 @@ def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace
     """
     from ltlkit.monitor import check
     from ltlkit.trajectory import Trace, Trajectory
-    from ltlkit.workspace import Workspace
 
     data = load_source(source) if isinstance(source, Path) else source
     if isinstance(data, list):
@@ -200,6 +199,8 @@ def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace
     ws = None
     trajectory = None
     if isinstance(data, Trajectory):
+        from ltlkit.workspace import Workspace  # only trajectories need one: a trace is labelled
+
         ws = workspace if isinstance(workspace, Workspace) else Workspace.resolve(workspace)
         trajectory = data
         try:
