@@ -13,7 +13,10 @@ Worst bound excess is measured independently from the returned points. Wall time
 CPU time are both reported; the ratio is given for each (on a shared, busy machine the
 CPU-time ratio is the fairer one). The last line is JSON.
 
-    python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0]
+    python benchmarks/smooth.py [--n 1000] [--baseline-n 100] [--seed 0] [--break-even]
+
+``--break-even`` measures only where ``solver="auto"`` should stop using the set-up-free dense
+solver for small batches (``smoother_box.DENSE_MAX_PROBLEMS``).
 """
 from __future__ import annotations
 
@@ -68,15 +71,73 @@ def run_baseline(baseline, n: int, seed: int) -> dict:
     return theirs
 
 
+_OSQP_PROBE = """
+import json, sys, time
+import numpy as np
+t = time.perf_counter()
+from ltlkit.synthesis import Smoother
+ys = np.array(json.loads(sys.stdin.read()))
+Smoother({T}, {DT}, {VMAX}, {AMAX}, solver="osqp").project(ys[:1])
+first = time.perf_counter() - t
+s = Smoother({T}, {DT}, {VMAX}, {AMAX}, solver="osqp")
+s.project(ys[:1])
+t = time.perf_counter()
+s.project(ys)
+print(json.dumps({{"first_s": first, "per_traj_s": (time.perf_counter() - t) / len(ys)}}))
+"""
+
+
+def break_even(ys: np.ndarray) -> dict:
+    """The batch size (axis problems) below which the set-up-free dense solver beats OSQP in a
+    fresh process: OSQP's first-call cost (importing osqp and scipy, set-up) over the dense
+    solver's extra cost per problem, on the baseline's trajectories."""
+    import os
+    import subprocess
+    import sys
+
+    from ltlkit.synthesis._small_exact import AxisDense
+
+    solver = AxisDense(T, VMAX * DT, AMAX * DT * DT)
+    sample = ys[:40]
+    start = time.perf_counter()
+    for y in sample:
+        for k in range(DIM):
+            assert solver.solve(y[1:, k] - y[0, k]) is not None
+    dense = (time.perf_counter() - start) / (len(sample) * DIM)
+    code = _OSQP_PROBE.format(T=T, DT=DT, VMAX=VMAX, AMAX=AMAX)
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    out = subprocess.run([sys.executable, "-c", code], input=json.dumps(sample.tolist()),
+                         capture_output=True, text=True, check=True, env=env, timeout=300)
+    probe = json.loads(out.stdout.strip().splitlines()[-1])
+    osqp_problem = probe["per_traj_s"] / DIM
+    setup = probe["first_s"] - probe["per_traj_s"]
+    problems = setup / max(dense - osqp_problem, 1e-9)
+    return {"dense_ms_per_problem": dense * 1e3, "osqp_ms_per_problem": osqp_problem * 1e3,
+            "osqp_first_call_s": probe["first_s"], "break_even_problems": problems,
+            "load": os.getloadavg()[0]}
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=1000, help="trajectories for ltlkit")
     parser.add_argument("--baseline-n", type=int, default=100,
                         help="trajectories for the (slow) baseline")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--break-even", action="store_true",
+                        help="only measure the dense solver's break-even against OSQP's "
+                             "set-up (smoother_box.DENSE_MAX_PROBLEMS)")
     args = parser.parse_args()
     baseline = load_baseline()
     ys = baseline.noisy_trajectories(args.n, T, args.seed)  # (n, T, 2)
+    if args.break_even:
+        r = break_even(ys)
+        print(f"dense {r['dense_ms_per_problem']:.2f} ms per axis problem, OSQP "
+              f"{r['osqp_ms_per_problem']:.2f} ms once set up; OSQP's first call in a fresh "
+              f"process {r['osqp_first_call_s']:.2f} s: break-even at "
+              f"{r['break_even_problems']:.0f} axis problems (load {r['load']:.2f})")
+        print(json.dumps({"benchmark": "smooth_break_even", **r}))
+        return
     before = run_baseline(baseline, args.baseline_n, args.seed)
     ours = run_ltlkit(ys, "kernel")
     osqp_only = run_ltlkit(ys, "osqp")

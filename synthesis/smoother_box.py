@@ -39,7 +39,7 @@ _KERNELS: dict[tuple[int, float, float], Any] = {}  # loaded kernels, per (T, dv
 #: solver="auto" solves plain batches of at most this many axis problems with the set-up-free
 #: numpy solver (:mod:`ltlkit.synthesis._small_exact`) while no compiled kernel is loaded:
 #: below it, that costs less than importing OSQP and scipy (the break-even measured by
-#: ``benchmarks/smooth.py --break-even``)
+#: ``benchmarks/smooth.py --break-even``: 23 axis problems at load 12 on the 2-core machine)
 DENSE_MAX_PROBLEMS = 16
 _DENSE: dict[tuple[int, float, float], Any] = {}  # dense solvers, per (T, dv, da)
 
