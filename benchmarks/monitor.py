@@ -15,7 +15,8 @@ down). The last line is JSON.
 
 Rows: the baseline's own workload (``--baseline-traces`` per formula, every formula compiled
 afresh) on the numpy path that a fresh process takes (``engine="auto"``), the same plus the
-one-time kernel set-up (numba import and load), and on the compiled kernel once loaded; then
+one-time kernel set-up (numba import and load), on the compiled kernel once loaded, and with
+the tables read from the on-disk cache (``cache_dir``, written by an earlier run); then
 ``--traces`` per formula at steady state on the compiled kernel (compilation of every formula
 included) and check only, and the numpy path for comparison.
 
@@ -25,7 +26,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import random
+import tempfile
 import time
 
 import _baseline
@@ -50,14 +53,14 @@ def baseline_inputs(baseline, n_traces: int, seed: int) -> tuple[list[str], np.n
 
 
 def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str],
-               engine: str = "auto") -> dict:
+               engine: str = "auto", cache_dir: str | None = None) -> dict:
     from ltlkit.monitor import Monitor
 
     compile_s = check_s = 0.0
     satisfied = 0
     for f in formulas:
         t0 = time.perf_counter()
-        monitor = Monitor(f, "finite", aps=aps)
+        monitor = Monitor(f, "finite", aps=aps, cache_dir=cache_dir)
         t1 = time.perf_counter()
         satisfied += int(monitor.check_batch(vals, engine=engine).satisfied.sum())
         t2 = time.perf_counter()
@@ -102,12 +105,13 @@ def best(runs: list[dict]) -> dict:
 
 
 def timed(formulas: list[str], vals: np.ndarray, aps: list[str], engine: str,
-          repeat: int) -> dict:
-    """Best of ``repeat`` runs, each compiling every formula afresh (caches cleared)."""
+          repeat: int, cache_dir: str | None = None) -> dict:
+    """Best of ``repeat`` runs, each compiling every formula afresh (in-process caches
+    cleared; with ``cache_dir`` the tables come from that on-disk cache once written)."""
     runs = []
     for _ in range(repeat):
         _clear_caches()
-        runs.append(run_ltlkit(formulas, vals, aps, engine))
+        runs.append(run_ltlkit(formulas, vals, aps, engine, cache_dir))
     return best(runs)
 
 
@@ -131,7 +135,11 @@ def main() -> None:
     same = timed(formulas, small, aps, "auto", args.repeat)
     setup = kernel_setup_s(aps)              # numba import + kernel load, once per process
     same_kernel = timed(formulas, small, aps, "compiled", args.repeat)
-    agree = same["satisfied"] == base["satisfied"] == same_kernel["satisfied"]
+    with tempfile.TemporaryDirectory() as folder:  # tables translated once, read from disk
+        run_ltlkit(formulas, small, aps, "compiled", folder)
+        same_disk = timed(formulas, small, aps, "compiled", args.repeat, folder)
+    agree = (same["satisfied"] == base["satisfied"] == same_kernel["satisfied"]
+             == same_disk["satisfied"])
 
     rng = np.random.default_rng(args.seed)
     vals = rng.random((args.traces, LENGTH, len(aps))) < 0.5                # (B, T, 4)
@@ -146,6 +154,8 @@ def main() -> None:
              same["steps"] / (same["seconds"] + setup)),
             ("same workload, compiled", same_kernel["steps"], same_kernel["seconds"],
              same_kernel["steps_per_s"]),
+            ("  tables from disk cache", same_disk["steps"], same_disk["seconds"],
+             same_disk["steps_per_s"]),
             (f"{args.traces} traces, compiled", ours["steps"], ours["seconds"],
              ours["steps_per_s"]),
             ("  check only", ours["steps"], ours["check_s"], ours["check_steps_per_s"]),
@@ -158,7 +168,8 @@ def main() -> None:
         print(f"{name:28} {steps:>10} {seconds:>9.3f} {r:>14,.0f} {r / rate:>11,.0f}x")
     print(f"compile: {ours['compile_s'] / N_FORMULAS * 1e3:.2f} ms per formula; kernel set-up "
           f"(numba import + load, once per process): {setup:.3f} s; verdicts agree with the "
-          f"baseline on its traces and numpy = compiled: {agree}")
+          f"baseline on its traces and numpy = compiled: {agree}; load average "
+          f"{os.getloadavg()[0]:.2f}")
     print(json.dumps({"benchmark": "monitor", "formulas": N_FORMULAS, "traces": args.traces,
                       "length": LENGTH, "baseline_traces": args.baseline_traces,
                       "repeat": args.repeat, "baseline_steps_per_s": rate,
@@ -168,6 +179,8 @@ def main() -> None:
                       "ratio_check_only": ours["check_steps_per_s"] / rate,
                       "ratio_same_workload": same["steps_per_s"] / rate,
                       "ratio_same_workload_compiled": same_kernel["steps_per_s"] / rate,
+                      "ratio_same_workload_disk_cache": same_disk["steps_per_s"] / rate,
+                      "load": os.getloadavg()[0],
                       "ratio_numpy": numpy_path["steps_per_s"] / rate,
                       "kernel_setup_s": setup,
                       "compile_ms_per_formula": ours["compile_s"] / N_FORMULAS * 1e3,
