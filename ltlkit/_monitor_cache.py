@@ -26,6 +26,7 @@ import numpy as np
 
 from ltlkit._io import atomic_path
 from ltlkit._spot.tables import TableKind, Tables, spot_version
+from ltlkit.errors import DataError
 
 __all__ = ["FORMAT", "cache_folder", "cache_path", "cached_tables"]
 
@@ -87,15 +88,16 @@ def _save(path: Path, tables: Tables) -> None:
 
 
 def _load(path: Path, text: str, kind: TableKind) -> Tables:
-    """The tables in ``path``; ValueError when anything about the file is not as written."""
+    """The tables in ``path``; DataError (a ValueError) when anything about the file is not as
+    written."""
     with np.load(path, allow_pickle=False) as npz:
         header = json.loads(bytes(npz["header"].astype(np.uint8)).decode())
         arrays = {name: np.array(npz[name]) for name in _ARRAYS}
     if not isinstance(header, dict) or any(header.get(k) != v
                                            for k, v in _key(text, kind).items()):
-        raise ValueError("header does not match the formula, kind or code version")
+        raise DataError("header does not match the formula, kind or code version")
     if header.get("checksum") != _checksum(arrays):
-        raise ValueError("checksum mismatch")
+        raise DataError("checksum mismatch")
     tables = Tables(kind=kind, formula=text, aps=tuple(str(a) for a in header["aps"]),
                     initial=int(header["initial"]), sink=int(header["sink"]), **arrays)
     _validate(tables)
@@ -103,26 +105,26 @@ def _load(path: Path, text: str, kind: TableKind) -> Tables:
 
 
 def _validate(t: Tables) -> None:
-    """ValueError unless ``t`` is a well-formed automaton (indices in range, shapes agree)."""
+    """DataError unless ``t`` is a well-formed automaton (indices in range, shapes agree)."""
     n, K, G = t.n_states, t.node_var.shape[0], t.guard_root.shape[0]
     ints = (t.node_var, t.node_low, t.node_high, t.guard_root, t.edge_guard, t.edge_dst,
             t.edge_color)
     if any(a.dtype.kind != "i" for a in ints) or any(
             a.dtype != np.bool_ or a.shape != (n,) for a in (t.accepting, t.dead, t.good)):
-        raise ValueError("bad dtypes or shapes")
+        raise DataError("bad dtypes or shapes")
     if K < 2 or t.edge_guard.shape != t.edge_dst.shape or t.edge_dst.shape != t.edge_color.shape:
-        raise ValueError("bad table shapes")
+        raise DataError("bad table shapes")
     inner = np.arange(2, K)
     if ((t.node_var[2:] < 0) | (t.node_var[2:] >= max(len(t.aps), 1))).any() or (
             (t.node_low[2:] >= inner) | (t.node_high[2:] >= inner)
             | (t.node_low[2:] < 0) | (t.node_high[2:] < 0)).any():
-        raise ValueError("bad BDD nodes")
+        raise DataError("bad BDD nodes")
     if ((t.guard_root < 0) | (t.guard_root >= K)).any() or (
             (t.edge_guard < -1) | (t.edge_guard >= G)).any():
-        raise ValueError("bad guards")
+        raise DataError("bad guards")
     if ((t.edge_dst < 0) | (t.edge_dst >= n)).any() or not 0 <= t.initial < n or not (
             -1 <= t.sink < n) or (t.edge_color < 0).any():
-        raise ValueError("bad states")
+        raise DataError("bad states")
 
 
 def cached_tables(text: str, kind: TableKind, folder: Path,

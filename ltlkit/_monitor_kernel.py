@@ -80,9 +80,11 @@ def run(vals: np.ndarray, lens: np.ndarray, cols: np.ndarray, dst: np.ndarray,
 
 
 def _threads() -> int:
-    """Threads the parallel walk may use: ``$LTLKIT_MONITOR_THREADS``, else numba's count
-    when the machine has a core to spare (1-minute load average at most ``cores - 1.5``; on
-    a busy machine threads wait on each other and the walk gets slower, not faster)."""
+    """Whether the walk may go parallel (> 1) or stays serial (1): ``$LTLKIT_MONITOR_THREADS``
+    (1 forces the serial walk; more allows numba's threads, as many as numba is configured
+    for), else numba's thread count when the machine has a core to spare (1-minute load
+    average at most ``cores - 1.5``; on a busy machine threads wait on each other and the walk
+    gets slower, not faster)."""
     env = os.environ.get("LTLKIT_MONITOR_THREADS", "").strip()
     if env:
         if not env.isdigit():

@@ -11,7 +11,7 @@ import spot
 
 from ltlkit import _monitor_cache, _monitor_kernel
 from ltlkit._spot import automata
-from ltlkit.errors import ConfigError, TranslationError
+from ltlkit.errors import ConfigError, DataError, TranslationError
 from ltlkit.monitor import Monitor, _compile
 
 pytest.importorskip("numba")
@@ -202,7 +202,7 @@ def test_cache_invalidates_when_code_or_spot_changes(tmp_path, monkeypatch):
     new = set(tmp_path.glob("*.npz")) - old
     assert len(new) == 1  # a new key, a new file
     (path,) = old
-    with pytest.raises(ValueError, match="header does not match"):
+    with pytest.raises(DataError, match="header does not match"):
         _monitor_cache._load(path, f, "finite")  # the old file is not read as this version
 
 
