@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import functools
 import logging
+import os
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -73,13 +74,17 @@ class GrammarConstraint:
     ``cache_size`` bounds the memoized parser stacks; past it, :meth:`start` clears them.
     ``precompute`` (default) evaluates every reachable stack signature at construction
     (:meth:`precompute`), so decoding only looks masks up; :attr:`misses` counts the
-    signatures evaluated lazily since.
+    signatures evaluated lazily since. With ``cache_dir`` (default ``$LTLKIT_CACHE_DIR/masks``
+    when that variable is set, else none) the precomputed table is read from and written to
+    an on-disk cache keyed by the grammar, the vocabulary and ``max_len``
+    (:mod:`ltlkit.grammar._mask_cache`), so the build is paid once per machine.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
                  aps: Sequence[str] | None = None, reject: Sequence[Reject] = (),
                  semantics: Literal["finite", "infinite"] = "finite",
-                 cache_size: int = 1_000_000, precompute: bool = True) -> None:
+                 cache_size: int = 1_000_000, precompute: bool = True,
+                 cache_dir: str | os.PathLike[str] | None = None) -> None:
         if not isinstance(tokenizer, LTLTokenizer):
             raise ConfigError(f"tokenizer must be an LTLTokenizer, got {type(tokenizer).__name__}")
         if isinstance(max_len, bool) or not isinstance(max_len, int) or max_len < 3:
@@ -108,6 +113,7 @@ class GrammarConstraint:
         self._available = {tokenizer.terminals[i] for i in np.flatnonzero(self._allowed)}
         self._verdicts: dict[str, bool] = {}
         self._precompute, self._closed_rows = bool(precompute), 0
+        self._cache_dir = cache_dir
         self._reset(fresh=False)
         shortest = self._store.completion_rows[self._store.root_row]
         if shortest + 2 > max_len:
@@ -124,11 +130,56 @@ class GrammarConstraint:
         from ltlkit.grammar._closure import close
 
         store = self._store
+        if store.closed is None and len(store.need_rows) <= 1 and self._from_disk():
+            store = self._store
         if store.closed is None:
             store.closed = close(store, self._tables.start_state, self.max_len)
+            self._to_disk()
         self._closed_rows = len(store.need_rows)
         self._sync()
         return store.closed
+
+    def _disk_key(self) -> tuple[Any, str, frozenset[str], tuple[str, ...]] | None:
+        from ltlkit.grammar import _mask_cache
+        from ltlkit.grammar.parser import grammar_text
+
+        folder = _mask_cache.cache_folder(self._cache_dir)
+        if folder is None:
+            return None
+        vocab = tuple(self.tokenizer.vocab[i] for i in np.flatnonzero(self._allowed))
+        return folder, grammar_text(), frozenset(self._available), vocab
+
+    def _from_disk(self) -> bool:
+        """Replace the fresh store by the closed table in the disk cache, if one is there
+        (see :mod:`ltlkit.grammar._mask_cache`); True when it was."""
+        from ltlkit.grammar import _mask_cache
+
+        key = self._disk_key()
+        if key is None:
+            return False
+        folder, grammar, available, vocab = key
+        table = _mask_cache.cached_table(folder, self._tables, grammar, available, self.max_len,
+                                         vocab)
+        if table is None:
+            return False
+        _TABLES[(available, self.max_len)] = self._store = table
+        self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
+        self._accept = np.zeros(0, dtype=bool)  # (R,)
+        return True
+
+    def _to_disk(self) -> None:
+        """Save a completed closure to the disk cache (when one is configured)."""
+        from ltlkit.grammar import _mask_cache
+
+        key = self._disk_key()
+        if key is None or not self._store.closed:
+            return
+        folder, grammar, available, vocab = key
+        path = _mask_cache.cache_path(folder, grammar, available, self.max_len, vocab)
+        try:
+            _mask_cache.save(path, self._store, grammar, available, self.max_len, vocab)
+        except OSError as exc:
+            log.warning("mask cache %s: cannot write (%s)", path, exc)
 
     @property
     def misses(self) -> int:

@@ -1,0 +1,107 @@
+"""The on-disk cache of GrammarConstraint's mask table (ltlkit.grammar._mask_cache): the same
+masks as a fresh build, invalidation by grammar, vocabulary, max_len and code, and damaged
+files rebuilt rather than trusted."""
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+
+from ltlkit.errors import DataError
+from ltlkit.grammar import GrammarConstraint, LTLTokenizer, _mask_cache
+from ltlkit.grammar import constraint as constraint_module
+from ltlkit.grammar import parser as parser_module
+
+APS = ("pot", "stove", "onion")
+MAX_LEN = 12
+
+
+def _fresh(tmp_path, aps=APS, max_len=MAX_LEN) -> GrammarConstraint:
+    constraint_module._TABLES.clear()  # no table shared in the process: only the disk helps
+    return GrammarConstraint(LTLTokenizer(list(aps)), max_len, cache_dir=tmp_path)
+
+
+def _walk_masks(c: GrammarConstraint, seed: int = 0) -> list[np.ndarray]:
+    rng = np.random.default_rng(seed)
+    state, out = c.start(32), []
+    for _ in range(c.max_len - 1):
+        mask = c.mask(state)
+        out.append(mask)
+        p = mask / mask.sum(axis=1, keepdims=True)
+        state = c.advance(state, np.array([rng.choice(len(r), p=r) for r in p]))
+    return out
+
+
+def _same(a: GrammarConstraint, b: GrammarConstraint) -> None:
+    for ma, mb in zip(_walk_masks(a), _walk_masks(b), strict=True):
+        np.testing.assert_array_equal(ma, mb)
+    assert a.misses == b.misses == 0
+
+
+def test_cache_is_reused_with_the_same_masks(tmp_path):
+    built = _fresh(tmp_path)
+    (path,) = tmp_path.glob("*.npz")
+    stamp = path.stat().st_mtime_ns
+    loaded = _fresh(tmp_path)
+    assert path.stat().st_mtime_ns == stamp and loaded._store is not built._store
+    assert loaded._store.closed
+    _same(built, GrammarConstraint(LTLTokenizer(list(APS)), MAX_LEN, precompute=False))
+    _same(loaded, built)
+
+
+def test_cache_invalidates_on_vocabulary_max_len_grammar_and_code(tmp_path, monkeypatch):
+    _fresh(tmp_path)
+    _fresh(tmp_path, aps=(*APS, "sink"))
+    _fresh(tmp_path, max_len=MAX_LEN + 2)
+    assert len(list(tmp_path.glob("*.npz"))) == 3
+    text = parser_module.grammar_text()
+    monkeypatch.setattr(parser_module, "grammar_text", lambda: text + "\n// edited\n")
+    _fresh(tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 4
+    monkeypatch.setattr(parser_module, "grammar_text", lambda: text)
+    _, _, available, vocab = _fresh(tmp_path)._disk_key()
+    path = _mask_cache.cache_path(tmp_path, text, available, MAX_LEN, vocab)
+    monkeypatch.setattr(_mask_cache, "code_hash", lambda: "another version")
+    with pytest.raises(DataError, match="header does not match"):
+        _mask_cache._read(path, text, available, MAX_LEN, vocab)
+    _fresh(tmp_path)
+    assert len(list(tmp_path.glob("*.npz"))) == 5  # the new code wrote its own file
+
+
+def _garbage(path):
+    path.write_bytes(b"\x00" * 64)
+
+
+def _truncated(path):
+    path.write_bytes(path.read_bytes()[:200])
+
+
+def _edit(path, name, change):
+    with np.load(path, allow_pickle=False) as npz:
+        arrays = {k: np.array(npz[k]) for k in npz.files}
+    arrays[name] = change(arrays[name])
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+
+
+def _tampered(path):  # one mask row edited: the checksum no longer matches
+    _edit(path, "need", lambda a: a + (np.arange(a.size).reshape(a.shape) == 0))
+
+
+def _pickled(path):  # an object array would need pickle to load
+    _edit(path, "accept", lambda a: np.array([object()] * len(a), dtype=object))
+
+
+@pytest.mark.parametrize("damage", [_garbage, _truncated, _tampered, _pickled])
+def test_damaged_cache_file_is_rebuilt(tmp_path, damage, caplog):
+    built = _fresh(tmp_path)
+    (path,) = tmp_path.glob("*.npz")
+    damage(path)
+    with caplog.at_level(logging.WARNING, logger="ltlkit.grammar._mask_cache"):
+        rebuilt = _fresh(tmp_path)
+    assert "rebuilding" in caplog.text
+    _same(rebuilt, built)
+    _, text, available, vocab = rebuilt._disk_key()
+    _mask_cache.load(path, constraint_module._tables(), text, available, MAX_LEN,
+                     vocab)  # the file was replaced by a valid one
