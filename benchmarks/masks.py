@@ -12,7 +12,9 @@ ratio a process that builds the constraint and decodes only these batches gets; 
 line says how many sequence-tokens pay the build back. (The baseline's own set-up, building
 its Lark parser, is not timed, so the set-up ratio is conservative.) The baseline runs before
 and after; the faster run is the one compared (on a loaded machine that is the conservative
-choice).
+choice). ``one cold batch`` rows charge the constraint's construction to one batch of a
+fresh process: built from scratch, or read from the on-disk table cache (``cache_dir``,
+written once per machine; the ``build ms`` column then gives the load time).
 
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
 """
@@ -20,11 +22,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import tempfile
 import time
 
 import _baseline as _baselines
 import numpy as np
 
+from ltlkit.grammar import constraint as constraint_module
 from ltlkit.grammar.constraint import GrammarConstraint
 from ltlkit.grammar.tokenizer import LTLTokenizer
 
@@ -72,6 +77,12 @@ def main(argv: list[str] | None = None) -> dict:
     cold_misses = constraint.misses - built
     warm = [_batch(constraint, a.batch, rng) for _ in range(a.batches)]
     warm_misses = constraint.misses - built - cold_misses
+    with tempfile.TemporaryDirectory() as folder:  # the build paid once per machine
+        GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)  # writes the file
+        constraint_module._TABLES.clear()  # nothing shared in the process any more
+        t0 = time.perf_counter()
+        GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)
+        load = time.perf_counter() - t0
     base = min(first, _baseline(a.tokens), key=lambda r: r["us_per_token"])
     cold_us = cold[0] / cold[1] * 1e6
     warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
@@ -84,7 +95,11 @@ def main(argv: list[str] | None = None) -> dict:
             (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us, "-",
              str(warm_misses)),
             ("ltlkit incl. build (this run)", setup_us, base_us / setup_us,
-             f"{build * 1e3:.0f}", "-")]
+             f"{build * 1e3:.0f}", "-"),
+            ("one cold batch incl. build", (build + cold[0]) / cold[1] * 1e6,
+             base_us / ((build + cold[0]) / cold[1] * 1e6), f"{build * 1e3:.0f}", "-"),
+            ("one cold batch, disk cache", (load + cold[0]) / cold[1] * 1e6,
+             base_us / ((load + cold[0]) / cold[1] * 1e6), f"{load * 1e3:.0f}", "-")]
     print(f"{'method':<30} {'us/seq-token':>13} {'speed-up':>9} {'build ms':>9} {'misses':>7}")
     for name, us, ratio, built_ms, miss in rows:
         print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x {built_ms:>9} {miss:>7}")
@@ -100,7 +115,12 @@ def main(argv: list[str] | None = None) -> dict:
               "ratio_warm": round(base["us_per_token"] / warm_us, 1),
               "us_per_token_incl_build": round(setup_us, 3),
               "ratio_incl_build": round(base_us / setup_us, 1), "tokens": n_tokens,
-              "build_ms": round(build * 1e3, 1), "misses_cold": cold_misses,
+              "build_ms": round(build * 1e3, 1), "cache_load_ms": round(load * 1e3, 1),
+              "ratio_one_batch_incl_build": round(base_us / ((build + cold[0]) / cold[1] * 1e6),
+                                                  1),
+              "ratio_one_batch_disk_cache": round(base_us / ((load + cold[0]) / cold[1] * 1e6),
+                                                  1),
+              "load": round(os.getloadavg()[0], 2), "misses_cold": cold_misses,
               "misses_warm": warm_misses}
     print(json.dumps(result))
     return result

@@ -28,7 +28,7 @@ import numpy as np
 
 from ltlkit._io import atomic_path
 from ltlkit.errors import DataError
-from ltlkit.grammar._lalr import LalrTables, SignatureTable, Summary
+from ltlkit.grammar._lalr import SignatureTable, Summary
 
 __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
@@ -130,12 +130,14 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
     return header, arrays
 
 
-def load(path: Path, tables: LalrTables, grammar: str, available: frozenset[str],
+def load(path: Path, table: SignatureTable, grammar: str, available: frozenset[str],
          max_len: int, vocab: tuple[str, ...]) -> SignatureTable:
-    """The closed signature table in ``path``; DataError (a ValueError) when anything about
-    the file is not as :func:`save` wrote it for this key."""
+    """Fill the fresh signature ``table`` (of these terminals and ``max_len``, nothing
+    evaluated beyond its root) with the closed table in ``path`` and return it; DataError (a
+    ValueError) when anything about the file is not as :func:`save` wrote it for this key
+    (``table`` is then unusable: make a fresh one)."""
     header, a = _read(path, grammar, available, max_len, vocab)
-    table = SignatureTable(tables, set(available), max_len)
+    tables = table.tables
     S, R = a["sig_state"].shape[0], a["need"].shape[0]
     sums = [Summary(dict(hc), {k: tuple(v) for k, v in gn.items()}, dict(ge))
             for hc, gn, ge in header["summaries"]]
@@ -151,11 +153,12 @@ def load(path: Path, tables: LalrTables, grammar: str, available: frozenset[str]
         raise DataError("indices out of range")
     table._sums = sums
     table._sum_ids = {s.key(): i for i, s in enumerate(sums)}
-    table._sig = {(int(s), tuple(int(x) for x in c)): (int(v[0]), int(v[1]))
-                  for s, c, v in zip(a["sig_state"], a["sig_ctx"], a["sig_vals"], strict=True)}
-    table.need_rows = [tuple(int(x) for x in row) for row in a["need"]]
-    table.accept_rows = [bool(x) for x in a["accept"]]
-    table.completion_rows = [int(x) for x in a["completion"]]
+    table._sig = {(s, tuple(c)): (v[0], v[1]) for s, c, v in
+                  zip(a["sig_state"].tolist(), a["sig_ctx"].tolist(), a["sig_vals"].tolist(),
+                      strict=True)}
+    table.need_rows = [tuple(row) for row in a["need"].tolist()]
+    table.accept_rows = a["accept"].tolist()
+    table.completion_rows = a["completion"].tolist()
     table._keys, table._vals, table._pending = a["keys"], a["vals"], []
     table.closed = bool(header["closed"])
     table.root_sid, table.root_row = table.signature(tables.start_state, (0,) * table.depth)
@@ -164,14 +167,16 @@ def load(path: Path, tables: LalrTables, grammar: str, available: frozenset[str]
     return table
 
 
-def cached_table(folder: Path, tables: LalrTables, grammar: str, available: frozenset[str],
-                 max_len: int, vocab: tuple[str, ...]) -> SignatureTable | None:
-    """The table from ``folder``, or None (missing, or damaged: logged, to be rebuilt)."""
+def cached_table(folder: Path, table: SignatureTable, grammar: str, available: frozenset[str],
+                 max_len: int, vocab: tuple[str, ...]) -> bool | None:
+    """Fill the fresh ``table`` from ``folder``: True when done, None when there is no file,
+    False when the file is damaged (logged; ``table`` may be half filled: replace it)."""
     path = cache_path(folder, grammar, available, max_len, vocab)
     if not path.is_file():
         return None
     try:
-        return load(path, tables, grammar, available, max_len, vocab)
+        load(path, table, grammar, available, max_len, vocab)
+        return True
     except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
         log.warning("mask cache %s: %s; rebuilding it", path, exc)
-        return None
+        return False

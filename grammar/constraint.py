@@ -129,12 +129,14 @@ class GrammarConstraint:
         when it stopped at its size limit and the rest stays lazy."""
         from ltlkit.grammar._closure import close
 
+        if self._store.closed is None and len(self._store.need_rows) <= 1:
+            self._from_disk()  # fills the store, or replaces a half-filled one by a fresh one
         store = self._store
-        if store.closed is None and len(store.need_rows) <= 1 and self._from_disk():
-            store = self._store
         if store.closed is None:
             store.closed = close(store, self._tables.start_state, self.max_len)
-            self._to_disk()
+            self._to_disk(replace=True)
+        else:
+            self._to_disk(replace=False)  # closed in this process: write it if missing
         self._closed_rows = len(store.need_rows)
         self._sync()
         return store.closed
@@ -150,7 +152,7 @@ class GrammarConstraint:
         return folder, grammar_text(), frozenset(self._available), vocab
 
     def _from_disk(self) -> bool:
-        """Replace the fresh store by the closed table in the disk cache, if one is there
+        """Fill the fresh store with the closed table in the disk cache, if one is there
         (see :mod:`ltlkit.grammar._mask_cache`); True when it was."""
         from ltlkit.grammar import _mask_cache
 
@@ -158,17 +160,15 @@ class GrammarConstraint:
         if key is None:
             return False
         folder, grammar, available, vocab = key
-        table = _mask_cache.cached_table(folder, self._tables, grammar, available, self.max_len,
-                                         vocab)
-        if table is None:
-            return False
-        _TABLES[(available, self.max_len)] = self._store = table
-        self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
-        self._accept = np.zeros(0, dtype=bool)  # (R,)
-        return True
+        done = _mask_cache.cached_table(folder, self._store, grammar, available, self.max_len,
+                                        vocab)
+        if done is False:  # a damaged file may have half filled the store: start afresh
+            self._reset(fresh=True)
+        return bool(done)
 
-    def _to_disk(self) -> None:
-        """Save a completed closure to the disk cache (when one is configured)."""
+    def _to_disk(self, *, replace: bool) -> None:
+        """Save a completed closure to the disk cache (when one is configured; an existing
+        file is replaced only with ``replace``, after a closure that a damaged file caused)."""
         from ltlkit.grammar import _mask_cache
 
         key = self._disk_key()
@@ -176,6 +176,8 @@ class GrammarConstraint:
             return
         folder, grammar, available, vocab = key
         path = _mask_cache.cache_path(folder, grammar, available, self.max_len, vocab)
+        if not replace and path.is_file():
+            return
         try:
             _mask_cache.save(path, self._store, grammar, available, self.max_len, vocab)
         except OSError as exc:

@@ -12,6 +12,7 @@ from ltlkit.errors import DataError
 from ltlkit.grammar import GrammarConstraint, LTLTokenizer, _mask_cache
 from ltlkit.grammar import constraint as constraint_module
 from ltlkit.grammar import parser as parser_module
+from ltlkit.grammar._lalr import SignatureTable
 
 APS = ("pot", "stove", "onion")
 MAX_LEN = 12
@@ -103,5 +104,5 @@ def test_damaged_cache_file_is_rebuilt(tmp_path, damage, caplog):
     assert "rebuilding" in caplog.text
     _same(rebuilt, built)
     _, text, available, vocab = rebuilt._disk_key()
-    _mask_cache.load(path, constraint_module._tables(), text, available, MAX_LEN,
-                     vocab)  # the file was replaced by a valid one
+    fresh = SignatureTable(constraint_module._tables(), set(available), MAX_LEN)
+    assert _mask_cache.load(path, fresh, text, available, MAX_LEN, vocab).closed  # valid again
