@@ -11,12 +11,30 @@ runs a causal forward filter (an HMM over storyline positions): each utterance's
 become likelihoods ``exp(cos / temperature)``, and between utterances the belief stays on the
 current task, moves forward along the storyline (nearer steps likelier) or, rarely, back. Only
 the participant's *previous* utterances (and, where known, previously completed tasks) are used.
+
+Two more sources of context (issue 19), both causal:
+
+- **Task durations** (``duration_s``): with utterance start times, the mass of staying on the
+  current task decays with the time since the previous utterance (``stay · exp(-Δt / τ)``),
+  so an utterance long after the last one more likely advances.
+- **What the robot knows** (``SessionContext.robot``): the robot's animations and status mapped
+  to tasks (:mod:`~ltlkit.neural.data.robot_events`). Before each utterance the classifier
+  reads only the actions *completed* by the utterance's start time (``end_ms <= start``) and
+  the robot's progress along the storyline: tasks before the furthest one the robot has worked
+  on become unlikely (``robot_floor``), and that task itself too once the robot has finished
+  it (``robot_stay``).
+
+:meth:`IntentClassifier.predict_events` classifies every speech event of a NatSGLD event file,
+each from that file's earlier speech and robot events only.
 """
 from __future__ import annotations
 
+import math
+import re
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Literal
 
 import numpy as np
@@ -27,6 +45,7 @@ from ltlkit.neural.data.tasks import TASKS, task
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.formula import Formula
     from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.data.robot_events import RobotAction
     from ltlkit.neural.data.sample import Sample
 
 __all__ = ["Intent", "IntentClassifier", "IntentReport", "SessionContext", "evaluate_intent"]
@@ -41,10 +60,17 @@ class SessionContext:
     participant: str = ""
     previous_texts: tuple[str, ...] = ()  # earlier utterances, in order
     previous_tasks: tuple[str, ...] = ()  # tasks known to be done/under way, in order
+    previous_start_ms: tuple[float, ...] = ()  # start times of previous_texts (optional)
+    # the robot's actions (robot_events.robot_actions); each utterance reads only those
+    # completed by its start time
+    robot: tuple[RobotAction, ...] = ()
 
     def __post_init__(self) -> None:
         for label in self.previous_tasks:
             task(label)  # raises DataError for an unknown label
+        if self.previous_start_ms and len(self.previous_start_ms) != len(self.previous_texts):
+            raise ConfigError(f"SessionContext: {len(self.previous_start_ms)} previous_start_ms "
+                              f"for {len(self.previous_texts)} previous_texts")
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,10 +98,13 @@ class IntentClassifier:
     storyline, as NatSGLD sessions do) or "anywhere" (uniform).
     """
 
-    def __init__(self, embedder: Embedder | None = None, *, prototypes: Prototypes = "both",
+    def __init__(self, embedder: Embedder | str | Path | None = None, *,
+                 prototypes: Prototypes = "both",
                  temperature: float = 0.05, stay: float = 0.55, advance: float = 0.42,
                  back: float = 0.03, decay: float = 0.5,
-                 session_start: Literal["beginning", "anywhere"] = "beginning") -> None:
+                 session_start: Literal["beginning", "anywhere"] = "beginning",
+                 duration_s: float | None = None, robot_floor: float = 0.01,
+                 robot_stay: float = 0.2) -> None:
         if prototypes not in ("description", "centroid", "both"):
             raise ConfigError(f"prototypes must be 'description', 'centroid' or 'both', "
                               f"got {prototypes!r}")
@@ -84,14 +113,26 @@ class IntentClassifier:
                               f"got {session_start!r}")
         if temperature <= 0 or min(stay, advance, back) < 0 or not 0 < decay < 1:
             raise ConfigError("temperature > 0, stay/advance/back >= 0 and 0 < decay < 1 needed")
+        if duration_s is not None and not duration_s > 0:
+            raise ConfigError(f"duration_s must be > 0 seconds or None, got {duration_s!r}")
+        if not (0 < robot_floor <= 1 and 0 < robot_stay <= 1):
+            raise ConfigError("robot_floor and robot_stay must be in (0, 1]")
         if embedder is None:
             from ltlkit.neural.data.embeddings import Embedder
 
             embedder = Embedder(progress=False)
-        self.embedder = embedder
+        elif isinstance(embedder, (str, Path)):  # an adapted embedder's run folder
+            from ltlkit.neural.adapt import load_embedder
+
+            embedder = load_embedder(embedder)
+        assert not isinstance(embedder, (str, Path))
+        self.embedder: Embedder = embedder
         self.prototypes = prototypes
         self.temperature = temperature
         self.session_start = session_start
+        self.stay, self.advance, self.back, self.decay = stay, advance, back, decay
+        self.duration_s = duration_s
+        self.robot_floor, self.robot_stay = robot_floor, robot_stay
         self.transition = _transition(len(TASKS), stay, advance, back, decay)  # (K, K)
         desc = embedder.encode([t.description for t in TASKS])  # (K, E)
         cent = np.stack([embedder.encode(list(t.paraphrases)).mean(0) for t in TASKS])
@@ -128,13 +169,20 @@ class IntentClassifier:
         return z - np.log(np.exp(z).sum(axis=1, keepdims=True))
 
     def predict(self, texts: Sequence[str] | str,
-                context: SessionContext | Literal["session"] | None = None) -> list[Intent]:
+                context: SessionContext | Literal["session"] | None = None, *,
+                start_ms: Sequence[float] | None = None) -> list[Intent]:
         """One :class:`Intent` per text.
 
         ``context=None``: each text on its own. A :class:`SessionContext` (or "session" for
-        an empty one): the texts are the next utterances of one session, in order.
+        an empty one): the texts are the next utterances of one session, in order; each is
+        classified from the context and the texts before it only. ``start_ms`` (one per text)
+        enables the task durations (``duration_s``) and lets each text read only the robot
+        actions of ``context.robot`` completed by its start; without it, the robot actions
+        given are taken as completed before the first text.
         """
         items = [texts] if isinstance(texts, str) else list(texts)
+        if start_ms is not None and len(start_ms) != len(items):
+            raise ConfigError(f"predict: {len(start_ms)} start_ms for {len(items)} texts")
         sims = self.similarities(items)  # (N, K)
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
@@ -143,29 +191,90 @@ class IntentClassifier:
         if not isinstance(context, SessionContext):
             raise ConfigError(f"context must be None, 'session' or a SessionContext, "
                               f"got {context!r}")
-        prior = self._initial(context)  # (K,) belief before the next utterance
+        belief, last = self._initial(context)  # (K,) belief before the next utterance
+        times: list[float | None] = list(start_ms) if start_ms is not None else [None] * len(
+            items)
         out = []
-        for text, sim in zip(items, sims, strict=False):
-            post = self._posterior(prior, sim)
-            out.append(self._intent(text, post, sim, "session"))
-            prior = post @ self.transition
+        for text, sim, t in zip(items, sims, times, strict=True):
+            if belief is None:
+                prior = self._start()
+            else:
+                gap = (t - last) / 1000.0 if t is not None and last is not None else None
+                prior = belief @ self._transition_after(gap)
+            prior = prior * self._robot_factor(context.robot, t)
+            belief = self._posterior(prior, sim)
+            last = t
+            out.append(self._intent(text, belief, sim, "session"))
         return out
 
-    def _initial(self, context: SessionContext) -> np.ndarray:
-        """The prior over tasks for the first utterance after ``context``."""
+    def predict_events(self, path: str | Path) -> dict[str, Intent]:
+        """``{event id: Intent}`` for every speech event (category 3) of a NatSGLD event file
+        (``events/pNN.dat``), in session mode with task durations and the robot's actions:
+        each utterance is predicted from the file's earlier speech and from the robot events
+        completed by its start time only (nothing later in the file is read for it)."""
+        from ltlkit.neural.data.natsgld import load_events
+        from ltlkit.neural.data.robot_events import robot_actions
+
+        events = load_events(path)
+        actions, _ = robot_actions(events.robot, where=str(path))
+        texts = [re.sub(r"\s+", " ", text.replace("???", " ")).strip()
+                 for _, _, _, text in events.speech]
+        context = SessionContext(participant=events.participant, robot=tuple(actions))
+        preds = self.predict(texts, context, start_ms=[s for _, s, _, _ in events.speech])
+        return {uid: p for (uid, _, _, _), p in zip(events.speech, preds, strict=True)}
+
+    def _start(self) -> np.ndarray:
+        """The prior of a session's first utterance when nothing is known before it."""
         k = len(TASKS)
+        prior = 0.5 ** np.arange(k) if self.session_start == "beginning" else np.ones(k)
+        return prior / prior.sum()
+
+    def _transition_after(self, gap_s: float | None) -> np.ndarray:
+        """The storyline transition over a gap of ``gap_s`` seconds between utterances
+        (``None`` or no ``duration_s``: the fixed transition)."""
+        if gap_s is None or self.duration_s is None:
+            return self.transition
+        stay = self.stay * math.exp(-max(gap_s, 0.0) / self.duration_s)
+        return _transition(len(TASKS), stay, self.advance, self.back, self.decay)
+
+    def _robot_factor(self, actions: Sequence[RobotAction], start_ms: float | None
+                      ) -> np.ndarray:
+        """Per-task factor ``(K,)`` from the robot's progress by ``start_ms`` (all of
+        ``actions`` when ``None``): earlier tasks ``robot_floor``, the furthest task the robot
+        has worked on ``robot_stay`` once finished, 1 elsewhere."""
+        out = np.ones(len(TASKS))
+        if not actions:
+            return out
+        from ltlkit.neural.data.robot_events import robot_progress
+
+        progress = robot_progress(actions, math.inf if start_ms is None else start_ms)
+        if progress is not None:
+            out[:progress.index] = self.robot_floor
+            if progress.finished:
+                out[progress.index] = self.robot_stay
+        return out
+
+    def _initial(self, context: SessionContext) -> tuple[np.ndarray | None, float | None]:
+        """The belief after ``context`` (``None`` when nothing is known) and the start time
+        of its last utterance (``None`` when unknown)."""
+        k = len(TASKS)
+        belief: np.ndarray | None = None
         if context.previous_tasks:
-            known = np.full(k, 0.02 / k)
-            known[task(context.previous_tasks[-1]).index] += 0.98
-            prior = known @ self.transition
-        elif self.session_start == "beginning":
-            prior = 0.5 ** np.arange(k)  # sessions start at the beginning of the storyline
-        else:
-            prior = np.ones(k)
-        prior = prior / prior.sum()
-        for sim in self.similarities(list(context.previous_texts)):
-            prior = self._posterior(prior, sim) @ self.transition
-        return prior
+            belief = np.full(k, 0.02 / k)
+            belief[task(context.previous_tasks[-1]).index] += 0.98
+            belief = belief / belief.sum()
+        times: list[float | None] = list(context.previous_start_ms) or [None] * len(
+            context.previous_texts)
+        last: float | None = None
+        for sim, t in zip(self.similarities(list(context.previous_texts)), times, strict=True):
+            if belief is None:
+                prior = self._start()
+            else:
+                gap = (t - last) / 1000.0 if t is not None and last is not None else None
+                prior = belief @ self._transition_after(gap)
+            belief = self._posterior(prior * self._robot_factor(context.robot, t), sim)
+            last = t
+        return belief, last
 
     def _posterior(self, prior: np.ndarray, sim: np.ndarray) -> np.ndarray:
         like = np.exp((sim - sim.max()) / self.temperature)  # (K,)

@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 METADATA = "natsgld_metadata_v1.1.csv"
 METADATA_COLUMNS = ("ID", "DBSN", "PID", "SID", "AnnotationID", "ST", "ET", "Speech")
 SPEECH, SCENE = 3, 9
+ROBOT = (1, 5)  # animation clips played, status ("Training Completed")
 _FILLER_WORDS = {"uh", "um", "umm", "hmm", "ok", "okay", "alright", "yeah", "yup", "yes", "no",
                  "oh", "so", "good", "great", "nice", "perfect", "thanks", "thank", "you", "there",
                  "go", "we", "and", "like", "right", "well", "just", "cool", "wow"}
@@ -108,12 +109,16 @@ class NatsgldReport:
 
 @dataclass(frozen=True)
 class Events:
-    """The parsed events of one participant: speech utterances and scene (task) segments."""
+    """The parsed events of one participant: speech utterances, scene (task) segments and
+    what the robot did (category-1 animations and category-5 status, see
+    :mod:`~ltlkit.neural.data.robot_events`)."""
 
     participant: str
     speech: tuple[tuple[str, float, float, str], ...]  # (uid, start_ms, end_ms, text), by time
     scenes: tuple[tuple[float, float, str], ...]  # (start_ms, end_ms, task label), by time
     counts: dict[int, int]  # events per category
+    # (uid, start_ms, end_ms, category, label) of categories 1 and 5, by time
+    robot: tuple[tuple[str, float, float, int, str], ...] = ()
 
 
 def _number(value: object, where: str) -> float:
@@ -138,6 +143,7 @@ def load_events(path: str | Path) -> Events:
         raise DataError(f"{path}: expected a JSON object with a 'data' object of events")
     speech: list[tuple[str, float, float, str]] = []
     scenes: list[tuple[float, float, str]] = []
+    robot: list[tuple[str, float, float, int, str]] = []
     counts: Counter[int] = Counter()
     for uid, event in doc["data"].items():
         where = f"{path}: event {uid}"
@@ -151,6 +157,8 @@ def load_events(path: str | Path) -> Events:
         counts[cat] += 1
         if cat == SPEECH:
             speech.append((str(uid), start, end, str(event[3])))
+        elif cat in ROBOT:
+            robot.append((str(uid), start, end, cat, str(event[3]).strip()))
         elif cat == SCENE:
             try:
                 scenes.append((start, end, normalize_label(str(event[3]))))
@@ -158,7 +166,8 @@ def load_events(path: str | Path) -> Events:
                 raise DataError(f"{where} field label: {exc}") from None
     participant = re.sub(r"\D", "", path.stem) or path.stem
     return Events(participant, tuple(sorted(speech, key=lambda s: (s[1], s[0]))),
-                  tuple(sorted(scenes)), dict(sorted(counts.items())))
+                  tuple(sorted(scenes)), dict(sorted(counts.items())),
+                  tuple(sorted(robot, key=lambda r: (r[1], r[2], r[0]))))
 
 
 def align(scenes: tuple[tuple[float, float, str], ...], start: float, end: float, *,
