@@ -22,7 +22,8 @@ Two more sources of context (issue 19), both causal:
   reads only the actions *completed* by the utterance's start time (``end_ms <= start``) and
   the robot's progress along the storyline: tasks before the furthest one the robot has worked
   on become unlikely (``robot_floor``), and that task itself too once the robot has finished
-  it (``robot_stay``).
+  it (``robot_stay``); tasks more than one beyond the one the person should be at are
+  discounted by ``robot_ahead``.
 
 :meth:`IntentClassifier.predict_events` classifies every speech event of a NatSGLD event file,
 each from that file's earlier speech and robot events only.
@@ -104,7 +105,7 @@ class IntentClassifier:
                  back: float = 0.03, decay: float = 0.5,
                  session_start: Literal["beginning", "anywhere"] = "beginning",
                  duration_s: float | None = None, robot_floor: float = 0.01,
-                 robot_stay: float = 0.2) -> None:
+                 robot_stay: float = 0.2, robot_ahead: float = 1.0) -> None:
         if prototypes not in ("description", "centroid", "both"):
             raise ConfigError(f"prototypes must be 'description', 'centroid' or 'both', "
                               f"got {prototypes!r}")
@@ -115,8 +116,8 @@ class IntentClassifier:
             raise ConfigError("temperature > 0, stay/advance/back >= 0 and 0 < decay < 1 needed")
         if duration_s is not None and not duration_s > 0:
             raise ConfigError(f"duration_s must be > 0 seconds or None, got {duration_s!r}")
-        if not (0 < robot_floor <= 1 and 0 < robot_stay <= 1):
-            raise ConfigError("robot_floor and robot_stay must be in (0, 1]")
+        if not (0 < robot_floor <= 1 and 0 < robot_stay <= 1 and 0 < robot_ahead <= 1):
+            raise ConfigError("robot_floor, robot_stay and robot_ahead must be in (0, 1]")
         if embedder is None:
             from ltlkit.neural.data.embeddings import Embedder
 
@@ -133,6 +134,7 @@ class IntentClassifier:
         self.stay, self.advance, self.back, self.decay = stay, advance, back, decay
         self.duration_s = duration_s
         self.robot_floor, self.robot_stay = robot_floor, robot_stay
+        self.robot_ahead = robot_ahead
         self.transition = _transition(len(TASKS), stay, advance, back, decay)  # (K, K)
         desc = embedder.encode([t.description for t in TASKS])  # (K, E)
         cent = np.stack([embedder.encode(list(t.paraphrases)).mean(0) for t in TASKS])
@@ -241,7 +243,9 @@ class IntentClassifier:
                       ) -> np.ndarray:
         """Per-task factor ``(K,)`` from the robot's progress by ``start_ms`` (all of
         ``actions`` when ``None``): earlier tasks ``robot_floor``, the furthest task the robot
-        has worked on ``robot_stay`` once finished, 1 elsewhere."""
+        has worked on ``robot_stay`` once finished, ``robot_ahead`` for tasks more than one
+        beyond the one the person should be at (the robot's task while unfinished, the next
+        one once finished), 1 elsewhere."""
         out = np.ones(len(TASKS))
         if not actions:
             return out
@@ -252,6 +256,7 @@ class IntentClassifier:
             out[:progress.index] = self.robot_floor
             if progress.finished:
                 out[progress.index] = self.robot_stay
+            out[progress.index + 2 + int(progress.finished):] *= self.robot_ahead
         return out
 
     def _initial(self, context: SessionContext) -> tuple[np.ndarray | None, float | None]:
