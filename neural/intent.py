@@ -204,7 +204,8 @@ class IntentClassifier:
                 gap = (t - last) / 1000.0 if t is not None and last is not None else None
                 prior = belief @ self._transition_after(gap)
             prior = prior * self._robot_factor(context.robot, t)
-            belief = self._posterior(prior, sim)
+            # fillers ("ok", "yup") say nothing of the task: their belief is the prior
+            belief = self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
             last = t
             out.append(self._intent(text, belief, sim, "session"))
         return out
@@ -271,13 +272,16 @@ class IntentClassifier:
         times: list[float | None] = list(context.previous_start_ms) or [None] * len(
             context.previous_texts)
         last: float | None = None
-        for sim, t in zip(self.similarities(list(context.previous_texts)), times, strict=True):
+        for text, sim, t in zip(context.previous_texts,
+                                self.similarities(list(context.previous_texts)), times,
+                                strict=True):
             if belief is None:
                 prior = self._start()
             else:
                 gap = (t - last) / 1000.0 if t is not None and last is not None else None
                 prior = belief @ self._transition_after(gap)
-            belief = self._posterior(prior * self._robot_factor(context.robot, t), sim)
+            prior = prior * self._robot_factor(context.robot, t)
+            belief = self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
             last = t
         return belief, last
 
@@ -292,6 +296,13 @@ class IntentClassifier:
         return Intent(text=text, task=t.label, action=t.action, object=t.object,
                       formula=t.formula, score=float(score.max()), mode=mode,
                       scores=np.asarray(score, dtype=np.float32))
+
+
+def _informative(text: str) -> bool:
+    """False for an utterance of fillers only ("ok", "yup", "there you go")."""
+    from ltlkit.neural.data.natsgld import is_instruction
+
+    return is_instruction(text, min_words=1)
 
 
 def _transition(k: int, stay: float, advance: float, back: float, decay: float) -> np.ndarray:
