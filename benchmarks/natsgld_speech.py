@@ -46,7 +46,7 @@ def main() -> int:
     from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.neural.data.natsgld import is_instruction, load_events, load_natsgld
     from ltlkit.neural.data.robot_events import robot_actions, robot_progress
-    from ltlkit.neural.data.tasks import task
+    from ltlkit.neural.data.tasks import TASKS, task
     from ltlkit.neural.intent import IntentClassifier
     from ltlkit.neural.natsgld_eval import (
         CONTEXTS,
@@ -96,6 +96,15 @@ def main() -> int:
 
         embedders["adapted"] = load_embedder(args.adapted)
     cache: dict[tuple[str, str], IntentClassifier] = {}
+    # the kitchen library's held-out phrasings (never in the centroids nor in adaptation)
+    held = [(p, t.label) for t in TASKS for p in t.heldout]
+    kitchen = {}
+    for emb, e in embedders.items():
+        preds = IntentClassifier(e).predict([p for p, _ in held])
+        kitchen[emb] = sum(x.task == lab for x, (_, lab) in zip(preds, held, strict=True)) / len(
+            held)
+    print("kitchen held-out phrasings, no context: " + ", ".join(
+        f"{k} {v:.1%} (n = {len(held)})" for k, v in kitchen.items()))
 
     def classifier(emb: str, params: dict[str, object]) -> IntentClassifier:
         key = (emb, json.dumps(params, sort_keys=True))
@@ -156,6 +165,7 @@ def main() -> int:
     print(f"every predicted formula valid: {valid}; {time.perf_counter() - t0:.0f} s")
     print(json.dumps({"benchmark": "natsgld_speech", "best": best_key,
                       "best_accuracy": round(best.accuracy, 4), "all_valid": valid,
+                      "kitchen_heldout": {k: round(v, 4) for k, v in kitchen.items()},
                       "results": results}, sort_keys=True))
     return 0 if valid else 1
 

@@ -1,4 +1,9 @@
-"""``ltlkit train {ltl,staged,gan}``: train one model on the kitchen dataset into a run folder.
+"""``ltlkit train {ltl,staged,gan,embedder}``: train one model on the kitchen dataset into a
+run folder.
+
+``embedder`` fine-tunes the bundled MiniLM on the kitchen training phrasings
+(:mod:`ltlkit.neural.adapt`; ``--steps``, ``--seed``, ``--threads``) into RUN
+(``model.safetensors``, ``adapt.json``), for ``IntentClassifier(RUN)``.
 
 The run folder gets ``config.json``, ``metrics.csv`` (one row per epoch), ``checkpoint.pt``
 (resumable), ``model.safetensors`` (final weights), ``test.json`` (held-out metrics) and plots.
@@ -20,9 +25,9 @@ RUN_FILES = ("meta.json", "scaler.json", "metrics.csv", "checkpoint.pt", "model.
 def register(sub: Any) -> None:
     p = sub.add_parser("train", help="train an instruction→LTL, staged or adversarial model",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("kind", choices=("ltl", "staged", "gan"),
+    p.add_argument("kind", choices=("ltl", "staged", "gan", "embedder"),
                    help="ltl: instruction→LTL; staged: LTL→trajectory; "
-                        "gan: intent→trajectory")
+                        "gan: intent→trajectory; embedder: adapted MiniLM for intent")
     p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -37,6 +42,10 @@ def register(sub: Any) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="print the test result as JSON")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help="embedder: optimiser steps (default 120)")
+    p.add_argument("--threads", type=int, default=1, metavar="N",
+                   help="embedder: torch CPU threads (default 1)")
     p.set_defaults(func=run)
 
 
@@ -45,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from ltlkit.cli._common import Input, Output, check_outputs
 
+    if args.kind == "embedder":
+        return _run_embedder(args)
     # before the dataset and training; config.json is rewritten from --config (resolved), so
     # --config RUN/config.json --resume stays allowed
     check_outputs(Output("--out", args.out, folder=True, writes=RUN_FILES),
@@ -72,4 +83,23 @@ def run(args: argparse.Namespace) -> int:
     for key, value in result.items():
         if isinstance(value, float):
             print(f"  {key:24s} {value:.4f}")
+    return 0
+
+
+def _run_embedder(args: argparse.Namespace) -> int:
+    from ltlkit.cli._common import Output, check_outputs
+
+    check_outputs(Output("--out", args.out, folder=True,
+                         writes=("adapt.json", "model.safetensors")))
+    from ltlkit.neural.adapt import AdaptConfig, adapt_embedder
+
+    given = {"steps": args.steps, "seed": args.seed, "threads": args.threads}
+    cfg = AdaptConfig(**{k: v for k, v in given.items() if v is not None})
+    record = adapt_embedder(args.out, cfg, progress=not args.no_progress)
+    if args.json:
+        print(json.dumps(record, indent=2, sort_keys=True))
+        return 0
+    print(f"adapted MiniLM into {args.out} ({record['train_seconds']:.0f} s, "
+          f"{record['pairs']} pairs, loss {record['loss_first']:.3f} -> "
+          f"{record['loss_last']:.3f})")
     return 0
