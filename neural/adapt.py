@@ -107,7 +107,9 @@ def adapt_embedder(out: str | Path, config: AdaptConfig | None = None, *,
                 MultipleNegativesRankingLoss,
             )
         except ImportError:
-            from sentence_transformers.losses import MultipleNegativesRankingLoss
+            from sentence_transformers.losses import (  # type: ignore[no-redef]
+                MultipleNegativesRankingLoss,
+            )
     except ImportError as exc:
         raise MissingDependencyError("sentence-transformers", "neural") from exc
     from ltlkit.neural.data.embeddings import default_model_path

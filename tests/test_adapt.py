@@ -37,7 +37,7 @@ def runs(tmp_path_factory):
 
 
 def test_adapted_embedder_is_deterministic_from_its_seed(runs):
-    (a, rec_a), (b, rec_b) = runs
+    (a, rec_a), (_, rec_b) = runs
     assert rec_a["weights_sha256"] == rec_b["weights_sha256"]
     assert rec_a["losses"] == rec_b["losses"] and len(rec_a["losses"]) == 2
     from ltlkit.neural.data.embeddings import default_model_path
@@ -74,7 +74,7 @@ def test_run_is_safetensors_and_loaded_safely(runs, tmp_path):
     with pytest.raises(DataError, match="weights_sha256"):
         load_embedder(bad)
     (bad / "adapt.json").unlink()
-    with pytest.raises(DataError, match="adapt.json"):
+    with pytest.raises(DataError, match=r"adapt\.json"):
         load_embedder(bad)
     with pytest.raises(DataError, match="not found"):
         load_embedder(tmp_path / "missing")
