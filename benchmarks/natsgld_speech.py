@@ -161,11 +161,32 @@ def main() -> int:
     print("errors:")
     for text, a, b in best.errors:
         print(f"  {text!r}: {a} -> {b}")
+    # the one-call path: every speech event of each file, from its earlier events only
+    ev_samples, _ = load_natsgld(root, utterances="events")
+    default = IntentClassifier.for_sessions(embedders["zero-shot"])
+    events_acc = {}
+    for q in pids:
+        preds = default.predict_events(root / "events" / f"p{q}.dat")
+        lab = [s for s in ev_samples if s.participant == q]
+        got = [preds[s.uid.rsplit(":", 1)[1]] for s in lab]  # type: ignore[union-attr]
+        ins = [i for i, s in enumerate(lab) if is_instruction(s.instruction)]
+        sc_all, sc_ins = score(lab, got), score([lab[i] for i in ins], [got[i] for i in ins])
+        events_acc[q] = {"events": len(preds), "labelled": sc_all.n,
+                         "accuracy": round(sc_all.accuracy, 4),
+                         "instructions": sc_ins.n,
+                         "instructions_accuracy": round(sc_ins.accuracy, 4),
+                         "valid": sc_all.valid == sc_all.n}
+        print(f"predict_events(p{q}.dat), default options (IntentClassifier.for_sessions, "
+              f"fixed from both folds' choices): {len(preds)} speech events, labelled "
+              f"{sc_all.accuracy:.1%} (n = {sc_all.n}), instructions {sc_ins.accuracy:.1%} "
+              f"(n = {sc_ins.n}), formulas valid: {sc_all.valid == sc_all.n}")
     valid = all(r["valid"] == r["n"] for r in results.values())  # type: ignore[index]
+    valid = valid and all(v["valid"] for v in events_acc.values())
     print(f"every predicted formula valid: {valid}; {time.perf_counter() - t0:.0f} s")
     print(json.dumps({"benchmark": "natsgld_speech", "best": best_key,
                       "best_accuracy": round(best.accuracy, 4), "all_valid": valid,
                       "kitchen_heldout": {k: round(v, 4) for k, v in kitchen.items()},
+                      "predict_events": events_acc,
                       "results": results}, sort_keys=True))
     return 0 if valid else 1
 

@@ -105,7 +105,7 @@ class IntentClassifier:
                  back: float = 0.03, decay: float = 0.5,
                  session_start: Literal["beginning", "anywhere"] = "beginning",
                  duration_s: float | None = None, robot_floor: float = 0.01,
-                 robot_stay: float = 0.2, robot_ahead: float = 1.0) -> None:
+                 robot_stay: float = 0.1, robot_ahead: float = 0.1) -> None:
         if prototypes not in ("description", "centroid", "both"):
             raise ConfigError(f"prototypes must be 'description', 'centroid' or 'both', "
                               f"got {prototypes!r}")
@@ -210,9 +210,27 @@ class IntentClassifier:
             out.append(self._intent(text, belief, sim, "session"))
         return out
 
+    @classmethod
+    def for_sessions(cls, embedder: Embedder | str | Path | None = None,
+                     **options: object) -> IntentClassifier:
+        """The best configuration measured on real NatSGLD sessions
+        (``benchmarks/natsgld_speech.py``, leave one participant out): the storyline
+        transitions calibrated on the kitchen dataset's synthetic training sessions
+        (:mod:`~ltlkit.neural.session_model`), temperature 0.05, no duration decay (it did not
+        help on the metadata utterances), ``robot_stay`` and ``robot_ahead`` 0.1. ``embedder``
+        may be an adapted run folder (:mod:`~ltlkit.neural.adapt`); the bundled MiniLM is the
+        default because it scored better in session mode. ``options`` override any of these."""
+        from ltlkit.neural.session_model import calibrate_session, synthetic_sessions
+
+        params: dict[str, object] = {**calibrate_session(synthetic_sessions()).params(),
+                                     "temperature": 0.05, "duration_s": None,
+                                     "robot_stay": 0.1, "robot_ahead": 0.1, **options}
+        return cls(embedder, **params)  # type: ignore[arg-type]
+
     def predict_events(self, path: str | Path) -> dict[str, Intent]:
         """``{event id: Intent}`` for every speech event (category 3) of a NatSGLD event file
-        (``events/pNN.dat``), in session mode with task durations and the robot's actions:
+        (``events/pNN.dat``), in session mode with this classifier's options (use
+        :meth:`for_sessions` for the best measured ones) and the robot's actions:
         each utterance is predicted from the file's earlier speech and from the robot events
         completed by its start time only (nothing later in the file is read for it)."""
         from ltlkit.neural.data.natsgld import load_events
