@@ -62,7 +62,7 @@ class Generation:
     timings: dict[str, float] = field(default_factory=dict)
     instruction: str | None = None
     task: str | None = None  # the NatSGLD task label, when the formula came from an intent
-    formula_source: str = "given"  # "given" | "decoder" | "zero-shot"
+    formula_source: str = "given"  # "given" | "decoder" | "zero-shot" | "session"
     workspace: Workspace | None = None  # where the trajectory was certified
 
     def to_dict(self) -> dict[str, Any]:
@@ -78,7 +78,8 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              workspace: Workspace | str | Path | None = None, start: Any = (0.1, 0.1),
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
-             horizon: int = 50) -> Generation:
+             horizon: int = 50, session: Any = None,
+             start_ms: float | None = None) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
     ``model`` is a trained run directory (``ltlkit train``), an object with
@@ -87,6 +88,13 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     :class:`~ltlkit.errors.ConfigError` for a bad ``start``
     (:func:`~ltlkit.workspace.validate_start`, the planner's and the CLI's check too) and
     :class:`~ltlkit.errors.InfeasibleError` with each stage's finding when nothing verifies.
+
+    ``session`` (a :class:`~ltlkit.neural.intent.SessionContext`: earlier utterances, the
+    robot's actions; ``start_ms`` the instruction's start time) makes the instruction the next
+    utterance of that session: the task comes from
+    :meth:`~ltlkit.neural.intent.IntentClassifier.for_sessions`, and a decoder's formula is
+    kept only when it is that task's template (else the task's template is used, source
+    "session").
     """
     if instruction is None and formula is None:
         raise FormulaError("generate needs an instruction or a formula")
@@ -99,7 +107,8 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
 
     t0 = time.perf_counter()
     bundle = _resolve_model(model)
-    spec, task, formula_source = _formula_for(instruction, formula, bundle, ws)
+    spec, task, formula_source = _formula_for(instruction, formula, bundle, ws, session,
+                                              start_ms)
     timings["formula"] = time.perf_counter() - t0
     job = _Job(spec, ws, vmax, amax, dt, semantics)
 
@@ -170,14 +179,15 @@ def _resolve_model(model: Any) -> Any:
     return model
 
 
-def _formula_for(instruction: str | None, formula: Any, bundle: Any,
-                 ws: Workspace) -> tuple[Formula, str | None, str]:
+def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspace,
+                 session: Any = None, start_ms: float | None = None
+                 ) -> tuple[Formula, str | None, str]:
     if formula is not None:
         spec = Formula.coerce(formula)
         source, task = "given", _task_of(spec)
     else:
         assert instruction is not None
-        spec, task, source = _formula_from_instruction(instruction, bundle)
+        spec, task, source = _formula_from_instruction(instruction, bundle, session, start_ms)
     unknown = sorted(set(spec.aps) - set(ws.aps))
     if unknown:
         raise FormulaError(f"formula {spec} uses propositions that workspace {ws.name!r} "
@@ -194,17 +204,30 @@ def _task_of(spec: Formula) -> str | None:
     return next((t.label for t in TASKS if t.formula == spec), None)
 
 
-def _formula_from_instruction(text: str, bundle: Any) -> tuple[Formula, str | None, str]:
-    """Task and formula by the zero-shot classifier; the decoder's formula when it has one."""
+def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
+                              start_ms: float | None = None
+                              ) -> tuple[Formula, str | None, str]:
+    """Task and formula by the zero-shot classifier; the decoder's formula when it has one.
+    With a ``session``, the task is read in that context and a decoder formula that is not
+    this task's template gives way to the template."""
     from ltlkit.neural.bundle import shared_embedder
     from ltlkit.neural.intent import IntentClassifier
 
-    intent = IntentClassifier(embedder=shared_embedder()).predict([text])[0]
+    if session is None:
+        intent = IntentClassifier(embedder=shared_embedder()).predict([text])[0]
+    else:
+        clf = IntentClassifier.for_sessions(shared_embedder())
+        intent = clf.predict([text], session,
+                             start_ms=None if start_ms is None else [start_ms])[0]
     translate = getattr(bundle, "translate", None)
     decoded = translate([text]) if translate is not None else None
     if decoded:
-        return Formula.coerce(decoded[0]), intent.task, "decoder"
-    return Formula.coerce(intent.formula), intent.task, "zero-shot"
+        spec = Formula.coerce(decoded[0])
+        if session is None or _task_of(spec) == intent.task:
+            return spec, intent.task, "decoder"
+        return Formula.coerce(intent.formula), intent.task, "session"
+    return Formula.coerce(intent.formula), intent.task, (
+        "zero-shot" if session is None else "session")
 
 
 def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,

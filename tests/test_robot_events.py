@@ -130,3 +130,30 @@ def test_events_after_an_utterance_never_change_its_prediction(classifier, share
         np.testing.assert_allclose(partial[uid].scores, full[uid].scores, rtol=1e-6, atol=1e-9)
     assert set(full) == {uid for uid, ev in doc["data"].items() if int(ev[0]) == 3}
     assert all(p.formula is not None and p.mode == "session" for p in full.values())
+
+
+class FixedDecoder:
+    """A stand-in instruction→LTL decoder that always proposes the clean-up template."""
+
+    def translate(self, texts):
+        from ltlkit.neural.data.tasks import TASKS
+
+        return [TASKS[-1].template for _ in texts]
+
+
+def test_generate_reads_the_instruction_in_its_session(classifier):
+    from ltlkit.generation import generate
+    from ltlkit.neural.intent import SessionContext
+
+    done = (_action("TurnToBackStove", 0, 1000), _action("PotStoveOn", 1000, 2000),
+            _action("TurnToFrontStove", 2000, 2500))
+    session = SessionContext(participant="40", robot=done)
+    (expected,) = classifier.for_sessions(classifier.embedder).predict(
+        ["now chop it"], session, start_ms=[3000])
+    alone = generate("now chop it", model=FixedDecoder(), n_samples=1)
+    assert alone.formula_source == "decoder" and alone.task is not None
+    assert alone.formula == task("CleanUp").formula
+    g = generate("now chop it", model=FixedDecoder(), n_samples=1, session=session,
+                 start_ms=3000)
+    assert g.formula_source == "session" and g.task == expected.task != "CleanUp"
+    assert g.formula == task(expected.task).formula and g.certificate.ok
