@@ -36,6 +36,7 @@ def runs(tmp_path_factory):
             for name in ("a", "b")]
 
 
+@pytest.mark.slow  # two 2-step trainings: about 45 s on the loaded shared machine
 def test_adapted_embedder_is_deterministic_from_its_seed(runs):
     (a, rec_a), (_, rec_b) = runs
     assert rec_a["weights_sha256"] == rec_b["weights_sha256"]
@@ -48,6 +49,7 @@ def test_adapted_embedder_is_deterministic_from_its_seed(runs):
     assert meta["config"]["seed"] == 7 and meta["format"] == "ltlkit-adapted-embedder"
 
 
+@pytest.mark.slow
 def test_run_is_safetensors_and_loaded_safely(runs, tmp_path):
     import shutil
 
