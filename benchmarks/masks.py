@@ -16,7 +16,12 @@ choice). ``one cold batch`` rows charge the constraint's construction to one bat
 fresh process: built from scratch, or read from the on-disk table cache (``cache_dir``,
 written once per machine; the ``build ms`` column then gives the load time).
 
+The cold batch includes loading the compiled kernels (numba's on-disk cache, written by the
+first run on a machine; that first run also compiles them). ``--engine numpy`` times the
+numpy path.
+
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
+                               [--engine auto|numpy|compiled]
 """
 from __future__ import annotations
 
@@ -66,11 +71,13 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--batches", type=int, default=5, help="warm batches after the cold one")
     p.add_argument("--tokens", type=int, default=2000, help="baseline masks")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--engine", choices=("auto", "numpy", "compiled"), default="auto",
+                   help="GrammarConstraint's mask/advance engine")
     a = p.parse_args(argv)
     rng = np.random.default_rng(a.seed)
     first = _baseline(a.tokens)  # run before and after; keep the faster (the shared machine's
     t0 = time.perf_counter()     # load swings, and the faster baseline is the conservative one)
-    constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len)
+    constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len, engine=a.engine)
     build = time.perf_counter() - t0
     built = constraint.misses
     cold = _batch(constraint, a.batch, rng)
@@ -81,7 +88,7 @@ def main(argv: list[str] | None = None) -> dict:
         GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)  # writes the file
         constraint_module._TABLES.clear()  # nothing shared in the process any more
         t0 = time.perf_counter()
-        GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)
+        GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder, engine=a.engine)
         load = time.perf_counter() - t0
     base = min(first, _baseline(a.tokens), key=lambda r: r["us_per_token"])
     cold_us = cold[0] / cold[1] * 1e6
@@ -105,10 +112,11 @@ def main(argv: list[str] | None = None) -> dict:
         print(f"{name:<30} {us:>13.2f} {ratio:>8.1f}x {built_ms:>9} {miss:>7}")
     print(f"{cold[1]} + "
           f"{sum(w[1] for w in warm)} sequence-tokens, max_len {a.max_len}, "
-          f"vocabulary {constraint.vocab_size}")
+          f"vocabulary {constraint.vocab_size}, engine {a.engine}, load average "
+          f"{os.getloadavg()[0]:.1f}")
     print(f"break-even: the build is paid back after "
           f"{build * 1e6 / max(base_us - warm_us, 1e-9):,.0f} sequence-tokens")
-    result = {"benchmark": "masks", "batch": a.batch, "max_len": a.max_len,
+    result = {"benchmark": "masks", "engine": a.engine, "batch": a.batch, "max_len": a.max_len,
               "us_per_token_cold": round(cold_us, 3), "us_per_token_warm": round(warm_us, 3),
               "baseline_us_per_token": round(base["us_per_token"], 3),
               "ratio_cold": round(base["us_per_token"] / cold_us, 1),

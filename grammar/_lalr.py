@@ -255,6 +255,13 @@ class SignatureTable:
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
 
+    def sorted_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+        """(keys, values, weights, state shift) of :meth:`lookup`, pending signatures merged:
+        a signature's key is ``(ctx * weights[state]).sum() + (state << shift)``, found at
+        ``keys[i]`` with ``values[i] = (summary id, row)`` (the compiled engine reads these)."""
+        self.flush()
+        return self._keys, self._vals, self._weights, self._bits * self.depth
+
     def flush(self) -> None:
         """Merge the signatures evaluated since the last look-up into the sorted keys."""
         if not self._pending:

@@ -40,6 +40,7 @@ __all__ = ["DecodeState", "GrammarConstraint", "Unconstrained"]
 log = logging.getLogger(__name__)
 
 Reject = Literal["unsatisfiable", "valid"]
+Engine = Literal["auto", "numpy", "compiled"]
 _SCALAR_ROWS = 32  # below this many rows still reducing, step them in Python
 
 
@@ -48,6 +49,14 @@ def _tables() -> LalrTables:
     from ltlkit.grammar.parser import lalr_parser
 
     return LalrTables.from_lark(lalr_parser())
+
+
+def _numba_available() -> bool:
+    """True when numba can be imported (without importing it)."""
+    import importlib.util
+    import sys
+
+    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
 
 
 _TABLES: dict[tuple[frozenset, int], SignatureTable] = {}
@@ -78,13 +87,19 @@ class GrammarConstraint:
     when that variable is set, else none) the precomputed table is read from and written to
     an on-disk cache keyed by the grammar, the vocabulary and ``max_len``
     (:mod:`ltlkit.grammar._mask_cache`), so the build is paid once per machine.
+    ``engine`` picks how :meth:`mask` and :meth:`advance` run on a :class:`DecodeState`:
+    ``"compiled"`` (numba kernels over the same tables, :mod:`ltlkit.grammar._mask_numba`;
+    identical masks and states), ``"numpy"``, or ``"auto"`` (compiled when numba can be
+    imported). A signature the table lacks or an illegal token sends that step to the numpy
+    path, which evaluates it or raises.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
                  aps: Sequence[str] | None = None, reject: Sequence[Reject] = (),
                  semantics: Literal["finite", "infinite"] = "finite",
                  cache_size: int = 1_000_000, precompute: bool = True,
-                 cache_dir: str | os.PathLike[str] | None = None) -> None:
+                 cache_dir: str | os.PathLike[str] | None = None,
+                 engine: Engine = "auto") -> None:
         if not isinstance(tokenizer, LTLTokenizer):
             raise ConfigError(f"tokenizer must be an LTLTokenizer, got {type(tokenizer).__name__}")
         if isinstance(max_len, bool) or not isinstance(max_len, int) or max_len < 3:
@@ -95,6 +110,10 @@ class GrammarConstraint:
             raise ConfigError(f"reject takes 'unsatisfiable' and/or 'valid', got {reject!r}")
         if semantics not in ("finite", "infinite"):
             raise ConfigError(f"semantics must be 'finite' or 'infinite', got {semantics!r}")
+        if engine not in ("auto", "numpy", "compiled"):
+            raise ConfigError(f"engine must be 'auto', 'numpy' or 'compiled', got {engine!r}")
+        self.engine = engine
+        self._kernels: Any = None  # the compiled module, loaded on first use
         self.tokenizer, self.max_len = tokenizer, max_len
         self.reject, self.semantics = tuple(reject), semantics
         self.cache_size = int(cache_size)
@@ -273,11 +292,32 @@ class GrammarConstraint:
             return torch.from_numpy(out).to(x.device)
         return out
 
+    def _compiled(self) -> Any:
+        """The compiled kernels module, or None for the numpy path."""
+        if self._kernels is None:
+            if self.engine == "numpy":
+                self._kernels = False
+            elif self.engine == "auto" and not _numba_available():
+                self._kernels = False
+            else:
+                from ltlkit.grammar import _mask_numba
+
+                self._kernels = _mask_numba
+        return self._kernels or None
+
     def _mask(self, state: DecodeState) -> np.ndarray:
         self._check(state)
         self._sync()
         tok = self.tokenizer
         remaining = self.max_len - 1 - state.length  # formula tokens left before <eos>
+        kernels = self._compiled()
+        if kernels is not None:
+            out = np.empty((state.batch_size, tok.vocab_size), dtype=bool)
+            kernels.mask(state.rows, state.done, self._tok_need, self._accept, remaining,
+                         state.length < self.max_len, tok.eos_id, tok.pad_id, out)
+            if self.reject:
+                self._filter(state, out)
+            return out
         rows = np.maximum(state.rows, 0)
         out = self._tok_need[rows] <= remaining  # (B, V)
         out[:, tok.eos_id] = self._accept[rows] & (state.length < self.max_len)
@@ -316,6 +356,11 @@ class GrammarConstraint:
         B, tok = state.batch_size, self.tokenizer
         if nxt.shape[0] != B:
             raise ConfigError(f"next_ids has {nxt.shape[0]} entries for {B} rows")
+        kernels = self._compiled()
+        if kernels is not None:
+            done_state = self._advance_compiled(kernels, state, nxt)
+            if done_state is not None:
+                return done_state
         if (nxt < 0).any() or (nxt >= tok.vocab_size).any():
             raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
         rows, done = np.maximum(state.rows, 0), state.done
@@ -334,6 +379,27 @@ class GrammarConstraint:
                                                    self._tok_term[nxt[step]])
         new_rows[is_eos] = -1
         return DecodeState(states, sids, top, new_rows, done | is_eos, state.length + 1,
+                           _History(state.history, nxt, None), state.table)
+
+    def _advance_compiled(self, kernels: Any, state: DecodeState,
+                          nxt: np.ndarray) -> DecodeState | None:
+        """:meth:`advance` by the compiled kernel; None when it stopped (an illegal token, a
+        signature not in the table), leaving the step to the numpy path."""
+        store, tok = self._store, self.tokenizer
+        keys, vals, weights, shift = store.sorted_keys()
+        states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
+        rows, done = state.rows.copy(), state.done.copy()
+        nxt = np.ascontiguousarray(nxt)
+        code = kernels.advance(states, sids, top, rows, done, nxt,
+                               self.max_len - 1 - state.length, self._tok_term, self._tok_need,
+                               self._accept, store.chain_state_flat, store.chain_code_flat,
+                               store.goto_flat, store.rule_size, store.rule_origin, weights,
+                               shift, store.depth, keys, vals, store.chain_state.shape[1],
+                               store.chain_state.shape[2], store.goto.shape[1], tok.eos_id,
+                               tok.pad_id, tok.vocab_size)
+        if code != -1:
+            return None
+        return DecodeState(states, sids, top, rows, done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
     def _step(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray, cols: np.ndarray,
