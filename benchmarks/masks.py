@@ -16,9 +16,11 @@ choice). ``one cold batch`` rows charge the constraint's construction to one bat
 fresh process: built from scratch, or read from the on-disk table cache (``cache_dir``,
 written once per machine; the ``build ms`` column then gives the load time).
 
-The cold batch includes loading the compiled kernels (numba's on-disk cache, written by the
-first run on a machine; that first run also compiles them). ``--engine numpy`` times the
-numpy path.
+With the default ``--engine auto`` the cold batch runs on the numpy path (auto loads numba
+only after ``AUTO_COMPILED_TOKENS`` sequence-tokens), and the warm batches on the compiled
+kernels; the warm row's ``build ms`` is what loading them cost (numba's import and its
+on-disk cache, written by the first run on a machine, which also compiles them), charged in
+the ``incl. build`` row. ``warm, numpy path`` is one more batch on ``engine="numpy"``.
 
     python benchmarks/masks.py [--batch 256] [--max-len 30] [--batches 5] [--tokens 2000]
                                [--engine auto|numpy|compiled]
@@ -80,9 +82,17 @@ def main(argv: list[str] | None = None) -> dict:
     constraint = GrammarConstraint(LTLTokenizer(APS), a.max_len, engine=a.engine)
     build = time.perf_counter() - t0
     built = constraint.misses
-    cold = _batch(constraint, a.batch, rng)
+    cold = _batch(constraint, a.batch, rng)  # auto: the numpy path (numba not loaded yet)
     cold_misses = constraint.misses - built
-    warm = [_batch(constraint, a.batch, rng) for _ in range(a.batches)]
+    t0 = time.perf_counter()  # what auto pays when it switches: numba and the kernels' cache
+    steady = GrammarConstraint(LTLTokenizer(APS), a.max_len,
+                               engine="compiled" if a.engine == "auto" else a.engine)
+    probe = steady.start(1)
+    steady.advance(probe, steady.mask(probe).argmax(1))
+    kernel_load = time.perf_counter() - t0
+    numpy_warm = _batch(GrammarConstraint(LTLTokenizer(APS), a.max_len, engine="numpy"),
+                        a.batch, rng)
+    warm = [_batch(steady, a.batch, rng) for _ in range(a.batches)]
     warm_misses = constraint.misses - built - cold_misses
     with tempfile.TemporaryDirectory() as folder:  # the build paid once per machine
         GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)  # writes the file
@@ -94,13 +104,15 @@ def main(argv: list[str] | None = None) -> dict:
     cold_us = cold[0] / cold[1] * 1e6
     warm_us = sum(w[0] for w in warm) / sum(w[1] for w in warm) * 1e6
     n_tokens = cold[1] + sum(w[1] for w in warm)
-    setup_us = (build + cold[0] + sum(w[0] for w in warm)) / n_tokens * 1e6
+    setup_us = (build + kernel_load + cold[0] + sum(w[0] for w in warm)) / n_tokens * 1e6
+    numpy_us = numpy_warm[0] / numpy_warm[1] * 1e6
     base_us = base["us_per_token"]
     rows = [("lark accepts() (baseline)", base["us_per_token"], 1.0, "-", "-"),
             (f"ltlkit cold (batch {a.batch})", cold_us, base["us_per_token"] / cold_us,
              f"{build * 1e3:.0f}", str(cold_misses)),
-            (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us, "-",
-             str(warm_misses)),
+            (f"ltlkit warm (batch {a.batch})", warm_us, base["us_per_token"] / warm_us,
+             f"{kernel_load * 1e3:.0f}", str(warm_misses)),
+            ("ltlkit warm, numpy path", numpy_us, base_us / numpy_us, "-", "-"),
             ("ltlkit incl. build (this run)", setup_us, base_us / setup_us,
              f"{build * 1e3:.0f}", "-"),
             ("one cold batch incl. build", (build + cold[0]) / cold[1] * 1e6,
@@ -123,7 +135,8 @@ def main(argv: list[str] | None = None) -> dict:
               "ratio_warm": round(base["us_per_token"] / warm_us, 1),
               "us_per_token_incl_build": round(setup_us, 3),
               "ratio_incl_build": round(base_us / setup_us, 1), "tokens": n_tokens,
-              "build_ms": round(build * 1e3, 1), "cache_load_ms": round(load * 1e3, 1),
+              "build_ms": round(build * 1e3, 1), "kernel_load_ms": round(kernel_load * 1e3, 1),
+              "us_per_token_warm_numpy": round(numpy_us, 3), "cache_load_ms": round(load * 1e3, 1),
               "ratio_one_batch_incl_build": round(base_us / ((build + cold[0]) / cold[1] * 1e6),
                                                   1),
               "ratio_one_batch_disk_cache": round(base_us / ((load + cold[0]) / cold[1] * 1e6),

@@ -24,6 +24,7 @@ from __future__ import annotations
 import functools
 import logging
 import os
+import sys
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -51,10 +52,15 @@ def _tables() -> LalrTables:
     return LalrTables.from_lark(lalr_parser())
 
 
+#: engine="auto" loads the compiled kernels after this many sequence-tokens (open rows per
+#: step, summed over the process's constraints); before, the numpy path (no numba import)
+AUTO_COMPILED_TOKENS = 16_384
+_auto_tokens = 0
+
+
 def _numba_available() -> bool:
     """True when numba can be imported (without importing it)."""
     import importlib.util
-    import sys
 
     return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
 
@@ -89,9 +95,10 @@ class GrammarConstraint:
     (:mod:`ltlkit.grammar._mask_cache`), so the build is paid once per machine.
     ``engine`` picks how :meth:`mask` and :meth:`advance` run on a :class:`DecodeState`:
     ``"compiled"`` (numba kernels over the same tables, :mod:`ltlkit.grammar._mask_numba`;
-    identical masks and states), ``"numpy"``, or ``"auto"`` (compiled when numba can be
-    imported). A signature the table lacks or an illegal token sends that step to the numpy
-    path, which evaluates it or raises.
+    identical masks and states), ``"numpy"``, or ``"auto"`` (numpy for the first
+    :data:`AUTO_COMPILED_TOKENS` sequence-tokens of a process, unless numba is already
+    imported; compiled after). A signature the table lacks or an illegal token sends that
+    step to the numpy path, which evaluates it or raises.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
@@ -292,14 +299,22 @@ class GrammarConstraint:
             return torch.from_numpy(out).to(x.device)
         return out
 
-    def _compiled(self) -> Any:
-        """The compiled kernels module, or None for the numpy path."""
+    def _compiled(self, tokens: int = 0) -> Any:
+        """The compiled kernels module, or None for the numpy path. ``auto`` counts the
+        sequence-tokens (open rows per step) stepped in this process and loads the kernels
+        (numba's import and cache, about a second) once numba is imported anyway or past
+        :data:`AUTO_COMPILED_TOKENS`, so one small decode never pays for it."""
+        global _auto_tokens
         if self._kernels is None:
-            if self.engine == "numpy":
+            if self.engine == "numpy" or not _numba_available():
+                if self.engine == "compiled":
+                    raise ConfigError("engine='compiled' needs numba, which is not installed")
                 self._kernels = False
-            elif self.engine == "auto" and not _numba_available():
-                self._kernels = False
-            else:
+            elif self.engine == "auto" and "numba" not in sys.modules:
+                _auto_tokens += tokens
+                if _auto_tokens < AUTO_COMPILED_TOKENS:
+                    return None
+            if self._kernels is None:
                 from ltlkit.grammar import _mask_numba
 
                 self._kernels = _mask_numba
@@ -310,7 +325,7 @@ class GrammarConstraint:
         self._sync()
         tok = self.tokenizer
         remaining = self.max_len - 1 - state.length  # formula tokens left before <eos>
-        kernels = self._compiled()
+        kernels = self._compiled(int(state.batch_size - state.done.sum()))
         if kernels is not None:
             out = np.empty((state.batch_size, tok.vocab_size), dtype=bool)
             kernels.mask(state.rows, state.done, self._tok_need, self._accept, remaining,

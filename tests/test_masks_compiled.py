@@ -3,6 +3,8 @@ decoding states on random walks, beam-style reordering, lazily evaluated signatu
 illegal tokens; every decoded row parses."""
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 import pytest
 
@@ -102,6 +104,18 @@ def test_compiled_raises_like_numpy(tok: LTLTokenizer) -> None:
     assert cc.mask(s)[:, tok.pad_id].all()
 
 
-def test_auto_uses_the_compiled_engine(tok: LTLTokenizer) -> None:
+def test_auto_loads_the_kernels_past_its_token_count(tok: LTLTokenizer,
+                                                    monkeypatch: pytest.MonkeyPatch) -> None:
+    from ltlkit.grammar import constraint as module
+
+    monkeypatch.delitem(sys.modules, "numba")  # as in a process that never imported it
+    monkeypatch.setattr(module, "_auto_tokens", 0)
+    monkeypatch.setattr(module, "AUTO_COMPILED_TOKENS", 100)
     c = GrammarConstraint(tok, 8)
-    assert c.engine == "auto" and c._compiled() is not None
+    assert c.engine == "auto"
+    s = c.start(30)
+    c.mask(s)
+    assert c._kernels is None  # 30 sequence-tokens: still the numpy path
+    for _ in range(3):
+        s = c.advance(s, (c.mask(s) * np.arange(c.vocab_size)).argmax(1))
+    assert c._compiled() is not None  # 120 sequence-tokens: compiled from here on
