@@ -42,13 +42,16 @@ def _lookup(flat: np.ndarray, sflat: np.ndarray, p: int, weights: np.ndarray, sh
     key = s << shift
     for j in range(depth):
         key += sflat[p - 1 - j] * weights[s, j]
-    n = keys.shape[0]
-    if n == 0:
+    lo, hi = 0, keys.shape[0]  # binary search: the first key >= key
+    while lo < hi:
+        mid = (lo + hi) >> 1
+        if keys[mid] < key:
+            lo = mid + 1
+        else:
+            hi = mid
+    if lo >= keys.shape[0] or keys[lo] != key:
         return -1
-    i = np.searchsorted(keys, key)
-    if i >= n or keys[i] != key:
-        return -1
-    return i
+    return lo
 
 
 @numba.njit(cache=True, nogil=True)
