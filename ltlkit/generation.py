@@ -8,11 +8,13 @@
    given or cached);
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
-4. the verified sample closest to the generator's mean is returned; if none verifies, the
-   repair loop (keep-in-cell constraints, :func:`ltlkit.synthesis.project`) runs on the best
-   samples that satisfy the formula as drawn, then the best samples are pulled toward the
-   product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight that verifies),
-   then the plan itself is smoothed by the repair loop. A stage that finds nothing (the repair
+4. the verified sample closest to the generator's mean is returned (source ``"generator"``);
+   if none verifies, the repair loop (keep-in-cell constraints,
+   :func:`ltlkit.synthesis.project`) runs on the best samples that satisfy the formula as
+   drawn (``"repaired"``), then the best samples are pulled toward the product-automaton plan
+   (``(1 - w)·sample + w·plan``, the smallest weight that verifies: ``"blended"``, with ``w``
+   in ``Generation.blend_weight``), then the plan itself is smoothed by the repair loop
+   (``"planner"``). A stage that finds nothing (the repair
    loop raising :class:`~ltlkit.errors.InfeasibleError`, say) adds its reason and the next
    stage runs; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each
    stage found. Samples with non-finite points are dropped (and counted in the reasons).
@@ -37,21 +39,29 @@ from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
 
-__all__ = ["Generation", "generate"]
+__all__ = ["BLEND_WEIGHTS", "SOURCES", "Generation", "Source", "generate"]
 
 log = logging.getLogger(__name__)
 
-Source = Literal["generator", "repaired", "planner"]
+#: where a certified trajectory came from, in the order :func:`generate` tries them:
+#: ``"generator"`` a sample as drawn (after smoothing onto the bounds), ``"refined"`` a sample
+#: after guided gradient steps on the satisfaction surrogate, ``"repaired"`` a sample through
+#: keep-in-cell repair (:func:`ltlkit.synthesis.project`), ``"blended"`` a sample pulled toward
+#: the plan (``(1 - w)·sample + w·plan``; ``Generation.blend_weight`` is ``w``), ``"planner"``
+#: the product-automaton plan itself.
+Source = Literal["generator", "refined", "repaired", "blended", "planner"]
+SOURCES: tuple[str, ...] = ("generator", "refined", "repaired", "blended", "planner")
 
 
 @dataclass(frozen=True)
 class Generation:
     """A verified trajectory, where it came from, and the evidence.
 
-    ``counts`` has ``samples`` (drawn), ``satisfied_raw`` (samples satisfying the formula as
-    drawn), ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and,
-    when a sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds
-    per stage.
+    ``source`` is one of :data:`SOURCES` (see :data:`Source`). ``counts`` has ``samples``
+    (drawn), ``satisfied_raw`` (samples satisfying the formula as drawn),
+    ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and, when a
+    sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds per stage.
+    ``blend_weight`` is the plan's weight ``w`` of a ``"blended"`` result (None otherwise).
     """
 
     formula: Formula
@@ -64,12 +74,14 @@ class Generation:
     task: str | None = None  # the NatSGLD task label, when the formula came from an intent
     formula_source: str = "given"  # "given" | "decoder" | "zero-shot"
     workspace: Workspace | None = None  # where the trajectory was certified
+    blend_weight: float | None = None  # the plan's weight w of a "blended" result
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready summary (the trajectory itself is saved separately)."""
         return {"instruction": self.instruction, "task": self.task,
                 "formula": str(self.formula), "formula_source": self.formula_source,
-                "source": self.source, "counts": dict(self.counts),
+                "source": self.source, "blend_weight": self.blend_weight,
+                "counts": dict(self.counts),
                 "timings": {k: round(v, 4) for k, v in self.timings.items()},
                 "certificate": self.certificate.to_dict()}
 
@@ -154,6 +166,7 @@ class _Found:
     source: Source
     rounds: int
     statuses: tuple[str, ...]
+    blend_weight: float | None = None
 
 
 # -- stages ----------------------------------------------------------------------------------
@@ -350,9 +363,11 @@ def _blend(job: _Job, samples: np.ndarray, plan: Trajectory, counts: dict[str, i
         reasons.append(f"blend toward the plan: no weight up to {BLEND_WEIGHTS[-1]} verified")
         return None
     best = int(np.argmax(ok))  # weights ascend, so the first hit is the smallest weight
-    counts["blend_weight_pct"] = round(100 * BLEND_WEIGHTS[best // len(picked)])
+    weight = BLEND_WEIGHTS[best // len(picked)]
+    counts["blend_weight_pct"] = round(100 * weight)
     status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
-    return _Found(Trajectory(points[best], dt=job.dt), "repaired", 0, (f"osqp:{status}",))
+    return _Found(Trajectory(points[best], dt=job.dt), "blended", 0, (f"osqp:{status}",),
+                  blend_weight=float(weight))
 
 
 def _plan(job: _Job, route: Trajectory, timings: dict[str, float],
@@ -395,4 +410,4 @@ def _result(job: _Job, found: _Found, instruction: str | None, task: str | None,
     return Generation(formula=job.formula, trajectory=found.trajectory, source=found.source,
                       certificate=cert, counts=counts, timings=timings,
                       instruction=instruction, task=task, formula_source=formula_source,
-                      workspace=job.ws)
+                      workspace=job.ws, blend_weight=found.blend_weight)

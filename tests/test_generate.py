@@ -69,7 +69,33 @@ def test_samples_that_miss_the_goal_are_repaired_or_replanned():
     # shifted far off the route: no sample visits the onion, so the pipeline must fix it
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.15), **BOUNDS)
     assert g.counts["satisfied_raw"] == 0
-    assert g.source in ("repaired", "planner")
+    assert g.source in ("refined", "blended", "planner")
+    _check_certified(g)
+
+
+def test_samples_that_smoothing_breaks_are_repaired_keep_in_cell():
+    # the exact plan satisfies as drawn; bounds this tight make the smoother cut a corner,
+    # and keep-in-cell repair restores it
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1)
+    assert g.counts["satisfied_raw"] == 16 and g.counts["satisfied_smoothed"] == 0
+    assert g.source == "repaired" and g.counts["repair_tries"] >= 1
+    assert g.blend_weight is None and "blend_weight_pct" not in g.counts
+    _check_certified(g)
+
+
+def test_samples_pulled_toward_the_plan_are_blended_with_their_weight(capsys):
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
+    assert g.counts["satisfied_raw"] == 0
+    assert g.source == "blended"
+    from ltlkit.generation import BLEND_WEIGHTS
+
+    assert g.blend_weight in BLEND_WEIGHTS
+    assert g.counts["blend_weight_pct"] == round(100 * g.blend_weight)
+    doc = json.loads(json.dumps(g.to_dict()))
+    assert doc["source"] == "blended" and doc["blend_weight"] == g.blend_weight
+    from ltlkit.cli.generate import summary
+
+    assert f"source:      blended (w={g.blend_weight:.2f})" in summary(g)
     _check_certified(g)
 
 
@@ -121,6 +147,7 @@ def test_generation_serializes_and_certificate_round_trips(tmp_path):
     g = generate(formula=SPEC, model=ModelBundle(), **BOUNDS)
     doc = json.loads(json.dumps(g.to_dict()))
     assert doc["source"] == "planner" and doc["certificate"]["verdict"] == "satisfied"
+    assert doc["blend_weight"] is None
     path = tmp_path / "c.json"
     g.certificate.save(path)
     assert ltlkit.Certificate.load(path) == g.certificate

@@ -100,10 +100,12 @@ def _model(retrain: bool) -> Any:
 
 
 def _row(i: int, g: Any, problems: list[str]) -> dict[str, str]:
+    from ltlkit.cli.generate import source_text
+
     c = g.certificate
     n = g.counts
     return {"#": str(i), "task": g.task or "-", "formula": str(g.formula),
-            "source": g.source, "sat raw/smoothed": f"{n['satisfied_raw']}/"
+            "source": source_text(g), "sat raw/smoothed": f"{n['satisfied_raw']}/"
             f"{n['satisfied_smoothed']} of {n['samples']}",
             "verdict": c.verdict, "max v": f"{c.max_speed:.2f}", "max a": f"{c.max_accel:.2f}",
             "certified": "yes" if not problems and c.ok else "NO"}

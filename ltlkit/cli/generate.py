@@ -28,7 +28,7 @@ from ltlkit.errors import ConfigError, InfeasibleError
 if TYPE_CHECKING:
     from ltlkit.generation import Generation
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "source_text", "summary"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -91,11 +91,19 @@ def summary(g: Generation) -> str:
     task = f" (task {g.task})" if g.task else ""
     lines.append(f"formula:     {g.formula}  [{g.formula_source}{task}]")
     n = g.counts
-    lines.append(f"source:      {g.source}; samples {n.get('samples', 0)}, satisfied as drawn "
+    lines.append(f"source:      {source_text(g)}; samples {n.get('samples', 0)}, "
+                 f"satisfied as drawn "
                  f"{n.get('satisfied_raw', 0)}, after smoothing {n.get('satisfied_smoothed', 0)}")
     lines.append(f"certificate: {c.verdict} ({c.semantics}) at step {c.step}; max speed "
                  f"{c.max_speed:.3f} <= {c.vmax:g}, max accel {c.max_accel:.3f} <= {c.amax:g}")
     return "\n".join(lines)
+
+
+def source_text(g: Generation) -> str:
+    """``g.source``, with the plan's weight for a blended result (``blended (w=0.30)``)."""
+    if g.source == "blended" and g.blend_weight is not None:
+        return f"blended (w={g.blend_weight:.2f})"
+    return g.source
 
 
 def save_plot(result: Generation, path: str | Path) -> None:
