@@ -9,7 +9,12 @@
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
 4. the verified sample closest to the generator's mean is returned (source ``"generator"``);
-   if none verifies, the repair loop (keep-in-cell constraints,
+   if none verifies, each smoothed sample takes up to ``refine_steps`` projected-gradient
+   steps on the differentiable satisfaction surrogate
+   (:func:`ltlkit.neural.evaluation.surrogate.refine`, inside the velocity and acceleration
+   bounds), is smoothed again exactly and checked by the Monitor: the verified one closest to
+   its raw self is returned (``"refined"``; ``Generation.displacement`` says how far it moved).
+   If none verifies, the repair loop (keep-in-cell constraints,
    :func:`ltlkit.synthesis.project`) runs on the best samples that satisfy the formula as
    drawn (``"repaired"``), then the best samples are pulled toward the product-automaton plan
    (``(1 - w)·sample + w·plan``, the smallest weight that verifies: ``"blended"``, with ``w``
@@ -62,6 +67,8 @@ class Generation:
     ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and, when a
     sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds per stage.
     ``blend_weight`` is the plan's weight ``w`` of a ``"blended"`` result (None otherwise).
+    When refinement ran, ``counts`` also has ``refined`` (samples moved) and
+    ``satisfied_refined`` (of those, verified after smoothing); ``timings["refine"]``.
     """
 
     formula: Formula
@@ -75,12 +82,17 @@ class Generation:
     formula_source: str = "given"  # "given" | "decoder" | "zero-shot"
     workspace: Workspace | None = None  # where the trajectory was certified
     blend_weight: float | None = None  # the plan's weight w of a "blended" result
+    # mean per-step distance (workspace units) of the certified trajectory from the raw sample
+    # it came from (None for the planner)
+    displacement: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-ready summary (the trajectory itself is saved separately)."""
         return {"instruction": self.instruction, "task": self.task,
                 "formula": str(self.formula), "formula_source": self.formula_source,
                 "source": self.source, "blend_weight": self.blend_weight,
+                "displacement": (None if self.displacement is None
+                                 else round(self.displacement, 4)),
                 "counts": dict(self.counts),
                 "timings": {k: round(v, 4) for k, v in self.timings.items()},
                 "certificate": self.certificate.to_dict()}
@@ -90,12 +102,13 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              workspace: Workspace | str | Path | None = None, start: Any = (0.1, 0.1),
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
-             horizon: int = 50) -> Generation:
+             horizon: int = 50, refine_steps: int = 10) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
     ``model`` is a trained run directory (``ltlkit train``), an object with
     ``sample(task, speech, start, n_samples) -> (n, T, d)``, or None: then the default cached
-    run is used if present, else the planner alone proposes. Raises
+    run is used if present, else the planner alone proposes. ``refine_steps`` bounds the
+    guided refinement's gradient steps per sample (0: no refinement). Raises
     :class:`~ltlkit.errors.ConfigError` for a bad ``start``
     (:func:`~ltlkit.workspace.validate_start`, the planner's and the CLI's check too) and
     :class:`~ltlkit.errors.InfeasibleError` with each stage's finding when nothing verifies.
@@ -105,6 +118,10 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     ws = Workspace.resolve(workspace if workspace is not None else "kitchen")
     start_pt = validate_start(ws, start)
     _check_settings(horizon, vmax, amax, dt, n_samples)
+    if isinstance(refine_steps, bool) or not isinstance(refine_steps, int) \
+            or not 0 <= refine_steps <= MAX_REFINE_STEPS:
+        raise ConfigError(f"refine_steps must be an integer in [0, {MAX_REFINE_STEPS}], "
+                          f"got {refine_steps!r}")
     timings: dict[str, float] = {}
     counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
     reasons: list[str] = []
@@ -118,15 +135,22 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons)
     if samples is not None:
         counts["samples"] = len(samples)
-        found = _verified_sample(job, samples, counts, timings, reasons)
+        found, smoothed = _verified_sample(job, samples, counts, timings, reasons)
+        origin = samples  # the raw sample each candidate came from
+        if found is None and refine_steps > 0:
+            found, refined, moved = _refined(job, samples, smoothed, refine_steps, counts,
+                                             timings, reasons)
+            if refined is not None:  # repair and blend candidates too
+                origin = np.concatenate([samples, samples[moved]])
+                samples = np.concatenate([samples, refined])
         if found is None:
-            found = _repair(job, samples, counts, timings, reasons)
+            found = _repair(job, samples, origin, counts, timings, reasons)
         if found is not None:
             return _result(job, found, instruction, task, formula_source, counts, timings)
     route = _route(job, start_pt, samples.shape[1] if samples is not None else horizon,
                    timings, reasons)
     if route is not None and samples is not None:
-        blended = _blend(job, samples, route, counts, timings, reasons)
+        blended = _blend(job, samples, origin, route, counts, timings, reasons)
         if blended is not None:
             return _result(job, blended, instruction, task, formula_source, counts, timings)
     planned = _plan(job, route, timings, reasons) if route is not None else None
@@ -167,6 +191,7 @@ class _Found:
     rounds: int
     statuses: tuple[str, ...]
     blend_weight: float | None = None
+    displacement: float | None = None  # mean per-step distance from the raw sample
 
 
 # -- stages ----------------------------------------------------------------------------------
@@ -256,7 +281,10 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
 
 
 def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
-                     timings: dict[str, float], reasons: list[str]) -> _Found | None:
+                     timings: dict[str, float], reasons: list[str]
+                     ) -> tuple[_Found | None, np.ndarray]:
+    """The verified smoothed sample closest to the samples' mean, and every smoothed sample
+    ``(n, T, d)``."""
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis import Smoother
 
@@ -273,18 +301,77 @@ def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
         reasons.append(f"generator: {counts['satisfied_raw']}/{len(samples)} samples satisfied "
                        f"{job.formula} as drawn, 0 after smoothing to vmax={job.vmax}, "
                        f"amax={job.amax}")
-        return None
+        return None, points
     mean = samples.mean(axis=0)  # (T, d)
     dist = np.linalg.norm(points - mean, axis=-1).mean(axis=-1)  # (n,)
     best = int(np.argmin(np.where(ok, dist, np.inf)))
     status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
-    return _Found(Trajectory(points[best], dt=job.dt), "generator", 0, (f"osqp:{status}",))
+    return _Found(Trajectory(points[best], dt=job.dt), "generator", 0, (f"osqp:{status}",),
+                  displacement=_distance(points[best], samples[best])), points
 
 
-def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dict[str, float],
-            reasons: list[str], *, tries: int = 3) -> _Found | None:
+#: the most guided-refinement steps one call may ask for (bounds the work)
+MAX_REFINE_STEPS = 200
+
+
+def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
+             counts: dict[str, int], timings: dict[str, float], reasons: list[str]
+             ) -> tuple[_Found | None, np.ndarray | None, np.ndarray]:
+    """Guided refinement: projected-gradient steps on the satisfaction surrogate from each
+    smoothed sample, inside the bounds; the moved samples are smoothed exactly and checked.
+    Returns the verified one closest to its raw sample, the moved samples (before the exact
+    smoothing; candidates for repair and blending) and their indices in ``samples``."""
+    from ltlkit.monitor import Monitor
+    from ltlkit.synthesis import Smoother
+
+    try:
+        from ltlkit.neural.evaluation.surrogate import Surrogate, refine
+    except ImportError as exc:  # the neural extra (torch) is optional
+        reasons.append(f"refine: the surrogate needs torch ({exc}); skipped")
+        return None, None, np.zeros(0, dtype=int)
+    t0 = time.perf_counter()
+    try:
+        result = refine(smoothed, Surrogate(job.formula, job.ws), dt=job.dt, vmax=job.vmax,
+                        amax=job.amax, steps=steps)
+    finally:
+        timings["refine"] = time.perf_counter() - t0
+    moved = np.flatnonzero(result.moved)
+    counts["refined"] = len(moved)
+    if len(moved) == 0:
+        reasons.append("refine: every sample already clears the surrogate's margin; nothing "
+                       "to refine")
+        counts["satisfied_refined"] = 0
+        return None, None, moved
+    candidates = result.points[moved]  # (m, T, d)
+    t1 = time.perf_counter()
+    exact = Smoother(samples.shape[1], job.dt, job.vmax, job.amax).project(candidates)
+    points = np.asarray(exact.points)  # (m, T, d)
+    ok = Monitor(job.formula, job.semantics, aps=job.ws.aps).check_batch(
+        job.ws.label(points)).satisfied
+    timings["refine"] += time.perf_counter() - t1
+    counts["satisfied_refined"] = int(ok.sum())
+    if not ok.any():
+        reasons.append(f"refine: {len(moved)} samples took up to {steps} surrogate steps; none "
+                       f"satisfied {job.formula} after smoothing")
+        return None, candidates, moved
+    dist = np.linalg.norm(points - samples[moved], axis=-1).mean(axis=-1)  # (m,)
+    best = int(np.argmin(np.where(ok, dist, np.inf)))
+    status = exact.statuses[best] if len(exact.statuses) > best else exact.status
+    return _Found(Trajectory(points[best], dt=job.dt), "refined", 0, (f"osqp:{status}",),
+                  displacement=float(dist[best])), candidates, moved
+
+
+def _distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean per-step distance between two trajectories ``(T, d)``."""
+    return float(np.linalg.norm(a - b, axis=-1).mean())
+
+
+def _repair(job: _Job, samples: np.ndarray, origin: np.ndarray, counts: dict[str, int],
+            timings: dict[str, float], reasons: list[str], *, tries: int = 3) -> _Found | None:
     """Keep-in-cell repair of the samples that satisfy the formula as drawn (closest to the
-    mean first): project() keeps a sample's labels, so it cannot fix a violating one."""
+    mean first): project() keeps a sample's labels, so it cannot fix a violating one.
+    ``origin[i]`` is the raw sample that ``samples[i]`` came from (itself, or before
+    refinement)."""
     from ltlkit.monitor import Monitor
     from ltlkit.synthesis import project
 
@@ -307,7 +394,8 @@ def _repair(job: _Job, samples: np.ndarray, counts: dict[str, int], timings: dic
             reasons.append(f"repair of sample {int(index)}: {_why(exc)}")
             continue
         found = _Found(projection.trajectory, "repaired", int(projection.rounds),
-                       projection.certificate.solver_statuses)
+                       projection.certificate.solver_statuses,
+                       displacement=_distance(projection.trajectory.points, origin[index]))
         break
     timings["repair"] = time.perf_counter() - t0
     return found
@@ -335,8 +423,9 @@ def _route(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float]
 BLEND_WEIGHTS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
 
 
-def _blend(job: _Job, samples: np.ndarray, plan: Trajectory, counts: dict[str, int],
-           timings: dict[str, float], reasons: list[str], *, top: int = 4) -> _Found | None:
+def _blend(job: _Job, samples: np.ndarray, origin: np.ndarray, plan: Trajectory,
+           counts: dict[str, int], timings: dict[str, float], reasons: list[str], *,
+           top: int = 4) -> _Found | None:
     """Repair by pulling the best samples toward the plan: ``(1 - w)·y + w·plan`` for
     increasing ``w``, smoothed and checked in one batch; the smallest ``w`` that verifies
     keeps the most of the generator's motion. Not for a plan that is a real cycle (the
@@ -367,7 +456,8 @@ def _blend(job: _Job, samples: np.ndarray, plan: Trajectory, counts: dict[str, i
     counts["blend_weight_pct"] = round(100 * weight)
     status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
     return _Found(Trajectory(points[best], dt=job.dt), "blended", 0, (f"osqp:{status}",),
-                  blend_weight=float(weight))
+                  blend_weight=float(weight),
+                  displacement=_distance(points[best], origin[order[best % len(picked)]]))
 
 
 def _plan(job: _Job, route: Trajectory, timings: dict[str, float],
@@ -410,4 +500,5 @@ def _result(job: _Job, found: _Found, instruction: str | None, task: str | None,
     return Generation(formula=job.formula, trajectory=found.trajectory, source=found.source,
                       certificate=cert, counts=counts, timings=timings,
                       instruction=instruction, task=task, formula_source=formula_source,
-                      workspace=job.ws, blend_weight=found.blend_weight)
+                      workspace=job.ws, blend_weight=found.blend_weight,
+                      displacement=found.displacement)

@@ -83,8 +83,20 @@ def test_samples_that_smoothing_breaks_are_repaired_keep_in_cell():
     _check_certified(g)
 
 
-def test_samples_pulled_toward_the_plan_are_blended_with_their_weight(capsys):
+def test_samples_off_the_route_are_refined_by_the_surrogate():
+    # shifted off the route: no sample satisfies as drawn; a few surrogate steps fix them
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
+    assert g.counts["satisfied_raw"] == 0 and g.counts["satisfied_smoothed"] == 0
+    assert g.source == "refined" and g.blend_weight is None
+    assert g.counts["refined"] >= 1 and g.counts["satisfied_refined"] >= 1
+    assert 0 < g.displacement < 0.15  # close to its raw self
+    assert json.loads(json.dumps(g.to_dict()))["displacement"] == round(g.displacement, 4)
+    _check_certified(g)
+
+
+def test_samples_pulled_toward_the_plan_are_blended_with_their_weight():
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), refine_steps=0,
+                 **BOUNDS)
     assert g.counts["satisfied_raw"] == 0
     assert g.source == "blended"
     from ltlkit.generation import BLEND_WEIGHTS
@@ -137,6 +149,7 @@ def test_infeasible_specification_lists_each_stage():
     ({"formula": SPEC, "start": (2.0, 0.1)}, ConfigError, "outside the bounds of workspace"),
     ({"formula": SPEC, "start": (0.1,)}, ConfigError, "start must have 2 coordinates"),
     ({}, FormulaError, "needs an instruction or a formula"),
+    ({"formula": SPEC, "refine_steps": -1}, ConfigError, "refine_steps must be an integer"),
 ])
 def test_bad_requests_raise_typed_errors(kwargs, error, message):
     with pytest.raises(error, match=message):

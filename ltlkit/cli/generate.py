@@ -43,6 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
     p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite")
     p.add_argument("--samples", type=int, default=16, help="generator samples (default 16)")
+    p.add_argument("--refine-steps", type=int, default=10,
+                   help="guided-refinement gradient steps per sample (default 10; 0: off)")
     p.add_argument("--model", help="a trained run directory (default: the cached demo run)")
     p.add_argument("--out", required=True, help="where to write the trajectory (csv/npz/json)")
     p.add_argument("--plot", help="write a plot of the trajectory over the workspace (PNG)")
@@ -66,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         result = generate(args.instruction, formula=formula, workspace=args.workspace,
                           start=start_point(args.start), n_samples=args.samples,
                           vmax=args.vmax, amax=args.amax, dt=args.dt,
-                          semantics=args.semantics, model=args.model)
+                          semantics=args.semantics, model=args.model,
+                          refine_steps=args.refine_steps)
     except InfeasibleError as exc:
         print(f"ltlkit: no verified trajectory: {exc}", file=sys.stderr)
         return 1
@@ -91,9 +94,10 @@ def summary(g: Generation) -> str:
     task = f" (task {g.task})" if g.task else ""
     lines.append(f"formula:     {g.formula}  [{g.formula_source}{task}]")
     n = g.counts
-    lines.append(f"source:      {source_text(g)}; samples {n.get('samples', 0)}, "
-                 f"satisfied as drawn "
-                 f"{n.get('satisfied_raw', 0)}, after smoothing {n.get('satisfied_smoothed', 0)}")
+    refined = (f", refined {n['satisfied_refined']}/{n['refined']}" if "refined" in n else "")
+    lines.append(f"source:      {source_text(g)}; samples {n.get('samples', 0)}, satisfied "
+                 f"as drawn {n.get('satisfied_raw', 0)}, after smoothing "
+                 f"{n.get('satisfied_smoothed', 0)}{refined}{_moved(g)}")
     lines.append(f"certificate: {c.verdict} ({c.semantics}) at step {c.step}; max speed "
                  f"{c.max_speed:.3f} <= {c.vmax:g}, max accel {c.max_accel:.3f} <= {c.amax:g}")
     return "\n".join(lines)
@@ -104,6 +108,11 @@ def source_text(g: Generation) -> str:
     if g.source == "blended" and g.blend_weight is not None:
         return f"blended (w={g.blend_weight:.2f})"
     return g.source
+
+
+def _moved(g: Generation) -> str:
+    """How far the certified trajectory is from its raw sample, when it came from one."""
+    return "" if g.displacement is None else f"; moved {g.displacement:.3f} from its raw sample"
 
 
 def save_plot(result: Generation, path: str | Path) -> None:
