@@ -316,6 +316,7 @@ def test_trajectory_runs_write_metrics_and_test(runs):
         rows = read_metrics(run / "metrics.csv")
         assert len(rows) == 3 and {"val_ade", "val_fde", "val_loss"} <= set(rows[0])
         assert rows[-1]["train_loss"] < rows[0]["train_loss"]
+        assert "train_spec" in rows[0] and rows[0]["train_spec"] >= 0  # L_spec is trained
         test = json.loads((run / "test.json").read_text())
         for key in ("ade", "fde", "ade_best", "fde_best"):
             assert 0 < test[key] < 10, key  # errors of real predictions are never exactly 0

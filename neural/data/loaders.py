@@ -42,7 +42,7 @@ __all__ = ["BATCH_KEYS", "SCENE_SIZE", "SampleDataset", "collate", "make_loader"
 
 BATCH_KEYS = ("speech", "has_speech", "gesture", "gesture_mask", "has_gesture", "traj",
               "traj_mask", "start", "traj_abs", "ltl_ids", "task_id", "action_id", "object_id",
-              "scene", "has_scene", "observed")
+              "scene", "has_scene", "observed", "index")
 SCENE_SIZE = 64  # scene images are (3, 64, 64) in a batch
 
 
@@ -81,6 +81,8 @@ class SampleDataset(Dataset):
                                           np.stack([m for _, m in real]))
         self.scaler = scaler
         self.items = [self._item(s, t) for s, t in zip(self.samples, trajs, strict=True)]
+        for i, item in enumerate(self.items):  # which sample a batch row is (spec losses)
+            item["index"] = torch.tensor(i, dtype=torch.long)
         self.collate = functools.partial(collate, pad_id=int(self.tokenizer.pad_id))
 
     def __len__(self) -> int:

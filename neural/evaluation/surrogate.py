@@ -59,29 +59,35 @@ class Surrogate:
     or a formula that expands beyond :data:`MAX_NODES` nodes.
     """
 
-    def __init__(self, formula: str | Formula, workspace: Workspace | str, *,
+    def __init__(self, formula: str | Formula, workspace: Workspace | str | None, *,
                  temperature: float = 0.01) -> None:
         if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)
                 and temperature >= 0):
             raise ConfigError(f"temperature must be a number >= 0, got {temperature!r}")
         self.formula = Formula.coerce(formula)
-        self.workspace = Workspace.resolve(workspace)
         self.temperature = float(temperature)
-        unknown = sorted(set(self.formula.aps) - set(self.workspace.aps))
-        if unknown:
-            raise FormulaError(f"formula {self.formula} uses propositions that workspace "
-                               f"{self.workspace.name!r} does not define: {', '.join(unknown)}")
-        self._regions = {ap: [_region_tensors(r) for r in self.workspace.regions_with(ap)]
-                         for ap in self.formula.aps}
+        self._regions: dict[str, list[_RegionTensors]] = {}
+        self.workspace = None if workspace is None else Workspace.resolve(workspace)
+        if self.workspace is not None:  # None: the formula part only (trace_from_atoms)
+            unknown = sorted(set(self.formula.aps) - set(self.workspace.aps))
+            if unknown:
+                raise FormulaError(f"formula {self.formula} uses propositions that workspace "
+                                   f"{self.workspace.name!r} does not define: "
+                                   f"{', '.join(unknown)}")
+            self._regions = {ap: [_region_tensors(r) for r in self.workspace.regions_with(ap)]
+                             for ap in self.formula.aps}
         self._nodes = 0
         self._eval = self._compile(self.formula.node)
 
     def __repr__(self) -> str:
-        return (f"Surrogate({str(self.formula)!r}, workspace={self.workspace.name!r}, "
+        name = None if self.workspace is None else self.workspace.name
+        return (f"Surrogate({str(self.formula)!r}, workspace={name!r}, "
                 f"temperature={self.temperature:g})")
 
     def atoms(self, points: Tensor) -> dict[str, Tensor]:
         """Signed distance ``(B, T)`` of points ``(B, T, d)`` to each proposition's regions."""
+        if self.workspace is None:
+            raise ConfigError("this surrogate has no workspace: use trace_from_atoms")
         out = {}
         for ap, regions in self._regions.items():
             dists = [_signed_distance(points, r) for r in regions]  # each (B, T)
@@ -90,10 +96,16 @@ class Surrogate:
 
     def trace(self, points: Tensor) -> Tensor:
         """Robustness ``(B, T)`` of the formula at every step (the suffix from step t)."""
-        if points.ndim != 3 or points.shape[-1] != self.workspace.dim:
-            raise ConfigError(f"points must be (B, T, {self.workspace.dim}), got "
-                              f"{tuple(points.shape)}")
+        dim = self.workspace.dim if self.workspace is not None else points.shape[-1]
+        if points.ndim != 3 or points.shape[-1] != dim:
+            raise ConfigError(f"points must be (B, T, {dim}), got {tuple(points.shape)}")
         return self._eval(self.atoms(points))
+
+    def trace_from_atoms(self, atoms: dict[str, Tensor]) -> Tensor:
+        """Robustness ``(B, T)`` from proposition signals ``(B, T)`` (:meth:`atoms`, perhaps
+        of other layouts with the same propositions: the formula part does not depend on
+        the geometry)."""
+        return self._eval(atoms)
 
     def robustness(self, points: Tensor) -> Tensor:
         """Robustness ``(B,)`` of each trajectory ``(B, T, d)``: > 0 reads satisfied."""

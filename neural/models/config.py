@@ -179,6 +179,12 @@ class TrajectoryConfig(InputConfig):
     beta: float = 1.0  # weight of L_recon (paper: 1.0)
     gamma: float = 0.1  # weight of L_consistency (paper: 0.1)
     endpoint_weight: float = 1.0  # final-position MSE inside L_recon (what FDE measures)
+    # weight of L_spec, the differentiable satisfaction surrogate of each sample's formula in
+    # its own layout (mean hinge max(0, spec_margin - robustness), workspace units); a small
+    # default not tuned on val (ltlkit.neural.evaluation.surrogate); 0 turns it off
+    spec_weight: float = 0.5
+    spec_margin: float = 0.01  # robustness asked for (inside by 1 cm; demonstrations: median 3 mm)
+    spec_temperature: float = 0.005  # the surrogate's soft min/max temperature
     grad_clip: float = 1.0  # max gradient norm
 
     def __post_init__(self) -> None:
@@ -187,7 +193,8 @@ class TrajectoryConfig(InputConfig):
         _check_int(self, "fusion_layers", "decoder_layers", "ffn_mult", "horizon")
         _check_unit(self, "dropout", "history_dropout")
         _check_positive(self, "grad_clip")
-        _check_weights(self, "beta", "gamma", "endpoint_weight")
+        _check_weights(self, "beta", "gamma", "endpoint_weight", "spec_weight", "spec_margin",
+                       "spec_temperature")
         if isinstance(self.rollout_passes, bool) or not isinstance(self.rollout_passes, int) \
                 or self.rollout_passes < 0:
             raise ConfigError(f"{type(self).__name__}.rollout_passes must be an integer >= 0, "

@@ -19,7 +19,7 @@ the discriminator see all k.
 """
 from __future__ import annotations
 
-from collections.abc import Collection
+from collections.abc import Callable, Collection
 
 import torch
 import torch.nn.functional as F
@@ -208,8 +208,13 @@ class AdversarialModel(nn.Module):
         return fake, fake[best], big, observed
 
     def train_step(self, batch: dict[str, Tensor], opt_g: torch.optim.Optimizer,
-                   opt_d: torch.optim.Optimizer) -> dict[str, float]:
-        """``d_steps`` discriminator updates on detached fakes, then one generator update."""
+                   opt_d: torch.optim.Optimizer,
+                   spec_loss: Callable[[Tensor, dict[str, Tensor]], Tensor] | None = None
+                   ) -> dict[str, float]:
+        """``d_steps`` discriminator updates on detached fakes, then one generator update.
+
+        ``spec_loss(fakes (N, T, 2), their batch) -> scalar`` (the satisfaction surrogate, from
+        the training pathway) adds ``spec_weight`` · its value on all the fakes to ``L_G``."""
         c = self.cfg
         fake_all, fake, big, observed = self._fakes(batch)
         real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
@@ -220,6 +225,9 @@ class AdversarialModel(nn.Module):
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
         terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
+        if spec_loss is not None and c.spec_weight > 0:
+            terms["spec"] = spec_loss(fake_all, big)
+            terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
         opt_g.zero_grad(set_to_none=True)
         terms["loss"].backward()
         nn.utils.clip_grad_norm_(self.generator.parameters(), c.grad_clip)

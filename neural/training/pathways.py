@@ -181,6 +181,25 @@ class _TrajectoryPathway(_Pathway):
                  drop_modalities: Collection[str] = ()) -> Tensor:
         raise NotImplementedError
 
+    def spec_loss(self) -> Any:
+        """``L_spec`` over the training samples (:class:`~ltlkit.neural.training.spec_loss.
+        SpecLoss`), built once; None when ``spec_weight`` is 0 or the loader has no samples."""
+        if self.cfg.spec_weight <= 0:
+            return None
+        if getattr(self, "_spec", None) is None:
+            from ltlkit.neural.training.spec_loss import SpecLoss
+            from ltlkit.workspace import Workspace
+
+            samples = getattr(getattr(self.loaders["train"], "dataset", None), "samples", None)
+            if samples is None:
+                log.warning("spec_weight %g ignored: the training loader has no samples",
+                            self.cfg.spec_weight)
+                return None
+            self._spec = SpecLoss(samples, self.scaler, Workspace.kitchen(),
+                                  margin=self.cfg.spec_margin,
+                                  temperature=self.cfg.spec_temperature)
+        return self._spec
+
     def predict(self, split: str, n_samples: int = 1, drop_modalities: Collection[str] = ()
                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(generated (K, N, T, 2), ground truth (N, T, 2), scored (N, T)) in workspace coords.
@@ -250,8 +269,12 @@ class StagedPathway(_TrajectoryPathway):
         self._adamw(cfg)
 
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
-        _, losses = self.model(batch, batch["traj"])
+        pred, losses = self.model(batch, batch["traj"])
         assert losses is not None
+        spec = self.spec_loss()
+        if spec is not None:  # L_spec on the teacher-forced (+ rollout) prediction
+            losses["spec"] = spec(pred, batch)
+            losses["loss"] = losses["loss"] + self.cfg.spec_weight * losses["spec"]
         _step(losses["loss"], self.model, self.opt, self.cfg.grad_clip)
         return {k: float(v.detach()) for k, v in losses.items()}
 
@@ -280,7 +303,7 @@ class GANPathway(_TrajectoryPathway):
         return {"opt_g": self.opt_g, "opt_d": self.opt_d}
 
     def train_batch(self, batch: dict[str, Tensor]) -> dict[str, float]:
-        return self.model.train_step(batch, self.opt_g, self.opt_d)
+        return self.model.train_step(batch, self.opt_g, self.opt_d, spec_loss=self.spec_loss())
 
     def generate(self, batch: dict[str, Tensor], n_samples: int,
                  drop_modalities: Collection[str] = ()) -> Tensor:
