@@ -132,7 +132,8 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     timings["formula"] = time.perf_counter() - t0
     job = _Job(spec, ws, vmax, amax, dt, semantics)
 
-    samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons)
+    samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons,
+                    ws)
     if samples is not None:
         counts["samples"] = len(samples)
         found, smoothed = _verified_sample(job, samples, counts, timings, reasons)
@@ -246,7 +247,10 @@ def _formula_from_instruction(text: str, bundle: Any) -> tuple[Formula, str | No
 
 
 def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,
-          horizon: int, timings: dict[str, float], reasons: list[str]) -> np.ndarray | None:
+          horizon: int, timings: dict[str, float], reasons: list[str],
+          ws: Workspace | None = None) -> np.ndarray | None:
+    """The generator's samples ``(n, T, d)`` from ``start``; a generator whose ``sample``
+    takes ``workspace=`` is shown the layout (its scene)."""
     sample = getattr(bundle, "sample", None)
     if sample is None or task is None:
         reasons.append("generator: no trained generator, or no task for this formula; skipped")
@@ -258,7 +262,14 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
         speech = shared_embedder().encode([instruction])[0]  # (E,)
     else:
         speech = None
-    drawn = sample(task, speech, start, n)
+    import inspect
+
+    try:
+        takes_ws = "workspace" in inspect.signature(sample).parameters
+    except (TypeError, ValueError):  # a builtin without a signature
+        takes_ws = False
+    drawn = sample(task, speech, start, n, workspace=ws) if takes_ws else \
+        sample(task, speech, start, n)
     timings["sample"] = time.perf_counter() - t0
     if drawn is None:
         reasons.append("generator: no trained generator; skipped")

@@ -76,11 +76,12 @@ class ModelBundle:
         return cls(generator, translator)
 
     def sample(self, task: str, speech: np.ndarray | None, start: np.ndarray,
-               n: int) -> np.ndarray | None:
-        """``n`` generator samples ``(n, T, d)``, or None without a generator."""
+               n: int, *, workspace: Any = None) -> np.ndarray | None:
+        """``n`` generator samples ``(n, T, d)`` (in ``workspace``, shown to the model as its
+        scene), or None without a generator."""
         if self.generator is None:
             return None
-        return np.asarray(self.generator.sample(task, speech, start, n))
+        return np.asarray(self.generator.sample(task, speech, start, n, workspace=workspace))
 
     def translate(self, texts: list[str]) -> list[Formula] | None:
         """Decoded formulas, or None without a translator."""

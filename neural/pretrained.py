@@ -105,12 +105,14 @@ class TrajectorySampler:
         return batch
 
     def sample(self, task_or_intent: Any, speech_embedding: np.ndarray | None,
-               start: Sequence[float], n_samples: int = 1, *, seed: int | None = None
-               ) -> np.ndarray:
+               start: Sequence[float], n_samples: int = 1, *, seed: int | None = None,
+               workspace: Any = None) -> np.ndarray:
         """``n_samples`` trajectories (n, 50, 2) in absolute normalized coordinates.
 
         ``task_or_intent``: a NatSGLD task label, a ``Task`` or an ``Intent``;
-        ``speech_embedding`` (E,) or None (the speech modality is then masked); ``start`` (2,).
+        ``speech_embedding`` (E,) or None (the speech modality is then masked); ``start`` (2,);
+        ``workspace``: the layout to generate in, shown to the model as its top-down scene
+        (:func:`~ltlkit.neural.data.scenes.render_scene`; None: the scene is masked).
         A staged model is deterministic: its samples are identical copies.
         """
         import torch
@@ -122,16 +124,48 @@ class TrajectorySampler:
             raise DataError(f"start must be a finite 2-D point, got {start!r}")
         t = _resolve_task(task_or_intent)
         gen = torch.Generator().manual_seed(seed) if seed is not None else None
+        batch = self._batch(t, speech_embedding, start_arr, 1)
+        if workspace is not None and getattr(workspace, "dim", 0) == 2:
+            from ltlkit.neural.data.loaders import scene_pixels
+            from ltlkit.neural.data.scenes import render_scene
+
+            pixels = scene_pixels(render_scene(workspace))  # (3, 64, 64) uint8, as in training
+            batch["scene"] = torch.from_numpy(pixels).float()[None] / 255.0
+            batch["has_scene"] = torch.ones(1, dtype=torch.bool)
         with torch.no_grad():
             if self.kind == "gan":
-                batch = self._batch(t, speech_embedding, start_arr, 1)
                 disp = self.model.sample(batch, n_samples, generator=gen)[:, 0]  # (n, T, 2)
             else:
-                disp = self.model.generate(self._batch(t, speech_embedding, start_arr, 1))
+                disp = self.model.generate(batch)
                 disp = disp.expand(n_samples, -1, -1)  # (n, T, 2)
         from ltlkit.neural.training.pathways import to_absolute
 
         return to_absolute(self.scaler, disp.numpy(), start_arr[None])  # (n, T, 2)
+
+
+    def discriminator_score(self, task_or_intent: Any, speech_embedding: np.ndarray | None,
+                            points: np.ndarray) -> np.ndarray | None:
+        """The adversarial model's discriminator on trajectories ``(n, T, 2)`` (absolute,
+        T = the model's horizon), as the probability ``(n,)`` that each is a real
+        demonstration of the task from its start; None for a staged model (no
+        discriminator)."""
+        import torch
+
+        if self.kind != "gan":
+            return None
+        from ltlkit.neural.data.preprocess import displacements
+
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 3 or pts.shape[2] != 2:
+            raise DataError(f"points must be (n, T, 2), got {pts.shape}")
+        t = _resolve_task(task_or_intent)
+        scaled = torch.from_numpy(self.scaler.transform(displacements(pts)))  # (n, T, 2)
+        out = []
+        with torch.no_grad():
+            for row, start in zip(scaled, pts[:, 0], strict=True):
+                batch = self._batch(t, speech_embedding, start, 1)
+                out.append(float(torch.sigmoid(self.model.discriminator(row[None], batch))[0]))
+        return np.asarray(out)
 
 
 class LTLTranslator:
