@@ -1,118 +1,155 @@
-"""Verified generation over all 28 kitchen tasks: which formula, and where the trajectory came from.
+"""Verified generation on held-out test episodes: which formula, which source, how realistic.
 
-For each NatSGLD task, its first held-out phrasing goes through ``ltlkit.generate`` with the
-cached models (``ltlkit demo`` trains the demo generator; ``--model RUN`` names a run folder;
-without a generator every trajectory comes from the planner). The bounds are those of the
-README's kitchen table: vmax = 0.8, amax = 6.0 per axis, dt = 0.1 (finite semantics).
+The test episodes of a trained run (``--model RUN``, a ``gan`` or ``staged`` run folder; its own
+dataset is rebuilt from its config, so the split is the run's: new layouts, speakers and
+phrasings) each go through ``ltlkit.generate``: the episode's instruction, in the episode's own
+layout (``sample.workspace``), from its demonstration's start point. Bounds: vmax = 0.8,
+amax = 6.0 per axis, dt = 0.1 (finite semantics; the README kitchen table's), 16 samples.
 
-Per task it prints where the formula came from (the instruction→LTL decoder, or the zero-shot
-template classifier), whether that formula is the task's gold formula (Spot equivalence under
-finite semantics, ``Formula.equivalent``), whether the returned trajectory satisfies the gold
-formula, where the certified trajectory came from (generator / repaired / planner), the blend
-weight when a generator sample was pulled toward the plan (``(1 - w)·sample + w·plan``,
-``Generation.counts["blend_weight_pct"]``; a repaired sample without a weight went through
-keep-in-cell repair instead), how many of the generator's samples satisfied the formula before
-and after smoothing, and the time. Then per-source counts, the formula-correctness rate, the
-blend weights, and the share of certified results (100% by construction: ``generate`` never
-returns an uncertified trajectory; every certificate is re-verified here independently).
-There is no baseline in ../shared/baselines for this: the paper's pipeline checks neither
-formula nor bounds, so the raw-sample satisfaction column is the comparison. Last line: JSON.
+Per episode: the formula's origin (the instruction→LTL decoder with ``--ltl RUN``, else the
+zero-shot template classifier) and whether it is the episode's gold formula (Spot equivalence
+under finite semantics, ``Formula.equivalent``); the certified trajectory's source
+(``generator`` / ``refined`` / ``repaired`` / ``blended`` / ``planner``, with the blend weight);
+its ADE to the episode's demonstration (mean distance over the 50 steps, normalized units) and
+the discriminator's probability that it is real (gan runs); the raw samples' satisfaction of
+the certified formula (as drawn, after smoothing, after refinement); the seconds per call.
+Then per-source counts and realism, the shares the issue's targets name, and the time per
+certified trajectory. Every certificate is re-verified independently. ``--refine-steps 0``
+turns the guided refinement off (the comparison: same model, same episodes). Last line: JSON.
 
-    python benchmarks/generate.py [--samples 16] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
-                                  [--model RUN] [--tasks N]
+    python benchmarks/generate.py --model RUN [--ltl RUN] [--episodes N] [--samples 16]
+                                  [--refine-steps 10] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import time
-from collections import Counter
+from collections import Counter, defaultdict
+
+import numpy as np
 
 from ltlkit.errors import InfeasibleError
-from ltlkit.generation import generate
-from ltlkit.monitor import check
-from ltlkit.neural import TASKS
-from ltlkit.workspace import Workspace
+from ltlkit.generation import SOURCES, generate
 
 VMAX, AMAX, DT = 0.8, 6.0, 0.1  # the README kitchen table's bounds
 
 
-def run(samples: int = 16, vmax: float = VMAX, amax: float = AMAX, dt: float = DT,
-        model: str | None = None, n_tasks: int | None = None) -> dict:
-    from ltlkit.neural.bundle import ModelBundle
+def _episodes(run: str, n: int | None) -> list:
+    from ltlkit.neural.training.experiment import read_run
+    from ltlkit.neural.training.run_data import build_data
 
-    kitchen = Workspace.kitchen()
-    tasks = TASKS[:n_tasks] if n_tasks else TASKS
-    bundle = ModelBundle.open(model) or ModelBundle()  # opened once, shared by every task
-    print(f"models: {bundle}")
+    cfg, _ = read_run(run)
+    test = build_data(cfg, progress=False).samples["test"]
+    test = [s for s in test if s.trajectory is not None]
+    return test[:n] if n else test
+
+
+def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
+        samples: int = 16, refine_steps: int = 10, vmax: float = VMAX, amax: float = AMAX,
+        dt: float = DT) -> dict:
+    from ltlkit.neural.bundle import ModelBundle, shared_embedder
+    from ltlkit.neural.data.preprocess import fit_trajectory
+
+    opened = ModelBundle.open(model)
+    assert opened is not None
+    translator = ModelBundle.open(ltl).translator if ltl else None  # type: ignore[union-attr]
+    bundle = ModelBundle(opened.generator, translator)
+    episodes = _episodes(model, n_episodes)
+    print(f"models: {bundle}; {len(episodes)} test episodes; load average "
+          f"{os.getloadavg()[0]:.2f}")
     sources: Counter[str] = Counter()
-    correct: Counter[str] = Counter()  # formula equivalent to the gold one, per source
-    weights: list[int] = []
-    seconds: list[float] = []
-    raw = smoothed = drawn = certified = gold_ok = n_correct = 0
+    ade: dict[str, list[float]] = defaultdict(list)
+    disc: dict[str, list[float]] = defaultdict(list)
+    weights, seconds = [], []
+    raw = smoothed = refined = drawn = certified = correct = 0
+    generate(episodes[0].instruction, workspace=episodes[0].workspace, n_samples=2,
+             model=bundle, vmax=vmax, amax=amax, dt=dt)  # warm-up: embedder, torch, Spot
     t_all = time.perf_counter()
-    print(f"{'task':<20} {'formula by':<10} {'gold?':>5} {'source':<10} {'w%':>4} "
-          f"{'gold sat':>8} {'sat raw':>8} {'smoothed':>9} {'s':>6}")
-    for task in tasks:
+    print(f"{'task':<20} {'gold?':>5} {'source':<10} {'w':>4} {'ADE':>6} {'D':>5} "
+          f"{'raw':>6} {'smooth':>6} {'refined':>7} {'s':>5}")
+    for ep in episodes:
+        demo = fit_trajectory(np.asarray(ep.trajectory.points)[:, :2], 50)[0]  # (50, 2)
         t0 = time.perf_counter()
         try:
-            g = generate(task.heldout[0], workspace=kitchen, n_samples=samples, vmax=vmax,
-                         amax=amax, dt=dt, model=bundle)
+            g = generate(ep.instruction, workspace=ep.workspace, start=demo[0],
+                         n_samples=samples, vmax=vmax, amax=amax, dt=dt, model=bundle,
+                         refine_steps=refine_steps)
         except InfeasibleError as exc:
             sources["none"] += 1
-            print(f"{task.label:<20} none: {str(exc).splitlines()[0]}")
+            print(f"{ep.task:<20} none: {str(exc).splitlines()[0]}")
             continue
         seconds.append(time.perf_counter() - t0)
-        is_gold = g.formula.equivalent(task.formula, semantics="finite")
-        sat_gold = check(task.formula, g.trajectory, kitchen).ok
-        weight = g.counts.get("blend_weight_pct")
+        is_gold = g.formula.equivalent(ep.formula, semantics="finite")
+        correct += is_gold
         sources[g.source] += 1
-        correct[g.source] += is_gold
-        n_correct += is_gold
-        gold_ok += sat_gold
-        if weight is not None:
-            weights.append(int(weight))
-        raw, smoothed = raw + g.counts["satisfied_raw"], smoothed + g.counts["satisfied_smoothed"]
-        drawn += g.counts["samples"]
-        certified += not g.certificate.verify(g.trajectory, kitchen) and g.certificate.ok
-        n = g.counts["samples"]
-        print(f"{task.label:<20} {g.formula_source:<10} {'yes' if is_gold else 'NO':>5} "
-              f"{g.source:<10} {'-' if weight is None else weight:>4} "
-              f"{'yes' if sat_gold else 'NO':>8} {g.counts['satisfied_raw']:>4}/{n:<3} "
-              f"{g.counts['satisfied_smoothed']:>5}/{n:<3} {seconds[-1]:6.1f}")
-    n = len(tasks)
-    print(f"bounds: vmax {vmax:g}, amax {amax:g} (per axis), dt {dt:g}; {samples} samples per "
-          f"task")
-    print("sources: " + ", ".join(f"{k} {v} (formula correct {correct[k]})"
-                                  for k, v in sorted(sources.items())))
-    print(f"formula correct (Spot-equivalent to the gold formula, finite semantics): "
-          f"{n_correct}/{n} = {100 * n_correct / n:.1f}%; trajectory satisfies the gold "
-          f"formula: {gold_ok}/{n}; certified for its own formula: {certified}/{n}")
-    print(f"blend weights (% toward the plan) of the {len(weights)} blended samples: "
-          f"{sorted(weights) if weights else 'none'}")
-    if seconds:
-        print(f"seconds per task: median {statistics.median(seconds):.2f}, "
-              f"max {max(seconds):.2f} (the first task includes loading the speech embedder)")
-    return {"benchmark": "generate", "tasks": n, "vmax": vmax, "amax": amax, "dt": dt,
-            "samples": samples, "sources": dict(sources),
-            "formula_correct_by_source": dict(correct),
-            "formula_correct_pct": 100.0 * n_correct / n,
-            "satisfies_gold_pct": 100.0 * gold_ok / n,
-            "certified_pct": 100.0 * certified / n, "blend_weight_pct": sorted(weights),
-            "samples_satisfied_raw_pct": 100.0 * raw / max(drawn, 1),
-            "samples_satisfied_smoothed_pct": 100.0 * smoothed / max(drawn, 1),
-            "seconds_median": round(statistics.median(seconds), 2) if seconds else None,
-            "seconds": round(time.perf_counter() - t_all, 1)}
+        certified += not g.certificate.verify(g.trajectory, ep.workspace) and g.certificate.ok
+        pts = np.asarray(g.trajectory.points)
+        a = float(np.linalg.norm(pts - demo, axis=-1).mean()) if pts.shape == demo.shape \
+            else float("nan")
+        ade[g.source].append(a)
+        speech = shared_embedder().encode([ep.instruction])[0]
+        d = bundle.generator.discriminator_score(g.task or ep.task, speech, pts[None]) \
+            if g.task and pts.shape == demo.shape else None
+        if d is not None:
+            disc[g.source].append(float(d[0]))
+        if g.blend_weight is not None:
+            weights.append(g.blend_weight)
+        n = g.counts
+        raw, smoothed = raw + n["satisfied_raw"], smoothed + n["satisfied_smoothed"]
+        refined += n.get("satisfied_refined", 0)
+        drawn += n["samples"]
+        w = "-" if g.blend_weight is None else f"{g.blend_weight:.1f}"
+        print(f"{ep.task:<20} {'yes' if is_gold else 'NO':>5} {g.source:<10} {w:>4} {a:6.3f} "
+              f"{'-' if d is None else f'{d[0]:.2f}':>5} {n['satisfied_raw']:>3}/{n['samples']:<2} "
+              f"{n['satisfied_smoothed']:>3}/{n['samples']:<2} "
+              f"{n.get('satisfied_refined', 0):>4}/{n.get('refined', 0):<2} {seconds[-1]:5.2f}")
+    total = time.perf_counter() - t_all
+    n_ep = len(episodes)
+    neural = sources["generator"] + sources["refined"]
+    print(f"bounds: vmax {vmax:g}, amax {amax:g} (per axis), dt {dt:g}; {samples} samples, "
+          f"{refine_steps} refinement steps; load average {os.getloadavg()[0]:.2f}")
+    for s in (*SOURCES, "none"):
+        if sources[s]:
+            d_text = f", D {statistics.mean(disc[s]):.2f}" if disc[s] else ""
+            print(f"  {s:<10} {sources[s]:>4} ({100 * sources[s] / n_ep:5.1f}%)  ADE "
+                  f"{np.nanmean(ade[s]) if ade[s] else float('nan'):.3f}{d_text}")
+    print(f"raw samples satisfying the certified formula: {raw}/{drawn} = "
+          f"{100 * raw / max(drawn, 1):.1f}% (after smoothing {100 * smoothed / max(drawn, 1):.1f}%"
+          f"; refined ones verified {refined})")
+    print(f"certified outputs from generator or refined: {neural}/{n_ep} = "
+          f"{100 * neural / n_ep:.1f}%; certified: {certified}/{n_ep}; formula correct: "
+          f"{correct}/{n_ep} = {100 * correct / n_ep:.1f}%")
+    per = total / max(certified, 1)
+    print(f"seconds per certified trajectory: {per:.3f} (median call "
+          f"{statistics.median(seconds) if seconds else float('nan'):.3f})")
+    return {"benchmark": "generate", "model": str(model), "episodes": n_ep,
+            "samples": samples, "refine_steps": refine_steps,
+            "vmax": vmax, "amax": amax, "dt": dt, "sources": dict(sources),
+            "raw_satisfied_pct": round(100 * raw / max(drawn, 1), 1),
+            "smoothed_satisfied_pct": round(100 * smoothed / max(drawn, 1), 1),
+            "neural_source_pct": round(100 * neural / n_ep, 1),
+            "certified_pct": round(100 * certified / n_ep, 1),
+            "formula_correct_pct": round(100 * correct / n_ep, 1),
+            "ade_by_source": {k: round(float(np.nanmean(v)), 4) for k, v in ade.items()},
+            "disc_by_source": {k: round(statistics.mean(v), 3) for k, v in disc.items() if v},
+            "blend_weights": sorted(weights),
+            "seconds_per_certified": round(per, 3),
+            "load_average": round(os.getloadavg()[0], 2)}
 
 
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--model", required=True, help="a trained gan or staged run folder")
+    p.add_argument("--ltl", default=None, help="a trained ltl run folder (default: zero-shot)")
+    p.add_argument("--episodes", type=int, default=None, help="only the first N test episodes")
     p.add_argument("--samples", type=int, default=16)
+    p.add_argument("--refine-steps", type=int, default=10)
     p.add_argument("--vmax", type=float, default=VMAX)
     p.add_argument("--amax", type=float, default=AMAX)
     p.add_argument("--dt", type=float, default=DT)
-    p.add_argument("--model", default=None, help="a trained run folder (default: the cache)")
-    p.add_argument("--tasks", type=int, default=None, help="only the first N tasks")
     a = p.parse_args()
-    print(json.dumps(run(a.samples, a.vmax, a.amax, a.dt, a.model, a.tasks)))
+    print(json.dumps(run(a.model, a.ltl, a.episodes, a.samples, a.refine_steps, a.vmax,
+                         a.amax, a.dt)))
