@@ -31,7 +31,7 @@ from collections import Counter, defaultdict
 
 import numpy as np
 
-from ltlkit.errors import InfeasibleError
+from ltlkit.errors import FormulaError, InfeasibleError
 from ltlkit.generation import SOURCES, generate
 
 VMAX, AMAX, DT = 0.8, 6.0, 0.1  # the README kitchen table's bounds
@@ -77,8 +77,8 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             g = generate(ep.instruction, workspace=ep.workspace, start=demo[0],
                          n_samples=samples, vmax=vmax, amax=amax, dt=dt, model=bundle,
                          refine_steps=refine_steps)
-        except InfeasibleError as exc:
-            sources["none"] += 1
+        except (InfeasibleError, FormulaError) as exc:  # no trajectory, or a formula that
+            sources["none"] += 1  # names a proposition this layout lacks (so: not the gold)
             print(f"{ep.task:<20} none: {str(exc).splitlines()[0]}")
             continue
         seconds.append(time.perf_counter() - t0)
