@@ -359,6 +359,40 @@ def test_load_generator_samples_absolute_trajectories(runs):
         load_generator(runs["ltl"][0])
 
 
+def test_guided_refinement_raises_satisfaction_of_a_tiny_trained_generator(runs):
+    """The tiny (3-epoch) generator's samples, smoothed, rarely satisfy their task's formula;
+    a few projected-gradient steps on the surrogate make more of them satisfy it, inside the
+    bounds, and close to where they were."""
+    from ltlkit import Monitor
+    from ltlkit.neural.data.tasks import TASKS
+    from ltlkit.neural.evaluation.surrogate import Surrogate, refine
+    from ltlkit.neural.pretrained import load_generator
+    from ltlkit.synthesis import Smoother
+    from ltlkit.synthesis.smoother import motion_stats
+    from ltlkit.workspace import Workspace
+
+    kitchen = Workspace.kitchen()
+    gen = load_generator(runs["gan"][0])
+    before = after = total = 0
+    moved = []
+    for t in TASKS[:8]:
+        raw = gen.sample(t.label, None, (0.1, 0.1), n_samples=8, seed=0, workspace=kitchen)
+        pts = np.asarray(Smoother(50, 0.1, 1.0, 8.0).project(raw).points)
+        monitor = Monitor(t.formula, "finite", aps=kitchen.aps)
+        before += int(monitor.check_batch(kitchen.label(pts)).satisfied.sum())
+        r = refine(pts, Surrogate(t.formula, kitchen), dt=0.1, vmax=1.0, amax=8.0, steps=40)
+        after += int(monitor.check_batch(kitchen.label(r.points)).satisfied.sum())
+        total += len(pts)
+        speed, accel = motion_stats(r.points, 0.1)
+        assert np.all(speed <= 1.0 + 1e-9) and np.all(accel <= 8.0 + 1e-9)
+        moved.append(r.displacement)
+    moved_all = np.concatenate(moved)
+    print(f"tiny generator: satisfied {before}/{total} smoothed, {after}/{total} refined; "
+          f"displacement median {np.median(moved_all):.3f}, max {moved_all.max():.3f}")
+    assert np.median(moved_all) < 0.1 and moved_all.max() < 1.2  # 40 steps of at most 0.03
+    assert after > before
+
+
 def test_load_ltl_model_translates_to_formulas(runs):
     from ltlkit.formula import Formula
     from ltlkit.neural.pretrained import load_ltl_model
