@@ -25,12 +25,13 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["from_dict", "load", "parse_text", "save"]
 
 _TOP = {"name", "description", "bounds", "regions", "dim"}
-_COMMON = {"name", "kind", "props", "color"}
+_COMMON = {"name", "kind", "props", "color", "aliases", "description"}
 _SHAPE = {"box": {"lo", "hi"}, "disc": {"center", "radius"}, "ball": {"center", "radius"},
           "polygon": {"vertices"}}
 MAX_BYTES = 4 << 20  # the largest workspace file read (4 MiB)
 MAX_NAME = 128  # characters in a workspace, region or proposition name
 MAX_TEXT = 4096  # characters in a description or color
+MAX_ALIASES = 64  # aliases of one region
 _short = _io.short
 
 
@@ -183,6 +184,21 @@ def _region(entry: Any, where: str) -> Region:
     color = entry.get("color")
     if color is not None:
         _text(color, f"{label}: field 'color'", MAX_TEXT)
+    aliases = entry.get("aliases", [])
+    if isinstance(aliases, str):
+        aliases = [aliases]
+    if not isinstance(aliases, list):
+        raise WorkspaceError(f"{label}: field 'aliases': must be a list of strings, got "
+                             f"{_short(aliases)}")
+    if len(aliases) > MAX_ALIASES:
+        raise WorkspaceError(f"{label}: field 'aliases': at most {MAX_ALIASES} aliases, got "
+                             f"{len(aliases)}")
+    for i, a in enumerate(aliases):
+        _text(a, f"{label}: field 'aliases'[{i}]", MAX_NAME)
+        if not a.strip():
+            raise WorkspaceError(f"{label}: field 'aliases'[{i}]: must not be empty")
+    description = _text(entry.get("description", ""), f"{label}: field 'description'",
+                        MAX_TEXT)
     for key in _SHAPE[kind] - {"radius"}:
         if not isinstance(entry[key], list):
             raise WorkspaceError(f"{label}: field {key!r}: must be a list")
@@ -198,7 +214,8 @@ def _region(entry: Any, where: str) -> Region:
         shape["vertices"] = tuple(tuple(_numbers(v, f"{label}: vertices[{i}]", count=2))
                                   for i, v in enumerate(shape["vertices"]))
     try:
-        return Region(entry["name"], entry["kind"], props=tuple(props), color=color, **shape)
+        return Region(entry["name"], entry["kind"], props=tuple(props), color=color,
+                      aliases=tuple(aliases), description=description, **shape)
     except (WorkspaceError, OverflowError) as exc:
         raise WorkspaceError(f"{label}: {_clip(str(exc))}") from None
 

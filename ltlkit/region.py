@@ -57,8 +57,10 @@ class Region:
     ``kind="disc"`` (alias ``"ball"``) needs ``center`` and ``radius > 0``;
     ``kind="polygon"`` needs ``vertices``, at least three 2-D points of a convex polygon with
     positive area (stored counter-clockwise). ``props`` are extra propositions true inside the
-    region; ``color`` is a plotting hint. Invalid shapes raise
-    :class:`~ltlkit.errors.WorkspaceError`.
+    region; ``color`` is a plotting hint. ``aliases`` are other ways people name the region
+    ("chopping board" for ``cutting_board``) and ``description`` says what it is in words; both
+    serve :func:`ltlkit.translate` only (grounding utterances) and are not propositions. Invalid
+    shapes or fields raise :class:`~ltlkit.errors.WorkspaceError`.
     """
 
     name: str
@@ -70,6 +72,8 @@ class Region:
     vertices: tuple[tuple[float, float], ...] | None = None
     props: tuple[str, ...] = ()
     color: str | None = None
+    aliases: tuple[str, ...] = ()
+    description: str = ""
 
     def __post_init__(self) -> None:
         why = check_ap_name(self.name)
@@ -97,6 +101,27 @@ class Region:
         if len(set(props)) != len(props) or self.name in props:
             raise WorkspaceError(f"region {self.name!r}: props repeat a name: {list(props)}")
         object.__setattr__(self, "props", props)
+        self._check_words()
+
+    def _check_words(self) -> None:
+        """``aliases``: distinct non-empty strings; ``description``: a string."""
+        aliases = (self.aliases,) if isinstance(self.aliases, str) else self.aliases
+        if not isinstance(aliases, (tuple, list)):
+            raise WorkspaceError(f"region {self.name!r}: aliases: must be a list of strings, "
+                                 f"got {type(aliases).__name__}")
+        clean = []
+        for a in aliases:
+            if not isinstance(a, str) or not a.strip():
+                raise WorkspaceError(f"region {self.name!r}: aliases: each alias must be a "
+                                     f"non-empty string, got {a!r:.80}")
+            clean.append(" ".join(a.split()))
+        if len({a.lower() for a in clean}) != len(clean):
+            raise WorkspaceError(f"region {self.name!r}: aliases: an alias is given twice: "
+                                 f"{clean!r:.160}")
+        if not isinstance(self.description, str):
+            raise WorkspaceError(f"region {self.name!r}: description: must be a string, got "
+                                 f"{type(self.description).__name__}")
+        object.__setattr__(self, "aliases", tuple(clean))
 
     def _check_box(self) -> None:
         lo = _vector(self.lo, f"region {self.name!r}: lo")
@@ -160,25 +185,30 @@ class Region:
 
     @classmethod
     def box(cls, name: str, lo: Sequence[float], hi: Sequence[float], *,
-            props: Iterable[str] = (), color: str | None = None) -> Region:
+            props: Iterable[str] = (), color: str | None = None,
+            aliases: Iterable[str] = (), description: str = "") -> Region:
         """An axis-aligned box ``lo <= x <= hi``."""
-        return cls(name, "box", lo=tuple(lo), hi=tuple(hi), props=tuple(props), color=color)
+        return cls(name, "box", lo=tuple(lo), hi=tuple(hi), props=tuple(props), color=color,
+                   aliases=tuple(aliases), description=description)
 
     @classmethod
     def disc(cls, name: str, center: Sequence[float], radius: float, *,
-             props: Iterable[str] = (), color: str | None = None) -> Region:
+             props: Iterable[str] = (), color: str | None = None,
+             aliases: Iterable[str] = (), description: str = "") -> Region:
         """A disc (a ball in 3-D) ``|x - center| <= radius``."""
         return cls(name, "disc", center=tuple(center), radius=radius, props=tuple(props),
-                   color=color)
+                   color=color, aliases=tuple(aliases), description=description)
 
     @classmethod
     def polygon(cls, name: str, vertices: Sequence[Sequence[float]], *,
-                props: Iterable[str] = (), color: str | None = None) -> Region:
+                props: Iterable[str] = (), color: str | None = None,
+                aliases: Iterable[str] = (), description: str = "") -> Region:
         """A convex polygon (2-D) given by its vertices in either orientation."""
         pts = tuple((float(v[0]), float(v[1])) if len(v) == 2 else tuple(v)
                     for v in vertices)
         return cls(name, "polygon", vertices=pts,  # type: ignore[arg-type]
-                   props=tuple(props), color=color)
+                   props=tuple(props), color=color, aliases=tuple(aliases),
+                   description=description)
 
     # -- geometry ------------------------------------------------------------------------
 
@@ -296,4 +326,8 @@ class Region:
             doc["props"] = list(self.props)
         if self.color:
             doc["color"] = self.color
+        if self.aliases:
+            doc["aliases"] = list(self.aliases)
+        if self.description:
+            doc["description"] = self.description
         return doc

@@ -249,11 +249,12 @@ class Workspace:
 
     def content_hash(self) -> str:
         """SHA-256 (hex) of the canonical JSON of the geometry and propositions (names,
-        kinds, coordinates, props, bounds; not colours or description)."""
+        kinds, coordinates, props, bounds; not colours, aliases or descriptions)."""
         doc = self.to_dict()
         doc.pop("description", None)
         for r in doc["regions"]:
-            r.pop("color", None)
+            for key in ("color", "aliases", "description"):
+                r.pop(key, None)
         text = json.dumps(doc, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()
 
