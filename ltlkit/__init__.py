@@ -29,6 +29,9 @@ _EXPORTS = {
     "Certificate": "ltlkit.certificate",
     "generate": "ltlkit.generation",
     "Generation": "ltlkit.generation",
+    "translate": "ltlkit.translation",
+    "Translation": "ltlkit.neural.translation.pipeline",
+    "GroundingError": "ltlkit.errors",
     "LtlkitError": "ltlkit.errors",
     "FormulaSyntaxError": "ltlkit.errors",
     "FormulaError": "ltlkit.errors",
@@ -52,6 +55,7 @@ __all__ = [
     "Trajectory", "TrajectoryError", "TranslationError", "Verdict", "Workspace",
     "WorkspaceError", "__version__", "check", "generate", "parse",
 ]
+__all__ += ["GroundingError", "Translation", "translate"]
 
 
 __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
@@ -65,6 +69,7 @@ if TYPE_CHECKING:  # pragma: no cover
         DataError,
         FormulaError,
         FormulaSyntaxError,
+        GroundingError,
         InfeasibleError,
         InternalError,
         LtlkitError,
@@ -78,5 +83,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.generation import Generation, generate
     from ltlkit.grammar.lexer import LtlWarning
     from ltlkit.monitor import Monitor, Verdict, check
+    from ltlkit.neural.translation.pipeline import Translation
     from ltlkit.trajectory import Trace, Trajectory
+    from ltlkit.translation import translate
     from ltlkit.workspace import Region, Workspace

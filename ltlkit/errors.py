@@ -15,6 +15,7 @@ __all__ = [
     "DataError",
     "FormulaError",
     "FormulaSyntaxError",
+    "GroundingError",
     "InfeasibleError",
     "InternalError",
     "LtlkitError",
@@ -123,6 +124,15 @@ class MissingDependencyError(LtlkitError, ImportError):
             install = f"pip install 'ltlkit[{extra}]'"
         message = f"{package} is required for this feature: {install}"
         super().__init__(message + (f", or {alternative}" if alternative else ""), name=package)
+
+
+class GroundingError(LtlkitError, ValueError):
+    """An instruction whose words cannot be tied to the given propositions (a span that
+    grounds nowhere, none at all, or too many); ``spans`` lists the spans concerned."""
+
+    def __init__(self, message: str, spans: Sequence[str] = ()) -> None:
+        self.spans = tuple(spans)
+        super().__init__(message)
 
 
 class InternalError(LtlkitError, RuntimeError):

@@ -22,7 +22,7 @@ from ltlkit.errors import LtlkitError
 __all__ = ["build_parser", "main"]
 
 COMMANDS = ("parse", "check", "automaton", "plan", "smooth", "data", "train", "evaluate",
-            "generate", "demo")
+            "generate", "demo", "translate")
 
 
 def build_parser() -> argparse.ArgumentParser:

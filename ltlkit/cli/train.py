@@ -1,4 +1,8 @@
-"""``ltlkit train {ltl,staged,gan}``: train one model on the kitchen dataset into a run folder.
+"""``ltlkit train {ltl,staged,gan,translator}``: train one model into a run folder.
+
+``translator`` trains the open-vocabulary instruction→LTL models of ``ltlkit translate``
+(lifted seq2seq and span tagger, on the embedded Lang2LTL pairs and kitchen templates);
+``--fast`` is the small configuration of the cached default; ``--epochs`` and ``--seed`` apply.
 
 The run folder gets ``config.json``, ``metrics.csv`` (one row per epoch), ``checkpoint.pt``
 (resumable), ``model.safetensors`` (final weights), ``test.json`` (held-out metrics) and plots.
@@ -20,9 +24,10 @@ RUN_FILES = ("meta.json", "scaler.json", "metrics.csv", "checkpoint.pt", "model.
 def register(sub: Any) -> None:
     p = sub.add_parser("train", help="train an instruction→LTL, staged or adversarial model",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("kind", choices=("ltl", "staged", "gan"),
+    p.add_argument("kind", choices=("ltl", "staged", "gan", "translator"),
                    help="ltl: instruction→LTL; staged: LTL→trajectory; "
-                        "gan: intent→trajectory")
+                        "gan: intent→trajectory; translator: open-vocabulary "
+                        "instruction→LTL (ltlkit translate)")
     p.add_argument("--out", required=True, metavar="RUN", help="run folder, e.g. runs/gan")
     p.add_argument("--epochs", type=int, default=None, metavar="N", help="override epochs")
     p.add_argument("--config", default=None, metavar="FILE",
@@ -43,6 +48,8 @@ def register(sub: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     # idle OpenMP threads sleep instead of spinning: ~10x faster on shared CPUs (before torch)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    if args.kind == "translator":
+        return _translator(args)
     from ltlkit.cli._common import Input, Output, check_outputs
 
     # before the dataset and training; config.json is rewritten from --config (resolved), so
@@ -72,4 +79,36 @@ def run(args: argparse.Namespace) -> int:
     for key, value in result.items():
         if isinstance(value, float):
             print(f"  {key:24s} {value:.4f}")
+    return 0
+
+
+def _translator(args: argparse.Namespace) -> int:
+    """``ltlkit train translator --out RUN [--fast] [--epochs N] [--seed S]``."""
+    from ltlkit.cli._common import Output, check_outputs
+    from ltlkit.errors import ConfigError
+
+    for flag, value in (("--config", args.config), ("--n-samples", args.n_samples)):
+        if value is not None:
+            raise ConfigError(f"{flag} does not apply to the translator")
+    if args.resume:
+        raise ConfigError("--resume does not apply to the translator (it trains in minutes)")
+    from ltlkit.neural.translation.train import FAST, RUN_FILES, TrainConfig, train_translator
+
+    check_outputs(Output("--out", args.out, folder=True, writes=RUN_FILES))
+    fields: dict[str, Any] = dict(FAST) if args.fast else {}
+    if args.epochs is not None:
+        fields["epochs"] = args.epochs
+    if args.seed is not None:
+        fields["seed"] = args.seed
+    from ltlkit._progress import progress_lines
+
+    with progress_lines():
+        result = train_translator(args.out, TrainConfig(**fields),
+                                  progress_bar=not args.no_progress)
+    if args.json:
+        print(json.dumps(result, indent=2, sort_keys=True))
+        return 0
+    print(f"trained translator into {args.out} ({result['train_time_s']:.0f} s)")
+    for key, value in result.items():
+        print(f"  {key:24s} {value:.4f}" if isinstance(value, float) else f"  {key:24s} {value}")
     return 0

@@ -1,0 +1,351 @@
+"""Training the translator (``ltlkit train translator --out RUN``) and the cached default.
+
+A run folder holds ``config.json`` (model sizes, training settings, the split), ``meta.json``
+(vocabularies), ``model.safetensors`` (both models' weights, no pickle) and ``metrics.csv``
+(one row per epoch: losses, validation token accuracy). The epoch with the best validation
+loss is kept; the test split is not read here.
+
+Data: the Lang2LTL pairs of the chosen split's ``train`` part (by utterance, or all pattern
+types but ``held_patterns``) and the kitchen templates' training phrasings, re-augmented every
+epoch (articles, disfluencies; the templates also reorder clauses). The tagger sees the same
+utterances with names of one to four words put in for the placeholders.
+"""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import logging
+import os
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from ltlkit._io import atomic_path, atomic_write
+from ltlkit._progress import progress
+from ltlkit.errors import CheckpointError, ConfigError
+from ltlkit.neural.translation import data as D
+from ltlkit.neural.translation.model import (
+    TAGS,
+    LiftedSeq2Seq,
+    ModelConfig,
+    SpanTagger,
+    Vocab,
+    tagger_inputs,
+)
+
+__all__ = ["RUN_FILES", "TrainConfig", "TranslatorModels", "default_translator_dir",
+           "load_run", "train_default", "train_translator"]
+
+log = logging.getLogger(__name__)
+RUN_FILES = ("config.json", "meta.json", "model.safetensors", "metrics.csv")
+DEFAULT_NAME = "translator-default"
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings (defaults: the ``ltlkit train translator`` run)."""
+
+    epochs: int = 20  # passes over the (re-augmented) training pairs
+    batch_size: int = 64  # pairs per step
+    lr: float = 1e-3  # AdamW learning rate, decayed linearly to 5% of it
+    weight_decay: float = 0.01  # AdamW weight decay
+    label_smoothing: float = 0.05  # on the formula tokens
+    templates: int = 800  # kitchen template pairs added to the training data
+    split: str = "utterance"  # "utterance" (train/val/test by utterance) or "pattern"
+    held_patterns: tuple[str, ...] = ()  # pattern types kept out when split == "pattern"
+    seed: int = 0  # weights, augmentation and split
+    threads: int = 2  # torch CPU threads
+    lang2ltl: bool = True  # include the embedded Lang2LTL pairs
+    model: ModelConfig = field(default_factory=ModelConfig)
+
+    def to_dict(self) -> dict[str, Any]:
+        doc = asdict(self)
+        doc["held_patterns"] = list(self.held_patterns)
+        return doc
+
+    @classmethod
+    def from_dict(cls, doc: dict[str, Any]) -> TrainConfig:
+        doc = dict(doc)
+        unknown = sorted(set(doc) - set(cls.__dataclass_fields__))
+        if unknown:
+            raise ConfigError(f"translator training config: unknown field {unknown[0]!r}")
+        model = ModelConfig.from_dict(doc.pop("model", {}))
+        doc["held_patterns"] = tuple(doc.get("held_patterns", ()))
+        return cls(model=model, **doc)
+
+
+#: a configuration small enough to train in about a minute (the cached default)
+FAST = {"epochs": 10, "templates": 500}
+
+
+class TranslatorModels(nn.Module):
+    """The seq2seq and the tagger, saved together."""
+
+    def __init__(self, src_vocab: Vocab, tag_vocab: Vocab, cfg: ModelConfig) -> None:
+        super().__init__()
+        from ltlkit.grammar import LTLTokenizer
+
+        self.src_vocab, self.tag_vocab, self.cfg = src_vocab, tag_vocab, cfg
+        self.tokenizer = LTLTokenizer(D.PLACEHOLDERS)
+        self.seq2seq = LiftedSeq2Seq(len(src_vocab), self.tokenizer.vocab_size, cfg)
+        self.tagger = SpanTagger(len(tag_vocab), cfg)
+
+
+def default_translator_dir() -> Path:
+    """``$LTLKIT_CACHE/runs/translator-default`` (or under ``~/.cache/ltlkit``)."""
+    base = os.environ.get("LTLKIT_CACHE") or Path.home() / ".cache" / "ltlkit"
+    return Path(base) / "runs" / DEFAULT_NAME
+
+
+def split_pairs(cfg: TrainConfig) -> dict[str, list[D.LiftedPair]]:
+    """The Lang2LTL pairs of the run's split: ``train``, ``val`` and ``test`` lists."""
+    if not cfg.lang2ltl:
+        return {"train": [], "val": [], "test": []}
+    pairs = D.lang2ltl_pairs()
+    if cfg.split == "utterance":
+        idx = D.utterance_split(pairs, seed=cfg.seed)
+    elif cfg.split == "pattern":
+        if not cfg.held_patterns:
+            raise ConfigError("split 'pattern' needs held_patterns")
+        held = D.pattern_split(pairs, cfg.held_patterns)
+        rest = [pairs[i] for i in held["train"]]
+        inner = D.utterance_split(rest, seed=cfg.seed, val=0.1, test=0.0)
+        return {"train": [rest[i] for i in inner["train"]],
+                "val": [rest[i] for i in inner["val"]],
+                "test": [pairs[i] for i in held["test"]]}
+    else:
+        raise ConfigError(f"split must be 'utterance' or 'pattern', got {cfg.split!r}")
+    return {k: [pairs[i] for i in v] for k, v in idx.items()}
+
+
+def _vocabs(train: Sequence[D.LiftedPair]) -> tuple[Vocab, Vocab]:
+    words: dict[str, None] = dict.fromkeys(D.SLOTS)
+    for p in train:
+        words.update(dict.fromkeys(p.words))
+    for extra in (D._ARTICLES, D._FILLERS, D._TAILS, ("uh", "um", "er")):
+        for phrase in extra:
+            words.update(dict.fromkeys(phrase.split()))
+    tag_words = [w for w in words if w not in D.SLOTS]
+    return Vocab(words), Vocab(tag_words)
+
+
+def _names_pool() -> tuple[str, ...]:
+    from ltlkit.workspace import Workspace
+
+    kitchen = Workspace.kitchen()
+    extra = [r.name.replace("_", " ") for r in kitchen.regions]
+    extra += [a for r in kitchen.regions for a in r.aliases]
+    return tuple(D.TRAIN_NAMES) + tuple(extra)
+
+
+_TARGETS: dict[str, list[int]] = {}
+
+
+def _target(models: TranslatorModels, formula: str) -> list[int]:
+    """Token ids of a lifted formula (memoized: parsing costs more than a training step)."""
+    ids = _TARGETS.get(formula)
+    if ids is None:
+        ids = _TARGETS[formula] = models.tokenizer.encode(formula)
+    return ids
+
+
+def _buckets(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Batches of similar length (little padding), in random order: sort by length plus
+    noise, cut, shuffle the batches."""
+    order = np.argsort(lengths + rng.uniform(0, 6, size=len(lengths)), kind="stable")
+    chunks = [order[i:i + size] for i in range(0, len(order), size)]
+    return [chunks[i] for i in rng.permutation(len(chunks))]
+
+
+def _batch(pairs: Sequence[D.LiftedPair], models: TranslatorModels, rng: np.random.Generator,
+           names: Sequence[str]) -> dict[str, torch.Tensor]:
+    cfg = models.cfg
+    src_rows, tgt_rows, tag_words, tag_labels = [], [], [], []
+    for p in pairs:
+        words = D.augment(p, rng)
+        src_rows.append(models.src_vocab.ids(words)[: cfg.max_src])
+        tgt_rows.append(_target(models, p.formula)[: cfg.max_tgt])
+        chosen = [names[int(rng.integers(len(names)))] for _ in D.SLOTS]
+        w, t = D.ground(words, chosen)
+        tag_words.append(w)
+        tag_labels.append([TAGS.index(x) for x in t])
+    S = max(len(r) for r in src_rows)
+    T = max(len(r) for r in tgt_rows)
+    src = torch.zeros((len(pairs), S), dtype=torch.long)
+    tgt = torch.zeros((len(pairs), T), dtype=torch.long)
+    for i, (s, t) in enumerate(zip(src_rows, tgt_rows, strict=True)):
+        src[i, : len(s)] = torch.tensor(s)
+        tgt[i, : len(t)] = torch.tensor(t)
+    ids, grams, offsets = tagger_inputs(tag_words, models.tag_vocab)
+    labels = torch.full(ids.shape, -100, dtype=torch.long)
+    for i, row in enumerate(tag_labels):
+        labels[i, : len(row)] = torch.tensor(row)
+    return {"src": src, "tgt": tgt, "tag_ids": ids, "grams": grams, "offsets": offsets,
+            "labels": labels}
+
+
+def _losses(models: TranslatorModels, b: dict[str, torch.Tensor], smoothing: float
+            ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    logits = models.seq2seq(b["src"], b["tgt"][:, :-1])
+    gold = b["tgt"][:, 1:]
+    seq = nn.functional.cross_entropy(logits.reshape(-1, logits.shape[-1]), gold.reshape(-1),
+                                      ignore_index=0, label_smoothing=smoothing)
+    tag_logits = models.tagger(b["tag_ids"], b["grams"], b["offsets"])
+    tag = nn.functional.cross_entropy(tag_logits.reshape(-1, len(TAGS)),
+                                      b["labels"].reshape(-1), ignore_index=-100)
+    mask = gold != 0
+    acc = ((logits.argmax(-1) == gold) & mask).sum() / mask.sum().clamp(min=1)
+    return seq, tag, acc
+
+
+def save_weights(models: nn.Module, path: Path) -> None:
+    from safetensors.torch import save_file
+
+    with atomic_path(path, error=CheckpointError) as tmp:
+        save_file({k: v.detach().contiguous() for k, v in models.state_dict().items()},
+                  str(tmp))
+
+
+def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
+                     progress_bar: bool = True) -> dict[str, Any]:
+    """Train both models into the run folder ``out``; returns a summary (times, best epoch,
+    validation token accuracy)."""
+    cfg = cfg or TrainConfig()
+    if cfg.epochs < 1 or cfg.batch_size < 1:
+        raise ConfigError(f"epochs and batch_size must be >= 1, got {cfg.epochs}, "
+                          f"{cfg.batch_size}")
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(max(1, cfg.threads))
+    torch.manual_seed(cfg.seed)
+    rng = np.random.default_rng(cfg.seed)
+    parts = split_pairs(cfg)
+    train = list(parts["train"]) + D.template_pairs("train", n=cfg.templates, seed=cfg.seed)
+    val = list(parts["val"]) or D.template_pairs("train", n=100, seed=cfg.seed + 1)
+    src_vocab, tag_vocab = _vocabs(train)
+    models = TranslatorModels(src_vocab, tag_vocab, cfg.model)
+    names = _names_pool()
+    opt = torch.optim.AdamW(models.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
+    steps = cfg.epochs * ((len(train) + cfg.batch_size - 1) // cfg.batch_size)
+    sched = torch.optim.lr_scheduler.LambdaLR(
+        opt, lambda s: max(0.05, 1.0 - s / max(steps, 1)))
+    lengths = np.array([len(p.words) + 2 * len(_target(models, p.formula)) for p in train])
+    val_rng = np.random.default_rng(cfg.seed + 99)
+    val_batches = [_batch(val[i:i + 128], models, val_rng, names)
+                   for i in range(0, len(val), 128)]
+    rows, best, best_state = [], (float("inf"), 0), None
+    start = time.perf_counter()
+    bar = progress(range(cfg.epochs), desc="training translator", unit="epoch",
+                   enabled=progress_bar, start_line=False)
+    for epoch in bar:
+        models.train()
+        tot = [0.0, 0.0, 0]
+        for chunk in _buckets(lengths, cfg.batch_size, rng):
+            b = _batch([train[j] for j in chunk], models, rng, names)
+            seq, tag, _ = _losses(models, b, cfg.label_smoothing)
+            opt.zero_grad()
+            (seq + tag).backward()
+            nn.utils.clip_grad_norm_(models.parameters(), 1.0)
+            opt.step()
+            sched.step()
+            tot[0] += float(seq.detach())
+            tot[1] += float(tag.detach())
+            tot[2] += 1
+        models.eval()
+        with torch.no_grad():
+            vals = [_losses(models, b, 0.0) for b in val_batches]
+        v_seq = float(np.mean([float(v[0]) for v in vals]))
+        v_tag = float(np.mean([float(v[1]) for v in vals]))
+        v_acc = float(np.mean([float(v[2]) for v in vals]))
+        rows.append({"epoch": epoch + 1, "train_seq_loss": tot[0] / tot[2],
+                     "train_tag_loss": tot[1] / tot[2], "val_seq_loss": v_seq,
+                     "val_tag_loss": v_tag, "val_token_acc": v_acc})
+        if hasattr(bar, "set_postfix"):
+            bar.set_postfix(loss=f"{tot[0] / tot[2]:.3f}", val=f"{v_seq:.3f}")
+        _write_metrics(out, rows)
+        if v_seq + v_tag < best[0]:
+            best = (v_seq + v_tag, epoch + 1)
+            best_state = {k: v.detach().clone() for k, v in models.state_dict().items()}
+    train_time = time.perf_counter() - start
+    if best_state is not None:
+        models.load_state_dict(best_state)
+    save_weights(models, out / "model.safetensors")
+    meta = {"src_vocab": src_vocab.to_list(), "tag_vocab": tag_vocab.to_list(),
+            "placeholders": list(D.PLACEHOLDERS), "format": 1}
+    atomic_write(out / "meta.json", json.dumps(meta) + "\n", error=CheckpointError)
+    summary = {"train_time_s": train_time, "best_epoch": best[1],
+               "val_token_acc": rows[best[1] - 1]["val_token_acc"] if rows else 0.0,
+               "n_train": len(train), "n_val": len(val), "n_test": len(parts["test"])}
+    doc = {"kind": "translator", "train": cfg.to_dict(), "summary": summary}
+    atomic_write(out / "config.json", json.dumps(doc, indent=2, sort_keys=True) + "\n",
+                 error=CheckpointError)
+    return summary
+
+
+def _write_metrics(out: Path, rows: list[dict[str, Any]]) -> None:
+    """``metrics.csv`` so far (rewritten after every epoch)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(rows[0]) if rows else ["epoch"])
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write(out / "metrics.csv", buf.getvalue(), error=CheckpointError)
+
+
+def load_run(run: str | Path) -> tuple[TranslatorModels, TrainConfig]:
+    """The models of a translator run folder (eval mode) and its training config."""
+    from safetensors import SafetensorError
+    from safetensors.torch import load_file
+
+    from ltlkit import _io
+
+    run = Path(run)
+    try:
+        doc = _io.loads_json(_io.read_text(run / "config.json", CheckpointError),
+                             CheckpointError)
+        meta = _io.loads_json(_io.read_text(run / "meta.json", CheckpointError),
+                              CheckpointError)
+    except CheckpointError as exc:
+        raise CheckpointError(f"{run}: not a translator run ({exc})") from None
+    if not isinstance(doc, dict) or doc.get("kind") != "translator":
+        raise CheckpointError(f"{run}/config.json: not a translator run (kind "
+                              f"{doc.get('kind') if isinstance(doc, dict) else None!r})")
+    try:
+        cfg = TrainConfig.from_dict(doc["train"])
+        models = TranslatorModels(Vocab(meta["src_vocab"]), Vocab(meta["tag_vocab"]),
+                                  cfg.model)
+    except (KeyError, TypeError, ConfigError) as exc:
+        raise CheckpointError(f"{run}: malformed translator run ({exc})") from None
+    try:
+        state = load_file(str(run / "model.safetensors"))
+        models.load_state_dict(state)
+    except (FileNotFoundError, SafetensorError, OSError, RuntimeError) as exc:
+        raise CheckpointError(f"{run}/model.safetensors: cannot load weights ({exc})") from None
+    models.eval()
+    return models, cfg
+
+
+def train_default(*, progress_bar: bool = True) -> Path:
+    """Train the default translator once into :func:`default_translator_dir` (the small
+    :data:`FAST` configuration: about a minute or two on two cores) and return its folder."""
+    run = default_translator_dir()
+    if (run / "model.safetensors").is_file() and (run / "config.json").is_file():
+        return run
+    log.warning("training the default translator once into %s (about a minute or two)", run)
+    cfg = TrainConfig(**FAST)  # type: ignore[arg-type]
+    tmp = run.with_name(run.name + f".tmp{os.getpid()}")
+    train_translator(tmp, cfg, progress_bar=progress_bar)
+    run.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        os.replace(tmp, run)
+    except OSError:  # another process finished first: keep its run
+        import shutil
+
+        shutil.rmtree(tmp, ignore_errors=True)
+    return run

@@ -1,0 +1,173 @@
+"""ltlkit.translate (issue 15): a tiny translator trained here, grounding, validity, CLI."""
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("torch")
+
+import ltlkit
+from ltlkit.cli import main
+from ltlkit.errors import ConfigError, GroundingError
+from ltlkit.neural.translation import data as D
+from ltlkit.neural.translation.model import ModelConfig
+from ltlkit.neural.translation.pipeline import Proposition, Translator
+from ltlkit.neural.translation.train import TrainConfig, train_translator
+
+TINY = TrainConfig(epochs=12, templates=700, lang2ltl=False, batch_size=32, lr=3e-3,
+                   model=ModelConfig(d_model=48, heads=4, enc_layers=1, dec_layers=1, ff=96,
+                                     tag_dim=24, tag_hidden=24, max_tgt=40))
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("translator")
+    train_translator(out, TINY, progress_bar=False)
+    return out
+
+
+@pytest.fixture(scope="module")
+def tr(run: Path) -> Translator:
+    return Translator(run, beam_size=3)
+
+
+def test_embedded_lang2ltl_is_the_shared_file(shared_dir: Path) -> None:
+    csv = shared_dir / "nl2ltl" / "lang2ltl_symbolic" / "symbolic_batch12_noperm.csv"
+    if not csv.is_file():
+        pytest.skip("no shared Lang2LTL file")
+    assert hashlib.sha256(csv.read_bytes()).hexdigest() == D.LANG2LTL_SHA256
+    pairs = D.lang2ltl_pairs()
+    assert len(pairs) == 1156 and len({p.group for p in pairs}) == 15
+    first = pairs[3]  # "visit a and b" -> & F a F b
+    assert first.words == ("visit", "P1", "and", "P2")
+    assert ltlkit.parse(first.formula).equivalent("F p1 & F p2")
+
+
+def test_utterance_split_keeps_an_utterance_in_one_part() -> None:
+    pairs = D.lang2ltl_pairs()
+    split = D.utterance_split(pairs)
+    texts = {k: {pairs[i].text for i in v} for k, v in split.items()}
+    assert not (texts["train"] & texts["test"]) and not (texts["val"] & texts["test"])
+    assert sum(len(v) for v in split.values()) == len(pairs)
+
+
+def test_heldout_templates_share_no_phrasing_with_training() -> None:
+    train = {p.text for p in D.template_pairs("train", n=400)}
+    held = {p.text for p in D.template_pairs("heldout", n=200, seed=3)}
+    assert not train & held
+
+
+def test_every_output_is_a_valid_formula_over_the_placeholders(tr: Translator) -> None:
+    rng = np.random.default_rng(0)
+    vocab = [*tr.models.src_vocab.words[2:], "zebra", "quantum"]
+    rows, ns = [], []
+    for _ in range(20):
+        n = int(rng.integers(1, 6))
+        words = [vocab[int(i)] for i in rng.integers(len(vocab), size=int(rng.integers(1, 15)))]
+        rows.append(words + list(D.SLOTS[:n]))
+        ns.append(n)
+    for beams, n in zip(tr.translate_lifted(rows, ns), ns, strict=True):
+        assert beams
+        for f, score in beams:
+            assert ltlkit.parse(str(f)) == f
+            assert set(f.aps) <= set(D.PLACEHOLDERS[:n])
+            assert np.isfinite(score)
+
+
+def test_grounding_exact_alias_fuzzy_and_near_names(tr: Translator) -> None:
+    props = [Proposition("red_room", ("crimson room",)), Proposition("red_box")]
+    _, gs = tr.ground(["go to the red box"], props)[0]
+    assert [(g.span, g.proposition, g.method) for g in gs] == [("red box", "red_box", "exact")]
+    _, gs = tr.ground(["go to the crimson room"], props)[0]
+    assert [(g.proposition, g.method) for g in gs] == [("red_room", "exact")]
+    _, gs = tr.ground(["go to the red rooom"], props)[0]
+    assert [(g.proposition, g.method) for g in gs] == [("red_room", "fuzzy")]
+    # by embedding (what tagged spans go through): the near name wins, the stranger is refused
+    plain = [Proposition("red_room"), Proposition("red_box")]
+    (top, score, cands), (none, low, _) = tr._embed_ground(["scarlet room", "purple elephant"],
+                                                         plain)
+    assert top == "red_room" and cands[0][0] == "red_room" and cands[1][0] == "red_box"
+    assert none is None and low < score
+
+
+def test_an_ungroundable_span_is_reported_not_guessed(tr: Translator, run: Path) -> None:
+    ws = ltlkit.Workspace((ltlkit.Region.box("red_room", (0, 0), (0.4, 0.4)),
+                           ltlkit.Region.box("red_box", (0.6, 0.6), (0.9, 0.9))))
+    text = "go to the red room and then the purple elephant"
+    t = ltlkit.translate(text, ws, model=run, strict=False)
+    assert t.formula is None
+    assert [g.span for g in t.ungrounded] == ["purple elephant"]
+    with pytest.raises(GroundingError, match="purple elephant") as err:
+        ltlkit.translate(text, ws, model=run)
+    assert err.value.spans == ("purple elephant",)
+    with pytest.raises(GroundingError, match=r"no place or object|grounds nowhere"):
+        ltlkit.translate("hello there", ["red_room"], model=run)
+
+
+def test_tiny_model_gets_simple_patterns_right_on_heldout_names(run: Path) -> None:
+    cases = [("go to the harbor bridge", "F harbor_bridge"),
+             ("go to the bakery then the clock spire", "F(bakery & F clock_spire)"),
+             ("avoid the firehouse", "G !firehouse"),
+             ("go to the museum and never touch the cinema", "F museum & G !cinema")]
+    props = ["harbor_bridge", "bakery", "clock_spire", "firehouse", "museum", "cinema"]
+    out = ltlkit.translate([c[0] for c in cases], props, model=run)
+    hits = sum(t.formula.equivalent(gold) for t, (_, gold) in zip(out, cases, strict=True))
+    assert hits >= 3, [str(t.formula) for t in out]
+    for t in out:  # round trip: lifted -> grounded -> ltlkit.parse
+        assert ltlkit.parse(str(t.formula)) == t.formula
+        assert set(t.formula.aps) <= set(props)
+        assert set(t.lifted.aps) <= set(D.PLACEHOLDERS)
+
+
+def test_tiny_model_beats_bag_of_words_on_heldout_utterances(tr: Translator) -> None:
+    train = D.template_pairs("train", n=TINY.templates, seed=TINY.seed)
+    held = D.template_pairs("heldout", n=120, seed=11)
+    sets = [set(p.words) for p in train]
+
+    def nearest(p: D.LiftedPair) -> str:
+        w = set(p.words)
+        return train[int(np.argmax([len(w & s) / len(w | s) for s in sets]))].formula
+
+    bow = np.mean([ltlkit.parse(nearest(p)).equivalent(p.formula) for p in held])
+    outs = tr.translate_lifted([p.words for p in held], [p.n_props for p in held])
+    model = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs, held, strict=True)])
+    assert model > bow, (model, bow)
+
+
+def test_translate_rejects_bad_arguments(run: Path) -> None:
+    for bad, match in [("", "empty"), (3, "must be a string")]:
+        with pytest.raises(ConfigError, match=match):
+            ltlkit.translate([bad], ["a"], model=run)  # type: ignore[list-item]
+    with pytest.raises(ConfigError, match="propositions"):
+        ltlkit.translate("go to a", 5, model=run)
+    with pytest.raises(ConfigError, match=r"propositions\[0\]"):
+        ltlkit.translate("go to a", ["not a name"], model=run)
+
+
+def test_cli_translate_exit_codes(run: Path, tmp_path: Path, capsys) -> None:
+    assert main(["translate", "go to the sink then the stove", "--model", str(run),
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out.splitlines()[0])
+    assert doc["formula"] and {g["proposition"] for g in doc["groundings"]} == {"sink", "stove"}
+    assert main(["translate", "go to the lamp", "--props", "lamp,desk", "--model",
+                 str(run)]) == 0
+    assert "formula:" in capsys.readouterr().out
+    bad_ws = tmp_path / "w.yaml"
+    bad_ws.write_text("regions: [{name: a, kind: box, lo: [0, 0], hi: [1, 1], aliases: 3}]\n")
+    for argv, message in [
+        (["translate", " ", "--model", str(run)], "empty"),
+        (["translate", "go to x", "--props", "a,,b", "--model", str(run)], "empty name"),
+        (["translate", "go to a", "--props", "a", "--workspace", "kitchen"], "exclude"),
+        (["translate", "go to a", "--workspace", str(bad_ws), "--model", str(run)],
+         "field 'aliases'"),
+        (["translate", "go to the purple elephant", "--props", "red_room,red_box",
+          "--model", str(run)], "grounds nowhere"),
+        (["translate", "go to a", "--props", "a", "--model", str(tmp_path)], "translator run"),
+        (["train", "translator", "--out", str(tmp_path / "r"), "--resume"], "resume"),
+    ]:
+        assert main(argv) == 2, argv
+        assert message in capsys.readouterr().err, argv
