@@ -17,6 +17,11 @@ formula with the gold one:
   with kitchen region names or aliases, through the whole pipeline on ``Workspace.kitchen()``;
 - ``pattern-type split`` (with ``--pattern-run``, trained here with three pattern types held
   out): accuracy on the unseen pattern types, as it is;
+- ``NatSGLD real speech`` (when ``../shared/natsgld`` or ``--natsgld ROOT`` is there): the
+  aligned utterances through the whole pipeline on the kitchen; Spot equivalence with the
+  task's template (which names regions the speech never says: "pick up an onion" is
+  ``F(onion & F cutting_board) & G !stove``), the share translated (every span grounded) and
+  the share whose propositions all occur in the template (grounding precision);
 - a bag-of-words baseline (nearest training utterance by word overlap, its formula) beside
   the lifted rows.
 
@@ -77,6 +82,31 @@ def _kitchen_items(n: int, seed: int) -> list:
     return items
 
 
+def _natsgld(tr, root: str) -> dict:
+    from ltlkit.errors import GroundingError
+    from ltlkit.neural.data.natsgld import load_natsgld
+    from ltlkit.workspace import Workspace
+
+    samples, _ = load_natsgld(root)
+    ws = Workspace.kitchen()
+    hits = translated = precise = 0
+    start = time.perf_counter()
+    for s in samples:
+        try:
+            t = tr.translate([s.instruction], ws)[0]
+        except GroundingError:
+            continue
+        if t.formula is None:
+            continue
+        translated += 1
+        hits += t.formula.equivalent(s.formula, semantics="infinite")
+        precise += set(t.formula.aps) <= set(s.formula.aps)
+    n = max(len(samples), 1)
+    return {"n": len(samples), "accuracy": hits / n, "translated": translated / n,
+            "propositions_in_template": precise / max(translated, 1),
+            "ms_per_utterance": 1000 * (time.perf_counter() - start) / n}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -84,6 +114,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--pattern-run", default=None)
     ap.add_argument("--json", default=None)
     ap.add_argument("--kitchen", type=int, default=300, help="kitchen held-out items")
+    ap.add_argument("--natsgld", default=str(Path(__file__).resolve().parents[1].parent
+                                             / "shared" / "natsgld"))
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import torch
@@ -125,12 +157,17 @@ def main(argv: list[str] | None = None) -> int:
         rows[f"pattern-type split, held out {', '.join(HELD_PATTERNS)} (lifted)"] = \
             lifted_scores(ptr, pparts["test"])
         rows["pattern-type split: seen types' val (lifted)"] = lifted_scores(ptr, pparts["val"])
+    if Path(args.natsgld).is_dir():
+        rows["NatSGLD real speech vs task template (pipeline)"] = _natsgld(tr, args.natsgld)
     report["rows"] = rows
     report["load_average_end"] = os.getloadavg()
     print(f"{'evaluation':62s} {'n':>5s} {'Spot-equiv.':>11s} {'ms/utt':>8s}")
     for name, r in rows.items():
         ms = f"{r['ms_per_utterance']:.1f}" if "ms_per_utterance" in r else "-"
-        print(f"{name:62s} {r['n']:5d} {100 * r['accuracy']:10.1f}% {ms:>8s}")
+        extra = "".join(f"  {k} {100 * r[k]:.1f}%" for k in
+                        ("valid", "translated", "propositions_in_template") if k in r)
+        extra += f"  ungrounded {r['ungrounded']}" if "ungrounded" in r else ""
+        print(f"{name:62s} {r['n']:5d} {100 * r['accuracy']:10.1f}% {ms:>8s}{extra}")
     print(f"load average: start {report['load_average_start']}, end {report['load_average_end']}")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2, default=str) + "\n")

@@ -3,7 +3,8 @@
 :func:`generate` is the one call a user needs. Neural models propose, the formal side decides:
 
 1. the formula comes from ``formula=``, or from the instruction through the grammar-constrained
-   instruction→LTL decoder of a trained run, or the zero-shot template classifier;
+   instruction→LTL decoder of a trained run, or the zero-shot template classifier; in a
+   workspace other than the kitchen, from :func:`ltlkit.translate` over its regions;
 2. the adversarial generator draws ``n_samples`` trajectories (when a trained generator is
    given or cached);
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
@@ -62,7 +63,7 @@ class Generation:
     timings: dict[str, float] = field(default_factory=dict)
     instruction: str | None = None
     task: str | None = None  # the NatSGLD task label, when the formula came from an intent
-    formula_source: str = "given"  # "given" | "decoder" | "zero-shot"
+    formula_source: str = "given"  # "given" | "decoder" | "zero-shot" | "translate"
     workspace: Workspace | None = None  # where the trajectory was certified
 
     def to_dict(self) -> dict[str, Any]:
@@ -175,6 +176,14 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any,
     if formula is not None:
         spec = Formula.coerce(formula)
         source, task = "given", _task_of(spec)
+    elif ws.content_hash() != Workspace.kitchen().content_hash():
+        # not the kitchen: its 28 task templates do not apply; translate over this workspace
+        from ltlkit.translation import translate
+
+        assert instruction is not None
+        spec = translate(instruction, ws).formula  # GroundingError when a span names nothing
+        assert spec is not None  # strict translation grounds every span
+        source, task = "translate", _task_of(spec)
     else:
         assert instruction is not None
         spec, task, source = _formula_from_instruction(instruction, bundle)

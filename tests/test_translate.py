@@ -18,6 +18,9 @@ from ltlkit.neural.translation.model import ModelConfig
 from ltlkit.neural.translation.pipeline import Proposition, Translator
 from ltlkit.neural.translation.train import TrainConfig, train_translator
 
+# the module trains a tiny translator once (about 25 s of CPU; longer on a loaded machine)
+pytestmark = pytest.mark.slow
+
 TINY = TrainConfig(epochs=12, templates=700, lang2ltl=False, batch_size=32, lr=3e-3,
                    model=ModelConfig(d_model=48, heads=4, enc_layers=1, dec_layers=1, ff=96,
                                      tag_dim=24, tag_hidden=24, max_tgt=40))
@@ -171,3 +174,19 @@ def test_cli_translate_exit_codes(run: Path, tmp_path: Path, capsys) -> None:
     ]:
         assert main(argv) == 2, argv
         assert message in capsys.readouterr().err, argv
+
+
+def test_generate_translates_in_a_custom_workspace(run: Path, tmp_path: Path,
+                                                   monkeypatch) -> None:
+    import shutil
+
+    from ltlkit.neural.translation.train import DEFAULT_NAME
+
+    shutil.copytree(run, tmp_path / "runs" / DEFAULT_NAME)  # the cached default, pre-trained
+    monkeypatch.setenv("LTLKIT_CACHE", str(tmp_path))
+    ws = ltlkit.Workspace((ltlkit.Region.box("lamp", (0.1, 0.6), (0.3, 0.8)),
+                           ltlkit.Region.box("desk", (0.6, 0.6), (0.8, 0.8))), name="lab")
+    g = ltlkit.generate("go to the lamp", workspace=ws, start=(0.5, 0.1))
+    assert g.formula_source == "translate"
+    assert g.formula.equivalent("F lamp")
+    assert ltlkit.check(g.formula, g.trajectory, ws).ok

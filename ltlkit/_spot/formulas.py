@@ -222,3 +222,9 @@ def classes(text: str) -> tuple[str, ...]:
     """Every class of the hierarchy the formula belongs to, most specific first (derived from
     :func:`mp_class`: the hierarchy is fixed, so Spot need not classify twice)."""
     return tuple(_WIDE_NAMES[c] for c in _WIDER[mp_class(text)])
+
+
+def simplify(formula: spot.formula) -> spot.formula:
+    """Spot's default LTL simplification (``tl_simplifier``): an equivalent formula, often
+    shorter (``G !a & G !b`` → ``G(!a & !b)``)."""
+    return spot.tl_simplifier().simplify(formula)

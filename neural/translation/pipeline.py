@@ -401,10 +401,9 @@ class Translator:
 
 def _substitute(lifted: Formula, mapping: dict[str, str | None]) -> Formula:
     """Propositions for placeholders, then Spot's simplification."""
-    import spot
-
+    from ltlkit._spot import formulas
     from ltlkit.grammar.printer import quote_ap
 
     text = _PLACEHOLDER.sub(lambda m: quote_ap(str(mapping[f"p{m.group(1)}"])), str(lifted))
     f = parse(text)
-    return Formula.from_spot(spot.tl_simplifier().simplify(f.to_spot()))
+    return Formula.from_spot(formulas.simplify(f.to_spot()))
