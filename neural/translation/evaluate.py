@@ -24,7 +24,7 @@ __all__ = ["grounded_scores", "lifted_scores", "name_pairs"]
 
 
 def _equivalent(a: Formula, b: str) -> bool:
-    return a.equivalent(b, semantics="infinite")
+    return str(a) == str(parse(b)) or a.equivalent(b, semantics="infinite")
 
 
 def lifted_scores(translator: Any, pairs: Sequence[D.LiftedPair], *, batch: int = 64

@@ -180,8 +180,9 @@ def constrained_beams(model: LiftedSeq2Seq, src: torch.Tensor, constraint: Any, 
     beams, best first, and their summed log-probabilities ``(B, K)``.
 
     Only tokens the constraint allows are ever chosen, so every finished beam is a formula of
-    the grammar; a beam left with no allowed continuation (fewer than K formulas exist) has
-    score ``-inf``.
+    the grammar. The search stops early once each row's best finished beam that uses every
+    allowed proposition outscores all its unfinished beams (they can only lose probability);
+    beams still unfinished then, or left with no allowed continuation, have score ``-inf``.
     """
     tok = constraint.tokenizer
     B, K = src.shape[0], beam_size
@@ -194,7 +195,20 @@ def constrained_beams(model: LiftedSeq2Seq, src: torch.Tensor, constraint: Any, 
         scores = torch.full((B, K), float("-inf"))
         scores[:, 0] = 0.0
         base = (torch.arange(B) * K)[:, None]
+        need = torch.tensor([tok.ap_ids[a] for a in constraint.aps], dtype=torch.long)
         while not state.done.all() and ids.shape[1] < constraint.max_len:
+            finished = torch.from_numpy(np.asarray(state.done))
+            covers = (ids[:, :, None] == need[None, None]).any(dim=1).all(dim=1)  # (B*K,)
+            done = (finished & covers).reshape(B, K)
+            if done.any(dim=1).all():
+                # unfinished beams only lose probability: once every row's best finished
+                # beam scores at least as high as its unfinished ones, the top-1 is decided
+                best_done = scores.masked_fill(~done, float("-inf")).max(dim=1).values
+                open_ = ~finished.reshape(B, K)
+                best_open = scores.masked_fill(~open_, float("-inf")).max(dim=1).values
+                if bool((best_done >= best_open).all()):
+                    scores = scores.masked_fill(open_, float("-inf"))
+                    break
             logits = model.decode(ids, (memory, pad))[:, -1, :].float()  # (B*K, V)
             allowed = torch.from_numpy(constraint.mask(state))
             logp = torch.log_softmax(logits.masked_fill(~allowed, float("-inf")), dim=-1)

@@ -52,11 +52,11 @@ DEFAULT_NAME = "translator-default"
 class TrainConfig:
     """Training settings (defaults: the ``ltlkit train translator`` run)."""
 
-    epochs: int = 20  # passes over the (re-augmented) training pairs
-    batch_size: int = 64  # pairs per step
-    lr: float = 1e-3  # AdamW learning rate, decayed linearly to 5% of it
+    epochs: int = 7  # passes over the (re-augmented) training pairs
+    batch_size: int = 16  # pairs per step (small: more updates per CPU second)
+    lr: float = 1.5e-3  # AdamW learning rate, decayed linearly to 5% of it
     weight_decay: float = 0.01  # AdamW weight decay
-    label_smoothing: float = 0.05  # on the formula tokens
+    label_smoothing: float = 0.0  # on the formula tokens
     templates: int = 800  # kitchen template pairs added to the training data
     split: str = "utterance"  # "utterance" (train/val/test by utterance) or "pattern"
     held_patterns: tuple[str, ...] = ()  # pattern types kept out when split == "pattern"
@@ -82,7 +82,7 @@ class TrainConfig:
 
 
 #: a configuration small enough to train in about a minute (the cached default)
-FAST = {"epochs": 10, "templates": 500}
+FAST = {"epochs": 4, "templates": 500}
 
 
 class TranslatorModels(nn.Module):
