@@ -3,7 +3,8 @@
 :func:`generate` is the one call a user needs. Neural models propose, the formal side decides:
 
 1. the formula comes from ``formula=``, or from the instruction through the grammar-constrained
-   instruction→LTL decoder of a trained run, or the zero-shot template classifier;
+   instruction→LTL decoder of a trained run, or the zero-shot template classifier; in a
+   workspace other than the kitchen, from :func:`ltlkit.translate` over its regions;
 2. the adversarial generator draws ``n_samples`` trajectories (when a trained generator is
    given or cached);
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
@@ -79,7 +80,7 @@ class Generation:
     timings: dict[str, float] = field(default_factory=dict)
     instruction: str | None = None
     task: str | None = None  # the NatSGLD task label, when the formula came from an intent
-    formula_source: str = "given"  # "given" | "decoder" | "zero-shot" | "session"
+    formula_source: str = "given"  # "given" | "decoder" | "zero-shot" | "session" | "translate"
     workspace: Workspace | None = None  # where the trajectory was certified
     blend_weight: float | None = None  # the plan's weight w of a "blended" result
     # mean per-step distance (workspace units) of the certified trajectory from the raw sample
@@ -224,6 +225,15 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspa
     if formula is not None:
         spec = Formula.coerce(formula)
         source, task = "given", _task_of(spec)
+    elif not set(ws.aps) <= set(Workspace.kitchen().aps):
+        # not the kitchen's vocabulary (a kitchen layout, v2 episodes included, keeps it): its
+        # 28 task templates do not apply; translate over this workspace
+        from ltlkit.translation import translate
+
+        assert instruction is not None
+        spec = translate(instruction, ws).formula  # GroundingError when a span names nothing
+        assert spec is not None  # strict translation grounds every span
+        source, task = "translate", _task_of(spec)
     else:
         assert instruction is not None
         spec, task, source = _formula_from_instruction(instruction, bundle, session, start_ms)
