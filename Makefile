@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 	# the pinned torch first, so nothing pulls another build; pip finds the CPU wheel in this
 	# machine's wheel store. Elsewhere pass PyTorch's CPU wheel index: make TORCH_INDEX=URL
 	$(BIN)/python -m pip install -q torch==2.13.0 $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(BIN)/python -m pip install -q -e '.[neural,dev]'
+	$(BIN)/python -m pip install -q -e '.[neural,dev,distributed,ros]'
 	touch $(STAMP)
 
 test: setup

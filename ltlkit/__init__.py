@@ -26,6 +26,7 @@ _EXPORTS = {
     "Monitor": "ltlkit.monitor",
     "Verdict": "ltlkit.monitor",
     "check": "ltlkit.monitor",
+    "check_many": "ltlkit.batch",
     "Certificate": "ltlkit.certificate",
     "generate": "ltlkit.generation",
     "Generation": "ltlkit.generation",
@@ -50,7 +51,7 @@ __all__ = [
     "FormulaSyntaxError", "Generation", "InfeasibleError", "InternalError", "LtlWarning",
     "LtlkitError", "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError",
     "Trajectory", "TrajectoryError", "TranslationError", "Verdict", "Workspace",
-    "WorkspaceError", "__version__", "check", "generate", "parse",
+    "WorkspaceError", "__version__", "check", "check_many", "generate", "parse",
 ]
 
 
@@ -58,6 +59,7 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.batch import check_many
     from ltlkit.certificate import Certificate
     from ltlkit.errors import (
         CheckpointError,

@@ -43,7 +43,7 @@ def _modules_after(code: str) -> set[str]:
 ])
 def test_light_imports_never_pull_torch_or_casadi(code):
     loaded = _modules_after(code)
-    assert not {"torch", "casadi", "numba"} & loaded
+    assert not {"torch", "casadi", "numba", "ray", "rosbags"} & loaded
 
 
 def test_a_small_smoothing_batch_does_not_load_the_compiled_kernel():

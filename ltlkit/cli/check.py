@@ -30,8 +30,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ltlkit import _io
 from ltlkit._io import prefixed
+from ltlkit._pairs import load_source
+from ltlkit._pairs import pair_formula as _pair_formula
+from ltlkit._pairs import pair_source as _pair_source
+from ltlkit._pairs import read_pairs as _read_pairs
 from ltlkit._progress import Progress, bars_enabled, progress, progress_lines
 from ltlkit.cli._common import read_formula, warn
 from ltlkit.errors import DataError, LtlkitError, TraceError, TrajectoryError, WorkspaceError
@@ -64,8 +67,20 @@ def register(sub: Any) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("formula", nargs="?", help="LTL formula (Spot syntax) or @FILE")
     p.add_argument("trajectory", nargs="?", help="trajectory file or trace file")
-    p.add_argument("--pairs", metavar="FILE", help="batch: CSV or JSON Lines of formula + "
-                   "trajectory/trace rows")
+    p.add_argument("--pairs", metavar="FILE|DIR", help="batch: CSV or JSON Lines of formula + "
+                   "trajectory/trace rows, or a folder of such files")
+    p.add_argument("--engine", choices=("local", "ray"), default=None,
+                   help="with --pairs: check in this process (local, the default) or as Ray "
+                   "tasks (ray: pip install 'ltlkit[distributed]'); pairs are grouped by "
+                   "formula, a bad pair is reported in its row")
+    p.add_argument("--address", metavar="ADDR", help="with --engine ray: the Ray cluster to "
+                   "join (default: RAY_ADDRESS, else a local cluster for this run)")
+    p.add_argument("--report", metavar="OUT.jsonl|OUT.csv", help="with --pairs: append one "
+                   "row per pair as batches finish; a re-run with the same report skips the "
+                   "pairs already in it (resumes)")
+    p.add_argument("--batch-size", type=int, default=1000, metavar="N",
+                   help="with --engine or --report: pairs of one formula per batch task "
+                   "(default 1000)")
     p.add_argument("--workspace", default="kitchen", metavar="kitchen|FILE",
                    help="workspace labelling trajectory points (default: kitchen)")
     p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite",
@@ -93,7 +108,11 @@ def run(args: argparse.Namespace) -> int:
     if args.pairs:
         if args.formula or args.trajectory:
             raise DataError("give either FORMULA TRAJECTORY or --pairs FILE, not both")
+        if args.engine or args.report or Path(args.pairs).is_dir():
+            return _run_many(Path(args.pairs), args)
         return _run_pairs(Path(args.pairs), args)
+    if args.engine or args.report or args.address:
+        raise DataError("--engine, --address and --report go with --pairs")
     if not (args.formula and args.trajectory):
         raise DataError("give FORMULA and TRAJECTORY (or --pairs FILE)")
     checked = check_source(read_formula(args.formula), Path(args.trajectory),
@@ -132,54 +151,6 @@ def _run_certificate(args: argparse.Namespace) -> int:
         for problem in problems or [recorded]:
             print(f"  - {problem}")
     return 0 if ok else 1
-
-
-def load_source(path: Path) -> Trace | Trajectory:
-    """A Trace (trace files) or Trajectory (trajectory files), told apart by content."""
-    from ltlkit.trajectory import Trace, Trajectory
-
-    if not path.is_file():
-        raise TrajectoryError(f"{path}: no such file")
-    suffix = path.suffix.lower()
-    if suffix == ".json":
-        try:
-            doc = _io.loads_json(_io.read_text(path, TrajectoryError), TrajectoryError)
-        except TrajectoryError as exc:
-            raise TrajectoryError(f"{path}: not valid JSON ({exc})") from None
-        return Trace.load(path) if _is_trace_doc(doc) else Trajectory.load(path)
-    if suffix == ".word":
-        return Trace.load(path)
-    if suffix == ".csv":
-        try:  # the first record that is not a comment (such as '# loop: 3'; BOM dropped:
-            # Excel exports); a malformed one names its line
-            text = _io.read_text(path, TrajectoryError)
-            records = (cells for _, cells in _io.csv_records(text, TrajectoryError)
-                       if cells and not cells[0].lstrip().startswith("#"))
-            header = next(records, [])
-        except TrajectoryError as exc:
-            raise TrajectoryError(_io.prefixed(path, exc)) from None
-        names = {h.strip().lower() for h in header}
-        return Trajectory.load(path) if names and names <= {"x", "y", "z", "t"} \
-            else Trace.load(path)
-    return Trajectory.load(path)
-
-
-def _is_trace_doc(doc: Any) -> bool:
-    """A trace document: ``{"trace": ...}``, a Spot word (a string), ``[]``, ``[[], ...]``, or
-    a list whose elements
-    (steps, and the items of list steps) hold at least as many strings as numbers -- so a
-    malformed trace such as ``[["stove"], "bowl"]`` or ``[["stove"], [3]]`` reaches
-    :meth:`Trace.load` and its message, while ``[[0.1, 0.1], [0.2, "y"]]`` stays a trajectory."""
-    if isinstance(doc, dict):
-        return "trace" in doc
-    if isinstance(doc, str):
-        return True
-    if not isinstance(doc, list):
-        return False
-    leaves = [a for step in doc for a in (step if isinstance(step, list) else [step])]
-    strings = sum(isinstance(a, str) for a in leaves)
-    numbers = sum(isinstance(a, (int, float)) and not isinstance(a, bool) for a in leaves)
-    return strings >= numbers if strings else not leaves
 
 
 def check_source(formula: str, source: Path | Any, *, workspace: str | Workspace = "kitchen",
@@ -247,101 +218,6 @@ def _print(verdict: Verdict, as_json: bool, row: int | None = None) -> None:
     print(_line(verdict, as_json, row))
 
 
-def _read_pairs(path: Path) -> list[tuple[int, dict[str, Any]]]:
-    """Rows ``(number, fields)``: CSV rows numbered from 1 after the header, JSON Lines by
-    line."""
-    try:
-        text = path.read_text(encoding="utf-8-sig")  # a BOM (Excel export) is not a header
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) else f"not UTF-8: {exc.reason}"
-        raise DataError(f"{path}: cannot read pairs file ({reason})") from None
-    rows: list[tuple[int, dict[str, Any]]] = []
-    if path.suffix.lower() in (".jsonl", ".ndjson", ".json"):
-        for number, line in enumerate(text.splitlines(), start=1):
-            if not line.strip():
-                continue
-            try:
-                doc = _io.loads_json(line, DataError)  # a key given twice is refused
-            except DataError as exc:
-                raise DataError(f"{path} line {number}: not valid JSON ({exc})") from None
-            if not isinstance(doc, dict):
-                raise DataError(f"{path} line {number}: expected a JSON object")
-            rows.append((number, doc))
-    else:
-        rows = _csv_pairs(path, text)
-    if not rows:
-        raise DataError(f"{path}: no pairs")
-    return rows
-
-
-def _csv_pairs(path: Path, text: str) -> list[tuple[int, dict[str, Any]]]:
-    """CSV rows as :class:`csv.DictReader` reads them (blank lines skipped, missing fields
-    None), numbered from 1 after the header; a malformed record names its line and column."""
-    records = (r for _, r in _io.csv_records(text, DataError) if r)
-    try:
-        header = next(records, [])
-        rows = []
-        for number, cells in enumerate(records, start=1):
-            if len(cells) > len(header):
-                raise DataError(f"{path} row {number}: {len(cells) - len(header)} more "
-                                f"field(s) than the header {header} (quote a formula with "
-                                "commas)")
-            fields = {**dict.fromkeys(header), **dict(zip(header, cells, strict=False))}
-            rows.append((number, fields))
-    except DataError as exc:
-        raise DataError(_io.prefixed(path, exc)) from None
-    return rows
-
-
-def _given(value: Any) -> bool:
-    return value not in (None, "")
-
-
-def _pair_formula(where: str, row: dict[str, Any]) -> str:
-    formula = row.get("formula")
-    if not _given(formula):
-        raise DataError(f"{where}: missing column 'formula'")
-    if not isinstance(formula, str):
-        raise DataError(f"{where}, column 'formula': not a string: {formula!r}")
-    if not formula.strip():
-        raise DataError(f"{where}: missing column 'formula' (the value is blank)")
-    return formula
-
-
-def _pair_source(path: Path, where: str, row: dict[str, Any]) -> Path | list | Trace:
-    trajectory, trace = row.get("trajectory"), row.get("trace")
-    if _given(trajectory) and _given(trace):
-        raise DataError(f"{where}: both 'trajectory' and 'trace' given (ambiguous); give one")
-    if _given(trajectory):
-        source = Path(str(trajectory))
-        return source if source.is_absolute() else path.parent / source
-    if not _given(trace):
-        raise DataError(f"{where}: missing column 'trajectory' or 'trace'")
-    if isinstance(trace, str):
-        if not trace.lstrip().startswith(("[", "{", '"')):  # not JSON: a Spot word
-            return _word(where, trace)
-        try:
-            trace = _io.loads_json(trace, DataError)  # nesting too deep is a DataError too
-        except DataError as exc:
-            raise DataError(f"{where}, column 'trace': not valid JSON ({exc})") from None
-        if isinstance(trace, str):
-            return _word(where, trace)
-    if not isinstance(trace, list):
-        raise DataError(f"{where}, column 'trace': expected a list of lists of propositions "
-                        "or a Spot word")
-    return trace
-
-
-def _word(where: str, text: str) -> Trace:
-    """A pairs row's ``trace`` given as a Spot word (``a; cycle{b}``)."""
-    from ltlkit.trajectory import Trace
-
-    try:
-        return Trace.from_word(text)
-    except TraceError as exc:
-        raise DataError(f"{where}, column 'trace': {exc}") from None
-
-
 def _run_pairs(path: Path, args: argparse.Namespace) -> int:
     from ltlkit.workspace import Workspace
 
@@ -383,3 +259,54 @@ def _run_pairs(path: Path, args: argparse.Namespace) -> int:
         print(f"{total} pairs: {counts['satisfied']} satisfied, {counts['violated']} violated, "
               f"{counts['inconclusive']} inconclusive")
     return 0 if counts["satisfied"] == total else 1
+
+
+def _run_many(path: Path, args: argparse.Namespace) -> int:
+    """``--pairs FILE|DIR`` through :func:`ltlkit.check_many`: rows to the report (or stdout),
+    then the summary; exit 2 when some pair could not be checked (each named in its row)."""
+    from ltlkit.batch import check_many
+    from ltlkit.cli._common import Input, Output, check_outputs, workspace_input
+
+    if args.address and args.engine != "ray":
+        raise DataError("--address goes with --engine ray")
+    if args.report:
+        check_outputs(Output("--report", args.report, (".jsonl", ".csv")),
+                      inputs=[Input("--pairs", path, folder=path.is_dir()),
+                              workspace_input(args.workspace)])
+    show = args.progress or bars_enabled()
+    with progress_lines():
+        result = check_many(path, engine=args.engine or "local", address=args.address,
+                            report=args.report, workspace=args.workspace,
+                            semantics=args.semantics, strict=args.strict,
+                            batch_size=args.batch_size, progress=show)
+    if not args.report:
+        for row in result.rows:
+            print(json.dumps(row) if args.json else _row_line(row))
+    counts = result.counts
+    total = len(result.rows)
+    if args.json:
+        print(json.dumps({"summary": {"pairs": total, **counts, "checked": result.checked,
+                                      "skipped": result.skipped}}))
+    else:
+        print(f"{total} pairs: {counts['satisfied']} satisfied, {counts['violated']} violated, "
+              f"{counts['inconclusive']} inconclusive, {counts['error']} not checked "
+              f"({result.checked} checked now, {result.skipped} already in the report)")
+    for row in result.errors[:_ERRORS_SHOWN]:
+        print(f"ltlkit: error: {row['error']}", file=sys.stderr)
+    if counts["error"]:
+        more = counts["error"] - _ERRORS_SHOWN
+        print(f"ltlkit: error: {counts['error']} pair(s) could not be checked"
+              + (f" ({more} more in the report)" if more > 0 and args.report else ""),
+              file=sys.stderr)
+        return 2
+    return 0 if counts["satisfied"] == total else 1
+
+
+_ERRORS_SHOWN = 5  # bad pairs named on stderr; all are in their rows
+
+
+def _row_line(row: dict[str, Any]) -> str:
+    if row.get("error"):
+        return f"{row['key']}: error: {row['error']}"
+    return f"{row['key']}: {row['verdict']} (step {row['step']}, {row['semantics']}): " \
+        f"{row['reason']}"
