@@ -10,6 +10,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 __all__ = [
+    "BagError",
     "CheckpointError",
     "ConfigError",
     "DataError",
@@ -78,6 +79,15 @@ class WorkspaceError(LtlkitError, ValueError):
 
 class TrajectoryError(LtlkitError, ValueError):
     """Invalid trajectory data (names the file and row where there is one)."""
+
+
+class BagError(TrajectoryError):
+    """A ROS bag that cannot be read as a trajectory: unreadable, no such ``topic`` (the
+    message lists the bag's topics, also in :attr:`topics`), or no such ``field``."""
+
+    def __init__(self, message: str, topics: Sequence[str] = ()) -> None:
+        super().__init__(message)
+        self.topics = tuple(topics)
 
 
 class TraceError(LtlkitError, ValueError):

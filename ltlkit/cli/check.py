@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from ltlkit import _rosbag
 from ltlkit._io import prefixed
 from ltlkit._pairs import load_source
 from ltlkit._pairs import pair_formula as _pair_formula
@@ -95,6 +96,15 @@ def register(sub: Any) -> None:
                    help="with --pairs: always report progress on stderr, as a bar on a terminal "
                    "and as a few plain lines otherwise (default: a bar on a terminal from "
                    f"{_PROGRESS_MIN} pairs)")
+    p.add_argument("--topic", metavar="TOPIC", help="TRAJECTORY is a ROS bag (run.bag, "
+                   "run.mcap, run.db3 or a ROS 2 bag folder): read this topic (the bag's "
+                   "topics are listed when it has no such topic); needs 'ltlkit[ros]'")
+    p.add_argument("--field", metavar="PATH", help="with --topic: the message field giving "
+                   "the point, e.g. pose.pose.position (x, y[, z]) or pose.x,pose.y (default: "
+                   "the first of pose.pose.position, pose.position, position, point)")
+    p.add_argument("--resample", type=float, metavar="DT", help="with --topic: resample to a "
+                   "fixed step of DT seconds (linear interpolation; default: the messages' "
+                   "own times)")
     p.add_argument("--certificate", metavar="CERT",
                    help="re-verify a certificate (JSON from generate/smooth) against "
                    "TRAJECTORY: formula, semantics and bounds come from the certificate")
@@ -115,13 +125,31 @@ def run(args: argparse.Namespace) -> int:
         raise DataError("--engine, --address and --report go with --pairs")
     if not (args.formula and args.trajectory):
         raise DataError("give FORMULA and TRAJECTORY (or --pairs FILE)")
-    checked = check_source(read_formula(args.formula), Path(args.trajectory),
-                           workspace=args.workspace, semantics=args.semantics,
+    source: Any = Path(args.trajectory)
+    workspace: Any = args.workspace
+    if args.topic or args.field or args.resample is not None or _rosbag.is_bag(source):
+        source, workspace = _bag_source(source, args)
+    checked = check_source(read_formula(args.formula), source,
+                           workspace=workspace, semantics=args.semantics,
                            strict=args.strict)
     for message in checked.warnings:
         warn(message)
     _print(checked.verdict, args.json)
     return 0 if checked.verdict.ok else 1
+
+
+def _bag_source(path: Path, args: argparse.Namespace) -> tuple[Trajectory, Workspace]:
+    """``TRAJECTORY --topic T [--field F] [--resample DT]``: the bag's trajectory, read in
+    the workspace's dimension, and the workspace."""
+    from ltlkit.workspace import Workspace
+
+    if not _rosbag.is_bag(path):
+        raise DataError(f"{path}: --topic, --field and --resample read a ROS bag (.bag, "
+                        ".mcap, .db3 or a ROS 2 bag folder)")
+    ws = Workspace.resolve(args.workspace)
+    trajectory = _rosbag.read_bag(path, args.topic, field=args.field, dim=ws.dim,
+                                  resample=args.resample)
+    return trajectory, ws
 
 
 def _run_certificate(args: argparse.Namespace) -> int:
