@@ -37,6 +37,7 @@ _EXPORTS = {
     "WorkspaceError": "ltlkit.errors",
     "TrajectoryError": "ltlkit.errors",
     "TraceError": "ltlkit.errors",
+    "BagError": "ltlkit.errors",
     "InfeasibleError": "ltlkit.errors",
     "InternalError": "ltlkit.errors",
     "DataError": "ltlkit.errors",
@@ -47,6 +48,7 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "BagError",
     "Certificate", "CheckpointError", "ConfigError", "DataError", "Formula", "FormulaError",
     "FormulaSyntaxError", "Generation", "InfeasibleError", "InternalError", "LtlWarning",
     "LtlkitError", "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError",
@@ -62,6 +64,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.batch import check_many
     from ltlkit.certificate import Certificate
     from ltlkit.errors import (
+        BagError,
         CheckpointError,
         ConfigError,
         DataError,

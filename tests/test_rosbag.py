@@ -98,8 +98,9 @@ def test_times_are_the_header_stamps_and_resample(tmp_path, kind, name):
     assert read_bag(bag, "/odom").dim == 3  # z kept unless the workspace is 2-D
     fine = read_bag(bag, "/odom", dim=2, resample=0.1)
     assert fine.T == 11 and fine.dt == pytest.approx(0.1)
-    np.testing.assert_allclose(fine.points[5], SAFE[1], atol=1e-6)  # t0 + 0.5 s: the second message
-    np.testing.assert_allclose(fine.points[2], [0.18, 0.12], atol=1e-6)  # interpolated at t0 + 0.2 s
+    # t0 + 0.5 s is the second message; t0 + 0.2 s is interpolated
+    np.testing.assert_allclose(fine.points[5], SAFE[1], atol=1e-6)
+    np.testing.assert_allclose(fine.points[2], [0.18, 0.12], atol=1e-6)
     xy = read_bag(bag, "/odom", field="pose.pose.position.x,pose.pose.position.y")
     np.testing.assert_allclose(xy.points, SAFE)
 
