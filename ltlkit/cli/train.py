@@ -37,6 +37,10 @@ def register(sub: Any) -> None:
     p.add_argument("--no-plots", action="store_true", help="skip the figures")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
     p.add_argument("--json", action="store_true", help="print the test result as JSON")
+    p.add_argument("--nproc", type=int, default=1, metavar="N",
+                   help="train in N processes (torch.distributed, gloo on CPU, "
+                   "DistributedDataParallel over equal slices of each batch; ltl and staged), "
+                   "spawned as torchrun would; the torch threads are shared out among them")
     p.set_defaults(func=run)
 
 
@@ -64,7 +68,10 @@ def run(args: argparse.Namespace) -> int:
     from ltlkit._progress import progress_lines
 
     with progress_lines():  # a bar on a terminal, else one line per epoch on stderr
-        result = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress)
+        if args.nproc != 1:
+            result = _train_processes(cfg, args)
+        else:
+            result = train_run(cfg, args.out, resume=args.resume, progress=not args.no_progress)
     if args.json:
         print(json.dumps(result, indent=2, sort_keys=True))
         return 0
@@ -73,3 +80,52 @@ def run(args: argparse.Namespace) -> int:
         if isinstance(value, float):
             print(f"  {key:24s} {value:.4f}")
     return 0
+
+
+def _train_processes(cfg: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """``--nproc N``: N ranks of one gloo group; rank 0 writes the run folder, the others a
+    scratch folder each (removed at the end)."""
+    import dataclasses
+    import functools
+    import tempfile
+
+    from ltlkit.errors import ConfigError
+    from ltlkit.neural.training.distributed import launch
+
+    if args.nproc < 1:
+        raise ConfigError(f"--nproc must be >= 1, got {args.nproc}")
+    if args.kind == "gan":
+        raise ConfigError("--nproc > 1 trains ltl and staged models: the adversarial "
+                          "pathway's train_step calls its generator and discriminator "
+                          "directly, which DistributedDataParallel cannot wrap")
+    threads = max(1, cfg.train.num_threads // args.nproc)
+    cfg = dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, num_threads=threads))
+    with tempfile.TemporaryDirectory(prefix="ltlkit-ranks-") as scratch:
+        rank_fn = functools.partial(_train_rank, cfg, args.out, scratch, args.resume,
+                                    not args.no_progress)
+        return dict(launch(rank_fn, args.nproc))
+
+
+def _train_rank(cfg: Any, out: str, scratch: str, resume: bool, progress: bool,
+                rank: int) -> dict[str, Any]:
+    """One rank of ``--nproc``: the whole run (same data, same seed), through a DDP Trainer."""
+    import shutil
+    from pathlib import Path
+
+    from ltlkit.neural.training.experiment import train_run
+
+    folder = Path(out) if rank == 0 else Path(scratch) / f"rank{rank}"
+    if rank and resume:  # every rank resumes from rank 0's checkpoint
+        folder.mkdir(parents=True, exist_ok=True)
+        for name in ("checkpoint.pt", "metrics.csv"):
+            if (Path(out) / name).exists():
+                shutil.copyfile(Path(out) / name, folder / name)
+    if rank:
+        cfg = _no_plots(cfg)
+    return train_run(cfg, folder, resume=resume, progress=progress and rank == 0)
+
+
+def _no_plots(cfg: Any) -> Any:
+    import dataclasses
+
+    return dataclasses.replace(cfg, train=dataclasses.replace(cfg.train, plot=False))

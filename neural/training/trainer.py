@@ -30,6 +30,7 @@ from ltlkit._io import atomic_path, atomic_write
 from ltlkit._progress import progress
 from ltlkit.errors import CheckpointError
 from ltlkit.neural.models.config import TrainConfig
+from ltlkit.neural.training import distributed
 
 __all__ = [
     "Pathway",
@@ -148,6 +149,10 @@ class Trainer:
         self.rows: list[dict[str, Any]] = []
         self._base_lrs = {name: [g["lr"] for g in opt.param_groups]
                           for name, opt in pathway.optimizers().items()}
+        # several processes (ltlkit.neural.training.distributed): DDP over slices of each batch
+        self._ddp: dict[str, nn.Module] | None = None
+        if distributed.world_size() > 1:
+            self._ddp = distributed.wrap(pathway.modules())
 
     def _set_lr(self, progress: float) -> float:
         factor = lr_factor(progress, self.cfg)
@@ -173,7 +178,12 @@ class Trainer:
                        enabled=self.progress, start_line=False)  # a log: one line per epoch
         for i, batch in enumerate(bar):
             self._set_lr(epoch + i / max(len(loader), 1))
-            logs = self.pathway.train_batch(batch)
+            if self._ddp is None:
+                logs = self.pathway.train_batch(batch)
+            else:  # this rank's slice, through DDP; the logs averaged over the ranks
+                with distributed.swapped(self.pathway, self._ddp):
+                    logs = distributed.mean_logs(
+                        self.pathway.train_batch(distributed.shard(batch)))
             for k, v in logs.items():
                 sums[k] = sums.get(k, 0.0) + v
             bar.set_postfix(loss=f"{sums['loss'] / (i + 1):.4f}")  # mean of the epoch so far
