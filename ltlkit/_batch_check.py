@@ -41,6 +41,9 @@ class Pair:
     where: str
     digest: str
     error: str | None = None
+    #: a pairs-file row whose source is read by the worker (``source`` is then its file):
+    #: the driver only groups the rows, so parsing inline traces scales with the workers
+    fields: dict[str, Any] | None = None
 
 
 @dataclass(frozen=True)
@@ -56,6 +59,9 @@ class CheckOptions:
 
 def _base(pair: Pair) -> dict[str, Any]:
     source = pair.source
+    if pair.fields is not None:
+        given = pair.fields.get("trajectory")
+        source = given if given not in (None, "") else None
     text = str(source) if isinstance(source, (str, Path)) else "(inline)"
     return {"key": pair.key, "digest": pair.digest, "formula": pair.formula, "source": text}
 
@@ -70,6 +76,10 @@ def verdict_row(pair: Pair, verdict: Verdict, warnings: Sequence[str]) -> dict[s
     doc = verdict.to_dict()
     doc.pop("formula")
     return {**_base(pair), **doc, "warnings": list(warnings), "error": None}
+
+
+class _Named(DataError):
+    """A row's error whose message already names the file and row."""
 
 
 @dataclass
@@ -98,6 +108,9 @@ def check_chunk(pairs: Sequence[Pair], options: CheckOptions) -> list[dict[str, 
         for pair in group:
             try:
                 labelled, item = _prepare(pair, options, workspace, monitors)
+            except _Named as exc:
+                rows[pair.key] = error_row(pair, str(exc))
+                continue
             except LtlkitError as exc:
                 rows[pair.key] = error_row(pair, f"{pair.where}: {exc}")
                 continue
@@ -128,11 +141,16 @@ def _prepare(pair: Pair, options: CheckOptions, workspace: list[Any],
              monitors: dict[bool, Monitor]) -> tuple[bool, _Item]:
     """Whether the pair is labelled through the workspace, and its valuations, as
     :func:`ltlkit.check` reads them."""
-    from ltlkit._pairs import load_source
+    from ltlkit._pairs import load_source, pair_source
     from ltlkit.trajectory import Trace, Trajectory
     from ltlkit.workspace import Workspace
 
     source = pair.source
+    if pair.fields is not None:  # the row's own messages name the file and row already
+        try:
+            source = pair_source(pair.source, pair.where, pair.fields)
+        except DataError as exc:
+            raise _Named(str(exc)) from None
     data = load_source(source) if isinstance(source, Path) else source
     if isinstance(data, list):
         data = Trace.from_sets(data)

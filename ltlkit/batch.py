@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Any, Literal, get_args
 
 from ltlkit._batch_check import CheckOptions, Pair, check_chunk, error_row
 from ltlkit._batch_report import Report
-from ltlkit._pairs import PAIRS_SUFFIXES, pair_formula, pair_source, pairs_files, read_pairs, where
+from ltlkit._pairs import PAIRS_SUFFIXES, pair_formula, pairs_files, read_pairs, where
 from ltlkit._progress import Progress
 from ltlkit._progress import progress as _progress
 from ltlkit._types import Semantics
@@ -153,12 +153,13 @@ def read_pairs_input(path: Path, context: Sequence[Any] = ()) -> list[Pair]:
             raw = [fields.get("trajectory"), fields.get("trace")]
             try:
                 formula = pair_formula(at, fields)
-                source = pair_source(file, at, fields)
             except DataError as exc:
                 items.append(Pair(key, str(fields.get("formula") or ""), None, at, "",
                                   error=str(exc)))
                 continue
-            items.append(Pair(key, formula, source, at, _digest(formula, raw, [*context])))
+            # the source is read where the pair is checked (pair_source in the batch task)
+            items.append(Pair(key, formula, file, at, _digest(formula, raw, [*context]),
+                              fields={"trajectory": raw[0], "trace": raw[1]}))
     return items
 
 
