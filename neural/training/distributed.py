@@ -26,6 +26,7 @@ import datetime
 import json
 import os
 import socket
+import sys
 import tempfile
 import time
 import traceback
@@ -140,7 +141,7 @@ def _entry(r: int, fn: Callable[[int], Any], nproc: int, port: int, folder: str)
                 dist.destroy_process_group()
     out.write_text(json.dumps(doc, default=str))
     if "error" in doc:
-        raise SystemExit(1)
+        sys.exit(1)  # this child process's exit status: the launcher stops the other ranks
 
 
 def launch(fn: Callable[[int], Any], nproc: int) -> Any:
