@@ -26,6 +26,7 @@ _EXPORTS = {
     "Monitor": "ltlkit.monitor",
     "Verdict": "ltlkit.monitor",
     "check": "ltlkit.monitor",
+    "check_many": "ltlkit.batch",
     "Certificate": "ltlkit.certificate",
     "generate": "ltlkit.generation",
     "Generation": "ltlkit.generation",
@@ -39,6 +40,7 @@ _EXPORTS = {
     "WorkspaceError": "ltlkit.errors",
     "TrajectoryError": "ltlkit.errors",
     "TraceError": "ltlkit.errors",
+    "BagError": "ltlkit.errors",
     "InfeasibleError": "ltlkit.errors",
     "InternalError": "ltlkit.errors",
     "DataError": "ltlkit.errors",
@@ -49,11 +51,12 @@ _EXPORTS = {
 }
 
 __all__ = [
+    "BagError",
     "Certificate", "CheckpointError", "ConfigError", "DataError", "Formula", "FormulaError",
     "FormulaSyntaxError", "Generation", "InfeasibleError", "InternalError", "LtlWarning",
     "LtlkitError", "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError",
     "Trajectory", "TrajectoryError", "TranslationError", "Verdict", "Workspace",
-    "WorkspaceError", "__version__", "check", "generate", "parse",
+    "WorkspaceError", "__version__", "check", "check_many", "generate", "parse",
 ]
 __all__ += ["GroundingError", "Translation", "translate"]
 
@@ -62,8 +65,10 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit.batch import check_many
     from ltlkit.certificate import Certificate
     from ltlkit.errors import (
+        BagError,
         CheckpointError,
         ConfigError,
         DataError,
