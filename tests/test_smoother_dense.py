@@ -30,7 +30,10 @@ def test_dense_solver_is_exact(sigma):
         assert ((x + y[0] - y[1:]) ** 2).sum() <= ((want[1:] - y[1:]) ** 2).sum() + 1e-10
 
 
-def test_auto_small_batch_matches_osqp():
+def test_auto_small_batch_matches_osqp(monkeypatch):
+    # as in a fresh process: no compiled kernel loaded by an earlier test (auto then keeps
+    # to the kernel for every batch size)
+    monkeypatch.setattr(smoother_box, "_KERNELS", {})
     ys = _walks(5, 1)
     assert smoother_box.dense_applies(Smoother(T, DT, VMAX, AMAX).config, 10)
     auto = Smoother(T, DT, VMAX, AMAX).project(ys)
@@ -45,6 +48,7 @@ def test_auto_small_batch_matches_osqp():
 
 def test_dense_left_overs_go_to_osqp(monkeypatch):
     """A problem the dense solver gives up on (here: a step budget of 1) is solved by OSQP."""
+    monkeypatch.setattr(smoother_box, "_KERNELS", {})
     ys = _walks(3, 2)
     monkeypatch.setattr(smoother_box, "_DENSE",
                         {(T, VMAX * DT, AMAX * DT * DT): AxisDense(T, VMAX * DT, AMAX * DT * DT,
