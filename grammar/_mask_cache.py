@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ltlkit._io import atomic_path
+from ltlkit._io import atomic_path, source_hash
 from ltlkit.errors import DataError
 from ltlkit.grammar._lalr import SignatureTable, Summary
 
@@ -42,12 +42,7 @@ _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.l
 @functools.cache
 def code_hash() -> str:
     """SHA-256 over the source of the modules that build the table (and the grammar)."""
-    digest = hashlib.sha256(f"format {FORMAT}".encode())
-    root = Path(__file__).resolve().parent
-    for name in _SOURCES:
-        digest.update(name.encode())
-        digest.update((root / name).read_bytes())
-    return digest.hexdigest()
+    return source_hash(Path(__file__).resolve().parent, _SOURCES, f"format {FORMAT}")
 
 
 def grammar_hash(text: str) -> str:

@@ -55,6 +55,18 @@ _REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict, _REPR.maxset = 2, 
 _SHORT = 160  # characters at most in a short() repr
 
 
+def source_hash(root: Path, names: tuple[str, ...], salt: str) -> str:
+    """SHA-256 over ``salt`` and the named files under ``root`` (name and bytes each): the
+    code-version key of an on-disk cache (the monitor tables, the grammar's mask table)."""
+    import hashlib
+
+    digest = hashlib.sha256(salt.encode())
+    for name in names:
+        digest.update(name.encode())
+        digest.update((root / name).read_bytes())
+    return digest.hexdigest()
+
+
 def short(value: Any) -> str:
     """A ``repr`` bounded in size (nesting, items and strings cut with ``...``; at most 160
     characters), for error messages about values read from files: a huge or self-similar

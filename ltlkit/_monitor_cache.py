@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ltlkit._io import atomic_path
+from ltlkit._io import atomic_path, source_hash
 from ltlkit._spot.tables import TableKind, Tables, spot_version
 from ltlkit.errors import DataError
 
@@ -42,12 +42,8 @@ _SOURCES = ("_spot/tables.py", "_spot/automata.py", "_spot/formulas.py", "_spot/
 @functools.cache
 def code_hash() -> str:
     """SHA-256 over the Spot version and the source of the modules that build tables."""
-    digest = hashlib.sha256(f"format {FORMAT}; spot {spot_version()}".encode())
-    root = Path(__file__).resolve().parent
-    for name in _SOURCES:
-        digest.update(name.encode())
-        digest.update((root / name).read_bytes())
-    return digest.hexdigest()
+    return source_hash(Path(__file__).resolve().parent, _SOURCES,
+                       f"format {FORMAT}; spot {spot_version()}")
 
 
 def cache_folder(cache_dir: str | os.PathLike[str] | None) -> Path | None:

@@ -36,7 +36,7 @@ from collections import defaultdict
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
@@ -198,14 +198,7 @@ class IntentClassifier:
             items)
         out = []
         for text, sim, t in zip(items, sims, times, strict=True):
-            if belief is None:
-                prior = self._start()
-            else:
-                gap = (t - last) / 1000.0 if t is not None and last is not None else None
-                prior = belief @ self._transition_after(gap)
-            prior = prior * self._robot_factor(context.robot, t)
-            # fillers ("ok", "yup") say nothing of the task: their belief is the prior
-            belief = self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
+            belief = self._update(belief, last, text, sim, t, context.robot)
             last = t
             out.append(self._intent(text, belief, sim, "session"))
         return out
@@ -293,15 +286,23 @@ class IntentClassifier:
         for text, sim, t in zip(context.previous_texts,
                                 self.similarities(list(context.previous_texts)), times,
                                 strict=True):
-            if belief is None:
-                prior = self._start()
-            else:
-                gap = (t - last) / 1000.0 if t is not None and last is not None else None
-                prior = belief @ self._transition_after(gap)
-            prior = prior * self._robot_factor(context.robot, t)
-            belief = self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
+            belief = self._update(belief, last, text, sim, t, context.robot)
             last = t
         return belief, last
+
+    def _update(self, belief: Any, last: float | None, text: str, sim: Any, t: float | None,
+                robot: Any) -> Any:
+        """The belief after one utterance at ``t`` (ms; ``last``: the previous one's), from the
+        belief before it (None: the session's start), the robot's progress by ``t`` and the
+        utterance's similarities."""
+        if belief is None:
+            prior = self._start()
+        else:
+            gap = (t - last) / 1000.0 if t is not None and last is not None else None
+            prior = belief @ self._transition_after(gap)
+        prior = prior * self._robot_factor(robot, t)
+        # fillers ("ok", "yup") say nothing of the task: their belief is the prior
+        return self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
 
     def _posterior(self, prior: np.ndarray, sim: np.ndarray) -> np.ndarray:
         like = np.exp((sim - sim.max()) / self.temperature)  # (K,)

@@ -112,11 +112,9 @@ def test_cli_train_nproc_2_gives_the_metrics_of_nproc_1(tmp_path):
                      "--no-progress", "--json", "--nproc", str(n)]) == 0
         runs[n] = read_metrics(out / "metrics.csv")
         assert json.loads((out / "config.json").read_text())["train"]["num_threads"] == 2 // n
-    # this v2 tiny split has 163 training rows: the last batch (3 rows) splits 1 / 2, and DDP
-    # weighs the two slices' gradients equally (docs/distributed.md, "what does not scale"),
-    # so the runs agree to about 0.3% after two epochs, not to float rounding (known gap,
-    # issue 18's closing note: weight each slice by its rows)
+    # this v2 tiny split has 163 training rows: the last batch (3 rows) splits 1 / 2, which the
+    # all-reduce hook weighs by rows (an equal weighting gave 0.3% apart after two epochs)
     for a, b in zip(runs[1], runs[2], strict=True):
         for key in ("train_loss", "val_loss", "val_ade", "val_fde"):
-            assert b[key] == pytest.approx(a[key], rel=2e-2)
+            assert b[key] == pytest.approx(a[key], rel=1e-4)
     assert main(["train", "gan", "--out", str(tmp_path / "g"), "--nproc", "2"]) == 2

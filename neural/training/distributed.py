@@ -6,18 +6,20 @@ group) and runs a function in each; a process already started by ``torchrun`` jo
 with :func:`init_from_env`. Inside, the :class:`~ltlkit.neural.training.trainer.Trainer` sees
 an initialized group (:func:`world_size` > 1) and then, per optimizer step:
 
-- every rank draws the same batch (same seed, same shuffle) and takes its own equal slice of
-  the rows (:func:`shard`; a batch smaller than the world goes whole to every rank);
+- every rank draws the same batch (same seed, same shuffle) and takes its own slice of the
+  rows (:func:`shard`: sizes differ by at most one row; a batch smaller than the world goes
+  whole to every rank);
 - the pathway's modules run wrapped in ``DistributedDataParallel`` (:func:`wrap`,
-  :func:`swapped`), which averages the gradients of the slices before the optimizer step, so
-  the weights stay the same on every rank;
-- the logged train metrics are averaged over the ranks (:func:`mean_logs`).
+  :func:`swapped`), whose gradient all-reduce weighs each slice by its share of the rows (a
+  communication hook), so the averaged gradient is the whole batch's and the weights stay the
+  same on every rank;
+- the logged train metrics are averaged over the ranks, weighted the same way
+  (:func:`mean_logs`).
 
-With equal slices and a loss that is a mean over rows, the averaged gradient is the gradient
-of the whole batch, so N processes train the model one process trains, up to float rounding
-(dropout draws differ: compare with dropout off). A pathway whose ``train_batch`` calls its
-model's methods other than ``forward`` (the adversarial pathway's ``train_step``) cannot run
-under DDP; :func:`wrap` cannot tell, the CLI refuses it.
+With a loss that is a mean over rows, N processes train the model one process trains, up to
+float rounding (dropout draws differ: compare with dropout off). A pathway whose
+``train_batch`` calls its model's methods other than ``forward`` (the adversarial pathway's
+``train_step``) cannot run under DDP; :func:`wrap` cannot tell, the CLI refuses it.
 """
 from __future__ import annotations
 
@@ -68,26 +70,52 @@ def init_from_env() -> bool:
 
 
 def shard(batch: dict[str, Any]) -> dict[str, Any]:
-    """This rank's equal slice of the rows of ``batch`` (tensors whose first dimension is the
-    batch's); the whole batch when it has fewer rows than the world has ranks."""
+    """This rank's slice of the rows of ``batch`` (tensors whose first dimension is the
+    batch's; slice sizes differ by at most one row, weighed by rows in the gradient and log
+    averages); the whole batch when it has fewer rows than the world has ranks."""
     n, r = world_size(), rank()
     sizes = {v.shape[0] for v in batch.values() if isinstance(v, torch.Tensor) and v.ndim}
+    _SLICE.weight = 1.0
     if n == 1 or not sizes:
         return batch
     B = max(sizes)
     if B < n:
         return batch
     lo, hi = r * B // n, (r + 1) * B // n
+    _SLICE.weight = (hi - lo) * n / B  # read by the all-reduce hook and mean_logs
     return {k: v[lo:hi] if isinstance(v, torch.Tensor) and v.ndim and v.shape[0] == B else v
             for k, v in batch.items()}
+
+
+class _SliceWeight:
+    """This rank's share of the current batch's rows times the world size (1.0 for equal
+    slices or a whole batch): the weight of its gradient and logs in the rank average."""
+
+    weight = 1.0
+
+
+_SLICE = _SliceWeight()
+
+
+def _weighted_allreduce(state: _SliceWeight, bucket):  # type: ignore[no-untyped-def]
+    # no annotations on bucket and return: DDP compares them with dist.GradBucket and
+    # Future[Tensor] as objects, and this module's annotations are strings
+    """DDP communication hook: sum over the ranks of ``weight / N`` times each rank's gradient,
+    i.e. the gradient of the whole batch's mean loss when slices differ in size."""
+    buf = bucket.buffer()
+    buf.mul_(state.weight / world_size())
+    return dist.all_reduce(buf, async_op=True).get_future().then(lambda f: f.value()[0])
 
 
 def wrap(modules: dict[str, nn.Module]) -> dict[str, nn.Module]:
     """DistributedDataParallel wrappers of the modules that have trainable parameters."""
     from torch.nn.parallel import DistributedDataParallel
 
-    return {name: DistributedDataParallel(m, find_unused_parameters=True)
-            for name, m in modules.items() if any(p.requires_grad for p in m.parameters())}
+    wrappers = {name: DistributedDataParallel(m, find_unused_parameters=True)
+                for name, m in modules.items() if any(p.requires_grad for p in m.parameters())}
+    for w in wrappers.values():
+        w.register_comm_hook(_SLICE, _weighted_allreduce)
+    return wrappers
 
 
 @contextlib.contextmanager
@@ -108,11 +136,12 @@ def swapped(owner: Any, wrappers: dict[str, nn.Module]) -> Iterator[None]:
 
 
 def mean_logs(logs: dict[str, float]) -> dict[str, float]:
-    """The logged values averaged over the ranks (the same keys on every rank)."""
+    """The logged values averaged over the ranks (the same keys on every rank), each rank
+    weighted by its share of the batch's rows (:func:`shard`)."""
     if world_size() == 1 or not logs:
         return logs
     keys = list(logs)  # the same order on every rank (the same code logged them)
-    values = torch.tensor([float(logs[k]) for k in keys], dtype=torch.float64)
+    values = torch.tensor([float(logs[k]) * _SLICE.weight for k in keys], dtype=torch.float64)
     dist.all_reduce(values)
     return {k: float(v) / world_size() for k, v in zip(keys, values.tolist(), strict=True)}
 
