@@ -111,10 +111,12 @@ def wrap(modules: dict[str, nn.Module]) -> dict[str, nn.Module]:
     """DistributedDataParallel wrappers of the modules that have trainable parameters."""
     from torch.nn.parallel import DistributedDataParallel
 
-    wrappers = {name: DistributedDataParallel(m, find_unused_parameters=True)
-                for name, m in modules.items() if any(p.requires_grad for p in m.parameters())}
-    for w in wrappers.values():
-        w.register_comm_hook(_SLICE, _weighted_allreduce)
+    wrappers: dict[str, nn.Module] = {}
+    for name, m in modules.items():
+        if any(p.requires_grad for p in m.parameters()):
+            ddp = DistributedDataParallel(m, find_unused_parameters=True)
+            ddp.register_comm_hook(_SLICE, _weighted_allreduce)
+            wrappers[name] = ddp
     return wrappers
 
 
