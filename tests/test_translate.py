@@ -8,20 +8,27 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("torch")
+torch = pytest.importorskip("torch")
+from safetensors.torch import load_file, save_file  # noqa: E402
 
 import ltlkit
 from ltlkit.cli import main
-from ltlkit.errors import ConfigError, GroundingError
+from ltlkit.errors import CheckpointError, ConfigError, GroundingError
 from ltlkit.neural.translation import data as D
-from ltlkit.neural.translation.model import ModelConfig
+from ltlkit.neural.translation.model import ModelConfig, sequence_logprobs
 from ltlkit.neural.translation.pipeline import Proposition, Translator
-from ltlkit.neural.translation.train import TrainConfig, train_translator
+from ltlkit.neural.translation.train import (
+    TrainConfig,
+    load_run,
+    train_translator,
+    training_pairs,
+)
 
 # the module trains a tiny translator once (about 25 s of CPU; longer on a loaded machine)
 pytestmark = pytest.mark.slow
 
 TINY = TrainConfig(epochs=12, templates=700, lang2ltl=False, batch_size=32, lr=3e-3,
+                   ranker_epochs=8,
                    model=ModelConfig(d_model=48, heads=4, enc_layers=1, dec_layers=1, ff=96,
                                      tag_dim=24, tag_hidden=24, max_tgt=40))
 
@@ -190,3 +197,69 @@ def test_generate_translates_in_a_custom_workspace(run: Path, tmp_path: Path,
     assert g.formula_source == "translate"
     assert g.formula.equivalent("F lamp")
     assert ltlkit.check(g.formula, g.trajectory, ws).ok
+
+
+def test_sequence_logprobs_is_the_teacher_forced_sum(tr: Translator) -> None:
+    m = tr.models
+    src = torch.tensor([m.src_vocab.ids(["go", "to", "P1", "then", "P2"]),
+                        m.src_vocab.ids(["avoid", "P1", "and", "P2", ","])])
+    targets = [m.tokenizer.encode("F(p1 & F p2)"), m.tokenizer.encode("G !p1 & G !p2"),
+               m.tokenizer.encode("F p1")]
+    rows = [0, 1, 1]
+    got = sequence_logprobs(m.seq2seq, src, rows, targets, chunk=2)
+    for value, row, t in zip(got, rows, targets, strict=True):
+        with torch.no_grad():
+            tgt = torch.tensor([t])
+            logp = torch.log_softmax(m.seq2seq(src[row:row + 1], tgt[:, :-1]), dim=-1)
+        want = float(logp[0, torch.arange(len(t) - 1), tgt[0, 1:]].sum())
+        assert value == pytest.approx(want, abs=1e-4)
+    assert got[1] > got[2]  # the avoidance reads as avoidance, not as one visit
+    with pytest.raises(ValueError, match="rows"):
+        sequence_logprobs(m.seq2seq, src, [0], targets)
+
+
+def test_the_run_keeps_its_formula_inventory_and_ranker(run: Path, tmp_path: Path) -> None:
+    meta = json.loads((run / "meta.json").read_text())
+    inventory = sorted({p.formula for p in training_pairs(TINY)})
+    assert meta["formulas"] == inventory and meta["ranker"] is True
+    models, _ = load_run(run)
+    assert models.formulas == tuple(inventory) and models.ranker is not None
+    # a run saved before the inventory: rebuilt from its config, the same
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "config.json").write_bytes((run / "config.json").read_bytes())
+    weights = load_file(str(run / "model.safetensors"))
+    save_file({k: v for k, v in weights.items() if not k.startswith("ranker.")},
+              str(old / "model.safetensors"))
+    (old / "meta.json").write_text(json.dumps({k: v for k, v in meta.items()
+                                               if k not in ("formulas", "ranker")}))
+    models, _ = load_run(old)
+    assert models.formulas == tuple(inventory) and models.ranker is None
+    beams = Translator(old).translate_lifted([["go", "to", "P1"]], [1])[0]
+    assert beams and set(beams[0][0].aps) == {"p1"}  # the seq2seq path alone
+    (old / "meta.json").write_text(json.dumps({**meta, "formulas": ["F p1", "F ("]}))
+    with pytest.raises(CheckpointError, match="malformed"):
+        load_run(old)
+
+
+def test_ranker_answers_from_the_inventory_and_beats_bag_of_words(tr: Translator,
+                                                                    run: Path) -> None:
+    held = D.template_pairs("heldout", n=120, seed=11)
+    inventory = {str(ltlkit.parse(x)) for x in tr.models.formulas}
+    sizes = {len(ltlkit.parse(x).aps) for x in inventory}
+    outs = tr.translate_lifted([p.words for p in held], [p.n_props for p in held])
+    for beams, p in zip(outs, held, strict=True):
+        assert beams and all(set(f.aps) <= set(D.PLACEHOLDERS[:p.n_props]) for f, _ in beams)
+        if p.n_props in sizes:  # confidence 0: the ranker answers from the inventory
+            assert str(beams[0][0]) in inventory
+    ranked = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs, held, strict=True)])
+    seq = Translator(run, beam_size=3, confidence=1.0)  # the ranker never confident enough
+    outs2 = seq.translate_lifted([p.words for p in held], [p.n_props for p in held])
+    seq_acc = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs2, held, strict=True)])
+    train = D.template_pairs("train", n=TINY.templates, seed=TINY.seed)
+    sets = [set(p.words) for p in train]
+    bow = np.mean([ltlkit.parse(train[int(np.argmax([len(set(p.words) & s) / len(
+        set(p.words) | s) for s in sets]))].formula).equivalent(p.formula) for p in held])
+    assert ranked > bow, (ranked, seq_acc, bow)
+    with pytest.raises(ConfigError, match="confidence"):
+        Translator(run, confidence=1.5)

@@ -128,6 +128,21 @@ class Embedder:
         out = np.stack([self._memory[_key(t)] for t in items])  # (N, E)
         return out[0] if single else out
 
+    def token_states(self, texts: Sequence[str]) -> list[np.ndarray]:
+        """The model's last hidden states ``(S_i, E)`` float32 of each text's word pieces
+        (special tokens included; not cached, ``clean`` not applied): what a model trained
+        on top of the frozen sentence encoder reads."""
+        items = list(texts)
+        bad = [i for i, t in enumerate(items) if not isinstance(t, str)]
+        if bad:
+            raise DataError(f"Embedder.token_states: item {bad[0]} is not a string: "
+                            f"{items[bad[0]]!r}")
+        if not items:
+            return []
+        out = self.model.encode(items, batch_size=self.batch_size, output_value="token_embeddings",
+                                convert_to_numpy=False, show_progress_bar=False)
+        return [np.asarray(o.detach().cpu().numpy(), dtype=np.float32) for o in out]
+
     def _compute(self, texts: list[str]) -> None:
         vectors = []
         batches = range(0, len(texts), self.batch_size)

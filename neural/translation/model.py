@@ -4,6 +4,9 @@
   ``P1..``) to LTL tokens over ``p1..`` (:class:`~ltlkit.grammar.LTLTokenizer`); decoded by
   :func:`constrained_beams` through a :class:`~ltlkit.grammar.GrammarConstraint`, so every
   output is a formula of the grammar over the placeholders the utterance has.
+- :class:`FormulaRanker`: reads the frozen bundled MiniLM's word-piece states of the lifted
+  utterance (:func:`ranker_inputs`) and scores each formula of the training inventory (a
+  classifier over the run's distinct lifted formulas), trained from scratch on top of it;
 - :class:`SpanTagger`: a BiGRU over word and character-n-gram embeddings that tags the words
   of an utterance ``B``/``I``/``O`` (begin/inside/outside a referring expression).
 
@@ -22,18 +25,25 @@ import torch
 from torch import nn
 
 from ltlkit.errors import CheckpointError
+from ltlkit.neural.translation.data import SLOTS
 
 __all__ = [
+    "LM_DIM",
     "TAGS",
+    "FormulaRanker",
     "LiftedSeq2Seq",
     "ModelConfig",
     "SpanTagger",
     "Vocab",
     "constrained_beams",
     "ngram_ids",
+    "ranker_inputs",
+    "ranker_text",
+    "sequence_logprobs",
 ]
 
 TAGS = ("O", "B", "I")
+LM_DIM = 384  # width of the bundled MiniLM's hidden states
 N_BUCKETS = 4096  # hashed character n-grams
 
 
@@ -68,6 +78,8 @@ class ModelConfig:
     max_tgt: int = 112  # longest formula (tokens, <sos>/<eos> included): Lang2LTL's is 105
     tag_dim: int = 48  # tagger embedding width
     tag_hidden: int = 48  # tagger GRU width per direction
+    rank_dim: int = 96  # formula ranker width (0: no ranker)
+    rank_layers: int = 1  # formula ranker encoder layers over the MiniLM states
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -121,6 +133,46 @@ class LiftedSeq2Seq(nn.Module):
 
     def forward(self, src: torch.Tensor, tgt: torch.Tensor) -> torch.Tensor:
         return self.decode(tgt, self.encode(src))
+
+
+class FormulaRanker(nn.Module):
+    """Scores of the ``n_formulas`` inventory formulas: ``forward(states (B, S, LM_DIM),
+    pad (B, S)) -> (B, n_formulas)`` logits, from the frozen MiniLM's word-piece states of
+    the lifted utterance (``pad`` True at padding)."""
+
+    def __init__(self, n_formulas: int, cfg: ModelConfig) -> None:
+        super().__init__()
+        d = cfg.rank_dim
+        self.proj = nn.Linear(LM_DIM, d)
+        self.drop = nn.Dropout(cfg.dropout)
+        layer = nn.TransformerEncoderLayer(d, cfg.heads, 2 * d, cfg.dropout, batch_first=True,
+                                           norm_first=True)
+        self.encoder = nn.TransformerEncoder(layer, cfg.rank_layers, enable_nested_tensor=False)
+        self.norm = nn.LayerNorm(d)
+        self.out = nn.Linear(d, n_formulas)
+
+    def forward(self, states: torch.Tensor, pad: torch.Tensor) -> torch.Tensor:
+        h = self.encoder(self.drop(self.proj(states)), src_key_padding_mask=pad)
+        h = self.norm(h).masked_fill(pad[..., None], 0.0)
+        pooled = h.sum(dim=1) / (~pad).sum(dim=1, keepdim=True).clamp(min=1)
+        return self.out(pooled)
+
+
+def ranker_text(words: Sequence[str]) -> str:
+    """The text the sentence encoder reads for a lifted word list: placeholders ``P1..`` as
+    ``p1..`` (MiniLM lower-cases; a letter such as ``a`` would read as an article)."""
+    return " ".join(w.lower() if w in SLOTS else w for w in words)
+
+
+def ranker_inputs(states: Sequence[np.ndarray]) -> tuple[torch.Tensor, torch.Tensor]:
+    """Padded MiniLM states ``(B, S, LM_DIM)`` and the padding mask ``(B, S)``."""
+    S = max(1, max((len(x) for x in states), default=1))
+    x = torch.zeros((len(states), S, LM_DIM))
+    pad = torch.ones((len(states), S), dtype=torch.bool)
+    for i, st in enumerate(states):
+        x[i, : len(st)] = torch.as_tensor(np.asarray(st, dtype=np.float32))
+        pad[i, : len(st)] = False
+    return x, pad
 
 
 @functools.lru_cache(maxsize=65536)
@@ -223,3 +275,30 @@ def constrained_beams(model: LiftedSeq2Seq, src: torch.Tensor, constraint: Any, 
             ids = torch.cat([ids[rows], nxt[:, None]], dim=1)
             scores = top
     return ids.reshape(B, K, -1).numpy(), scores.numpy()
+
+
+def sequence_logprobs(model: LiftedSeq2Seq, src: torch.Tensor, rows: Sequence[int],
+                      targets: Sequence[Sequence[int]], *, chunk: int = 2048) -> np.ndarray:
+    """Summed log-probabilities (teacher forced) of token sequences ``targets`` (each
+    ``<sos> ... <eos>``) given the source row ``rows[i]`` of ``src`` (B, S): one float per
+    target. The source rows are encoded once; targets are scored ``chunk`` at a time."""
+    if len(rows) != len(targets):
+        raise ValueError(f"{len(rows)} rows for {len(targets)} targets")
+    out = np.empty(len(targets), dtype=np.float64)
+    if not len(targets):
+        return out
+    with torch.no_grad():
+        memory, pad = model.encode(src)
+        for a in range(0, len(targets), chunk):
+            part = targets[a:a + chunk]
+            T = min(max(len(t) for t in part), model.cfg.max_tgt)
+            tgt = torch.zeros((len(part), T), dtype=torch.long)
+            for i, t in enumerate(part):
+                t = list(t)[:T]
+                tgt[i, : len(t)] = torch.tensor(t, dtype=torch.long)
+            idx = torch.as_tensor(rows[a:a + chunk], dtype=torch.long)
+            logits = model.decode(tgt[:, :-1], (memory[idx], pad[idx])).float()
+            gold = tgt[:, 1:]
+            logp = torch.log_softmax(logits, dim=-1).gather(-1, gold[..., None])[..., 0]
+            out[a:a + len(part)] = (logp * (gold != 0)).sum(dim=1).double().numpy()
+    return out

@@ -30,17 +30,24 @@ from typing import Any
 import numpy as np
 import torch
 
-from ltlkit.errors import ConfigError, GroundingError
+from ltlkit.errors import CheckpointError, ConfigError, GroundingError, LtlkitError
 from ltlkit.formula import Formula, parse
 from ltlkit.neural.translation import data as D
-from ltlkit.neural.translation.model import TAGS, constrained_beams, tagger_inputs
+from ltlkit.neural.translation.model import (
+    TAGS,
+    constrained_beams,
+    ranker_text,
+    sequence_logprobs,
+    tagger_inputs,
+)
 from ltlkit.neural.translation.train import TranslatorModels, load_run
 
-__all__ = ["FUZZY", "MIN_SIMILARITY", "Grounding", "Proposition", "Translation", "Translator"]
+__all__ = ["FUZZY", "MIN_SIMILARITY", "RANKER_CONFIDENCE", "Grounding", "Proposition", "Translation", "Translator"]
 
 FUZZY = 0.84  # least difflib ratio of a fuzzy name match
 MIN_SIMILARITY = 0.55  # least MiniLM cosine for a tagged span to ground (paraphrases: 0.57-0.96,
 # unrelated names 0.16-0.52 on a hand check; see tests/test_translate.py)
+RANKER_CONFIDENCE = 0.0  # least ranker probability for its formula to stand without beams
 MAX_WORDS = 200  # longest utterance read (words)
 _SKIP = frozenset({"the", "a", "an", "that", "this", "those", "these", "my", "your", "its",
                    "some", "to", "and", "or", "of", "at", "in", "on", "then", ","})
@@ -159,15 +166,25 @@ def _plural_forms(words: tuple[str, ...]) -> set[tuple[str, ...]]:
 class Translator:
     """A trained translator (a run folder) applied to utterances over given propositions."""
 
-    def __init__(self, run: str | Path, *, beam_size: int = 4, embedder: Any = None) -> None:
+    def __init__(self, run: str | Path, *, beam_size: int = 4, embedder: Any = None,
+                 rerank: bool = True, confidence: float | None = None) -> None:
         self.run = Path(run)
         self.models: TranslatorModels
         self.models, self.config = load_run(self.run)
         if isinstance(beam_size, bool) or not isinstance(beam_size, int) or beam_size < 1:
             raise ConfigError(f"beam_size must be a positive int, got {beam_size!r}")
         self.beam_size = beam_size
+        self.rerank = bool(rerank)
+        if confidence is None:
+            confidence = RANKER_CONFIDENCE
+        if isinstance(confidence, bool) or not isinstance(confidence, (int, float)) or not (
+                0.0 <= confidence <= 1.0):
+            raise ConfigError(f"confidence must be a number in [0, 1], got {confidence!r}")
+        self.confidence = float(confidence)
+        self._parsed: dict[str, Formula] = {}
         self._embedder = embedder
         self._constraints: dict[int, Any] = {}
+        self._inventory: dict[int, list[tuple[str, list[int]]]] | None = None
 
     # -- 1. recognition ------------------------------------------------------------------
     def _matches(self, words: list[str], props: Sequence[Proposition]
@@ -310,14 +327,45 @@ class Translator:
                 self.models.tokenizer, self.models.cfg.max_tgt, aps=D.PLACEHOLDERS[:n])
         return self._constraints[n]
 
+    def inventory(self, n: int) -> list[tuple[str, list[int]]]:
+        """The run's training formulas over exactly ``p1..pn`` with their token ids."""
+        if self._inventory is None:
+            tok = self.models.tokenizer
+            inv: dict[int, list[tuple[str, list[int]]]] = {}
+            for text in self.models.formulas:
+                try:
+                    f = parse(text)
+                    ids = tok.encode(f)
+                except LtlkitError as exc:
+                    raise CheckpointError(f"{self.run}/meta.json: formula {text!r}: {exc}"
+                                          ) from None
+                k = len(f.aps)
+                self._parsed[text] = f
+                if set(f.aps) == set(D.PLACEHOLDERS[:k]) and len(ids) <= self.models.cfg.max_tgt:
+                    inv.setdefault(k, []).append((str(f), ids))
+            self._inventory = inv
+        return self._inventory.get(n, [])
+
     def translate_lifted(self, lifted: Sequence[Sequence[str]], n_props: Sequence[int]
                          ) -> list[list[tuple[Formula, float]]]:
         """Ranked lifted formulas (over ``p1..pn``) with log-probabilities for each lifted
-        word list (placeholders ``P1..``)."""
+        word list (placeholders ``P1..``).
+
+        With ``rerank`` (the default) and a run that has a formula ranker, the ranker reads
+        each utterance (through the frozen MiniLM) and scores the run's training formulas over
+        the same n placeholders; where its best one has probability at least ``confidence``
+        that ranking is the answer (log-probabilities under the ranker). The other rows, and
+        every row of a run without a ranker, go to the seq2seq: grammar-constrained beams
+        plus (with ``rerank``) the training formulas over n placeholders, all scored by its
+        teacher-forced log-probability, those that use all n placeholders first; a formula
+        no training pair had can win there."""
         out: list[list[tuple[Formula, float]]] = [[] for _ in lifted]
+        pending = list(range(len(lifted)))
+        if self.rerank and self.models.ranker is not None and lifted:
+            pending = self._rank(lifted, n_props, out)
         by_n: dict[int, list[int]] = {}
-        for i, n in enumerate(n_props):
-            by_n.setdefault(int(n), []).append(i)
+        for i in pending:
+            by_n.setdefault(int(n_props[i]), []).append(i)
         m = self.models
         tok = m.tokenizer
         for n, rows in sorted(by_n.items()):
@@ -330,8 +378,9 @@ class Translator:
             ids, scores = constrained_beams(m.seq2seq, src, constraint,
                                             beam_size=self.beam_size)
             wanted = set(D.PLACEHOLDERS[:n])
-            for j, i in enumerate(rows):
-                seen: dict[str, tuple[Formula, float, bool]] = {}
+            cands: list[dict[str, tuple[Formula | None, float, bool]]] = []
+            for j in range(len(rows)):
+                seen: dict[str, tuple[Formula | None, float, bool]] = {}
                 for k in range(ids.shape[1]):
                     if not np.isfinite(scores[j, k]):
                         continue
@@ -339,9 +388,57 @@ class Translator:
                     key = str(f)
                     if key not in seen:
                         seen[key] = (f, float(scores[j, k]), set(f.aps) == wanted)
-                ranked = sorted(seen.values(), key=lambda t: (not t[2], -t[1]))
-                out[i] = [(f, s) for f, s, _ in ranked]
+                cands.append(seen)
+            if self.rerank:
+                self._rescore(src, cands, self.inventory(n))
+            for j, i in enumerate(rows):
+                ranked = sorted(cands[j].items(), key=lambda t: (not t[1][2], -t[1][1]))
+                out[i] = [(f if f is not None else parse(key), s) for key, (f, s, _) in ranked]
         return out
+
+    def _rank(self, lifted: Sequence[Sequence[str]], n_props: Sequence[int],
+              out: list[list[tuple[Formula, float]]]) -> list[int]:
+        """Fill ``out`` for the rows the ranker is confident on; the other rows' indices."""
+        m = self.models
+        self.inventory(1)  # parses the inventory
+        states = self.embedder.token_states([ranker_text(w) for w in lifted])
+        with torch.no_grad():
+            logp = m.ranker_logprobs(states, n_props).numpy()
+        keep = max(self.beam_size, 4)
+        pending = []
+        for i, row in enumerate(logp):
+            order = np.argsort(-row)[:keep]
+            if not row[order[0]] > -1e8 or np.exp(row[order[0]]) < self.confidence:
+                pending.append(i)  # no formula over these placeholders, or not confident
+                continue
+            out[i] = [(self._parsed[m.formulas[j]], float(row[j])) for j in order
+                      if row[j] > -1e8]
+        return pending
+
+    def _rescore(self, src: torch.Tensor, cands: list[dict[str, tuple[Formula | None, float,
+                                                                        bool]]],
+                 inventory: list[tuple[str, list[int]]]) -> None:
+        """Add the inventory to each row's candidates and score them all alike."""
+        tok = self.models.tokenizer
+        rows: list[int] = []
+        targets: list[list[int]] = []
+        keys: list[str] = []
+        known = dict(inventory)
+        for j, seen in enumerate(cands):
+            for key in seen:
+                rows.append(j)
+                keys.append(key)
+                targets.append(known.get(key) or tok.encode(key))
+            for key, ids in inventory:
+                if key not in seen:
+                    rows.append(j)
+                    keys.append(key)
+                    targets.append(ids)
+        scores = sequence_logprobs(self.models.seq2seq, src, rows, targets)
+        for j, key, score in zip(rows, keys, scores, strict=True):
+            f = cands[j].get(key, (None, 0.0, True))[0]
+            covers = True if f is None else cands[j][key][2]
+            cands[j][key] = (f, float(score), covers)
 
     # -- all steps -----------------------------------------------------------------------
     def translate(self, utterances: Sequence[str], propositions: Any

@@ -29,19 +29,22 @@ from torch import nn
 
 from ltlkit._io import atomic_path, atomic_write
 from ltlkit._progress import progress
-from ltlkit.errors import CheckpointError, ConfigError
+from ltlkit.errors import CheckpointError, ConfigError, FormulaError, FormulaSyntaxError
 from ltlkit.neural.translation import data as D
 from ltlkit.neural.translation.model import (
     TAGS,
+    FormulaRanker,
     LiftedSeq2Seq,
     ModelConfig,
     SpanTagger,
     Vocab,
+    ranker_inputs,
+    ranker_text,
     tagger_inputs,
 )
 
 __all__ = ["RUN_FILES", "TrainConfig", "TranslatorModels", "default_translator_dir",
-           "load_run", "train_default", "train_translator"]
+           "load_run", "train_default", "train_translator", "training_pairs"]
 
 log = logging.getLogger(__name__)
 RUN_FILES = ("config.json", "meta.json", "model.safetensors", "metrics.csv")
@@ -63,6 +66,8 @@ class TrainConfig:
     seed: int = 0  # weights, augmentation and split
     threads: int = 2  # torch CPU threads
     lang2ltl: bool = True  # include the embedded Lang2LTL pairs
+    ranker_epochs: int = 15  # formula ranker passes (0: no ranker; the seq2seq alone decides)
+    ranker_variants: int = 2  # utterances per pair the ranker reads: as written + augmented
     model: ModelConfig = field(default_factory=ModelConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -86,16 +91,36 @@ FAST = {"epochs": 4, "templates": 500}
 
 
 class TranslatorModels(nn.Module):
-    """The seq2seq and the tagger, saved together."""
+    """The seq2seq, the tagger and (with ``ranker``) the formula ranker, saved together."""
 
-    def __init__(self, src_vocab: Vocab, tag_vocab: Vocab, cfg: ModelConfig) -> None:
+    def __init__(self, src_vocab: Vocab, tag_vocab: Vocab, cfg: ModelConfig,
+                 formulas: Sequence[str] = (), *, ranker: bool = False) -> None:
         super().__init__()
+        from ltlkit.formula import parse
         from ltlkit.grammar import LTLTokenizer
 
         self.src_vocab, self.tag_vocab, self.cfg = src_vocab, tag_vocab, cfg
         self.tokenizer = LTLTokenizer(D.PLACEHOLDERS)
         self.seq2seq = LiftedSeq2Seq(len(src_vocab), self.tokenizer.vocab_size, cfg)
         self.tagger = SpanTagger(len(tag_vocab), cfg)
+        #: the distinct lifted formulas of the training pairs (the ranker's classes; the
+        #: seq2seq re-scores them beside its beams)
+        self.formulas: tuple[str, ...] = tuple(formulas)
+        #: how many placeholders each inventory formula has
+        self.formula_props = torch.tensor([len(parse(f).aps) for f in self.formulas],
+                                          dtype=torch.long)
+        self.ranker = (FormulaRanker(len(self.formulas), cfg)
+                       if ranker and self.formulas and cfg.rank_dim > 0 else None)
+
+    def ranker_logprobs(self, states: Sequence[np.ndarray], n_props: Sequence[int]
+                        ) -> torch.Tensor:
+        """Log-probabilities ``(B, F)`` of the inventory formulas under the ranker, each row
+        restricted to the formulas over exactly its ``n_props`` placeholders."""
+        assert self.ranker is not None
+        x, pad = ranker_inputs(states)
+        logits = self.ranker(x, pad)
+        wrong = self.formula_props[None] != torch.as_tensor(list(n_props))[:, None]
+        return torch.log_softmax(logits.masked_fill(wrong, -1e9), dim=-1)
 
 
 def default_translator_dir() -> Path:
@@ -123,6 +148,19 @@ def split_pairs(cfg: TrainConfig) -> dict[str, list[D.LiftedPair]]:
     else:
         raise ConfigError(f"split must be 'utterance' or 'pattern', got {cfg.split!r}")
     return {k: [pairs[i] for i in v] for k, v in idx.items()}
+
+
+def training_pairs(cfg: TrainConfig, parts: dict[str, list[D.LiftedPair]] | None = None
+                   ) -> list[D.LiftedPair]:
+    """The lifted pairs a run trains on: its split's Lang2LTL ``train`` part and the kitchen
+    templates' training phrasings (before augmentation)."""
+    parts = split_pairs(cfg) if parts is None else parts
+    return list(parts["train"]) + D.template_pairs("train", n=cfg.templates, seed=cfg.seed)
+
+
+def _formulas(train: Sequence[D.LiftedPair]) -> list[str]:
+    """The distinct lifted formulas of the training pairs (the translator's inventory)."""
+    return sorted({p.formula for p in train})
 
 
 def _vocabs(train: Sequence[D.LiftedPair]) -> tuple[Vocab, Vocab]:
@@ -227,10 +265,12 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
     torch.manual_seed(cfg.seed)
     rng = np.random.default_rng(cfg.seed)
     parts = split_pairs(cfg)
-    train = list(parts["train"]) + D.template_pairs("train", n=cfg.templates, seed=cfg.seed)
+    train = training_pairs(cfg, parts)
     val = list(parts["val"]) or D.template_pairs("train", n=100, seed=cfg.seed + 1)
     src_vocab, tag_vocab = _vocabs(train)
-    models = TranslatorModels(src_vocab, tag_vocab, cfg.model)
+    formulas = _formulas(train)
+    use_ranker = cfg.ranker_epochs > 0 and cfg.ranker_variants > 0 and cfg.model.rank_dim > 0
+    models = TranslatorModels(src_vocab, tag_vocab, cfg.model, formulas, ranker=use_ranker)
     names = _names_pool()
     opt = torch.optim.AdamW(models.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps = cfg.epochs * ((len(train) + cfg.batch_size - 1) // cfg.batch_size)
@@ -273,20 +313,79 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
         if v_seq + v_tag < best[0]:
             best = (v_seq + v_tag, epoch + 1)
             best_state = {k: v.detach().clone() for k, v in models.state_dict().items()}
-    train_time = time.perf_counter() - start
     if best_state is not None:
         models.load_state_dict(best_state)
+    rank_summary = (_train_ranker(models, train, val, cfg, rng, progress_bar)
+                    if models.ranker is not None else {})
+    train_time = time.perf_counter() - start
     save_weights(models, out / "model.safetensors")
     meta = {"src_vocab": src_vocab.to_list(), "tag_vocab": tag_vocab.to_list(),
-            "placeholders": list(D.PLACEHOLDERS), "format": 1}
+            "placeholders": list(D.PLACEHOLDERS), "format": 1,
+            "formulas": formulas, "ranker": models.ranker is not None}
     atomic_write(out / "meta.json", json.dumps(meta) + "\n", error=CheckpointError)
     summary = {"train_time_s": train_time, "best_epoch": best[1],
                "val_token_acc": rows[best[1] - 1]["val_token_acc"] if rows else 0.0,
-               "n_train": len(train), "n_val": len(val), "n_test": len(parts["test"])}
+               "n_train": len(train), "n_val": len(val), "n_test": len(parts["test"]),
+               **rank_summary}
     doc = {"kind": "translator", "train": cfg.to_dict(), "summary": summary}
     atomic_write(out / "config.json", json.dumps(doc, indent=2, sort_keys=True) + "\n",
                  error=CheckpointError)
     return summary
+
+
+def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
+                  val: Sequence[D.LiftedPair], cfg: TrainConfig, rng: np.random.Generator,
+                  progress_bar: bool) -> dict[str, Any]:
+    """Train the formula ranker on the frozen MiniLM's states of each training utterance
+    (as written and ``ranker_variants - 1`` augmented copies); keep the epoch with the least
+    validation loss. Returns its figures for the run summary."""
+    from ltlkit.neural.data.embeddings import Embedder
+
+    assert models.ranker is not None
+    start = time.perf_counter()
+    embedder = Embedder(clean=False, cache=False, progress=False)
+    K = cfg.ranker_variants
+    texts = [ranker_text(p.words if k == 0 else D.augment(p, rng)) for p in train
+             for k in range(K)]
+    states: list[np.ndarray] = []
+    chunks = range(0, len(texts), 256)
+    for i in progress(chunks, desc="reading utterances (MiniLM)", unit="chunk",
+                      enabled=progress_bar, start_line=False):
+        states += [s.astype(np.float16) for s in embedder.token_states(texts[i:i + 256])]
+    index = {f: i for i, f in enumerate(models.formulas)}
+    y = torch.tensor([index[p.formula] for p in train], dtype=torch.long)
+    n_props = [p.n_props for p in train]
+    v_states = embedder.token_states([ranker_text(p.words) for p in val])
+    v_y = torch.tensor([index.get(p.formula, -100) for p in val], dtype=torch.long)
+    v_n = [p.n_props for p in val]
+    ranker = models.ranker
+    opt = torch.optim.AdamW(ranker.parameters(), lr=1e-3, weight_decay=cfg.weight_decay)
+    best: tuple[float, int, float] = (float("inf"), 0, 0.0)
+    best_state = None
+    for epoch in progress(range(cfg.ranker_epochs), desc="training formula ranker",
+                          unit="epoch", enabled=progress_bar, start_line=False):
+        ranker.train()
+        for chunk in np.array_split(rng.permutation(len(train)),
+                                    max(1, len(train) // cfg.batch_size // 2)):
+            picks = [states[int(j) * K + int(rng.integers(K))] for j in chunk]
+            logp = models.ranker_logprobs(picks, [n_props[int(j)] for j in chunk])
+            loss = nn.functional.nll_loss(logp, y[chunk])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        ranker.eval()
+        with torch.no_grad():
+            v_logp = models.ranker_logprobs(v_states, v_n)
+        known = v_y >= 0
+        v_loss = float(nn.functional.nll_loss(v_logp[known], v_y[known])) if known.any() else 0.0
+        v_acc = float((v_logp.argmax(-1) == v_y)[known].float().mean()) if known.any() else 0.0
+        if v_loss < best[0]:
+            best = (v_loss, epoch + 1, v_acc)
+            best_state = {k: v.detach().clone() for k, v in ranker.state_dict().items()}
+    if best_state is not None:
+        ranker.load_state_dict(best_state)
+    return {"ranker_best_epoch": best[1], "ranker_val_loss": best[0],
+            "ranker_val_acc": best[2], "ranker_time_s": time.perf_counter() - start}
 
 
 def _write_metrics(out: Path, rows: list[dict[str, Any]]) -> None:
@@ -318,9 +417,14 @@ def load_run(run: str | Path) -> tuple[TranslatorModels, TrainConfig]:
                               f"{doc.get('kind') if isinstance(doc, dict) else None!r})")
     try:
         cfg = TrainConfig.from_dict(doc["train"])
+        formulas = meta.get("formulas")
+        if formulas is None:  # a run from before the inventory was saved: rebuild it
+            formulas = _formulas(training_pairs(cfg))
+        if not isinstance(formulas, list) or not all(isinstance(f, str) for f in formulas):
+            raise CheckpointError(f"{run}/meta.json: 'formulas' must be a list of strings")
         models = TranslatorModels(Vocab(meta["src_vocab"]), Vocab(meta["tag_vocab"]),
-                                  cfg.model)
-    except (KeyError, TypeError, ConfigError) as exc:
+                                  cfg.model, formulas, ranker=bool(meta.get("ranker")))
+    except (KeyError, TypeError, ConfigError, FormulaError, FormulaSyntaxError) as exc:
         raise CheckpointError(f"{run}: malformed translator run ({exc})") from None
     try:
         state = load_file(str(run / "model.safetensors"))
