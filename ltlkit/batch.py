@@ -31,8 +31,9 @@ from ltlkit._batch_report import Report
 from ltlkit._pairs import PAIRS_SUFFIXES, pair_formula, pairs_files, read_pairs, where
 from ltlkit._progress import Progress
 from ltlkit._progress import progress as _progress
+from ltlkit._ray import Failed, run_chunks
 from ltlkit._types import Semantics
-from ltlkit.errors import ConfigError, DataError, MissingDependencyError
+from ltlkit.errors import ConfigError, DataError
 
 if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.workspace import Workspace
@@ -238,50 +239,12 @@ def _run(items: Sequence[Pair], options: CheckOptions, engine: Engine, address: 
 def _ray_run(batches: list[list[Pair]], options: CheckOptions, address: str | None,
              retries: int, runtime_env: dict[str, Any] | None
              ) -> Iterator[list[dict[str, Any]]]:
-    """The batches as Ray tasks (at most two per CPU in flight), rows as each finishes."""
-    try:
-        import ray
-    except ImportError:
-        raise MissingDependencyError("ray", "distributed",
-                                     alternative="use engine='local'") from None
-    owned = not ray.is_initialized()
-    if owned:
-        try:
-            ray.init(address=address, runtime_env=runtime_env, include_dashboard=False,
-                     log_to_driver=False, logging_level=logging.WARNING)
-        except (ConnectionError, ValueError, RuntimeError) as exc:
-            raise ConfigError(f"cannot start or join the Ray cluster"
-                              f"{'' if address is None else f' at {address}'}: {exc}") from None
-    try:
-        task = ray.remote(check_chunk).options(num_cpus=1, max_retries=retries,
-                                               retry_exceptions=True)
-        shared = ray.put(options)
-        window = 2 * max(1, int(ray.cluster_resources().get("CPU", 1)))
-        queue = iter(batches)
-        pending: dict[Any, list[Pair]] = {}
-
-        def submit() -> None:
-            batch = next(queue, None)
-            if batch is not None:
-                pending[task.remote(batch, shared)] = batch
-
-        for _ in range(window):
-            submit()
-        while pending:
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                batch = pending.pop(ref)
-                try:
-                    rows = ray.get(ref)
-                except ray.exceptions.RayError as exc:
-                    first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                    log.warning("a batch of %d pairs failed after %d tries: %s", len(batch),
-                                retries + 1, first)
-                    rows = [error_row(p, f"{p.where}: the batch task failed after "
-                                         f"{retries + 1} tries ({type(exc).__name__}: {first})")
-                            for p in batch]
-                yield rows
-                submit()
-    finally:
-        if owned:
-            ray.shutdown()
+    """The batches as Ray tasks (:func:`ltlkit._ray.run_chunks`), rows as each finishes; a
+    batch whose task failed every try has its pairs reported with that error."""
+    for index, rows in run_chunks(check_chunk, batches, options, address=address,
+                                  retries=retries, runtime_env=runtime_env):
+        if isinstance(rows, Failed):
+            batch = batches[index]
+            log.warning("a batch of %d pairs failed: %s", len(batch), rows)
+            rows = [error_row(p, f"{p.where}: the batch task {rows}") for p in batch]
+        yield rows

@@ -7,7 +7,10 @@ splits, layout ids, observed lengths), ``layouts.json`` (each layout id's worksp
 ``scaler.json`` (the trajectory scaler fitted on the training split), ``summary.json`` and
 ``samples.png`` (a contact sheet: a few layouts with their demonstrations, and their scenes).
 Every demonstration is re-checked by the Monitor in its own layout before anything is written;
-exit status 1 if one fails. ``--workers K`` draws episodes in K processes (same samples).
+exit status 1 if one fails. ``--workers K`` draws episodes in K processes, ``--engine ray``
+as Ray tasks (on the cluster at ``--address``, else ``RAY_ADDRESS``, else a local one): the
+samples, and so every file but ``summary.json``'s timings, are the same (each episode is drawn
+from its own ``(seed, sample index)`` stream).
 
 ``ltlkit data natsgld ROOT`` prints the loader report (rows read / aligned / rejected by reason)
 and the zero-shot intent accuracy per participant, without and with session context.
@@ -52,6 +55,11 @@ def register(sub: Any) -> None:
                    help="demonstrations drawn in samples.png (default 6; 0 = no plot)")
     b.add_argument("--workers", type=int, default=1, metavar="K",
                    help="processes drawing episodes (default 1; the samples do not depend on it)")
+    b.add_argument("--engine", choices=("local", "ray"), default="local",
+                   help="draw episodes here (local, the default) or as Ray tasks (ray: pip "
+                   "install 'ltlkit[distributed]'); the samples are the same")
+    b.add_argument("--address", metavar="ADDR", help="with --engine ray: the Ray cluster to "
+                   "join (default: RAY_ADDRESS, else a local cluster for this run)")
     b.add_argument("--json", action="store_true", help="print the summary as JSON")
     b.set_defaults(func=run_build)
     n = inner.add_parser("natsgld", help="load NatSGLD: report and zero-shot intent accuracy")
@@ -80,6 +88,11 @@ def run_build(args: argparse.Namespace) -> int:
         raise ConfigError(f"--n must be >= 1, got {args.n}")
     if args.workers < 1:
         raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    if args.address and args.engine != "ray":
+        raise ConfigError("--address goes with --engine ray")
+    if args.engine == "ray" and args.workers > 1:
+        raise ConfigError("--workers goes with the local engine; with --engine ray the "
+                          "cluster's CPUs draw the episodes")
     check_outputs(Output("--out", args.out, folder=True, writes=BUILD_FILES),
                   Output("--plan-cache", args.plan_cache, folder=True))
     out = ensure_dir(args.out)
@@ -94,7 +107,9 @@ def run_build(args: argparse.Namespace) -> int:
 
     with progress_lines():  # a bar on a terminal, else a line per stage on stderr
         data = KitchenDataset.build(args.n, args.seed, embedder=embedder, plan_cache=cache,
-                                    progress=True, config=DatasetConfig(workers=args.workers))
+                                    progress=True, config=DatasetConfig(workers=args.workers,
+                                                         engine=args.engine,
+                                                         address=args.address))
     verified = _verify(data)
     summary = {**data.summary(), "monitor_recheck": verified,
                "total_seconds": round(time.perf_counter() - t0, 1)}

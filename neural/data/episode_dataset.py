@@ -16,7 +16,12 @@ nearly duplicate a train one, nor a test utterance a train or val one (:mod:`.le
 after cleaning, or content-word Jaccard >= 0.8); such an utterance is drawn again.
 
 Random streams are keyed by ``(seed, purpose, sample index, attempt)``, so one sample's redraws
-never change another's.
+never change another's, and the episodes (the costly part: planning, smoothing, checking) can be
+drawn anywhere: here, in worker processes (``DatasetConfig.workers``) or as Ray tasks over
+chunks of consecutive samples (``DatasetConfig(engine="ray")``, :func:`episode_chunk`),
+assembled in sample order; the samples are the same every way. The text side (drafts,
+near-duplicate redraws) and the gestures and scenes stay in this process: they are cheap, and
+the near-duplicate screen reads the whole split.
 """
 from __future__ import annotations
 
@@ -30,7 +35,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from ltlkit import _progress
-from ltlkit.errors import DataError
+from ltlkit.errors import DataError, LtlkitError
 from ltlkit.neural.data.demonstrations import START_CLUSTERS
 from ltlkit.neural.data.episodes import Episode, EpisodeMaker
 from ltlkit.neural.data.gestures import Person, mime, point_at
@@ -47,11 +52,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.data.demonstrations import DemoConfig, DemoGenerator
     from ltlkit.neural.data.kitchen import DatasetConfig
 
-__all__ = ["build_episodes"]
+__all__ = ["build_episodes", "episode_chunk"]
 
 log = logging.getLogger(__name__)
 
 Split = Literal["train", "val", "test"]
+Engine = Literal["local", "ray"]
 Kind = Literal["", "session", "deictic", "scene"]
 _RETEXT = 20  # redraws of an utterance that nearly duplicates an earlier split's
 
@@ -138,6 +144,9 @@ def _gesture(d: _Draft, ep: Episode, rng: np.random.Generator, p_iconic: float
 
 
 _WORKER: dict[str, EpisodeMaker] = {}
+_MAKERS: dict[tuple[Any, ...], EpisodeMaker] = {}  # a Ray worker's makers, by their options
+
+Job = tuple[str, int, int, int]  # (task label, start cluster, seed, sample index)
 
 
 def _init_worker(demo: DemoConfig, layout: LayoutConfig, cache_dir: str | None) -> None:
@@ -147,26 +156,80 @@ def _init_worker(demo: DemoConfig, layout: LayoutConfig, cache_dir: str | None) 
     _WORKER["maker"] = EpisodeMaker(DemoGenerator("kitchen", demo, cache_dir=cache_dir), layout)
 
 
-def _one(job: tuple[str, int, int, int]) -> tuple[Episode, dict[str, int]]:
-    """One episode in a worker; returns it and the worker's statistics so far (then reset)."""
-    maker = _WORKER["maker"]
+def _draw(maker: EpisodeMaker, job: Job) -> Episode:
+    """The episode of one job: drawn from the stream ``(seed, 3, sample index)`` alone."""
     label, cluster, seed, i = job
-    ep = maker.make(task_of(label), np.random.default_rng([seed, 3, i]), cluster=cluster)
+    return maker.make(task_of(label), np.random.default_rng([seed, 3, i]), cluster=cluster)
+
+
+def _taken_stats(maker: EpisodeMaker) -> dict[str, int]:
+    """The maker's statistics so far, then reset (a worker reports each batch's own)."""
     stats = dict(maker.gen.stats)
     for k in maker.gen.stats:
         maker.gen.stats[k] = 0
-    return ep, stats
+    return stats
+
+
+def _one(job: Job) -> tuple[Episode, dict[str, int]]:
+    """One episode in a worker; returns it and the worker's statistics so far (then reset)."""
+    maker = _WORKER["maker"]
+    return _draw(maker, job), _taken_stats(maker)
+
+
+def episode_chunk(jobs: list[Job], demo: DemoConfig, layout: LayoutConfig,
+                  cache_dir: str | None) -> tuple[list[Episode], dict[str, int]]:
+    """The episodes of consecutive jobs, as one Ray task of ``data build --engine ray`` runs
+    them (a maker per worker process and options, kept between tasks), and the statistics."""
+    from ltlkit.neural.data.demonstrations import DemoGenerator
+
+    key = (demo, layout, cache_dir)
+    if key not in _MAKERS:
+        _MAKERS.clear()
+        _MAKERS[key] = EpisodeMaker(DemoGenerator("kitchen", demo, cache_dir=cache_dir), layout)
+    maker = _MAKERS[key]
+    return [_draw(maker, job) for job in jobs], _taken_stats(maker)
+
+
+def _ray_episodes(jobs: list[Job], maker: EpisodeMaker, address: str | None,
+                  bar: _progress.Progress[Any]) -> list[Episode]:
+    """The episodes as Ray tasks over chunks of consecutive jobs, put back in job order."""
+    from ltlkit._ray import Failed, run_chunks
+
+    gen = maker.gen
+    size = max(1, min(16, -(-len(jobs) // 8)))
+    chunks = [jobs[i:i + size] for i in range(0, len(jobs), size)]
+    done: list[list[Episode] | None] = [None] * len(chunks)
+    cache = str(gen.cache_dir) if gen.cache_dir else None
+    for index, result in run_chunks(episode_chunk, chunks, gen.config, maker.layout_config,
+                                    cache, address=address, retry_exceptions=False,
+                                    alternative="use engine='local' (ltlkit data build "
+                                                "without --engine ray)"):
+        if isinstance(result, Failed):
+            first, last = chunks[index][0][3], chunks[index][-1][3]
+            if isinstance(result.cause, LtlkitError):
+                raise result.cause
+            raise DataError(f"samples {first}..{last}: the episode task {result}")
+        episodes, stats = result
+        for k, v in stats.items():
+            gen.stats[k] = gen.stats.get(k, 0) + v
+        done[index] = episodes
+        bar.update(len(episodes))
+    return [ep for chunk in done if chunk is not None for ep in chunk]
 
 
 def _episodes(drafts: list[_Draft], maker: EpisodeMaker, seed: int, progress: bool,
-              workers: int) -> list[Episode]:
-    """One episode per draft, in ``workers`` processes or here; the same either way: each is
-    drawn from its own stream, and a repeated layout id is redrawn here afterwards."""
-    jobs = [(d.task.label, d.cluster, seed, i) for i, d in enumerate(drafts)]
+              workers: int, engine: Engine = "local", address: str | None = None
+              ) -> list[Episode]:
+    """One episode per draft: here, in ``workers`` processes, or as Ray tasks (``engine``);
+    the same every way: each is drawn from its own stream, and a repeated layout id is
+    redrawn here afterwards."""
+    jobs: list[Job] = [(d.task.label, d.cluster, seed, i) for i, d in enumerate(drafts)]
     bar: _progress.Progress[Any] = _progress.progress(total=len(jobs), desc="demonstrations",
                                                       unit="episode", enabled=progress)
     out: list[Episode] = []
-    if workers > 1 and len(jobs) > 1:
+    if engine == "ray":
+        out = _ray_episodes(jobs, maker, address, bar)
+    elif workers > 1 and len(jobs) > 1:
         gen = maker.gen
         # fork as torch's DataLoader workers do (spawn would re-run a caller's main script)
         methods = multiprocessing.get_all_start_methods()
@@ -180,11 +243,12 @@ def _episodes(drafts: list[_Draft], maker: EpisodeMaker, seed: int, progress: bo
                 out.append(ep)
                 bar.update(1)
     else:
-        for label, cluster, _, i in jobs:
-            out.append(maker.make(task_of(label), np.random.default_rng([seed, 3, i]),
-                                  cluster=cluster))
+        for job in jobs:
+            out.append(_draw(maker, job))
             bar.update(1)
     bar.close()
+    if len(out) != len(jobs):
+        raise DataError(f"internal: {len(out)} episodes for {len(jobs)} samples")
     taken: set[str] = set()
     for i, ep in enumerate(out):
         if layout_id(ep.layout) in taken:  # practically never: redraw it, knowing the others
@@ -233,7 +297,8 @@ def build_episodes(n: int, seed: int, cfg: DatasetConfig, gen: DemoGenerator,
 
     drafts = _drafts(n, cfg, rng, splits)
     maker = EpisodeMaker(gen, cfg.layout)
-    episodes = _episodes(drafts, maker, seed, progress, cfg.workers)
+    episodes = _episodes(drafts, maker, seed, progress, cfg.workers, cfg.engine,
+                         cfg.address)
     others = [_says_other(d, ep, np.random.default_rng([seed, 4, i]), cfg.p_other)
               for i, (d, ep) in enumerate(zip(drafts, episodes, strict=True))]
     texts = _texts(drafts, others, seed)

@@ -69,6 +69,10 @@ class DatasetConfig:
     p_scene: float = 1.0  # v2: share of samples with a scene image
     observed: int = 10  # v2: H, the observed history length (predict the other 50 - H)
     workers: int = 1  # v2: processes drawing episodes (the samples do not depend on it)
+    # v2: where the episodes are drawn: "local" (here, or in ``workers`` processes) or "ray"
+    # (Ray tasks on the cluster at ``address``; the samples are the same)
+    engine: Literal["local", "ray"] = "local"
+    address: str | None = None  # with engine="ray": the cluster (None: RAY_ADDRESS or local)
 
     def __post_init__(self) -> None:
         if self.version not in (1, 2):
@@ -77,6 +81,14 @@ class DatasetConfig:
                 or self.workers < 1:
             raise ConfigError(f"DatasetConfig.workers must be an integer >= 1, "
                               f"got {self.workers!r}")
+        if self.engine not in ("local", "ray"):
+            raise ConfigError(f"DatasetConfig.engine must be 'local' or 'ray', "
+                              f"got {self.engine!r}")
+        if self.address is not None and self.engine != "ray":
+            raise ConfigError("DatasetConfig.address goes with engine='ray'")
+        if self.engine == "ray" and self.version != 2:
+            raise ConfigError("DatasetConfig(engine='ray') draws v2 episodes; version 1 has "
+                              "no per-sample episodes to distribute")
         for key in ("p_deictic", "p_other", "p_iconic", "p_scene"):
             if not 0 <= getattr(self, key) <= 1:
                 raise ConfigError(f"DatasetConfig.{key} must be in [0, 1]")
