@@ -29,6 +29,7 @@ _EXPORTS = {
     "check_many": "ltlkit.batch",
     "Certificate": "ltlkit.certificate",
     "generate": "ltlkit.generation",
+    "generate_many": "ltlkit._generate_batch",
     "Generation": "ltlkit.generation",
     "translate": "ltlkit.translation",
     "Translation": "ltlkit.neural.translation.pipeline",
@@ -56,7 +57,7 @@ __all__ = [
     "FormulaSyntaxError", "Generation", "InfeasibleError", "InternalError", "LtlWarning",
     "LtlkitError", "MissingDependencyError", "Monitor", "Region", "Trace", "TraceError",
     "Trajectory", "TrajectoryError", "TranslationError", "Verdict", "Workspace",
-    "WorkspaceError", "__version__", "check", "check_many", "generate", "parse",
+    "WorkspaceError", "__version__", "check", "check_many", "generate", "generate_many", "parse",
 ]
 __all__ += ["GroundingError", "Translation", "translate"]
 
@@ -65,6 +66,7 @@ __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS, __all__)
 
 
 if TYPE_CHECKING:  # pragma: no cover
+    from ltlkit._generate_batch import generate_many
     from ltlkit.batch import check_many
     from ltlkit.certificate import Certificate
     from ltlkit.errors import (

@@ -1,5 +1,6 @@
-"""The report of :func:`ltlkit.check_many`: one row per pair, JSON Lines or CSV, appended as
-batches finish and read back by a re-run, which skips the pairs already done.
+"""The report of :func:`ltlkit.check_many` (and of :func:`ltlkit.generate_many`, with its own
+:class:`Schema`): one row per pair, JSON Lines or CSV, appended as batches finish and read back
+by a re-run, which skips the pairs already done.
 
 Columns (:data:`COLUMNS`): ``key`` (the pair's id: ``<pairs file>:<row>``, or the index of
 a pair given in Python), ``digest`` (of the formula, the source and the options: a re-run
@@ -21,27 +22,52 @@ import io
 import json
 import os
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
 from ltlkit import _io
 from ltlkit.errors import DataError
 
-__all__ = ["COLUMNS", "REPORT_SUFFIXES", "Report"]
+__all__ = ["CHECK", "COLUMNS", "REPORT_SUFFIXES", "Report", "Schema"]
 
 COLUMNS = ("key", "digest", "formula", "source", "verdict", "ok", "semantics", "step",
            "valuation", "reason", "length", "loop", "lap", "warnings", "error")
 REPORT_SUFFIXES = (".jsonl", ".csv")
-_INTS = ("step", "length", "loop", "lap")
-_LISTS = ("valuation", "warnings")
+
+
+@dataclass(frozen=True)
+class Schema:
+    """A report's columns (``key``, ``digest`` and ``error`` among them) and how a CSV cell
+    reads back: ``ints``, ``floats``, ``bools`` (``true``/``false``) and ``json`` columns
+    (lists or objects, JSON text in a cell); the other columns are text."""
+
+    columns: tuple[str, ...]
+    ints: tuple[str, ...] = ()
+    floats: tuple[str, ...] = ()
+    bools: tuple[str, ...] = ()
+    json: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        missing = {"key", "digest", "error"} - set(self.columns)
+        typed = {*self.ints, *self.floats, *self.bools, *self.json}
+        if missing or not typed <= set(self.columns):
+            raise DataError(f"internal: a report schema needs key, digest and error "
+                            f"(missing {sorted(missing)}) and types only for its columns")
+
+
+#: the columns of :func:`ltlkit.check_many`'s report
+CHECK = Schema(COLUMNS, ints=("step", "length", "loop", "lap"), bools=("ok",),
+               json=("valuation", "warnings"))
 
 
 class Report:
     """An append-only report file (``.jsonl`` or ``.csv``); :meth:`load` the rows done, then
     :meth:`append` batches, then :meth:`close`."""
 
-    def __init__(self, path: str | Path) -> None:
+    def __init__(self, path: str | Path, schema: Schema = CHECK) -> None:
         self.path = Path(path)
+        self.schema = schema
         suffix = self.path.suffix.lower()
         if suffix not in REPORT_SUFFIXES:
             raise DataError(f"{self.path}: a report must be .jsonl or .csv, not "
@@ -86,29 +112,31 @@ class Report:
 
     # -- formats -----------------------------------------------------------------------------
     def _header(self) -> str:
-        return ",".join(COLUMNS) + "\r\n" if self.csv else ""
+        return ",".join(self.schema.columns) + "\r\n" if self.csv else ""
 
     def _lines(self, rows: Iterable[dict[str, Any]]) -> str:
+        columns = self.schema.columns
         if not self.csv:
-            return "".join(json.dumps({c: r.get(c) for c in COLUMNS}) + "\n" for r in rows)
+            return "".join(json.dumps({c: r.get(c) for c in columns}) + "\n" for r in rows)
         out = io.StringIO()
         writer = csv.writer(out)
         for r in rows:
-            writer.writerow([_cell(c, r.get(c)) for c in COLUMNS])
+            writer.writerow([_cell(self.schema, c, r.get(c)) for c in columns])
         return out.getvalue()
 
     def _parse(self, text: str) -> tuple[list[dict[str, Any]], bool]:
         """The complete rows, and whether a cut last line was dropped."""
         cut = bool(text) and not text.endswith("\n")
         body = text[:text.rfind("\n") + 1] if cut else text
-        rows = _csv_rows(self.path, body) if self.csv else _json_rows(self.path, body)
+        rows = _csv_rows(self.path, body, self.schema) if self.csv \
+            else _json_rows(self.path, body)
         return rows, cut
 
 
-def _cell(column: str, value: Any) -> str:
+def _cell(schema: Schema, column: str, value: Any) -> str:
     if value is None:
         return ""
-    if column in _LISTS:
+    if column in schema.json:
         return json.dumps(value)
     if isinstance(value, bool):
         return "true" if value else "false"
@@ -135,38 +163,42 @@ def _json_rows(path: Path, text: str) -> list[dict[str, Any]]:
     return rows
 
 
-def _csv_rows(path: Path, text: str) -> list[dict[str, Any]]:
+def _csv_rows(path: Path, text: str, schema: Schema) -> list[dict[str, Any]]:
     records = [(n, r) for n, r in _io.csv_records(text, DataError) if r]
     if not records:
         return []
-    if tuple(records[0][1]) != COLUMNS:
-        raise DataError(f"{path}: not a report (its header is not {','.join(COLUMNS)}); use "
+    columns = schema.columns
+    if tuple(records[0][1]) != columns:
+        raise DataError(f"{path}: not a report (its header is not {','.join(columns)}); use "
                         "another --report or remove the file")
     rows = []
     for i, (number, cells) in enumerate(records[1:], start=2):
-        if len(cells) != len(COLUMNS):
+        if len(cells) != len(columns):
             if i == len(records):  # a cut last record: redo it
                 continue
             raise DataError(f"{path} line {number}: {len(cells)} fields, a report row has "
-                            f"{len(COLUMNS)}")
+                            f"{len(columns)}")
         try:
-            rows.append(_typed(dict(zip(COLUMNS, cells, strict=True))))
+            rows.append(_typed(schema, dict(zip(columns, cells, strict=True))))
         except (ValueError, DataError) as exc:
             raise DataError(f"{path} line {number}: not a report row ({exc})") from None
     return rows
 
 
-def _typed(row: dict[str, Any]) -> dict[str, Any]:
-    """A CSV row with the JSON types back (ints, bools, lists, None for empty cells)."""
+def _typed(schema: Schema, row: dict[str, Any]) -> dict[str, Any]:
+    """A CSV row with the JSON types back (ints, floats, bools, lists, None for empty
+    cells)."""
     out: dict[str, Any] = {}
     for column, cell in row.items():
         if cell == "":
             out[column] = None
-        elif column in _INTS:
+        elif column in schema.ints:
             out[column] = int(cell)
-        elif column == "ok":
+        elif column in schema.floats:
+            out[column] = float(cell)
+        elif column in schema.bools:
             out[column] = cell == "true"
-        elif column in _LISTS:
+        elif column in schema.json:
             out[column] = _io.loads_json(cell, DataError)
         else:
             out[column] = cell

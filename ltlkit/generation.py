@@ -104,7 +104,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
              horizon: int = 50, refine_steps: int = 10, session: Any = None,
-             start_ms: float | None = None) -> Generation:
+             start_ms: float | None = None, seed: int | None = None) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
     ``model`` is a trained run directory (``ltlkit train``), an object with
@@ -121,6 +121,9 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     :meth:`~ltlkit.neural.intent.IntentClassifier.for_sessions`, and a decoder's formula is
     kept only when it is that task's template (else the task's template is used, source
     "session").
+
+    ``seed`` seeds the generator's noise (a model whose ``sample`` takes ``seed=``): the same
+    seed gives the same samples, and so the same result (None: torch's global stream).
     """
     if instruction is None and formula is None:
         raise FormulaError("generate needs an instruction or a formula")
@@ -131,6 +134,9 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
             or not 0 <= refine_steps <= MAX_REFINE_STEPS:
         raise ConfigError(f"refine_steps must be an integer in [0, {MAX_REFINE_STEPS}], "
                           f"got {refine_steps!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
+                             or not 0 <= seed < 2**63):
+        raise ConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}")
     timings: dict[str, float] = {}
     counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
     reasons: list[str] = []
@@ -143,7 +149,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     job = _Job(spec, ws, vmax, amax, dt, semantics)
 
     samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons,
-                    ws)
+                    ws, seed)
     if samples is not None:
         counts["samples"] = len(samples)
         found, smoothed = _verified_sample(job, samples, counts, timings, reasons)
@@ -281,9 +287,10 @@ def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
 
 def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,
           horizon: int, timings: dict[str, float], reasons: list[str],
-          ws: Workspace | None = None) -> np.ndarray | None:
+          ws: Workspace | None = None, seed: int | None = None) -> np.ndarray | None:
     """The generator's samples ``(n, T, d)`` from ``start``; a generator whose ``sample``
-    takes ``workspace=`` is shown the layout (its scene)."""
+    takes ``workspace=`` is shown the layout (its scene), one that takes ``seed=`` the
+    seed."""
     sample = getattr(bundle, "sample", None)
     if sample is None or task is None:
         reasons.append("generator: no trained generator, or no task for this formula; skipped")
@@ -298,11 +305,15 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
     import inspect
 
     try:
-        takes_ws = "workspace" in inspect.signature(sample).parameters
+        params = inspect.signature(sample).parameters
     except (TypeError, ValueError):  # a builtin without a signature
-        takes_ws = False
-    drawn = sample(task, speech, start, n, workspace=ws) if takes_ws else \
-        sample(task, speech, start, n)
+        params = {}  # type: ignore[assignment]
+    extra: dict[str, Any] = {}
+    if "workspace" in params:
+        extra["workspace"] = ws
+    if "seed" in params and seed is not None:
+        extra["seed"] = seed
+    drawn = sample(task, speech, start, n, **extra)
     timings["sample"] = time.perf_counter() - t0
     if drawn is None:
         reasons.append("generator: no trained generator; skipped")

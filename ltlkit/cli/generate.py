@@ -2,6 +2,11 @@
 
 Exit 0 with a certificate, 1 when no verified trajectory exists (the reasons are printed),
 2 on bad input.
+
+``--batch FILE`` (CSV or JSON Lines rows with ``instruction`` or ``formula``, optional ``id``,
+``seed``, ``start``) generates one result row per input row, in this process or as Ray tasks
+(``--engine ray``), streamed to ``--report`` (or printed): exit 0 every row certified, 1 some
+row has no verified trajectory (its reason in its row), 2 some row is bad (named in its row).
 """
 from __future__ import annotations
 
@@ -46,16 +51,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--refine-steps", type=int, default=10,
                    help="guided-refinement gradient steps per sample (default 10; 0: off)")
     p.add_argument("--model", help="a trained run directory (default: the cached demo run)")
-    p.add_argument("--out", required=True, help="where to write the trajectory (csv/npz/json)")
+    p.add_argument("--out", help="where to write the trajectory (csv/npz/json; not with "
+                   "--batch)")
     p.add_argument("--plot", help="write a plot of the trajectory over the workspace (PNG)")
     p.add_argument("--certificate", help="write the certificate (JSON)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.add_argument("--seed", type=int, default=None, help="seed of the generator's noise (the "
+                   "same seed, the same result); with --batch, the rows' default seeds derive "
+                   "from it (default 0)")
+    p.add_argument("--batch", metavar="FILE", help="CSV or JSON Lines rows with instruction or "
+                   "formula (optional id, seed, start): one result row per input row")
+    p.add_argument("--engine", choices=("local", "ray"), default=None,
+                   help="with --batch: generate in this process (local, the default) or as Ray "
+                   "tasks (ray: pip install 'ltlkit[distributed]'); the same rows either way")
+    p.add_argument("--address", metavar="ADDR", help="with --engine ray: the Ray cluster to "
+                   "join (default: RAY_ADDRESS, else a local cluster for this run)")
+    p.add_argument("--report", metavar="OUT.jsonl|OUT.csv", help="with --batch: append the "
+                   "rows as they finish; a re-run with the same report skips the rows in it")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from ltlkit.generation import generate
 
+    if args.batch is not None:
+        return _run_batch(args)
+    if args.engine or args.address or args.report:
+        raise ConfigError("--engine, --address and --report go with --batch")
+    if args.out is None:
+        raise ConfigError("--out is required (where to write the trajectory)")
     if (args.instruction is None) == (args.formula is None):
         raise ConfigError("give either an INSTRUCTION or --formula, not both or neither")
     check_outputs(Output("--out", args.out, TRAJECTORY_SUFFIXES),
@@ -69,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
                           start=start_point(args.start), n_samples=args.samples,
                           vmax=args.vmax, amax=args.amax, dt=args.dt,
                           semantics=args.semantics, model=args.model,
-                          refine_steps=args.refine_steps)
+                          refine_steps=args.refine_steps, seed=args.seed)
     except InfeasibleError as exc:
         print(f"ltlkit: no verified trajectory: {exc}", file=sys.stderr)
         return 1
@@ -83,6 +107,61 @@ def run(args: argparse.Namespace) -> int:
     else:
         print(summary(result))
     return 0
+
+
+def _run_batch(args: argparse.Namespace) -> int:
+    """``--batch FILE`` through :func:`ltlkit.generate_many`: rows to the report (or stdout),
+    then the summary."""
+    from ltlkit._generate_batch import GenerateOptions, generate_many
+    from ltlkit._progress import bars_enabled, progress_lines
+
+    if args.instruction is not None or args.formula is not None:
+        raise ConfigError("give either --batch FILE or an INSTRUCTION / --formula, not both")
+    if args.out or args.plot or args.certificate:
+        raise ConfigError("--out, --plot and --certificate go with one instruction; with "
+                          "--batch the rows (points and certificate) go to --report")
+    if args.address and args.engine != "ray":
+        raise ConfigError("--address goes with --engine ray")
+    check_outputs(Output("--report", args.report, (".jsonl", ".csv")),
+                  inputs=[Input("--batch", args.batch), workspace_input(args.workspace),
+                          Input("--model", args.model, folder=True)])
+    options = GenerateOptions(workspace=args.workspace, start=tuple(start_point(args.start)),
+                              n_samples=args.samples, vmax=args.vmax, amax=args.amax,
+                              dt=args.dt, semantics=args.semantics,
+                              refine_steps=args.refine_steps, model=args.model)
+    with progress_lines():
+        result = generate_many(args.batch, engine=args.engine or "local",
+                               address=args.address, report=args.report,
+                               seed=0 if args.seed is None else args.seed, options=options,
+                               progress=bars_enabled())
+    if not args.report:
+        for row in result.rows:
+            print(json.dumps(row) if args.json else _row_line(row))
+    n = result.counts
+    if args.json:
+        print(json.dumps({"summary": {"rows": len(result.rows), **n,
+                                      "generated": result.generated,
+                                      "skipped": result.skipped}}))
+    else:
+        print(f"{len(result.rows)} rows: {n['certified']} certified, {n['uncertified']} with "
+              f"no verified trajectory, {n['error']} bad ({result.generated} generated now, "
+              f"{result.skipped} already in the report)")
+    for row in result.errors[:5]:
+        print(f"ltlkit: error: {row['error']}", file=sys.stderr)
+    if n["error"]:
+        print(f"ltlkit: error: {n['error']} row(s) could not be generated", file=sys.stderr)
+        return 2
+    return 0 if n["certified"] == len(result.rows) else 1
+
+
+def _row_line(row: dict) -> str:
+    if row.get("error"):
+        return f"{row['key']}: error: {row['error']}"
+    if not row.get("certified"):
+        return f"{row['key']}: no verified trajectory: {row['reason']}"
+    return (f"{row['key']}: certified ({row['source']}) {row['formula']}: {row['verdict']} "
+            f"at step {row['step']}, max speed {row['max_speed']:.3f}, max accel "
+            f"{row['max_accel']:.3f}")
 
 
 def summary(g: Generation) -> str:
