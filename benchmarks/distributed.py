@@ -1,5 +1,5 @@
-"""Benchmark: ``ltlkit.check_many`` on the local engine against the ray engine, and DDP
-training epoch time with 1 against 2 processes.
+"""Benchmark: ``ltlkit.check_many`` and ``ltlkit data build`` on the local engine against the
+ray engine, and DDP training epoch time with 1 against 2 processes.
 
 Checking: ``--pairs`` random pairs (inline traces of 1..30 steps over a, b, c, one of 8
 formulas) in a JSON Lines pairs file, each engine writing a JSON Lines report. The ray engine
@@ -8,15 +8,22 @@ started once and serves many runs); its first batches also pay the workers' impo
 verdicts of both engines are compared row by row. Throughput is pairs per second of wall
 time, reading the pairs file and writing the report included.
 
+Dataset (``--data N``): ``KitchenDataset.build(N)`` (v2 episodes, no speech) on the local
+engine and as Ray tasks on the same local cluster, each with its own empty plan cache (both
+plan every episode); the samples are compared (instruction, layout, trajectory: they must be
+the same).
+
 Training (``--ddp``): the Trainer on a small real regression task (an MLP 64-512-512-1, mean-squared
 loss, 8192 rows in batches of 512, no dropout), ``--epochs`` epochs, 1 process against 2 processes
 (:func:`ltlkit.neural.training.distributed.launch`, gloo, DDP, one torch thread each); the
+1-process baseline is the faster of 1 and 2 torch threads (the best single process); the
 mean epoch time of the epochs after the first, and the last losses of both (they must agree).
 
 The load average is printed beside the figures: the machine may be shared. The last line is
 JSON.
 
     python benchmarks/distributed.py [--pairs 100000] [--cpus 2] [--batch-size 2000] [--ddp]
+                                     [--data 200] [--no-check]
 """
 from __future__ import annotations
 
@@ -107,13 +114,38 @@ class _Task:
         return {}
 
 
-def _fit(folder: str, epochs: int, rank: int) -> list[dict]:
+def bench_data(n: int, cpus: int) -> dict:
+    import numpy as np
+    import ray
+
+    from ltlkit.neural.data.kitchen import DatasetConfig, KitchenDataset
+
+    built, seconds = {}, {}
+    with tempfile.TemporaryDirectory() as tmp:
+        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+        try:
+            for engine in ("local", "ray"):
+                t0 = time.perf_counter()
+                built[engine] = KitchenDataset.build(n, 0, config=DatasetConfig(engine=engine),
+                                                     plan_cache=Path(tmp) / engine)
+                seconds[engine] = time.perf_counter() - t0
+        finally:
+            ray.shutdown()
+    same = all(a.to_row() == b.to_row() and np.array_equal(a.trajectory.points,
+                                                           b.trajectory.points)
+               for a, b in zip(built["local"], built["ray"], strict=True))
+    return {"samples": n, "cpus": cpus, "local_s": round(seconds["local"], 2),
+            "ray_s": round(seconds["ray"], 2),
+            "speedup": round(seconds["local"] / seconds["ray"], 3), "samples_identical": same}
+
+
+def _fit(folder: str, epochs: int, threads: int, rank: int) -> list[dict]:
     import torch
 
     from ltlkit.neural.models.config import TrainConfig
     from ltlkit.neural.training.trainer import Trainer, seed_everything
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(threads)
     seed_everything(0)
     return Trainer(_Task(), TrainConfig(epochs=epochs, warmup_epochs=0),
                    f"{folder}/rank{rank}", progress=False).fit()
@@ -124,15 +156,20 @@ def bench_ddp(epochs: int) -> dict:
 
     out = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for n in (1, 2):
-            rows = launch(functools.partial(_fit, f"{tmp}/n{n}", epochs), n)
+        for name, n, threads in (("1proc_1thread", 1, 1), ("1proc_2threads", 1, 2),
+                                 ("2proc", 2, 1)):
+            rows = launch(functools.partial(_fit, f"{tmp}/{name}", epochs, threads), n)
             times = [float(r["time_s"]) for r in rows[1:]] or [float(rows[0]["time_s"])]
-            out[n] = {"epoch_s": round(sum(times) / len(times), 3),
-                      "last_loss": rows[-1]["train_loss"]}
-    return {"epochs": epochs, "epoch_s_1proc": out[1]["epoch_s"],
-            "epoch_s_2proc": out[2]["epoch_s"],
-            "speedup": round(out[1]["epoch_s"] / out[2]["epoch_s"], 3),
-            "last_loss_1proc": out[1]["last_loss"], "last_loss_2proc": out[2]["last_loss"]}
+            out[name] = {"epoch_s": round(sum(times) / len(times), 3),
+                         "last_loss": rows[-1]["train_loss"]}
+    best = min(("1proc_1thread", "1proc_2threads"), key=lambda k: out[k]["epoch_s"])
+    return {"epochs": epochs, "epoch_s_1proc_1thread": out["1proc_1thread"]["epoch_s"],
+            "epoch_s_1proc_2threads": out["1proc_2threads"]["epoch_s"],
+            "epoch_s_1proc": out[best]["epoch_s"], "baseline": best,
+            "epoch_s_2proc": out["2proc"]["epoch_s"],
+            "speedup": round(out[best]["epoch_s"] / out["2proc"]["epoch_s"], 3),
+            "last_loss_1proc": out[best]["last_loss"],
+            "last_loss_2proc": out["2proc"]["last_loss"]}
 
 
 def main() -> None:
@@ -143,8 +180,11 @@ def main() -> None:
     ap.add_argument("--ddp", action="store_true", help="also time DDP training")
     ap.add_argument("--no-check", action="store_true", help="skip the checking benchmark")
     ap.add_argument("--epochs", type=int, default=4)
+    ap.add_argument("--data", type=int, default=0, metavar="N",
+                    help="also time data build of N samples, local against ray (0: skip)")
     args = ap.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # idle OpenMP threads must not spin
     result: dict = {"load_average_before": os.getloadavg()}
     if not args.no_check:
         check = bench_check(args.pairs, args.cpus, args.batch_size)
@@ -153,10 +193,17 @@ def main() -> None:
               f"{check['ray_pairs_per_s']:,}/s ({check['ray_s']} s): {check['speedup']}x; "
               f"verdicts identical: {check['verdicts_identical']}")
         result["check"] = check
+    if args.data:
+        data = bench_data(args.data, args.cpus)
+        print(f"data build of {data['samples']} samples: local {data['local_s']} s, ray on "
+              f"{data['cpus']} CPUs {data['ray_s']} s: {data['speedup']}x; samples identical: "
+              f"{data['samples_identical']}")
+        result["data"] = data
     if args.ddp:
         ddp = bench_ddp(args.epochs)
-        print(f"DDP epoch: 1 process {ddp['epoch_s_1proc']} s, 2 processes "
-              f"{ddp['epoch_s_2proc']} s: {ddp['speedup']}x; last loss "
+        print(f"DDP epoch: 1 process {ddp['epoch_s_1proc']} s (best of 1 thread "
+              f"{ddp['epoch_s_1proc_1thread']} s, 2 threads {ddp['epoch_s_1proc_2threads']} s), "
+              f"2 processes {ddp['epoch_s_2proc']} s: {ddp['speedup']}x; last loss "
               f"{ddp['last_loss_1proc']:.6f} vs {ddp['last_loss_2proc']:.6f}")
         result["ddp"] = ddp
     result["load_average_after"] = os.getloadavg()

@@ -14,7 +14,16 @@ an initialized group (:func:`world_size` > 1) and then, per optimizer step:
   communication hook), so the averaged gradient is the whole batch's and the weights stay the
   same on every rank;
 - the logged train metrics are averaged over the ranks, weighted the same way
-  (:func:`mean_logs`).
+  (:func:`weighted` per step, :func:`mean_logs` once per epoch: one collective an epoch, not
+  one a step).
+
+What a step costs beyond the slice's own forward and backward (see docs/distributed.md): one
+all-reduce of the gradients, in one bucket (:func:`wrap` sizes the bucket to the module: a
+single gloo collective a step; with two cores there is no spare core for overlapping several
+buckets with the backward pass), written into the gradients in place
+(``gradient_as_bucket_view``, ``batched_grad_copy``), and no broadcast of buffers at each
+forward (ltlkit's models hold only constant buffers; a module with batch norm keeps the
+broadcast).
 
 With a loss that is a mean over rows, N processes train the model one process trains, up to
 float rounding (dropout draws differ: compare with dropout off). A pathway whose
@@ -26,6 +35,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import json
+import math
 import os
 import socket
 import sys
@@ -43,8 +53,8 @@ from torch import nn
 
 from ltlkit.errors import ConfigError, InternalError, LtlkitError
 
-__all__ = ["init_from_env", "launch", "mean_logs", "rank", "shard", "swapped", "world_size",
-           "wrap"]
+__all__ = ["init_from_env", "launch", "mean_logs", "rank", "shard", "swapped", "weighted",
+           "world_size", "wrap"]
 
 _TIMEOUT = datetime.timedelta(minutes=10)  # a collective waiting longer: a rank has died
 
@@ -108,13 +118,21 @@ def _weighted_allreduce(state: _SliceWeight, bucket):  # type: ignore[no-untyped
 
 
 def wrap(modules: dict[str, nn.Module]) -> dict[str, nn.Module]:
-    """DistributedDataParallel wrappers of the modules that have trainable parameters."""
+    """DistributedDataParallel wrappers of the modules that have trainable parameters: one
+    gradient bucket each (the module's size), gradients as views of it, buffers broadcast at
+    each forward only for a module with batch norm (see the module docstring)."""
     from torch.nn.parallel import DistributedDataParallel
 
     wrappers: dict[str, nn.Module] = {}
     for name, m in modules.items():
-        if any(p.requires_grad for p in m.parameters()):
-            ddp = DistributedDataParallel(m, find_unused_parameters=True)
+        trainable = [p for p in m.parameters() if p.requires_grad]
+        if trainable:
+            mib = sum(p.numel() * p.element_size() for p in trainable) / 2**20
+            batch_norm = any(isinstance(x, nn.modules.batchnorm._BatchNorm) for x in m.modules())
+            ddp = DistributedDataParallel(
+                m, find_unused_parameters=True,  # a pathway may leave a module out of a step
+                bucket_cap_mb=math.ceil(mib) + 1, gradient_as_bucket_view=True,
+                batched_grad_copy=True, forward_sync_buffers=batch_norm)
             ddp.register_comm_hook(_SLICE, _weighted_allreduce)
             wrappers[name] = ddp
     return wrappers
@@ -137,13 +155,23 @@ def swapped(owner: Any, wrappers: dict[str, nn.Module]) -> Iterator[None]:
             setattr(owner, attr, value)
 
 
-def mean_logs(logs: dict[str, float]) -> dict[str, float]:
+def weighted(logs: dict[str, float]) -> dict[str, float]:
+    """One step's logged values times this rank's weight (its share of the batch's rows times
+    the world size, :func:`shard`): summed over the steps, then over the ranks by
+    :func:`mean_logs` ``(weigh=False)``, they give the whole batches' means."""
+    w = _SLICE.weight
+    return logs if w == 1.0 else {k: float(v) * w for k, v in logs.items()}
+
+
+def mean_logs(logs: dict[str, float], *, weigh: bool = True) -> dict[str, float]:
     """The logged values averaged over the ranks (the same keys on every rank), each rank
-    weighted by its share of the batch's rows (:func:`shard`)."""
+    weighted by its share of the batch's rows (:func:`shard`; ``weigh=False``: the values are
+    already :func:`weighted`). One collective."""
     if world_size() == 1 or not logs:
         return logs
     keys = list(logs)  # the same order on every rank (the same code logged them)
-    values = torch.tensor([float(logs[k]) * _SLICE.weight for k in keys], dtype=torch.float64)
+    w = _SLICE.weight if weigh else 1.0
+    values = torch.tensor([float(logs[k]) * w for k in keys], dtype=torch.float64)
     dist.all_reduce(values)
     return {k: float(v) / world_size() for k, v in zip(keys, values.tolist(), strict=True)}
 

@@ -180,13 +180,16 @@ class Trainer:
             self._set_lr(epoch + i / max(len(loader), 1))
             if self._ddp is None:
                 logs = self.pathway.train_batch(batch)
-            else:  # this rank's slice, through DDP; the logs averaged over the ranks
+            else:  # this rank's slice, through DDP; its logs weighed by its share of the rows
                 with distributed.swapped(self.pathway, self._ddp):
-                    logs = distributed.mean_logs(
+                    logs = distributed.weighted(
                         self.pathway.train_batch(distributed.shard(batch)))
             for k, v in logs.items():
                 sums[k] = sums.get(k, 0.0) + v
-            bar.set_postfix(loss=f"{sums['loss'] / (i + 1):.4f}")  # mean of the epoch so far
+            # the mean of the epoch so far (with DDP: this rank's slices')
+            bar.set_postfix(loss=f"{sums['loss'] / (i + 1):.4f}")
+        if self._ddp is not None:  # averaged over the ranks once an epoch: one collective
+            sums = distributed.mean_logs(sums, weigh=False)
         return {f"train_{k}": v / max(len(loader), 1) for k, v in sums.items()}
 
     def fit(self, *, resume: bool = False, until: int | None = None) -> list[dict[str, Any]]:
