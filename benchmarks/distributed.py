@@ -18,6 +18,9 @@ loss, 8192 rows in batches of 512, no dropout), ``--epochs`` epochs, 1 process a
 (:func:`ltlkit.neural.training.distributed.launch`, gloo, DDP, one torch thread each); the
 1-process baseline is the faster of 1 and 2 torch threads (the best single process); the
 mean epoch time of the epochs after the first, and the last losses of both (they must agree).
+Beside it, the ceiling: two independent processes (no group, no all-reduce) each training on
+half the rows in half-size batches at the same time, which is what two DDP ranks compute; on a
+shared machine whose other load takes a core, no 2-process scheme beats that ratio.
 
 The load average is printed beside the figures: the machine may be shared. The last line is
 JSON.
@@ -77,14 +80,16 @@ def bench_check(n: int, cpus: int, batch_size: int) -> dict:
 
 
 class _Task:
-    """A real regression task (the Trainer's Pathway protocol)."""
+    """A real regression task (the Trainer's Pathway protocol); ``rows`` of the 8192 (batches
+    of ``batch`` rows)."""
 
-    def __init__(self) -> None:
+    def __init__(self, rows: int = 8192, batch: int = 512) -> None:
         import torch
 
         g = torch.Generator().manual_seed(1)
-        self.x = torch.randn(8192, 64, generator=g)
-        self.y = torch.sin(self.x @ torch.randn(64, generator=g))
+        self.x = torch.randn(8192, 64, generator=g)[:rows]
+        self.batch = batch
+        self.y = torch.sin(self.x @ torch.randn(64, generator=g))  # (rows,)
         self.model = torch.nn.Sequential(torch.nn.Linear(64, 512), torch.nn.Tanh(),
                                          torch.nn.Linear(512, 512), torch.nn.Tanh(),
                                          torch.nn.Linear(512, 1))
@@ -100,8 +105,9 @@ class _Task:
         import torch
 
         perm = torch.randperm(len(self.x))
-        return [{"x": self.x[perm[i:i + 512]], "y": self.y[perm[i:i + 512]]}
-                for i in range(0, len(self.x), 512)]
+        b = self.batch
+        return [{"x": self.x[perm[i:i + b]], "y": self.y[perm[i:i + b]]}
+                for i in range(0, len(self.x), b)]
 
     def train_batch(self, batch):
         loss = (self.model(batch["x"]).squeeze(-1) - batch["y"]).pow(2).mean()
@@ -122,15 +128,17 @@ def bench_data(n: int, cpus: int) -> dict:
 
     built, seconds = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
-        ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
-        try:
-            for engine in ("local", "ray"):
+        for engine in ("local", "ray"):
+            if engine == "ray":  # the cluster starts before the clock, as for check_many
+                ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False)
+            try:
                 t0 = time.perf_counter()
                 built[engine] = KitchenDataset.build(n, 0, config=DatasetConfig(engine=engine),
                                                      plan_cache=Path(tmp) / engine)
                 seconds[engine] = time.perf_counter() - t0
-        finally:
-            ray.shutdown()
+            finally:
+                if engine == "ray":
+                    ray.shutdown()
     same = all(a.to_row() == b.to_row() and np.array_equal(a.trajectory.points,
                                                            b.trajectory.points)
                for a, b in zip(built["local"], built["ray"], strict=True))
@@ -151,6 +159,30 @@ def _fit(folder: str, epochs: int, threads: int, rank: int) -> list[dict]:
                    f"{folder}/rank{rank}", progress=False).fit()
 
 
+def _fit_half(folder: str, epochs: int, rank: int) -> list[dict]:
+    """One of two independent processes (no group, no all-reduce): half the rows of every
+    batch, as a DDP rank computes; the most two processes can give on this machine now."""
+    import torch
+
+    from ltlkit.neural.models.config import TrainConfig
+    from ltlkit.neural.training.trainer import Trainer, seed_everything
+
+    torch.set_num_threads(1)
+    seed_everything(0)
+    return Trainer(_Task(4096, 256), TrainConfig(epochs=epochs, warmup_epochs=0),
+                   f"{folder}/half{rank}", progress=False).fit()
+
+
+def _ceiling(folder: str, epochs: int) -> float:
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as ex:
+        runs = list(ex.map(functools.partial(_fit_half, folder, epochs), range(2)))
+    times = [float(r["time_s"]) for rows in runs for r in rows[1:]]
+    return sum(times) / len(times)
+
+
 def bench_ddp(epochs: int) -> dict:
     from ltlkit.neural.training.distributed import launch
 
@@ -162,12 +194,15 @@ def bench_ddp(epochs: int) -> dict:
             times = [float(r["time_s"]) for r in rows[1:]] or [float(rows[0]["time_s"])]
             out[name] = {"epoch_s": round(sum(times) / len(times), 3),
                          "last_loss": rows[-1]["train_loss"]}
+        ceiling = _ceiling(tmp, epochs)
     best = min(("1proc_1thread", "1proc_2threads"), key=lambda k: out[k]["epoch_s"])
     return {"epochs": epochs, "epoch_s_1proc_1thread": out["1proc_1thread"]["epoch_s"],
             "epoch_s_1proc_2threads": out["1proc_2threads"]["epoch_s"],
             "epoch_s_1proc": out[best]["epoch_s"], "baseline": best,
             "epoch_s_2proc": out["2proc"]["epoch_s"],
             "speedup": round(out[best]["epoch_s"] / out["2proc"]["epoch_s"], 3),
+            "epoch_s_2_independent_halves": round(ceiling, 3),
+            "ceiling_speedup": round(out[best]["epoch_s"] / ceiling, 3),
             "last_loss_1proc": out[best]["last_loss"],
             "last_loss_2proc": out["2proc"]["last_loss"]}
 
@@ -204,7 +239,9 @@ def main() -> None:
         print(f"DDP epoch: 1 process {ddp['epoch_s_1proc']} s (best of 1 thread "
               f"{ddp['epoch_s_1proc_1thread']} s, 2 threads {ddp['epoch_s_1proc_2threads']} s), "
               f"2 processes {ddp['epoch_s_2proc']} s: {ddp['speedup']}x; last loss "
-              f"{ddp['last_loss_1proc']:.6f} vs {ddp['last_loss_2proc']:.6f}")
+              f"{ddp['last_loss_1proc']:.6f} vs {ddp['last_loss_2proc']:.6f}; two independent "
+              f"processes on half the rows each (no all-reduce: the most two processes can "
+              f"give now) {ddp['epoch_s_2_independent_halves']} s: {ddp['ceiling_speedup']}x")
         result["ddp"] = ddp
     result["load_average_after"] = os.getloadavg()
     print(f"load average before {result['load_average_before']}, after "

@@ -212,8 +212,10 @@ class Trainer:
             row["time_s"] = time.perf_counter() - t0
             self.rows.append(row)
             _write_metrics(self.out / METRICS, self.rows)
-            save_checkpoint(self.out / CHECKPOINT, epoch=epoch + 1,
-                            modules=self.pathway.modules(), optimizers=self.pathway.optimizers())
+            if distributed.rank() == 0:  # the other ranks resume from rank 0's checkpoint
+                save_checkpoint(self.out / CHECKPOINT, epoch=epoch + 1,
+                                modules=self.pathway.modules(),
+                                optimizers=self.pathway.optimizers())
             log.info("epoch %d: %s", epoch + 1,
                      ", ".join(f"{k}={v:.4g}" for k, v in row.items() if isinstance(v, float)))
         return self.rows
