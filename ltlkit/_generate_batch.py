@@ -43,7 +43,8 @@ from ltlkit.errors import (
     InfeasibleError,
     LtlkitError,
 )
-from ltlkit.generation import _resolve_model, generate
+from ltlkit.generation import _check_settings, _resolve_model, generate
+from ltlkit.workspace import Workspace, validate_start
 
 __all__ = ["GENERATE", "GenerateManyResult", "GenerateOptions", "GenerateRow",
            "generate_chunk", "generate_many", "read_batch"]
@@ -67,7 +68,7 @@ class GenerateOptions:
     None (the cached run, else the planner alone) or a model object."""
 
     workspace: Any = "kitchen"
-    start: tuple[float, ...] = (0.1, 0.1)
+    start: tuple[float, ...] | str = (0.1, 0.1)  # checked by generate_many before any row
     n_samples: int = 16
     vmax: float = 1.0
     amax: float = 4.0
@@ -140,18 +141,21 @@ def _parse_row(file: Path, number: int, fields: dict[str, Any], base: int,
     at = where(file, number)
     rid = fields.get("id")
     key = str(rid) if _given(rid) else f"{file.name}:{number}"
-    bad = {"key": key, "where": at, "id": str(rid) if _given(rid) else None}
+    rid_text = str(rid) if _given(rid) else None
+
+    def bad(message: str) -> GenerateRow:
+        return GenerateRow(key, at, error=message, id=rid_text)
+
     text, formula = fields.get("instruction"), fields.get("formula")
     if _given(text) == _given(formula):
-        return GenerateRow(**bad, error=f"{at}: give 'instruction' or 'formula' (one of them)")
+        return bad(f"{at}: give 'instruction' or 'formula' (one of them)")
     for name, value in (("instruction", text), ("formula", formula)):
         if _given(value) and (not isinstance(value, str) or not value.strip()):
-            return GenerateRow(**bad, error=f"{at}, column {name!r}: expected non-empty "
-                                            f"text, got {value!r}")
+            return bad(f"{at}, column {name!r}: expected non-empty text, got {value!r}")
     seed = row_seed(base, key) if not _given(fields.get("seed")) else _seed(fields["seed"])
     if seed is None:
-        return GenerateRow(**bad, error=f"{at}, column 'seed': expected a non-negative "
-                                        f"integer, got {fields['seed']!r}")
+        return bad(f"{at}, column 'seed': expected a non-negative integer, got "
+                   f"{fields['seed']!r}")
     start = None
     if _given(fields.get("start")):
         raw = fields["start"]
@@ -159,10 +163,10 @@ def _parse_row(file: Path, number: int, fields: dict[str, Any], base: int,
             parts = raw if isinstance(raw, list) else str(raw).split(",")
             start = tuple(float(v) for v in parts)
         except (TypeError, ValueError):
-            return GenerateRow(**bad, error=f"{at}, column 'start': expected X,Y, got {raw!r}")
+            return bad(f"{at}, column 'start': expected X,Y, got {raw!r}")
     doc = json.dumps([text, formula, seed, start, *context], sort_keys=True, default=str)
     return GenerateRow(key, at, text, formula, seed, start,
-                       hashlib.sha256(doc.encode()).hexdigest()[:16], id=bad["id"])
+                       hashlib.sha256(doc.encode()).hexdigest()[:16], id=rid_text)
 
 
 def read_batch(path: str | Path, *, seed: int = 0, context: Sequence[Any] = ()
@@ -253,6 +257,10 @@ def generate_chunk(rows: Sequence[GenerateRow], options: GenerateOptions
                 column = "formula" if row.formula is not None else "instruction"
                 out.append(error_row(row, f"{row.where}, column {column!r}: {exc}"))
                 continue
+            except ConfigError as exc:  # the row's start (the shared settings are checked)
+                where = f"{row.where}, column 'start'" if row.start is not None else row.where
+                out.append(error_row(row, f"{where}: {exc}"))
+                continue
             except LtlkitError as exc:
                 out.append(error_row(row, f"{row.where}: {exc}"))
                 continue
@@ -283,6 +291,9 @@ def generate_many(batch: str | Path, *, engine: Engine = "local", address: str |
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     opts = options or GenerateOptions()
+    # the shared settings fail here (ConfigError), not once per row
+    validate_start(Workspace.resolve(opts.workspace), opts.start)
+    _check_settings(50, opts.vmax, opts.amax, opts.dt, opts.n_samples)
     context = [opts.workspace if isinstance(opts.workspace, str) else
                getattr(opts.workspace, "name", str(opts.workspace)), list(opts.start),
                opts.n_samples, opts.vmax, opts.amax, opts.dt, opts.semantics,

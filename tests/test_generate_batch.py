@@ -69,7 +69,7 @@ def test_repeated_ids_and_an_empty_file(tmp_path):
     rows = generate_many(path, options=PLANNER).rows
     assert rows[0]["certified"] and "'a' is the id of" in rows[1]["error"]
     (tmp_path / "empty.csv").write_text("formula\n")
-    with pytest.raises(DataError, match="empty.csv"):
+    with pytest.raises(DataError, match=r"empty\.csv"):
         generate_many(tmp_path / "empty.csv")
     with pytest.raises(DataError, match="no such batch file"):
         generate_many(tmp_path / "none.jsonl")
@@ -148,3 +148,14 @@ def test_cli_single_generation_still_needs_out(tmp_path, capsys):
     assert main(["generate", "--formula", "F bowl", "--out", str(tmp_path / "t.csv"),
                  "--report", str(tmp_path / "r.jsonl")]) == 2
     assert "go with --batch" in capsys.readouterr().err
+
+
+def test_shared_settings_fail_before_any_row(tmp_path):
+    path = _batch(tmp_path, [{"formula": "F bowl"}, {"formula": "F sink", "start": "5,5"}])
+    with pytest.raises(ConfigError, match="start"):
+        generate_many(path, options=GenerateOptions(start=(9.0, 9.0), model=ModelBundle()))
+    with pytest.raises(ConfigError, match="vmax"):
+        generate_many(path, options=GenerateOptions(vmax=-1.0, model=ModelBundle()))
+    rows = generate_many(path, options=PLANNER).rows
+    assert rows[0]["certified"]
+    assert rows[1]["error"].startswith(f"{path} line 2, column 'start': ")

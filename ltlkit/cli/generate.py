@@ -125,7 +125,7 @@ def _run_batch(args: argparse.Namespace) -> int:
     check_outputs(Output("--report", args.report, (".jsonl", ".csv")),
                   inputs=[Input("--batch", args.batch), workspace_input(args.workspace),
                           Input("--model", args.model, folder=True)])
-    options = GenerateOptions(workspace=args.workspace, start=tuple(start_point(args.start)),
+    options = GenerateOptions(workspace=args.workspace, start=start_point(args.start),
                               n_samples=args.samples, vmax=args.vmax, amax=args.amax,
                               dt=args.dt, semantics=args.semantics,
                               refine_steps=args.refine_steps, model=args.model)
