@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import importlib
 import json
 import logging
 import sys
@@ -207,9 +208,14 @@ def _model(model: Any) -> Any:
 
 
 @contextlib.contextmanager
-def _one_thread() -> Iterator[None]:
+def _one_thread(needs_torch: bool) -> Iterator[None]:
     """torch on one thread while the chunk runs (as in a one-CPU Ray task), so sums are
-    taken in the same order on both engines; restored afterwards."""
+    taken in the same order on both engines; restored afterwards. ``needs_torch``: the chunk
+    will use torch (a model, an instruction's embedding), so torch is imported first rather
+    than by the first row, which would then run on torch's default threads."""
+    if needs_torch and "torch" not in sys.modules:
+        with contextlib.suppress(ImportError):  # the neural extra is optional
+            importlib.import_module("torch")
     torch = sys.modules.get("torch")
     if torch is None:
         yield
@@ -235,7 +241,9 @@ def generate_chunk(rows: Sequence[GenerateRow], options: GenerateOptions
                    ) -> list[dict[str, Any]]:
     """Report rows for ``rows`` (one each, in order): the task of both engines."""
     out = []
-    with _one_thread():
+    model = _model(options.model)
+    uses_torch = model is not None or any(r.instruction for r in rows if r.error is None)
+    with _one_thread(uses_torch):
         for row in rows:
             if row.error is not None:
                 out.append(error_row(row, row.error))
@@ -245,7 +253,7 @@ def generate_chunk(rows: Sequence[GenerateRow], options: GenerateOptions
                              workspace=options.workspace, start=row.start or options.start,
                              n_samples=options.n_samples, vmax=options.vmax,
                              amax=options.amax, dt=options.dt, semantics=options.semantics,
-                             model=_model(options.model), refine_steps=options.refine_steps,
+                             model=model, refine_steps=options.refine_steps,
                              seed=row.seed)
             except InfeasibleError as exc:
                 reasons = "; ".join(r.splitlines()[0] for r in exc.reasons)
