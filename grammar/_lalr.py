@@ -62,7 +62,11 @@ class LalrTables:
         analyzer.compute_lalr()
         table = analyzer.parse_table
         by_closure = {its.closure: its for its in analyzer.lr0_itemsets}
-        order = list(table.states)
+        # Lark numbers states in set-iteration order, which changes with the string hash
+        # seed: number them by their kernels instead, so every process (and the disk cache
+        # of the mask table) sees the same state and rule ids
+        order = sorted(table.states,
+                       key=lambda c: sorted(repr(rp) for rp in by_closure[c].kernel))
         index = {closure: i for i, closure in enumerate(order)}
         rule_ids: dict[object, int] = {}
         rules: list[tuple[str, int]] = []
@@ -71,7 +75,8 @@ class LalrTables:
         for closure in order:
             act: dict[str, tuple[bool, int]] = {}
             gto: dict[str, int] = {}
-            for sym, (kind, arg) in table.states[closure].items():
+            for sym, (kind, arg) in sorted(table.states[closure].items(),
+                                           key=lambda item: str(item[0])):
                 sym = str(sym)
                 if kind is Shift:
                     if sym.isupper():

@@ -3,9 +3,9 @@
 
 Off unless a folder is given (``GrammarConstraint(..., cache_dir=...)``) or
 ``$LTLKIT_CACHE_DIR`` is set (tables then go to its ``masks/`` subfolder). One file per
-(grammar, vocabulary, ``max_len``): the key holds a SHA-256 of ``ltl.lark``, the sorted
-terminals the constraint may emit, the tokens it may emit (the table depends on the terminals
-only, so this is conservative), ``max_len`` and a SHA-256 of the source of the modules that
+(grammar, vocabulary, ``max_len``): the key holds a SHA-256 of ``ltl.lark``, Lark's version,
+the sorted terminals the constraint may emit, the tokens it may emit (the table depends on the
+terminals only, so this is conservative), ``max_len`` and a SHA-256 of the source of the modules that
 build the table, so a change to any of them misses and rebuilds.
 
 Files are NPZ read with ``allow_pickle=False``: the memoized signatures, mask rows and sorted
@@ -34,7 +34,7 @@ __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 1
+FORMAT = 2  # 2: LALR states numbered by their kernels (1 used Lark's hash-seeded order)
 _ARRAYS = ("sig_state", "sig_ctx", "sig_vals", "need", "accept", "completion", "keys", "vals")
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
@@ -43,6 +43,18 @@ _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.l
 def code_hash() -> str:
     """SHA-256 over the source of the modules that build the table (and the grammar)."""
     return source_hash(Path(__file__).resolve().parent, _SOURCES, f"format {FORMAT}")
+
+
+@functools.cache
+def _lark_version() -> str:
+    """The installed Lark's version (its LALR analysis builds the table), read from the
+    package metadata so that a cache hit never imports Lark."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("lark")
+    except PackageNotFoundError:  # pragma: no cover - lark is a dependency
+        return "unknown"
 
 
 def grammar_hash(text: str) -> str:
@@ -60,7 +72,8 @@ def cache_folder(cache_dir: str | os.PathLike[str] | None) -> Path | None:
 
 def _key(grammar: str, available: frozenset[str], max_len: int,
          vocab: tuple[str, ...]) -> dict[str, object]:
-    return {"format": FORMAT, "grammar": grammar_hash(grammar), "terminals": sorted(available),
+    return {"format": FORMAT, "grammar": grammar_hash(grammar), "lark": _lark_version(),
+            "terminals": sorted(available),
             "vocabulary": list(vocab), "max_len": max_len, "code": code_hash()}
 
 

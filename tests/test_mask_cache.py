@@ -106,3 +106,23 @@ def test_damaged_cache_file_is_rebuilt(tmp_path, damage, caplog):
     _, text, available, vocab = rebuilt._disk_key()
     fresh = SignatureTable(constraint_module._tables(), set(available), MAX_LEN)
     assert _mask_cache.load(path, fresh, text, available, MAX_LEN, vocab).closed  # valid again
+
+
+def test_cache_written_by_another_process_is_used(tmp_path, caplog):
+    """LALR state ids do not depend on the string hash seed: a table cached by a process
+    with another ``PYTHONHASHSEED`` loads here (no rebuild) and gives the same masks."""
+    import os
+    import subprocess
+    import sys
+
+    code = ("import sys; from ltlkit.grammar import GrammarConstraint, LTLTokenizer; "
+            f"GrammarConstraint(LTLTokenizer({list(APS)!r}), {MAX_LEN}, cache_dir=sys.argv[1])")
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        subprocess.run([sys.executable, "-c", code, str(tmp_path / seed)], env=env, check=True)
+    (one,), (two,) = (tmp_path / "1").glob("*.npz"), (tmp_path / "2").glob("*.npz")
+    assert one.name == two.name
+    with caplog.at_level(logging.WARNING, logger="ltlkit.grammar._mask_cache"):
+        loaded = _fresh(tmp_path / "1")
+    assert "rebuilding" not in caplog.text and loaded._store.closed
+    _same(loaded, GrammarConstraint(LTLTokenizer(list(APS)), MAX_LEN, precompute=False))
