@@ -9,6 +9,7 @@ are stepped in batches with dense numpy tables (unit-reduction chains folded in)
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -162,10 +163,20 @@ class SignatureTable:
     terminal, the top after all unit reductions and its action (``>= 0`` shift to that state,
     ``-1`` error, ``<= -2`` reduce by rule ``-2 - code``, of length >= 2); ``goto`` ``(S+1, N)``,
     ``rule_origin`` and ``rule_size`` ``(R,)`` complete them.
+
+    A table read from the disk cache (:meth:`restored`) holds only what decoding reads (the
+    stepping tables, the sorted keys, the mask rows as arrays); the LALR tables, summaries and
+    the signature dict that evaluating a new signature needs are filled in by its ``hydrate``
+    callable on the first miss, so a cache hit never runs Lark.
     """
 
     def __init__(self, tables: LalrTables, available: set[str], cap: int = INF) -> None:
         self.tables, self.cap = tables, cap
+        self.terminals, self.start_state = tables.terminals, tables.start_state
+        self.available = frozenset(available)
+        self._hydrate: Callable[[SignatureTable], None] | None = None
+        self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._lists: tuple[list, list, list, list, list] | None = None
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
         ml = tables.min_lengths(available)
@@ -237,11 +248,65 @@ class SignatureTable:
         self.chain_state, self.chain_code = top, code
         self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
         self.goto_flat = self.goto.reshape(-1)
-        self._lists = (top.tolist(), code.tolist(), self.goto.tolist(),
-                       self.rule_origin.tolist(), self.rule_size.tolist())
+
+    @classmethod
+    def restored(cls, arrays: dict[str, np.ndarray], *, cap: int, terminals: tuple[str, ...],
+                 available: frozenset[str], start_state: int, root: tuple[int, int],
+                 closed: bool, hydrate: Callable[[SignatureTable], None]) -> SignatureTable:
+        """A table decoding can use at once, from the arrays of the disk cache (the stepping
+        tables, ``reach``, ``weights``, ``keys``, ``vals``, ``need``, ``accept``,
+        ``completion``); ``hydrate(table)`` fills in the rest before the first evaluation."""
+        t = cls.__new__(cls)
+        t.tables = None  # type: ignore[assignment]  # filled by hydrate
+        t.cap, t.terminals, t.available = cap, terminals, available
+        t.start_state, t._hydrate, t._lists = start_state, hydrate, None
+        t.n_terms = len(terminals)
+        t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
+                                                                   "goto"))
+        t.chain_state_flat, t.chain_code_flat = t.chain_state.reshape(-1), t.chain_code.reshape(-1)
+        t.goto_flat = t.goto.reshape(-1)
+        t.rule_origin, t.rule_size, t.reach = arrays["rule_origin"], arrays["rule_size"], \
+            arrays["reach"]
+        t._weights, t._keys, t._vals = arrays["weights"], arrays["keys"], arrays["vals"]
+        t.depth = t._weights.shape[1]
+        t.bottom = t.chain_state.shape[0] - 1
+        t._bits = (62 - int(np.ceil(np.log2(t.bottom + 2)))) // t.depth
+        t._row_arrays = (arrays["need"], arrays["accept"], arrays["completion"])
+        t._pending, t.misses, t.closed = [], 0, closed
+        t.root_sid, t.root_row = root
+        return t
+
+    def ensure_evaluator(self) -> None:
+        """Fill in what evaluating signatures needs (a table from :meth:`restored`)."""
+        if self._hydrate is not None:
+            hydrate, self._hydrate = self._hydrate, None
+            hydrate(self)
+            self._row_arrays = None
+
+    @property
+    def n_rows(self) -> int:
+        """Mask rows evaluated so far."""
+        return len(self._row_arrays[0]) if self._row_arrays else len(self.need_rows)
+
+    def rows_from(self, have: int) -> tuple[np.ndarray, np.ndarray]:
+        """(need (r, n_terms) int64, accept (r,) bool) of the rows from ``have`` on."""
+        if self._row_arrays is not None:
+            return self._row_arrays[0][have:], self._row_arrays[1][have:]
+        need = np.array(self.need_rows[have:], dtype=np.int64).reshape(-1, self.n_terms)
+        return need, np.array(self.accept_rows[have:], dtype=bool)
+
+    def completions(self) -> np.ndarray:
+        """(R,) the shortest completion of every row."""
+        if self._row_arrays is not None:
+            return self._row_arrays[2]
+        return np.array(self.completion_rows, dtype=np.int64)
 
     def lists(self) -> tuple[list, list, list, list, list]:
         """The stepping tables as nested Python lists, for row-by-row stepping."""
+        if self._lists is None:
+            self._lists = (self.chain_state.tolist(), self.chain_code.tolist(),
+                           self.goto.tolist(), self.rule_origin.tolist(),
+                           self.rule_size.tolist())
         return self._lists
 
     def lookup(self, states: np.ndarray, ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -252,6 +317,7 @@ class SignatureTable:
         if not hit.all():
             miss = np.flatnonzero(~hit)
             _, first = np.unique(keys[miss], return_index=True)
+            self.ensure_evaluator()
             before = len(self.need_rows)
             for i in miss[first]:
                 self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
@@ -278,6 +344,7 @@ class SignatureTable:
 
     def signature(self, state: int, ctx: tuple[int, ...]) -> tuple[int, int]:
         """(summary id, row) of a stack position in ``state`` over summary ids ``ctx``."""
+        self.ensure_evaluator()
         ctx = tuple(c if j < self.reach[state] else 0 for j, c in enumerate(ctx))
         hit = self._sig.get((state, ctx))
         if hit is None:

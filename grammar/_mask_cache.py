@@ -5,14 +5,17 @@ Off unless a folder is given (``GrammarConstraint(..., cache_dir=...)``) or
 ``$LTLKIT_CACHE_DIR`` is set (tables then go to its ``masks/`` subfolder). One file per
 (grammar, vocabulary, ``max_len``): the key holds a SHA-256 of ``ltl.lark``, Lark's version,
 the sorted terminals the constraint may emit, the tokens it may emit (the table depends on the
-terminals only, so this is conservative), ``max_len`` and a SHA-256 of the source of the modules that
-build the table, so a change to any of them misses and rebuilds.
+terminals only, so this is conservative), ``max_len`` and a SHA-256 of the source of the
+modules that build the table, so a change to any of them misses and rebuilds.
 
-Files are NPZ read with ``allow_pickle=False``: the memoized signatures, mask rows and sorted
-look-up keys of a completed closure as integer arrays, and a JSON header (as bytes) holding the
-key, the stack summaries and a SHA-256 of everything. A file that cannot be read, whose header
-or checksum does not match, or whose arrays are inconsistent is logged, rebuilt and replaced
-(atomically), never trusted.
+Files are raw little-endian binary, no pickle: a magic line, the length of a JSON header, the
+header (the key, each array's dtype, shape and place, the stack summaries, a SHA-256 of the
+header and every byte after it), then the arrays: the stepping tables, the sorted signature
+keys, the mask rows, and the memoized signatures. A hit reads them with :func:`numpy.frombuffer`
+and gives a table decoding can use at once, without Lark; the summaries and signatures are
+read into Python only if a decode meets a signature the table lacks. A file that cannot be
+read, whose header or checksum does not match, or whose arrays are inconsistent is logged,
+rebuilt and replaced (atomically), never trusted.
 """
 from __future__ import annotations
 
@@ -21,21 +24,24 @@ import hashlib
 import json
 import logging
 import os
-import zipfile
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 
 from ltlkit._io import atomic_path, source_hash
-from ltlkit.errors import DataError
-from ltlkit.grammar._lalr import SignatureTable, Summary
+from ltlkit.errors import DataError, InternalError
+from ltlkit.grammar._lalr import LalrTables, SignatureTable, Summary
 
 __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 2  # 2: LALR states numbered by their kernels (1 used Lark's hash-seeded order)
-_ARRAYS = ("sig_state", "sig_ctx", "sig_vals", "need", "accept", "completion", "keys", "vals")
+FORMAT = 3  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept
+MAGIC = b"ltlkit-masks\n"
+_DECODE = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights",
+           "keys", "vals", "need", "accept", "completion")
+_ARRAYS = (*_DECODE, "sig_state", "sig_ctx", "sig_vals", "summaries")
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
 
@@ -47,14 +53,10 @@ def code_hash() -> str:
 
 @functools.cache
 def _lark_version() -> str:
-    """The installed Lark's version (its LALR analysis builds the table), read from the
-    package metadata so that a cache hit never imports Lark."""
-    from importlib.metadata import PackageNotFoundError, version
+    """The installed Lark's version (its LALR analysis numbers the states)."""
+    import lark
 
-    try:
-        return version("lark")
-    except PackageNotFoundError:  # pragma: no cover - lark is a dependency
-        return "unknown"
+    return str(lark.__version__)
 
 
 def grammar_hash(text: str) -> str:
@@ -73,8 +75,8 @@ def cache_folder(cache_dir: str | os.PathLike[str] | None) -> Path | None:
 def _key(grammar: str, available: frozenset[str], max_len: int,
          vocab: tuple[str, ...]) -> dict[str, object]:
     return {"format": FORMAT, "grammar": grammar_hash(grammar), "lark": _lark_version(),
-            "terminals": sorted(available),
-            "vocabulary": list(vocab), "max_len": max_len, "code": code_hash()}
+            "terminals": sorted(available), "vocabulary": list(vocab), "max_len": max_len,
+            "code": code_hash()}
 
 
 def cache_path(folder: Path, grammar: str, available: frozenset[str], max_len: int,
@@ -82,20 +84,24 @@ def cache_path(folder: Path, grammar: str, available: frozenset[str], max_len: i
     """The file of ``(grammar, available, max_len, vocab)`` in ``folder``."""
     name = hashlib.sha256(json.dumps(_key(grammar, available, max_len, vocab),
                                      sort_keys=True).encode()).hexdigest()
-    return folder / f"{name[:32]}.npz"
+    return folder / f"{name[:32]}.masks"
 
 
-def _checksum(arrays: dict[str, np.ndarray], summaries: list) -> str:
-    digest = hashlib.sha256(json.dumps(summaries, sort_keys=True).encode())
-    for name in _ARRAYS:
-        a = np.ascontiguousarray(arrays[name])
-        digest.update(f"{name} {a.dtype.str} {a.shape}".encode())
-        digest.update(a.tobytes())
-    return digest.hexdigest()
+def _small(a: np.ndarray) -> np.ndarray:
+    """``a`` in the narrowest integer type that holds it (bytes and bools stay)."""
+    if a.dtype in (bool, np.uint8) or a.size == 0:
+        return np.ascontiguousarray(a)
+    for dtype in (np.int8, np.int16, np.int32):
+        info = np.iinfo(dtype)
+        if info.min <= a.min() and a.max() <= info.max:
+            return np.ascontiguousarray(a, dtype=dtype)
+    return np.ascontiguousarray(a, dtype=np.int64)
 
 
-def _summaries(table: SignatureTable) -> list:
-    return [[s.hc, {k: list(v) for k, v in s.gn.items()}, s.ge] for s in table._sums]
+def _digest(head: bytes | memoryview, payload: bytes | memoryview) -> bytes:
+    digest = hashlib.sha256(head)
+    digest.update(payload)
+    return digest.digest()
 
 
 def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[str],
@@ -103,88 +109,141 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
     """Write a closed ``table`` to ``path`` (atomically)."""
     table.flush()
     sigs = list(table._sig.items())
-    depth = table.depth
+    need, accept = table.rows_from(0)
     arrays = {
+        "chain_state": table.chain_state, "chain_code": table.chain_code, "goto": table.goto,
+        "rule_origin": table.rule_origin, "rule_size": table.rule_size, "reach": table.reach,
+        "weights": table._weights, "keys": table._keys, "vals": table._vals,
+        "need": need, "accept": accept, "completion": table.completions(),
         "sig_state": np.array([s for (s, _), _ in sigs], dtype=np.int64),
-        "sig_ctx": np.array([c for (_, c), _ in sigs], dtype=np.int64).reshape(-1, depth),
+        "sig_ctx": np.array([c for (_, c), _ in sigs], dtype=np.int64).reshape(-1, table.depth),
         "sig_vals": np.array([v for _, v in sigs], dtype=np.int64).reshape(-1, 2),
-        "need": np.array(table.need_rows, dtype=np.int64).reshape(-1, table.n_terms),
-        "accept": np.array(table.accept_rows, dtype=bool),
-        "completion": np.array(table.completion_rows, dtype=np.int64),
-        "keys": table._keys.astype(np.int64), "vals": table._vals.astype(np.int64),
+        "summaries": np.frombuffer(json.dumps(_summaries(table)).encode(), dtype=np.uint8),
     }
-    summaries = _summaries(table)
-    header = dict(_key(grammar, available, max_len, vocab), summaries=summaries,
+    specs, chunks, offset = [], [], 0
+    for name in _ARRAYS:
+        a = _small(np.asarray(arrays[name]))
+        specs.append([name, a.dtype.str, list(a.shape), offset])
+        chunks.append(a.tobytes())
+        offset += a.nbytes
+    payload = b"".join(chunks)
+    header = dict(_key(grammar, available, max_len, vocab), arrays=specs,
                   closed=bool(table.closed), root=[table.root_sid, table.root_row],
-                  checksum=_checksum(arrays, summaries))
-    raw = np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)
+                  lalr_terminals=list(table.terminals), start_state=table.start_state,
+                  cap=table.cap)
+    head = json.dumps(header, sort_keys=True).encode()
     path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_path(path) as tmp, open(tmp, "wb") as fh:
-        np.savez(fh, header=raw, **arrays)
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(MAGIC + len(head).to_bytes(8, "little") + head + _digest(head, payload)
+                        + payload)
+
+
+def _summaries(table: SignatureTable) -> list:
+    return [[s.hc, {k: list(v) for k, v in s.gn.items()}, s.ge] for s in table._sums]
 
 
 def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
           vocab: tuple[str, ...]) -> tuple[dict, dict[str, np.ndarray]]:
-    with np.load(path, allow_pickle=False) as npz:
-        header = json.loads(bytes(npz["header"].astype(np.uint8)).decode())
-        arrays = {name: np.array(npz[name]) for name in _ARRAYS}
+    raw = memoryview(path.read_bytes())
+    at = len(MAGIC) + 8
+    if bytes(raw[:len(MAGIC)]) != MAGIC or len(raw) < at:
+        raise DataError("not a mask table file")
+    body = at + int.from_bytes(raw[len(MAGIC):at], "little")
+    head, checksum, payload = raw[at:body], bytes(raw[body:body + 32]), raw[body + 32:]
+    header = json.loads(bytes(head).decode())
     if not isinstance(header, dict) or any(header.get(k) != v for k, v in
                                            _key(grammar, available, max_len, vocab).items()):
         raise DataError("header does not match the grammar, vocabulary, max_len or code")
-    summaries = header.get("summaries")
-    if not isinstance(summaries, list) or header.get("checksum") != _checksum(arrays,
-                                                                               summaries):
+    if checksum != _digest(head, payload):
         raise DataError("checksum mismatch")
+    arrays = {}
+    for name, dtype, shape, offset in header["arrays"]:
+        a = np.frombuffer(payload, dtype=np.dtype(dtype), count=int(np.prod(shape)),
+                          offset=offset).reshape(shape)
+        arrays[name] = a if a.dtype in (bool, np.uint8) else a.astype(np.int64)
+    if set(arrays) != set(_ARRAYS):
+        raise DataError("arrays missing")
     return header, arrays
 
 
-def load(path: Path, table: SignatureTable, grammar: str, available: frozenset[str],
-         max_len: int, vocab: tuple[str, ...]) -> SignatureTable:
-    """Fill the fresh signature ``table`` (of these terminals and ``max_len``, nothing
-    evaluated beyond its root) with the closed table in ``path`` and return it; DataError (a
-    ValueError) when anything about the file is not as :func:`save` wrote it for this key
-    (``table`` is then unusable: make a fresh one)."""
-    header, a = _read(path, grammar, available, max_len, vocab)
-    tables = table.tables
-    S, R = a["sig_state"].shape[0], a["need"].shape[0]
-    sums = [Summary(dict(hc), {k: tuple(v) for k, v in gn.items()}, dict(ge))
-            for hc, gn, ge in header["summaries"]]
-    if (a["sig_ctx"].shape != (S, table.depth) or a["sig_vals"].shape != (S, 2)
-            or a["need"].shape[1:] != (table.n_terms,) or a["accept"].shape != (R,)
-            or a["completion"].shape != (R,) or a["vals"].shape != (a["keys"].shape[0], 2)
-            or not S or (np.diff(a["keys"]) < 0).any()):
+def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
+    """DataError unless the arrays fit together (shapes, indices in range)."""
+    S, R, K = a["sig_state"].shape[0], a["need"].shape[0], a["keys"].shape[0]
+    depth, states = a["weights"].shape[1], a["chain_state"].shape[1]
+    if (a["sig_ctx"].shape != (S, depth) or a["sig_vals"].shape != (S, 2)
+            or a["accept"].shape != (R,) or a["completion"].shape != (R,)
+            or a["vals"].shape != (K, 2) or not S or K != S or (np.diff(a["keys"]) <= 0).any()
+            or a["chain_state"].shape[0] != states + 1 or a["reach"].shape != (states + 1,)
+            or a["weights"].shape[0] != states + 1 or a["goto"].shape[0] != states + 1
+            or a["chain_code"].shape != a["chain_state"].shape
+            or a["rule_size"].shape != a["rule_origin"].shape
+            or a["need"].shape[1] != a["chain_state"].shape[2]):
         raise DataError("inconsistent array shapes")
+    rules, nts = a["rule_size"].shape[0], a["goto"].shape[1]
     if ((a["sig_vals"][:, 1] < 0) | (a["sig_vals"][:, 1] >= R)).any() or (
-            (a["sig_vals"][:, 0] < 0) | (a["sig_vals"][:, 0] >= len(sums))).any() or (
+            (a["sig_vals"][:, 0] < 0) | (a["sig_vals"][:, 0] >= n_sums)).any() or (
             (a["vals"][:, 1] < 0) | (a["vals"][:, 1] >= R)).any() or (
-            (a["sig_state"] < 0) | (a["sig_state"] > table.bottom)).any():
+            (a["vals"][:, 0] < 0) | (a["vals"][:, 0] >= n_sums)).any() or (
+            (a["sig_state"] < 0) | (a["sig_state"] > states)).any() or (
+            (a["chain_state"] < 0) | (a["chain_state"] >= states)).any() or (
+            (a["chain_code"] >= states) | (a["chain_code"] < -1 - rules)).any() or (
+            (a["goto"] < -1) | (a["goto"] >= states)).any() or (
+            (a["rule_origin"] < 0) | (a["rule_origin"] >= nts)).any() or (
+            (a["rule_size"] < 1) | (a["rule_size"] > depth)).any():
         raise DataError("indices out of range")
-    table._sums = sums
-    table._sum_ids = {s.key(): i for i, s in enumerate(sums)}
-    table._sig = {(s, tuple(c)): (v[0], v[1]) for s, c, v in
-                  zip(a["sig_state"].tolist(), a["sig_ctx"].tolist(), a["sig_vals"].tolist(),
-                      strict=True)}
-    table.need_rows = [tuple(row) for row in a["need"].tolist()]
-    table.accept_rows = a["accept"].tolist()
-    table.completion_rows = a["completion"].tolist()
-    table._keys, table._vals, table._pending = a["keys"], a["vals"], []
-    table.closed = bool(header["closed"])
-    table.root_sid, table.root_row = table.signature(tables.start_state, (0,) * table.depth)
-    if [table.root_sid, table.root_row] != header["root"] or table._pending:
-        raise DataError("root signature does not match")
-    return table
 
 
-def cached_table(folder: Path, table: SignatureTable, grammar: str, available: frozenset[str],
-                 max_len: int, vocab: tuple[str, ...]) -> bool | None:
-    """Fill the fresh ``table`` from ``folder``: True when done, None when there is no file,
-    False when the file is damaged (logged; ``table`` may be half filled: replace it)."""
+def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
+         vocab: tuple[str, ...], tables: Callable[[], LalrTables]) -> SignatureTable:
+    """The closed table in ``path``, ready to decode; ``tables()`` gives the LALR tables,
+    called only when a decode meets a signature the file lacks. DataError (a ValueError)
+    when anything about the file is not as :func:`save` wrote it for this key."""
+    header, a = _read(path, grammar, available, max_len, vocab)
+    _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0)
+    root = header["root"]
+    if not (0 <= root[1] < a["need"].shape[0]):
+        raise DataError("root signature out of range")
+
+    def hydrate(table: SignatureTable) -> None:
+        fresh = SignatureTable(tables(), set(available), int(header["cap"]))
+        for name in _DECODE[:7]:
+            mine = table._weights if name == "weights" else getattr(table, name)
+            theirs = fresh._weights if name == "weights" else getattr(fresh, name)
+            if mine.shape != theirs.shape or (mine != theirs).any():
+                raise InternalError(f"internal error: the cached mask table {path} does not "
+                                    f"match this grammar's LALR tables ({name}); delete it")
+        for name in ("tables", "_tix", "_shifts", "_reduces", "_end", "_kernel", "_gotos"):
+            setattr(table, name, getattr(fresh, name))
+        summaries = json.loads(a["summaries"].tobytes().decode())
+        table._sums = [Summary(dict(hc), {k: tuple(v) for k, v in gn.items()}, dict(ge))
+                       for hc, gn, ge in summaries]
+        if len(table._sums) <= int(a["sig_vals"][:, 0].max()):
+            raise InternalError(f"internal error: the cached mask table {path} lacks stack "
+                                f"summaries; delete it")
+        table._sum_ids = {s.key(): i for i, s in enumerate(table._sums)}
+        table._sig = {(s, tuple(c)): (v[0], v[1]) for s, c, v in
+                      zip(a["sig_state"].tolist(), a["sig_ctx"].tolist(),
+                          a["sig_vals"].tolist(), strict=True)}
+        table.need_rows = [tuple(row) for row in a["need"].tolist()]
+        table.accept_rows = a["accept"].tolist()
+        table.completion_rows = a["completion"].tolist()
+
+    return SignatureTable.restored(
+        a, cap=int(header["cap"]), terminals=tuple(header["lalr_terminals"]), available=available,
+        start_state=int(header["start_state"]), root=(int(root[0]), int(root[1])),
+        closed=bool(header["closed"]), hydrate=hydrate)
+
+
+def cached_table(folder: Path, grammar: str, available: frozenset[str], max_len: int,
+                 vocab: tuple[str, ...], tables: Callable[[], LalrTables]
+                 ) -> SignatureTable | None:
+    """The table cached in ``folder``, or None when there is no file or it is damaged (logged:
+    the caller rebuilds it and replaces the file)."""
     path = cache_path(folder, grammar, available, max_len, vocab)
     if not path.is_file():
         return None
     try:
-        load(path, table, grammar, available, max_len, vocab)
-        return True
-    except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
+        return load(path, grammar, available, max_len, vocab, tables)
+    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
         log.warning("mask cache %s: %s; rebuilding it", path, exc)
-        return False
+        return None

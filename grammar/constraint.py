@@ -68,11 +68,14 @@ def _numba_available() -> bool:
 _TABLES: dict[tuple[frozenset, int], SignatureTable] = {}
 
 
-def _signatures(available: frozenset, cap: int, *, fresh: bool = False) -> SignatureTable:
-    """The signature table shared by constraints with the same terminals and length cap."""
+def _signatures(available: frozenset, cap: int, *, fresh: bool = False,
+                disk: Any = None) -> SignatureTable:
+    """The signature table shared by constraints with the same terminals and length cap:
+    the one in this process, else ``disk()`` (the disk cache's, or None), else a new one."""
     key = (available, cap)
     if fresh or key not in _TABLES:
-        _TABLES[key] = SignatureTable(_tables(), set(available), cap)
+        table = disk() if disk is not None else None
+        _TABLES[key] = table or SignatureTable(_tables(), set(available), cap)
     return _TABLES[key]
 
 
@@ -141,7 +144,7 @@ class GrammarConstraint:
         self._precompute, self._closed_rows = bool(precompute), 0
         self._cache_dir = cache_dir
         self._reset(fresh=False)
-        shortest = self._store.completion_rows[self._store.root_row]
+        shortest = int(self._store.completions()[self._store.root_row])
         if shortest + 2 > max_len:
             raise ConfigError(f"max_len={max_len} is too short: the shortest formula needs "
                               f"{shortest} tokens plus <sos> and <eos>")
@@ -155,15 +158,13 @@ class GrammarConstraint:
         when it stopped at its size limit and the rest stays lazy."""
         from ltlkit.grammar._closure import close
 
-        if self._store.closed is None and len(self._store.need_rows) <= 1:
-            self._from_disk()  # fills the store, or replaces a half-filled one by a fresh one
         store = self._store
         if store.closed is None:
-            store.closed = close(store, self._tables.start_state, self.max_len)
+            store.closed = close(store, store.start_state, self.max_len)
             self._to_disk(replace=True)
-        else:
+        elif store.tables is not None:
             self._to_disk(replace=False)  # closed in this process: write it if missing
-        self._closed_rows = len(store.need_rows)
+        self._closed_rows = store.n_rows
         self._sync()
         return store.closed
 
@@ -177,20 +178,17 @@ class GrammarConstraint:
         vocab = tuple(self.tokenizer.vocab[i] for i in np.flatnonzero(self._allowed))
         return folder, grammar_text(), frozenset(self._available), vocab
 
-    def _from_disk(self) -> bool:
-        """Fill the fresh store with the closed table in the disk cache, if one is there
-        (see :mod:`ltlkit.grammar._mask_cache`); True when it was."""
+    def _from_disk(self) -> SignatureTable | None:
+        """The closed table in the disk cache, if one is there and sound (see
+        :mod:`ltlkit.grammar._mask_cache`); a hit imports nothing and runs no Lark."""
         from ltlkit.grammar import _mask_cache
 
         key = self._disk_key()
         if key is None:
-            return False
+            return None
         folder, grammar, available, vocab = key
-        done = _mask_cache.cached_table(folder, self._store, grammar, available, self.max_len,
-                                        vocab)
-        if done is False:  # a damaged file may have half filled the store: start afresh
-            self._reset(fresh=True)
-        return bool(done)
+        return _mask_cache.cached_table(folder, grammar, available, self.max_len, vocab,
+                                        _tables)
 
     def _to_disk(self, *, replace: bool) -> None:
         """Save a completed closure to the disk cache (when one is configured; an existing
@@ -216,14 +214,15 @@ class GrammarConstraint:
         return self._store.misses
 
     def _reset(self, *, fresh: bool) -> None:
-        tables = _tables()
-        missing = sorted(self._available - set(tables.terminals))
+        key = (frozenset(self._available), self.max_len)
+        self._store = _signatures(*key, fresh=fresh,
+                                  disk=self._from_disk if self._precompute else None)
+        terminals = self._store.terminals
+        missing = sorted(self._available - set(terminals))
         if missing:
             raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
-        self._tables = tables
-        self._store = _signatures(frozenset(self._available), self.max_len, fresh=fresh)
         self._offsets = 1 + np.arange(self._store.depth)[None, :]  # summaries below a position
-        tix = {t: i for i, t in enumerate(tables.terminals)}
+        tix = {t: i for i, t in enumerate(terminals)}
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
                                   dtype=np.int64)  # (V,) terminal column, len(tix) = never
@@ -233,12 +232,12 @@ class GrammarConstraint:
     def _sync(self) -> None:
         """Extend the numpy mask tables to the rows the store has evaluated so far."""
         store, have = self._store, self._tok_need.shape[0]
-        if len(store.need_rows) == have:
+        if store.n_rows == have:
             return
-        new = np.array(store.need_rows[have:], dtype=np.int64)  # (r, n_terms)
+        new, accept = store.rows_from(have)  # (r, n_terms), (r,)
         new = np.concatenate([new, np.full((len(new), 1), INF, dtype=np.int64)], axis=1)
         self._tok_need = np.concatenate([self._tok_need, new[:, self._tok_term]])
-        self._accept = np.concatenate([self._accept, np.array(store.accept_rows[have:])])
+        self._accept = np.concatenate([self._accept, accept])
 
     @property
     def vocab_size(self) -> int:
@@ -248,7 +247,7 @@ class GrammarConstraint:
     def shortest_completion(self, state: DecodeState) -> np.ndarray:
         """(B,) fewest formula tokens each row still needs before ``<eos>`` (0 when done)."""
         self._check(state)
-        comp = np.array(self._store.completion_rows, dtype=np.int64)
+        comp = self._store.completions()
         return np.where(state.done, 0, comp[np.maximum(state.rows, 0)])
 
     # -- incremental form --------------------------------------------------------------------
@@ -256,7 +255,7 @@ class GrammarConstraint:
         """B rows holding just ``<sos>``."""
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
             raise ConfigError(f"batch_size must be a positive int, got {batch_size!r}")
-        if len(self._store.need_rows) > self.cache_size:
+        if self._store.n_rows > self.cache_size:
             log.info("constraint cache past %d signatures: cleared", self.cache_size)
             self._reset(fresh=True)
             if self._precompute and self.cache_size >= self._closed_rows:  # else: clear again
@@ -265,7 +264,7 @@ class GrammarConstraint:
         pad = table.depth  # columns below the bottom: the sentinel state, summary 0
         states = np.full((B, pad + self.max_len + 1), table.bottom, dtype=np.int64)  # (B, C)
         sids = np.zeros_like(states)
-        states[:, pad], sids[:, pad] = self._tables.start_state, table.root_sid
+        states[:, pad], sids[:, pad] = table.start_state, table.root_sid
         history = _History(None, np.full(B, sos, dtype=np.int64), None)
         return DecodeState(states, sids, np.full(B, pad, dtype=np.int64),
                            np.full(B, table.root_row, dtype=np.int64),

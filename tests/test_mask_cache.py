@@ -12,7 +12,6 @@ from ltlkit.errors import DataError
 from ltlkit.grammar import GrammarConstraint, LTLTokenizer, _mask_cache
 from ltlkit.grammar import constraint as constraint_module
 from ltlkit.grammar import parser as parser_module
-from ltlkit.grammar._lalr import SignatureTable
 
 APS = ("pot", "stove", "onion")
 MAX_LEN = 12
@@ -42,7 +41,7 @@ def _same(a: GrammarConstraint, b: GrammarConstraint) -> None:
 
 def test_cache_is_reused_with_the_same_masks(tmp_path):
     built = _fresh(tmp_path)
-    (path,) = tmp_path.glob("*.npz")
+    (path,) = tmp_path.glob("*.masks")
     stamp = path.stat().st_mtime_ns
     loaded = _fresh(tmp_path)
     assert path.stat().st_mtime_ns == stamp and loaded._store is not built._store
@@ -55,11 +54,11 @@ def test_cache_invalidates_on_vocabulary_max_len_grammar_and_code(tmp_path, monk
     _fresh(tmp_path)
     _fresh(tmp_path, aps=(*APS, "sink"))
     _fresh(tmp_path, max_len=MAX_LEN + 2)
-    assert len(list(tmp_path.glob("*.npz"))) == 3
+    assert len(list(tmp_path.glob("*.masks"))) == 3
     text = parser_module.grammar_text()
     monkeypatch.setattr(parser_module, "grammar_text", lambda: text + "\n// edited\n")
     _fresh(tmp_path)
-    assert len(list(tmp_path.glob("*.npz"))) == 4
+    assert len(list(tmp_path.glob("*.masks"))) == 4
     monkeypatch.setattr(parser_module, "grammar_text", lambda: text)
     _, _, available, vocab = _fresh(tmp_path)._disk_key()
     path = _mask_cache.cache_path(tmp_path, text, available, MAX_LEN, vocab)
@@ -67,7 +66,7 @@ def test_cache_invalidates_on_vocabulary_max_len_grammar_and_code(tmp_path, monk
     with pytest.raises(DataError, match="header does not match"):
         _mask_cache._read(path, text, available, MAX_LEN, vocab)
     _fresh(tmp_path)
-    assert len(list(tmp_path.glob("*.npz"))) == 5  # the new code wrote its own file
+    assert len(list(tmp_path.glob("*.masks"))) == 5  # the new code wrote its own file
 
 
 def _garbage(path):
@@ -78,34 +77,37 @@ def _truncated(path):
     path.write_bytes(path.read_bytes()[:200])
 
 
-def _edit(path, name, change):
-    with np.load(path, allow_pickle=False) as npz:
-        arrays = {k: np.array(npz[k]) for k in npz.files}
-    arrays[name] = change(arrays[name])
-    with open(path, "wb") as fh:
-        np.savez(fh, **arrays)
+def _flip(path, at):  # one byte changed: the checksum no longer matches
+    raw = bytearray(path.read_bytes())
+    raw[at] ^= 1
+    path.write_bytes(bytes(raw))
 
 
-def _tampered(path):  # one mask row edited: the checksum no longer matches
-    _edit(path, "need", lambda a: a + (np.arange(a.size).reshape(a.shape) == 0))
+def _tampered(path):  # a byte of the arrays (the last: a summary)
+    _flip(path, -2)
 
 
-def _pickled(path):  # an object array would need pickle to load
-    _edit(path, "accept", lambda a: np.array([object()] * len(a), dtype=object))
+def _header_edited(path):  # a byte of the JSON header
+    _flip(path, len(_mask_cache.MAGIC) + 12)
 
 
-@pytest.mark.parametrize("damage", [_garbage, _truncated, _tampered, _pickled])
+def _npz(path):  # the format-1 file of an older ltlkit under this name
+    with path.open("wb") as fh:
+        np.savez(fh, need=np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize("damage", [_garbage, _truncated, _tampered, _header_edited, _npz])
 def test_damaged_cache_file_is_rebuilt(tmp_path, damage, caplog):
     built = _fresh(tmp_path)
-    (path,) = tmp_path.glob("*.npz")
+    (path,) = tmp_path.glob("*.masks")
     damage(path)
     with caplog.at_level(logging.WARNING, logger="ltlkit.grammar._mask_cache"):
         rebuilt = _fresh(tmp_path)
     assert "rebuilding" in caplog.text
     _same(rebuilt, built)
     _, text, available, vocab = rebuilt._disk_key()
-    fresh = SignatureTable(constraint_module._tables(), set(available), MAX_LEN)
-    assert _mask_cache.load(path, fresh, text, available, MAX_LEN, vocab).closed  # valid again
+    again = _mask_cache.load(path, text, available, MAX_LEN, vocab, constraint_module._tables)
+    assert again.closed and again.tables is None  # valid again; a hit runs no Lark
 
 
 def test_cache_written_by_another_process_is_used(tmp_path, caplog):
@@ -120,9 +122,27 @@ def test_cache_written_by_another_process_is_used(tmp_path, caplog):
     for seed in ("1", "2"):
         env = dict(os.environ, PYTHONHASHSEED=seed)
         subprocess.run([sys.executable, "-c", code, str(tmp_path / seed)], env=env, check=True)
-    (one,), (two,) = (tmp_path / "1").glob("*.npz"), (tmp_path / "2").glob("*.npz")
+    (one,), (two,) = (tmp_path / "1").glob("*.masks"), (tmp_path / "2").glob("*.masks")
     assert one.name == two.name
     with caplog.at_level(logging.WARNING, logger="ltlkit.grammar._mask_cache"):
         loaded = _fresh(tmp_path / "1")
     assert "rebuilding" not in caplog.text and loaded._store.closed
     _same(loaded, GrammarConstraint(LTLTokenizer(list(APS)), MAX_LEN, precompute=False))
+
+
+def test_loaded_table_evaluates_a_missing_signature(tmp_path):
+    """A table read from disk decodes without the LALR tables; a signature it lacks makes it
+    fill them in (checked against the file's stepping tables) and evaluate it exactly as a
+    fresh build does."""
+    _fresh(tmp_path)
+    loaded = _fresh(tmp_path)
+    store = loaded._store
+    assert store.tables is None and not hasattr(store, "_sig")
+    built = GrammarConstraint(LTLTokenizer(list(APS)), MAX_LEN, precompute=False)
+    ctx = tuple(store._vals[:4, 0].tolist())  # summary ids, in a combination never reached
+    state = int(np.flatnonzero(store.reach == store.depth)[0])
+    got = store.lookup(np.array([state]), np.array([ctx]))
+    assert store.tables is not None and store.misses == 1
+    want = built._store.signature(state, ctx)
+    row = int(got[1][0])
+    assert built._store.need_rows[want[1]] == store.need_rows[row]
