@@ -127,6 +127,21 @@ class LalrTables:
         return best
 
 
+class _LazyRows(list):
+    """``table[u]`` as a nested list, converted from the array on first access."""
+
+    def __init__(self, table: np.ndarray, n: int) -> None:
+        super().__init__([None] * n)
+        self._table = table
+
+    def __getitem__(self, u):  # type: ignore[override]
+        row = list.__getitem__(self, u)
+        if row is None:
+            row = self._table[u].tolist()
+            list.__setitem__(self, u, row)
+        return row
+
+
 class Summary:
     """What the stack up to one node tells the nodes above it, for every nonterminal ``A`` the
     node's state has a goto on (the stack with ``A`` reduced and pushed on top of it):
@@ -302,9 +317,11 @@ class SignatureTable:
         return np.array(self.completion_rows, dtype=np.int64)
 
     def lists(self) -> tuple[list, list, list, list, list]:
-        """The stepping tables as nested Python lists, for row-by-row stepping."""
+        """The stepping tables as nested Python lists, for row-by-row stepping: the chain
+        tables by state below, each converted on first use (a cold decode touches few)."""
         if self._lists is None:
-            self._lists = (self.chain_state.tolist(), self.chain_code.tolist(),
+            S = self.chain_state.shape[0]
+            self._lists = (_LazyRows(self.chain_state, S), _LazyRows(self.chain_code, S),
                            self.goto.tolist(), self.rule_origin.tolist(),
                            self.rule_size.tolist())
         return self._lists

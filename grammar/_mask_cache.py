@@ -42,6 +42,7 @@ MAGIC = b"ltlkit-masks\n"
 _DECODE = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights",
            "keys", "vals", "need", "accept", "completion")
 _ARRAYS = (*_DECODE, "sig_state", "sig_ctx", "sig_vals", "summaries")
+_NARROW = ("chain_state", "chain_code")  # the big tables stay in the file's dtype (a view)
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
 
@@ -160,7 +161,8 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
     for name, dtype, shape, offset in header["arrays"]:
         a = np.frombuffer(payload, dtype=np.dtype(dtype), count=int(np.prod(shape)),
                           offset=offset).reshape(shape)
-        arrays[name] = a if a.dtype in (bool, np.uint8) else a.astype(np.int64)
+        narrow = a.dtype in (bool, np.uint8) or name in _NARROW
+        arrays[name] = a if narrow else a.astype(np.int64)
     if set(arrays) != set(_ARRAYS):
         raise DataError("arrays missing")
     return header, arrays

@@ -32,6 +32,8 @@ import numpy as np
 
 from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError, InternalError
 from ltlkit.formula import parse
+from ltlkit.grammar import _mask_cache
+from ltlkit.grammar._closure import close
 from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar._state import DecodeState, Unconstrained, _as_numpy, _History
 from ltlkit.grammar.tokenizer import LTLTokenizer
@@ -60,9 +62,14 @@ _auto_tokens = 0
 
 def _numba_available() -> bool:
     """True when numba can be imported (without importing it)."""
+    return "numba" in sys.modules or _numba_installed()
+
+
+@functools.cache
+def _numba_installed() -> bool:
     import importlib.util
 
-    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+    return importlib.util.find_spec("numba") is not None
 
 
 _TABLES: dict[tuple[frozenset, int], SignatureTable] = {}
@@ -156,8 +163,6 @@ class GrammarConstraint:
         first over (stack, token) transitions; shared by constraints with the same terminals
         and ``max_len``, so done once per process). True when the closure completed; False
         when it stopped at its size limit and the rest stays lazy."""
-        from ltlkit.grammar._closure import close
-
         store = self._store
         if store.closed is None:
             store.closed = close(store, store.start_state, self.max_len)
@@ -169,7 +174,6 @@ class GrammarConstraint:
         return store.closed
 
     def _disk_key(self) -> tuple[Any, str, frozenset[str], tuple[str, ...]] | None:
-        from ltlkit.grammar import _mask_cache
         from ltlkit.grammar.parser import grammar_text
 
         folder = _mask_cache.cache_folder(self._cache_dir)
@@ -181,8 +185,6 @@ class GrammarConstraint:
     def _from_disk(self) -> SignatureTable | None:
         """The closed table in the disk cache, if one is there and sound (see
         :mod:`ltlkit.grammar._mask_cache`); a hit imports nothing and runs no Lark."""
-        from ltlkit.grammar import _mask_cache
-
         key = self._disk_key()
         if key is None:
             return None
@@ -193,8 +195,6 @@ class GrammarConstraint:
     def _to_disk(self, *, replace: bool) -> None:
         """Save a completed closure to the disk cache (when one is configured; an existing
         file is replaced only with ``replace``, after a closure that a damaged file caused)."""
-        from ltlkit.grammar import _mask_cache
-
         key = self._disk_key()
         if key is None or not self._store.closed:
             return
@@ -228,6 +228,7 @@ class GrammarConstraint:
                                   dtype=np.int64)  # (V,) terminal column, len(tix) = never
         self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
         self._accept = np.zeros(0, dtype=bool)  # (R,)
+        self._costs = self._cost_table()  # (R + 1, V)
 
     def _sync(self) -> None:
         """Extend the numpy mask tables to the rows the store has evaluated so far."""
@@ -238,6 +239,17 @@ class GrammarConstraint:
         new = np.concatenate([new, np.full((len(new), 1), INF, dtype=np.int64)], axis=1)
         self._tok_need = np.concatenate([self._tok_need, new[:, self._tok_term]])
         self._accept = np.concatenate([self._accept, accept])
+        self._costs = self._cost_table()
+
+    def _cost_table(self) -> np.ndarray:
+        """(R + 1, V): the formula tokens each token needs after it in mask row ``r``
+        (``<eos>`` 0 where the row accepts), and a last row for finished rows (``rows`` -1)
+        where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left."""
+        tok = self.tokenizer
+        costs = np.concatenate([self._tok_need, np.full((1, tok.vocab_size), INF)])
+        costs[:-1, tok.eos_id] = np.where(self._accept, 0, INF)
+        costs[-1, tok.pad_id] = 0
+        return costs
 
     @property
     def vocab_size(self) -> int:
@@ -332,11 +344,9 @@ class GrammarConstraint:
             if self.reject:
                 self._filter(state, out)
             return out
-        rows = np.maximum(state.rows, 0)
-        out = self._tok_need[rows] <= remaining  # (B, V)
-        out[:, tok.eos_id] = self._accept[rows] & (state.length < self.max_len)
-        out[state.done] = False
-        out[state.done, tok.pad_id] = True
+        out = self._costs[state.rows] <= max(remaining, 0)  # (B, V); rows -1: the last row
+        if remaining < 0:  # past max_len: nothing but <pad> after <eos>
+            out[~state.done] = False
         if self.reject:
             self._filter(state, out)
         return out
@@ -375,24 +385,23 @@ class GrammarConstraint:
             done_state = self._advance_compiled(kernels, state, nxt)
             if done_state is not None:
                 return done_state
-        if (nxt < 0).any() or (nxt >= tok.vocab_size).any():
+        if nxt.min(initial=0) < 0 or nxt.max(initial=0) >= tok.vocab_size:
             raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
-        rows, done = np.maximum(state.rows, 0), state.done
-        remaining = self.max_len - 1 - state.length
-        is_eos = ~done & (nxt == tok.eos_id)
-        legal = np.where(done, nxt == tok.pad_id,
-                         np.where(is_eos, self._accept[rows],
-                                  self._tok_need[rows, nxt] <= remaining))
+        done = state.done
+        # <eos> is legal wherever the row accepts (its cost is 0), other tokens within budget
+        legal = self._costs[state.rows, nxt] <= max(self.max_len - 1 - state.length, 0)
         if not legal.all():
             self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
+        is_eos = nxt == tok.eos_id
+        new_done = done | is_eos
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
         new_rows = state.rows.copy()
-        step = np.flatnonzero(~done & ~is_eos)
+        step = np.flatnonzero(~new_done)
         if len(step):
             top[step], new_rows[step] = self._step(states, sids, step, top[step],
                                                    self._tok_term[nxt[step]])
-        new_rows[is_eos] = -1
-        return DecodeState(states, sids, top, new_rows, done | is_eos, state.length + 1,
+        new_rows[new_done] = -1
+        return DecodeState(states, sids, top, new_rows, new_done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
     def _advance_compiled(self, kernels: Any, state: DecodeState,
@@ -426,8 +435,24 @@ class GrammarConstraint:
         flat = states.reshape(-1)  # a view: writes land in ``states``
         start = b * C
         pos = start + cols  # (N,) flat position of each top
-        live = np.arange(len(b))
-        p, t = pos.copy(), term
+        key = (flat[pos - 1] * S + flat[pos]) * T + term  # the first pass, for every row
+        flat[pos] = table.chain_state_flat[key]
+        code = table.chain_code_flat[key]
+        shift = code >= 0
+        if shift.all():  # most steps: a shift after unit reductions only
+            flat[pos + 1] = code
+            pos += 1
+            return self._signatures_at(states, sids, b, pos - start)
+        if (code == -1).any():
+            raise InternalError("internal error: a masked-in token failed to shift")
+        flat[pos[shift] + 1] = code[shift]
+        red = ~shift
+        live = np.flatnonzero(red)
+        rule = -2 - code[red]
+        p = pos[red] - table.rule_size[rule] + 1
+        flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
+        pos[shift] += 1
+        t = term[red]
         while len(live):
             if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
                 self._step_rows(flat, pos, live, p, t)
@@ -445,10 +470,22 @@ class GrammarConstraint:
             rule = -2 - code[red]
             p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
             flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
-        cols = pos - start
-        sids[b, cols - 1] = self._sig(states, sids, b, cols - 1)[0]  # the node under the shift
-        sid, row = self._sig(states, sids, b, cols)
-        sids[b, cols] = sid
+        return self._signatures_at(states, sids, b, pos - start)
+
+    def _signatures_at(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
+                       cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Write the summary ids of the new tops ``(b, cols)`` and the nodes under them (in
+        place); returns ``cols`` and the tops' mask rows. One gather serves both look-ups:
+        the top's context is the node under it followed by that node's own context."""
+        C, store = states.shape[1], self._store
+        p = b * C + cols - 1  # (N,) the node under each top
+        flat_states, flat_sids = states.reshape(-1), sids.reshape(-1)
+        ctx = flat_sids[p[:, None] - self._offsets]  # (N, depth)
+        under = store.lookup(flat_states[p], ctx)[0]
+        flat_sids[p] = under
+        ctx = np.concatenate([under[:, None], ctx[:, :-1]], axis=1)
+        sid, row = store.lookup(flat_states[p + 1], ctx)
+        flat_sids[p + 1] = sid
         return cols, row
 
     def _step_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray, p: np.ndarray,
@@ -470,14 +507,6 @@ class GrammarConstraint:
                 rule = -2 - code
                 q -= size[rule] - 1
                 flat[q] = goto[int(flat[q - 1])][origin[rule]]
-
-    def _sig(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
-             c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(summary ids, rows) of stack positions ``(b, c)`` from the summaries below them."""
-        C = states.shape[1]
-        p = b * C + c
-        ctx = sids.reshape(-1)[p[:, None] - self._offsets]  # (N, depth)
-        return self._store.lookup(states.reshape(-1)[p], ctx)
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer

@@ -52,6 +52,15 @@ _LBT_WORD = re.compile(r"[ \t\n\r]*([a-zA-Z._][a-zA-Z0-9._]*)[ \t\n\r]*")
 
 def grammar_text() -> str:
     """The text of ``ltl.lark`` (shipped as package data)."""
+    return _grammar_text()
+
+
+@functools.cache
+def _grammar_text() -> str:
+    beside = os.path.join(os.path.dirname(__file__), "ltl.lark")
+    if os.path.isfile(beside):  # an ordinary install: no importlib.resources machinery
+        with open(beside, encoding="utf-8") as fh:
+            return fh.read()
     return resources.files("ltlkit.grammar").joinpath("ltl.lark").read_text(encoding="utf-8")
 
 
