@@ -351,6 +351,19 @@ class GrammarConstraint:
             self._filter(state, out)
         return out
 
+    def cost_rows(self, state: DecodeState) -> tuple[np.ndarray, int, np.ndarray] | None:
+        """``(rows (B,), budget, costs (R + 1, V))`` with ``mask(state) == costs[rows] <=
+        budget`` exactly, for computing masks where the logits are (the torch helpers keep
+        ``costs`` on the device and send only ``rows``); None where the mask needs the host
+        (``reject`` filters, or past ``max_len``). ``costs`` is replaced, never changed in
+        place, when lazily evaluated signatures add rows."""
+        self._check(state)
+        self._sync()
+        budget = self.max_len - 1 - state.length
+        if self.reject or budget < 0:
+            return None
+        return state.rows % len(self._costs), budget, self._costs
+
     def _filter(self, state: DecodeState, out: np.ndarray) -> None:
         """Semantic filters at <eos> (in place), soft where nothing else is left."""
         eos = self.tokenizer.eos_id

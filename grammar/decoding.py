@@ -9,6 +9,13 @@ Every helper returns ids ``(B, L)`` long, ``<sos>`` first, ``<eos>`` then ``<pad
 ``L <= constraint.max_len``; decode rows with ``tokenizer.decode_batch``.
 
 torch is imported inside the functions, so ``import ltlkit.grammar`` never imports it.
+
+The grammar state (LALR stacks) stays on the host; the logits never leave the model's
+device. Each step sends the rows' mask-row ids (B,) to the device, where the mask is one
+gather from the constraint's cost table (copied there once, see
+:meth:`~ltlkit.grammar.constraint.GrammarConstraint.cost_rows`), and brings the chosen ids
+(B,) back to advance the stacks. Constraints without a cost table (``Unconstrained``, or
+``reject`` filters decided on the host) copy their host mask over instead.
 """
 from __future__ import annotations
 
@@ -68,6 +75,29 @@ def _device(model: Any, device: Any) -> Any:
     return torch.device("cpu")
 
 
+class _DeviceMasks:
+    """``constraint.mask(state)`` as a bool tensor (B, V) on ``device``: a gather from the
+    cost table held there, or the host mask copied over where the constraint has none."""
+
+    def __init__(self, constraint: Any, device: Any) -> None:
+        self.constraint, self.device = constraint, device
+        self._host: np.ndarray | None = None  # the cost table the device copy was made of
+        self._table: Any = None  # (R + 1, V) int32 on device
+
+    def __call__(self, state: Any) -> Any:
+        torch = _torch()
+        cost_rows = getattr(self.constraint, "cost_rows", None)
+        got = cost_rows(state) if cost_rows is not None else None
+        if got is None:
+            return torch.from_numpy(self.constraint.mask(state)).to(self.device)
+        rows, budget, costs = got
+        if costs is not self._host:  # first step, or rows added by lazy evaluation
+            self._host = costs
+            self._table = torch.from_numpy(costs.astype(np.int32)).to(self.device)
+        index = torch.from_numpy(rows).to(self.device, non_blocking=True)  # (B,)
+        return self._table.index_select(0, index) <= budget  # (B, V)
+
+
 def _run(model: Callable, constraint: Any, batch_size: int | None, context: Any, device: Any,
          choose: Callable[[Any], Any]) -> Any:
     """The shared left-to-right loop: ``choose(masked logits (B, V)) -> ids (B,)``."""
@@ -75,14 +105,14 @@ def _run(model: Callable, constraint: Any, batch_size: int | None, context: Any,
     B = _batch_of(context, batch_size)
     dev = _device(model, device)
     tok = constraint.tokenizer
-    state = constraint.start(B)
+    state, masks = constraint.start(B), _DeviceMasks(constraint, dev)
     ids = torch.full((B, 1), tok.sos_id, dtype=torch.long, device=dev)  # (B, 1)
     with torch.no_grad():
         while not state.done.all() and ids.shape[1] < constraint.max_len:
             logits = _last_logits(model, ids, context, constraint.vocab_size)  # (B, V)
-            allowed = torch.from_numpy(constraint.mask(state)).to(dev)  # (B, V)
+            allowed = masks(state)  # (B, V) on dev
             nxt = choose(logits.masked_fill(~allowed, float("-inf")))  # (B,)
-            state = constraint.advance(state, nxt.cpu().numpy())
+            state = constraint.advance(state, nxt.cpu().numpy())  # the one copy back
             ids = torch.cat([ids, nxt[:, None]], dim=1)
     return ids
 
@@ -128,7 +158,7 @@ def beam_search(model: Callable, constraint: Any, batch_size: int | None = None,
     B, K = _batch_of(context, batch_size), beam_size
     dev, tok = _device(model, device), constraint.tokenizer
     ctx = _expand(context, K)
-    state = constraint.start(B * K)
+    state, masks = constraint.start(B * K), _DeviceMasks(constraint, dev)
     ids = torch.full((B * K, 1), tok.sos_id, dtype=torch.long, device=dev)  # (B*K, 1)
     scores = torch.full((B, K), float("-inf"), device=dev)
     scores[:, 0] = 0.0  # all beams start equal: expand only the first
@@ -136,7 +166,7 @@ def beam_search(model: Callable, constraint: Any, batch_size: int | None = None,
     with torch.no_grad():
         while not state.done.all() and ids.shape[1] < constraint.max_len:
             logits = _last_logits(model, ids, ctx, constraint.vocab_size)  # (B*K, V)
-            allowed = torch.from_numpy(constraint.mask(state)).to(dev)
+            allowed = masks(state)  # (B*K, V) on dev
             logp = torch.log_softmax(logits.masked_fill(~allowed, float("-inf")), dim=-1)
             V = logp.shape[-1]
             cand = (scores.reshape(B * K, 1) + logp).reshape(B, K * V)  # (B, K*V)
@@ -145,7 +175,8 @@ def beam_search(model: Callable, constraint: Any, batch_size: int | None = None,
             idx = torch.where(dead, idx[:, :1].expand(-1, K), idx)
             rows = (base + idx // V).reshape(-1)  # (B*K,)
             nxt = (idx % V).reshape(-1)
-            state = constraint.advance(state.select(rows.cpu().numpy()), nxt.cpu().numpy())
+            back = torch.stack([rows, nxt]).cpu().numpy()  # (2, B*K): one copy back
+            state = constraint.advance(state.select(back[0]), back[1])
             ids = torch.cat([ids[rows], nxt[:, None]], dim=1)
             scores = top
     lengths = (ids != tok.pad_id).sum(dim=1).reshape(B, K).float()
@@ -174,38 +205,51 @@ class LTLLogitsProcessor:
         if len(ids) != V or len(set(ids)) != V:
             raise ConfigError(f"token_ids must give {V} distinct model ids, got {len(ids)}")
         self.constraint, self.token_ids, self.prompt_length = constraint, ids, prompt_length
-        self._to_ltl = {m: i for i, m in enumerate(ids)}
-        self._prev: dict[tuple[int, ...], int] = {}
+        self._to_ltl = np.full(max(ids) + 1, -1, dtype=np.int64)  # model id -> LTL id
+        self._to_ltl[ids] = np.arange(V)
         self._state: Any = None
+        self._last: Any = None  # the rows' generated ids (B, n) at the last call, on device
+        self._masks: _DeviceMasks | None = None
+        self._cols: Any = None  # token_ids as a tensor on the scores' device
 
     def reset(self) -> None:
         """Forget the rows seen so far (before reusing the processor)."""
-        self._prev, self._state, self.prompt_length = {}, None, None
+        self._state, self._last, self.prompt_length = None, None, None
 
-    def _ltl(self, row: list[int]) -> list[int]:
-        try:
-            return [self._to_ltl[m] for m in row]
-        except KeyError as err:
-            raise ConfigError(f"model token {err.args[0]} has no LTL token; pass token_ids "
-                              "and generate(pad_token_id=..., eos_token_id=...)") from None
+    def _ltl(self, model_ids: np.ndarray) -> np.ndarray:
+        """LTL ids of model ids (any shape)."""
+        bad = (model_ids < 0) | (model_ids >= len(self._to_ltl))
+        out = self._to_ltl[np.where(bad, 0, model_ids)]
+        bad |= out < 0
+        if bad.any():
+            raise ConfigError(f"model token {int(model_ids[bad].flat[0])} has no LTL token; pass "
+                              "token_ids and generate(pad_token_id=..., eos_token_id=...)")
+        return out
 
-    def _states(self, gen: np.ndarray) -> Any:
-        """The constraint state of every generated row (B, n)."""
-        c = self.constraint
-        if gen.shape[1] == 0 or self._state is None:
-            state = c.start(gen.shape[0])
-            for j in range(gen.shape[1]):
-                state = c.advance(state, [self._ltl([int(m)])[0] for m in gen[:, j]])
-        else:
-            keys = [tuple(r) for r in gen[:, :-1].tolist()]
-            if all(k in self._prev for k in keys):
-                parents = self._state.select([self._prev[k] for k in keys])
-                state = c.advance(parents, self._ltl(gen[:, -1].tolist()))
+    def _states(self, gen: Any) -> Any:
+        """The constraint state of every generated row, ``gen`` (B, n) on device. Rows that
+        kept their order since the last call (greedy, sampling) advance by the last column
+        alone (B ids to the host); reordered rows (beam search) are matched by prefix; else
+        the rows are replayed from ``<sos>``."""
+        torch, c, last = _torch(), self.constraint, self._last
+        B, n = gen.shape
+        state = None
+        if self._state is not None and last is not None and n >= 1 and last.shape[1] == n - 1:
+            if last.shape[0] == B and torch.equal(gen[:, :-1], last):
+                state = c.advance(self._state, self._ltl(gen[:, -1].cpu().numpy()))
             else:
-                self._state = None
-                return self._states(gen)
-        self._state = state
-        self._prev = {tuple(r): b for b, r in enumerate(gen.tolist())}
+                rows, prev = gen.cpu().numpy(), last.cpu().numpy()
+                where = {tuple(r): b for b, r in enumerate(prev.tolist())}
+                keys = [tuple(r) for r in rows[:, :-1].tolist()]
+                if all(k in where for k in keys):
+                    parents = self._state.select([where[k] for k in keys])
+                    state = c.advance(parents, self._ltl(rows[:, -1]))
+        if state is None:
+            rows = self._ltl(gen.cpu().numpy())
+            state = c.start(B)
+            for j in range(n):
+                state = c.advance(state, rows[:, j])
+        self._state, self._last = state, gen.clone()
         return state
 
     def __call__(self, input_ids: Any, scores: Any) -> Any:
@@ -213,9 +257,12 @@ class LTLLogitsProcessor:
         torch = _torch()
         if self.prompt_length is None:
             self.prompt_length = int(input_ids.shape[1])
-        gen = input_ids[:, self.prompt_length:].detach().cpu().numpy()  # (B, n)
-        allowed = torch.from_numpy(self.constraint.mask(self._states(gen))).to(scores.device)
-        cols = torch.tensor(self.token_ids, device=scores.device)
+        if self._masks is None or self._masks.device != scores.device:
+            self._masks = _DeviceMasks(self.constraint, scores.device)
+            self._cols = torch.tensor(self.token_ids, device=scores.device)
+        gen = input_ids[:, self.prompt_length:].detach()  # (B, n), stays on device
+        allowed = self._masks(self._states(gen))  # (B, V) on device
+        cols = self._cols
         out = torch.full_like(scores, float("-inf"))
         out[:, cols] = scores[:, cols].masked_fill(~allowed, float("-inf"))
         return out

@@ -176,3 +176,71 @@ def test_logits_processor_maps_token_ids(setup) -> None:
     assert (torch.isfinite(out[:, 5:]) == allowed).all()
     with pytest.raises(ConfigError, match=f"must give {V} distinct model ids"):
         LTLLogitsProcessor(c, token_ids=[0] * V)
+
+
+class _HostMasks:
+    """The constraint without ``cost_rows``: the helpers then copy its host mask over, as
+    they did before the masks were computed on the device (the reference)."""
+
+    def __init__(self, constraint) -> None:
+        self.c = constraint
+        self.tokenizer, self.max_len, self.vocab_size = (constraint.tokenizer,
+                                                         constraint.max_len,
+                                                         constraint.vocab_size)
+
+    def start(self, batch_size):
+        return self.c.start(batch_size)
+
+    def mask(self, state):
+        return self.c.mask(state)
+
+    def advance(self, state, next_ids):
+        return self.c.advance(state, next_ids)
+
+
+@pytest.mark.parametrize("precompute", [True, False])
+def test_device_masks_give_the_same_outputs_as_host_masks(setup, precompute: bool) -> None:
+    """Masks gathered on the device from the cost table equal the host masks, so every
+    helper's output is unchanged; without precompute, signatures evaluated during the decode
+    add rows and the device table follows."""
+    tok, _, model = setup
+    c = GrammarConstraint(tok, MAX_LEN, precompute=precompute)
+    host = _HostMasks(c)
+    assert c.cost_rows(c.start(2)) is not None
+    for k in (0, 1):
+        assert torch.equal(greedy_decode(model, c, 16), greedy_decode(model, host, 16))
+        got = [sample_decode(model, x, 16, temperature=3.0,
+                             generator=torch.Generator().manual_seed(k)) for x in (c, host)]
+        assert torch.equal(*got)
+        (ids_a, sc_a), (ids_b, sc_b) = (beam_search(model, x, 5, beam_size=3,
+                                                    return_scores=True) for x in (c, host))
+        assert torch.equal(ids_a, ids_b) and torch.equal(sc_a, sc_b)
+    reject = GrammarConstraint(tok, MAX_LEN, reject=("unsatisfiable",))
+    assert reject.cost_rows(reject.start(1)) is None  # decided on the host
+
+
+@pytest.mark.parametrize("mode", ["greedy", "beam", "sample"])
+def test_logits_processor_masks_equal_a_replay_of_each_prefix(setup, gpt2, mode: str) -> None:
+    """At every generate step the processor's mask is the constraint's mask of the row's
+    prefix replayed from <sos> (the stateless form), through beam reordering."""
+    from transformers import LogitsProcessorList
+
+    tok, c, _ = setup
+    proc = LTLLogitsProcessor(c)
+    calls = []
+
+    def checked(input_ids, scores):
+        out = proc(input_ids, scores)
+        want = torch.as_tensor(c.mask(input_ids.numpy()))  # the prompt is <sos>
+        assert torch.equal(torch.isfinite(out), torch.isfinite(scores) & want)
+        calls.append(int(input_ids.shape[1]))
+        return out
+
+    B = 4
+    prompt = torch.full((B, 1), tok.sos_id, dtype=torch.long)
+    options = {"greedy": {"do_sample": False}, "beam": {"do_sample": False, "num_beams": 3},
+               "sample": {"do_sample": True, "top_k": 0, "temperature": 2.0}}[mode]
+    gpt2.generate(prompt, attention_mask=torch.ones_like(prompt), max_new_tokens=MAX_LEN - 1,
+                  pad_token_id=tok.pad_id, eos_token_id=tok.eos_id,
+                  logits_processor=LogitsProcessorList([checked]), **options)
+    assert len(calls) > 2
