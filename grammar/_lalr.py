@@ -192,6 +192,8 @@ class SignatureTable:
         self._hydrate: Callable[[SignatureTable], None] | None = None
         self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._lists: tuple[list, list, list, list, list] | None = None
+        self._small: tuple[list, list, list] | None = None
+        self.chain: dict[int, tuple[int, int]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
         ml = tables.min_lengths(available)
@@ -274,7 +276,8 @@ class SignatureTable:
         t = cls.__new__(cls)
         t.tables = None  # type: ignore[assignment]  # filled by hydrate
         t.cap, t.terminals, t.available = cap, terminals, available
-        t.start_state, t._hydrate, t._lists = start_state, hydrate, None
+        t.start_state, t._hydrate, t._lists, t._small, t.chain = start_state, hydrate, None, \
+            None, {}
         t.n_terms = len(terminals)
         t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
                                                                    "goto"))
@@ -315,6 +318,20 @@ class SignatureTable:
         if self._row_arrays is not None:
             return self._row_arrays[2]
         return np.array(self.completion_rows, dtype=np.int64)
+
+    def chain_entry(self, key: int) -> tuple[int, int]:
+        """``(chain_state, chain_code)`` at flat index ``key``, memoized in :attr:`chain` (the
+        row-by-row stepping of a decode touches few entries: no table-wide conversion)."""
+        entry = self.chain[key] = (int(self.chain_state_flat[key]),
+                                   int(self.chain_code_flat[key]))
+        return entry
+
+    def small_lists(self) -> tuple[list, list, list]:
+        """``goto``, ``rule_origin`` and ``rule_size`` as Python lists."""
+        if self._small is None:
+            self._small = (self.goto.tolist(), self.rule_origin.tolist(),
+                           self.rule_size.tolist())
+        return self._small
 
     def lists(self) -> tuple[list, list, list, list, list]:
         """The stepping tables as nested Python lists, for row-by-row stepping: the chain

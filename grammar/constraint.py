@@ -55,8 +55,11 @@ def _tables() -> LalrTables:
 
 
 #: engine="auto" loads the compiled kernels after this many sequence-tokens (open rows per
-#: step, summed over the process's constraints); before, the numpy path (no numba import)
-AUTO_COMPILED_TOKENS = 16_384
+#: step, summed over the process's constraints), half as many when numba is already imported;
+#: before, the numpy path. The break-even measured by benchmarks/masks.py: loading the kernels
+#: costs 1.2 s (numba's import 0.55 s, its on-disk cache 0.65 s) and saves about 1.1 us per
+#: sequence-token, so about a million sequence-tokens pay it back
+AUTO_COMPILED_TOKENS = 1_000_000
 _auto_tokens = 0
 
 
@@ -106,9 +109,10 @@ class GrammarConstraint:
     ``engine`` picks how :meth:`mask` and :meth:`advance` run on a :class:`DecodeState`:
     ``"compiled"`` (numba kernels over the same tables, :mod:`ltlkit.grammar._mask_numba`;
     identical masks and states), ``"numpy"``, or ``"auto"`` (numpy for the first
-    :data:`AUTO_COMPILED_TOKENS` sequence-tokens of a process, unless numba is already
-    imported; compiled after). A signature the table lacks or an illegal token sends that
-    step to the numpy path, which evaluates it or raises.
+    :data:`AUTO_COMPILED_TOKENS` sequence-tokens of a process, the measured break-even of
+    loading numba; half as many when numba is already imported; compiled after). A
+    signature the table lacks or an illegal token sends that step to the numpy path, which
+    evaluates it or raises.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
@@ -313,17 +317,18 @@ class GrammarConstraint:
     def _compiled(self, tokens: int = 0) -> Any:
         """The compiled kernels module, or None for the numpy path. ``auto`` counts the
         sequence-tokens (open rows per step) stepped in this process and loads the kernels
-        (numba's import and cache, about a second) once numba is imported anyway or past
-        :data:`AUTO_COMPILED_TOKENS`, so one small decode never pays for it."""
+        (numba's import and cache, about a second) past :data:`AUTO_COMPILED_TOKENS` (half
+        that when numba is imported anyway), so a job too small to pay it back never does."""
         global _auto_tokens
         if self._kernels is None:
             if self.engine == "numpy" or not _numba_available():
                 if self.engine == "compiled":
                     raise ConfigError("engine='compiled' needs numba, which is not installed")
                 self._kernels = False
-            elif self.engine == "auto" and "numba" not in sys.modules:
+            elif self.engine == "auto":
                 _auto_tokens += tokens
-                if _auto_tokens < AUTO_COMPILED_TOKENS:
+                needed = AUTO_COMPILED_TOKENS // (2 if "numba" in sys.modules else 1)
+                if _auto_tokens < needed:
                     return None
             if self._kernels is None:
                 from ltlkit.grammar import _mask_numba
@@ -505,11 +510,13 @@ class GrammarConstraint:
                    t: np.ndarray) -> None:
         """The loop of :meth:`_step` for rows ``live`` (at flat tops ``p``, terminals ``t``),
         one row at a time, in place."""
-        chain_state, chain_code, goto, origin, size = self._store.lists()
+        store = self._store
+        chain, (goto, origin, size) = store.chain, store.small_lists()
+        S, T = store.chain_state.shape[1], store.chain_state.shape[2]
         for i, q, term in zip(live.tolist(), p.tolist(), t.tolist(), strict=False):
             while True:
-                s, u = int(flat[q]), int(flat[q - 1])
-                ns, code = chain_state[u][s][term], chain_code[u][s][term]
+                key = (int(flat[q - 1]) * S + int(flat[q])) * T + term
+                ns, code = chain.get(key) or store.chain_entry(key)
                 flat[q] = ns
                 if code >= 0:
                     flat[q + 1] = code
