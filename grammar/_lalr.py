@@ -226,6 +226,7 @@ class SignatureTable:
         powers = np.array([1 << self._bits * (self.depth - 1 - j) for j in range(self.depth)])
         within = np.arange(self.depth)[None, :] < self.reach[:, None]  # (S+1, depth)
         self._weights = np.where(within, powers[None, :], 0).astype(np.int64)
+        self.ctx_mask = self._weights.sum(axis=1) * ((1 << self._bits) - 1)  # (S+1,)
         self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
         self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
         self._pending: list[tuple[int, tuple[int, int]]] = []  # evaluated, not yet in _keys
@@ -289,6 +290,7 @@ class SignatureTable:
         t.depth = t._weights.shape[1]
         t.bottom = t.chain_state.shape[0] - 1
         t._bits = (62 - int(np.ceil(np.log2(t.bottom + 2)))) // t.depth
+        t.ctx_mask = t._weights.sum(axis=1) * ((1 << t._bits) - 1)
         t._row_arrays = (arrays["need"], arrays["accept"], arrays["completion"])
         t._pending, t.misses, t.closed = [], 0, closed
         t.root_sid, t.root_row = root
@@ -359,6 +361,23 @@ class SignatureTable:
             self.flush()
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
+
+    def lookup_packed(self, states: np.ndarray,
+                      packed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lookup` with each context packed into one integer (as the keys pack it:
+        summary id ``j`` below at bits ``bits * (depth - 1 - j)``, see :meth:`pack_under`)."""
+        keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
+        pos = np.minimum(np.searchsorted(self._keys, keys), max(len(self._keys) - 1, 0))
+        if len(self._keys) and (self._keys[pos] == keys).all():
+            return self._vals[pos, 0], self._vals[pos, 1]
+        shifts = self._bits * (self.depth - 1 - np.arange(self.depth))
+        ctx = (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)  # (N, depth)
+        return self.lookup(states, ctx)
+
+    def pack_under(self, sid: np.ndarray, packed: np.ndarray) -> np.ndarray:
+        """The packed context of the position above one with summary id ``sid`` and packed
+        context ``packed``: ``sid`` first, then that position's own context but its last."""
+        return (sid << self._bits * (self.depth - 1)) | (packed >> self._bits)
 
     def sorted_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """(keys, values, weights, state shift) of :meth:`lookup`, pending signatures merged:

@@ -35,13 +35,11 @@ def mask(rows: np.ndarray, done: np.ndarray, tok_need: np.ndarray, accept: np.nd
 
 
 @numba.njit(cache=True, nogil=True)
-def _lookup(flat: np.ndarray, sflat: np.ndarray, p: int, weights: np.ndarray, shift: int,
-            depth: int, keys: np.ndarray) -> int:  # pragma: no cover - compiled
-    """Index in ``keys`` of the signature at flat position ``p``, or -1 when absent."""
-    s = flat[p]
-    key = s << shift
-    for j in range(depth):
-        key += sflat[p - 1 - j] * weights[s, j]
+def _lookup(s: int, packed: int, ctx_mask: np.ndarray, shift: int,
+            keys: np.ndarray) -> int:  # pragma: no cover - compiled
+    """Index in ``keys`` of the signature of state ``s`` over the packed context ``packed``,
+    or -1 when absent."""
+    key = (packed & ctx_mask[s]) | (s << shift)
     lo, hi = 0, keys.shape[0]  # binary search: the first key >= key
     while lo < hi:
         mid = (lo + hi) >> 1
@@ -55,16 +53,18 @@ def _lookup(flat: np.ndarray, sflat: np.ndarray, p: int, weights: np.ndarray, sh
 
 
 @numba.njit(cache=True, nogil=True)
-def advance(states: np.ndarray, sids: np.ndarray, top: np.ndarray, rows: np.ndarray,
+def advance(states: np.ndarray, sids: np.ndarray, ctx: np.ndarray, top: np.ndarray,
+            rows: np.ndarray,
             done: np.ndarray, nxt: np.ndarray, remaining: int, tok_term: np.ndarray,
             tok_need: np.ndarray, accept: np.ndarray, chain_state: np.ndarray,
             chain_code: np.ndarray, goto: np.ndarray, rule_size: np.ndarray,
-            rule_origin: np.ndarray, weights: np.ndarray, shift: int, depth: int,
+            rule_origin: np.ndarray, ctx_mask: np.ndarray, shift: int, bits: int,
             keys: np.ndarray, vals: np.ndarray, S: int, T: int, N: int, eos: int, pad: int,
             V: int) -> int:  # pragma: no cover - compiled
-    """Step every row in place (``states``, ``sids``, ``top``, ``rows``, ``done``: copies the
-    caller owns). Returns -1 when done, ``b`` >= 0 for the first row whose token is illegal,
-    -2 - ``b`` when row ``b`` reaches a signature not in ``keys`` or fails to shift."""
+    """Step every row in place (``states``, ``sids``, ``ctx``, ``top``, ``rows``, ``done``:
+    copies the caller owns). Returns -1 when done, ``b`` >= 0 for the first row whose token is
+    illegal, -2 - ``b`` when row ``b`` reaches a signature not in ``keys`` or fails to
+    shift."""
     B, C = states.shape
     for b in range(B):  # legality first, as the numpy path checks the whole batch
         t = nxt[b]
@@ -80,6 +80,8 @@ def advance(states: np.ndarray, sids: np.ndarray, top: np.ndarray, rows: np.ndar
             return b
     flat = states.reshape(-1)
     sflat = sids.reshape(-1)
+    cflat = ctx.reshape(-1)
+    up = bits * (shift // bits - 1)  # where the summary id just below lands in a context
     for b in range(B):
         if done[b]:
             continue
@@ -103,13 +105,17 @@ def advance(states: np.ndarray, sids: np.ndarray, top: np.ndarray, rows: np.ndar
             rule = -2 - code
             p = p - rule_size[rule] + 1
             flat[p] = goto[flat[p - 1] * N + rule_origin[rule]]
-        i = _lookup(flat, sflat, p - 1, weights, shift, depth, keys)
+        below = cflat[p - 1]
+        i = _lookup(flat[p - 1], below, ctx_mask, shift, keys)
         if i < 0:
             return -2 - b
-        sflat[p - 1] = vals[i, 0]
-        i = _lookup(flat, sflat, p, weights, shift, depth, keys)
+        under = vals[i, 0]
+        packed = (under << up) | (below >> bits)
+        i = _lookup(flat[p], packed, ctx_mask, shift, keys)
         if i < 0:
             return -2 - b
+        sflat[p - 1] = under
+        cflat[p] = packed
         sflat[p] = vals[i, 0]
         rows[b] = vals[i, 1]
         top[b] = p - start

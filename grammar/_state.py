@@ -52,14 +52,17 @@ class DecodeState:
     """Where each of B decoding rows stands; treat as opaque and immutable.
 
     ``states`` and ``sids`` (B, C): each row's LALR stack (states, and summary ids of the
-    positions), ``top`` (B,) the column of the top, ``rows`` (B,) the mask row of the top (-1
-    once a row emitted ``<eos>``), ``done`` (B,) bool, ``length`` tokens so far (``<sos>``
-    included); ``history`` reads rows back (:meth:`ids`); ``table`` the signature table the
-    rows refer to.
+    positions), ``ctx`` (B, C) the summary ids of the positions below each position packed
+    into one integer (its signature's context, as the signature keys pack it), ``top`` (B,)
+    the column of the top, ``rows`` (B,) the mask row of the top (-1 once a row emitted
+    ``<eos>``), ``done`` (B,) bool, ``length`` tokens so far (``<sos>`` included);
+    ``history`` reads rows back (:meth:`ids`); ``table`` the signature table the rows refer
+    to.
     """
 
     states: np.ndarray
     sids: np.ndarray
+    ctx: np.ndarray
     top: np.ndarray
     rows: np.ndarray
     done: np.ndarray
@@ -75,9 +78,9 @@ class DecodeState:
     def select(self, index: Any) -> DecodeState:
         """The rows ``index`` (B',) in that order (beam search reorders with this)."""
         idx = _as_numpy(index, 1, "index")
-        return DecodeState(self.states[idx], self.sids[idx], self.top[idx], self.rows[idx],
-                           self.done[idx], self.length, _History(self.history, None, idx),
-                           self.table)
+        return DecodeState(self.states[idx], self.sids[idx], self.ctx[idx], self.top[idx],
+                           self.rows[idx], self.done[idx], self.length,
+                           _History(self.history, None, idx), self.table)
 
     def ids(self, b: int) -> list[int]:
         """Row ``b`` so far, ``<sos>`` first."""
@@ -103,7 +106,7 @@ class Unconstrained:
         """B rows holding just ``<sos>``."""
         history = _History(None, np.full(batch_size, self.tokenizer.sos_id, dtype=np.int64), None)
         zeros = np.zeros(batch_size, dtype=np.int64)
-        return DecodeState(zeros[:, None], zeros[:, None], zeros, zeros,
+        return DecodeState(zeros[:, None], zeros[:, None], zeros[:, None], zeros, zeros,
                            np.zeros(batch_size, dtype=bool), 1, history, None)
 
     def mask(self, state: DecodeState) -> np.ndarray:
@@ -121,5 +124,5 @@ class Unconstrained:
         """``state`` with ``next_ids`` (B,) appended."""
         nxt = _as_numpy(next_ids, 1, "next_ids")
         done = state.done | (nxt == self.tokenizer.eos_id)
-        return DecodeState(state.states, state.sids, state.top, state.rows, done,
+        return DecodeState(state.states, state.sids, state.ctx, state.top, state.rows, done,
                            state.length + 1, _History(state.history, nxt, None), None)

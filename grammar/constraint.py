@@ -225,7 +225,6 @@ class GrammarConstraint:
         missing = sorted(self._available - set(terminals))
         if missing:
             raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
-        self._offsets = 1 + np.arange(self._store.depth)[None, :]  # summaries below a position
         tix = {t: i for i, t in enumerate(terminals)}
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
@@ -279,10 +278,10 @@ class GrammarConstraint:
         table, sos, B = self._store, self.tokenizer.sos_id, batch_size
         pad = table.depth  # columns below the bottom: the sentinel state, summary 0
         states = np.full((B, pad + self.max_len + 1), table.bottom, dtype=np.int64)  # (B, C)
-        sids = np.zeros_like(states)
+        sids, ctx = np.zeros_like(states), np.zeros_like(states)  # below the start: all 0
         states[:, pad], sids[:, pad] = table.start_state, table.root_sid
         history = _History(None, np.full(B, sos, dtype=np.int64), None)
-        return DecodeState(states, sids, np.full(B, pad, dtype=np.int64),
+        return DecodeState(states, sids, ctx, np.full(B, pad, dtype=np.int64),
                            np.full(B, table.root_row, dtype=np.int64),
                            np.zeros(B, dtype=bool), 1, history, table)
 
@@ -413,13 +412,13 @@ class GrammarConstraint:
         is_eos = nxt == tok.eos_id
         new_done = done | is_eos
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
-        new_rows = state.rows.copy()
+        ctx, new_rows = state.ctx.copy(), state.rows.copy()
         step = np.flatnonzero(~new_done)
         if len(step):
-            top[step], new_rows[step] = self._step(states, sids, step, top[step],
+            top[step], new_rows[step] = self._step(states, sids, ctx, step, top[step],
                                                    self._tok_term[nxt[step]])
         new_rows[new_done] = -1
-        return DecodeState(states, sids, top, new_rows, new_done, state.length + 1,
+        return DecodeState(states, sids, ctx, top, new_rows, new_done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
     def _advance_compiled(self, kernels: Any, state: DecodeState,
@@ -427,24 +426,24 @@ class GrammarConstraint:
         """:meth:`advance` by the compiled kernel; None when it stopped (an illegal token, a
         signature not in the table), leaving the step to the numpy path."""
         store, tok = self._store, self.tokenizer
-        keys, vals, weights, shift = store.sorted_keys()
+        keys, vals, _, shift = store.sorted_keys()
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
-        rows, done = state.rows.copy(), state.done.copy()
+        ctx, rows, done = state.ctx.copy(), state.rows.copy(), state.done.copy()
         nxt = np.ascontiguousarray(nxt)
-        code = kernels.advance(states, sids, top, rows, done, nxt,
+        code = kernels.advance(states, sids, ctx, top, rows, done, nxt,
                                self.max_len - 1 - state.length, self._tok_term, self._tok_need,
                                self._accept, store.chain_state_flat, store.chain_code_flat,
-                               store.goto_flat, store.rule_size, store.rule_origin, weights,
-                               shift, store.depth, keys, vals, store.chain_state.shape[1],
-                               store.chain_state.shape[2], store.goto.shape[1], tok.eos_id,
-                               tok.pad_id, tok.vocab_size)
+                               store.goto_flat, store.rule_size, store.rule_origin,
+                               store.ctx_mask, shift, shift // store.depth, keys, vals,
+                               store.chain_state.shape[1], store.chain_state.shape[2],
+                               store.goto.shape[1], tok.eos_id, tok.pad_id, tok.vocab_size)
         if code != -1:
             return None
-        return DecodeState(states, sids, top, rows, done, state.length + 1,
+        return DecodeState(states, sids, ctx, top, rows, done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
-    def _step(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray, cols: np.ndarray,
-              term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _step(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray, b: np.ndarray,
+              cols: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
         in place: one reduction per pass for all rows still reducing, until each shifts
         (flat indices into ``states``). Returns the new top columns and mask rows."""
@@ -460,7 +459,7 @@ class GrammarConstraint:
         if shift.all():  # most steps: a shift after unit reductions only
             flat[pos + 1] = code
             pos += 1
-            return self._signatures_at(states, sids, b, pos - start)
+            return self._signatures_at(states, sids, ctx, pos)
         if (code == -1).any():
             raise InternalError("internal error: a masked-in token failed to shift")
         flat[pos[shift] + 1] = code[shift]
@@ -488,23 +487,24 @@ class GrammarConstraint:
             rule = -2 - code[red]
             p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
             flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
-        return self._signatures_at(states, sids, b, pos - start)
+        return self._signatures_at(states, sids, ctx, pos)
 
-    def _signatures_at(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
-                       cols: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Write the summary ids of the new tops ``(b, cols)`` and the nodes under them (in
-        place); returns ``cols`` and the tops' mask rows. One gather serves both look-ups:
-        the top's context is the node under it followed by that node's own context."""
-        C, store = states.shape[1], self._store
-        p = b * C + cols - 1  # (N,) the node under each top
-        flat_states, flat_sids = states.reshape(-1), sids.reshape(-1)
-        ctx = flat_sids[p[:, None] - self._offsets]  # (N, depth)
-        under = store.lookup(flat_states[p], ctx)[0]
+    def _signatures_at(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray,
+                       pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Write the summary ids of the new tops at flat positions ``pos`` and of the nodes
+        under them, and the tops' packed contexts (in place); returns the tops' columns and
+        mask rows. The node under a top keeps its context (nothing below it changed)."""
+        store, C = self._store, states.shape[1]
+        flat_states, flat_sids, flat_ctx = states.reshape(-1), sids.reshape(-1), ctx.reshape(-1)
+        p = pos - 1  # (N,) the node under each top
+        below = flat_ctx[p]
+        under = store.lookup_packed(flat_states[p], below)[0]
         flat_sids[p] = under
-        ctx = np.concatenate([under[:, None], ctx[:, :-1]], axis=1)
-        sid, row = store.lookup(flat_states[p + 1], ctx)
-        flat_sids[p + 1] = sid
-        return cols, row
+        packed = store.pack_under(under, below)
+        flat_ctx[pos] = packed
+        sid, row = store.lookup_packed(flat_states[pos], packed)
+        flat_sids[pos] = sid
+        return pos % C, row
 
     def _step_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray, p: np.ndarray,
                    t: np.ndarray) -> None:

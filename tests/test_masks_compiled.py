@@ -15,7 +15,7 @@ from ltlkit.grammar import GrammarConstraint, LTLTokenizer
 pytest.importorskip("numba")
 
 APS = ["a", "b", "c", "Fridge"]
-FIELDS = ("states", "sids", "top", "rows", "done")
+FIELDS = ("states", "sids", "ctx", "top", "rows", "done")
 
 
 @pytest.fixture(scope="module")
