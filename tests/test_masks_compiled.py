@@ -119,3 +119,19 @@ def test_auto_loads_the_kernels_past_its_token_count(tok: LTLTokenizer,
     for _ in range(3):
         s = c.advance(s, (c.mask(s) * np.arange(c.vocab_size)).argmax(1))
     assert c._compiled() is not None  # 120 sequence-tokens: compiled from here on
+
+
+def test_compiled_on_a_table_read_from_disk(tok: LTLTokenizer, tmp_path) -> None:
+    """The kernels over a table from the disk cache (its big tables are read-only int8
+    views) step exactly as the numpy path over a table built in this process."""
+    from ltlkit.grammar import constraint as module
+
+    GrammarConstraint(tok, 16, cache_dir=tmp_path)  # writes the file
+    module._TABLES.clear()
+    cc = GrammarConstraint(tok, 16, engine="compiled", cache_dir=tmp_path)
+    assert cc._store.tables is None  # from disk, no Lark
+    module._TABLES.clear()
+    cn = GrammarConstraint(tok, 16, engine="numpy")
+    for seed in range(2):
+        _lockstep(cn, cc, 200, seed, reorder=seed == 1)
+    module._TABLES.clear()
