@@ -182,17 +182,14 @@ def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
             or a["need"].shape[1] != a["chain_state"].shape[2]):
         raise DataError("inconsistent array shapes")
     rules, nts = a["rule_size"].shape[0], a["goto"].shape[1]
-    if ((a["sig_vals"][:, 1] < 0) | (a["sig_vals"][:, 1] >= R)).any() or (
-            (a["sig_vals"][:, 0] < 0) | (a["sig_vals"][:, 0] >= n_sums)).any() or (
-            (a["vals"][:, 1] < 0) | (a["vals"][:, 1] >= R)).any() or (
-            (a["vals"][:, 0] < 0) | (a["vals"][:, 0] >= n_sums)).any() or (
-            (a["sig_state"] < 0) | (a["sig_state"] > states)).any() or (
-            (a["chain_state"] < 0) | (a["chain_state"] >= states)).any() or (
-            (a["chain_code"] >= states) | (a["chain_code"] < -1 - rules)).any() or (
-            (a["goto"] < -1) | (a["goto"] >= states)).any() or (
-            (a["rule_origin"] < 0) | (a["rule_origin"] >= nts)).any() or (
-            (a["rule_size"] < 1) | (a["rule_size"] > depth)).any():
-        raise DataError("indices out of range")
+    bounds = {"sig_vals": ((0, 0), (n_sums - 1, R - 1)), "vals": ((0, 0), (n_sums - 1, R - 1)),
+              "sig_state": (0, states), "chain_state": (0, states - 1),
+              "chain_code": (-1 - rules, states - 1), "goto": (-1, states - 1),
+              "rule_origin": (0, nts - 1), "rule_size": (1, depth)}
+    for name, (low, high) in bounds.items():  # min/max: no temporaries of the big tables
+        x, axis = a[name], 0 if isinstance(low, tuple) else None  # per column for pairs
+        if x.size and ((x.min(axis=axis) < low).any() or (x.max(axis=axis) > high).any()):
+            raise DataError(f"indices out of range ({name})")
 
 
 def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
