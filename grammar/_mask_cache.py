@@ -23,6 +23,7 @@ import functools
 import hashlib
 import json
 import logging
+import math
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -159,10 +160,10 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
         raise DataError("checksum mismatch")
     arrays = {}
     for name, dtype, shape, offset in header["arrays"]:
-        a = np.frombuffer(payload, dtype=np.dtype(dtype), count=int(np.prod(shape)),
+        a = np.frombuffer(payload, dtype=np.dtype(dtype), count=math.prod(shape),
                           offset=offset).reshape(shape)
         narrow = a.dtype in (bool, np.uint8) or name in _NARROW
-        arrays[name] = a if narrow else a.astype(np.int64)
+        arrays[name] = a if narrow else a.astype(np.int64, copy=False)
     if set(arrays) != set(_ARRAYS):
         raise DataError("arrays missing")
     return header, arrays
