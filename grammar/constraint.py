@@ -445,10 +445,11 @@ class GrammarConstraint:
     def _step(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray, b: np.ndarray,
               cols: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
-        in place: one reduction per pass for all rows still reducing, until each shifts
+        in place: one pass (unit chains folded in) for every row; the rows that reduce then
+        go on in :meth:`_reduce_passes` or, when few, :meth:`_reduce_rows`, until each shifts
         (flat indices into ``states``). Returns the new top columns and mask rows."""
         table, C = self._store, states.shape[1]
-        S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
+        S, T = table.chain_state.shape[1], table.chain_state.shape[2]
         flat = states.reshape(-1)  # a view: writes land in ``states``
         start = b * C
         pos = start + cols  # (N,) flat position of each top
@@ -460,33 +461,15 @@ class GrammarConstraint:
             flat[pos + 1] = code
             pos += 1
             return self._signatures_at(states, sids, ctx, pos)
-        if (code == -1).any():
+        red = np.flatnonzero(~shift)  # (n,) rows that reduce first
+        if (code[red] == -1).any():
             raise InternalError("internal error: a masked-in token failed to shift")
         flat[pos[shift] + 1] = code[shift]
-        red = ~shift
-        live = np.flatnonzero(red)
-        rule = -2 - code[red]
-        p = pos[red] - table.rule_size[rule] + 1
-        flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
         pos[shift] += 1
-        t = term[red]
-        while len(live):
-            if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
-                self._step_rows(flat, pos, live, p, t)
-                break
-            key = (flat[p - 1] * S + flat[p]) * T + t
-            flat[p] = table.chain_state_flat[key]
-            code = table.chain_code_flat[key]
-            if (code == -1).any():
-                raise InternalError("internal error: a masked-in token failed to shift")
-            shift = code >= 0
-            flat[p[shift] + 1] = code[shift]
-            pos[live[shift]] = p[shift] + 1
-            red = ~shift
-            live, p, t = live[red], p[red], t[red]
-            rule = -2 - code[red]
-            p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
-            flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
+        if len(red) > _SCALAR_ROWS:  # many rows reduce: one reduction per pass for all
+            self._reduce_passes(flat, pos, red, code[red], term[red])
+        else:
+            self._reduce_rows(flat, pos, red, code[red], term[red])
         return self._signatures_at(states, sids, ctx, pos)
 
     def _signatures_at(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray,
@@ -506,27 +489,57 @@ class GrammarConstraint:
         flat_sids[pos] = sid
         return pos % C, row
 
-    def _step_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray, p: np.ndarray,
-                   t: np.ndarray) -> None:
-        """The loop of :meth:`_step` for rows ``live`` (at flat tops ``p``, terminals ``t``),
-        one row at a time, in place."""
+    def _reduce_passes(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray,
+                       code: np.ndarray, t: np.ndarray) -> None:
+        """Finish rows ``live`` of :meth:`_step` whose tops (at ``pos[live]``) reduce by
+        ``code`` on terminals ``t``: one reduction per pass for all of them, in place, until
+        few are left for :meth:`_reduce_rows`."""
+        table = self._store
+        S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
+        p = pos[live]
+        while True:
+            rule = -2 - code
+            p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
+            below = flat[p - 1]
+            goto = table.goto_flat[below * N + table.rule_origin[rule]]
+            key = (below * S + goto) * T + t
+            flat[p] = table.chain_state_flat[key]
+            code = table.chain_code_flat[key]
+            if (code == -1).any():
+                raise InternalError("internal error: a masked-in token failed to shift")
+            shift = code >= 0
+            flat[p[shift] + 1] = code[shift]
+            pos[live[shift]] = p[shift] + 1
+            red = ~shift
+            if not red.any():
+                return
+            live, p, t, code = live[red], p[red], t[red], code[red]
+            if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
+                pos[live] = p
+                self._reduce_rows(flat, pos, live, code, t)
+                return
+
+    def _reduce_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray,
+                     code: np.ndarray, t: np.ndarray) -> None:
+        """:meth:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
         store = self._store
         chain, (goto, origin, size) = store.chain, store.small_lists()
         S, T = store.chain_state.shape[1], store.chain_state.shape[2]
-        for i, q, term in zip(live.tolist(), p.tolist(), t.tolist(), strict=False):
+        for i, c, term in zip(live.tolist(), code.tolist(), t.tolist(), strict=True):
+            q = pos.item(i)
             while True:
-                key = (int(flat[q - 1]) * S + int(flat[q])) * T + term
-                ns, code = chain.get(key) or store.chain_entry(key)
-                flat[q] = ns
-                if code >= 0:
-                    flat[q + 1] = code
+                rule = -2 - c
+                q -= size[rule] - 1
+                below = flat.item(q - 1)
+                key = (below * S + goto[below][origin[rule]]) * T + term
+                state, c = chain.get(key) or store.chain_entry(key)
+                flat[q] = state
+                if c >= 0:
+                    flat[q + 1] = c
                     pos[i] = q + 1
                     break
-                if code == -1:
+                if c == -1:
                     raise InternalError("internal error: a masked-in token failed to shift")
-                rule = -2 - code
-                q -= size[rule] - 1
-                flat[q] = goto[int(flat[q - 1])][origin[rule]]
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer
