@@ -247,12 +247,16 @@ class GrammarConstraint:
     def _cost_table(self) -> np.ndarray:
         """(R + 1, V): the formula tokens each token needs after it in mask row ``r``
         (``<eos>`` 0 where the row accepts), and a last row for finished rows (``rows`` -1)
-        where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left."""
+        where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left.
+        Costs past every budget are stored as ``max_len``, in the narrowest integer type
+        (the mask is a gather of B rows of it)."""
         tok = self.tokenizer
-        costs = np.concatenate([self._tok_need, np.full((1, tok.vocab_size), INF)])
-        costs[:-1, tok.eos_id] = np.where(self._accept, 0, INF)
+        never = self.max_len  # more than any budget (<= max_len - 2): a narrow dtype holds it
+        costs = np.concatenate([np.minimum(self._tok_need, never),
+                                np.full((1, tok.vocab_size), never)])
+        costs[:-1, tok.eos_id] = np.where(self._accept, 0, never)
         costs[-1, tok.pad_id] = 0
-        return costs
+        return costs.astype(np.int8 if never < 127 else np.int16 if never < 32767 else np.int64)
 
     @property
     def vocab_size(self) -> int:
