@@ -239,9 +239,10 @@ class GrammarConstraint:
         if store.n_rows == have:
             return
         new, accept = store.rows_from(have)  # (r, n_terms), (r,)
-        new = np.concatenate([new, np.full((len(new), 1), INF, dtype=np.int64)], axis=1)
-        self._tok_need = np.concatenate([self._tok_need, new[:, self._tok_term]])
-        self._accept = np.concatenate([self._accept, accept])
+        need = np.take(new, self._tok_term, axis=1, mode="clip")  # (r, V)
+        need[:, self._tok_term == store.n_terms] = INF  # tokens this constraint never emits
+        self._tok_need = np.concatenate([self._tok_need, need]) if have else need
+        self._accept = np.concatenate([self._accept, accept]) if have else accept
         self._costs = self._cost_table()
 
     def _cost_table(self) -> np.ndarray:
@@ -250,13 +251,15 @@ class GrammarConstraint:
         where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left.
         Costs past every budget are stored as ``max_len``, in the narrowest integer type
         (the mask is a gather of B rows of it)."""
-        tok = self.tokenizer
+        tok, R = self.tokenizer, self._tok_need.shape[0]
         never = self.max_len  # more than any budget (<= max_len - 2): a narrow dtype holds it
-        costs = np.concatenate([np.minimum(self._tok_need, never),
-                                np.full((1, tok.vocab_size), never)])
-        costs[:-1, tok.eos_id] = np.where(self._accept, 0, never)
-        costs[-1, tok.pad_id] = 0
-        return costs.astype(np.int8 if never < 127 else np.int16 if never < 32767 else np.int64)
+        dtype = np.int8 if never < 127 else np.int16 if never < 32767 else np.int64
+        costs = np.empty((R + 1, tok.vocab_size), dtype=dtype)
+        np.minimum(self._tok_need, never, out=costs[:R], casting="unsafe")
+        costs[R] = never
+        costs[:R, tok.eos_id] = np.where(self._accept, 0, never)
+        costs[R, tok.pad_id] = 0
+        return costs
 
     @property
     def vocab_size(self) -> int:
