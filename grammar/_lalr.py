@@ -193,7 +193,7 @@ class SignatureTable:
         self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._lists: tuple[list, list, list, list, list] | None = None
         self._small: tuple[list, list, list] | None = None
-        self.chain: dict[int, tuple[int, int]] = {}
+        self.chain: dict[int, tuple[list[int], list[int]]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
         ml = tables.min_lengths(available)
@@ -321,11 +321,13 @@ class SignatureTable:
             return self._row_arrays[2]
         return np.array(self.completion_rows, dtype=np.int64)
 
-    def chain_entry(self, key: int) -> tuple[int, int]:
-        """``(chain_state, chain_code)`` at flat index ``key``, memoized in :attr:`chain` (the
-        row-by-row stepping of a decode touches few entries: no table-wide conversion)."""
-        entry = self.chain[key] = (int(self.chain_state_flat[key]),
-                                   int(self.chain_code_flat[key]))
+    def chain_pair(self, pair: int) -> tuple[list[int], list[int]]:
+        """``(chain_state, chain_code)`` over the terminals for the (state below, top state)
+        pair ``below * S + top``, as lists, memoized in :attr:`chain` (the row-by-row stepping
+        of a decode touches few pairs: no table-wide conversion)."""
+        S = self.chain_state.shape[1]
+        entry = self.chain[pair] = (self.chain_state[pair // S, pair % S].tolist(),
+                                    self.chain_code[pair // S, pair % S].tolist())
         return entry
 
     def small_lists(self) -> tuple[list, list, list]:

@@ -327,15 +327,15 @@ class GrammarConstraint:
         that when numba is imported anyway), so a job too small to pay it back never does."""
         global _auto_tokens
         if self._kernels is None:
-            if self.engine == "numpy" or not _numba_available():
-                if self.engine == "compiled":
-                    raise ConfigError("engine='compiled' needs numba, which is not installed")
-                self._kernels = False
-            elif self.engine == "auto":
+            if self.engine == "auto":  # numba's availability is probed only when it is due
                 _auto_tokens += tokens
                 needed = AUTO_COMPILED_TOKENS // (2 if "numba" in sys.modules else 1)
                 if _auto_tokens < needed:
                     return None
+            if self.engine == "numpy" or not _numba_available():
+                if self.engine == "compiled":
+                    raise ConfigError("engine='compiled' needs numba, which is not installed")
+                self._kernels = False
             if self._kernels is None:
                 from ltlkit.grammar import _mask_numba
 
@@ -531,16 +531,16 @@ class GrammarConstraint:
         """:meth:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
         store = self._store
         chain, (goto, origin, size) = store.chain, store.small_lists()
-        S, T = store.chain_state.shape[1], store.chain_state.shape[2]
+        S = store.chain_state.shape[1]
         for i, c, term in zip(live.tolist(), code.tolist(), t.tolist(), strict=True):
             q = pos.item(i)
             while True:
                 rule = -2 - c
                 q -= size[rule] - 1
                 below = flat.item(q - 1)
-                key = (below * S + goto[below][origin[rule]]) * T + term
-                state, c = chain.get(key) or store.chain_entry(key)
-                flat[q] = state
+                pair = below * S + goto[below][origin[rule]]
+                states, codes = chain.get(pair) or store.chain_pair(pair)
+                flat[q], c = states[term], codes[term]
                 if c >= 0:
                     flat[q + 1] = c
                     pos[i] = q + 1
