@@ -193,6 +193,7 @@ class SignatureTable:
         self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._lists: tuple[list, list, list, list, list] | None = None
         self._small: tuple[list, list, list] | None = None
+        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self.chain: dict[int, tuple[list[int], list[int]]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
@@ -279,6 +280,7 @@ class SignatureTable:
         t.cap, t.terminals, t.available = cap, terminals, available
         t.start_state, t._hydrate, t._lists, t._small, t.chain = start_state, hydrate, None, \
             None, {}
+        t._probe = None
         t.n_terms = len(terminals)
         t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
                                                                    "goto"))
@@ -369,9 +371,14 @@ class SignatureTable:
         """:meth:`lookup` with each context packed into one integer (as the keys pack it:
         summary id ``j`` below at bits ``bits * (depth - 1 - j)``, see :meth:`pack_under`)."""
         keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
-        pos = np.minimum(np.searchsorted(self._keys, keys), max(len(self._keys) - 1, 0))
-        if len(self._keys) and (self._keys[pos] == keys).all():
-            return self._vals[pos, 0], self._vals[pos, 1]
+        if self._probe is None or self._probe[0] is not self._keys:  # the keys, a sentinel
+            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
+                           np.concatenate([self._vals, np.zeros((1, 2), np.int64)]))
+        _, probe, vals = self._probe
+        pos = np.searchsorted(probe, keys)  # (N,), never past the sentinel
+        if (probe[pos] == keys).all():
+            found = vals[pos]  # (N, 2)
+            return found[:, 0], found[:, 1]
         shifts = self._bits * (self.depth - 1 - np.arange(self.depth))
         ctx = (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)  # (N, depth)
         return self.lookup(states, ctx)

@@ -409,22 +409,26 @@ class GrammarConstraint:
             done_state = self._advance_compiled(kernels, state, nxt)
             if done_state is not None:
                 return done_state
-        if nxt.min(initial=0) < 0 or nxt.max(initial=0) >= tok.vocab_size:
-            raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
+        try:  # a negative id would wrap around: refused before the gather; too large: by it
+            if nxt.min(initial=0) < 0:
+                raise IndexError
+            cost = self._costs[state.rows, nxt]  # (B,)
+        except IndexError:
+            raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}"
+                               ) from None
         done = state.done
         # <eos> is legal wherever the row accepts (its cost is 0), other tokens within budget
-        legal = self._costs[state.rows, nxt] <= max(self.max_len - 1 - state.length, 0)
+        legal = cost <= max(self.max_len - 1 - state.length, 0)
         if not legal.all():
             self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
         is_eos = nxt == tok.eos_id
         new_done = done | is_eos
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
-        ctx, new_rows = state.ctx.copy(), state.rows.copy()
+        ctx, new_rows = state.ctx.copy(), np.full(B, -1, dtype=np.int64)  # -1: finished
         step = np.flatnonzero(~new_done)
         if len(step):
             top[step], new_rows[step] = self._step(states, sids, ctx, step, top[step],
                                                    self._tok_term[nxt[step]])
-        new_rows[new_done] = -1
         return DecodeState(states, sids, ctx, top, new_rows, new_done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
@@ -465,8 +469,8 @@ class GrammarConstraint:
         code = table.chain_code_flat[key]
         shift = code >= 0
         if shift.all():  # most steps: a shift after unit reductions only
-            flat[pos + 1] = code
             pos += 1
+            flat[pos] = code
             return self._signatures_at(states, sids, ctx, pos)
         red = np.flatnonzero(~shift)  # (n,) rows that reduce first
         if (code[red] == -1).any():
