@@ -28,7 +28,7 @@ __all__ = ["close"]
 
 def _feed(table: SignatureTable, states: list[int], sids: list[int],
           term: int) -> int | None:
-    """Feed ``term`` to the stack (in place, as :meth:`GrammarConstraint._step` does);
+    """Feed ``term`` to the stack (in place, as :func:`ltlkit.grammar._stepping.step` does);
     returns the mask row of the new top, or None when the grammar refuses the token."""
     chain_state, chain_code, goto, origin, size = table.lists()
     depth = table.depth

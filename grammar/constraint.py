@@ -30,9 +30,9 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError, InternalError
+from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
 from ltlkit.formula import parse
-from ltlkit.grammar import _mask_cache
+from ltlkit.grammar import _mask_cache, _stepping
 from ltlkit.grammar._closure import close
 from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar._state import DecodeState, Unconstrained, _as_numpy, _History
@@ -44,7 +44,6 @@ log = logging.getLogger(__name__)
 
 Reject = Literal["unsatisfiable", "valid"]
 Engine = Literal["auto", "numpy", "compiled"]
-_SCALAR_ROWS = 32  # below this many rows still reducing, step them in Python
 
 
 @functools.cache
@@ -427,8 +426,8 @@ class GrammarConstraint:
         ctx, new_rows = state.ctx.copy(), np.full(B, -1, dtype=np.int64)  # -1: finished
         step = np.flatnonzero(~new_done)
         if len(step):
-            top[step], new_rows[step] = self._step(states, sids, ctx, step, top[step],
-                                                   self._tok_term[nxt[step]])
+            top[step], new_rows[step] = _stepping.step(self._store, states, sids, ctx, step,
+                                                       top[step], self._tok_term[nxt[step]])
         return DecodeState(states, sids, ctx, top, new_rows, new_done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
@@ -452,105 +451,6 @@ class GrammarConstraint:
             return None
         return DecodeState(states, sids, ctx, top, rows, done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
-
-    def _step(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray, b: np.ndarray,
-              cols: np.ndarray, term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
-        in place: one pass (unit chains folded in) for every row; the rows that reduce then
-        go on in :meth:`_reduce_passes` or, when few, :meth:`_reduce_rows`, until each shifts
-        (flat indices into ``states``). Returns the new top columns and mask rows."""
-        table, C = self._store, states.shape[1]
-        S, T = table.chain_state.shape[1], table.chain_state.shape[2]
-        flat = states.reshape(-1)  # a view: writes land in ``states``
-        start = b * C
-        pos = start + cols  # (N,) flat position of each top
-        key = (flat[pos - 1] * S + flat[pos]) * T + term  # the first pass, for every row
-        flat[pos] = table.chain_state_flat[key]
-        code = table.chain_code_flat[key]
-        shift = code >= 0
-        if shift.all():  # most steps: a shift after unit reductions only
-            pos += 1
-            flat[pos] = code
-            return self._signatures_at(states, sids, ctx, pos)
-        red = np.flatnonzero(~shift)  # (n,) rows that reduce first
-        if (code[red] == -1).any():
-            raise InternalError("internal error: a masked-in token failed to shift")
-        flat[pos[shift] + 1] = code[shift]
-        pos[shift] += 1
-        if len(red) > _SCALAR_ROWS:  # many rows reduce: one reduction per pass for all
-            self._reduce_passes(flat, pos, red, code[red], term[red])
-        else:
-            self._reduce_rows(flat, pos, red, code[red], term[red])
-        return self._signatures_at(states, sids, ctx, pos)
-
-    def _signatures_at(self, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray,
-                       pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Write the summary ids of the new tops at flat positions ``pos`` and of the nodes
-        under them, and the tops' packed contexts (in place); returns the tops' columns and
-        mask rows. The node under a top keeps its context (nothing below it changed)."""
-        store, C = self._store, states.shape[1]
-        flat_states, flat_sids, flat_ctx = states.reshape(-1), sids.reshape(-1), ctx.reshape(-1)
-        p = pos - 1  # (N,) the node under each top
-        below = flat_ctx[p]
-        under = store.lookup_packed(flat_states[p], below)[0]
-        flat_sids[p] = under
-        packed = store.pack_under(under, below)
-        flat_ctx[pos] = packed
-        sid, row = store.lookup_packed(flat_states[pos], packed)
-        flat_sids[pos] = sid
-        return pos % C, row
-
-    def _reduce_passes(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray,
-                       code: np.ndarray, t: np.ndarray) -> None:
-        """Finish rows ``live`` of :meth:`_step` whose tops (at ``pos[live]``) reduce by
-        ``code`` on terminals ``t``: one reduction per pass for all of them, in place, until
-        few are left for :meth:`_reduce_rows`."""
-        table = self._store
-        S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
-        p = pos[live]
-        while True:
-            rule = -2 - code
-            p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
-            below = flat[p - 1]
-            goto = table.goto_flat[below * N + table.rule_origin[rule]]
-            key = (below * S + goto) * T + t
-            flat[p] = table.chain_state_flat[key]
-            code = table.chain_code_flat[key]
-            if (code == -1).any():
-                raise InternalError("internal error: a masked-in token failed to shift")
-            shift = code >= 0
-            flat[p[shift] + 1] = code[shift]
-            pos[live[shift]] = p[shift] + 1
-            red = ~shift
-            if not red.any():
-                return
-            live, p, t, code = live[red], p[red], t[red], code[red]
-            if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
-                pos[live] = p
-                self._reduce_rows(flat, pos, live, code, t)
-                return
-
-    def _reduce_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray,
-                     code: np.ndarray, t: np.ndarray) -> None:
-        """:meth:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
-        store = self._store
-        chain, (goto, origin, size) = store.chain, store.small_lists()
-        S = store.chain_state.shape[1]
-        for i, c, term in zip(live.tolist(), code.tolist(), t.tolist(), strict=True):
-            q = pos.item(i)
-            while True:
-                rule = -2 - c
-                q -= size[rule] - 1
-                below = flat.item(q - 1)
-                pair = below * S + goto[below][origin[rule]]
-                states, codes = chain.get(pair) or store.chain_pair(pair)
-                flat[q], c = states[term], codes[term]
-                if c >= 0:
-                    flat[q + 1] = c
-                    pos[i] = q + 1
-                    break
-                if c == -1:
-                    raise InternalError("internal error: a masked-in token failed to shift")
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer
