@@ -408,13 +408,15 @@ class GrammarConstraint:
             done_state = self._advance_compiled(kernels, state, nxt)
             if done_state is not None:
                 return done_state
-        try:  # a negative id would wrap around: refused before the gather; too large: by it
-            if nxt.min(initial=0) < 0:
-                raise IndexError
-            cost = self._costs[state.rows, nxt]  # (B,)
+        try:
+            if nxt.min(initial=0) < 0:  # a negative id would wrap around in the gather
+                cost = None
+            else:
+                cost = self._costs[state.rows, nxt]  # (B,); an id too large fails here
         except IndexError:
-            raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}"
-                               ) from None
+            cost = None
+        if cost is None:
+            raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
         done = state.done
         # <eos> is legal wherever the row accepts (its cost is 0), other tokens within budget
         legal = cost <= max(self.max_len - 1 - state.length, 0)
