@@ -9,6 +9,7 @@ are stepped in batches with dense numpy tables (unit-reduction chains folded in)
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +63,11 @@ class LalrTables:
         analyzer.compute_lalr()
         table = analyzer.parse_table
         by_closure = {its.closure: its for its in analyzer.lr0_itemsets}
-        order = list(table.states)
+        # Lark numbers states in set-iteration order, which changes with the string hash
+        # seed: number them by their kernels instead, so every process (and the disk cache
+        # of the mask table) sees the same state and rule ids
+        order = sorted(table.states,
+                       key=lambda c: sorted(repr(rp) for rp in by_closure[c].kernel))
         index = {closure: i for i, closure in enumerate(order)}
         rule_ids: dict[object, int] = {}
         rules: list[tuple[str, int]] = []
@@ -71,7 +76,8 @@ class LalrTables:
         for closure in order:
             act: dict[str, tuple[bool, int]] = {}
             gto: dict[str, int] = {}
-            for sym, (kind, arg) in table.states[closure].items():
+            for sym, (kind, arg) in sorted(table.states[closure].items(),
+                                           key=lambda item: str(item[0])):
                 sym = str(sym)
                 if kind is Shift:
                     if sym.isupper():
@@ -121,6 +127,21 @@ class LalrTables:
         return best
 
 
+class _LazyRows(list):
+    """``table[u]`` as a nested list, converted from the array on first access."""
+
+    def __init__(self, table: np.ndarray, n: int) -> None:
+        super().__init__([None] * n)
+        self._table = table
+
+    def __getitem__(self, u):  # type: ignore[override]
+        row = list.__getitem__(self, u)
+        if row is None:
+            row = self._table[u].tolist()
+            list.__setitem__(self, u, row)
+        return row
+
+
 class Summary:
     """What the stack up to one node tells the nodes above it, for every nonterminal ``A`` the
     node's state has a goto on (the stack with ``A`` reduced and pushed on top of it):
@@ -157,10 +178,23 @@ class SignatureTable:
     terminal, the top after all unit reductions and its action (``>= 0`` shift to that state,
     ``-1`` error, ``<= -2`` reduce by rule ``-2 - code``, of length >= 2); ``goto`` ``(S+1, N)``,
     ``rule_origin`` and ``rule_size`` ``(R,)`` complete them.
+
+    A table read from the disk cache (:meth:`restored`) holds only what decoding reads (the
+    stepping tables, the sorted keys, the mask rows as arrays); the LALR tables, summaries and
+    the signature dict that evaluating a new signature needs are filled in by its ``hydrate``
+    callable on the first miss, so a cache hit never runs Lark.
     """
 
     def __init__(self, tables: LalrTables, available: set[str], cap: int = INF) -> None:
         self.tables, self.cap = tables, cap
+        self.terminals, self.start_state = tables.terminals, tables.start_state
+        self.available = frozenset(available)
+        self._hydrate: Callable[[SignatureTable], None] | None = None
+        self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._lists: tuple[list, list, list, list, list] | None = None
+        self._small: tuple[list, list, list] | None = None
+        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self.chain: dict[int, tuple[list[int], list[int]]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
         ml = tables.min_lengths(available)
@@ -193,6 +227,7 @@ class SignatureTable:
         powers = np.array([1 << self._bits * (self.depth - 1 - j) for j in range(self.depth)])
         within = np.arange(self.depth)[None, :] < self.reach[:, None]  # (S+1, depth)
         self._weights = np.where(within, powers[None, :], 0).astype(np.int64)
+        self.ctx_mask = self._weights.sum(axis=1) * ((1 << self._bits) - 1)  # (S+1,)
         self._keys = np.zeros(0, dtype=np.int64)  # sorted signature keys
         self._vals = np.zeros((0, 2), dtype=np.int64)  # (summary id, row) per key
         self._pending: list[tuple[int, tuple[int, int]]] = []  # evaluated, not yet in _keys
@@ -232,11 +267,86 @@ class SignatureTable:
         self.chain_state, self.chain_code = top, code
         self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
         self.goto_flat = self.goto.reshape(-1)
-        self._lists = (top.tolist(), code.tolist(), self.goto.tolist(),
-                       self.rule_origin.tolist(), self.rule_size.tolist())
+
+    @classmethod
+    def restored(cls, arrays: dict[str, np.ndarray], *, cap: int, terminals: tuple[str, ...],
+                 available: frozenset[str], start_state: int, root: tuple[int, int],
+                 closed: bool, hydrate: Callable[[SignatureTable], None]) -> SignatureTable:
+        """A table decoding can use at once, from the arrays of the disk cache (the stepping
+        tables, ``reach``, ``weights``, ``keys``, ``vals``, ``need``, ``accept``,
+        ``completion``); ``hydrate(table)`` fills in the rest before the first evaluation."""
+        t = cls.__new__(cls)
+        t.tables = None  # type: ignore[assignment]  # filled by hydrate
+        t.cap, t.terminals, t.available = cap, terminals, available
+        t.start_state, t._hydrate, t._lists, t._small, t.chain = start_state, hydrate, None, \
+            None, {}
+        t._probe = None
+        t.n_terms = len(terminals)
+        t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
+                                                                   "goto"))
+        t.chain_state_flat, t.chain_code_flat = t.chain_state.reshape(-1), t.chain_code.reshape(-1)
+        t.goto_flat = t.goto.reshape(-1)
+        t.rule_origin, t.rule_size, t.reach = arrays["rule_origin"], arrays["rule_size"], \
+            arrays["reach"]
+        t._weights, t._keys, t._vals = arrays["weights"], arrays["keys"], arrays["vals"]
+        t.depth = t._weights.shape[1]
+        t.bottom = t.chain_state.shape[0] - 1
+        t._bits = (62 - int(np.ceil(np.log2(t.bottom + 2)))) // t.depth
+        t.ctx_mask = t._weights.sum(axis=1) * ((1 << t._bits) - 1)
+        t._row_arrays = (arrays["need"], arrays["accept"], arrays["completion"])
+        t._pending, t.misses, t.closed = [], 0, closed
+        t.root_sid, t.root_row = root
+        return t
+
+    def ensure_evaluator(self) -> None:
+        """Fill in what evaluating signatures needs (a table from :meth:`restored`)."""
+        if self._hydrate is not None:
+            hydrate, self._hydrate = self._hydrate, None
+            hydrate(self)
+            self._row_arrays = None
+
+    @property
+    def n_rows(self) -> int:
+        """Mask rows evaluated so far."""
+        return len(self._row_arrays[0]) if self._row_arrays else len(self.need_rows)
+
+    def rows_from(self, have: int) -> tuple[np.ndarray, np.ndarray]:
+        """(need (r, n_terms) int64, accept (r,) bool) of the rows from ``have`` on."""
+        if self._row_arrays is not None:
+            return self._row_arrays[0][have:], self._row_arrays[1][have:]
+        need = np.array(self.need_rows[have:], dtype=np.int64).reshape(-1, self.n_terms)
+        return need, np.array(self.accept_rows[have:], dtype=bool)
+
+    def completions(self) -> np.ndarray:
+        """(R,) the shortest completion of every row."""
+        if self._row_arrays is not None:
+            return self._row_arrays[2]
+        return np.array(self.completion_rows, dtype=np.int64)
+
+    def chain_pair(self, pair: int) -> tuple[list[int], list[int]]:
+        """``(chain_state, chain_code)`` over the terminals for the (state below, top state)
+        pair ``below * S + top``, as lists, memoized in :attr:`chain` (the row-by-row stepping
+        of a decode touches few pairs: no table-wide conversion)."""
+        S = self.chain_state.shape[1]
+        entry = self.chain[pair] = (self.chain_state[pair // S, pair % S].tolist(),
+                                    self.chain_code[pair // S, pair % S].tolist())
+        return entry
+
+    def small_lists(self) -> tuple[list, list, list]:
+        """``goto``, ``rule_origin`` and ``rule_size`` as Python lists."""
+        if self._small is None:
+            self._small = (self.goto.tolist(), self.rule_origin.tolist(),
+                           self.rule_size.tolist())
+        return self._small
 
     def lists(self) -> tuple[list, list, list, list, list]:
-        """The stepping tables as nested Python lists, for row-by-row stepping."""
+        """The stepping tables as nested Python lists, for row-by-row stepping: the chain
+        tables by state below, each converted on first use (a cold decode touches few)."""
+        if self._lists is None:
+            S = self.chain_state.shape[0]
+            self._lists = (_LazyRows(self.chain_state, S), _LazyRows(self.chain_code, S),
+                           self.goto.tolist(), self.rule_origin.tolist(),
+                           self.rule_size.tolist())
         return self._lists
 
     def lookup(self, states: np.ndarray, ctx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -247,6 +357,7 @@ class SignatureTable:
         if not hit.all():
             miss = np.flatnonzero(~hit)
             _, first = np.unique(keys[miss], return_index=True)
+            self.ensure_evaluator()
             before = len(self.need_rows)
             for i in miss[first]:
                 self.signature(int(states[i]), tuple(int(c) for c in ctx[i]))
@@ -254,6 +365,28 @@ class SignatureTable:
             self.flush()
             return self.lookup(states, ctx)
         return self._vals[pos, 0], self._vals[pos, 1]
+
+    def lookup_packed(self, states: np.ndarray,
+                      packed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`lookup` with each context packed into one integer (as the keys pack it:
+        summary id ``j`` below at bits ``bits * (depth - 1 - j)``, see :meth:`pack_under`)."""
+        keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
+        if self._probe is None or self._probe[0] is not self._keys:  # the keys, a sentinel
+            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
+                           np.concatenate([self._vals, np.zeros((1, 2), np.int64)]))
+        _, probe, vals = self._probe
+        pos = np.searchsorted(probe, keys)  # (N,), never past the sentinel
+        if (probe[pos] == keys).all():
+            found = vals[pos]  # (N, 2)
+            return found[:, 0], found[:, 1]
+        shifts = self._bits * (self.depth - 1 - np.arange(self.depth))
+        ctx = (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)  # (N, depth)
+        return self.lookup(states, ctx)
+
+    def pack_under(self, sid: np.ndarray, packed: np.ndarray) -> np.ndarray:
+        """The packed context of the position above one with summary id ``sid`` and packed
+        context ``packed``: ``sid`` first, then that position's own context but its last."""
+        return (sid << self._bits * (self.depth - 1)) | (packed >> self._bits)
 
     def sorted_keys(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
         """(keys, values, weights, state shift) of :meth:`lookup`, pending signatures merged:
@@ -273,6 +406,7 @@ class SignatureTable:
 
     def signature(self, state: int, ctx: tuple[int, ...]) -> tuple[int, int]:
         """(summary id, row) of a stack position in ``state`` over summary ids ``ctx``."""
+        self.ensure_evaluator()
         ctx = tuple(c if j < self.reach[state] else 0 for j, c in enumerate(ctx))
         hit = self._sig.get((state, ctx))
         if hit is None:

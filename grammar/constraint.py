@@ -30,8 +30,10 @@ from typing import Any, Literal
 
 import numpy as np
 
-from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError, InternalError
+from ltlkit.errors import ConfigError, FormulaError, FormulaSyntaxError
 from ltlkit.formula import parse
+from ltlkit.grammar import _mask_cache, _stepping
+from ltlkit.grammar._closure import close
 from ltlkit.grammar._lalr import INF, LalrTables, SignatureTable
 from ltlkit.grammar._state import DecodeState, Unconstrained, _as_numpy, _History
 from ltlkit.grammar.tokenizer import LTLTokenizer
@@ -42,7 +44,6 @@ log = logging.getLogger(__name__)
 
 Reject = Literal["unsatisfiable", "valid"]
 Engine = Literal["auto", "numpy", "compiled"]
-_SCALAR_ROWS = 32  # below this many rows still reducing, step them in Python
 
 
 @functools.cache
@@ -53,26 +54,37 @@ def _tables() -> LalrTables:
 
 
 #: engine="auto" loads the compiled kernels after this many sequence-tokens (open rows per
-#: step, summed over the process's constraints); before, the numpy path (no numba import)
-AUTO_COMPILED_TOKENS = 16_384
+#: step, summed over the process's constraints), half as many when numba is already imported;
+#: before, the numpy path. The break-even measured by benchmarks/masks.py: loading the kernels
+#: costs 1.2 s (numba's import 0.55 s, its on-disk cache 0.65 s) and saves about 1.1 us per
+#: sequence-token, so about a million sequence-tokens pay it back
+AUTO_COMPILED_TOKENS = 1_000_000
 _auto_tokens = 0
 
 
 def _numba_available() -> bool:
     """True when numba can be imported (without importing it)."""
+    return "numba" in sys.modules or _numba_installed()
+
+
+@functools.cache
+def _numba_installed() -> bool:
     import importlib.util
 
-    return "numba" in sys.modules or importlib.util.find_spec("numba") is not None
+    return importlib.util.find_spec("numba") is not None
 
 
 _TABLES: dict[tuple[frozenset, int], SignatureTable] = {}
 
 
-def _signatures(available: frozenset, cap: int, *, fresh: bool = False) -> SignatureTable:
-    """The signature table shared by constraints with the same terminals and length cap."""
+def _signatures(available: frozenset, cap: int, *, fresh: bool = False,
+                disk: Any = None) -> SignatureTable:
+    """The signature table shared by constraints with the same terminals and length cap:
+    the one in this process, else ``disk()`` (the disk cache's, or None), else a new one."""
     key = (available, cap)
     if fresh or key not in _TABLES:
-        _TABLES[key] = SignatureTable(_tables(), set(available), cap)
+        table = disk() if disk is not None else None
+        _TABLES[key] = table or SignatureTable(_tables(), set(available), cap)
     return _TABLES[key]
 
 
@@ -96,9 +108,10 @@ class GrammarConstraint:
     ``engine`` picks how :meth:`mask` and :meth:`advance` run on a :class:`DecodeState`:
     ``"compiled"`` (numba kernels over the same tables, :mod:`ltlkit.grammar._mask_numba`;
     identical masks and states), ``"numpy"``, or ``"auto"`` (numpy for the first
-    :data:`AUTO_COMPILED_TOKENS` sequence-tokens of a process, unless numba is already
-    imported; compiled after). A signature the table lacks or an illegal token sends that
-    step to the numpy path, which evaluates it or raises.
+    :data:`AUTO_COMPILED_TOKENS` sequence-tokens of a process, the measured break-even of
+    loading numba; half as many when numba is already imported; compiled after). A
+    signature the table lacks or an illegal token sends that step to the numpy path, which
+    evaluates it or raises.
     """
 
     def __init__(self, tokenizer: LTLTokenizer, max_len: int, *,
@@ -141,7 +154,7 @@ class GrammarConstraint:
         self._precompute, self._closed_rows = bool(precompute), 0
         self._cache_dir = cache_dir
         self._reset(fresh=False)
-        shortest = self._store.completion_rows[self._store.root_row]
+        shortest = int(self._store.completions()[self._store.root_row])
         if shortest + 2 > max_len:
             raise ConfigError(f"max_len={max_len} is too short: the shortest formula needs "
                               f"{shortest} tokens plus <sos> and <eos>")
@@ -153,22 +166,17 @@ class GrammarConstraint:
         first over (stack, token) transitions; shared by constraints with the same terminals
         and ``max_len``, so done once per process). True when the closure completed; False
         when it stopped at its size limit and the rest stays lazy."""
-        from ltlkit.grammar._closure import close
-
-        if self._store.closed is None and len(self._store.need_rows) <= 1:
-            self._from_disk()  # fills the store, or replaces a half-filled one by a fresh one
         store = self._store
         if store.closed is None:
-            store.closed = close(store, self._tables.start_state, self.max_len)
+            store.closed = close(store, store.start_state, self.max_len)
             self._to_disk(replace=True)
-        else:
+        elif store.tables is not None:
             self._to_disk(replace=False)  # closed in this process: write it if missing
-        self._closed_rows = len(store.need_rows)
+        self._closed_rows = store.n_rows
         self._sync()
         return store.closed
 
     def _disk_key(self) -> tuple[Any, str, frozenset[str], tuple[str, ...]] | None:
-        from ltlkit.grammar import _mask_cache
         from ltlkit.grammar.parser import grammar_text
 
         folder = _mask_cache.cache_folder(self._cache_dir)
@@ -177,26 +185,19 @@ class GrammarConstraint:
         vocab = tuple(self.tokenizer.vocab[i] for i in np.flatnonzero(self._allowed))
         return folder, grammar_text(), frozenset(self._available), vocab
 
-    def _from_disk(self) -> bool:
-        """Fill the fresh store with the closed table in the disk cache, if one is there
-        (see :mod:`ltlkit.grammar._mask_cache`); True when it was."""
-        from ltlkit.grammar import _mask_cache
-
+    def _from_disk(self) -> SignatureTable | None:
+        """The closed table in the disk cache, if one is there and sound (see
+        :mod:`ltlkit.grammar._mask_cache`); a hit imports nothing and runs no Lark."""
         key = self._disk_key()
         if key is None:
-            return False
+            return None
         folder, grammar, available, vocab = key
-        done = _mask_cache.cached_table(folder, self._store, grammar, available, self.max_len,
-                                        vocab)
-        if done is False:  # a damaged file may have half filled the store: start afresh
-            self._reset(fresh=True)
-        return bool(done)
+        return _mask_cache.cached_table(folder, grammar, available, self.max_len, vocab,
+                                        _tables)
 
     def _to_disk(self, *, replace: bool) -> None:
         """Save a completed closure to the disk cache (when one is configured; an existing
         file is replaced only with ``replace``, after a closure that a damaged file caused)."""
-        from ltlkit.grammar import _mask_cache
-
         key = self._disk_key()
         if key is None or not self._store.closed:
             return
@@ -216,29 +217,48 @@ class GrammarConstraint:
         return self._store.misses
 
     def _reset(self, *, fresh: bool) -> None:
-        tables = _tables()
-        missing = sorted(self._available - set(tables.terminals))
+        key = (frozenset(self._available), self.max_len)
+        self._store = _signatures(*key, fresh=fresh,
+                                  disk=self._from_disk if self._precompute else None)
+        terminals = self._store.terminals
+        missing = sorted(self._available - set(terminals))
         if missing:
             raise ConfigError(f"tokenizer terminals not in ltl.lark: {', '.join(missing)}")
-        self._tables = tables
-        self._store = _signatures(frozenset(self._available), self.max_len, fresh=fresh)
-        self._offsets = 1 + np.arange(self._store.depth)[None, :]  # summaries below a position
-        tix = {t: i for i, t in enumerate(tables.terminals)}
+        tix = {t: i for i, t in enumerate(terminals)}
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
                                   dtype=np.int64)  # (V,) terminal column, len(tix) = never
         self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
         self._accept = np.zeros(0, dtype=bool)  # (R,)
+        self._costs = self._cost_table()  # (R + 1, V)
 
     def _sync(self) -> None:
         """Extend the numpy mask tables to the rows the store has evaluated so far."""
         store, have = self._store, self._tok_need.shape[0]
-        if len(store.need_rows) == have:
+        if store.n_rows == have:
             return
-        new = np.array(store.need_rows[have:], dtype=np.int64)  # (r, n_terms)
-        new = np.concatenate([new, np.full((len(new), 1), INF, dtype=np.int64)], axis=1)
-        self._tok_need = np.concatenate([self._tok_need, new[:, self._tok_term]])
-        self._accept = np.concatenate([self._accept, np.array(store.accept_rows[have:])])
+        new, accept = store.rows_from(have)  # (r, n_terms), (r,)
+        need = np.take(new, self._tok_term, axis=1, mode="clip")  # (r, V)
+        need[:, self._tok_term == store.n_terms] = INF  # tokens this constraint never emits
+        self._tok_need = np.concatenate([self._tok_need, need]) if have else need
+        self._accept = np.concatenate([self._accept, accept]) if have else accept
+        self._costs = self._cost_table()
+
+    def _cost_table(self) -> np.ndarray:
+        """(R + 1, V): the formula tokens each token needs after it in mask row ``r``
+        (``<eos>`` 0 where the row accepts), and a last row for finished rows (``rows`` -1)
+        where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left.
+        Costs past every budget are stored as ``max_len``, in the narrowest integer type
+        (the mask is a gather of B rows of it)."""
+        tok, R = self.tokenizer, self._tok_need.shape[0]
+        never = self.max_len  # more than any budget (<= max_len - 2): a narrow dtype holds it
+        dtype = np.int8 if never < 127 else np.int16 if never < 32767 else np.int64
+        costs = np.empty((R + 1, tok.vocab_size), dtype=dtype)
+        np.minimum(self._tok_need, never, out=costs[:R], casting="unsafe")
+        costs[R] = never
+        costs[:R, tok.eos_id] = np.where(self._accept, 0, never)
+        costs[R, tok.pad_id] = 0
+        return costs
 
     @property
     def vocab_size(self) -> int:
@@ -248,7 +268,7 @@ class GrammarConstraint:
     def shortest_completion(self, state: DecodeState) -> np.ndarray:
         """(B,) fewest formula tokens each row still needs before ``<eos>`` (0 when done)."""
         self._check(state)
-        comp = np.array(self._store.completion_rows, dtype=np.int64)
+        comp = self._store.completions()
         return np.where(state.done, 0, comp[np.maximum(state.rows, 0)])
 
     # -- incremental form --------------------------------------------------------------------
@@ -256,7 +276,7 @@ class GrammarConstraint:
         """B rows holding just ``<sos>``."""
         if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
             raise ConfigError(f"batch_size must be a positive int, got {batch_size!r}")
-        if len(self._store.need_rows) > self.cache_size:
+        if self._store.n_rows > self.cache_size:
             log.info("constraint cache past %d signatures: cleared", self.cache_size)
             self._reset(fresh=True)
             if self._precompute and self.cache_size >= self._closed_rows:  # else: clear again
@@ -264,10 +284,10 @@ class GrammarConstraint:
         table, sos, B = self._store, self.tokenizer.sos_id, batch_size
         pad = table.depth  # columns below the bottom: the sentinel state, summary 0
         states = np.full((B, pad + self.max_len + 1), table.bottom, dtype=np.int64)  # (B, C)
-        sids = np.zeros_like(states)
-        states[:, pad], sids[:, pad] = self._tables.start_state, table.root_sid
+        sids, ctx = np.zeros_like(states), np.zeros_like(states)  # below the start: all 0
+        states[:, pad], sids[:, pad] = table.start_state, table.root_sid
         history = _History(None, np.full(B, sos, dtype=np.int64), None)
-        return DecodeState(states, sids, np.full(B, pad, dtype=np.int64),
+        return DecodeState(states, sids, ctx, np.full(B, pad, dtype=np.int64),
                            np.full(B, table.root_row, dtype=np.int64),
                            np.zeros(B, dtype=bool), 1, history, table)
 
@@ -302,18 +322,19 @@ class GrammarConstraint:
     def _compiled(self, tokens: int = 0) -> Any:
         """The compiled kernels module, or None for the numpy path. ``auto`` counts the
         sequence-tokens (open rows per step) stepped in this process and loads the kernels
-        (numba's import and cache, about a second) once numba is imported anyway or past
-        :data:`AUTO_COMPILED_TOKENS`, so one small decode never pays for it."""
+        (numba's import and cache, about a second) past :data:`AUTO_COMPILED_TOKENS` (half
+        that when numba is imported anyway), so a job too small to pay it back never does."""
         global _auto_tokens
         if self._kernels is None:
+            if self.engine == "auto":  # numba's availability is probed only when it is due
+                _auto_tokens += tokens
+                needed = AUTO_COMPILED_TOKENS // (2 if "numba" in sys.modules else 1)
+                if _auto_tokens < needed:
+                    return None
             if self.engine == "numpy" or not _numba_available():
                 if self.engine == "compiled":
                     raise ConfigError("engine='compiled' needs numba, which is not installed")
                 self._kernels = False
-            elif self.engine == "auto" and "numba" not in sys.modules:
-                _auto_tokens += tokens
-                if _auto_tokens < AUTO_COMPILED_TOKENS:
-                    return None
             if self._kernels is None:
                 from ltlkit.grammar import _mask_numba
 
@@ -333,14 +354,25 @@ class GrammarConstraint:
             if self.reject:
                 self._filter(state, out)
             return out
-        rows = np.maximum(state.rows, 0)
-        out = self._tok_need[rows] <= remaining  # (B, V)
-        out[:, tok.eos_id] = self._accept[rows] & (state.length < self.max_len)
-        out[state.done] = False
-        out[state.done, tok.pad_id] = True
+        out = self._costs[state.rows] <= max(remaining, 0)  # (B, V); rows -1: the last row
+        if remaining < 0:  # past max_len: nothing but <pad> after <eos>
+            out[~state.done] = False
         if self.reject:
             self._filter(state, out)
         return out
+
+    def cost_rows(self, state: DecodeState) -> tuple[np.ndarray, int, np.ndarray] | None:
+        """``(rows (B,), budget, costs (R + 1, V))`` with ``mask(state) == costs[rows] <=
+        budget`` exactly, for computing masks where the logits are (the torch helpers keep
+        ``costs`` on the device and send only ``rows``); None where the mask needs the host
+        (``reject`` filters, or past ``max_len``). ``costs`` is replaced, never changed in
+        place, when lazily evaluated signatures add rows."""
+        self._check(state)
+        self._sync()
+        budget = self.max_len - 1 - state.length
+        if self.reject or budget < 0:
+            return None
+        return state.rows % len(self._costs), budget, self._costs
 
     def _filter(self, state: DecodeState, out: np.ndarray) -> None:
         """Semantic filters at <eos> (in place), soft where nothing else is left."""
@@ -376,24 +408,29 @@ class GrammarConstraint:
             done_state = self._advance_compiled(kernels, state, nxt)
             if done_state is not None:
                 return done_state
-        if (nxt < 0).any() or (nxt >= tok.vocab_size).any():
+        try:
+            if nxt.min(initial=0) < 0:  # a negative id would wrap around in the gather
+                cost = None
+            else:
+                cost = self._costs[state.rows, nxt]  # (B,); an id too large fails here
+        except IndexError:
+            cost = None
+        if cost is None:
             raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
-        rows, done = np.maximum(state.rows, 0), state.done
-        remaining = self.max_len - 1 - state.length
-        is_eos = ~done & (nxt == tok.eos_id)
-        legal = np.where(done, nxt == tok.pad_id,
-                         np.where(is_eos, self._accept[rows],
-                                  self._tok_need[rows, nxt] <= remaining))
+        done = state.done
+        # <eos> is legal wherever the row accepts (its cost is 0), other tokens within budget
+        legal = cost <= max(self.max_len - 1 - state.length, 0)
         if not legal.all():
             self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
+        is_eos = nxt == tok.eos_id
+        new_done = done | is_eos
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
-        new_rows = state.rows.copy()
-        step = np.flatnonzero(~done & ~is_eos)
+        ctx, new_rows = state.ctx.copy(), np.full(B, -1, dtype=np.int64)  # -1: finished
+        step = np.flatnonzero(~new_done)
         if len(step):
-            top[step], new_rows[step] = self._step(states, sids, step, top[step],
-                                                   self._tok_term[nxt[step]])
-        new_rows[is_eos] = -1
-        return DecodeState(states, sids, top, new_rows, done | is_eos, state.length + 1,
+            top[step], new_rows[step] = _stepping.step(self._store, states, sids, ctx, step,
+                                                       top[step], self._tok_term[nxt[step]])
+        return DecodeState(states, sids, ctx, top, new_rows, new_done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
 
     def _advance_compiled(self, kernels: Any, state: DecodeState,
@@ -401,84 +438,21 @@ class GrammarConstraint:
         """:meth:`advance` by the compiled kernel; None when it stopped (an illegal token, a
         signature not in the table), leaving the step to the numpy path."""
         store, tok = self._store, self.tokenizer
-        keys, vals, weights, shift = store.sorted_keys()
+        keys, vals, _, shift = store.sorted_keys()
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()
-        rows, done = state.rows.copy(), state.done.copy()
+        ctx, rows, done = state.ctx.copy(), state.rows.copy(), state.done.copy()
         nxt = np.ascontiguousarray(nxt)
-        code = kernels.advance(states, sids, top, rows, done, nxt,
+        code = kernels.advance(states, sids, ctx, top, rows, done, nxt,
                                self.max_len - 1 - state.length, self._tok_term, self._tok_need,
                                self._accept, store.chain_state_flat, store.chain_code_flat,
-                               store.goto_flat, store.rule_size, store.rule_origin, weights,
-                               shift, store.depth, keys, vals, store.chain_state.shape[1],
-                               store.chain_state.shape[2], store.goto.shape[1], tok.eos_id,
-                               tok.pad_id, tok.vocab_size)
+                               store.goto_flat, store.rule_size, store.rule_origin,
+                               store.ctx_mask, shift, shift // store.depth, keys, vals,
+                               store.chain_state.shape[1], store.chain_state.shape[2],
+                               store.goto.shape[1], tok.eos_id, tok.pad_id, tok.vocab_size)
         if code != -1:
             return None
-        return DecodeState(states, sids, top, rows, done, state.length + 1,
+        return DecodeState(states, sids, ctx, top, rows, done, state.length + 1,
                            _History(state.history, nxt, None), state.table)
-
-    def _step(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray, cols: np.ndarray,
-              term: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Feed ``term`` (N,) to rows ``b`` (N,) of the stacks whose tops are at ``cols`` (N,),
-        in place: one reduction per pass for all rows still reducing, until each shifts
-        (flat indices into ``states``). Returns the new top columns and mask rows."""
-        table, C = self._store, states.shape[1]
-        S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
-        flat = states.reshape(-1)  # a view: writes land in ``states``
-        start = b * C
-        pos = start + cols  # (N,) flat position of each top
-        live = np.arange(len(b))
-        p, t = pos.copy(), term
-        while len(live):
-            if len(live) <= _SCALAR_ROWS:  # a few long reduction chains: cheaper row by row
-                self._step_rows(flat, pos, live, p, t)
-                break
-            key = (flat[p - 1] * S + flat[p]) * T + t
-            flat[p] = table.chain_state_flat[key]
-            code = table.chain_code_flat[key]
-            if (code == -1).any():
-                raise InternalError("internal error: a masked-in token failed to shift")
-            shift = code >= 0
-            flat[p[shift] + 1] = code[shift]
-            pos[live[shift]] = p[shift] + 1
-            red = ~shift
-            live, p, t = live[red], p[red], t[red]
-            rule = -2 - code[red]
-            p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
-            flat[p] = table.goto_flat[flat[p - 1] * N + table.rule_origin[rule]]
-        cols = pos - start
-        sids[b, cols - 1] = self._sig(states, sids, b, cols - 1)[0]  # the node under the shift
-        sid, row = self._sig(states, sids, b, cols)
-        sids[b, cols] = sid
-        return cols, row
-
-    def _step_rows(self, flat: np.ndarray, pos: np.ndarray, live: np.ndarray, p: np.ndarray,
-                   t: np.ndarray) -> None:
-        """The loop of :meth:`_step` for rows ``live`` (at flat tops ``p``, terminals ``t``),
-        one row at a time, in place."""
-        chain_state, chain_code, goto, origin, size = self._store.lists()
-        for i, q, term in zip(live.tolist(), p.tolist(), t.tolist(), strict=False):
-            while True:
-                s, u = int(flat[q]), int(flat[q - 1])
-                ns, code = chain_state[u][s][term], chain_code[u][s][term]
-                flat[q] = ns
-                if code >= 0:
-                    flat[q + 1] = code
-                    pos[i] = q + 1
-                    break
-                if code == -1:
-                    raise InternalError("internal error: a masked-in token failed to shift")
-                rule = -2 - code
-                q -= size[rule] - 1
-                flat[q] = goto[int(flat[q - 1])][origin[rule]]
-
-    def _sig(self, states: np.ndarray, sids: np.ndarray, b: np.ndarray,
-             c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(summary ids, rows) of stack positions ``(b, c)`` from the summaries below them."""
-        C = states.shape[1]
-        p = b * C + c
-        ctx = sids.reshape(-1)[p[:, None] - self._offsets]  # (N, depth)
-        return self._store.lookup(states.reshape(-1)[p], ctx)
 
     def _illegal(self, state: DecodeState, nxt: np.ndarray, b: int) -> None:
         tok = self.tokenizer
