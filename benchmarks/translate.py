@@ -9,7 +9,9 @@ folder has no model). Rows, all scored by Spot equivalence (infinite-word LTL) o
 formula with the gold one:
 
 - ``lang2ltl utterance split``: the run's held-out test utterances (split by distinct lifted
-  utterance, stratified by pattern; the val part chose the epoch), lifted (placeholders given);
+  utterance, stratified by pattern; the val part chose the epochs and the ranker's
+  confidence), lifted (placeholders given); with a ranker, the same utterances also without it
+  (the seq2seq's beams re-scored with the training formulas, and the beams alone);
 - ``unseen-names env``: the same test utterances with names of an environment that no
   training name shares a word with (``data.UNSEEN_NAMES``), through the whole pipeline
   (recognition, grounding, lifted translation, substitution);
@@ -139,6 +141,13 @@ def main(argv: list[str] | None = None) -> int:
     tr.translate_lifted([test[0].words], [test[0].n_props])  # warm-up (constraint tables)
     rows = {}
     rows["lang2ltl utterance split (lifted)"] = lifted_scores(tr, test)
+    if tr.models.ranker is not None:  # the same test utterances without the ranker
+        seq = Translator(run, confidence=1.0)
+        seq.translate_lifted([test[0].words], [test[0].n_props])
+        rows["  seq2seq beams + training formulas re-scored, no ranker (lifted)"] = \
+            lifted_scores(seq, test)
+        beams = Translator(run, rerank=False)
+        rows["  seq2seq beams alone (lifted)"] = lifted_scores(beams, test)
     rows["bag-of-words baseline (lifted)"] = {"n": len(test), "accuracy": _bow_baseline(
         parts["train"], test)}
     rows["unseen-names env (pipeline)"] = grounded_scores(

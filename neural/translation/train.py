@@ -55,7 +55,7 @@ DEFAULT_NAME = "translator-default"
 class TrainConfig:
     """Training settings (defaults: the ``ltlkit train translator`` run)."""
 
-    epochs: int = 7  # passes over the (re-augmented) training pairs
+    epochs: int = 20  # passes over the (re-augmented) training pairs
     batch_size: int = 16  # pairs per step (small: more updates per CPU second)
     lr: float = 1.5e-3  # AdamW learning rate, decayed linearly to 5% of it
     weight_decay: float = 0.01  # AdamW weight decay
@@ -87,7 +87,7 @@ class TrainConfig:
 
 
 #: a configuration small enough to train in about a minute (the cached default)
-FAST = {"epochs": 4, "templates": 500}
+FAST = {"epochs": 6, "templates": 500}
 
 
 class TranslatorModels(nn.Module):
