@@ -263,3 +263,12 @@ def test_ranker_answers_from_the_inventory_and_beats_bag_of_words(tr: Translator
     assert ranked > bow, (ranked, seq_acc, bow)
     with pytest.raises(ConfigError, match="confidence"):
         Translator(run, confidence=1.5)
+
+
+def test_evaluate_prints_a_translator_run_table(run: Path, capsys) -> None:
+    assert main(["evaluate", str(run), "--json", "--no-natsgld", "--kitchen", "40"]) == 0
+    rows = json.loads(capsys.readouterr().out)["translator"][str(run)]
+    kitchen = rows["kitchen held-out phrasings (pipeline)"]
+    assert kitchen["n"] == 40 and 0.0 < kitchen["accuracy"] <= 1.0
+    assert kitchen["valid_of_translated"] == 1.0
+    assert main(["evaluate", str(run), "--no-natsgld", "--kitchen", "-1"]) == 2

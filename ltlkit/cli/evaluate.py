@@ -12,8 +12,15 @@ per-run tables (like the paper's Table 5) and, when NatSGLD is found (``--natsgl
 ``../shared/natsgld``), the accuracy of ltl runs on the real utterances per participant next to
 the zero-shot template classifier.
 
-``--json`` prints ``{"rows": [...], "ltl_rows": [...], "runs": [...], "natsgld": [...]}``; every
-row of ``rows`` has ``name``, ``ade``, ``fde``, ``split`` and the table's other columns.
+Translator runs (``ltlkit train translator``) get their own table
+(:func:`ltlkit.neural.translation.evaluate.translator_rows`): Spot equivalence on the held-out
+Lang2LTL utterances (with and without the formula ranker), an environment whose names never
+occur in training, the kitchen's held-out phrasings and the real NatSGLD speech, or, for a run
+split by pattern type, on the pattern types it never saw.
+
+``--json`` prints ``{"rows": [...], "ltl_rows": [...], "runs": [...], "natsgld": [...],
+"translator": {RUN: {ROW: {...}}}}``; every row of ``rows`` has ``name``, ``ade``, ``fde``,
+``split`` and the table's other columns.
 """
 from __future__ import annotations
 
@@ -22,6 +29,8 @@ import json
 import os
 from pathlib import Path
 from typing import Any
+
+from ltlkit.errors import ConfigError
 
 __all__ = ["register", "run"]
 
@@ -34,6 +43,8 @@ def register(sub: Any) -> None:
                    help="NatSGLD folder for the real-utterance evaluation of ltl runs")
     p.add_argument("--no-natsgld", action="store_true", help="skip the NatSGLD evaluation")
     p.add_argument("--json", action="store_true", help="print rows as JSON")
+    p.add_argument("--kitchen", type=int, default=300, metavar="N",
+                   help="translator runs: kitchen held-out phrasings scored (default 300)")
     p.set_defaults(func=run)
 
 
@@ -47,8 +58,36 @@ def _natsgld_root(arg: str | None) -> Path | None:
     return None
 
 
+def _is_translator(run: str) -> bool:
+    """Whether ``run/config.json`` says a translator run (anything unreadable: not one; the
+    other path reports it)."""
+    try:
+        doc = json.loads((Path(run) / "config.json").read_text())
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("kind") == "translator"
+
+
 def run(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # before torch: no spinning threads
+    if args.kitchen < 0:
+        raise ConfigError(f"--kitchen must be >= 0, got {args.kitchen}")
+    translators = [r for r in args.runs if _is_translator(r)]
+    others = [r for r in args.runs if r not in translators]
+    root = None if args.no_natsgld else _natsgld_root(args.natsgld)
+    tables: dict[str, Any] = {}
+    if translators:
+        from ltlkit.neural.translation.evaluate import translator_rows
+
+        for r in translators:
+            tables[r] = translator_rows(r, natsgld=root, kitchen=args.kitchen)
+    if not others:
+        if args.json:
+            print(json.dumps({"rows": [], "ltl_rows": [], "runs": [], "natsgld": [],
+                              "translator": tables}, indent=2, sort_keys=True, default=str))
+        else:
+            _print_translators(tables)
+        return 0
     from ltlkit.neural.reports import (
         benchmark_rows,
         compare_runs,
@@ -58,9 +97,8 @@ def run(args: argparse.Namespace) -> int:
         natsgld_ltl_eval,
     )
 
-    rows = compare_runs(args.runs)
+    rows = compare_runs(others)
     bench = benchmark_rows(rows)
-    root = None if args.no_natsgld else _natsgld_root(args.natsgld)
     natsgld = []
     if root is not None:
         for row in rows:
@@ -69,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     if args.json:
         runs = [{k: v for k, v in r.items() if k != "benchmark"} for r in rows]
         print(json.dumps({"rows": bench["rows"], "ltl_rows": bench["ltl"], "runs": runs,
-                          "natsgld": natsgld}, indent=2, sort_keys=True, default=str))
+                          "natsgld": natsgld, "translator": tables}, indent=2, sort_keys=True,
+                         default=str))
         return 0
     if bench["rows"] or bench["ltl"]:
         print(format_benchmark(bench))
@@ -78,4 +117,17 @@ def run(args: argparse.Namespace) -> int:
     for result in natsgld:
         print()
         print(format_natsgld(result))
+    if tables:
+        print()
+        _print_translators(tables)
     return 0
+
+
+def _print_translators(tables: dict[str, Any]) -> None:
+    from ltlkit.neural.translation.evaluate import format_rows
+
+    for i, (name, rows) in enumerate(tables.items()):
+        if i:
+            print()
+        print(f"translator run {name}")
+        print(format_rows(rows))
