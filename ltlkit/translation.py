@@ -10,9 +10,13 @@ proposition names. The pipeline (:mod:`ltlkit.neural.translation.pipeline`): spa
 places or objects (exact and fuzzy matches of names and aliases, then a small tagger) →
 grounding (MiniLM similarity; a span that grounds nowhere raises
 :class:`~ltlkit.errors.GroundingError`, or with ``strict=False`` is left in
-``Translation.ungrounded`` with ``formula`` None) → a small seq2seq transformer decodes the
-lifted formula over placeholders through the grammar constraint, so every output is a valid
-formula → substitution and Spot simplification.
+``Translation.ungrounded`` with ``formula`` None) → the lifted formula over placeholders: a
+formula ranker (a small model trained on the frozen MiniLM's word-piece states) picks among
+the run's training formulas over that many placeholders, and a small seq2seq transformer,
+decoding through the grammar constraint, answers where the ranker is not confident enough
+(``Translator(confidence=...)``; by default the ranker always answers when it has a formula
+over those placeholders) → substitution and Spot simplification. Every output is a valid
+formula.
 
 The model is a translator run (``ltlkit train translator --out RUN``); without ``model`` a
 default one is trained once (about a minute or two, with a progress bar) and cached under
