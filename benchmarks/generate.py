@@ -19,6 +19,10 @@ turns the guided refinement off (the comparison: same model, same episodes). Las
 
     python benchmarks/generate.py --model RUN [--ltl RUN] [--episodes N] [--samples 16]
                                   [--refine-steps 10] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
+                                  [--split val|test]
+
+``--split val`` runs the validation episodes instead (the split for choices: refinement's
+settings were chosen there); the test split is for the one run at the end.
 """
 from __future__ import annotations
 
@@ -31,25 +35,25 @@ from collections import Counter, defaultdict
 
 import numpy as np
 
-from ltlkit.errors import FormulaError, InfeasibleError
+from ltlkit.errors import FormulaError, GroundingError, InfeasibleError
 from ltlkit.generation import SOURCES, generate
 
 VMAX, AMAX, DT = 0.8, 6.0, 0.1  # the README kitchen table's bounds
 
 
-def _episodes(run: str, n: int | None) -> list:
+def _episodes(run: str, n: int | None, split: str = "test") -> list:
     from ltlkit.neural.training.experiment import read_run
     from ltlkit.neural.training.run_data import build_data
 
     cfg, _ = read_run(run)
-    test = build_data(cfg, progress=False).samples["test"]
-    test = [s for s in test if s.trajectory is not None]
-    return test[:n] if n else test
+    chosen = build_data(cfg, progress=False).samples[split]
+    chosen = [s for s in chosen if s.trajectory is not None]
+    return chosen[:n] if n else chosen
 
 
 def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
         samples: int = 16, refine_steps: int = 10, vmax: float = VMAX, amax: float = AMAX,
-        dt: float = DT) -> dict:
+        dt: float = DT, split: str = "test") -> dict:
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
 
@@ -57,8 +61,8 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     assert opened is not None
     translator = ModelBundle.open(ltl).translator if ltl else None  # type: ignore[union-attr]
     bundle = ModelBundle(opened.generator, translator)
-    episodes = _episodes(model, n_episodes)
-    print(f"models: {bundle}; {len(episodes)} test episodes; load average "
+    episodes = _episodes(model, n_episodes, split)
+    print(f"models: {bundle}; {len(episodes)} {split} episodes; load average "
           f"{os.getloadavg()[0]:.2f}")
     sources: Counter[str] = Counter()
     ade: dict[str, list[float]] = defaultdict(list)
@@ -77,8 +81,10 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             g = generate(ep.instruction, workspace=ep.workspace, start=demo[0],
                          n_samples=samples, vmax=vmax, amax=amax, dt=dt, model=bundle,
                          refine_steps=refine_steps)
-        except (InfeasibleError, FormulaError) as exc:  # no trajectory, or a formula that
-            sources["none"] += 1  # names a proposition this layout lacks (so: not the gold)
+        except (InfeasibleError, FormulaError, GroundingError) as exc:
+            # no trajectory, a formula naming a proposition this layout lacks, or (a layout
+            # without the kitchen's vocabulary) an instruction translate cannot ground
+            sources["none"] += 1
             print(f"{ep.task:<20} none: {str(exc).splitlines()[0]}")
             continue
         seconds.append(time.perf_counter() - t0)
@@ -125,7 +131,7 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     per = total / max(certified, 1)
     print(f"seconds per certified trajectory: {per:.3f} (median call "
           f"{statistics.median(seconds) if seconds else float('nan'):.3f})")
-    return {"benchmark": "generate", "model": str(model), "episodes": n_ep,
+    return {"benchmark": "generate", "model": str(model), "split": split, "episodes": n_ep,
             "samples": samples, "refine_steps": refine_steps,
             "vmax": vmax, "amax": amax, "dt": dt, "sources": dict(sources),
             "raw_satisfied_pct": round(100 * raw / max(drawn, 1), 1),
@@ -150,6 +156,8 @@ if __name__ == "__main__":
     p.add_argument("--vmax", type=float, default=VMAX)
     p.add_argument("--amax", type=float, default=AMAX)
     p.add_argument("--dt", type=float, default=DT)
+    p.add_argument("--split", choices=("val", "test"), default="test",
+                   help="val for choices (tuning), test once at the end (default)")
     a = p.parse_args()
     print(json.dumps(run(a.model, a.ltl, a.episodes, a.samples, a.refine_steps, a.vmax,
-                         a.amax, a.dt)))
+                         a.amax, a.dt, a.split)))
