@@ -358,51 +358,72 @@ def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
 MAX_REFINE_STEPS = 200
 
 
+#: the most a ``"refined"`` result may move from its raw sample: mean per-step distance, in
+#: workspace units (the kitchen is the unit square). A refinement moves a sample by less than
+#: the generator's own error (its ADE to the demonstrations is 0.07-0.08 on held-out layouts)
+#: and a quarter of the kitchen's smallest region widths (about 0.2); a sample that would
+#: have to move further is not the generator's proposal corrected but something else, and
+#: goes on to the repair and blending stages (``"blended"`` reports the plan's weight).
+REFINE_MAX_DISPLACEMENT = 0.05
+#: the exact robustness (workspace units) a refined sample must reach before the Monitor
+#: checks it: its points then sit this far inside the regions it must reach and outside
+#: those it must avoid, not on a border where the labelling flips
+REFINE_MARGIN = 0.01
+
+
 def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
              counts: dict[str, int], timings: dict[str, float], reasons: list[str]
              ) -> tuple[_Found | None, np.ndarray | None, np.ndarray]:
-    """Guided refinement: projected-gradient steps on the satisfaction surrogate from each
-    smoothed sample, inside the bounds; the moved samples are smoothed exactly and checked.
-    Returns the verified one closest to its raw sample, the moved samples (before the exact
-    smoothing; candidates for repair and blending) and their indices in ``samples``."""
+    """Guided refinement of every smoothed sample at once
+    (:func:`ltlkit.neural.evaluation.surrogate.refine`): line-searched steps on the
+    satisfaction surrogate inside the bounds (exact per-axis box bounds, so no smoothing
+    after), at most :data:`REFINE_MAX_DISPLACEMENT` from the raw sample; it stops at the
+    first step where the Monitor certifies one. Returns the certified one closest to its raw
+    sample, the moved samples (candidates for repair and blending) and their indices in
+    ``samples``."""
     from ltlkit.monitor import Monitor
-    from ltlkit.synthesis import Smoother
+    from ltlkit.synthesis.smoother import motion_stats
 
     try:
         from ltlkit.neural.evaluation.surrogate import Surrogate, refine
     except ImportError as exc:  # the neural extra (torch) is optional
         reasons.append(f"refine: the surrogate needs torch ({exc}); skipped")
         return None, None, np.zeros(0, dtype=int)
+    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
+
+    def accept(points: np.ndarray) -> np.ndarray:  # (m, T, d) -> (m,)
+        speed, accel = motion_stats(points, job.dt)
+        inside = (speed <= job.vmax * (1 + 1e-12)) & (accel <= job.amax * (1 + 1e-12))
+        return monitor.check_batch(job.ws.label(points)).satisfied & inside
+
     t0 = time.perf_counter()
     try:
         result = refine(smoothed, Surrogate(job.formula, job.ws), dt=job.dt, vmax=job.vmax,
-                        amax=job.amax, steps=steps)
+                        amax=job.amax, steps=steps, margin=REFINE_MARGIN, origin=samples,
+                        max_displacement=REFINE_MAX_DISPLACEMENT, accept=accept)
     finally:
         timings["refine"] = time.perf_counter() - t0
     moved = np.flatnonzero(result.moved)
     counts["refined"] = len(moved)
+    counts["refine_steps"] = result.steps
+    assert result.accepted is not None  # accept was given
+    ok = result.accepted & (result.displacement <= REFINE_MAX_DISPLACEMENT)
+    counts["satisfied_refined"] = int(ok.sum())
     if len(moved) == 0:
         reasons.append("refine: every sample already clears the surrogate's margin; nothing "
                        "to refine")
-        counts["satisfied_refined"] = 0
         return None, None, moved
     candidates = result.points[moved]  # (m, T, d)
-    t1 = time.perf_counter()
-    exact = Smoother(samples.shape[1], job.dt, job.vmax, job.amax).project(candidates)
-    points = np.asarray(exact.points)  # (m, T, d)
-    ok = Monitor(job.formula, job.semantics, aps=job.ws.aps).check_batch(
-        job.ws.label(points)).satisfied
-    timings["refine"] += time.perf_counter() - t1
-    counts["satisfied_refined"] = int(ok.sum())
     if not ok.any():
-        reasons.append(f"refine: {len(moved)} samples took up to {steps} surrogate steps; none "
-                       f"satisfied {job.formula} after smoothing")
+        far = int((result.displacement[moved] > REFINE_MAX_DISPLACEMENT).sum())
+        reasons.append(f"refine: {len(moved)} samples took up to {result.steps} surrogate "
+                       f"steps; none certified within {REFINE_MAX_DISPLACEMENT:g} of its raw "
+                       f"sample ({far} stopped at that bound)")
         return None, candidates, moved
-    dist = np.linalg.norm(points - samples[moved], axis=-1).mean(axis=-1)  # (m,)
-    best = int(np.argmin(np.where(ok, dist, np.inf)))
-    status = exact.statuses[best] if len(exact.statuses) > best else exact.status
-    return _Found(Trajectory(points[best], dt=job.dt), "refined", 0, (f"osqp:{status}",),
-                  displacement=float(dist[best])), candidates, moved
+    best = int(np.argmin(np.where(ok, result.displacement, np.inf)))
+    return _Found(Trajectory(result.points[best], dt=job.dt), "refined", 0,
+                  ("refine:box-clamp",), displacement=float(result.displacement[best])), \
+        candidates, moved
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:

@@ -75,11 +75,24 @@ def test_samples_that_miss_the_goal_are_repaired_or_replanned():
 
 def test_samples_that_smoothing_breaks_are_repaired_keep_in_cell():
     # the exact plan satisfies as drawn; bounds this tight make the smoother cut a corner,
-    # and keep-in-cell repair restores it
-    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1)
+    # and keep-in-cell repair restores it (refinement off: it runs first, see below)
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1,
+                 refine_steps=0)
     assert g.counts["satisfied_raw"] == 16 and g.counts["satisfied_smoothed"] == 0
     assert g.source == "repaired" and g.counts["repair_tries"] >= 1
     assert g.blend_weight is None and "blend_weight_pct" not in g.counts
+    _check_certified(g)
+
+
+def test_samples_that_smoothing_breaks_are_refined_back_before_repair():
+    # the same corner cut: guided refinement (tried before repair) pushes the smoothed samples
+    # back inside, a little, without leaving the bounds
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1)
+    assert g.counts["satisfied_smoothed"] == 0
+    assert g.source == "refined" and g.counts["repair_tries"] == 0
+    assert 0 < g.displacement <= REFINE_MAX_DISPLACEMENT
     _check_certified(g)
 
 

@@ -22,8 +22,8 @@ gradients. The robustness is in workspace units (a signed distance), so a margin
 centimetres means "inside by that much". Other semantics (``lasso``, ``rv``) are not modelled:
 there the surrogate is a guide only, and the Monitor alone decides.
 
-:func:`refine` takes projected-gradient steps on it: ascend the robustness of the samples that
-are below ``margin``, then map each sample back into the velocity and acceleration bounds.
+:func:`refine` (:mod:`ltlkit.neural.evaluation.refinement`, re-exported here) takes
+line-searched, time-smoothed gradient steps on it inside the velocity and acceleration bounds.
 """
 from __future__ import annotations
 
@@ -32,13 +32,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
 import torch
 from torch import Tensor
 
 from ltlkit.errors import ConfigError, FormulaError
 from ltlkit.formula import Formula
 from ltlkit.grammar.ast import Atom, Binary, Bounded, Const, NextN, Node, Unary
+from ltlkit.neural.evaluation.refinement import Refinement, clamp_to_bounds, refine
 from ltlkit.workspace import Workspace
 
 __all__ = ["BIG", "Refinement", "Surrogate", "clamp_to_bounds", "refine"]
@@ -94,12 +94,20 @@ class Surrogate:
             out[ap] = dists[0] if len(dists) == 1 else torch.stack(dists, -1).amax(-1)
         return out
 
-    def trace(self, points: Tensor) -> Tensor:
-        """Robustness ``(B, T)`` of the formula at every step (the suffix from step t)."""
+    def trace(self, points: Tensor, *, temperature: float | None = None) -> Tensor:
+        """Robustness ``(B, T)`` of the formula at every step (the suffix from step t);
+        ``temperature`` overrides the surrogate's for this call (0: exact)."""
         dim = self.workspace.dim if self.workspace is not None else points.shape[-1]
         if points.ndim != 3 or points.shape[-1] != dim:
             raise ConfigError(f"points must be (B, T, {dim}), got {tuple(points.shape)}")
-        return self._eval(self.atoms(points))
+        if temperature is None:
+            return self._eval(self.atoms(points))
+        kept = self.temperature
+        self.temperature = float(temperature)
+        try:
+            return self._eval(self.atoms(points))
+        finally:
+            self.temperature = kept
 
     def trace_from_atoms(self, atoms: dict[str, Tensor]) -> Tensor:
         """Robustness ``(B, T)`` from proposition signals ``(B, T)`` (:meth:`atoms`, perhaps
@@ -107,9 +115,10 @@ class Surrogate:
         the geometry)."""
         return self._eval(atoms)
 
-    def robustness(self, points: Tensor) -> Tensor:
-        """Robustness ``(B,)`` of each trajectory ``(B, T, d)``: > 0 reads satisfied."""
-        return self.trace(points)[:, 0]
+    def robustness(self, points: Tensor, *, temperature: float | None = None) -> Tensor:
+        """Robustness ``(B,)`` of each trajectory ``(B, T, d)``: > 0 reads satisfied
+        (``temperature`` as in :meth:`trace`)."""
+        return self.trace(points, temperature=temperature)[:, 0]
 
     __call__ = robustness
 
@@ -246,75 +255,3 @@ def _signed_distance(points: Tensor, r: _RegionTensors) -> Tensor:
         return r.radius - torch.sqrt(((points - c) ** 2).sum(-1) + 1e-12)
     A, b = r.A.to(points), r.b.to(points)
     return (b - points @ A.T).amin(-1)  # (B, T, m) -> (B, T)
-
-
-# -- guided refinement ---------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Refinement:
-    """What :func:`refine` returns: the refined points ``(B, T, d)``, the robustness before and
-    after ``(B,)``, whether each sample moved, its mean per-step distance to its input
-    (``displacement``, workspace units), and the steps taken."""
-
-    points: np.ndarray
-    before: np.ndarray
-    after: np.ndarray
-    moved: np.ndarray
-    displacement: np.ndarray
-    steps: int
-
-
-def clamp_to_bounds(x: Tensor, *, dt: float, vmax: float, amax: float) -> Tensor:
-    """Points ``(B, T, d)`` mapped into the per-axis (box) bounds, the start kept: each step's
-    velocity is the previous one plus the clamped change (``|Δv| <= amax·dt``), clamped to
-    ``|v| <= vmax``, and integrated from ``x[:, 0]``. A trajectory already inside the bounds is
-    returned unchanged."""
-    v = torch.diff(x, dim=1) / dt  # (B, T-1, d)
-    out = [v[:, 0].clamp(-vmax, vmax)]
-    dv = amax * dt
-    for t in range(1, v.shape[1]):
-        change = (v[:, t] - out[-1]).clamp(-dv, dv)
-        out.append((out[-1] + change).clamp(-vmax, vmax))
-    vel = torch.stack(out, dim=1)  # (B, T-1, d)
-    return torch.cat([x[:, :1], x[:, :1] + torch.cumsum(vel * dt, dim=1)], dim=1)
-
-
-def refine(points: np.ndarray, surrogate: Surrogate, *, dt: float, vmax: float, amax: float,
-           steps: int = 10, step_size: float = 0.03, margin: float = 0.02) -> Refinement:
-    """Projected-gradient ascent of the surrogate robustness on samples ``(B, T, d)``.
-
-    Each step moves every sample whose robustness is below ``margin`` along its gradient,
-    normalised so that its most moved point travels ``step_size``, with the start point fixed,
-    then maps it back into the velocity and acceleration bounds (:func:`clamp_to_bounds`).
-    Samples at or above ``margin`` are left as they are. Stops early once every sample is.
-    """
-    if isinstance(steps, bool) or not isinstance(steps, int) or steps < 0:
-        raise ConfigError(f"steps must be an integer >= 0, got {steps!r}")
-    raw = torch.as_tensor(np.asarray(points, dtype=float), dtype=torch.float64)
-    x = raw.clone()
-    with torch.no_grad():
-        before = surrogate(x)
-    moved = torch.zeros(x.shape[0], dtype=torch.bool)
-    taken = 0
-    for _ in range(steps):
-        x.requires_grad_(True)
-        rho = surrogate(x)  # (B,)
-        active = rho.detach() < margin  # (B,)
-        if not active.any():
-            x = x.detach()
-            break
-        (grad,) = torch.autograd.grad(rho[active].sum(), x)
-        with torch.no_grad():
-            prev = x.detach()
-            grad[:, 0] = 0.0  # the robot is where it is
-            scale = grad.abs().amax(dim=(1, 2), keepdim=True).clamp_min(1e-12)  # (B, 1, 1)
-            stepped = clamp_to_bounds(prev + step_size * grad / scale, dt=dt, vmax=vmax,
-                                      amax=amax)
-            x = torch.where(active[:, None, None], stepped, prev)
-        moved |= active
-        taken += 1
-    x = x.detach()
-    with torch.no_grad():
-        after = surrogate(x)
-    disp = torch.linalg.vector_norm(x - raw, dim=-1).mean(-1)  # (B,)
-    return Refinement(x.numpy(), before.numpy(), after.numpy(), moved.numpy(), disp.numpy(),
-                      taken)
