@@ -18,7 +18,7 @@ certified trajectory. Every certificate is re-verified independently. ``--refine
 turns the guided refinement off (the comparison: same model, same episodes). Last line: JSON.
 
     python benchmarks/generate.py --model RUN [--ltl RUN] [--episodes N] [--samples 16]
-                                  [--refine-steps 10] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
+                                  [--refine-steps 40] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
                                   [--split val|test]
 
 ``--split val`` runs the validation episodes instead (the split for choices: refinement's
@@ -52,7 +52,7 @@ def _episodes(run: str, n: int | None, split: str = "test") -> list:
 
 
 def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
-        samples: int = 16, refine_steps: int = 10, vmax: float = VMAX, amax: float = AMAX,
+        samples: int = 16, refine_steps: int = 40, vmax: float = VMAX, amax: float = AMAX,
         dt: float = DT, split: str = "test") -> dict:
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
@@ -152,7 +152,7 @@ if __name__ == "__main__":
     p.add_argument("--ltl", default=None, help="a trained ltl run folder (default: zero-shot)")
     p.add_argument("--episodes", type=int, default=None, help="only the first N test episodes")
     p.add_argument("--samples", type=int, default=16)
-    p.add_argument("--refine-steps", type=int, default=10)
+    p.add_argument("--refine-steps", type=int, default=40)
     p.add_argument("--vmax", type=float, default=VMAX)
     p.add_argument("--amax", type=float, default=AMAX)
     p.add_argument("--dt", type=float, default=DT)

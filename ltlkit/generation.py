@@ -103,7 +103,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              workspace: Workspace | str | Path | None = None, start: Any = (0.1, 0.1),
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
-             horizon: int = 50, refine_steps: int = 10, session: Any = None,
+             horizon: int = 50, refine_steps: int = 40, session: Any = None,
              start_ms: float | None = None) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
@@ -413,9 +413,12 @@ def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
         reasons.append("refine: every sample already clears the surrogate's margin; nothing "
                        "to refine")
         return None, None, moved
+    # candidates for repair and blending: moved, and still within the bound (one beyond it is
+    # no longer this sample: it must not come back as "repaired")
+    moved = moved[result.displacement[moved] <= REFINE_MAX_DISPLACEMENT]
     candidates = result.points[moved]  # (m, T, d)
     if not ok.any():
-        far = int((result.displacement[moved] > REFINE_MAX_DISPLACEMENT).sum())
+        far = counts["refined"] - len(moved)
         reasons.append(f"refine: {len(moved)} samples took up to {result.steps} surrogate "
                        f"steps; none certified within {REFINE_MAX_DISPLACEMENT:g} of its raw "
                        f"sample ({far} stopped at that bound)")

@@ -43,8 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--dt", type=float, default=0.1, help="time step in seconds (default 0.1)")
     p.add_argument("--semantics", choices=("finite", "lasso", "rv"), default="finite")
     p.add_argument("--samples", type=int, default=16, help="generator samples (default 16)")
-    p.add_argument("--refine-steps", type=int, default=10,
-                   help="guided-refinement gradient steps per sample (default 10; 0: off)")
+    p.add_argument("--refine-steps", type=int, default=40,
+                   help="guided-refinement gradient steps per sample (default 40; 0: off)")
     p.add_argument("--model", help="a trained run directory (default: the cached demo run)")
     p.add_argument("--out", required=True, help="where to write the trajectory (csv/npz/json)")
     p.add_argument("--plot", help="write a plot of the trajectory over the workspace (PNG)")

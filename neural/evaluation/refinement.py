@@ -10,9 +10,13 @@ can. One step, for every sample still active:
    that its largest row moves one unit: a soft max puts almost all of the gradient on one
    step, and a one-step spike is what the acceleration bound cuts off, so the smoothing turns
    it into a bump the bounds let through;
-3. a vectorised line search over ``step_size × LINE_SEARCH`` : each candidate is mapped into the
-   bounds (:func:`clamp_to_bounds`, exact per-axis box bounds) and scored; each sample keeps
-   its best candidate if it raises the score, else it stays and its step size halves.
+3. a vectorised line search over ``step_size × LINE_SEARCH``: each candidate is projected onto
+   the bounds (``projection="smoother"``: the OSQP smoother, one batch, the nearest
+   trajectory within the per-axis bounds; ``"clamp"``: :func:`clamp_to_bounds`) and scored;
+   each sample keeps the shortest candidate whose exact robustness reaches ``margin``, else
+   its best one if that raises the score; if none does it stays and its step size halves
+   (a step size never grows past ``step_size``: a long step overshoots, and overshooting is
+   displacement).
 
 The temperature is annealed geometrically from ``temperature[0]`` (a smooth, far-reaching
 guide) to ``temperature[1]`` (close to the exact robustness). A sample is *done* once its exact
@@ -29,12 +33,15 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 import torch
 from torch import Tensor
 
 from ltlkit.errors import ConfigError
+
+Projection = Literal["smoother", "clamp"]
 
 __all__ = ["LINE_SEARCH", "Refinement", "clamp_to_bounds", "refine"]
 
@@ -116,9 +123,10 @@ def _schedule(temperature: tuple[float, float], steps: int) -> list[float]:
 
 def refine(points: np.ndarray, surrogate: object, *, dt: float, vmax: float, amax: float,
            steps: int = 10, step_size: float = 0.03, margin: float = 0.02,
-           temperature: tuple[float, float] = (0.05, 0.005), smooth_steps: float = 2.0,
+           temperature: tuple[float, float] = (0.01, 0.001), smooth_steps: float = 2.0,
            origin: np.ndarray | None = None, max_displacement: float | None = None,
-           accept: Callable[[np.ndarray], np.ndarray] | None = None) -> Refinement:
+           accept: Callable[[np.ndarray], np.ndarray] | None = None,
+           projection: Projection = "smoother") -> Refinement:
     """Refine samples ``(B, T, d)`` on ``surrogate`` (see the module docstring).
 
     ``origin`` (default: ``points``) is what ``displacement`` and ``max_displacement`` are
@@ -127,6 +135,8 @@ def refine(points: np.ndarray, surrogate: object, *, dt: float, vmax: float, ama
     accepts a done sample.
     """
     _check(steps, temperature, max_displacement)
+    if projection not in ("smoother", "clamp"):
+        raise ConfigError(f"projection must be 'smoother' or 'clamp', got {projection!r}")
     start = torch.as_tensor(np.asarray(points, dtype=float), dtype=torch.float64)
     raw = start if origin is None else torch.as_tensor(np.asarray(origin, dtype=float),
                                                         dtype=torch.float64)
@@ -140,12 +150,15 @@ def refine(points: np.ndarray, surrogate: object, *, dt: float, vmax: float, ama
     moved = torch.zeros_like(done)
     rate = torch.full((x.shape[0],), float(step_size), dtype=torch.float64)  # (B,)
     kernel = _kernel(smooth_steps)
+    project = _projector(projection, x.shape[1], dt, vmax, amax)
     taken = 0
     for tau in _schedule(temperature, steps):
         if not active.any():
             break
         idx = torch.nonzero(active).flatten()
-        x_new, rate_new = _step(surrogate, x[idx], rate[idx], tau, kernel, dt, vmax, amax)
+        x_new, rate_new = _step(surrogate, x[idx], rate[idx], tau, kernel, project, margin,
+                                exact)
+        rate_new = rate_new.clamp_max(step_size)  # no growth: a long step overshoots
         x[idx], rate[idx] = x_new, rate_new
         moved[idx] = True
         taken += 1
@@ -177,10 +190,30 @@ def _scorer(surrogate: object, tau: float) -> Callable[[Tensor], Tensor]:
     return score
 
 
+def _projector(kind: Projection, T: int, dt: float, vmax: float, amax: float
+               ) -> Callable[[Tensor], Tensor]:
+    """Points ``(B, T, d)`` into the bounds: the exact Euclidean projection (the OSQP
+    :class:`~ltlkit.synthesis.Smoother`, one batch: the nearest trajectory within the bounds,
+    so a local correction stays local) or :func:`clamp_to_bounds` (velocities clamped and
+    integrated: a clamp at one step shifts every later point)."""
+    if kind == "clamp":
+        return lambda x: clamp_to_bounds(x, dt=dt, vmax=vmax, amax=amax)
+    from ltlkit.synthesis import Smoother
+
+    smoother = Smoother(T, dt, vmax, amax)
+
+    def project(x: Tensor) -> Tensor:
+        return torch.as_tensor(np.asarray(smoother.project(x.numpy()).points), dtype=x.dtype)
+    return project
+
+
 def _step(surrogate: object, x: Tensor, rate: Tensor, tau: float, kernel: Tensor | None,
-          dt: float, vmax: float, amax: float) -> tuple[Tensor, Tensor]:
-    """One line-searched step of ``m`` samples ``(m, T, d)`` at temperature ``tau``; returns
-    the new points and per-sample step sizes ``(m,)``."""
+          project: Callable[[Tensor], Tensor], margin: float,
+          exact: Callable[[Tensor], Tensor]) -> tuple[Tensor, Tensor]:
+    """One line-searched step of ``m`` samples ``(m, T, d)`` at temperature ``tau``: the
+    shortest candidate step whose exact robustness reaches ``margin``, else the candidate
+    with the best soft robustness if it gains; returns the new points and per-sample step
+    sizes ``(m,)``."""
     score = _scorer(surrogate, tau)
     x = x.detach().requires_grad_(True)
     rho = score(x)  # (m,)
@@ -195,11 +228,12 @@ def _step(surrogate: object, x: Tensor, rate: Tensor, tau: float, kernel: Tensor
         m, L = x.shape[0], len(LINE_SEARCH)
         sizes = rate[None, :] * factors[:, None]  # (L, m)
         tries = x.detach()[None] + sizes[..., None, None] * direction[None]  # (L, m, T, d)
-        tries = clamp_to_bounds(tries.reshape(L * m, *x.shape[1:]), dt=dt, vmax=vmax,
-                                amax=amax)
+        tries = project(tries.reshape(L * m, *x.shape[1:]))
         scores = score(tries).reshape(L, m)  # (L, m)
-        best = scores.argmax(0)  # (m,)
-        gain = scores[best, torch.arange(m)] > rho.detach()
+        reach = exact(tries).reshape(L, m) >= margin  # (L, m)
+        first = reach.to(torch.int8).argmax(0)  # (m,) the shortest step that reaches
+        best = torch.where(reach.any(0), first, scores.argmax(0))  # (m,)
+        gain = (scores[best, torch.arange(m)] > rho.detach()) | reach.any(0)
         picked = tries.reshape(L, m, *x.shape[1:])[best, torch.arange(m)]  # (m, T, d)
         new_x = torch.where(gain[:, None, None], picked, x.detach())
         new_rate = torch.where(gain, sizes[best, torch.arange(m)], rate / 2)
