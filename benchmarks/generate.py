@@ -36,7 +36,7 @@ from collections import Counter, defaultdict
 import numpy as np
 
 from ltlkit.errors import FormulaError, GroundingError, InfeasibleError
-from ltlkit.generation import SOURCES, generate
+from ltlkit.generation import REFINE_MAX_DISPLACEMENT, SOURCES, generate
 
 VMAX, AMAX, DT = 0.8, 6.0, 0.1  # the README kitchen table's bounds
 
@@ -49,6 +49,22 @@ def _episodes(run: str, n: int | None, split: str = "test") -> list:
     chosen = build_data(cfg, progress=False).samples[split]
     chosen = [s for s in chosen if s.trajectory is not None]
     return chosen[:n] if n else chosen
+
+
+def _warm_up(episodes: list, bundle: object, vmax: float, amax: float, dt: float) -> None:
+    """One call outside the clock per formula path (the embedder, torch, Spot; and for a layout
+    without the kitchen's vocabulary the translate pipeline, whose first call imports
+    sentence-transformers, about 4 s): one-time costs a long-running process pays once."""
+    from ltlkit.workspace import Workspace
+
+    kitchen = set(Workspace.kitchen().aps)
+    other = next((e for e in episodes if not set(e.workspace.aps) <= kitchen), None)
+    for ep in [episodes[0]] + ([other] if other is not None else []):
+        try:
+            generate(ep.instruction, workspace=ep.workspace, n_samples=2, model=bundle,
+                     vmax=vmax, amax=amax, dt=dt)
+        except (InfeasibleError, FormulaError, GroundingError):
+            pass  # warmed all the same
 
 
 def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
@@ -69,8 +85,9 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     disc: dict[str, list[float]] = defaultdict(list)
     weights, seconds = [], []
     raw = smoothed = refined = drawn = certified = correct = 0
-    generate(episodes[0].instruction, workspace=episodes[0].workspace, n_samples=2,
-             model=bundle, vmax=vmax, amax=amax, dt=dt)  # warm-up: embedder, torch, Spot
+    with_samples = neural_with_samples = 0  # episodes where the generator drew samples
+    moved: list[float] = []  # refined results' displacement from their raw samples
+    _warm_up(episodes, bundle, vmax, amax, dt)
     t_all = time.perf_counter()
     print(f"{'task':<20} {'gold?':>5} {'source':<10} {'w':>4} {'ADE':>6} {'D':>5} "
           f"{'raw':>6} {'smooth':>6} {'refined':>7} {'s':>5}")
@@ -107,6 +124,10 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
         raw, smoothed = raw + n["satisfied_raw"], smoothed + n["satisfied_smoothed"]
         refined += n.get("satisfied_refined", 0)
         drawn += n["samples"]
+        with_samples += n["samples"] > 0
+        neural_with_samples += n["samples"] > 0 and g.source in ("generator", "refined")
+        if g.displacement is not None and g.source == "refined":
+            moved.append(g.displacement)
         w = "-" if g.blend_weight is None else f"{g.blend_weight:.1f}"
         print(f"{ep.task:<20} {'yes' if is_gold else 'NO':>5} {g.source:<10} {w:>4} {a:6.3f} "
               f"{'-' if d is None else f'{d[0]:.2f}':>5} {n['satisfied_raw']:>3}/{n['samples']:<2} "
@@ -128,6 +149,13 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     print(f"certified outputs from generator or refined: {neural}/{n_ep} = "
           f"{100 * neural / n_ep:.1f}%; certified: {certified}/{n_ep}; formula correct: "
           f"{correct}/{n_ep} = {100 * correct / n_ep:.1f}%")
+    print(f"  of the certified: {neural}/{certified} = {100 * neural / max(certified, 1):.1f}%; "
+          f"of the episodes where the generator drew samples (a task template; none for a "
+          f"translated formula): {neural_with_samples}/{with_samples} = "
+          f"{100 * neural_with_samples / max(with_samples, 1):.1f}%")
+    if moved:
+        print(f"refined displacement from the raw sample: median {statistics.median(moved):.3f},"
+              f" max {max(moved):.3f} (bound {REFINE_MAX_DISPLACEMENT:g})")
     per = total / max(certified, 1)
     print(f"seconds per certified trajectory: {per:.3f} (median call "
           f"{statistics.median(seconds) if seconds else float('nan'):.3f})")
@@ -138,6 +166,9 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             "smoothed_satisfied_pct": round(100 * smoothed / max(drawn, 1), 1),
             "neural_source_pct": round(100 * neural / n_ep, 1),
             "certified_pct": round(100 * certified / n_ep, 1),
+            "neural_of_certified_pct": round(100 * neural / max(certified, 1), 1),
+            "neural_with_samples": [neural_with_samples, with_samples],
+            "refined_displacement_max": round(max(moved), 4) if moved else None,
             "formula_correct_pct": round(100 * correct / n_ep, 1),
             "ade_by_source": {k: round(float(np.nanmean(v)), 4) for k, v in ade.items()},
             "disc_by_source": {k: round(statistics.mean(v), 3) for k, v in disc.items() if v},

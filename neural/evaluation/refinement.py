@@ -199,11 +199,19 @@ def _projector(kind: Projection, T: int, dt: float, vmax: float, amax: float
     if kind == "clamp":
         return lambda x: clamp_to_bounds(x, dt=dt, vmax=vmax, amax=amax)
     from ltlkit.synthesis import Smoother
+    from ltlkit.synthesis.smoother import motion_stats
 
     smoother = Smoother(T, dt, vmax, amax)
 
     def project(x: Tensor) -> Tensor:
-        return torch.as_tensor(np.asarray(smoother.project(x.numpy()).points), dtype=x.dtype)
+        pts = x.numpy()  # (B, T, d)
+        speed, accel = motion_stats(pts, dt)
+        out = (speed > vmax) | (accel > amax)  # (B,) a feasible one is its own projection
+        if not out.any():
+            return x
+        pts = pts.copy()
+        pts[out] = np.asarray(smoother.project(pts[out]).points)
+        return torch.as_tensor(pts, dtype=x.dtype)
     return project
 
 
