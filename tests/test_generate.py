@@ -67,9 +67,27 @@ def test_good_samples_are_returned_as_generator_output():
 
 def test_samples_that_miss_the_goal_are_repaired_or_replanned():
     # shifted far off the route: no sample visits the onion, so the pipeline must fix it
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.15), **BOUNDS)
     assert g.counts["satisfied_raw"] == 0
     assert g.source in ("refined", "blended", "planner")
+    if g.source == "refined":
+        assert g.displacement <= REFINE_MAX_DISPLACEMENT
+    _check_certified(g)
+
+
+def test_a_refinement_beyond_the_displacement_bound_is_not_called_refined(monkeypatch):
+    # the samples need ~0.02 of correction; with the bound at 0.002 refinement may not
+    # claim them: the result comes from a later stage, which says so
+    import ltlkit.generation as generation
+
+    monkeypatch.setattr(generation, "REFINE_MAX_DISPLACEMENT", 0.002)
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
+    assert g.counts["refined"] >= 1 and g.counts["satisfied_refined"] == 0
+    assert g.source in ("blended", "planner")
+    if g.source == "blended":
+        assert g.blend_weight is not None and g.displacement is not None
     _check_certified(g)
 
 
@@ -100,9 +118,13 @@ def test_samples_off_the_route_are_refined_by_the_surrogate():
     # shifted off the route: no sample satisfies as drawn; a few surrogate steps fix them
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
     assert g.counts["satisfied_raw"] == 0 and g.counts["satisfied_smoothed"] == 0
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
     assert g.source == "refined" and g.blend_weight is None
     assert g.counts["refined"] >= 1 and g.counts["satisfied_refined"] >= 1
-    assert 0 < g.displacement < 0.15  # close to its raw self
+    assert 0 < g.displacement <= REFINE_MAX_DISPLACEMENT  # close to its raw self
+    # one batch, stopped at the first step the Monitor certified one
+    assert 1 <= g.counts["refine_steps"] <= 40
     assert json.loads(json.dumps(g.to_dict()))["displacement"] == round(g.displacement, 4)
     _check_certified(g)
 

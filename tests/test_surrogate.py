@@ -129,3 +129,81 @@ def test_refinement_raises_satisfaction_of_perturbed_plans():
     speed, accel = motion_stats(r.points, 0.1)
     assert np.all(speed <= 1.0 + 1e-9) and np.all(accel <= 8.0 + 1e-9)
     assert np.array_equal(r.points[~r.moved], pts[~r.moved])  # confident samples stay put
+
+
+def _perturbed_plans(spec: str, n: int = 16) -> np.ndarray:
+    """The plan for ``spec`` shifted off its route and smoothed onto vmax 1, amax 8."""
+    from ltlkit.synthesis import Smoother
+
+    base = plan(spec, KITCHEN, (0.1, 0.1), horizon=50).trajectory.points
+    rng = np.random.default_rng(3)
+    raw = base[None] + rng.normal(0, 0.01, (n, *base.shape)) + rng.uniform(-0.08, 0.08,
+                                                                           (n, 1, 2))
+    raw[:, 0] = base[0]
+    return np.asarray(Smoother(50, 0.1, 1.0, 8.0).project(raw).points)
+
+
+def test_refinement_respects_the_displacement_bound():
+    """A sample that would have to move further than ``max_displacement`` from its origin is
+    never accepted; the accepted ones are within it, satisfy the formula and the bounds."""
+    from ltlkit.synthesis.smoother import motion_stats
+
+    spec = "F (onion & F cutting_board) & G !stove"
+    pts = _perturbed_plans(spec)
+    monitor = Monitor(spec, "finite", aps=KITCHEN.aps)
+    seen: list[int] = []
+
+    def accept(p: np.ndarray) -> np.ndarray:
+        seen.append(len(p))
+        return monitor.check_batch(KITCHEN.label(p)).satisfied
+
+    for bound in (0.004, 0.03):
+        r = refine(pts, Surrogate(spec, KITCHEN), dt=0.1, vmax=1.0, amax=8.0, steps=40,
+                   max_displacement=bound, accept=accept)
+        assert r.accepted is not None and r.done is not None
+        assert np.all(r.displacement[r.accepted] <= bound)
+        ok = monitor.check_batch(KITCHEN.label(r.points)).satisfied
+        assert np.all(ok[r.accepted])
+        speed, accel = motion_stats(r.points, 0.1)
+        assert np.all(speed <= 1.0 + 1e-9) and np.all(accel <= 8.0 + 1e-9)
+        # past the bound a sample stops moving: at most one step beyond it
+        assert np.all(r.displacement[r.moved] <= bound + 0.1)
+        if bound == 0.03:
+            assert r.accepted.any()  # a few steps suffice for these
+
+
+def test_refinement_stops_at_the_first_step_the_check_accepts():
+    spec = "F (onion & F cutting_board) & G !stove"
+    pts = _perturbed_plans(spec)
+    surrogate = Surrogate(spec, KITCHEN)
+    free = refine(pts, surrogate, dt=0.1, vmax=1.0, amax=8.0, steps=40)
+    first = refine(pts, surrogate, dt=0.1, vmax=1.0, amax=8.0, steps=40,
+                   accept=lambda p: np.ones(len(p), dtype=bool))
+    assert first.accepted is not None and first.accepted.any()
+    assert first.steps <= free.steps
+    # every done sample reached the margin in exact robustness (temperature 0)
+    exact = surrogate.robustness(torch.as_tensor(first.points), temperature=0.0).numpy()
+    assert first.done is not None and np.all(exact[first.done] >= 0.02 - 1e-12)
+
+
+def test_temperature_override_matches_a_surrogate_built_at_it():
+    pts = torch.as_tensor(random_walks(np.random.default_rng(5), 6))
+    spec = "F (onion & F cutting_board) & G !stove"
+    warm = Surrogate(spec, KITCHEN, temperature=0.05)
+    for tau in (0.0, 0.003):
+        want = Surrogate(spec, KITCHEN, temperature=tau)(pts)
+        assert torch.allclose(warm.robustness(pts, temperature=tau), want)
+    assert warm.temperature == 0.05  # the override is for that call only
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"steps": -1}, "steps must be an integer"),
+    ({"temperature": (0.01,)}, "temperature must be"),
+    ({"temperature": (0.01, -1.0)}, "temperature must be"),
+    ({"max_displacement": 0.0}, "max_displacement must be"),
+    ({"projection": "qp"}, "projection must be"),
+])
+def test_refine_bad_options_raise_config_error(kwargs, message):
+    pts = random_walks(np.random.default_rng(2), 2)
+    with pytest.raises(ConfigError, match=message):
+        refine(pts, Surrogate("F onion", KITCHEN), dt=0.1, vmax=1.0, amax=8.0, **kwargs)
