@@ -40,6 +40,8 @@ import torch
 from torch import Tensor
 
 from ltlkit.errors import ConfigError
+from ltlkit.synthesis import Smoother
+from ltlkit.synthesis.smoother import motion_stats
 
 Projection = Literal["smoother", "clamp"]
 
@@ -198,9 +200,6 @@ def _projector(kind: Projection, T: int, dt: float, vmax: float, amax: float
     integrated: a clamp at one step shifts every later point)."""
     if kind == "clamp":
         return lambda x: clamp_to_bounds(x, dt=dt, vmax=vmax, amax=amax)
-    from ltlkit.synthesis import Smoother
-    from ltlkit.synthesis.smoother import motion_stats
-
     smoother = Smoother(T, dt, vmax, amax)
 
     def project(x: Tensor) -> Tensor:
