@@ -10,17 +10,20 @@
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
 4. the verified sample closest to the generator's mean is returned (source ``"generator"``);
-   if none verifies, each smoothed sample takes up to ``refine_steps`` projected-gradient
-   steps on the differentiable satisfaction surrogate
-   (:func:`ltlkit.neural.evaluation.surrogate.refine`, inside the velocity and acceleration
-   bounds), is smoothed again exactly and checked by the Monitor: the verified one closest to
-   its raw self is returned (``"refined"``; ``Generation.displacement`` says how far it moved).
-   If none verifies, the repair loop (keep-in-cell constraints,
-   :func:`ltlkit.synthesis.project`) runs on the best samples that satisfy the formula as
-   drawn (``"repaired"``), then the best samples are pulled toward the product-automaton plan
-   (``(1 - w)·sample + w·plan``, the smallest weight that verifies: ``"blended"``, with ``w``
-   in ``Generation.blend_weight``), then the plan itself is smoothed by the repair loop
-   (``"planner"``). A stage that finds nothing (the repair
+   if none verifies, the smoothed samples, all in one batch, take up to ``refine_steps``
+   line-searched steps on the differentiable satisfaction surrogate
+   (:func:`ltlkit.neural.evaluation.surrogate.refine`: gradient smoothed along time,
+   temperature annealed, each step projected onto the velocity and acceleration bounds by the
+   smoother); a sample whose exact robustness reaches :data:`REFINE_MARGIN` is checked by the
+   Monitor at once, and the first step that certifies one ends the refinement: the certified
+   one closest to its raw self is returned (``"refined"``; ``Generation.displacement`` says
+   how far it moved, at most :data:`REFINE_MAX_DISPLACEMENT`: a sample that must move further
+   is not refined but left to the later stages). If none verifies, the repair loop
+   (keep-in-cell constraints, :func:`ltlkit.synthesis.project`) runs on the best samples
+   that satisfy the formula as drawn (``"repaired"``), then the best samples are pulled
+   toward the product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight that
+   verifies: ``"blended"``, with ``w`` in ``Generation.blend_weight``), then the plan itself
+   is smoothed by the repair loop (``"planner"``). A stage that finds nothing (the repair
    loop raising :class:`~ltlkit.errors.InfeasibleError`, say) adds its reason and the next
    stage runs; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each
    stage found. Samples with non-finite points are dropped (and counted in the reasons).
@@ -45,7 +48,8 @@ from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
 
-__all__ = ["BLEND_WEIGHTS", "SOURCES", "Generation", "Source", "generate"]
+__all__ = ["BLEND_WEIGHTS", "REFINE_MARGIN", "REFINE_MAX_DISPLACEMENT", "SOURCES", "Generation",
+           "Source", "generate"]
 
 log = logging.getLogger(__name__)
 
@@ -68,8 +72,9 @@ class Generation:
     ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and, when a
     sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds per stage.
     ``blend_weight`` is the plan's weight ``w`` of a ``"blended"`` result (None otherwise).
-    When refinement ran, ``counts`` also has ``refined`` (samples moved) and
-    ``satisfied_refined`` (of those, verified after smoothing); ``timings["refine"]``.
+    When refinement ran, ``counts`` also has ``refined`` (samples moved),
+    ``satisfied_refined`` (of those, certified within :data:`REFINE_MAX_DISPLACEMENT` when it
+    stopped) and ``refine_steps`` (steps taken); ``timings["refine"]``.
     """
 
     formula: Formula

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, Protocol
 
 import numpy as np
 import torch
@@ -43,9 +43,18 @@ from ltlkit.errors import ConfigError
 from ltlkit.synthesis import Smoother
 from ltlkit.synthesis.smoother import motion_stats
 
+__all__ = ["LINE_SEARCH", "Projection", "Refinement", "Robustness", "clamp_to_bounds", "refine"]
+
+#: how a step is mapped back into the bounds (see :func:`refine`)
 Projection = Literal["smoother", "clamp"]
 
-__all__ = ["LINE_SEARCH", "Refinement", "clamp_to_bounds", "refine"]
+
+class Robustness(Protocol):
+    """What :func:`refine` needs of a surrogate (:class:`~ltlkit.neural.evaluation.surrogate.
+    Surrogate` is one): robustness ``(B,)`` of points ``(B, T, d)`` at a given temperature."""
+
+    def robustness(self, points: Tensor, *, temperature: float | None = None) -> Tensor: ...
+
 
 #: step-size multipliers tried per step (vectorised line search)
 LINE_SEARCH = (0.5, 1.0, 2.0)
@@ -123,7 +132,7 @@ def _schedule(temperature: tuple[float, float], steps: int) -> list[float]:
     return [hi * (lo / hi) ** (k / (steps - 1)) for k in range(steps)]
 
 
-def refine(points: np.ndarray, surrogate: object, *, dt: float, vmax: float, amax: float,
+def refine(points: np.ndarray, surrogate: Robustness, *, dt: float, vmax: float, amax: float,
            steps: int = 10, step_size: float = 0.03, margin: float = 0.02,
            temperature: tuple[float, float] = (0.01, 0.001), smooth_steps: float = 2.0,
            origin: np.ndarray | None = None, max_displacement: float | None = None,
@@ -185,10 +194,10 @@ def refine(points: np.ndarray, surrogate: object, *, dt: float, vmax: float, ama
                       taken, done.numpy(), accepted.numpy() if accept is not None else None)
 
 
-def _scorer(surrogate: object, tau: float) -> Callable[[Tensor], Tensor]:
+def _scorer(surrogate: Robustness, tau: float) -> Callable[[Tensor], Tensor]:
     """Robustness ``(B,)`` of points ``(B, T, d)`` at temperature ``tau``."""
     def score(x: Tensor) -> Tensor:
-        return surrogate.robustness(x, temperature=tau)  # type: ignore[attr-defined,no-any-return]
+        return surrogate.robustness(x, temperature=tau)
     return score
 
 
@@ -214,7 +223,7 @@ def _projector(kind: Projection, T: int, dt: float, vmax: float, amax: float
     return project
 
 
-def _step(surrogate: object, x: Tensor, rate: Tensor, tau: float, kernel: Tensor | None,
+def _step(surrogate: Robustness, x: Tensor, rate: Tensor, tau: float, kernel: Tensor | None,
           project: Callable[[Tensor], Tensor], margin: float,
           exact: Callable[[Tensor], Tensor]) -> tuple[Tensor, Tensor]:
     """One line-searched step of ``m`` samples ``(m, T, d)`` at temperature ``tau``: the
