@@ -75,7 +75,7 @@ class GenerateOptions:
     amax: float = 4.0
     dt: float = 0.1
     semantics: Semantics = "finite"
-    refine_steps: int = 10
+    refine_steps: int = 40
     model: Any = None
 
 

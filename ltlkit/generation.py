@@ -10,17 +10,20 @@
 3. every sample is projected onto the velocity and acceleration bounds (OSQP, one batch) and
    checked by the Monitor (one batch);
 4. the verified sample closest to the generator's mean is returned (source ``"generator"``);
-   if none verifies, each smoothed sample takes up to ``refine_steps`` projected-gradient
-   steps on the differentiable satisfaction surrogate
-   (:func:`ltlkit.neural.evaluation.surrogate.refine`, inside the velocity and acceleration
-   bounds), is smoothed again exactly and checked by the Monitor: the verified one closest to
-   its raw self is returned (``"refined"``; ``Generation.displacement`` says how far it moved).
-   If none verifies, the repair loop (keep-in-cell constraints,
-   :func:`ltlkit.synthesis.project`) runs on the best samples that satisfy the formula as
-   drawn (``"repaired"``), then the best samples are pulled toward the product-automaton plan
-   (``(1 - w)·sample + w·plan``, the smallest weight that verifies: ``"blended"``, with ``w``
-   in ``Generation.blend_weight``), then the plan itself is smoothed by the repair loop
-   (``"planner"``). A stage that finds nothing (the repair
+   if none verifies, the smoothed samples, all in one batch, take up to ``refine_steps``
+   line-searched steps on the differentiable satisfaction surrogate
+   (:func:`ltlkit.neural.evaluation.surrogate.refine`: gradient smoothed along time,
+   temperature annealed, each step projected onto the velocity and acceleration bounds by the
+   smoother); a sample whose exact robustness reaches :data:`REFINE_MARGIN` is checked by the
+   Monitor at once, and the first step that certifies one ends the refinement: the certified
+   one closest to its raw self is returned (``"refined"``; ``Generation.displacement`` says
+   how far it moved, at most :data:`REFINE_MAX_DISPLACEMENT`: a sample that must move further
+   is not refined but left to the later stages). If none verifies, the repair loop
+   (keep-in-cell constraints, :func:`ltlkit.synthesis.project`) runs on the best samples
+   that satisfy the formula as drawn (``"repaired"``), then the best samples are pulled
+   toward the product-automaton plan (``(1 - w)·sample + w·plan``, the smallest weight that
+   verifies: ``"blended"``, with ``w`` in ``Generation.blend_weight``), then the plan itself
+   is smoothed by the repair loop (``"planner"``). A stage that finds nothing (the repair
    loop raising :class:`~ltlkit.errors.InfeasibleError`, say) adds its reason and the next
    stage runs; if nothing verifies, :class:`~ltlkit.errors.InfeasibleError` lists what each
    stage found. Samples with non-finite points are dropped (and counted in the reasons).
@@ -45,7 +48,8 @@ from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
 
-__all__ = ["BLEND_WEIGHTS", "SOURCES", "Generation", "Source", "generate"]
+__all__ = ["BLEND_WEIGHTS", "REFINE_MARGIN", "REFINE_MAX_DISPLACEMENT", "SOURCES", "Generation",
+           "Source", "generate"]
 
 log = logging.getLogger(__name__)
 
@@ -68,8 +72,9 @@ class Generation:
     ``satisfied_smoothed`` (after projection onto the bounds), ``repair_tries`` and, when a
     sample was pulled toward the plan, ``blend_weight_pct``; ``timings`` has seconds per stage.
     ``blend_weight`` is the plan's weight ``w`` of a ``"blended"`` result (None otherwise).
-    When refinement ran, ``counts`` also has ``refined`` (samples moved) and
-    ``satisfied_refined`` (of those, verified after smoothing); ``timings["refine"]``.
+    When refinement ran, ``counts`` also has ``refined`` (samples moved),
+    ``satisfied_refined`` (of those, certified within :data:`REFINE_MAX_DISPLACEMENT` when it
+    stopped) and ``refine_steps`` (steps taken); ``timings["refine"]``.
     """
 
     formula: Formula
@@ -103,7 +108,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              workspace: Workspace | str | Path | None = None, start: Any = (0.1, 0.1),
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
-             horizon: int = 50, refine_steps: int = 10, session: Any = None,
+             horizon: int = 50, refine_steps: int = 40, session: Any = None,
              start_ms: float | None = None, seed: int | None = None) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
@@ -231,9 +236,9 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspa
     if formula is not None:
         spec = Formula.coerce(formula)
         source, task = "given", _task_of(spec)
-    elif not set(ws.aps) <= set(Workspace.kitchen().aps):
-        # not the kitchen's vocabulary (a kitchen layout, v2 episodes included, keeps it): its
-        # 28 task templates do not apply; translate over this workspace
+    elif not _kitchen_vocabulary(ws):
+        # not the kitchen's vocabulary: its 28 task templates do not apply; translate over
+        # this workspace
         from ltlkit.translation import translate
 
         assert instruction is not None
@@ -248,6 +253,15 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspa
         raise FormulaError(f"formula {spec} uses propositions that workspace {ws.name!r} "
                            f"does not define: {', '.join(unknown)}")
     return spec, task, source
+
+
+def _kitchen_vocabulary(ws: Workspace) -> bool:
+    """Whether ``ws`` speaks the kitchen's propositions: each of its propositions is the
+    kitchen's, or names a distractor copy that carries a kitchen proposition (``bowl_2``,
+    true where ``bowl`` is, in a v2 episode layout)."""
+    kitchen = set(Workspace.kitchen().aps)
+    carries = {r.name: set(r.props) for r in ws.regions}
+    return all(ap in kitchen or bool(carries.get(ap, set()) & kitchen) for ap in ws.aps)
 
 
 def _task_of(spec: Formula) -> str | None:
@@ -369,51 +383,75 @@ def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
 MAX_REFINE_STEPS = 200
 
 
+#: the most a ``"refined"`` result may move from its raw sample: mean per-step distance, in
+#: workspace units (the kitchen is the unit square). A refinement moves a sample by less than
+#: the generator's own error (its ADE to the demonstrations is 0.07-0.08 on held-out layouts)
+#: and a quarter of the kitchen's smallest region widths (about 0.2); a sample that would
+#: have to move further is not the generator's proposal corrected but something else, and
+#: goes on to the repair and blending stages (``"blended"`` reports the plan's weight).
+REFINE_MAX_DISPLACEMENT = 0.05
+#: the exact robustness (workspace units) a refined sample must reach before the Monitor
+#: checks it: its points then sit this far inside the regions it must reach and outside
+#: those it must avoid, not on a border where the labelling flips
+REFINE_MARGIN = 0.01
+
+
 def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
              counts: dict[str, int], timings: dict[str, float], reasons: list[str]
              ) -> tuple[_Found | None, np.ndarray | None, np.ndarray]:
-    """Guided refinement: projected-gradient steps on the satisfaction surrogate from each
-    smoothed sample, inside the bounds; the moved samples are smoothed exactly and checked.
-    Returns the verified one closest to its raw sample, the moved samples (before the exact
-    smoothing; candidates for repair and blending) and their indices in ``samples``."""
+    """Guided refinement of every smoothed sample at once
+    (:func:`ltlkit.neural.evaluation.surrogate.refine`): line-searched steps on the
+    satisfaction surrogate inside the bounds (exact per-axis box bounds, so no smoothing
+    after), at most :data:`REFINE_MAX_DISPLACEMENT` from the raw sample; it stops at the
+    first step where the Monitor certifies one. Returns the certified one closest to its raw
+    sample, the moved samples (candidates for repair and blending) and their indices in
+    ``samples``."""
     from ltlkit.monitor import Monitor
-    from ltlkit.synthesis import Smoother
+    from ltlkit.synthesis.smoother import motion_stats
 
     try:
         from ltlkit.neural.evaluation.surrogate import Surrogate, refine
     except ImportError as exc:  # the neural extra (torch) is optional
         reasons.append(f"refine: the surrogate needs torch ({exc}); skipped")
         return None, None, np.zeros(0, dtype=int)
+    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
+
+    def accept(points: np.ndarray) -> np.ndarray:  # (m, T, d) -> (m,)
+        speed, accel = motion_stats(points, job.dt)
+        inside = (speed <= job.vmax * (1 + 1e-12)) & (accel <= job.amax * (1 + 1e-12))
+        return monitor.check_batch(job.ws.label(points)).satisfied & inside
+
     t0 = time.perf_counter()
     try:
         result = refine(smoothed, Surrogate(job.formula, job.ws), dt=job.dt, vmax=job.vmax,
-                        amax=job.amax, steps=steps)
+                        amax=job.amax, steps=steps, margin=REFINE_MARGIN, origin=samples,
+                        max_displacement=REFINE_MAX_DISPLACEMENT, accept=accept)
     finally:
         timings["refine"] = time.perf_counter() - t0
     moved = np.flatnonzero(result.moved)
     counts["refined"] = len(moved)
+    counts["refine_steps"] = result.steps
+    assert result.accepted is not None  # accept was given
+    ok = result.accepted & (result.displacement <= REFINE_MAX_DISPLACEMENT)
+    counts["satisfied_refined"] = int(ok.sum())
     if len(moved) == 0:
         reasons.append("refine: every sample already clears the surrogate's margin; nothing "
                        "to refine")
-        counts["satisfied_refined"] = 0
         return None, None, moved
+    # candidates for repair and blending: moved, and still within the bound (one beyond it is
+    # no longer this sample: it must not come back as "repaired")
+    moved = moved[result.displacement[moved] <= REFINE_MAX_DISPLACEMENT]
     candidates = result.points[moved]  # (m, T, d)
-    t1 = time.perf_counter()
-    exact = Smoother(samples.shape[1], job.dt, job.vmax, job.amax).project(candidates)
-    points = np.asarray(exact.points)  # (m, T, d)
-    ok = Monitor(job.formula, job.semantics, aps=job.ws.aps).check_batch(
-        job.ws.label(points)).satisfied
-    timings["refine"] += time.perf_counter() - t1
-    counts["satisfied_refined"] = int(ok.sum())
     if not ok.any():
-        reasons.append(f"refine: {len(moved)} samples took up to {steps} surrogate steps; none "
-                       f"satisfied {job.formula} after smoothing")
+        far = counts["refined"] - len(moved)
+        reasons.append(f"refine: {len(moved)} samples took up to {result.steps} surrogate "
+                       f"steps; none certified within {REFINE_MAX_DISPLACEMENT:g} of its raw "
+                       f"sample ({far} stopped at that bound)")
         return None, candidates, moved
-    dist = np.linalg.norm(points - samples[moved], axis=-1).mean(axis=-1)  # (m,)
-    best = int(np.argmin(np.where(ok, dist, np.inf)))
-    status = exact.statuses[best] if len(exact.statuses) > best else exact.status
-    return _Found(Trajectory(points[best], dt=job.dt), "refined", 0, (f"osqp:{status}",),
-                  displacement=float(dist[best])), candidates, moved
+    best = int(np.argmin(np.where(ok, result.displacement, np.inf)))
+    return _Found(Trajectory(result.points[best], dt=job.dt), "refined", 0,
+                  ("refine:box-clamp",), displacement=float(result.displacement[best])), \
+        candidates, moved
 
 
 def _distance(a: np.ndarray, b: np.ndarray) -> float:

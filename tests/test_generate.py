@@ -67,19 +67,50 @@ def test_good_samples_are_returned_as_generator_output():
 
 def test_samples_that_miss_the_goal_are_repaired_or_replanned():
     # shifted far off the route: no sample visits the onion, so the pipeline must fix it
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.15), **BOUNDS)
     assert g.counts["satisfied_raw"] == 0
     assert g.source in ("refined", "blended", "planner")
+    if g.source == "refined":
+        assert g.displacement <= REFINE_MAX_DISPLACEMENT
+    _check_certified(g)
+
+
+def test_a_refinement_beyond_the_displacement_bound_is_not_called_refined(monkeypatch):
+    # the samples need ~0.02 of correction; with the bound at 0.002 refinement may not
+    # claim them: the result comes from a later stage, which says so
+    import ltlkit.generation as generation
+
+    monkeypatch.setattr(generation, "REFINE_MAX_DISPLACEMENT", 0.002)
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
+    assert g.counts["refined"] >= 1 and g.counts["satisfied_refined"] == 0
+    assert g.source in ("blended", "planner")
+    if g.source == "blended":
+        assert g.blend_weight is not None and g.displacement is not None
     _check_certified(g)
 
 
 def test_samples_that_smoothing_breaks_are_repaired_keep_in_cell():
     # the exact plan satisfies as drawn; bounds this tight make the smoother cut a corner,
-    # and keep-in-cell repair restores it
-    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1)
+    # and keep-in-cell repair restores it (refinement off: it runs first, see below)
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1,
+                 refine_steps=0)
     assert g.counts["satisfied_raw"] == 16 and g.counts["satisfied_smoothed"] == 0
     assert g.source == "repaired" and g.counts["repair_tries"] >= 1
     assert g.blend_weight is None and "blend_weight_pct" not in g.counts
+    _check_certified(g)
+
+
+def test_samples_that_smoothing_breaks_are_refined_back_before_repair():
+    # the same corner cut: guided refinement (tried before repair) pushes the smoothed samples
+    # back inside, a little, without leaving the bounds
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
+    g = generate(formula=SPEC, model=PlanSampler(noise=0.0), vmax=0.4, amax=1.0, dt=0.1)
+    assert g.counts["satisfied_smoothed"] == 0
+    assert g.source == "refined" and g.counts["repair_tries"] == 0
+    assert 0 < g.displacement <= REFINE_MAX_DISPLACEMENT
     _check_certified(g)
 
 
@@ -87,9 +118,13 @@ def test_samples_off_the_route_are_refined_by_the_surrogate():
     # shifted off the route: no sample satisfies as drawn; a few surrogate steps fix them
     g = generate(formula=SPEC, model=PlanSampler(noise=0.01, offset=0.05), **BOUNDS)
     assert g.counts["satisfied_raw"] == 0 and g.counts["satisfied_smoothed"] == 0
+    from ltlkit.generation import REFINE_MAX_DISPLACEMENT
+
     assert g.source == "refined" and g.blend_weight is None
     assert g.counts["refined"] >= 1 and g.counts["satisfied_refined"] >= 1
-    assert 0 < g.displacement < 0.15  # close to its raw self
+    assert 0 < g.displacement <= REFINE_MAX_DISPLACEMENT  # close to its raw self
+    # one batch, stopped at the first step the Monitor certified one
+    assert 1 <= g.counts["refine_steps"] <= 40
     assert json.loads(json.dumps(g.to_dict()))["displacement"] == round(g.displacement, 4)
     _check_certified(g)
 
@@ -236,3 +271,18 @@ def test_demo_output_folder_that_cannot_be_made_exits_2(tmp_path, capsys):
     (tmp_path / "file").write_text("not a folder")
     assert main(["demo", "--no-train", "--out", str(tmp_path / "file" / "demo")]) == 2
     assert "file/demo: cannot write (" in capsys.readouterr().err  # before any training
+
+
+def test_a_kitchen_layout_with_distractor_copies_keeps_the_kitchen_tasks():
+    from ltlkit.generation import _kitchen_vocabulary
+
+    kitchen = ltlkit.Workspace.kitchen()
+    copy = ltlkit.Region.box("bowl_2", (0.02, 0.9), (0.08, 0.97), props=("bowl",))
+    layout = ltlkit.Workspace((*kitchen.regions, copy))
+    assert _kitchen_vocabulary(kitchen) and _kitchen_vocabulary(layout)
+    stranger = ltlkit.Region.box("lamp", (0.02, 0.9), (0.08, 0.97))
+    assert not _kitchen_vocabulary(ltlkit.Workspace((*kitchen.regions, stranger)))
+    mislabelled = ltlkit.Region.box("bowl_3", (0.02, 0.9), (0.08, 0.97), props=("lamp",))
+    assert not _kitchen_vocabulary(ltlkit.Workspace((*kitchen.regions, mislabelled)))
+    g = generate(formula="F bowl", workspace=layout, model=ModelBundle(), **BOUNDS)
+    _check_certified(g)

@@ -42,7 +42,8 @@ from ltlkit.neural.translation.model import (
 )
 from ltlkit.neural.translation.train import TranslatorModels, load_run
 
-__all__ = ["FUZZY", "MIN_SIMILARITY", "RANKER_CONFIDENCE", "Grounding", "Proposition", "Translation", "Translator"]
+__all__ = ["FUZZY", "MIN_SIMILARITY", "RANKER_CONFIDENCE", "Grounding", "Proposition",
+           "Translation", "Translator"]
 
 FUZZY = 0.84  # least difflib ratio of a fuzzy name match
 MIN_SIMILARITY = 0.55  # least MiniLM cosine for a tagged span to ground (paraphrases: 0.57-0.96,
