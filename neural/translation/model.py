@@ -211,14 +211,18 @@ class SpanTagger(nn.Module):
         return self.out(self.drop(h))
 
 
-def tagger_inputs(batch: Sequence[Sequence[str]], vocab: Vocab) -> tuple[torch.Tensor, ...]:
-    """Padded word ids (B, L) and the EmbeddingBag inputs of a batch of word lists."""
+def tagger_inputs(batch: Sequence[Sequence[str]], vocab: Vocab,
+                  unknown: Sequence[Sequence[int]] | None = None) -> tuple[torch.Tensor, ...]:
+    """Padded word ids (B, L) and the EmbeddingBag inputs of a batch of word lists;
+    ``unknown[b]``: positions of row b read as ``<unk>`` (their character n-grams kept)."""
     L = max(1, max((len(w) for w in batch), default=1))
     ids = torch.zeros((len(batch), L), dtype=torch.long)
     grams: list[int] = []
     offsets: list[int] = []
     for b, words in enumerate(batch):
         row = vocab.ids(words)
+        for j in (unknown[b] if unknown is not None else ()):
+            row[j] = 1
         ids[b, : len(row)] = torch.tensor(row, dtype=torch.long)
         for j in range(L):
             offsets.append(len(grams))

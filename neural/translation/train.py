@@ -66,6 +66,7 @@ class TrainConfig:
     seed: int = 0  # weights, augmentation and split
     threads: int = 2  # torch CPU threads
     lang2ltl: bool = True  # include the embedded Lang2LTL pairs
+    tag_unknown: float = 0.15  # share of command words the tagger reads as <unk> in training
     ranker_epochs: int = 15  # formula ranker passes (0: no ranker; the seq2seq alone decides)
     ranker_variants: int = 2  # utterances per pair the ranker reads: as written + augmented
     model: ModelConfig = field(default_factory=ModelConfig)
@@ -203,9 +204,14 @@ def _buckets(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[n
 
 
 def _batch(pairs: Sequence[D.LiftedPair], models: TranslatorModels, rng: np.random.Generator,
-           names: Sequence[str]) -> dict[str, torch.Tensor]:
+           names: Sequence[str], unknown_rate: float = 0.0) -> dict[str, torch.Tensor]:
+    """One training batch: seq2seq source/target ids and the tagger's inputs and labels.
+    ``unknown_rate``: the share of command words (tag ``O``) the tagger reads as ``<unk>``,
+    so that a word it does not know is not taken for a name just for being unknown (every
+    name word is unknown to its vocabulary)."""
     cfg = models.cfg
     src_rows, tgt_rows, tag_words, tag_labels = [], [], [], []
+    unknown: list[list[int]] = []
     for p in pairs:
         words = D.augment(p, rng)
         src_rows.append(models.src_vocab.ids(words)[: cfg.max_src])
@@ -214,6 +220,8 @@ def _batch(pairs: Sequence[D.LiftedPair], models: TranslatorModels, rng: np.rand
         w, t = D.ground(words, chosen)
         tag_words.append(w)
         tag_labels.append([TAGS.index(x) for x in t])
+        unknown.append([j for j, x in enumerate(t) if x == "O" and unknown_rate > 0
+                        and rng.random() < unknown_rate])
     S = max(len(r) for r in src_rows)
     T = max(len(r) for r in tgt_rows)
     src = torch.zeros((len(pairs), S), dtype=torch.long)
@@ -221,7 +229,7 @@ def _batch(pairs: Sequence[D.LiftedPair], models: TranslatorModels, rng: np.rand
     for i, (s, t) in enumerate(zip(src_rows, tgt_rows, strict=True)):
         src[i, : len(s)] = torch.tensor(s)
         tgt[i, : len(t)] = torch.tensor(t)
-    ids, grams, offsets = tagger_inputs(tag_words, models.tag_vocab)
+    ids, grams, offsets = tagger_inputs(tag_words, models.tag_vocab, unknown)
     labels = torch.full(ids.shape, -100, dtype=torch.long)
     for i, row in enumerate(tag_labels):
         labels[i, : len(row)] = torch.tensor(row)
@@ -288,7 +296,7 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
         models.train()
         tot = [0.0, 0.0, 0]
         for chunk in _buckets(lengths, cfg.batch_size, rng):
-            b = _batch([train[j] for j in chunk], models, rng, names)
+            b = _batch([train[j] for j in chunk], models, rng, names, cfg.tag_unknown)
             seq, tag, _ = _losses(models, b, cfg.label_smoothing)
             opt.zero_grad()
             (seq + tag).backward()
