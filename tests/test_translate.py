@@ -272,3 +272,15 @@ def test_evaluate_prints_a_translator_run_table(run: Path, capsys) -> None:
     assert kitchen["n"] == 40 and 0.0 < kitchen["accuracy"] <= 1.0
     assert kitchen["valid_of_translated"] == 1.0
     assert main(["evaluate", str(run), "--no-natsgld", "--kitchen", "-1"]) == 2
+
+
+def test_tagger_inputs_read_chosen_words_as_unknown_keeping_their_ngrams() -> None:
+    from ltlkit.neural.translation.model import Vocab, tagger_inputs
+
+    vocab = Vocab(["go", "to", "the"])
+    words = [["go", "to", "the", "sink"], ["go", "to"]]
+    ids, grams, offsets = tagger_inputs(words, vocab)
+    ids2, grams2, offsets2 = tagger_inputs(words, vocab, [[0, 2], []])
+    assert ids[0].tolist() == [2, 3, 4, 1] and ids2[0].tolist() == [1, 3, 1, 1]
+    assert ids2[1].tolist() == ids[1].tolist()
+    assert torch.equal(grams, grams2) and torch.equal(offsets, offsets2)
