@@ -92,6 +92,23 @@ class Report:
             raise DataError(f"{self.path}: internal error: unterminated line kept")
         return kept
 
+    def done(self, items: Sequence[Any], what: str, options: str) -> dict[str, dict[str, Any]]:
+        """The rows already done for ``items`` (objects with ``key``, ``digest`` and
+        ``error``), by key; DataError when a row was written for another item (same key,
+        another digest): ``what`` names an item ("pair"), ``options`` what the digest holds."""
+        rows = self.load()
+        done = {}
+        for item in items:
+            row = rows.get(item.key)
+            if row is None or item.error is not None:
+                continue
+            if row.get("digest") != item.digest:
+                raise DataError(f"{self.path}: row {item.key!r} was written for another {what} "
+                                f"or other options ({options}): give another report, or "
+                                "remove this one to run again")
+            done[item.key] = row
+        return done
+
     def append(self, rows: Sequence[dict[str, Any]]) -> None:
         """Append ``rows`` and flush them to disk (one batch)."""
         if not rows:

@@ -313,7 +313,7 @@ def generate_many(batch: str | Path, *, engine: Engine = "local", address: str |
         if Path(report).exists() and Path(report).resolve() == Path(batch).resolve():
             raise DataError(f"report {report} is the batch file: give another report")
         sink = Report(report, GENERATE)
-        done = _done(sink, items)
+        done = sink.done(items, "row", "text, seed, start, workspace, bounds, model")
     todo = [r for r in items if r.key not in done]
     results = dict(done)
     chunks = [todo[i:i + batch_size] for i in range(0, len(todo), batch_size)]
@@ -331,21 +331,6 @@ def generate_many(batch: str | Path, *, engine: Engine = "local", address: str |
             sink.close()
     return GenerateManyResult([results[r.key] for r in items], len(todo),
                               len(items) - len(todo))
-
-
-def _done(sink: Report, items: Sequence[GenerateRow]) -> dict[str, dict[str, Any]]:
-    rows = sink.load()
-    done = {}
-    for item in items:
-        row = rows.get(item.key)
-        if row is None or item.error is not None:
-            continue
-        if row.get("digest") != item.digest:
-            raise DataError(f"{sink.path}: row {item.key!r} was written for another row or "
-                            "other options (text, seed, start, workspace, bounds, model): give "
-                            "another report, or remove this one to generate again")
-        done[item.key] = row
-    return done
 
 
 def _run(chunks: list[list[GenerateRow]], options: GenerateOptions, engine: Engine,

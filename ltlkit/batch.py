@@ -110,7 +110,7 @@ def check_many(pairs: str | Path | Iterable[tuple[str, Any]], *, engine: Engine 
         _refuse_input(Path(report), Path(pairs) if isinstance(pairs, (str, Path)) else None,
                       inputs)
         sink = Report(report)
-        done = _done(sink, items)
+        done = sink.done(items, "pair", "formula, source, semantics, workspace, strict")
     todo = [p for p in items if p.key not in done]
     results = dict(done)
     bar: Progress[Any] = _progress(total=len(todo), desc="checking pairs", unit="pair",
@@ -191,23 +191,6 @@ def _refuse_input(report: Path, given: Path | None, inputs: Sequence[Path]) -> N
             and report.resolve().parent == given.resolve()):
         raise DataError(f"report {report} is inside the pairs folder {given}, where it would "
                         "be read as pairs: write it elsewhere")
-
-
-def _done(sink: Report, items: Sequence[Pair]) -> dict[str, dict[str, Any]]:
-    """The report's rows for these pairs; DataError when a row was written for another pair
-    (same key, another formula, source or options)."""
-    rows = sink.load()
-    done = {}
-    for pair in items:
-        row = rows.get(pair.key)
-        if row is None or pair.error is not None:
-            continue
-        if row.get("digest") != pair.digest:
-            raise DataError(f"{sink.path}: row {pair.key!r} was written for another pair or "
-                            "other options (formula, source, semantics, workspace, strict): "
-                            "give another report, or remove this one to check again")
-        done[pair.key] = row
-    return done
 
 
 def _batches(items: Sequence[Pair], batch_size: int) -> list[list[Pair]]:
