@@ -8,8 +8,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-torch = pytest.importorskip("torch")
-from safetensors.torch import load_file, save_file  # noqa: E402
+pytest.importorskip("torch")
+
+import torch
+from safetensors.torch import load_file, save_file
 
 import ltlkit
 from ltlkit.cli import main
