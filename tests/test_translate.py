@@ -216,7 +216,7 @@ def test_sequence_logprobs_is_the_teacher_forced_sum(tr: Translator) -> None:
         want = float(logp[0, torch.arange(len(t) - 1), tgt[0, 1:]].sum())
         assert value == pytest.approx(want, abs=1e-4)
     assert got[1] > got[2]  # the avoidance reads as avoidance, not as one visit
-    with pytest.raises(ValueError, match="rows"):
+    with pytest.raises(ConfigError, match="rows"):
         sequence_logprobs(m.seq2seq, src, [0], targets)
 
 

@@ -24,7 +24,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from ltlkit.errors import CheckpointError
+from ltlkit.errors import CheckpointError, ConfigError
 from ltlkit.neural.translation.data import SLOTS
 
 __all__ = [
@@ -287,7 +287,7 @@ def sequence_logprobs(model: LiftedSeq2Seq, src: torch.Tensor, rows: Sequence[in
     ``<sos> ... <eos>``) given the source row ``rows[i]`` of ``src`` (B, S): one float per
     target. The source rows are encoded once; targets are scored ``chunk`` at a time."""
     if len(rows) != len(targets):
-        raise ValueError(f"{len(rows)} rows for {len(targets)} targets")
+        raise ConfigError(f"sequence_logprobs: {len(rows)} rows for {len(targets)} targets")
     out = np.empty(len(targets), dtype=np.float64)
     if not len(targets):
         return out
