@@ -87,6 +87,38 @@ print(json.dumps({{"first_s": first, "per_traj_s": (time.perf_counter() - t) / l
 """
 
 
+_SMALL_PROBE = """
+import json, sys, time
+import numpy as np
+from ltlkit.synthesis import Smoother
+ys = np.array(json.loads(sys.stdin.read()))
+t = time.perf_counter()
+r = Smoother({T}, {DT}, {VMAX}, {AMAX}).project(ys)
+print(json.dumps({{"first_s": time.perf_counter() - t, "status": r.status}}))
+"""
+
+
+def small_job(ys: np.ndarray, repeat: int = 3) -> dict:
+    """A small job as a user runs it: ``Smoother(...).project`` of ``ys`` with the default
+    ``solver="auto"``, the first call in a fresh process (every set-up it pays included; the
+    import of ltlkit.synthesis left out, as the baseline's import of CVXPY is); the median of
+    ``repeat`` fresh processes."""
+    import os
+    import statistics
+    import subprocess
+    import sys
+
+    code = _SMALL_PROBE.format(T=T, DT=DT, VMAX=VMAX, AMAX=AMAX)
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    runs = []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, "-c", code], input=json.dumps(ys.tolist()),
+                             capture_output=True, text=True, check=True, env=env, timeout=300)
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1])["first_s"])
+    return {"trajectories": len(ys), "first_call_s": statistics.median(runs), "runs_s": runs}
+
+
 def break_even(ys: np.ndarray) -> dict:
     """The batch size (axis problems) below which the set-up-free dense solver beats OSQP in a
     fresh process: OSQP's first-call cost (importing osqp and scipy, set-up) over the dense
@@ -124,6 +156,9 @@ def main() -> None:
     parser.add_argument("--baseline-n", type=int, default=100,
                         help="trajectories for the (slow) baseline")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--small", type=int, default=10,
+                        help="trajectories of the small-job row (fresh process, set-up "
+                             "included; 0: skip)")
     parser.add_argument("--break-even", action="store_true",
                         help="only measure the dense solver's break-even against OSQP's "
                              "set-up (smoother_box.DENSE_MAX_PROBLEMS)")
@@ -162,6 +197,16 @@ def main() -> None:
     print(f"speed-up: {ratio:.1f}x wall, {cpu_ratio:.1f}x CPU (target >= 100x) steady state; "
           f"{setup_ratio:.1f}x wall including the one-time set-up; ltlkit worst "
           f"excess {ours['worst_excess']:.2e} (target <= 1e-6)")
+    small = small_job(ys[:args.small]) if args.small else None
+    if small is not None:
+        small_ratio = theirs["ms_per_trajectory"] * small["trajectories"] / (
+            1e3 * small["first_call_s"])
+        small["speedup"] = small_ratio
+        print(f"small job: {small['trajectories']} trajectories with solver='auto' (the "
+              f"default), the first call in a fresh process, set-up included: "
+              f"{1e3 * small['first_call_s']:.1f} ms (median of 3) against "
+              f"{theirs['ms_per_trajectory'] * small['trajectories']:.0f} ms for the baseline: "
+              f"{small_ratio:.1f}x (target >= 30x)")
     osqp_ratio = theirs["ms_per_trajectory"] / osqp_only["ms_per_trajectory"]
     print(f"OSQP-only path: {osqp_ratio:.1f}x wall; one-time set-up of the first call: "
           f"{ours['first_call_seconds'] - ours['seconds']:.2f} s (loading the kernel from numba's "
@@ -171,7 +216,8 @@ def main() -> None:
                       "baseline": {k: (float(v) if isinstance(v, np.floating) else v)
                                    for k, v in theirs.items()},
                       "speedup": ratio, "speedup_cpu": cpu_ratio,
-                      "speedup_incl_setup": setup_ratio, "target_speedup": 100.0,
+                      "speedup_incl_setup": setup_ratio, "small_job": small,
+                      "target_speedup": 100.0,
                       "meets_target": bool(ratio >= 100 and ours["worst_excess"] <= 1e-6)}))
 
 
