@@ -213,15 +213,7 @@ def test_the_local_engine_never_imports_ray(tmp_path):
     assert out.stdout.split() == ["False", "False"]
 
 
-# -- a real local Ray cluster, started once for the tests below ----------------------------
-
-@pytest.fixture(scope="module")
-def ray_cluster():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
-
+# -- a real local Ray cluster (the ray_cluster fixture of conftest.py) ---------------------
 
 @pytest.mark.slow
 def test_ray_engine_gives_the_local_verdicts(ray_cluster, tmp_path):

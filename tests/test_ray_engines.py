@@ -5,19 +5,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import pytest
 
 from ltlkit._generate_batch import GenerateOptions, generate_many
 from ltlkit.cli import main
 from ltlkit.neural.bundle import ModelBundle
-
-
-@pytest.fixture(scope="module")
-def ray_cluster():
-    ray = pytest.importorskip("ray")
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
-    yield ray
-    ray.shutdown()
 
 
 def _build(out, engine, plans):
