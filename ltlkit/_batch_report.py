@@ -29,7 +29,7 @@ from typing import IO, Any
 from ltlkit import _io
 from ltlkit.errors import DataError
 
-__all__ = ["CHECK", "COLUMNS", "REPORT_SUFFIXES", "Report", "Schema"]
+__all__ = ["CHECK", "COLUMNS", "REPORT_SUFFIXES", "Report", "Schema", "collect"]
 
 COLUMNS = ("key", "digest", "formula", "source", "verdict", "ok", "semantics", "step",
            "valuation", "reason", "length", "loop", "lap", "warnings", "error")
@@ -148,6 +148,23 @@ class Report:
         rows = _csv_rows(self.path, body, self.schema) if self.csv \
             else _json_rows(self.path, body)
         return rows, cut
+
+
+def collect(batches: Iterable[Sequence[dict[str, Any]]], sink: Report | None,
+            results: dict[str, dict[str, Any]], bar: Any) -> None:
+    """Record each batch of rows as it finishes: appended to the report ``sink`` (when
+    given), into ``results`` by key, ``bar`` (a progress bar) advanced; the report is closed
+    at the end, also when a batch raises."""
+    try:
+        with bar:
+            for rows in batches:
+                if sink is not None:
+                    sink.append(rows)
+                results.update((r["key"], r) for r in rows)
+                bar.update(len(rows))
+    finally:
+        if sink is not None:
+            sink.close()
 
 
 def _cell(schema: Schema, column: str, value: Any) -> str:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, get_args
 
-from ltlkit._batch_report import Report, Schema
+from ltlkit._batch_report import Report, Schema, collect
 from ltlkit._pairs import read_pairs, where
 from ltlkit._progress import Progress
 from ltlkit._progress import progress as _progress
@@ -319,16 +319,7 @@ def generate_many(batch: str | Path, *, engine: Engine = "local", address: str |
     chunks = [todo[i:i + batch_size] for i in range(0, len(todo), batch_size)]
     bar: Progress[Any] = _progress(total=len(todo), desc="generating", unit="row",
                                    enabled=progress, leave=True)
-    try:
-        with bar:
-            for rows in _run(chunks, opts, engine, address, retries):
-                if sink is not None:
-                    sink.append(rows)
-                results.update((r["key"], r) for r in rows)
-                bar.update(len(rows))
-    finally:
-        if sink is not None:
-            sink.close()
+    collect(_run(chunks, opts, engine, address, retries), sink, results, bar)
     return GenerateManyResult([results[r.key] for r in items], len(todo),
                               len(items) - len(todo))
 

@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
 from ltlkit._batch_check import CheckOptions, Pair, check_chunk, error_row
-from ltlkit._batch_report import Report
+from ltlkit._batch_report import Report, collect
 from ltlkit._pairs import PAIRS_SUFFIXES, pair_formula, pairs_files, read_pairs, where
 from ltlkit._progress import Progress
 from ltlkit._progress import progress as _progress
@@ -115,16 +115,8 @@ def check_many(pairs: str | Path | Iterable[tuple[str, Any]], *, engine: Engine 
     results = dict(done)
     bar: Progress[Any] = _progress(total=len(todo), desc="checking pairs", unit="pair",
                                    enabled=progress, leave=True)
-    try:
-        with bar:
-            for rows in _run(todo, options, engine, address, batch_size, retries, runtime_env):
-                if sink is not None:
-                    sink.append(rows)
-                results.update((r["key"], r) for r in rows)
-                bar.update(len(rows))
-    finally:
-        if sink is not None:
-            sink.close()
+    collect(_run(todo, options, engine, address, batch_size, retries, runtime_env), sink,
+            results, bar)
     return CheckManyResult(rows=[results[p.key] for p in items], checked=len(todo),
                            skipped=len(items) - len(todo))
 
