@@ -55,10 +55,9 @@ def _warm_up(episodes: list, bundle: object, vmax: float, amax: float, dt: float
     """One call outside the clock per formula path (the embedder, torch, Spot; and for a layout
     without the kitchen's vocabulary the translate pipeline, whose first call imports
     sentence-transformers, about 4 s): one-time costs a long-running process pays once."""
-    from ltlkit.workspace import Workspace
+    from ltlkit.generation import _kitchen_vocabulary  # the rule generate routes by
 
-    kitchen = set(Workspace.kitchen().aps)
-    other = next((e for e in episodes if not set(e.workspace.aps) <= kitchen), None)
+    other = next((e for e in episodes if not _kitchen_vocabulary(e.workspace)), None)
     for ep in [episodes[0]] + ([other] if other is not None else []):
         try:
             generate(ep.instruction, workspace=ep.workspace, n_samples=2, model=bundle,

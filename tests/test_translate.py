@@ -135,18 +135,27 @@ def test_tiny_model_gets_simple_patterns_right_on_heldout_names(run: Path) -> No
         assert set(t.lifted.aps) <= set(D.PLACEHOLDERS)
 
 
-def test_tiny_model_beats_bag_of_words_on_heldout_utterances(tr: Translator) -> None:
+def _bow_accuracy(held: list[D.LiftedPair]) -> float:
+    """The bag-of-words baseline on ``held``: the nearest training utterance's formula."""
     train = D.template_pairs("train", n=TINY.templates, seed=TINY.seed)
-    held = D.template_pairs("heldout", n=120, seed=11)
     sets = [set(p.words) for p in train]
 
     def nearest(p: D.LiftedPair) -> str:
         w = set(p.words)
         return train[int(np.argmax([len(w & s) / len(w | s) for s in sets]))].formula
 
-    bow = np.mean([ltlkit.parse(nearest(p)).equivalent(p.formula) for p in held])
+    return float(np.mean([ltlkit.parse(nearest(p)).equivalent(p.formula) for p in held]))
+
+
+def _accuracy(tr: Translator, held: list[D.LiftedPair]) -> float:
     outs = tr.translate_lifted([p.words for p in held], [p.n_props for p in held])
-    model = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs, held, strict=True)])
+    return float(np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs, held,
+                                                                       strict=True)]))
+
+
+def test_tiny_model_beats_bag_of_words_on_heldout_utterances(tr: Translator) -> None:
+    held = D.template_pairs("heldout", n=120, seed=11)
+    model, bow = _accuracy(tr, held), _bow_accuracy(held)
     assert model > bow, (model, bow)
 
 
@@ -255,13 +264,9 @@ def test_ranker_answers_from_the_inventory_and_beats_bag_of_words(tr: Translator
         if p.n_props in sizes:  # confidence 0: the ranker answers from the inventory
             assert str(beams[0][0]) in inventory
     ranked = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs, held, strict=True)])
-    seq = Translator(run, beam_size=3, confidence=1.0)  # the ranker never confident enough
-    outs2 = seq.translate_lifted([p.words for p in held], [p.n_props for p in held])
-    seq_acc = np.mean([b[0][0].equivalent(p.formula) for b, p in zip(outs2, held, strict=True)])
-    train = D.template_pairs("train", n=TINY.templates, seed=TINY.seed)
-    sets = [set(p.words) for p in train]
-    bow = np.mean([ltlkit.parse(train[int(np.argmax([len(set(p.words) & s) / len(
-        set(p.words) | s) for s in sets]))].formula).equivalent(p.formula) for p in held])
+    # the ranker never confident enough: the seq2seq answers (shown beside the figures)
+    seq_acc = _accuracy(Translator(run, beam_size=3, confidence=1.0), held)
+    bow = _bow_accuracy(held)
     assert ranked > bow, (ranked, seq_acc, bow)
     with pytest.raises(ConfigError, match="confidence"):
         Translator(run, confidence=1.5)

@@ -182,10 +182,9 @@ class Translator:
                 0.0 <= confidence <= 1.0):
             raise ConfigError(f"confidence must be a number in [0, 1], got {confidence!r}")
         self.confidence = float(confidence)
-        self._parsed: dict[str, Formula] = {}
         self._embedder = embedder
         self._constraints: dict[int, Any] = {}
-        self._inventory: dict[int, list[tuple[str, list[int]]]] | None = None
+        self._inventory: dict[int, list[tuple[Formula, list[int]]]] | None = None
 
     # -- 1. recognition ------------------------------------------------------------------
     def _matches(self, words: list[str], props: Sequence[Proposition]
@@ -328,22 +327,19 @@ class Translator:
                 self.models.tokenizer, self.models.cfg.max_tgt, aps=D.PLACEHOLDERS[:n])
         return self._constraints[n]
 
-    def inventory(self, n: int) -> list[tuple[str, list[int]]]:
+    def inventory(self, n: int) -> list[tuple[Formula, list[int]]]:
         """The run's training formulas over exactly ``p1..pn`` with their token ids."""
         if self._inventory is None:
             tok = self.models.tokenizer
-            inv: dict[int, list[tuple[str, list[int]]]] = {}
-            for text in self.models.formulas:
+            inv: dict[int, list[tuple[Formula, list[int]]]] = {}
+            for f in self.models.parsed:
                 try:
-                    f = parse(text)
                     ids = tok.encode(f)
                 except LtlkitError as exc:
-                    raise CheckpointError(f"{self.run}/meta.json: formula {text!r}: {exc}"
-                                          ) from None
+                    raise CheckpointError(f"{self.run}/meta.json: formula {f}: {exc}") from None
                 k = len(f.aps)
-                self._parsed[text] = f
                 if set(f.aps) == set(D.PLACEHOLDERS[:k]) and len(ids) <= self.models.cfg.max_tgt:
-                    inv.setdefault(k, []).append((str(f), ids))
+                    inv.setdefault(k, []).append((f, ids))
             self._inventory = inv
         return self._inventory.get(n, [])
 
@@ -379,9 +375,9 @@ class Translator:
             ids, scores = constrained_beams(m.seq2seq, src, constraint,
                                             beam_size=self.beam_size)
             wanted = set(D.PLACEHOLDERS[:n])
-            cands: list[dict[str, tuple[Formula | None, float, bool]]] = []
+            cands: list[dict[str, tuple[Formula, float, bool]]] = []
             for j in range(len(rows)):
-                seen: dict[str, tuple[Formula | None, float, bool]] = {}
+                seen: dict[str, tuple[Formula, float, bool]] = {}
                 for k in range(ids.shape[1]):
                     if not np.isfinite(scores[j, k]):
                         continue
@@ -393,15 +389,14 @@ class Translator:
             if self.rerank:
                 self._rescore(src, cands, self.inventory(n))
             for j, i in enumerate(rows):
-                ranked = sorted(cands[j].items(), key=lambda t: (not t[1][2], -t[1][1]))
-                out[i] = [(f if f is not None else parse(key), s) for key, (f, s, _) in ranked]
+                ranked = sorted(cands[j].values(), key=lambda t: (not t[2], -t[1]))
+                out[i] = [(f, s) for f, s, _ in ranked]
         return out
 
     def _rank(self, lifted: Sequence[Sequence[str]], n_props: Sequence[int],
               out: list[list[tuple[Formula, float]]]) -> list[int]:
         """Fill ``out`` for the rows the ranker is confident on; the other rows' indices."""
         m = self.models
-        self.inventory(1)  # parses the inventory
         states = self.embedder.token_states([ranker_text(w) for w in lifted])
         with torch.no_grad():
             logp = m.ranker_logprobs(states, n_props).numpy()
@@ -412,33 +407,30 @@ class Translator:
             if not row[order[0]] > -1e8 or np.exp(row[order[0]]) < self.confidence:
                 pending.append(i)  # no formula over these placeholders, or not confident
                 continue
-            out[i] = [(self._parsed[m.formulas[j]], float(row[j])) for j in order
-                      if row[j] > -1e8]
+            out[i] = [(m.parsed[j], float(row[j])) for j in order if row[j] > -1e8]
         return pending
 
-    def _rescore(self, src: torch.Tensor, cands: list[dict[str, tuple[Formula | None, float,
-                                                                        bool]]],
-                 inventory: list[tuple[str, list[int]]]) -> None:
-        """Add the inventory to each row's candidates and score them all alike."""
+    def _rescore(self, src: torch.Tensor, cands: list[dict[str, tuple[Formula, float, bool]]],
+                 inventory: list[tuple[Formula, list[int]]]) -> None:
+        """Add the inventory (formulas over all n placeholders) to each row's candidates and
+        score them all alike by the seq2seq's teacher-forced log-probability."""
         tok = self.models.tokenizer
+        known = {str(f): (f, ids) for f, ids in inventory}
         rows: list[int] = []
         targets: list[list[int]] = []
-        keys: list[str] = []
-        known = dict(inventory)
+        keys: list[tuple[str, Formula, bool]] = []
         for j, seen in enumerate(cands):
-            for key in seen:
+            for key, (f, _, covers) in seen.items():
                 rows.append(j)
-                keys.append(key)
-                targets.append(known.get(key) or tok.encode(key))
-            for key, ids in inventory:
+                keys.append((key, f, covers))
+                targets.append(known[key][1] if key in known else tok.encode(f))
+            for key, (f, ids) in known.items():
                 if key not in seen:
                     rows.append(j)
-                    keys.append(key)
+                    keys.append((key, f, True))
                     targets.append(ids)
         scores = sequence_logprobs(self.models.seq2seq, src, rows, targets)
-        for j, key, score in zip(rows, keys, scores, strict=True):
-            f = cands[j].get(key, (None, 0.0, True))[0]
-            covers = True if f is None else cands[j][key][2]
+        for j, (key, f, covers), score in zip(rows, keys, scores, strict=True):
             cands[j][key] = (f, float(score), covers)
 
     # -- all steps -----------------------------------------------------------------------

@@ -30,6 +30,7 @@ from torch import nn
 from ltlkit._io import atomic_path, atomic_write
 from ltlkit._progress import progress
 from ltlkit.errors import CheckpointError, ConfigError, FormulaError, FormulaSyntaxError
+from ltlkit.formula import Formula
 from ltlkit.neural.translation import data as D
 from ltlkit.neural.translation.model import (
     TAGS,
@@ -107,9 +108,9 @@ class TranslatorModels(nn.Module):
         #: the distinct lifted formulas of the training pairs (the ranker's classes; the
         #: seq2seq re-scores them beside its beams)
         self.formulas: tuple[str, ...] = tuple(formulas)
-        #: how many placeholders each inventory formula has
-        self.formula_props = torch.tensor([len(parse(f).aps) for f in self.formulas],
-                                          dtype=torch.long)
+        #: the inventory parsed, and how many placeholders each formula has
+        self.parsed: tuple[Formula, ...] = tuple(parse(f) for f in self.formulas)
+        self.formula_props = torch.tensor([len(f.aps) for f in self.parsed], dtype=torch.long)
         self.ranker = (FormulaRanker(len(self.formulas), cfg)
                        if ranker and self.formulas and cfg.rank_dim > 0 else None)
 
