@@ -127,7 +127,9 @@ def test_events_after_an_utterance_never_change_its_prediction(classifier, share
     assert len(early) > 30
     for uid in early:
         assert partial[uid].task == full[uid].task, uid
-        np.testing.assert_allclose(partial[uid].scores, full[uid].scores, rtol=1e-6, atol=1e-9)
+        # float32 scores: a batch of other utterances changes the kernels' summation order,
+        # so equal inputs agree to float32 precision, not bit for bit (CI saw 4e-8)
+        np.testing.assert_allclose(partial[uid].scores, full[uid].scores, rtol=1e-4, atol=1e-6)
     assert set(full) == {uid for uid, ev in doc["data"].items() if int(ev[0]) == 3}
     assert all(p.formula is not None and p.mode == "session" for p in full.values())
 
