@@ -43,7 +43,8 @@ from .smoother_base import (
     restore_feasibility,
     within_bounds,
 )
-from .smoother_box import BoxQP, dense_applies, solve_dense
+from .smoother_box import BoxQP
+from .smoother_exact import numpy_applies, solve_numpy
 from .smoother_l2 import L2NLP
 
 __all__ = [
@@ -151,9 +152,9 @@ class Smoother:
         plain = not cells_t and all(v is None for v in (pins.start_velocity, pins.end,
                                                         pins.end_velocity))
         box_plain = plain and self.config.norm == "box" and self.config.loop is None
-        if box_plain and dense_applies(self.config, batch.shape[0] * d):
-            # small batch: exact without OSQP's or the kernel's set-up (left-overs: OSQP)
-            todo, iterations = solve_dense(self.config, batch, out)
+        if box_plain and numpy_applies(self.config, batch.shape[0] * d):
+            # exact without OSQP's or the kernel's set-up (left-overs: OSQP)
+            todo, iterations = solve_numpy(self.config, batch, out)
             if not todo:
                 return _result(self.config, batch, out, statuses, iterations,
                                time.perf_counter() - t0, single)

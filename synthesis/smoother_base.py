@@ -47,12 +47,13 @@ __all__ = [
 ]
 
 Norm = Literal["box", "l2"]
-#: "auto": the compiled exact kernel (:mod:`ltlkit.synthesis._exact_kernel`) for plain box batches
-#: once it is loaded or when the batch is large, the set-up-free numpy solver
-#: (:mod:`ltlkit.synthesis._small_exact`) for small plain batches before either is loaded
-#: (``smoother_box.DENSE_MAX_PROBLEMS``), OSQP otherwise; "osqp": always OSQP;
+#: "auto": plain box batches (no pins, cells, jerk term or loop) by the set-up-free batched numpy
+#: solver (:mod:`ltlkit.synthesis.smoother_exact`), or by the compiled exact kernel
+#: (:mod:`ltlkit.synthesis._exact_kernel`) once that is loaded in the process and the batch is
+#: small (``smoother_exact.KERNEL_WARM_MAX_PROBLEMS``); OSQP for everything else;
+#: "numpy": the numpy path for every plain box problem; "osqp": always OSQP;
 #: "kernel": the kernel for every plain box problem (OSQP still takes pins, cells, jerk).
-Solver = Literal["auto", "osqp", "kernel"]
+Solver = Literal["auto", "numpy", "osqp", "kernel"]
 #: "solved": optimal to solver tolerance, bounds verified. "solved_inaccurate": the solver did
 #: not reach its tolerance; the bounds still hold (verified) but optimality is approximate.
 STATUSES = ("solved", "solved_inaccurate")
@@ -157,7 +158,7 @@ class SmootherConfig:
     norm: Norm = "box"  # "box": OSQP QP; "l2": CasADi + IPOPT NLP
     jerk_weight: float = 0.0  # weight of ||Δ³x||² added to ||x - y||²
     eps: float = 1e-3  # first-pass OSQP tolerance (tightened automatically when inexact)
-    solver: Solver = "auto"  # box only: "auto" | "osqp" | "kernel" (see Solver)
+    solver: Solver = "auto"  # box only: "auto" | "numpy" | "osqp" | "kernel" (see Solver)
     loop: int | None = None  # periodic: the step the last point goes back to (None: no seam)
 
     def __post_init__(self) -> None:
@@ -174,8 +175,9 @@ class SmootherConfig:
             raise ConfigError(f"jerk_weight must be >= 0, got {self.jerk_weight!r}")
         if not (0 < self.eps < 1):
             raise ConfigError(f"eps must be in (0, 1), got {self.eps!r}")
-        if self.solver not in ("auto", "osqp", "kernel"):
-            raise ConfigError(f"solver must be 'auto', 'osqp' or 'kernel', got {self.solver!r}")
+        if self.solver not in ("auto", "numpy", "osqp", "kernel"):
+            raise ConfigError("solver must be 'auto', 'numpy', 'osqp' or 'kernel', got "
+                              f"{self.solver!r}")
         if self.loop is not None and (
                 isinstance(self.loop, bool) or not isinstance(self.loop, (int, np.integer))
                 or not 0 <= self.loop < self.T):

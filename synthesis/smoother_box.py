@@ -29,62 +29,15 @@ __all__ = ["BoxQP"]
 log = logging.getLogger(__name__)
 
 _FINISHER_MAX_T = 400  # longer trajectories rely on OSQP alone (tighter re-solves)
-#: solver="auto" loads the compiled kernel only for batches of at least this many axis problems
-#: (about 1 s from numba's on-disk cache), or KERNEL_MIN_PROBLEMS_COMPILE when it would first
-#: have to be compiled (10-15 s on a machine's first use); once loaded in a process it serves
-#: every plain batch.
+#: solver="auto", plain problems the numpy path does not take (T above
+#: ``smoother_exact.MAX_T``): the compiled kernel is loaded only for batches of at least this
+#: many axis problems (about 1 s from numba's on-disk cache), or KERNEL_MIN_PROBLEMS_COMPILE
+#: when it would first have to be compiled (10-15 s on a machine's first use); once loaded in a
+#: process it serves every such batch (and small batches of shorter trajectories, see
+#: ``smoother_exact.KERNEL_WARM_MAX_PROBLEMS``).
 KERNEL_MIN_PROBLEMS = 2000
 KERNEL_MIN_PROBLEMS_COMPILE = 40_000
 _KERNELS: dict[tuple[int, float, float], Any] = {}  # loaded kernels, per (T, dv, da)
-#: solver="auto" solves plain batches of at most this many axis problems with the set-up-free
-#: numpy solver (:mod:`ltlkit.synthesis._small_exact`) while no compiled kernel is loaded:
-#: below it, that costs less than importing OSQP and scipy (the break-even measured by
-#: ``benchmarks/smooth.py --break-even``: 23 axis problems at load 12 on the 2-core machine)
-DENSE_MAX_PROBLEMS = 16
-_DENSE: dict[tuple[int, float, float], Any] = {}  # dense solvers, per (T, dv, da)
-
-
-def dense_applies(c: SmootherConfig, problems: int) -> bool:
-    """Whether ``solver="auto"`` takes the set-up-free dense path for a plain box batch of
-    ``problems`` axis problems (no jerk term, no loop, short T, no kernel loaded)."""
-    from ltlkit.synthesis._small_exact import MAX_T
-
-    return (c.solver == "auto" and c.jerk_weight == 0.0 and c.loop is None and c.T <= MAX_T
-            and not _KERNELS and problems <= DENSE_MAX_PROBLEMS)
-
-
-def solve_dense(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[list[int], int]:
-    """Plain problems of ``batch (B, T, d)`` by the dense exact solver, written into ``out``.
-    Returns the indices it left (for OSQP) and its number of active-set steps."""
-    from ltlkit.synthesis._small_exact import AxisDense
-
-    key = (c.T, c.dv, c.da)
-    if key not in _DENSE:
-        _DENSE.clear()  # one at a time: each holds (2T, 2T) matrices
-        _DENSE[key] = AxisDense(c.T, c.dv, c.da)
-    solver = _DENSE[key]
-    left: list[int] = []
-    steps = 0
-    for i, y in enumerate(batch):
-        y0 = y[0]
-        x = np.empty_like(y)
-        x[0] = y0
-        for k in range(y.shape[1]):
-            xk = solver.solve(y[1:, k] - y0[k])
-            if xk is None:
-                break
-            x[1:, k] = xk + y0[k]
-            steps += solver.last_steps
-        else:
-            x, status = _into_bounds(x, c, "solved")  # round-off, at most
-            if status == "solved":
-                out[i] = x
-                continue
-        left.append(i)
-    if left:
-        log.debug("box smoother: dense solver left %d of %d trajectories to OSQP", len(left),
-                  len(batch))
-    return left, steps
 
 
 @dataclass
@@ -204,7 +157,7 @@ class BoxQP:
     def _kernel(self, problems: int) -> Any:
         """The loaded kernel for this config, or None when OSQP should solve."""
         c = self.config
-        if c.solver == "osqp" or c.jerk_weight != 0.0:
+        if c.solver in ("osqp", "numpy") or c.jerk_weight != 0.0:
             return None
         key = (c.T, c.dv, c.da)
         if key in _KERNELS:

@@ -1,0 +1,232 @@
+r"""Batched exact solver of the box smoother's plain problem, numpy only (no set-up to speak of).
+
+Per axis, with the start translated to the origin and ``x_0 = 0`` eliminated (``n = T - 1``
+unknowns), the plain problem (no pins, no cells, no jerk term, no loop) is
+
+.. math::  \min_x \tfrac12\|x - y\|^2 \quad\text{s.t.}\quad |(Cx)_r| \le 1,
+
+the ``m = 2T - 3`` rows of ``C`` interleaved in time (row ``2t``: the velocity
+``(x_{t+1} - x_t)/(v_{\max}\Delta t)``, row ``2t+1``: the acceleration
+``(x_{t+2} - 2x_{t+1} + x_t)/(a_{\max}\Delta t^2)``). All the axis problems of a batch are
+solved together, every step one array operation over the batch:
+
+1. **Guess the active set** with over-relaxed ADMM on ``z = Cx``, ``z \in [-1, 1]`` and one
+   fixed penalty ``ρ``, so the x-update is a product with a matrix formed once per
+   ``(T, v_{\max}\Delta t, a_{\max}\Delta t^2)``: an iteration is one ``(B, m) @ (m, m)`` product
+   and a clip, in float32 (it only names rows). The guess: rows whose multiplier ``ρu`` is
+   clearly nonzero, with its sign.
+2. **Solve exactly** on that set (a primal-dual active-set polish): the dual system
+   ``(C_A C_A^\top)\,μ = C_A y - s_A``, ``x = y - C_A^\top μ`` (float64; the active Grams of
+   the batch packed and solved in one call). A row that depends on the other active rows makes
+   the Gram singular; a ridge of ``1e-13`` of its scale keeps the solve defined, and the check
+   below rejects a set whose rows are not then met exactly. The answer is accepted only if
+   every KKT condition holds to ``tol``: every active row at its bound, every row within its
+   bounds and every multiplier of the sign of its bound (stationarity holds by construction);
+   so an accepted ``x`` is the QP's unique minimizer. Otherwise violated rows join and
+   wrong-signed ones leave, a few rounds; problems still not certified take more ADMM
+   iterations (from where they were) and are polished again.
+
+A problem not certified after the last stage is reported as unsolved; the caller solves it
+another way (OSQP). Nothing here is trusted blindly: the caller re-checks the bounds.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["MAX_T", "BatchExact"]
+
+#: longest trajectory taken (the ADMM matrix is dense, (2T, 2T))
+MAX_T = 200
+#: problems solved together (larger batches go in chunks)
+CHUNK = 2048
+_RHO = 0.01  # ADMM penalty (rows scaled to bounds of 1)
+_ALPHA = 1.8  # over-relaxation
+_STAGES = (80, 80, 160, 320, 640)  # ADMM iterations before each polish
+_ROUNDS = 3  # active-set rounds per polish
+_GUESS = 1e-5  # |ρ u| above this names an active row
+_RIDGE = 1e-13  # relative ridge of the packed active Grams
+_DENSE_MAX = 150  # polish by packed dense solves up to this many problems, else banded
+
+
+def interleaved_rows(T: int, dv: float, da: float) -> np.ndarray:
+    """``C (2T-3, T-1)``: velocity and acceleration rows interleaved in time, scaled to bounds
+    of 1, the column of ``x_0`` removed."""
+    eye = np.eye(T)
+    C = np.empty((2 * T - 3, T))
+    C[0::2] = (eye[1:] - eye[:-1]) / dv  # (T-1, T)
+    C[1::2] = (eye[2:] - 2 * eye[1:-1] + eye[:-2]) / da  # (T-2, T)
+    return np.ascontiguousarray(C[:, 1:])
+
+
+class BatchExact:
+    """Exact solver of a batch of plain one-axis problems for a fixed ``(T, dv, da)``."""
+
+    def __init__(self, T: int, dv: float, da: float) -> None:
+        C = interleaved_rows(T, dv, da)  # (m, n)
+        self.n, self.m = C.shape[1], C.shape[0]
+        self.C, self.Ct = C, np.ascontiguousarray(C.T)
+        self.G = C @ C.T  # (m, m) Gram matrix of the rows
+        self._gb = np.zeros((self.m, 5))  # its band: _gb[j, i] = G[j, j-i]
+        for i in range(5):
+            self._gb[i:, i] = np.diagonal(self.G, -i)
+        M = np.linalg.inv(np.eye(self.n) + _RHO * (C.T @ C))  # (n, n), symmetric
+        self._w_y = np.ascontiguousarray((C @ M).T, dtype=np.float32)  # (n, m): y -> C x
+        w_z = _RHO * (C @ M @ C.T)  # (m, m): z - u -> C x
+        self._w_relax = np.ascontiguousarray(_ALPHA * w_z + (1 - _ALPHA) * np.eye(self.m),
+                                             dtype=np.float32)
+        self.last_iterations = 0  # ADMM iterations of the last solve, summed over problems
+
+    def solve(self, Y: np.ndarray, tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
+        """``Y (N, n)`` (start at the origin, removed) → ``(X (N, n), ok (N,))``; a row of X
+        with ``ok`` False is junk (not certified). Large batches go in chunks of
+        :data:`CHUNK` problems (their arrays then stay in cache)."""
+        Y = np.ascontiguousarray(Y, dtype=np.float64)
+        self.last_iterations = 0
+        if Y.shape[0] <= CHUNK:
+            return self._solve(Y, tol)
+        parts = [self._solve(Y[i:i + CHUNK], tol) for i in range(0, Y.shape[0], CHUNK)]
+        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+
+    def _solve(self, Y: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        N = Y.shape[0]
+        X = np.zeros_like(Y)
+        ok = np.zeros(N, dtype=bool)
+        todo = np.arange(N)
+        y32 = Y.astype(np.float32)
+        w_y = y32 @ self._w_y  # (N, m): the y-part of C x, fixed
+        z = np.clip(y32 @ self.Ct.astype(np.float32), -1.0, 1.0)  # (N, m)
+        u = np.zeros_like(z)
+        for its in _STAGES:
+            if not todo.size:
+                break
+            z, u = self._admm(w_y, z, u, its)
+            self.last_iterations += its * todo.size
+            lam = u  # (ρ times it is the multiplier; only its sign and size matter here)
+            sgn = np.where(lam > _GUESS / _RHO, 1.0, np.where(lam < -_GUESS / _RHO, -1.0, 0.0))
+            x, good = self._polish(Y[todo], sgn, tol)
+            X[todo[good]] = x[good]
+            ok[todo[good]] = True
+            keep = ~good
+            todo, w_y, z, u = todo[keep], w_y[keep], z[keep], u[keep]
+        return X, ok
+
+    def _admm(self, w_y: np.ndarray, z: np.ndarray, u: np.ndarray,
+              iterations: int) -> tuple[np.ndarray, np.ndarray]:
+        """``iterations`` over-relaxed ADMM steps on ``(z, u) (B, m)`` (float32, in place).
+
+        With ``t = z - u`` the relaxed ``α Cx + (1 - α) z`` plus ``u`` is
+        ``t (α W + (1 - α) I) + α w_y + (2 - α) u`` (``W`` the z-part of ``Cx``)."""
+        a = np.float32(_ALPHA)
+        w_t, ay, keep = self._w_relax, a * w_y, np.float32(2.0 - _ALPHA)
+        t, w = np.empty_like(z), np.empty_like(z)
+        for _ in range(iterations):
+            np.subtract(z, u, out=t)
+            np.matmul(t, w_t, out=w)
+            u *= keep
+            u += ay
+            u += w
+            np.maximum(u, -1.0, out=z)  # z = clip(u, -1, 1), two plain ufuncs
+            np.minimum(z, 1.0, out=z)
+            u -= z
+        return z, u
+
+    def _polish(self, Y: np.ndarray, sgn: np.ndarray,
+                tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """Active-set rounds from ``sgn (B, m)`` (+1 upper, -1 lower, 0 inactive): ``(X (B, n),
+        certified (B,))``."""
+        B = Y.shape[0]
+        X = np.zeros_like(Y)
+        good = np.zeros(B, dtype=bool)
+        c = Y @ self.Ct  # (B, m) = C y
+        live = np.arange(B)
+        for _ in range(_ROUNDS):
+            dual = self._dual if live.size <= _DENSE_MAX else self._dual_banded
+            mu = dual(c[live], sgn)  # (b, m)
+            x = Y[live] - mu @ self.C  # (b, n)
+            z = x @ self.Ct  # (b, m)
+            act = sgn != 0.0
+            wrong = act & ((mu * sgn < -tol) | (np.abs(z - sgn) > tol))
+            join_up = ~act & (z > 1.0 + tol)
+            join_lo = ~act & (z < -1.0 - tol)
+            done = ~(wrong | join_up | join_lo).any(axis=1)
+            X[live[done]] = x[done]
+            good[live[done]] = True
+            leave = act & (mu * sgn < -tol)
+            sgn = np.where(leave, 0.0, sgn)
+            sgn = np.where(join_up, 1.0, np.where(join_lo, -1.0, sgn))
+            keep = ~done
+            live, sgn = live[keep], sgn[keep]
+            if not live.size:
+                break
+        return X, good
+
+    def _dual_banded(self, c: np.ndarray, sgn: np.ndarray) -> np.ndarray:
+        """As :meth:`_dual`, by a banded Cholesky of the masked Gram (half-bandwidth 4 in the
+        interleaved order) vectorized over the batch; a row whose pivot vanishes (it depends on
+        earlier active rows) is dropped from the set (its sign set to 0 in ``sgn``)."""
+        K, m = 4, self.m
+        sg = np.ascontiguousarray(sgn.T)  # (m, b)
+        act = sg != 0.0
+        b = sg.shape[1]
+        gm = np.zeros((m, K + 1, b))  # gm[j, i] = G[j, j-i] on active pairs
+        for i in range(1, K + 1):
+            gm[i:, i] = self._gb[i:, i, None] * (act[i:] & act[:m - i])
+        diag = np.where(act, self._gb[:, 0, None], 1.0)  # (m, b)
+        L = np.zeros((m, K + 1, b))
+        for j in range(m):
+            for i in range(min(K, j), 0, -1):
+                p = j - i
+                v = gm[j, i]
+                for a in range(i + 1, min(K, j) + 1):  # earlier columns of row j
+                    v = v - L[j, a] * L[p, a - i]
+                L[j, i] = v / L[p, 0]
+            dsq = diag[j] - (L[j, 1:] ** 2).sum(axis=0)
+            dep = dsq <= 1e-9 * diag[j]
+            if dep.any():  # a dependent active row: out of the set
+                sg[j, dep] = 0.0
+                L[j, 1:, dep] = 0.0
+                for i in range(1, min(K, m - 1 - j) + 1):
+                    gm[j + i, i, dep] = 0.0
+                dsq = np.where(dep, 1.0, dsq)
+            L[j, 0] = np.sqrt(dsq)
+        rhs = np.where(sg != 0.0, c.T - sg, 0.0)  # (m, b)
+        t = np.empty((m, b))
+        for j in range(m):  # forward
+            s = rhs[j]
+            for i in range(1, min(K, j) + 1):
+                s = s - L[j, i] * t[j - i]
+            t[j] = s / L[j, 0]
+        for j in range(m - 1, -1, -1):  # backward
+            s = t[j]
+            for i in range(1, min(K, m - 1 - j) + 1):
+                s = s - L[j + i, i] * t[j + i]
+            t[j] = s / L[j, 0]
+        sgn[:] = sg.T
+        return np.ascontiguousarray(t.T)
+
+    def _dual(self, c: np.ndarray, sgn: np.ndarray) -> np.ndarray:
+        """Multipliers ``μ (b, m)`` of ``(C_A C_Aᵀ) μ_A = c_A - s_A`` per problem (zero off the
+        active set), the active Grams packed to the largest active count and solved at once."""
+        b, m = sgn.shape
+        act = sgn != 0.0
+        count = act.sum(axis=1)
+        k = int(count.max()) if b else 0
+        if k == 0:
+            return np.zeros((b, m))
+        order = np.argsort(~act, axis=1, kind="stable")[:, :k]  # active rows first, (b, k)
+        valid = np.arange(k)[None, :] < count[:, None]  # (b, k)
+        rows = np.where(valid, order, 0)
+        g = self.G[rows[:, :, None], rows[:, None, :]]  # (b, k, k)
+        pair = valid[:, :, None] & valid[:, None, :]
+        g = np.where(pair, g, 0.0)
+        diag = np.take_along_axis(np.diagonal(g, axis1=1, axis2=2), np.arange(k)[None], 1)
+        idx = np.arange(k)
+        g[:, idx, idx] = np.where(valid, diag * (1.0 + _RIDGE), 1.0)
+        rhs = np.where(valid, np.take_along_axis(c - sgn, rows, 1), 0.0)  # (b, k)
+        try:
+            sol = np.linalg.solve(g, rhs[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:  # an exactly singular set: no answer from this round
+            sol = np.zeros((b, k))
+        mu = np.zeros((b, m + 1))  # column m takes the padding
+        np.put_along_axis(mu, np.where(valid, order, m), sol, 1)
+        return mu[:, :m]

@@ -1,0 +1,90 @@
+"""The box smoother's set-up-free exact path for plain problems (numpy only).
+
+A plain box problem (no pins, no cells, ``jerk_weight=0``, no loop) splits into one 1-D QP
+per axis. :func:`solve_numpy` solves all of a batch's axis problems together with
+:class:`~ltlkit.synthesis._batch_exact.BatchExact`; what that does not certify goes to the dense
+dual active-set method (:class:`~ltlkit.synthesis._small_exact.AxisDense`), and what that
+gives up on to OSQP. Nothing here imports scipy, osqp or numba, so a small job pays only for
+its solve. :func:`numpy_applies` is ``solver="auto"``'s choice between this path and the
+compiled kernel (see :data:`KERNEL_WARM_MAX_PROBLEMS`).
+"""
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import numpy as np
+
+from .smoother_base import SmootherConfig, within_bounds
+from .smoother_box import _KERNELS, _into_bounds
+
+__all__ = ["KERNEL_WARM_MAX_PROBLEMS", "MAX_T", "numpy_applies", "solve_numpy"]
+
+log = logging.getLogger(__name__)
+
+#: longest trajectory the numpy path takes (its ADMM matrix is dense, (2T, 2T)); longer plain
+#: problems go to the kernel or OSQP
+MAX_T = 200
+#: solver="auto" and a compiled kernel already loaded in the process for this (T, dv, da): the
+#: kernel solves plain batches of fewer axis problems than this, the numpy path larger ones
+#: (where it is faster per problem). With no kernel loaded the numpy path takes every plain
+#: batch: loading the kernel (importing numba, reading its cache: 0.5-1 s) never pays, as the
+#: numpy path is faster per problem on large batches. Measured by
+#: ``benchmarks/smooth.py --break-even`` (T = 50, the baseline's trajectories).
+KERNEL_WARM_MAX_PROBLEMS = 800
+_SOLVERS: dict[tuple[int, float, float], Any] = {}  # batch solvers, per (T, dv, da)
+_DENSE: dict[tuple[int, float, float], Any] = {}  # dense fallback solvers, per (T, dv, da)
+
+
+def numpy_applies(c: SmootherConfig, problems: int) -> bool:
+    """Whether a plain box batch of ``problems`` axis problems takes the numpy path:
+    ``solver="numpy"``, or ``solver="auto"`` unless a loaded kernel is faster for it."""
+    if c.jerk_weight != 0.0 or c.loop is not None or c.T > MAX_T:
+        return False
+    if c.solver == "numpy":
+        return True
+    return c.solver == "auto" and not ((c.T, c.dv, c.da) in _KERNELS
+                                       and problems < KERNEL_WARM_MAX_PROBLEMS)
+
+
+def _solver(cache: dict[tuple[int, float, float], Any], c: SmootherConfig, make: Any) -> Any:
+    key = (c.T, c.dv, c.da)
+    if key not in cache:
+        cache.clear()  # one configuration at a time: each holds (2T, 2T) matrices
+        cache[key] = make(c.T, c.dv, c.da)
+    return cache[key]
+
+
+def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[list[int], int]:
+    """Plain problems of ``batch (B, T, d)`` by the numpy path, written into ``out``. Returns
+    the indices it left (for OSQP) and its iterations (ADMM iterations of the batch solver
+    and active-set steps of the dense one, summed)."""
+    from ._batch_exact import BatchExact
+
+    B, T, d = batch.shape
+    y0 = batch[:, :1]  # (B, 1, d)
+    Y = (batch[:, 1:] - y0).transpose(0, 2, 1).reshape(B * d, T - 1)  # (B*d, T-1)
+    solver = _solver(_SOLVERS, c, BatchExact)
+    X, ok = solver.solve(Y)
+    iterations = solver.last_iterations
+    for i in np.flatnonzero(~ok):  # not certified: the dense dual active-set method
+        from ._small_exact import AxisDense
+
+        dense = _solver(_DENSE, c, AxisDense)
+        x = dense.solve(Y[i])
+        if x is not None:
+            X[i], ok[i] = x, True
+            iterations += dense.last_steps
+    x = np.concatenate([np.zeros((B, d, 1)), X.reshape(B, d, T - 1)], axis=2)  # (B, d, T)
+    out[:] = x.transpose(0, 2, 1) + y0
+    solved = ok.reshape(B, d).all(axis=1)  # (B,)
+    left: list[int] = []
+    for i in np.flatnonzero(~(solved & within_bounds(out, c))):
+        if solved[i]:
+            out[i], status = _into_bounds(out[i], c, "solved")  # round-off, at most
+            if status == "solved":
+                continue
+        left.append(int(i))
+    if left:
+        log.debug("box smoother: the numpy path left %d of %d trajectories to OSQP", len(left), B)
+    return left, iterations
