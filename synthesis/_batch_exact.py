@@ -39,12 +39,16 @@ __all__ = ["MAX_T", "BatchExact"]
 MAX_T = 200
 #: problems solved together (larger batches go in chunks)
 CHUNK = 2048
-_RHO = 0.01  # ADMM penalty (rows scaled to bounds of 1)
+_F = np.float32
+_RHO = 404.0  # ADMM penalty times ||CᵀC|| (rows scaled to bounds of 1): 0.01 on the benchmark
+_FAR = 20.0  # ... for problems with max |C y| about this; ρ grows with max |C y| / _FAR
+_BUCKET = 8.0  # in factors of this
 _ALPHA = 1.8  # over-relaxation
 _STAGES = (80, 80, 160, 320, 640)  # ADMM iterations before each polish
 _ROUNDS = 3  # active-set rounds per polish
-_GUESS = 1e-5  # |ρ u| above this names an active row
+_GUESS = 1e-3  # |u| (the multiplier over ρ) above this names an active row
 _RIDGE = 1e-13  # relative ridge of the packed active Grams
+_ROUNDOFF = 1e-13  # relative round-off allowed in C x, against max |C y|
 _DENSE_MAX = 150  # polish by packed dense solves up to this many problems, else banded
 
 
@@ -69,12 +73,24 @@ class BatchExact:
         self._gb = np.zeros((self.m, 5))  # its band: _gb[j, i] = G[j, j-i]
         for i in range(5):
             self._gb[i:, i] = np.diagonal(self.G, -i)
-        M = np.linalg.inv(np.eye(self.n) + _RHO * (C.T @ C))  # (n, n), symmetric
-        self._w_y = np.ascontiguousarray((C @ M).T, dtype=np.float32)  # (n, m): y -> C x
-        w_z = _RHO * (C @ M @ C.T)  # (m, m): z - u -> C x
-        self._w_relax = np.ascontiguousarray(_ALPHA * w_z + (1 - _ALPHA) * np.eye(self.m),
-                                             dtype=np.float32)
+        # ρ over the largest eigenvalue of CᵀC (about 16/da² + 4/dv²): free of the unit of length
+        self._rho0 = _RHO / (16.0 / (da * da) + 4.0 / (dv * dv))
+        self._mats: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}  # per ρ bucket
         self.last_iterations = 0  # ADMM iterations of the last solve, summed over problems
+
+    def _matrices(self, bucket: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """ADMM's ``(w_y (n, m), w_relax (m, m))`` (float32) for ``ρ = ρ0 · 8^bucket``, or None
+        where they overflow (extreme vmax/amax ratios: those problems are left)."""
+        if bucket not in self._mats:
+            C, rho = self.C, self._rho0 * _BUCKET ** bucket
+            with np.errstate(all="ignore"):
+                M = np.linalg.inv(np.eye(self.n) + rho * (C.T @ C))  # (n, n), symmetric
+                w_y = np.ascontiguousarray((C @ M).T, dtype=_F)  # y -> C x
+                w_relax = np.ascontiguousarray(  # z - u -> the relaxed C x, see _admm
+                    _ALPHA * rho * (C @ M @ C.T) + (1 - _ALPHA) * np.eye(self.m), dtype=_F)
+            usable = np.isfinite(w_y).all() and np.isfinite(w_relax).all()
+            self._mats[bucket] = (w_y, w_relax) if usable else None
+        return self._mats[bucket]
 
     def solve(self, Y: np.ndarray, tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
         """``Y (N, n)`` (start at the origin, removed) → ``(X (N, n), ok (N,))``; a row of X
@@ -88,21 +104,36 @@ class BatchExact:
         return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
 
     def _solve(self, Y: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """One chunk: each problem's ρ from how far ``y`` is outside the bounds (ADMM's best
+        penalty grows with it), one group per ρ bucket."""
+        X = np.zeros_like(Y)
+        ok = np.zeros(Y.shape[0], dtype=bool)
+        c = Y @ self.Ct  # (N, m) = C y
+        far = np.maximum(np.abs(c).max(axis=1), 1e-300) / _FAR  # (N,)
+        buckets = np.clip(np.rint(np.log(far) / np.log(_BUCKET)), -4, 12).astype(int)
+        for bucket in np.unique(buckets):
+            group = np.flatnonzero(buckets == bucket)
+            mats = self._matrices(int(bucket))
+            if mats is not None:
+                X[group], ok[group] = self._solve_group(Y[group], c[group], mats, tol)
+        return X, ok
+
+    def _solve_group(self, Y: np.ndarray, c: np.ndarray, mats: tuple[np.ndarray, np.ndarray],
+                     tol: float) -> tuple[np.ndarray, np.ndarray]:
+        """The stages of ADMM and polish for problems sharing one ρ."""
         N = Y.shape[0]
         X = np.zeros_like(Y)
         ok = np.zeros(N, dtype=bool)
         todo = np.arange(N)
-        y32 = Y.astype(np.float32)
-        w_y = y32 @ self._w_y  # (N, m): the y-part of C x, fixed
-        z = np.clip(y32 @ self.Ct.astype(np.float32), -1.0, 1.0)  # (N, m)
+        w_y = Y.astype(_F) @ mats[0]  # (N, m): the y-part of C x, fixed
+        z = np.clip(c, -1.0, 1.0).astype(_F)  # (N, m)
         u = np.zeros_like(z)
         for its in _STAGES:
             if not todo.size:
                 break
-            z, u = self._admm(w_y, z, u, its)
+            z, u = self._admm(mats[1], w_y, z, u, its)
             self.last_iterations += its * todo.size
-            lam = u  # (ρ times it is the multiplier; only its sign and size matter here)
-            sgn = np.where(lam > _GUESS / _RHO, 1.0, np.where(lam < -_GUESS / _RHO, -1.0, 0.0))
+            sgn = np.where(u > _GUESS, 1.0, np.where(u < -_GUESS, -1.0, 0.0))
             x, good = self._polish(Y[todo], sgn, tol)
             X[todo[good]] = x[good]
             ok[todo[good]] = True
@@ -110,14 +141,15 @@ class BatchExact:
             todo, w_y, z, u = todo[keep], w_y[keep], z[keep], u[keep]
         return X, ok
 
-    def _admm(self, w_y: np.ndarray, z: np.ndarray, u: np.ndarray,
+    @staticmethod
+    def _admm(w_t: np.ndarray, w_y: np.ndarray, z: np.ndarray, u: np.ndarray,
               iterations: int) -> tuple[np.ndarray, np.ndarray]:
         """``iterations`` over-relaxed ADMM steps on ``(z, u) (B, m)`` (float32, in place).
 
         With ``t = z - u`` the relaxed ``α Cx + (1 - α) z`` plus ``u`` is
         ``t (α W + (1 - α) I) + α w_y + (2 - α) u`` (``W`` the z-part of ``Cx``)."""
-        a = np.float32(_ALPHA)
-        w_t, ay, keep = self._w_relax, a * w_y, np.float32(2.0 - _ALPHA)
+        a = _F(_ALPHA)
+        ay, keep = a * w_y, _F(2.0 - _ALPHA)
         t, w = np.empty_like(z), np.empty_like(z)
         for _ in range(iterations):
             np.subtract(z, u, out=t)
@@ -138,6 +170,11 @@ class BatchExact:
         X = np.zeros_like(Y)
         good = np.zeros(B, dtype=bool)
         c = Y @ self.Ct  # (B, m) = C y
+        # multipliers scaled by the Gram's diagonal are in the units of C y: held to tol there
+        size = np.abs(c).max(axis=1, keepdims=True)  # (B, 1)
+        mu_tol = tol * (1.0 + size) / self._gb[:, 0]  # (B, m)
+        # rows to tol, or to round-off where y is far outside (C x then carries ~1e-16 |C y|)
+        z_tol = np.maximum(tol, _ROUNDOFF * size)  # (B, 1)
         live = np.arange(B)
         for _ in range(_ROUNDS):
             dual = self._dual if live.size <= _DENSE_MAX else self._dual_banded
@@ -145,13 +182,15 @@ class BatchExact:
             x = Y[live] - mu @ self.C  # (b, n)
             z = x @ self.Ct  # (b, m)
             act = sgn != 0.0
-            wrong = act & ((mu * sgn < -tol) | (np.abs(z - sgn) > tol))
-            join_up = ~act & (z > 1.0 + tol)
-            join_lo = ~act & (z < -1.0 - tol)
+            neg = mu * sgn < -mu_tol[live]
+            zt = z_tol[live]
+            wrong = act & (neg | (np.abs(z - sgn) > zt))
+            join_up = ~act & (z > 1.0 + zt)
+            join_lo = ~act & (z < -1.0 - zt)
             done = ~(wrong | join_up | join_lo).any(axis=1)
             X[live[done]] = x[done]
             good[live[done]] = True
-            leave = act & (mu * sgn < -tol)
+            leave = act & neg
             sgn = np.where(leave, 0.0, sgn)
             sgn = np.where(join_up, 1.0, np.where(join_lo, -1.0, sgn))
             keep = ~done
@@ -221,12 +260,16 @@ class BatchExact:
         g = np.where(pair, g, 0.0)
         diag = np.take_along_axis(np.diagonal(g, axis1=1, axis2=2), np.arange(k)[None], 1)
         idx = np.arange(k)
-        g[:, idx, idx] = np.where(valid, diag * (1.0 + _RIDGE), 1.0)
-        rhs = np.where(valid, np.take_along_axis(c - sgn, rows, 1), 0.0)  # (b, k)
+        g[:, idx, idx] = np.where(valid, diag, 1.0)
+        ridged = g.copy()
+        ridged[:, idx, idx] += np.where(valid, diag * _RIDGE, 0.0)
+        rhs = np.where(valid, np.take_along_axis(c - sgn, rows, 1), 0.0)[:, :, None]  # (b, k, 1)
         try:
-            sol = np.linalg.solve(g, rhs[:, :, None])[:, :, 0]
+            sol = np.linalg.solve(ridged, rhs)
+            sol += np.linalg.solve(ridged, rhs - g @ sol)  # one refinement step: the ridge off
         except np.linalg.LinAlgError:  # an exactly singular set: no answer from this round
-            sol = np.zeros((b, k))
+            sol = np.zeros((b, k, 1))
+        sol = sol[:, :, 0]
         mu = np.zeros((b, m + 1))  # column m takes the padding
         np.put_along_axis(mu, np.where(valid, order, m), sol, 1)
         return mu[:, :m]

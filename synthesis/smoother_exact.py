@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from . import smoother_box
 from .smoother_base import SmootherConfig, within_bounds
-from .smoother_box import _KERNELS, _into_bounds
 
 __all__ = ["KERNEL_WARM_MAX_PROBLEMS", "MAX_T", "numpy_applies", "solve_numpy"]
 
@@ -32,6 +32,9 @@ MAX_T = 200
 #: numpy path is faster per problem on large batches. Measured by
 #: ``benchmarks/smooth.py --break-even`` (T = 50, the baseline's trajectories).
 KERNEL_WARM_MAX_PROBLEMS = 800
+#: what the batch solver leaves goes to the dense dual active-set method while (problems left)
+#: x T is at most this (it costs milliseconds per problem, growing fast with T), else to OSQP
+DENSE_MAX_WORK = 400
 _SOLVERS: dict[tuple[int, float, float], Any] = {}  # batch solvers, per (T, dv, da)
 _DENSE: dict[tuple[int, float, float], Any] = {}  # dense fallback solvers, per (T, dv, da)
 
@@ -43,7 +46,7 @@ def numpy_applies(c: SmootherConfig, problems: int) -> bool:
         return False
     if c.solver == "numpy":
         return True
-    return c.solver == "auto" and not ((c.T, c.dv, c.da) in _KERNELS
+    return c.solver == "auto" and not ((c.T, c.dv, c.da) in smoother_box._KERNELS
                                        and problems < KERNEL_WARM_MAX_PROBLEMS)
 
 
@@ -67,7 +70,10 @@ def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[
     solver = _solver(_SOLVERS, c, BatchExact)
     X, ok = solver.solve(Y)
     iterations = solver.last_iterations
-    for i in np.flatnonzero(~ok):  # not certified: the dense dual active-set method
+    stragglers = np.flatnonzero(~ok)
+    if stragglers.size * T > DENSE_MAX_WORK:  # too slow one by one: OSQP takes them
+        stragglers = stragglers[:0]
+    for i in stragglers:  # not certified: the dense dual active-set method
         from ._small_exact import AxisDense
 
         dense = _solver(_DENSE, c, AxisDense)
@@ -81,7 +87,7 @@ def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[
     left: list[int] = []
     for i in np.flatnonzero(~(solved & within_bounds(out, c))):
         if solved[i]:
-            out[i], status = _into_bounds(out[i], c, "solved")  # round-off, at most
+            out[i], status = smoother_box._into_bounds(out[i], c, "solved")  # round-off, at most
             if status == "solved":
                 continue
         left.append(int(i))

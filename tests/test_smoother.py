@@ -286,7 +286,7 @@ BAD_CONFIG = [
     ("amax must be a positive", {"amax": float("nan")}),
     ("jerk_weight must be >= 0", {"jerk_weight": float("nan")}),
     ("jerk_weight = 1e\\+13 is above the supported 1e\\+12", {"jerk_weight": 1e13}),
-    ("solver must be 'auto', 'osqp' or 'kernel'", {"solver": "cplex"}),
+    ("solver must be 'auto', 'numpy', 'osqp' or 'kernel'", {"solver": "cplex"}),
 ]
 
 

@@ -1,0 +1,136 @@
+"""The batched numpy exact solver of plain box problems (ltlkit.synthesis._batch_exact) against
+OSQP and the compiled kernel: same minimizer, bounds to 1e-9, KKT conditions checked apart from
+any solver; short and long trajectories, feasible (nothing active) and heavily constrained
+inputs, extreme bound ratios."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import nnls
+
+from ltlkit.synthesis import Smoother
+from ltlkit.synthesis._batch_exact import BatchExact, interleaved_rows
+
+RTOL = 1e-9
+
+
+def _within(result, vmax: float, amax: float) -> bool:
+    return bool(np.all(result.max_speed <= vmax * (1 + RTOL))
+                and np.all(result.max_accel <= amax * (1 + RTOL)))
+
+
+def _kkt_ok(C: np.ndarray, y: np.ndarray, x: np.ndarray) -> bool:
+    """``x`` solves min ½||x - y||² s.t. |C x| <= 1: feasible, and ``y - x`` is a combination
+    of the active rows with multipliers of the sign of their bounds (least squares)."""
+    z = C @ x
+    tol = max(1e-9, 1e-12 * np.abs(C @ y).max())  # round-off grows with how far y is outside
+    if np.abs(z).max() > 1 + tol:
+        return False
+    active = np.abs(np.abs(z) - 1) <= tol
+    if not active.any():
+        return bool(np.abs(y - x).max() <= 1e-9 * (1 + np.abs(y).max()))
+    # x = y - C_A^T mu with mu of the sign of each bound: nonnegative least squares on the
+    # signed active rows (a degenerate active set has many multipliers; one must fit)
+    signed = (C[active] * np.sign(z[active])[:, None]).T  # (n, active)
+    mult, residual = nnls(signed, y - x, maxiter=50 * signed.shape[1])
+    # (nnls itself is only this accurate on the badly scaled rows of extreme bound ratios; a
+    # wrong active set leaves a residual of the order of |y - x|)
+    return bool(residual <= 1e-6 * (1 + np.linalg.norm(y - x)))
+
+
+def _axis_problems(T: int, n: int, sigma: float, seed: int) -> np.ndarray:
+    walks = np.cumsum(np.random.default_rng(seed).normal(0, sigma, (n, T)), axis=1)
+    return walks[:, 1:] - walks[:, :1]  # (n, T-1): start at the origin, removed
+
+
+@pytest.mark.parametrize("T", [3, 4, 7, 30, 50, 120, 200])
+@pytest.mark.parametrize("sigma", [0.02, 0.15, 0.5])
+def test_batch_solver_is_exact(T, sigma):
+    """Every certified answer is a KKT point and meets the bounds; on walks like the baseline's
+    (and tamer) nearly all are certified (wild ones go partly to the fallbacks)."""
+    dv, da = 0.1, 0.02
+    Y = _axis_problems(T, 24, sigma, T)
+    solver = BatchExact(T, dv, da)
+    X, ok = solver.solve(Y)
+    assert ok.mean() >= (0.9 if sigma <= 0.15 else 0.3)
+    C = interleaved_rows(T, dv, da)
+    for y, x in zip(Y[ok], X[ok], strict=True):
+        assert _kkt_ok(C, y, x)
+
+
+@pytest.mark.parametrize("T", [3, 7, 50, 200])
+def test_numpy_path_matches_osqp_and_the_kernel(T):
+    ys = np.cumsum(np.random.default_rng(T + 1).normal(0, 0.15, (12, T, 2)), axis=1)
+    ours = Smoother(T, 0.1, 1.0, 2.0, solver="numpy").project(ys)
+    osqp = Smoother(T, 0.1, 1.0, 2.0, solver="osqp").project(ys)
+    kernel = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
+    assert ours.status == "solved" and _within(ours, 1.0, 2.0)
+    np.testing.assert_array_equal(ours.points[:, 0], ys[:, 0])
+    _agree(ours, kernel)
+    _agree(ours, osqp, rtol=1e-7)
+
+
+def _agree(ours, ref, rtol: float = 1e-9) -> None:
+    """Never above the reference's objective; equal (``rtol``) where it says "solved". OSQP's
+    "solved" is held to a looser KKT check (stationarity to 1e-8, slack 1e-7) and can sit up
+    to ~2e-8 relative above the optimum (seen at T = 200 and on the zig-zag below), so the
+    kernel, certified to 1e-10, is the sharp reference."""
+    assert (ours.objective <= ref.objective * (1 + 1e-9)).all()
+    exact = np.array([s == "solved" for s in ref.statuses])
+    np.testing.assert_allclose(ours.objective[exact], ref.objective[exact], rtol=rtol)
+
+
+def test_nothing_active_returns_the_input():
+    """A trajectory inside the bounds is its own projection."""
+    t = np.linspace(0, 1, 40)
+    ys = np.stack([0.1 * np.sin(t), 0.05 * t], axis=1)[None]  # slow and gentle
+    out = Smoother(40, 0.1, 1.0, 2.0, solver="numpy").project(ys)
+    np.testing.assert_allclose(out.points, ys, atol=1e-12)
+    assert out.status == "solved"
+
+
+def test_heavily_constrained_zigzag():
+    """A zig-zag far outside the bounds: most rows end up at a bound."""
+    T = 60
+    zig = np.where(np.arange(T) % 2 == 0, 1.0, -1.0) * 5.0
+    ys = np.stack([zig, -0.5 * zig + np.arange(T)], axis=1)[None]  # (1, T, 2)
+    ours = Smoother(T, 0.1, 1.0, 2.0, solver="numpy").project(ys)
+    kernel = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
+    osqp = Smoother(T, 0.1, 1.0, 2.0, solver="osqp").project(ys)
+    assert ours.status == "solved" and _within(ours, 1.0, 2.0)
+    _agree(ours, kernel)
+    assert ours.objective[0] <= osqp.objective[0] * (1 + 1e-9)
+    C = interleaved_rows(T, 0.1, 0.02)
+    z = C @ (ours.points[0, 1:] - ys[0, 0])  # (2T-3, 2)
+    assert (np.abs(np.abs(z) - 1) <= 1e-9).mean(axis=0).min() > 0.5  # mostly at a bound
+
+
+@pytest.mark.parametrize(("vmax", "amax", "dt", "scale"), [
+    (0.01, 50.0, 0.1, 1.0),     # the speed bound binds everywhere
+    (50.0, 0.01, 0.1, 1.0),     # the acceleration bound binds, speed never
+    (1.0, 2.0, 0.1, 1e3),       # far outside: tight, near-infeasible-looking inputs
+    (1.0, 2.0, 1e-3, 1e-4),     # a tiny unit of length
+])
+def test_tight_and_extreme_ratios(vmax, amax, dt, scale):
+    T = 40
+    ys = np.cumsum(np.random.default_rng(3).normal(0, scale, (6, T, 2)), axis=1)
+    ours = Smoother(T, dt, vmax, amax, solver="numpy").project(ys)
+    osqp = Smoother(T, dt, vmax, amax, solver="osqp").project(ys)
+    assert _within(ours, vmax, amax)
+    assert ours.status == "solved"
+    _agree(ours, osqp, rtol=1e-7)  # OSQP may end "solved_inaccurate" here, a hair above
+    C = interleaved_rows(T, vmax * dt, amax * dt * dt)
+    for y, x in zip(ys, ours.points, strict=True):
+        for k in range(2):
+            assert _kkt_ok(C, y[1:, k] - y[0, k], x[1:, k] - y[0, k])
+
+
+def test_large_batches_go_in_chunks(monkeypatch):
+    from ltlkit.synthesis import _batch_exact
+
+    Y = _axis_problems(20, 50, 0.15, 9)
+    whole = BatchExact(20, 0.1, 0.02).solve(Y)
+    monkeypatch.setattr(_batch_exact, "CHUNK", 7)
+    parts = BatchExact(20, 0.1, 0.02).solve(Y)
+    np.testing.assert_array_equal(whole[1], parts[1])
+    np.testing.assert_allclose(whole[0][whole[1]], parts[0][parts[1]], atol=1e-12)
