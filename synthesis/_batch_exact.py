@@ -47,7 +47,7 @@ _ALPHA = 1.8  # over-relaxation
 _STAGES = (80, 80, 160, 320, 640)  # ADMM iterations before each polish
 _ROUNDS = 3  # active-set rounds per polish
 _GUESS = 1e-3  # |u| (the multiplier over ρ) above this names an active row
-_RIDGE = 1e-13  # relative ridge of the packed active Grams
+_RIDGE = 1e-15  # relative ridge of the packed active Grams (far below the row checks)
 _ROUNDOFF = 1e-13  # relative round-off allowed in C x, against max |C y|
 _DENSE_MAX = 150  # polish by packed dense solves up to this many problems, else banded
 
@@ -111,9 +111,9 @@ class BatchExact:
         c = Y @ self.Ct  # (N, m) = C y
         far = np.maximum(np.abs(c).max(axis=1), 1e-300) / _FAR  # (N,)
         buckets = np.clip(np.rint(np.log(far) / np.log(_BUCKET)), -4, 12).astype(int)
-        for bucket in np.unique(buckets):
+        for bucket in sorted(set(buckets.tolist())):  # (np.unique would import numpy.ma)
             group = np.flatnonzero(buckets == bucket)
-            mats = self._matrices(int(bucket))
+            mats = self._matrices(bucket)
             if mats is not None:
                 X[group], ok[group] = self._solve_group(Y[group], c[group], mats, tol)
         return X, ok
@@ -260,13 +260,10 @@ class BatchExact:
         g = np.where(pair, g, 0.0)
         diag = np.take_along_axis(np.diagonal(g, axis1=1, axis2=2), np.arange(k)[None], 1)
         idx = np.arange(k)
-        g[:, idx, idx] = np.where(valid, diag, 1.0)
-        ridged = g.copy()
-        ridged[:, idx, idx] += np.where(valid, diag * _RIDGE, 0.0)
+        g[:, idx, idx] = np.where(valid, diag * (1.0 + _RIDGE), 1.0)
         rhs = np.where(valid, np.take_along_axis(c - sgn, rows, 1), 0.0)[:, :, None]  # (b, k, 1)
         try:
-            sol = np.linalg.solve(ridged, rhs)
-            sol += np.linalg.solve(ridged, rhs - g @ sol)  # one refinement step: the ridge off
+            sol = np.linalg.solve(g, rhs)
         except np.linalg.LinAlgError:  # an exactly singular set: no answer from this round
             sol = np.zeros((b, k, 1))
         sol = sol[:, :, 0]
