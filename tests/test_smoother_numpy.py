@@ -32,7 +32,7 @@ def _kkt_ok(C: np.ndarray, y: np.ndarray, x: np.ndarray) -> bool:
     # x = y - C_A^T mu with mu of the sign of each bound: nonnegative least squares on the
     # signed active rows (a degenerate active set has many multipliers; one must fit)
     signed = (C[active] * np.sign(z[active])[:, None]).T  # (n, active)
-    mult, residual = nnls(signed, y - x, maxiter=50 * signed.shape[1])
+    _mult, residual = nnls(signed, y - x, maxiter=50 * signed.shape[1])
     # (nnls itself is only this accurate on the badly scaled rows of extreme bound ratios; a
     # wrong active set leaves a residual of the order of |y - x|)
     return bool(residual <= 1e-6 * (1 + np.linalg.norm(y - x)))
