@@ -76,7 +76,6 @@ class BatchExact:
         # ρ over the largest eigenvalue of CᵀC (about 16/da² + 4/dv²): free of the unit of length
         self._rho0 = _RHO / (16.0 / (da * da) + 4.0 / (dv * dv))
         self._mats: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}  # per ρ bucket
-        self.last_iterations = 0  # ADMM iterations of the last solve, summed over problems
 
     def _matrices(self, bucket: int) -> tuple[np.ndarray, np.ndarray] | None:
         """ADMM's ``(w_y (n, m), w_relax (m, m))`` (float32) for ``ρ = ρ0 · 8^bucket``, or None
@@ -94,16 +93,26 @@ class BatchExact:
 
     def solve(self, Y: np.ndarray, tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray]:
         """``Y (N, n)`` (start at the origin, removed) → ``(X (N, n), ok (N,))``; a row of X
-        with ``ok`` False is junk (not certified). Large batches go in chunks of
-        :data:`CHUNK` problems (their arrays then stay in cache)."""
-        Y = np.ascontiguousarray(Y, dtype=np.float64)
-        self.last_iterations = 0
-        if Y.shape[0] <= CHUNK:
-            return self._solve(Y, tol)
-        parts = [self._solve(Y[i:i + CHUNK], tol) for i in range(0, Y.shape[0], CHUNK)]
-        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+        with ``ok`` False is junk (not certified)."""
+        X, ok, _ = self.solve_counted(Y, tol)
+        return X, ok
 
-    def _solve(self, Y: np.ndarray, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    def solve_counted(self, Y: np.ndarray,
+                      tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray, int]:
+        """As :meth:`solve`, with the ADMM iterations summed over the problems. Large batches
+        go in chunks of :data:`CHUNK` problems (their arrays then stay in cache). Safe to call
+        from several threads at once (the solver's state is its matrices)."""
+        Y = np.ascontiguousarray(Y, dtype=np.float64)
+        its = [0]
+        parts = [self._solve(Y[i:i + CHUNK], tol, its)
+                 for i in range(0, max(Y.shape[0], 1), CHUNK)]
+        if len(parts) == 1:
+            return parts[0][0], parts[0][1], its[0]
+        return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
+                its[0])
+
+    def _solve(self, Y: np.ndarray, tol: float,
+               its: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """One chunk: each problem's ρ from how far ``y`` is outside the bounds (ADMM's best
         penalty grows with it), one group per ρ bucket."""
         X = np.zeros_like(Y)
@@ -115,11 +124,11 @@ class BatchExact:
             group = np.flatnonzero(buckets == bucket)
             mats = self._matrices(bucket)
             if mats is not None:
-                X[group], ok[group] = self._solve_group(Y[group], c[group], mats, tol)
+                X[group], ok[group] = self._solve_group(Y[group], c[group], mats, tol, its)
         return X, ok
 
     def _solve_group(self, Y: np.ndarray, c: np.ndarray, mats: tuple[np.ndarray, np.ndarray],
-                     tol: float) -> tuple[np.ndarray, np.ndarray]:
+                     tol: float, its: list[int]) -> tuple[np.ndarray, np.ndarray]:
         """The stages of ADMM and polish for problems sharing one ρ."""
         N = Y.shape[0]
         X = np.zeros_like(Y)
@@ -128,11 +137,11 @@ class BatchExact:
         w_y = Y.astype(_F) @ mats[0]  # (N, m): the y-part of C x, fixed
         z = np.clip(c, -1.0, 1.0).astype(_F)  # (N, m)
         u = np.zeros_like(z)
-        for its in _STAGES:
+        for stage in _STAGES:
             if not todo.size:
                 break
-            z, u = self._admm(mats[1], w_y, z, u, its)
-            self.last_iterations += its * todo.size
+            z, u = self._admm(mats[1], w_y, z, u, stage)
+            its[0] += stage * todo.size
             sgn = np.where(u > _GUESS, 1.0, np.where(u < -_GUESS, -1.0, 0.0))
             x, good = self._polish(Y[todo], sgn, tol)
             X[todo[good]] = x[good]

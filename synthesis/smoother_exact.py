@@ -52,11 +52,15 @@ def numpy_applies(c: SmootherConfig, problems: int) -> bool:
 
 
 def _solver(cache: dict[tuple[int, float, float], Any], c: SmootherConfig, make: Any) -> Any:
+    """The cached solver for ``c``'s ``(T, dv, da)``, made on first use (one configuration at a
+    time: each holds (2T, 2T) matrices). Safe under threads: at worst one is made twice."""
     key = (c.T, c.dv, c.da)
-    if key not in cache:
-        cache.clear()  # one configuration at a time: each holds (2T, 2T) matrices
-        cache[key] = make(c.T, c.dv, c.da)
-    return cache[key]
+    solver = cache.get(key)
+    if solver is None:
+        solver = make(c.T, c.dv, c.da)
+        cache.clear()
+        cache[key] = solver
+    return solver
 
 
 def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[list[int], int]:
@@ -69,8 +73,7 @@ def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[
     y0 = batch[:, :1]  # (B, 1, d)
     Y = (batch[:, 1:] - y0).transpose(0, 2, 1).reshape(B * d, T - 1)  # (B*d, T-1)
     solver = _solver(_SOLVERS, c, BatchExact)
-    X, ok = solver.solve(Y)
-    iterations = solver.last_iterations
+    X, ok, iterations = solver.solve_counted(Y)
     stragglers = np.flatnonzero(~ok)
     if stragglers.size * T > DENSE_MAX_WORK:  # too slow one by one: OSQP takes them
         stragglers = stragglers[:0]

@@ -137,3 +137,15 @@ def test_large_batches_go_in_chunks(monkeypatch):
     parts = BatchExact(20, 0.1, 0.02).solve(Y)
     np.testing.assert_array_equal(whole[1], parts[1])
     np.testing.assert_allclose(whole[0][whole[1]], parts[0][parts[1]], atol=1e-12)
+
+
+def test_the_numpy_path_is_safe_to_share_between_threads():
+    from concurrent.futures import ThreadPoolExecutor
+
+    ys = np.cumsum(np.random.default_rng(11).normal(0, 0.15, (4, 30, 30, 2)), axis=2)
+    smoother = Smoother(30, 0.1, 1.0, 2.0, solver="numpy")
+    alone = [smoother.project(y).points for y in ys]
+    with ThreadPoolExecutor(4) as pool:
+        together = list(pool.map(lambda y: smoother.project(y).points, ys))
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a, b)
