@@ -46,10 +46,11 @@ def test_light_imports_never_pull_torch_or_casadi(code):
     assert not {"torch", "casadi", "numba", "ray", "rosbags"} & loaded
 
 
-def test_a_small_smoothing_batch_does_not_load_the_compiled_kernel():
+def test_a_smoothing_batch_loads_neither_osqp_nor_the_compiled_kernel():
+    """Plain batches of any size take the batched numpy solver (solver="auto")."""
     loaded = _modules_after("import numpy as np\nfrom ltlkit.synthesis import Smoother\n"
                             "Smoother(20, 0.1, 1.0, 2.0).project(np.zeros((40, 20, 2)))")
-    assert "osqp" in loaded and "numba" not in loaded
+    assert not {"osqp", "scipy", "numba"} & loaded
 
 
 def test_a_tiny_smoothing_batch_needs_no_solver_set_up():
