@@ -3,7 +3,8 @@
 :class:`Smoother` is the facade: one configuration ``(T, dt, vmax, amax, norm, jerk_weight,
 loop)``, a backend set up once per dimension ``d`` and reused for every trajectory (only the
 vectors change between solves). ``norm="box"`` solves a QP with OSQP
-(:mod:`ltlkit.synthesis.smoother_box`); ``norm="l2"`` an NLP with CasADi + IPOPT
+(:mod:`ltlkit.synthesis.smoother_box`), plain problems by default with a batched numpy exact
+solver (:mod:`ltlkit.synthesis.smoother_exact`); ``norm="l2"`` an NLP with CasADi + IPOPT
 (:mod:`ltlkit.synthesis.smoother_l2`; CasADi is imported only when one is built). The pieces
 both share -- :class:`SmootherConfig`, :class:`SmoothResult`, :class:`CellConstraint`,
 :func:`motion_stats` and the feasibility checks -- live in :mod:`.smoother_base` and are
@@ -71,9 +72,10 @@ class Smoother:
     that seam (a trajectory given with a loop must have this one). The backend for each ``d`` is
     set up once and reused; see :class:`~ltlkit.synthesis.smoother_box.BoxQP` and
     :class:`ltlkit.synthesis.smoother_l2.L2NLP` for the problems solved. For the box norm,
-    ``solver`` picks between OSQP and the compiled exact kernel for plain problems (no pins,
-    no cells, ``jerk_weight=0``): both solve the same QP and every result is checked against
-    the bounds; see :data:`Solver`. Settings outside the documented ranges
+    ``solver`` picks between OSQP, the batched numpy exact solver
+    (:mod:`~ltlkit.synthesis.smoother_exact`) and the compiled exact kernel for plain problems
+    (no pins, no cells, ``jerk_weight=0``, no loop): all solve the same QP and every result is
+    checked against the bounds; see :data:`Solver`. Settings outside the documented ranges
     (:meth:`SmootherConfig.check_ranges`) raise :class:`ConfigError` naming the field.
     """
 
