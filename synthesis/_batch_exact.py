@@ -160,14 +160,18 @@ class BatchExact:
         a = _F(_ALPHA)
         ay, keep = a * w_y, _F(2.0 - _ALPHA)
         t, w = np.empty_like(z), np.empty_like(z)
+        big = z.size > 20_000
         for _ in range(iterations):
             np.subtract(z, u, out=t)
             np.matmul(t, w_t, out=w)
             u *= keep
             u += ay
             u += w
-            np.maximum(u, -1.0, out=z)  # z = clip(u, -1, 1), two plain ufuncs
-            np.minimum(z, 1.0, out=z)
+            if big:  # z = clip(u, -1, 1): np.clip is the faster pass on large arrays,
+                np.clip(u, -1.0, 1.0, out=z)
+            else:  # two plain ufuncs the cheaper call on small ones
+                np.maximum(u, -1.0, out=z)
+                np.minimum(z, 1.0, out=z)
             u -= z
         return z, u
 
