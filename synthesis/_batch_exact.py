@@ -10,24 +10,30 @@ the ``m = 2T - 3`` rows of ``C`` interleaved in time (row ``2t``: the velocity
 ``(x_{t+2} - 2x_{t+1} + x_t)/(a_{\max}\Delta t^2)``). All the axis problems of a batch are
 solved together, every step one array operation over the batch:
 
-1. **Guess the active set** with over-relaxed ADMM on ``z = Cx``, ``z \in [-1, 1]`` and one
-   fixed penalty ``ρ``, so the x-update is a product with a matrix formed once per
-   ``(T, v_{\max}\Delta t, a_{\max}\Delta t^2)``: an iteration is one ``(B, m) @ (m, m)`` product
-   and a clip, in float32 (it only names rows). The guess: rows whose multiplier ``ρu`` is
-   clearly nonzero, with its sign.
+1. **Guess the active set** with over-relaxed ADMM on ``z = Cx``, ``z \in [-1, 1]``. The
+   penalty ``ρ`` is fixed per group of problems: ``_RHO / ||CᵀC||`` (free of the unit of
+   length) times a power of 8 that grows with how far ``y`` lies outside the bounds
+   (``max |C y|``; ADMM's best penalty grows with it). The x-update is then a product with a
+   matrix formed once per ``(T, v_{\max}\Delta t, a_{\max}\Delta t^2)`` and group: an
+   iteration is one ``(B, m) @ (m, m)`` product and a clip, in float32 (it only names rows).
+   The guess: rows whose scaled multiplier ``u`` is clearly nonzero, with its sign.
 2. **Solve exactly** on that set (a primal-dual active-set polish): the dual system
-   ``(C_A C_A^\top)\,μ = C_A y - s_A``, ``x = y - C_A^\top μ`` (float64; the active Grams of
-   the batch packed and solved in one call). A row that depends on the other active rows makes
-   the Gram singular; a ridge of ``1e-13`` of its scale keeps the solve defined, and the check
-   below rejects a set whose rows are not then met exactly. The answer is accepted only if
-   every KKT condition holds to ``tol``: every active row at its bound, every row within its
-   bounds and every multiplier of the sign of its bound (stationarity holds by construction);
-   so an accepted ``x`` is the QP's unique minimizer. Otherwise violated rows join and
-   wrong-signed ones leave, a few rounds; problems still not certified take more ADMM
-   iterations (from where they were) and are polished again.
+   ``(C_A C_A^\top)\,μ = C_A y - s_A``, ``x = y - C_A^\top μ`` in float64; for up to
+   ``_DENSE_MAX`` problems the active Grams are packed and solved in one call (a row that
+   depends on the other active rows makes its Gram singular: a ridge of ``1e-15`` of the
+   diagonal keeps the solve defined and the check below rejects what it spoils), for more a
+   banded Cholesky (half-bandwidth 4 in the interleaved order) runs vectorized over the batch
+   and drops a dependent row from the set. The answer is accepted only if every KKT condition
+   holds to ``tol`` (or, for ``y`` far outside the bounds, to round-off, ``1e-13 max|C y|``):
+   every active row at its bound, every row within its bounds and every multiplier of the sign
+   of its bound (stationarity holds by construction); so an accepted ``x`` is the QP's unique
+   minimizer. Otherwise violated rows join and wrong-signed ones leave (``_ROUNDS`` rounds);
+   problems still not certified take more ADMM iterations (from where they were) and are
+   polished again (``_STAGES``).
 
 A problem not certified after the last stage is reported as unsolved; the caller solves it
-another way (OSQP). Nothing here is trusted blindly: the caller re-checks the bounds.
+another way (:mod:`ltlkit.synthesis.smoother_exact`: the dense active-set method, then OSQP).
+Nothing here is trusted blindly: the caller re-checks the bounds.
 """
 from __future__ import annotations
 
