@@ -30,8 +30,9 @@ MAX_T = 200
 #: (where it is faster per problem). With no kernel loaded the numpy path takes every plain
 #: batch: loading the kernel (importing numba, reading its cache: 0.5-1 s) never pays, as the
 #: numpy path is faster per problem on large batches. Measured by
-#: ``benchmarks/smooth.py --break-even`` (T = 50, the baseline's trajectories; load 1.8 on the
-#: 2-core machine): the loaded kernel was faster at 800 axis problems, the numpy path at 1,200.
+#: ``benchmarks/smooth.py --break-even`` (T = 50, the baseline's trajectories, the 2-core
+#: machine): the loaded kernel was faster up to 800 axis problems and the numpy path from 1,200
+#: (load 1.8), faster up to 400 and from 800 in a later run (load 2.3).
 KERNEL_WARM_MAX_PROBLEMS = 1000
 #: what the batch solver leaves goes to the dense dual active-set method while (problems left)
 #: x T is at most this (it costs milliseconds per problem, growing fast with T), else to OSQP
