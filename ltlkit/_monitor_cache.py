@@ -35,7 +35,8 @@ log = logging.getLogger(__name__)
 FORMAT = 1
 _ARRAYS = ("node_var", "node_low", "node_high", "guard_root", "edge_guard", "edge_dst",
            "edge_color", "accepting", "dead", "good")
-_SOURCES = ("_spot/tables.py", "_spot/automata.py", "_spot/formulas.py", "_spot/limits.py",
+_SOURCES = ("_spot/tables.py", "_spot/dense.py", "_spot/automata.py", "_spot/formulas.py",
+            "_spot/limits.py",
             "_monitor_cache.py")
 
 

@@ -39,9 +39,12 @@ PARALLEL_MIN_STEPS = 1 << 17
 
 
 def available() -> bool:
-    """True when numba can be imported (without importing it when it already is)."""
-    if "numba" in sys.modules:
-        return True
+    """True when numba can be imported (without importing it; looked up once a process)."""
+    return "numba" in sys.modules or _findable()
+
+
+@functools.cache
+def _findable() -> bool:
     import importlib.util
 
     return importlib.util.find_spec("numba") is not None

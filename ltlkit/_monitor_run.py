@@ -52,6 +52,12 @@ def letter_codes(bits: np.ndarray) -> np.ndarray:
 def dense_successors(tables: Tables, cols: tuple[int, ...],
                       k: int) -> tuple[np.ndarray, np.ndarray]:
     """Successors ``(2^k, n)`` indexed by the code of a letter over the monitor's k aps."""
+    if tables.letter_dst is not None and tables.letter_color is not None:
+        if cols == tuple(range(k)):
+            return tables.letter_dst, tables.letter_color
+        codes = (np.arange(1 << k)[:, None] >> np.array(cols, dtype=np.int64)) & 1  # (2^k, m)
+        own = codes @ (1 << np.arange(len(cols)))                        # (2^k,)
+        return tables.letter_dst[own], tables.letter_color[own]
     letters = ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(bool)  # (2^k, k)
     return tables.successors(tables.guards_on(letters[:, list(cols)]))
 
@@ -145,9 +151,11 @@ def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
     run = np.empty((T + 1, B), dtype=np.int32)
     run[0] = initial
     index = np.empty(B, dtype=np.intp)
+    rows, steps = list(run), list(offsets)  # row views made once, not per step
+    add, take = np.add, flat.take
     for t in range(T):
-        np.add(offsets[t], run[t], out=index)
-        np.take(flat, index, out=run[t + 1])
+        add(steps[t], rows[t], out=index)
+        take(index, out=rows[t + 1])
     return run
 
 
@@ -294,7 +302,7 @@ def deciding_steps(t: Tables, run: Run, final: np.ndarray, codes: np.ndarray,
     found = decided & (undecided <= high)             # certain at a stored state in the trace
     letters = np.where(found, np.maximum(undecided, 1) * run.block, lens)
     if run.block == 2:  # maybe already one letter earlier, inside the block
-        blocks = np.clip(letters // 2 - 1, 0, max(run.T // 2 - 1, 0))
+        blocks = np.minimum(np.maximum(letters // 2 - 1, 0), max(run.T // 2 - 1, 0))
         inside = found & (status[run.after_first_of(blocks)] == codes)
         letters = np.where(inside & (letters > 1), letters - 1, letters)
     return np.where(decided, letters - 1, lens - 1).astype(np.int64), decided

@@ -30,7 +30,8 @@ from typing import Any, Literal
 
 import spot
 
-from ltlkit._spot.formulas import fresh_ap, node_to_spot
+from ltlkit._spot.dense import bfs_ids, export_finite
+from ltlkit._spot.formulas import HELPER_AP, fresh_ap, node_to_spot
 from ltlkit._spot.limits import (
     IN_PROCESS_LENGTH,
     MAX_LENGTH,
@@ -57,6 +58,7 @@ _POWERSET_STATES = 14
 _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
 
 
+@functools.lru_cache(maxsize=1024)
 def parse(text: str) -> spot.formula:
     """Parse LTL text in Spot's infix syntax.
 
@@ -65,7 +67,8 @@ def parse(text: str) -> spot.formula:
     ltlkit's Lark grammar, which agrees with Spot on what is a formula (tested
     differentially) and raises :class:`FormulaSyntaxError` with the expected tokens and a
     caret, or returns the Spot reading of a lone word such as ``FG``. Text longer than
-    :data:`MAX_TEXT_LENGTH` raises FormulaError before Spot reads it.
+    :data:`MAX_TEXT_LENGTH` raises FormulaError before Spot reads it. Cached per text (Spot
+    formulas are immutable).
     """
     check_text(text)
     parsed = spot.parse_infix_psl(text)
@@ -119,8 +122,17 @@ def _translate(formula: spot.formula, *options: str) -> spot.twa_graph:
 
 
 def _finite_aut(text: str) -> spot.twa_graph:
+    return _bfs_numbered(_finite_dfa(text)[0])
+
+
+def _finite_dfa(text: str) -> tuple[spot.twa_graph, bool]:
+    """The minimal LTLf DFA of ``text`` as Spot numbers its states (see :func:`_finite_aut`),
+    and whether it comes from WDBA minimisation, whose ``merge_edges`` lists each state's
+    edges by ascending destination, one per destination."""
     user = parse(text)
-    alive = fresh_ap(user)  # a user proposition named "alive" keeps its meaning
+    # a user proposition named "alive" keeps its meaning; text without the word (and without
+    # escapes) has no proposition of that name, which spares collecting its propositions
+    alive = HELPER_AP if HELPER_AP not in text and "\\" not in text else fresh_ap(user)
     formula = spot.from_ltlf(user, alive)
     _check_length(formula)
     # The rewritten formula is always an obligation (a DFA's language followed by !alive^ω),
@@ -134,9 +146,9 @@ def _finite_aut(text: str) -> spot.twa_graph:
         if aut.num_states() > MAX_STATES:
             raise TranslationError(f"automaton for {formula} has {aut.num_states()} states "
                                    f"(limit {MAX_STATES})")
-    else:
-        aut = _translate(formula, "deterministic", "sbacc")
-    return _bfs_numbered(spot.to_finite(aut, alive))
+        return spot.to_finite(aut, alive), True
+    aut = _translate(formula, "deterministic", "sbacc")
+    return spot.to_finite(aut, alive), False
 
 
 def _bfs_numbered(aut: spot.twa_graph) -> spot.twa_graph:
@@ -203,7 +215,14 @@ def compile_tables(text: str, kind: TableKind, time_limit: float = TIME_LIMIT) -
     exceeds :data:`MAX_STATES`.
     """
     if kind == "finite":
+        if spot.length(parse(text)) <= IN_PROCESS_LENGTH:  # as _limited would: in-process
+            dfa, merged = _finite_dfa(text)
+            tables = export_finite(dfa, text, None if merged else bfs_ids(dfa))
+            return tables if tables is not None else export(_bfs_numbered(dfa), text, kind)
         aut = finite_automaton(text, time_limit)
+        tables = export_finite(aut, text, list(range(aut.num_states())))
+        if tables is not None:
+            return tables
     elif kind == "parity":
         aut = parity_automaton(text, time_limit)
     else:

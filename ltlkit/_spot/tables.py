@@ -46,6 +46,10 @@ class Tables:
     accepting: np.ndarray           # (n,) bool: finite acceptance (all False for parity)
     dead: np.ndarray                # (n,) bool: no continuation from here can satisfy
     good: np.ndarray                # (n,) bool: every continuation from here satisfies
+    #: (2^m, n) successor of each state on each letter coded over ``aps`` (bit j = aps[j]) and
+    #: its colour, when the export computed them (:mod:`ltlkit._spot.dense`); else None
+    letter_dst: np.ndarray | None = None
+    letter_color: np.ndarray | None = None
 
     @functools.cached_property
     def status(self) -> np.ndarray:
