@@ -9,13 +9,17 @@ terminals only, so this is conservative), ``max_len`` and a SHA-256 of the sourc
 modules that build the table, so a change to any of them misses and rebuilds.
 
 Files are raw little-endian binary, no pickle: a magic line, the length of a JSON header, the
-header (the key, each array's dtype, shape and place, the stack summaries, a SHA-256 of the
-header and every byte after it), then the arrays: the stepping tables, the sorted signature
+header (the key, each array's dtype, shape and place), a CRC-32 of the header and every byte
+after it, then the arrays: the stepping tables, the sorted signature
 keys, the mask rows, and the memoized signatures. A hit reads them with :func:`numpy.frombuffer`
 and gives a table decoding can use at once, without Lark; the summaries and signatures are
 read into Python only if a decode meets a signature the table lacks. A file that cannot be
 read, whose header or checksum does not match, or whose arrays are inconsistent is logged,
-rebuilt and replaced (atomically), never trusted.
+rebuilt and replaced (atomically), never trusted. The CRC-32 catches corruption (any burst of
+up to 32 bits, and all but one in 2^32 of other damage) at under half the cost of SHA-256 (no
+checksum stops a deliberate edit, which could recompute either); every index the arrays hold is
+range-checked before use regardless, so even such a file cannot make a decode read out of
+bounds.
 """
 from __future__ import annotations
 
@@ -25,6 +29,7 @@ import json
 import logging
 import math
 import os
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -38,7 +43,8 @@ __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 3  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept
+FORMAT = 4  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept;
+#            4: a CRC-32 instead of a SHA-256
 MAGIC = b"ltlkit-masks\n"
 _DECODE = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights",
            "keys", "vals", "need", "accept", "completion")
@@ -100,10 +106,11 @@ def _small(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.int64)
 
 
+_CHECK = 4  # bytes of the checksum
+
+
 def _digest(head: bytes | memoryview, payload: bytes | memoryview) -> bytes:
-    digest = hashlib.sha256(head)
-    digest.update(payload)
-    return digest.digest()
+    return zlib.crc32(payload, zlib.crc32(head)).to_bytes(_CHECK, "little")
 
 
 def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[str],
@@ -151,7 +158,7 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
     if bytes(raw[:len(MAGIC)]) != MAGIC or len(raw) < at:
         raise DataError("not a mask table file")
     body = at + int.from_bytes(raw[len(MAGIC):at], "little")
-    head, checksum, payload = raw[at:body], bytes(raw[body:body + 32]), raw[body + 32:]
+    head, checksum, payload = raw[at:body], bytes(raw[body:body + _CHECK]), raw[body + _CHECK:]
     header = json.loads(bytes(head).decode())
     if not isinstance(header, dict) or any(header.get(k) != v for k, v in
                                            _key(grammar, available, max_len, vocab).items()):

@@ -17,7 +17,8 @@ from ltlkit.grammar._lalr import SignatureTable
 
 __all__ = ["SCALAR_ROWS", "step"]
 
-SCALAR_ROWS = 32  # at most this many rows still reducing: step them in Python
+SCALAR_ROWS = 96  # at most this many rows still reducing: step them in Python (tuned on
+#                   benchmarks/masks.py's batches of 256: 96-128 beat 32 by a few per cent)
 
 
 def step(table: SignatureTable, states: np.ndarray, sids: np.ndarray, ctx: np.ndarray,
