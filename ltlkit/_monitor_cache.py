@@ -5,7 +5,8 @@ Off unless a folder is given (``Monitor(..., cache_dir=...)``) or ``$LTLKIT_CACH
 ``finite`` DFA serves ``semantics="finite"``, the parity automaton ``lasso`` and ``rv``; the
 monitor's propositions only choose columns, so they are not part of the file.
 
-Files are NPZ read with ``allow_pickle=False``: the arrays of :class:`Tables` and a JSON header
+Files are NPZ read with ``allow_pickle=False``: the arrays of :class:`Tables` (the dense letter
+tables too, when the export made them: :mod:`ltlkit._spot.dense`) and a JSON header
 (as bytes) holding the key and a SHA-256 of the arrays. The key includes the Spot version and a
 hash of the source of the modules that build tables, so a Spot upgrade or a code change misses
 and rebuilds. A file that cannot be read, whose header or checksum does not match, or whose
@@ -32,9 +33,10 @@ __all__ = ["FORMAT", "cache_folder", "cache_path", "cached_tables"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 1
+FORMAT = 2  # 2: the dense letter tables of small automata saved too
 _ARRAYS = ("node_var", "node_low", "node_high", "guard_root", "edge_guard", "edge_dst",
            "edge_color", "accepting", "dead", "good")
+_LETTERS = ("letter_dst", "letter_color")  # saved when the tables have them
 _SOURCES = ("_spot/tables.py", "_spot/dense.py", "_spot/automata.py", "_spot/formulas.py",
             "_spot/limits.py",
             "_monitor_cache.py")
@@ -67,7 +69,9 @@ def cache_path(folder: Path, text: str, kind: TableKind) -> Path:
 
 def _checksum(arrays: dict[str, np.ndarray]) -> str:
     digest = hashlib.sha256()
-    for name in _ARRAYS:
+    for name in (*_ARRAYS, *_LETTERS):
+        if name not in arrays:
+            continue
         a = np.ascontiguousarray(arrays[name])
         digest.update(f"{name} {a.dtype.str} {a.shape}".encode())
         digest.update(a.tobytes())
@@ -76,6 +80,8 @@ def _checksum(arrays: dict[str, np.ndarray]) -> str:
 
 def _save(path: Path, tables: Tables) -> None:
     arrays = {name: getattr(tables, name) for name in _ARRAYS}
+    if tables.letter_dst is not None and tables.letter_color is not None:
+        arrays.update(letter_dst=tables.letter_dst, letter_color=tables.letter_color)
     header = dict(_key(tables.formula, tables.kind), aps=list(tables.aps),
                   initial=tables.initial, sink=tables.sink, checksum=_checksum(arrays))
     raw = np.frombuffer(json.dumps(header, sort_keys=True).encode(), dtype=np.uint8)
@@ -89,7 +95,8 @@ def _load(path: Path, text: str, kind: TableKind) -> Tables:
     written."""
     with np.load(path, allow_pickle=False) as npz:
         header = json.loads(bytes(npz["header"].astype(np.uint8)).decode())
-        arrays = {name: np.array(npz[name]) for name in _ARRAYS}
+        arrays = {name: np.array(npz[name]) for name in (*_ARRAYS, *_LETTERS)
+                  if name in _ARRAYS or name in npz.files}
     if not isinstance(header, dict) or any(header.get(k) != v
                                            for k, v in _key(text, kind).items()):
         raise DataError("header does not match the formula, kind or code version")
@@ -122,6 +129,15 @@ def _validate(t: Tables) -> None:
     if ((t.edge_dst < 0) | (t.edge_dst >= n)).any() or not 0 <= t.initial < n or not (
             -1 <= t.sink < n) or (t.edge_color < 0).any():
         raise DataError("bad states")
+    if (t.letter_dst is None) != (t.letter_color is None):
+        raise DataError("letter tables: one without the other")
+    if t.letter_dst is not None and t.letter_color is not None:
+        shape = (1 << len(t.aps), n)
+        if (t.letter_dst.shape != shape or t.letter_color.shape != shape
+                or t.letter_dst.dtype.kind != "i" or t.letter_color.dtype.kind != "i"
+                or ((t.letter_dst < 0) | (t.letter_dst >= n)).any()
+                or (t.letter_color < 0).any()):
+            raise DataError("bad letter tables")
 
 
 def cached_tables(text: str, kind: TableKind, folder: Path,

@@ -87,6 +87,10 @@ def _tampered(path):  # a byte of the arrays (the last: a summary)
     _flip(path, -2)
 
 
+def _table_bit(path):  # one bit in the middle of the file: in the stepping tables
+    _flip(path, path.stat().st_size // 2)
+
+
 def _header_edited(path):  # a byte of the JSON header
     _flip(path, len(_mask_cache.MAGIC) + 12)
 
@@ -96,7 +100,8 @@ def _npz(path):  # the format-1 file of an older ltlkit under this name
         np.savez(fh, need=np.zeros((3, 3)))
 
 
-@pytest.mark.parametrize("damage", [_garbage, _truncated, _tampered, _header_edited, _npz])
+@pytest.mark.parametrize("damage", [_garbage, _truncated, _tampered, _table_bit, _header_edited,
+                                    _npz])
 def test_damaged_cache_file_is_rebuilt(tmp_path, damage, caplog):
     built = _fresh(tmp_path)
     (path,) = tmp_path.glob("*.masks")
