@@ -122,7 +122,8 @@ def _parse_implicit(hoa: str, n: int,
                                                        or "Acceptance: 1 Inf(0)" in head):
         return None
     ap_line = next((line for line in head.splitlines() if line.startswith("AP: ")), "AP: 0")
-    names = [_unquote(q) for q in _QUOTED.findall(ap_line)]
+    names = (ap_line.split('"')[1::2] if "\\" not in ap_line
+             else [_unquote(q) for q in _QUOTED.findall(ap_line)])
     lines = body.split("\n")
     if len(names) != int(ap_line.split()[1]) or len(lines) < 2 * n + 1 or (
             lines[2 * n] != "--END--"):
