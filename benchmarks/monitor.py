@@ -77,7 +77,7 @@ def _clear_caches() -> None:
     from ltlkit import _monitor_run, monitor
     from ltlkit._spot import automata
 
-    automata.parse.cache_clear()
+    automata._finite_dfa.cache_clear()
     automata.compile_tables.cache_clear()
     automata.finite_automaton.cache_clear()
     monitor._compile.cache_clear()

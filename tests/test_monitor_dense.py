@@ -110,7 +110,7 @@ def test_monitor_verdicts_match_spot_and_the_general_export():
             np.testing.assert_array_equal(states, ref_states)
         oracle = spot.translate(spot.from_ltlf(spot.formula(text)))
         for i in range(0, 40, 5):
-            assert out.satisfied[i] == oracle.intersects(_word(aps, vals[i, :lengths[i]]))
+            assert out.satisfied[i] == oracle.intersects(_word(aps, vals[i, :lengths[i]])), text
             checked += 1
     assert checked >= 300
 
@@ -126,3 +126,18 @@ def test_disk_cache_keeps_the_letter_tables(tmp_path):
     assert again._tables is not first._tables and first._tables.letter_dst is not None
     np.testing.assert_array_equal(again._tables.letter_dst, first._tables.letter_dst)
     np.testing.assert_array_equal(again._tables.letter_color, first._tables.letter_color)
+
+
+def test_finite_meaning_survives_an_infinite_word_translation():
+    """``F X a`` holds on every finite trace (X is weak at the last step) while ``X F a`` does
+    not; Spot's ``translate`` rewrites the formula object it gets into ``X F a`` (equal over
+    infinite words), which must not leak into the finite monitor of the same text."""
+    text = "F X a"
+    _compile.cache_clear()
+    automata.compile_tables.cache_clear()
+    automata._finite_dfa.cache_clear()
+    vals = np.array([[[True], [False]]])                                  # (1, 2, 1)
+    for semantics in ("lasso", "rv", "finite"):
+        Monitor(text, semantics)
+    assert Monitor(text, "finite").check_batch(vals).codes.tolist() == [1]
+    assert Monitor("X F a", "finite").check_batch(vals).codes.tolist() == [-1]

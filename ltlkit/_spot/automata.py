@@ -58,7 +58,6 @@ _POWERSET_STATES = 14
 _XARGS = f"det-max-states={MAX_STATES},det-max-edges={20 * MAX_STATES}"
 
 
-@functools.lru_cache(maxsize=1024)
 def parse(text: str) -> spot.formula:
     """Parse LTL text in Spot's infix syntax.
 
@@ -67,8 +66,9 @@ def parse(text: str) -> spot.formula:
     ltlkit's Lark grammar, which agrees with Spot on what is a formula (tested
     differentially) and raises :class:`FormulaSyntaxError` with the expected tokens and a
     caret, or returns the Spot reading of a lone word such as ``FG``. Text longer than
-    :data:`MAX_TEXT_LENGTH` raises FormulaError before Spot reads it. Cached per text (Spot
-    formulas are immutable).
+    :data:`MAX_TEXT_LENGTH` raises FormulaError before Spot reads it. Not cached: Spot's
+    ``translate`` rewrites the formula object it is given in place (``F X a`` becomes ``X F a``,
+    equal over infinite words only), so every caller gets an object of its own.
     """
     check_text(text)
     parsed = spot.parse_infix_psl(text)
@@ -125,10 +125,15 @@ def _finite_aut(text: str) -> spot.twa_graph:
     return _bfs_numbered(_finite_dfa(text)[0])
 
 
+@functools.lru_cache(maxsize=256)
 def _finite_dfa(text: str) -> tuple[spot.twa_graph, bool]:
     """The minimal LTLf DFA of ``text`` as Spot numbers its states (see :func:`_finite_aut`),
     and whether it comes from WDBA minimisation, whose ``merge_edges`` lists each state's
-    edges by ascending destination, one per destination."""
+    edges by ascending destination, one per destination.
+
+    Cached, and shared by the monitor's tables and the drawn automaton, so that both number
+    the states alike: Spot's numbering follows the order of the BDD variables, which depends
+    on the automata alive in the process."""
     user = parse(text)
     # a user proposition named "alive" keeps its meaning; text without the word (and without
     # escapes) has no proposition of that name, which spares collecting its propositions
