@@ -82,6 +82,7 @@ def _clear_caches() -> None:
     automata.finite_automaton.cache_clear()
     monitor._compile.cache_clear()
     monitor._kernel_tables.cache_clear()
+    monitor._word_tables.cache_clear()
     _monitor_run.dense_successors.cache_clear()
 
 

@@ -30,12 +30,15 @@ import numpy as np
 
 from ltlkit.errors import ConfigError
 
-__all__ = ["MAX_BITS", "available", "kernel", "loaded", "run"]
+__all__ = ["MAX_BITS", "WORD_COLUMNS", "available", "kernel", "loaded", "run", "run_words"]
 
 #: the dense table has 2^MAX_BITS rows at most (the automaton reads at most this many aps)
 MAX_BITS = 10
 #: batches of at least this many steps (B * T) run on numba's threads, when it has several
 PARALLEL_MIN_STEPS = 1 << 17
+#: valuations with this many columns are read a word (of k bool bytes) per letter
+WORD_COLUMNS = (1, 2, 4)
+_WORDS = {1: np.uint8, 2: np.uint16, 4: np.uint32}
 
 
 def available() -> bool:
@@ -56,10 +59,13 @@ def loaded() -> bool:
 
 
 @functools.cache
-def kernel(parallel: bool = False) -> Callable[..., None]:
-    """The compiled batch walk (serial, or over numba's threads); imports numba."""
+def kernel(parallel: bool = False, words: bool = False) -> Callable[..., None]:
+    """The compiled batch walk (serial, or over numba's threads; reading bool columns, or
+    ``words`` of them, see :func:`run_words`); imports numba."""
     from ltlkit import _monitor_numba
 
+    if words:
+        return _monitor_numba.words_parallel if parallel else _monitor_numba.words_serial
     return _monitor_numba.parallel if parallel else _monitor_numba.serial
 
 
@@ -79,6 +85,25 @@ def run(vals: np.ndarray, lens: np.ndarray, cols: np.ndarray, dst: np.ndarray,
         int(initial), out)
     parallel = B * T >= PARALLEL_MIN_STEPS and B > 1 and _threads() > 1
     kernel(parallel)(*args)
+    return out[:, 0].astype(np.int8), out[:, 1].copy(), out[:, 2].astype(bool)
+
+
+def run_words(vals: np.ndarray, lens: np.ndarray, dst: np.ndarray, status: np.ndarray,
+              end: np.ndarray, initial: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`run` for ``vals (B, T, k)`` bool with ``k`` in :data:`WORD_COLUMNS`, each letter
+    read as one k-byte word (its code: one multiply, as :func:`ltlkit._monitor_run.letter_codes`
+    computes it); ``dst``, ``end (2^k, n)`` are indexed by codes over all k columns."""
+    B, T, k = vals.shape
+    word = _WORDS[k]
+    words = np.ascontiguousarray(vals).view(word).reshape(B, T)         # (B, T)
+    out = np.empty((B, 3), dtype=np.int64)                               # (B, 3)
+    magic = word(sum(1 << (7 * i) for i in range(k)))
+    parallel = B * T >= PARALLEL_MIN_STEPS and B > 1 and _threads() > 1
+    kernel(parallel, words=True)(words, lens.astype(np.int64, copy=False),
+                                 np.ascontiguousarray(dst, dtype=np.int32),
+                                 status.astype(np.int8, copy=False),
+                                 np.ascontiguousarray(end, dtype=np.int8), int(initial), magic,
+                                 word(7 * (k - 1)), word((1 << k) - 1), out)
     return out[:, 0].astype(np.int8), out[:, 1].copy(), out[:, 2].astype(bool)
 
 

@@ -317,7 +317,12 @@ class Monitor:
         lens = lens.astype(np.int64, copy=False)
         loop_arr = self._loops(loops, lens)
         if loop_arr is None and self._compiled(engine, B * T):
-            codes, steps, decided = _monitor_kernel.run(vals, lens, *self._kernel_tables())
+            if vals.shape[2] in _monitor_kernel.WORD_COLUMNS:  # a word per letter
+                codes, steps, decided = _monitor_kernel.run_words(
+                    vals, lens, *_word_tables(self._tables, self.semantics,
+                                              tuple(self._cols.tolist()), vals.shape[2]))
+            else:
+                codes, steps, decided = _monitor_kernel.run(vals, lens, *self._kernel_tables())
             return BatchVerdict(codes=codes, steps=steps, semantics=self.semantics,
                                 lengths=lens, decided=decided)
         k = vals.shape[2]
@@ -537,14 +542,31 @@ def _kernel_tables(t: Tables, semantics: Semantics, cols: tuple[int, ...]
     verdict of a trace ending undecided in a state after a letter."""
     m = len(cols)
     dst, color = dense_successors(t, tuple(range(m)), m)                # (2^m, n)
+    return (np.array(cols, dtype=np.int64), dst.astype(np.int32), t.status.astype(np.int8),
+            _end_table(t, semantics, dst, color), t.initial)
+
+
+@functools.lru_cache(maxsize=256)
+def _word_tables(t: Tables, semantics: Semantics, cols: tuple[int, ...], k: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """:func:`_kernel_tables` for :func:`ltlkit._monitor_kernel.run_words`: ``dst``, ``end``
+    indexed by letter codes over all ``k`` monitor columns (``cols``: those the automaton
+    reads), ``status``, ``initial``."""
+    dst, color = dense_successors(t, cols, k)                            # (2^k, n)
+    return (dst.astype(np.int32), t.status.astype(np.int8), _end_table(t, semantics, dst, color),
+            t.initial)
+
+
+def _end_table(t: Tables, semantics: Semantics, dst: np.ndarray, color: np.ndarray
+               ) -> np.ndarray:
+    """``(C, n)`` int8: the verdict of a walk ending undecided in a state after a letter."""
     if semantics == "finite":
         end = np.where(t.accepting, SATISFIED, VIOLATED)[None, :].repeat(dst.shape[0], 0)
     elif semantics == "rv":
         end = t.status[None, :].repeat(dst.shape[0], 0)
     else:
         end = np.where(loop_accepts(dst, color), SATISFIED, VIOLATED)
-    return (np.array(cols, dtype=np.int64), dst.astype(np.int32), t.status.astype(np.int8),
-            np.ascontiguousarray(end, dtype=np.int8), t.initial)
+    return np.ascontiguousarray(end, dtype=np.int8)
 
 
 def _formula_text(formula: Any) -> str:

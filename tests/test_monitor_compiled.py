@@ -85,6 +85,22 @@ def test_compiled_agrees_with_numpy_and_spot(semantics):
     assert checked >= 200
 
 
+@pytest.mark.parametrize("aps", [["a"], ["a", "b"], ["d", "a", "c", "b"]])
+@pytest.mark.parametrize("semantics", ["finite", "lasso", "rv"])
+def test_word_walk_agrees_with_numpy(aps, semantics):
+    """1, 2 or 4 columns: the kernel reads each letter as one word of bool bytes (columns in
+    any order, some unread); same verdicts, steps and flags as the numpy path."""
+    rng = np.random.default_rng(len(aps))
+    gen = spot.randltl(aps, seed=len(aps) + 10, tree_size=(4, 14))
+    for f in ["1", "0", *(str(next(gen)) for _ in range(12))]:
+        m = Monitor(f, semantics, aps=aps)
+        vals = rng.random((70, 13, len(aps))) < rng.uniform(0.2, 0.8)     # (B, T, k)
+        lengths = rng.integers(1, 14, size=70)
+        compiled = m.check_batch(vals, lengths, engine="compiled")
+        _same(m.check_batch(vals, lengths, engine="numpy"), compiled)
+        _same(m.check_batch(np.asfortranarray(vals), lengths, engine="compiled"), compiled)
+
+
 def test_compiled_parallel_walk_agrees(monkeypatch):
     monkeypatch.setattr(_monitor_kernel, "PARALLEL_MIN_STEPS", 0)
     monkeypatch.setenv("LTLKIT_MONITOR_THREADS", "2")
