@@ -141,3 +141,15 @@ def test_finite_meaning_survives_an_infinite_word_translation():
         Monitor(text, semantics)
     assert Monitor(text, "finite").check_batch(vals).codes.tolist() == [1]
     assert Monitor("X F a", "finite").check_batch(vals).codes.tolist() == [-1]
+
+
+def test_long_formula_translated_apart_takes_the_dense_path():
+    """A formula over IN_PROCESS_LENGTH nodes is translated in a child process (its DFA comes
+    back as HOA, already numbered); the dense export of that automaton is the general one."""
+    text = " & ".join(f"G(a -> X{'X' * i} b) | F(c & X a)" for i in range(4))
+    assert spot.length(automata.parse(text)) > automata.IN_PROCESS_LENGTH
+    automata.compile_tables.cache_clear()
+    fast = automata.compile_tables(text, "finite")
+    aut = automata.finite_automaton(text)
+    assert fast.letter_dst is not None
+    _assert_same(fast, general.export(aut, text, "finite"))
