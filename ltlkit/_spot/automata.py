@@ -18,7 +18,9 @@ Two deterministic automata serve the three semantics of :class:`ltlkit.monitor.M
   from a state is empty iff no accepting SCC is reachable, and universal iff the automaton
   with the complemented acceptance is empty there.
 
-The export to numpy (:class:`~ltlkit._spot.tables.Tables`) lives in :mod:`ltlkit._spot.tables`.
+The export to numpy (:class:`~ltlkit._spot.tables.Tables`) lives in :mod:`ltlkit._spot.tables`,
+and for LTLf DFAs over few propositions in :mod:`ltlkit._spot.dense` (same tables, a fraction of
+the cost).
 """
 from __future__ import annotations
 
