@@ -4,9 +4,10 @@
 microseconds for a five-state automaton, more than Spot's translation). For an automaton over
 few propositions :func:`export_finite` instead completes it with ``spot.complete`` and prints it
 as HOA with *implicit labels* (``to_str("hoa", "i")``): one line per state listing the successor
-of every letter in order (letter ``k`` sets proposition ``i`` iff bit ``i`` of ``k`` is set). That
-text is the whole successor table; the rest (renumbering, dropping propositions no transition
-depends on, sorting them, dead and accepting-forever states) is numpy over it.
+of every letter in order (letter ``k`` sets proposition ``i`` iff bit ``i`` of ``k`` is set), after
+``remove_unused_ap`` drops the propositions no guard reads. That text is the whole successor
+table; the rest (renumbering, sorting the propositions, dead and accepting-forever states) is a
+few numpy operations and a search over the successor sets.
 
 The tables are the same automaton with the same state numbers (those of
 :func:`ltlkit._spot.automata._bfs_numbered`, the added sink last): guards become one minterm per
