@@ -77,10 +77,12 @@ def _clear_caches() -> None:
     from ltlkit import _monitor_run, monitor
     from ltlkit._spot import automata
 
+    automata._finite_dfa.cache_clear()
     automata.compile_tables.cache_clear()
     automata.finite_automaton.cache_clear()
     monitor._compile.cache_clear()
     monitor._kernel_tables.cache_clear()
+    monitor._word_tables.cache_clear()
     _monitor_run.dense_successors.cache_clear()
 
 
