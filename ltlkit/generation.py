@@ -154,7 +154,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     job = _Job(spec, ws, vmax, amax, dt, semantics)
 
     samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons,
-                    ws, seed)
+                    ws, seed, spec)
     if samples is not None:
         counts["samples"] = len(samples)
         found, smoothed = _verified_sample(job, samples, counts, timings, reasons)
@@ -301,10 +301,12 @@ def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
 
 def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,
           horizon: int, timings: dict[str, float], reasons: list[str],
-          ws: Workspace | None = None, seed: int | None = None) -> np.ndarray | None:
+          ws: Workspace | None = None, seed: int | None = None,
+          spec: Formula | None = None) -> np.ndarray | None:
     """The generator's samples ``(n, T, d)`` from ``start``; a generator whose ``sample``
-    takes ``workspace=`` is shown the layout (its scene), one that takes ``seed=`` the
-    seed."""
+    takes ``workspace=`` is shown the layout (its scene), one that takes ``formula=`` the
+    formula being certified (a grounded model reads where its propositions are in ``ws``),
+    one that takes ``seed=`` the seed."""
     sample = getattr(bundle, "sample", None)
     if sample is None or task is None:
         reasons.append("generator: no trained generator, or no task for this formula; skipped")
@@ -327,6 +329,8 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
         extra["workspace"] = ws
     if "seed" in params and seed is not None:
         extra["seed"] = seed
+    if "formula" in params and spec is not None:
+        extra["formula"] = spec
     drawn = sample(task, speech, start, n, **extra)
     timings["sample"] = time.perf_counter() - t0
     if drawn is None:

@@ -76,14 +76,15 @@ class ModelBundle:
         return cls(generator, translator)
 
     def sample(self, task: str, speech: np.ndarray | None, start: np.ndarray,
-               n: int, *, workspace: Any = None, seed: int | None = None
-               ) -> np.ndarray | None:
+               n: int, *, workspace: Any = None, seed: int | None = None,
+               formula: Any = None) -> np.ndarray | None:
         """``n`` generator samples ``(n, T, d)`` (in ``workspace``, shown to the model as its
-        scene; the noise drawn from ``seed``), or None without a generator."""
+        scene and, for a grounded model, as ``formula``'s regions; the noise drawn from
+        ``seed``), or None without a generator."""
         if self.generator is None:
             return None
         return np.asarray(self.generator.sample(task, speech, start, n, workspace=workspace,
-                                                seed=seed))
+                                                seed=seed, formula=formula))
 
     def translate(self, texts: list[str]) -> list[Formula] | None:
         """Decoded formulas, or None without a translator."""

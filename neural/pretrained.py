@@ -80,8 +80,8 @@ class TrajectorySampler:
     def __repr__(self) -> str:
         return f"TrajectorySampler({str(self.run_dir)!r}, kind={self.kind!r})"
 
-    def _batch(self, t: Any, speech: np.ndarray | None, start: np.ndarray, b: int
-               ) -> dict[str, Any]:
+    def _batch(self, t: Any, speech: np.ndarray | None, start: np.ndarray, b: int,
+               workspace: Any = None, formula: Any = None) -> dict[str, Any]:
         import torch
 
         dim = int(self.meta["speech_dim"])
@@ -102,17 +102,32 @@ class TrajectorySampler:
                 self._tokenizer = LTLTokenizer(tuple(self.meta["aps"]))
             ids = torch.tensor(list(self._tokenizer.encode(t.formula)), dtype=torch.long)
             batch["ltl_ids"] = ids.expand(b, -1)
+        if getattr(self.config.model, "grounding", False):
+            # the formula's regions in this layout, built as the data loader builds them
+            from ltlkit.neural.data.grounding import grounding_features
+
+            if workspace is None:
+                from ltlkit.workspace import Workspace
+
+                workspace = Workspace.kitchen()  # what a training sample without one used
+            feats, slots, mask = grounding_features(
+                formula if formula is not None else t.formula, workspace, start)
+            batch["ground"] = torch.from_numpy(feats).expand(b, -1, -1)
+            batch["ground_slot"] = torch.from_numpy(slots).expand(b, -1)
+            batch["ground_mask"] = torch.from_numpy(mask).expand(b, -1)
         return batch
 
     def sample(self, task_or_intent: Any, speech_embedding: np.ndarray | None,
                start: Sequence[float], n_samples: int = 1, *, seed: int | None = None,
-               workspace: Any = None) -> np.ndarray:
+               workspace: Any = None, formula: Any = None) -> np.ndarray:
         """``n_samples`` trajectories (n, 50, 2) in absolute normalized coordinates.
 
         ``task_or_intent``: a NatSGLD task label, a ``Task`` or an ``Intent``;
         ``speech_embedding`` (E,) or None (the speech modality is then masked); ``start`` (2,);
         ``workspace``: the layout to generate in, shown to the model as its top-down scene
-        (:func:`~ltlkit.neural.data.scenes.render_scene`; None: the scene is masked).
+        (:func:`~ltlkit.neural.data.scenes.render_scene`; None: the scene is masked) and,
+        for a model with ``grounding``, its regions of ``formula``'s propositions (default the
+        task's formula; None workspace: the embedded kitchen, as in training).
         A staged model is deterministic: its samples are identical copies.
         """
         import torch
@@ -124,7 +139,7 @@ class TrajectorySampler:
             raise DataError(f"start must be a finite 2-D point, got {start!r}")
         t = _resolve_task(task_or_intent)
         gen = torch.Generator().manual_seed(seed) if seed is not None else None
-        batch = self._batch(t, speech_embedding, start_arr, 1)
+        batch = self._batch(t, speech_embedding, start_arr, 1, workspace, formula)
         if workspace is not None and getattr(workspace, "dim", 0) == 2:
             from ltlkit.neural.data.loaders import scene_pixels
             from ltlkit.neural.data.scenes import render_scene

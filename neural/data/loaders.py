@@ -7,7 +7,13 @@ Every batch is exactly::
     traj (B, 50, 2) scaled relative displacements, traj_mask (B, 50) bool, start (B, 2),
     traj_abs (B, 50, 2) absolute normalized coordinates (ground truth for ADE/FDE),
     ltl_ids (B, L) long (<sos> ... <eos> <pad>...), task_id (B,) long, action_id, object_id (B,),
-    scene (B, 3, 64, 64) float in [0, 1], has_scene (B,) bool, observed (B,) long
+    scene (B, 3, 64, 64) float in [0, 1], has_scene (B,) bool, observed (B,) long,
+    ground (B, 8, 5) float, ground_slot (B, 8) long, ground_mask (B, 8) bool
+
+``ground*`` are the formula's propositions' regions in the sample's own layout (its
+``workspace``, else the embedded kitchen) relative to the trajectory's start
+(:func:`~ltlkit.neural.data.grounding.grounding_features`, the same function the trained
+sampler calls on the user's workspace).
 
 ``traj`` and ``traj_abs`` hold all 50 steps; a model observes the history ``traj[:, :H]`` /
 ``traj_abs[:, :H]`` with ``H = observed`` (per sample, default 10) and predicts the rest.
@@ -27,6 +33,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset
 
 from ltlkit.errors import DataError
+from ltlkit.neural.data.grounding import grounding_features
 from ltlkit.neural.data.preprocess import (
     GESTURE_FRAMES,
     TRAJ_STEPS,
@@ -42,7 +49,7 @@ __all__ = ["BATCH_KEYS", "SCENE_SIZE", "SampleDataset", "collate", "make_loader"
 
 BATCH_KEYS = ("speech", "has_speech", "gesture", "gesture_mask", "has_gesture", "traj",
               "traj_mask", "start", "traj_abs", "ltl_ids", "task_id", "action_id", "object_id",
-              "scene", "has_scene", "observed", "index")
+              "scene", "has_scene", "observed", "index", "ground", "ground_slot", "ground_mask")
 SCENE_SIZE = 64  # scene images are (3, 64, 64) in a batch
 
 
@@ -117,6 +124,7 @@ class SampleDataset(Dataset):
         # kept as uint8 (3, 64, 64) per item; collate scales the batch to [0, 1]
         scene = (np.zeros((3, SCENE_SIZE, SCENE_SIZE), np.uint8) if s.scene is None
                  else scene_pixels(s.scene))
+        feats, slots, gmask_ = grounding_features(s.formula, self._layout(s), abs_pts[0])
         return {
             "speech": torch.from_numpy(speech), "has_speech": torch.tensor(s.speech is not None),
             "gesture": torch.from_numpy(np.ascontiguousarray(gesture, dtype=np.float32)),
@@ -132,7 +140,19 @@ class SampleDataset(Dataset):
             "object_id": torch.tensor(OBJECTS.index(s.object), dtype=torch.long),
             "scene": torch.from_numpy(scene), "has_scene": torch.tensor(s.scene is not None),
             "observed": torch.tensor(min(s.observed, self.steps - 1), dtype=torch.long),
+            "ground": torch.from_numpy(feats), "ground_slot": torch.from_numpy(slots),
+            "ground_mask": torch.from_numpy(gmask_),
         }
+
+    def _layout(self, s: Sample) -> Any:
+        """The sample's workspace, or the embedded kitchen (cached) for one without."""
+        if s.workspace is not None:
+            return s.workspace
+        if getattr(self, "_kitchen", None) is None:
+            from ltlkit.workspace import Workspace
+
+            self._kitchen = Workspace.kitchen()
+        return self._kitchen
 
 
 def scene_pixels(scene: np.ndarray) -> np.ndarray:

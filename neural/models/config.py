@@ -185,6 +185,11 @@ class TrajectoryConfig(InputConfig):
     spec_weight: float = 0.5
     spec_margin: float = 0.01  # robustness asked for (inside by 1 cm; demonstrations: median 3 mm)
     spec_temperature: float = 0.005  # the surrogate's soft min/max temperature
+    # grounded proposition tokens: each region of the formula's propositions in the sample's
+    # own layout (centroid - start, half-extents, polarity; neural/data/grounding.py) as a
+    # fusion token, so samples go where this layout has things, not where training layouts
+    # usually had them. A run saved before this field existed loads with it False
+    grounding: bool = True
     grad_clip: float = 1.0  # max gradient norm
 
     def __post_init__(self) -> None:
@@ -202,6 +207,9 @@ class TrajectoryConfig(InputConfig):
         if self.observed >= self.horizon:
             raise ConfigError(f"{type(self).__name__}.observed ({self.observed}) must be below "
                               f"horizon ({self.horizon}): at least one step is predicted")
+        if not isinstance(self.grounding, bool):
+            raise ConfigError(f"{type(self).__name__}.grounding must be true or false, "
+                              f"got {self.grounding!r}")
         if self.parametrization not in _PARAMETRIZATIONS:
             raise ConfigError(f"{type(self).__name__}.parametrization must be one of "
                               f"{_PARAMETRIZATIONS}, got {self.parametrization!r}")

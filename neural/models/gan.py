@@ -2,7 +2,9 @@
 
 Generator: one token for the symbolic intent (task + action + object embeddings, ``has_intent``
 default True), one per context modality (speech, gesture, scene, history: see
-:class:`~ltlkit.neural.models.fusion.ContextEncoder`) and one for the noise z; the masked fusion
+:class:`~ltlkit.neural.models.fusion.ContextEncoder`), with ``grounding`` one per region of the
+formula's propositions in the sample's layout
+(:class:`~ltlkit.neural.models.grounding.GroundingEncoder`), and one for the noise z; the masked fusion
 transformer mixes them and the autoregressive trajectory decoder (shared with the staged model)
 continues the observed history one relative displacement at a time (teacher forcing in
 training, step by step at inference, fresh noise per sample). Discriminator: an MLP on the
@@ -27,6 +29,7 @@ from torch import Tensor, nn
 
 from ltlkit.neural.models.config import CONTEXT_MODALITIES, GANConfig
 from ltlkit.neural.models.fusion import ContextEncoder, FusionTransformer, drop_inputs
+from ltlkit.neural.models.grounding import GroundingEncoder
 from ltlkit.neural.models.traj_decoder import (
     TrajectoryDecoder,
     train_observed,
@@ -54,11 +57,14 @@ class Generator(nn.Module):
         self.context = ContextEncoder(cfg.modalities, cfg, d, cfg.n_heads, cfg.ffn_mult,
                                       cfg.dropout)
         self.noise = nn.Linear(cfg.noise_dim, d)
-        n_tok = 2 + len(cfg.modalities)  # intent, context..., noise
+        self.grounding = GroundingEncoder(d) if cfg.grounding else None
+        n_ground = GroundingEncoder.tokens if cfg.grounding else 0
+        n_tok = 2 + len(cfg.modalities) + n_ground  # intent, context..., regions..., noise
         self.fusion = FusionTransformer(n_tok, d, cfg.n_heads, cfg.fusion_layers, cfg.ffn_mult,
                                         cfg.dropout, cfg.modality_dropout)
         droppable = torch.zeros(n_tok, dtype=torch.bool)
-        droppable[1:-1] = True  # the context modalities; never the intent or the noise
+        # the context modalities; never the intent, the grounded regions or the noise
+        droppable[1:1 + len(cfg.modalities)] = True
         self.register_buffer("droppable", droppable, persistent=False)
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
                                          cfg.dropout, cfg.horizon, first_step=first_step,
@@ -98,6 +104,10 @@ class Generator(nn.Module):
         intent = (self.task(batch["task_id"]) + self.action(batch["action_id"])
                   + self.object(batch["object_id"]))  # (B, d)
         ctx, ctx_present = self.context(batch, observed, traj)  # (B, m, d), (B, m)
+        if self.grounding is not None:  # (B, G, d), (B, G) after the context
+            ground, ground_present = self.grounding(batch)
+            ctx = torch.cat([ctx, ground], 1)
+            ctx_present = torch.cat([ctx_present, ground_present], 1)
         tokens = torch.cat([intent.unsqueeze(1), ctx], 1).repeat(k, 1, 1)  # (K·B, 1 + m, d)
         tokens = torch.cat([tokens, self.noise(z.reshape(k * b, -1)).unsqueeze(1)], 1)
         ones = torch.ones(b, 1, dtype=torch.bool, device=start.device)

@@ -40,6 +40,7 @@ from torch import Tensor, nn
 from ltlkit.errors import ConfigError
 from ltlkit.neural.models.config import CONTEXT_MODALITIES, StagedConfig, TrajectoryConfig
 from ltlkit.neural.models.encoders import LTLEncoder, no_attention_dropout
+from ltlkit.neural.models.grounding import GroundingEncoder
 from ltlkit.neural.models.fusion import (
     ContextEncoder,
     FusionTransformer,
@@ -247,8 +248,10 @@ def weighted_loss(terms: dict[str, Tensor], cfg: TrajectoryConfig) -> dict[str, 
 class StagedModel(nn.Module):
     """The staged pathway's second stage: LTL + context modalities → the 50-step trajectory.
 
-    Fusion tokens: the pooled LTL encoding (``has_ltl``, default True) and one per context
-    modality of ``cfg.modalities``; the decoder also cross-attends to the LTL token states.
+    Fusion tokens: the pooled LTL encoding (``has_ltl``, default True), one per context
+    modality of ``cfg.modalities`` and (``cfg.grounding``) one per region of the formula's
+    propositions in the sample's layout; the decoder also cross-attends to the LTL token
+    states.
     ``forward(batch, targets=None)`` returns (displacements (B, T, 2), losses or None): with
     ``targets`` (B, T, 2) teacher forcing and the losses, without them step-by-step decoding.
     ``drop_modalities`` removes modalities (``"ltl"`` or context names) for an ablation.
@@ -266,10 +269,13 @@ class StagedModel(nn.Module):
                               cfg.ltl_layers, cfg.ffn_mult, cfg.dropout)
         self.context = ContextEncoder(cfg.modalities, cfg, d, cfg.n_heads, cfg.ffn_mult,
                                       cfg.dropout)
-        n_mod = 1 + len(cfg.modalities)
+        self.grounding = GroundingEncoder(d) if cfg.grounding else None
+        n_mod = 1 + len(cfg.modalities) + (GroundingEncoder.tokens if cfg.grounding else 0)
         self.fusion = FusionTransformer(n_mod, d, cfg.n_heads, cfg.fusion_layers, cfg.ffn_mult,
                                         cfg.dropout, cfg.modality_dropout)
-        self.register_buffer("droppable", torch.arange(n_mod) > 0, persistent=False)
+        droppable = torch.arange(n_mod) > 0  # the context modalities, not the regions
+        droppable[1 + len(cfg.modalities):] = False
+        self.register_buffer("droppable", droppable, persistent=False)
         self.decoder = TrajectoryDecoder(d, cfg.n_heads, cfg.decoder_layers, cfg.ffn_mult,
                                          cfg.dropout, cfg.horizon, first_step=first_step,
                                          position_scale=position_scale,
@@ -282,6 +288,10 @@ class StagedModel(nn.Module):
         states, pooled_ltl, keep_ltl = self.ltl(batch["ltl_ids"])  # (B, L, d), (B, d), (B, L)
         has_ltl = batch.get("has_ltl", torch.ones_like(keep_ltl[:, 0])).bool()  # (B,)
         ctx, ctx_present = self.context(batch, observed, traj)  # (B, m, d), (B, m)
+        if self.grounding is not None:  # the formula's regions in this layout, (B, G, d)
+            ground, ground_present = self.grounding(batch)
+            ctx = torch.cat([ctx, ground], 1)
+            ctx_present = torch.cat([ctx_present, ground_present], 1)
         tokens = torch.cat([pooled_ltl.unsqueeze(1), ctx], 1)  # (B, 1 + m, d)
         present = torch.cat([has_ltl.unsqueeze(1), ctx_present], 1)  # (B, 1 + m)
         pooled, fused, keep = self.fusion(tokens, present, self.droppable)

@@ -143,11 +143,21 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
         why = _stale(raw.get("kind") if isinstance(raw, dict) else None, meta)
         if why is not None:
             raise CheckpointError(f"{run}: {why}")
-        cfg = RunConfig.from_dict(raw, where=str(run / "config.json"))
+        cfg = RunConfig.from_dict(_before_grounding(raw), where=str(run / "config.json"))
     except FileNotFoundError as exc:
         raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
             from None
     return cfg, meta
+
+
+def _before_grounding(raw: Any) -> Any:
+    """A trajectory run saved before ``TrajectoryConfig.grounding`` existed (its model config
+    lacks the field) was trained without grounded tokens: read it with ``grounding`` False,
+    so its weights load and it runs as trained (a config always saves every field)."""
+    if isinstance(raw, dict) and raw.get("kind") in ("gan", "staged") \
+            and isinstance(raw.get("model"), dict) and "grounding" not in raw["model"]:
+        return {**raw, "model": {**raw["model"], "grounding": False}}
+    return raw
 
 
 def _run_json(path: Path) -> Any:

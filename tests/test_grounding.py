@@ -1,0 +1,172 @@
+"""Grounded proposition tokens: the features, the same at training and generation time, old
+runs, and that they let a tiny generator place its samples in layouts it never saw."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from ltlkit.region import Region
+from ltlkit.trajectory import Trajectory
+from ltlkit.workspace import Workspace
+
+FORMULA = "F sink & G !stove"
+TASK = "PickUpOnion"  # any label: the tiny models only need an intent id
+
+
+def _layout(rng: np.random.Generator) -> Workspace:
+    """A unit-square layout with the sink somewhere and the stove elsewhere."""
+    while True:
+        sink, stove = rng.uniform(0.25, 0.8, (2, 2))
+        if np.abs(sink - stove).max() > 0.25:
+            break
+    return Workspace((Region.box("sink", sink - 0.06, sink + 0.06),
+                      Region.box("stove", stove - 0.05, stove + 0.05)), name="tiny")
+
+
+def _samples(n: int, seed: int, split: str) -> list:
+    """Episodes from (0.1, 0.1) to the sink of their own layout (straight, eased; a layout
+    whose stove is on that line is drawn again), observing the start only."""
+    from ltlkit.neural.data.sample import Sample
+    from ltlkit.neural.data.tasks import task
+
+    t = task(TASK)
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        ws = _layout(rng)
+        goal = np.asarray(ws.region("sink").centroid)
+        s = np.linspace(0, 1, 50)
+        s = s * s * (3 - 2 * s)
+        pts = np.array([0.1, 0.1]) + (goal - [0.1, 0.1]) * s[:, None]  # (50, 2)
+        if ws.region("stove").contains(pts).any():
+            continue
+        out.append(Sample("go to the sink", TASK, t.action, t.object, FORMULA,
+                          trajectory=Trajectory(pts, dt=0.1), workspace=ws, observed=1,
+                          split=split, uid=f"{split}{len(out)}"))
+    return out
+
+
+def test_features_describe_each_propositions_regions_nearest_first():
+    from ltlkit.neural.data.grounding import GROUND_TOKENS, grounding_features, polarities
+
+    ws = Workspace((Region.box("bowl", (0.6, 0.6), (0.8, 0.7)),
+                    Region.box("bowl_2", (0.2, 0.1), (0.3, 0.3), props=("bowl",)),
+                    Region.disc("stove", (0.5, 0.5), 0.1)))
+    assert polarities("F(bowl & F sink) & G !stove") == {"bowl": 1, "sink": 1, "stove": -1}
+    assert polarities("G(bowl -> F stove) & F bowl") == {"bowl": 0, "stove": 1}
+    feats, slots, mask = grounding_features("G !stove & F bowl", ws, (0.1, 0.1))
+    assert feats.shape == (GROUND_TOKENS, 5) and mask.tolist() == [True] * 3 + [False] * 5
+    # stove (slot 0), then bowl's nearest region (bowl_2), then bowl's second
+    np.testing.assert_allclose(feats[0], [0.4, 0.4, 0.1, 0.1, -1], atol=1e-6)
+    np.testing.assert_allclose(feats[1], [0.15, 0.1, 0.05, 0.1, 1], atol=1e-6)
+    np.testing.assert_allclose(feats[2], [0.6, 0.55, 0.1, 0.05, 1], atol=1e-6)
+    assert slots[:3].tolist() == [0, 1, 1] and not feats[3:].any()
+    # a proposition the layout lacks has no row; a 3-D workspace none at all
+    assert grounding_features("F sink", ws, (0.1, 0.1))[2].sum() == 0
+    cube = Workspace((Region.box("a", (0, 0, 0), (1, 1, 1)),))
+    assert grounding_features("F a", cube, (0.1, 0.1, 0.1))[2].sum() == 0
+
+
+def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15):
+    """A tiny GAN (no scene, start only) trained on ``train``, saved as a run folder the way
+    ``train_run`` saves one; returns the folder."""
+    from ltlkit.neural.data.loaders import SampleDataset
+    from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
+    from ltlkit.neural.models.config import GANConfig, RunConfig, TrainConfig
+    from ltlkit.neural.models.gan import AdversarialModel
+    from ltlkit.neural.training.experiment import save_weights, trajectory_meta
+    from ltlkit.neural.training.pathways import GANPathway
+    from ltlkit.neural.training.trainer import Trainer, seed_everything
+
+    ds = SampleDataset(train, speech_dim=8)
+    vds = SampleDataset(val, speech_dim=8, scaler=ds.scaler)
+    loaders = {"train": torch.utils.data.DataLoader(ds, batch_size=32, shuffle=True,
+                                                    collate_fn=ds.collate),
+               "val": torch.utils.data.DataLoader(vds, batch_size=64, collate_fn=vds.collate)}
+    first = tuple(float(v) for v in ds.scaler.transform(np.zeros(2)))
+    meta = {"aps": list(KITCHEN_APS), "vocab_size": int(ds.tokenizer.vocab_size),
+            "pad_id": int(ds.tokenizer.pad_id), "tasks": list(TASK_LABELS),
+            "actions": list(ACTIONS), "objects": list(OBJECTS), "speech_dim": 8,
+            "first_step": list(first), **trajectory_meta(ds.scaler)}
+    cfg = GANConfig(d_model=32, n_heads=2, fusion_layers=1, decoder_layers=1, dropout=0.0,
+                    modalities=("history",), modality_dropout=0.0, variety_k=1, lr_g=3e-3,
+                    speech_dim=8, spec_weight=0.0, grounding=grounding, disc_hidden=(32,))
+    train_cfg = TrainConfig(epochs=epochs, warmup_epochs=0, schedule="none", plot=False)
+    seed_everything(0)
+    model = AdversarialModel(cfg, len(TASK_LABELS), len(ACTIONS), len(OBJECTS), first,
+                             tuple(meta["position_scale"]))
+    out = tmp_path / ("grounded" if grounding else "plain")
+    Trainer(GANPathway(model, cfg, loaders, ds.scaler), train_cfg, out, progress=False).fit()
+    (out / "config.json").write_text(json.dumps(
+        RunConfig(kind="gan", model=cfg, train=train_cfg).to_dict()))
+    (out / "meta.json").write_text(json.dumps({**meta, "kind": "gan"}))
+    ds.scaler.save(out / "scaler.json")
+    save_weights(model, out / "model.safetensors")
+    return out, ds
+
+
+def test_grounded_tokens_place_a_tiny_generators_samples_in_unseen_layouts(tmp_path):
+    """Same data, same tiny GAN, only ``grounding`` differs: drawn through the trained
+    sampler in 24 layouts neither saw, the grounded model's raw samples satisfy their formula
+    far more often (the plain one can only head for where sinks usually were)."""
+    from ltlkit.monitor import Monitor
+    from ltlkit.neural.data.tasks import task
+    from ltlkit.neural.pretrained import load_generator
+
+    train, val, test = (_samples(n, seed, s) for n, seed, s in
+                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        rates = {}
+        for grounding in (True, False):
+            run, ds = _train(tmp_path, grounding, train, val)
+            gen = load_generator(run)
+            assert gen.config.model.grounding is grounding
+            ok = []
+            for s in test:
+                pts = gen.sample(TASK, None, (0.1, 0.1), 8, seed=0, workspace=s.workspace,
+                                 formula=FORMULA)
+                monitor = Monitor(FORMULA, "finite", aps=s.workspace.aps)
+                ok += monitor.check_batch(s.workspace.label(pts)).satisfied.tolist()
+                if grounding and s is test[0]:  # the sampler's features are the loader's
+                    item = ds._item(s, ds._traj(s))
+                    batch = gen._batch(task(TASK), None, np.array([0.1, 0.1]), 1,
+                                       s.workspace, FORMULA)
+                    for key in ("ground", "ground_slot", "ground_mask"):
+                        assert torch.equal(batch[key][0], item[key]), key
+            rates[grounding] = float(np.mean(ok))
+    finally:
+        torch.set_num_threads(threads)
+    assert rates[True] >= 0.5 and rates[True] > rates[False] + 0.3, rates
+
+
+def test_runs_saved_before_grounding_load_without_it(tmp_path):
+    """A run whose config predates the field was trained without grounded tokens: it loads
+    with ``grounding`` False (its weights fit); a config saying true for such weights is a
+    clear CheckpointError, not a silent half-loaded model."""
+    from ltlkit.errors import CheckpointError, ConfigError
+    from ltlkit.neural.models.config import GANConfig
+    from ltlkit.neural.pretrained import load_generator
+
+    from ltlkit.neural.training import experiment
+
+    train, val = _samples(32, 0, "train"), _samples(8, 1, "val")
+    run, _ = _train(tmp_path, False, train, val)
+    config = json.loads((run / "config.json").read_text())
+    del config["model"]["grounding"]
+    (run / "config.json").write_text(json.dumps(config))
+    cfg, _ = experiment.read_run(run)
+    assert cfg.model.grounding is False
+    gen = load_generator(run)
+    assert gen.sample(TASK, None, (0.1, 0.1), 2, seed=0, workspace=train[0].workspace
+                      ).shape == (2, 50, 2)
+    config["model"]["grounding"] = True
+    (run / "config.json").write_text(json.dumps(config))
+    with pytest.raises(CheckpointError):
+        load_generator(run)
+    with pytest.raises(ConfigError, match="grounding"):
+        GANConfig(grounding="yes")
