@@ -151,7 +151,6 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
     from ltlkit.errors import CheckpointError, ConfigError
     from ltlkit.neural.models.config import GANConfig
     from ltlkit.neural.pretrained import load_generator
-
     from ltlkit.neural.training import experiment
 
     train, val = _samples(32, 0, "train"), _samples(8, 1, "val")
@@ -170,3 +169,41 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
         load_generator(run)
     with pytest.raises(ConfigError, match="grounding"):
         GANConfig(grounding="yes")
+
+
+def test_spec_free_scores_samples_decoded_from_the_start_alone():
+    """``spec_free``: L_spec sees one sample per row decoded step by step from the start (as
+    generate draws them, observed history ignored) with gradients; by default it sees the
+    teacher-forced fakes, which copy each row's observed history."""
+    from dataclasses import replace
+
+    from ltlkit.neural.data.loaders import SampleDataset
+    from ltlkit.neural.data.tasks import ACTIONS, OBJECTS, TASK_LABELS
+    from ltlkit.neural.models.config import GANConfig
+    from ltlkit.neural.models.gan import AdversarialModel
+    from ltlkit.neural.training.spec_loss import SpecLoss
+
+    samples = [replace(s, observed=10) for s in _samples(8, 3, "train")]
+    ds = SampleDataset(samples, speech_dim=8)
+    batch = ds.collate([ds[i] for i in range(len(ds))])
+    spec = SpecLoss(samples, ds.scaler, samples[0].workspace)
+    for free in (True, False):
+        cfg = GANConfig(d_model=32, n_heads=2, fusion_layers=1, decoder_layers=1,
+                        dropout=0.0, modalities=("history",), variety_k=2, speech_dim=8,
+                        history_dropout=0.0, disc_hidden=(32,), spec_free=free)
+        torch.manual_seed(0)
+        model = AdversarialModel(cfg, len(TASK_LABELS), len(ACTIONS), len(OBJECTS))
+        seen = []
+
+        def scored(x, b, seen=seen):
+            seen.append((x, b))
+            return spec(x, b)
+
+        out = model.train_step(batch, *model.optimizers(), spec_loss=scored)
+        (x, b), = seen
+        assert "spec" in out and x.requires_grad
+        copies = torch.allclose(x[:, 1:10], b["traj"][:, 1:10])
+        if free:  # one row per sample, its history decoded, not copied
+            assert x.shape[0] == len(samples) and not copies
+        else:  # variety_k rows per sample, the observed history kept
+            assert x.shape[0] == 2 * len(samples) and copies

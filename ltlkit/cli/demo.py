@@ -85,10 +85,13 @@ def _model(retrain: bool) -> Any:
     from ltlkit.cli._common import Output, check_outputs
     from ltlkit.neural.bundle import ModelBundle
     from ltlkit.neural.pretrained import train_default
-    from ltlkit.neural.training.experiment import run_is_current
+    from ltlkit.neural.training.experiment import read_run, run_is_current
 
     run_dir = _run_dir()
-    stale = (run_dir / "model.safetensors").is_file() and not run_is_current(run_dir)
+    # a cached run from before grounded tokens still loads, but its samples ignore the layout:
+    # the demo retrains it (a run the user trained keeps working as it was trained)
+    stale = (run_dir / "model.safetensors").is_file() and (
+        not run_is_current(run_dir) or not read_run(run_dir)[0].model.grounding)
     if retrain or stale or not (run_dir / "model.safetensors").is_file():
         check_outputs(Output("the model cache ($LTLKIT_CACHE)", run_dir, folder=True))
         why = " (the cached one was trained by an older ltlkit)" if stale else ""

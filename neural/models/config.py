@@ -254,10 +254,17 @@ class GANConfig(TrajectoryConfig):
     # > 1: reconstruction on the best of k samples (Social GAN's variety loss), so the noise
     # spreads samples over what the inputs leave open instead of collapsing onto the mean
     variety_k: int = 2
+    # L_spec on samples decoded step by step from the start alone (as generate draws them,
+    # with gradients through the whole rollout) instead of on the teacher-forced fakes;
+    # each training step then costs one more free-running decoding
+    spec_free: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_int(self, "noise_dim", "d_steps", "variety_k")
+        if not isinstance(self.spec_free, bool):
+            raise ConfigError(f"GANConfig.spec_free must be true or false, "
+                              f"got {self.spec_free!r}")
         _check_unit(self, "disc_dropout", "label_smoothing")
         _check_positive(self, "lr_g", "lr_d")
         _check_weights(self, "alpha", "noise_scale")

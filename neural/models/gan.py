@@ -4,11 +4,11 @@ Generator: one token for the symbolic intent (task + action + object embeddings,
 default True), one per context modality (speech, gesture, scene, history: see
 :class:`~ltlkit.neural.models.fusion.ContextEncoder`), with ``grounding`` one per region of the
 formula's propositions in the sample's layout
-(:class:`~ltlkit.neural.models.grounding.GroundingEncoder`), and one for the noise z; the masked fusion
-transformer mixes them and the autoregressive trajectory decoder (shared with the staged model)
-continues the observed history one relative displacement at a time (teacher forcing in
-training, step by step at inference, fresh noise per sample). Discriminator: an MLP on the
-flattened trajectory (optionally concatenated with the intent and start).
+(:class:`~ltlkit.neural.models.grounding.GroundingEncoder`), and one for the noise z; the
+masked fusion transformer mixes them and the autoregressive trajectory decoder (shared with the
+staged model) continues the observed history one relative displacement at a time (teacher
+forcing in training, step by step at inference, fresh noise per sample). Discriminator: an MLP
+on the flattened trajectory (optionally concatenated with the intent and start).
 
 Generator loss ``L_G = α·L_adv + β·L_recon + γ·L_consistency`` with ``L_adv`` the
 non-saturating BCE, ``L_recon`` the position MSE plus ``endpoint_weight`` times the
@@ -224,7 +224,8 @@ class AdversarialModel(nn.Module):
         """``d_steps`` discriminator updates on detached fakes, then one generator update.
 
         ``spec_loss(fakes (N, T, 2), their batch) -> scalar`` (the satisfaction surrogate, from
-        the training pathway) adds ``spec_weight`` · its value on all the fakes to ``L_G``."""
+        the training pathway) adds ``spec_weight`` · its value on all the fakes (``spec_free``:
+        on one sample per row decoded step by step from the start alone) to ``L_G``."""
         c = self.cfg
         fake_all, fake, big, observed = self._fakes(batch)
         real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
@@ -235,7 +236,14 @@ class AdversarialModel(nn.Module):
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
         terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
-        if spec_loss is not None and c.spec_weight > 0:
+        if spec_loss is not None and c.spec_weight > 0 and c.spec_free:
+            b = batch["start"].shape[0]  # free-running from the start alone, with gradients
+            z = torch.randn(b, c.noise_dim, device=batch["start"].device)
+            ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
+            free = self.generator(batch, z=z, observed=ones)  # (B, T, 2)
+            terms["spec"] = spec_loss(free, batch)
+            terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
+        elif spec_loss is not None and c.spec_weight > 0:
             terms["spec"] = spec_loss(fake_all, big)
             terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
         opt_g.zero_grad(set_to_none=True)

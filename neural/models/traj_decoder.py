@@ -40,13 +40,13 @@ from torch import Tensor, nn
 from ltlkit.errors import ConfigError
 from ltlkit.neural.models.config import CONTEXT_MODALITIES, StagedConfig, TrajectoryConfig
 from ltlkit.neural.models.encoders import LTLEncoder, no_attention_dropout
-from ltlkit.neural.models.grounding import GroundingEncoder
 from ltlkit.neural.models.fusion import (
     ContextEncoder,
     FusionTransformer,
     drop_inputs,
     observed_steps,
 )
+from ltlkit.neural.models.grounding import GroundingEncoder
 
 __all__ = ["Parametrization", "StagedModel", "TrajectoryDecoder", "predicted_mask",
            "train_observed", "trajectory_loss", "weighted_loss"]
