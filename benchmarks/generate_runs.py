@@ -1,0 +1,73 @@
+"""Train the runs the README's ``generate.py`` grounding table (issue 14) compares.
+
+Each variant is the demo's fast GAN (``FAST_OVERRIDES["gan"]``) or the default GAN with one
+change, trained with one torch thread and no plots; ``benchmarks/generate.py --model OUT
+--split val`` then scores it on its validation episodes (``--split test`` once, at the end).
+
+    python benchmarks/generate_runs.py VARIANT --out runs/NAME
+
+Variants: ``fast`` (the demo's settings: grounded tokens, ``spec_weight`` 0), ``fast-spec0.5``,
+``fast-spec2``, ``fast-history0.5`` (``spec_weight`` 0.5, ``history_dropout`` 0.5),
+``fast-specfree`` (``spec_weight`` 0.5, ``spec_free``), ``fast-ungrounded`` (``grounding``
+off, ``spec_weight`` 0.5: the settings before grounded tokens), ``default``,
+``default-ungrounded``, and ``ltl-fast``: the instruction→LTL decoder with its fast settings on
+the fast GAN's data (600 samples, 8 speakers: the same split, so the GAN's validation and test
+episodes stay unseen), for ``generate.py --ltl``.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from typing import Any
+
+VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, model fields)
+    "fast": ("gan", True, {}),
+    "fast-spec0.5": ("gan", True, {"spec_weight": 0.5}),
+    "fast-spec2": ("gan", True, {"spec_weight": 2.0}),
+    "fast-history0.5": ("gan", True, {"spec_weight": 0.5, "history_dropout": 0.5}),
+    "fast-specfree": ("gan", True, {"spec_weight": 0.5, "spec_free": True}),
+    "fast-ungrounded": ("gan", True, {"spec_weight": 0.5, "grounding": False}),
+    "default": ("gan", False, {}),
+    "default-ungrounded": ("gan", False, {"grounding": False}),
+    "ltl-fast": ("ltl", True, {}),
+}
+
+
+def config(variant: str) -> Any:
+    """The :class:`~ltlkit.neural.models.config.RunConfig` of ``variant``."""
+    from ltlkit.neural.models.config import load_run_config
+    from ltlkit.neural.training.experiment import FAST_OVERRIDES
+
+    kind, fast, model = VARIANTS[variant]
+    overrides: dict[str, dict[str, Any]] = {"model": {}, "train": {}}
+    if fast:
+        for section, values in FAST_OVERRIDES[kind].items():
+            overrides[section].update(values)
+    if variant == "ltl-fast":  # the fast GAN's data, so its episodes stay unseen
+        gan = FAST_OVERRIDES["gan"]["train"]
+        overrides["train"].update(n_samples=gan["n_samples"], participants=gan["participants"])
+    overrides["model"].update(model)
+    overrides["train"].update(num_threads=1, plot=False)
+    return load_run_config(kind, overrides=overrides)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("variant", choices=sorted(VARIANTS))
+    p.add_argument("--out", required=True, help="run folder to write")
+    args = p.parse_args()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+    from ltlkit.neural.training.experiment import train_run
+
+    cfg = config(args.variant)
+    t0 = time.perf_counter()
+    result = train_run(cfg, args.out, progress=False)
+    print(f"{args.variant}: trained into {args.out} in {time.perf_counter() - t0:.1f} s "
+          f"(training {result['train_time_s']:.1f} s, 1 torch thread, load average "
+          f"{os.getloadavg()[0]:.2f})")
+
+
+if __name__ == "__main__":
+    main()
