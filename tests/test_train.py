@@ -284,8 +284,12 @@ TINY = {"ltl": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers
                 "lr": 3e-3},
         "staged": {"d_model": 32, "n_heads": 2, "ltl_layers": 1, "fusion_layers": 1,
                    "decoder_layers": 1, "lr": 3e-3},
+        # grounded tokens off for the tiny GAN only: after 3 epochs the grounded one's samples
+        # all head the same way, too far for guided refinement to certify any (the refinement
+        # test below needs samples near satisfying); the staged run keeps them on, and
+        # test_grounding.py trains grounded GANs
         "gan": {"d_model": 32, "n_heads": 2, "fusion_layers": 1, "decoder_layers": 1,
-                "disc_hidden": [32], "lr_g": 3e-3}}
+                "disc_hidden": [32], "lr_g": 3e-3, "grounding": False}}
 TRAIN = {"epochs": 3, "n_samples": 160, "batch_size": 32, "warmup_epochs": 0,
          "eval_samples": 3, "plot": False}
 
