@@ -59,8 +59,11 @@ FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
                          "dropout": 0.0},
                "train": {"epochs": 12, "n_samples": 600, "participants": 8,
                          "batch_size": 16}},
+    # spec_weight 0 chosen on the fast run's 40 validation episodes (benchmarks/generate.py
+    # --split val, grounded tokens on): raw samples satisfying their formula 4.3% at 0, 0.9%
+    # at 0.5, 0.0% at 2 (L_spec on teacher-forced fakes does not carry over to 12 epochs)
     "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3, "variety_k": 1,
-                      "dropout": 0.0},
+                      "dropout": 0.0, "spec_weight": 0.0},
             "train": {"epochs": 12, "n_samples": 600, "participants": 8,
                       "batch_size": 16}},
 }
@@ -143,11 +146,21 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
         why = _stale(raw.get("kind") if isinstance(raw, dict) else None, meta)
         if why is not None:
             raise CheckpointError(f"{run}: {why}")
-        cfg = RunConfig.from_dict(raw, where=str(run / "config.json"))
+        cfg = RunConfig.from_dict(_before_grounding(raw), where=str(run / "config.json"))
     except FileNotFoundError as exc:
         raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
             from None
     return cfg, meta
+
+
+def _before_grounding(raw: Any) -> Any:
+    """A trajectory run saved before ``TrajectoryConfig.grounding`` existed (its model config
+    lacks the field) was trained without grounded tokens: read it with ``grounding`` False,
+    so its weights load and it runs as trained (a config always saves every field)."""
+    if isinstance(raw, dict) and raw.get("kind") in ("gan", "staged") \
+            and isinstance(raw.get("model"), dict) and "grounding" not in raw["model"]:
+        return {**raw, "model": {**raw["model"], "grounding": False}}
+    return raw
 
 
 def _run_json(path: Path) -> Any:
