@@ -227,7 +227,7 @@ class BatchExact:
         act = sg != 0.0
         b = sg.shape[1]
         gm = np.zeros((m, K + 1, b))  # gm[j, i] = G[j, j-i] on active pairs
-        for i in range(1, K + 1):
+        for i in range(1, min(K, m - 1) + 1):  # (T = 3 has only m = 3 rows)
             gm[i:, i] = self._gb[i:, i, None] * (act[i:] & act[:m - i])
         diag = np.where(act, self._gb[:, 0, None], 1.0)  # (m, b)
         L = np.zeros((m, K + 1, b))

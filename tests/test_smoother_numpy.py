@@ -149,3 +149,26 @@ def test_the_numpy_path_is_safe_to_share_between_threads():
         together = list(pool.map(lambda y: smoother.project(y).points, ys))
     for a, b in zip(alone, together, strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("T", [3, 4])
+def test_short_trajectories_in_a_large_batch(T):
+    """More than ``_DENSE_MAX`` problems in one penalty group take the banded polish, whose
+    band (half-width 4) is wider than the 2T-3 = 3 rows of T = 3: that raised ValueError from
+    solver="auto" for 151 or more similar three-point trajectories."""
+    from ltlkit.synthesis import _batch_exact
+
+    n = _batch_exact._DENSE_MAX + 50
+    rng = np.random.default_rng(T)
+    ys = np.zeros((n, T, 1))
+    ys[:, 1:, 0] = 1.0 + rng.normal(0, 0.01, (n, T - 1))  # alike: one penalty group
+    Y = ys[:, 1:, 0]
+    X, ok = BatchExact(T, 0.1, 0.02).solve(Y)
+    assert ok.all()
+    C = interleaved_rows(T, 0.1, 0.02)
+    for y, x in zip(Y[::25], X[::25], strict=True):
+        assert _kkt_ok(C, y, x)
+    ours = Smoother(T, 0.1, 1.0, 2.0).project(ys)
+    kernel = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
+    assert ours.status == "solved" and _within(ours, 1.0, 2.0)
+    _agree(ours, kernel)
