@@ -153,3 +153,36 @@ def test_long_formula_translated_apart_takes_the_dense_path():
     aut = automata.finite_automaton(text)
     assert fast.letter_dst is not None
     _assert_same(fast, general.export(aut, text, "finite"))
+
+
+def test_cached_formulas_and_automata_are_never_rewritten():
+    """Every use of a formula's cached Spot objects (``to_spot``'s formula, the raw LTLf DFA,
+    the drawn automata) by the other semantics, the classifiers and the drawings leaves them
+    as they were: ``F X a`` stays ``F X a`` (translate would make it ``X F a``) and the DFA
+    keeps its HOA, so a later finite monitor still accepts every trace."""
+    from ltlkit._spot import formulas
+
+    text = "F X a"
+    for cache in (formulas.to_spot, automata._finite_dfa, automata.finite_automaton,
+                  automata.parity_automaton, automata.compile_tables, _compile):
+        cache.cache_clear()
+    spot_formula = formulas.to_spot(text)
+    dfa = automata._finite_dfa(text)[0]
+    hoa = str(dfa.to_str("hoa"))
+    for semantics in ("finite", "lasso", "rv"):
+        Monitor(text, semantics)
+        for kind in ("finite", "monitor", "buchi"):
+            automata.render(text, kind, "text")
+            automata.graph(text, kind)
+        for logic in ("infinite", "finite"):
+            formulas.equivalent(text, "X F a", logic)
+            formulas.implies(text, "X F a", logic)
+        formulas.mp_class(text)
+    assert formulas.to_spot(text) is spot_formula and str(spot_formula) == "FXa"
+    assert automata._finite_dfa(text)[0] is dfa and str(dfa.to_str("hoa")) == hoa
+    vals = np.array([[[True], [False]]])                                  # (1, 2, 1)
+    _compile.cache_clear()
+    automata.compile_tables.cache_clear()
+    assert Monitor(text, "finite").check_batch(vals).codes.tolist() == [1]
+    assert formulas.equivalent(text, "X F a", "infinite")
+    assert not formulas.equivalent(text, "X F a", "finite")
