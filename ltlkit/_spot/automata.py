@@ -127,7 +127,10 @@ def _finite_aut(text: str) -> spot.twa_graph:
     return _bfs_numbered(_finite_dfa(text)[0])
 
 
-@functools.lru_cache(maxsize=256)
+# twice compile_tables' 512: the tables of a formula are built from this entry, so it outlives
+# them unless 1,024 other formulas are translated meanwhile (a re-translation after eviction
+# may number the states otherwise, and a drawing would then disagree with cached tables)
+@functools.lru_cache(maxsize=1024)
 def _finite_dfa(text: str) -> tuple[spot.twa_graph, bool]:
     """The minimal LTLf DFA of ``text`` as Spot numbers its states (see :func:`_finite_aut`),
     and whether it comes from WDBA minimisation, whose ``merge_edges`` lists each state's
