@@ -193,7 +193,7 @@ class SignatureTable:
         self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._lists: tuple[list, list, list, list, list] | None = None
         self._small: tuple[list, list, list] | None = None
-        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.chain: dict[int, tuple[list[int], list[int]]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
@@ -371,17 +371,36 @@ class SignatureTable:
         """:meth:`lookup` with each context packed into one integer (as the keys pack it:
         summary id ``j`` below at bits ``bits * (depth - 1 - j)``, see :meth:`pack_under`)."""
         keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
-        if self._probe is None or self._probe[0] is not self._keys:  # the keys, a sentinel
-            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
-                           np.concatenate([self._vals, np.zeros((1, 2), np.int64)]))
-        _, probe, vals = self._probe
-        pos = np.searchsorted(probe, keys)  # (N,), never past the sentinel
+        probe, sid, row = self._probe_arrays()
+        pos = probe.searchsorted(keys)  # (N,), never past the sentinel
         if (probe[pos] == keys).all():
-            found = vals[pos]  # (N, 2)
-            return found[:, 0], found[:, 1]
+            return sid[pos], row[pos]
+        return self.lookup(states, self._unpack(packed))
+
+    def sid_packed(self, states: np.ndarray, packed: np.ndarray) -> np.ndarray:
+        """The summary ids alone of :meth:`lookup_packed`."""
+        keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
+        probe, sid, _ = self._probe_arrays()
+        pos = probe.searchsorted(keys)
+        if (probe[pos] == keys).all():
+            return sid[pos]
+        return self.lookup(states, self._unpack(packed))[0]
+
+    def _probe_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sorted keys with a sentinel past the end, and the summary ids and rows as
+        separate columns (a gather from each is cheaper than one of pairs); rebuilt when
+        :meth:`flush` replaced the keys."""
+        if self._probe is None or self._probe[0] is not self._keys:
+            pad = np.zeros(1, np.int64)
+            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
+                           np.concatenate([self._vals[:, 0], pad]),
+                           np.concatenate([self._vals[:, 1], pad]))
+        return self._probe[1:]
+
+    def _unpack(self, packed: np.ndarray) -> np.ndarray:
+        """(N, depth) summary ids from packed contexts (N,)."""
         shifts = self._bits * (self.depth - 1 - np.arange(self.depth))
-        ctx = (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)  # (N, depth)
-        return self.lookup(states, ctx)
+        return (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)
 
     def pack_under(self, sid: np.ndarray, packed: np.ndarray) -> np.ndarray:
         """The packed context of the position above one with summary id ``sid`` and packed

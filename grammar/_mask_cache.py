@@ -5,8 +5,9 @@ Off unless a folder is given (``GrammarConstraint(..., cache_dir=...)``) or
 ``$LTLKIT_CACHE_DIR`` is set (tables then go to its ``masks/`` subfolder). One file per
 (grammar, vocabulary, ``max_len``): the key holds a SHA-256 of ``ltl.lark``, Lark's version,
 the sorted terminals the constraint may emit, the tokens it may emit (the table depends on the
-terminals only, so this is conservative), ``max_len`` and a SHA-256 of the source of the
-modules that build the table, so a change to any of them misses and rebuilds.
+terminals only, so this is conservative), ``max_len`` and a version key of the modules that
+build the table (:func:`code_hash`: their sizes and modification times), so a change to any of
+them misses and rebuilds.
 
 Files are raw little-endian binary, no pickle: a magic line, the length of a JSON header, the
 header (the key, each array's dtype, shape and place), a CRC-32 of the header and every byte
@@ -29,6 +30,7 @@ import json
 import logging
 import math
 import os
+import time
 import zlib
 from collections.abc import Callable
 from pathlib import Path
@@ -53,10 +55,28 @@ _NARROW = ("chain_state", "chain_code")  # the big tables stay in the file's dty
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
 
+_RECENT_S = 2.0  # a source modified this recently (or in the future) is hashed by its bytes
+
+
 @functools.cache
 def code_hash() -> str:
-    """SHA-256 over the source of the modules that build the table (and the grammar)."""
-    return source_hash(Path(__file__).resolve().parent, _SOURCES, f"format {FORMAT}")
+    """The version key of the modules that build the table (and the grammar): a SHA-256 over
+    each source's name, size and modification time in nanoseconds (five ``stat`` calls, where
+    hashing their 75 KB costs a cold process ten times as much: Python decides by the same
+    size and mtime whether a module's source changed), so an edit, a checkout or a reinstall
+    misses (a reinstall of the same code too: one rebuild). A source modified in the last
+    two seconds, or stamped in the future, may share its timestamp with an edit still to come
+    (a coarse clock, git's "racy" entries): the key is then a SHA-256 of the bytes instead."""
+    root = os.path.dirname(os.path.abspath(__file__))
+    salt = f"format {FORMAT}"
+    stats = [os.stat(os.path.join(root, name)) for name in _SOURCES]
+    now = time.time()
+    if any(now - s.st_mtime < _RECENT_S for s in stats):
+        return "bytes " + source_hash(Path(root), _SOURCES, salt)
+    digest = hashlib.sha256(salt.encode())
+    for name, s in zip(_SOURCES, stats, strict=True):
+        digest.update(f"{name} {s.st_size} {s.st_mtime_ns}\n".encode())
+    return "stat " + digest.hexdigest()
 
 
 @functools.cache
@@ -195,8 +215,13 @@ def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
               "chain_code": (-1 - rules, states - 1), "goto": (-1, states - 1),
               "rule_origin": (0, nts - 1), "rule_size": (1, depth)}
     for name, (low, high) in bounds.items():  # min/max: no temporaries of the big tables
-        x, axis = a[name], 0 if isinstance(low, tuple) else None  # per column for pairs
-        if x.size and ((x.min(axis=axis) < low).any() or (x.max(axis=axis) > high).any()):
+        x = a[name]
+        if not x.size:
+            continue
+        # pairs per column (a strided column reduces faster than ``axis=0`` over two columns)
+        parts = [(x[:, j], low[j], high[j]) for j in range(2)] if isinstance(low, tuple) \
+            else [(x, low, high)]
+        if any(col.min() < lo or col.max() > hi for col, lo, hi in parts):
             raise DataError(f"indices out of range ({name})")
 
 

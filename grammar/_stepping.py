@@ -40,11 +40,12 @@ def step(table: SignatureTable, states: np.ndarray, sids: np.ndarray, ctx: np.nd
         pos += 1
         flat[pos] = code
         return _signatures_at(table, states, sids, ctx, pos)
-    red = np.flatnonzero(~shift)  # (n,) rows that reduce first
-    if (code[red] == -1).any():
+    if (code == -1).any():
         raise InternalError("internal error: a masked-in token failed to shift")
-    flat[pos[shift] + 1] = code[shift]
-    pos[shift] += 1
+    red, go = np.flatnonzero(~shift), np.flatnonzero(shift)  # (n,) rows that reduce first
+    at = pos[go] + 1  # integer indices: cheaper than boolean ones at these sizes
+    flat[at] = code[go]
+    pos[go] = at
     if len(red) > SCALAR_ROWS:  # many rows reduce: one reduction per pass for all
         _reduce_passes(table, flat, pos, red, code[red], term[red])
     else:
@@ -61,7 +62,7 @@ def _signatures_at(store: SignatureTable, states: np.ndarray, sids: np.ndarray,
     flat_states, flat_sids, flat_ctx = states.reshape(-1), sids.reshape(-1), ctx.reshape(-1)
     p = pos - 1  # (N,) the node under each top
     below = flat_ctx[p]
-    under = store.lookup_packed(flat_states[p], below)[0]
+    under = store.sid_packed(flat_states[p], below)
     flat_sids[p] = under
     packed = store.pack_under(under, below)
     flat_ctx[pos] = packed
@@ -105,18 +106,20 @@ def _reduce_rows(store: SignatureTable, flat: np.ndarray, pos: np.ndarray,
     """:func:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
     chain, (goto, origin, size) = store.chain, store.small_lists()
     S = store.chain_state.shape[1]
-    for i, c, term in zip(live.tolist(), code.tolist(), t.tolist(), strict=True):
-        q = pos.item(i)
+    item = flat.item
+    ends: list[int] = []  # each row's new top (written to ``pos`` at once)
+    for q, c, term in zip(pos[live].tolist(), code.tolist(), t.tolist(), strict=True):
         while True:
             rule = -2 - c
             q -= size[rule] - 1
-            below = flat.item(q - 1)
+            below = item(q - 1)
             pair = below * S + goto[below][origin[rule]]
             states, codes = chain.get(pair) or store.chain_pair(pair)
             flat[q], c = states[term], codes[term]
             if c >= 0:
                 flat[q + 1] = c
-                pos[i] = q + 1
+                ends.append(q + 1)
                 break
             if c == -1:
                 raise InternalError("internal error: a masked-in token failed to shift")
+    pos[live] = ends

@@ -346,7 +346,7 @@ class GrammarConstraint:
         self._sync()
         tok = self.tokenizer
         remaining = self.max_len - 1 - state.length  # formula tokens left before <eos>
-        kernels = self._compiled(int(state.batch_size - state.done.sum()))
+        kernels = self._compiled(state.batch_size - int(np.count_nonzero(state.done)))
         if kernels is not None:
             out = np.empty((state.batch_size, tok.vocab_size), dtype=bool)
             kernels.mask(state.rows, state.done, self._tok_need, self._accept, remaining,
@@ -354,7 +354,8 @@ class GrammarConstraint:
             if self.reject:
                 self._filter(state, out)
             return out
-        out = self._costs[state.rows] <= max(remaining, 0)  # (B, V); rows -1: the last row
+        # (B, V); rows -1: the last row (``take`` gathers rows faster than indexing)
+        out = self._costs.take(state.rows, axis=0) <= max(remaining, 0)
         if remaining < 0:  # past max_len: nothing but <pad> after <eos>
             out[~state.done] = False
         if self.reject:
