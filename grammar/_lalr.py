@@ -177,7 +177,8 @@ class SignatureTable:
     ``chain_code`` ``(S+1, S, T)`` give, for the state below the top, the top state and a
     terminal, the top after all unit reductions and its action (``>= 0`` shift to that state,
     ``-1`` error, ``<= -2`` reduce by rule ``-2 - code``, of length >= 2); ``goto`` ``(S+1, N)``,
-    ``rule_origin`` and ``rule_size`` ``(R,)`` complete them.
+    ``rule_origin`` and ``rule_size`` ``(R,)`` complete them. Pairs no stack can hold (the top
+    not a shift or goto of the state below) read ``(0, -1)``.
 
     A table read from the disk cache (:meth:`restored`) holds only what decoding reads (the
     stepping tables, the sorted keys, the mask rows as arrays); the LALR tables, summaries and
@@ -264,6 +265,19 @@ class SignatureTable:
             nxt = self.goto[below[unit], self.rule_origin[rule[unit]]]
             top[unit] = np.maximum(nxt, 0)
             code[unit] = np.where(nxt >= 0, act[top[unit], term[unit]], -1)
+        # a stack holds a state over another only where a shift or a goto leads there (and
+        # the start state over the bottom): the other pairs are never stepped and read as
+        # errors, (0, -1), so the disk cache stores the ~8 % of rows a decode can meet
+        adjacent = np.zeros((S + 1, S), dtype=bool)
+        adjacent[S, tables.start_state] = True
+        for u, acts in enumerate(tables.actions):
+            for sh, arg in acts.values():
+                if sh:
+                    adjacent[u, arg] = True
+        for u, g in enumerate(tables.goto):
+            for target in g.values():
+                adjacent[u, target] = True
+        top[~adjacent], code[~adjacent] = 0, -1
         self.chain_state, self.chain_code = top, code
         self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
         self.goto_flat = self.goto.reshape(-1)

@@ -45,13 +45,14 @@ __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 4  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept;
-#            4: a CRC-32 instead of a SHA-256
+FORMAT = 5  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept;
+#            4: a CRC-32 instead of a SHA-256; 5: the chain tables' rows of adjacent pairs only
 MAGIC = b"ltlkit-masks\n"
-_DECODE = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights",
-           "keys", "vals", "need", "accept", "completion")
+_DECODE = ("chain_pairs", "chain_state_rows", "chain_code_rows", "goto", "rule_origin",
+           "rule_size", "reach", "weights", "keys", "vals", "need", "accept", "completion")
+_STEPPING = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights")
 _ARRAYS = (*_DECODE, "sig_state", "sig_ctx", "sig_vals", "summaries")
-_NARROW = ("chain_state", "chain_code")  # the big tables stay in the file's dtype (a view)
+_NARROW = ("chain_state_rows", "chain_code_rows")  # stay in the file's dtype (views)
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
 
@@ -139,8 +140,13 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
     table.flush()
     sigs = list(table._sig.items())
     need, accept = table.rows_from(0)
-    arrays = {
-        "chain_state": table.chain_state, "chain_code": table.chain_code, "goto": table.goto,
+    S1, S, T = table.chain_state.shape
+    flat_state = table.chain_state.reshape(S1 * S, T)
+    flat_code = table.chain_code.reshape(S1 * S, T)
+    pairs = np.flatnonzero((flat_state != 0).any(axis=1) | (flat_code != -1).any(axis=1))
+    arrays = {  # the chain tables by their rows that are not (0, -1) throughout
+        "chain_pairs": pairs, "chain_state_rows": flat_state[pairs],
+        "chain_code_rows": flat_code[pairs], "goto": table.goto,
         "rule_origin": table.rule_origin, "rule_size": table.rule_size, "reach": table.reach,
         "weights": table._weights, "keys": table._keys, "vals": table._vals,
         "need": need, "accept": accept, "completion": table.completions(),
@@ -156,7 +162,7 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
         chunks.append(a.tobytes())
         offset += a.nbytes
     payload = b"".join(chunks)
-    header = dict(_key(grammar, available, max_len, vocab), arrays=specs,
+    header = dict(_key(grammar, available, max_len, vocab), arrays=specs, chain_shape=[S1, S, T],
                   closed=bool(table.closed), root=[table.root_sid, table.root_row],
                   lalr_terminals=list(table.terminals), start_state=table.start_state,
                   cap=table.cap)
@@ -196,23 +202,26 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
     return header, arrays
 
 
-def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
-    """DataError unless the arrays fit together (shapes, indices in range)."""
+def _check(a: dict[str, np.ndarray], n_sums: int, shape: object) -> None:
+    """DataError unless the arrays fit together (shapes, indices in range) and the chain
+    tables' ``shape`` is ``(states + 1, states, terminals)``."""
     S, R, K = a["sig_state"].shape[0], a["need"].shape[0], a["keys"].shape[0]
-    depth, states = a["weights"].shape[1], a["chain_state"].shape[1]
-    if (a["sig_ctx"].shape != (S, depth) or a["sig_vals"].shape != (S, 2)
+    depth, states = a["weights"].shape[1], a["weights"].shape[0] - 1
+    P, T = a["chain_pairs"].shape[0], a["need"].shape[1]
+    if (shape != [states + 1, states, T]
+            or a["sig_ctx"].shape != (S, depth) or a["sig_vals"].shape != (S, 2)
             or a["accept"].shape != (R,) or a["completion"].shape != (R,)
             or a["vals"].shape != (K, 2) or not S or K != S or (np.diff(a["keys"]) <= 0).any()
-            or a["chain_state"].shape[0] != states + 1 or a["reach"].shape != (states + 1,)
-            or a["weights"].shape[0] != states + 1 or a["goto"].shape[0] != states + 1
-            or a["chain_code"].shape != a["chain_state"].shape
-            or a["rule_size"].shape != a["rule_origin"].shape
-            or a["need"].shape[1] != a["chain_state"].shape[2]):
+            or a["chain_pairs"].shape != (P,) or (np.diff(a["chain_pairs"]) <= 0).any()
+            or a["chain_state_rows"].shape != (P, T) or a["chain_code_rows"].shape != (P, T)
+            or a["reach"].shape != (states + 1,) or a["goto"].shape[0] != states + 1
+            or a["rule_size"].shape != a["rule_origin"].shape):
         raise DataError("inconsistent array shapes")
     rules, nts = a["rule_size"].shape[0], a["goto"].shape[1]
     bounds = {"sig_vals": ((0, 0), (n_sums - 1, R - 1)), "vals": ((0, 0), (n_sums - 1, R - 1)),
-              "sig_state": (0, states), "chain_state": (0, states - 1),
-              "chain_code": (-1 - rules, states - 1), "goto": (-1, states - 1),
+              "sig_state": (0, states), "chain_state_rows": (0, states - 1),
+              "chain_code_rows": (-1 - rules, states - 1), "goto": (-1, states - 1),
+              "chain_pairs": (0, (states + 1) * states - 1),
               "rule_origin": (0, nts - 1), "rule_size": (1, depth)}
     for name, (low, high) in bounds.items():  # min/max: no temporaries of the big tables
         x = a[name]
@@ -225,20 +234,35 @@ def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
             raise DataError(f"indices out of range ({name})")
 
 
+def _chains(a: dict[str, np.ndarray]) -> None:
+    """The dense chain tables ``(S+1, S, T)`` from their stored rows (in ``a``, in place):
+    every other pair ``(0, -1)``, as :class:`SignatureTable` builds them."""
+    states, T = a["weights"].shape[0] - 1, a["need"].shape[1]
+    rows_state, rows_code = a["chain_state_rows"], a["chain_code_rows"]
+    chain_state = np.zeros(((states + 1) * states, T), dtype=rows_state.dtype)
+    chain_code = np.full(((states + 1) * states, T), -1, dtype=rows_code.dtype)
+    chain_state[a["chain_pairs"]] = rows_state
+    chain_code[a["chain_pairs"]] = rows_code
+    a["chain_state"] = chain_state.reshape(states + 1, states, T)
+    a["chain_code"] = chain_code.reshape(states + 1, states, T)
+
+
 def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
          vocab: tuple[str, ...], tables: Callable[[], LalrTables]) -> SignatureTable:
     """The closed table in ``path``, ready to decode; ``tables()`` gives the LALR tables,
     called only when a decode meets a signature the file lacks. DataError (a ValueError)
     when anything about the file is not as :func:`save` wrote it for this key."""
     header, a = _read(path, grammar, available, max_len, vocab)
-    _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0)
+    _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0,
+           header.get("chain_shape"))
+    _chains(a)
     root = header["root"]
     if not (0 <= root[1] < a["need"].shape[0]):
         raise DataError("root signature out of range")
 
     def hydrate(table: SignatureTable) -> None:
         fresh = SignatureTable(tables(), set(available), int(header["cap"]))
-        for name in _DECODE[:7]:
+        for name in _STEPPING:
             mine = table._weights if name == "weights" else getattr(table, name)
             theirs = fresh._weights if name == "weights" else getattr(fresh, name)
             if mine.shape != theirs.shape or (mine != theirs).any():

@@ -420,9 +420,9 @@ class GrammarConstraint:
             raise FormulaError(f"token ids must lie in [0, {tok.vocab_size}), got {nxt}")
         done = state.done
         # <eos> is legal wherever the row accepts (its cost is 0), other tokens within budget
-        legal = cost <= max(self.max_len - 1 - state.length, 0)
-        if not legal.all():
-            self._illegal(state, nxt, int(np.flatnonzero(~legal)[0]))
+        budget = max(self.max_len - 1 - state.length, 0)
+        if cost.max(initial=0) > budget:
+            self._illegal(state, nxt, int(np.flatnonzero(cost > budget)[0]))
         is_eos = nxt == tok.eos_id
         new_done = done | is_eos
         states, sids, top = state.states.copy(), state.sids.copy(), state.top.copy()

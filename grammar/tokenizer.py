@@ -80,8 +80,11 @@ class LTLTokenizer:
             raise ConfigError(f"duplicate atomic propositions: {', '.join(dup)}")
         spellings = list(SPECIAL_TOKENS) + list(OPERATOR_SPELLINGS.values())
         terminals: list[str | None] = [None] * 3 + list(OPERATOR_SPELLINGS)
-        for ap in self.aps:
-            spell, term = self._spell_ap(ap, tokenize)
+        with warnings.catch_warnings():  # "Fridge is read as F ridge": that is the test
+            warnings.simplefilter("ignore")  # (one context for all: entering one costs 10 us)
+            plain = [self._plain_ap(ap) for ap in self.aps]
+        for ap, is_plain in zip(self.aps, plain, strict=True):
+            spell, term = (ap, "AP") if is_plain else self._spell_ap(ap, tokenize)
             spellings.append(spell)
             terminals.append(term)
         self.vocab: tuple[str, ...] = tuple(spellings)
@@ -89,6 +92,16 @@ class LTLTokenizer:
         self.token_to_id: dict[str, int] = {s: i for i, s in enumerate(self.vocab)}
         self._op_ids = {t: 3 + k for k, t in enumerate(OPERATOR_SPELLINGS)}
         self._ap_ids = {ap: 3 + len(OPERATOR_SPELLINGS) + k for k, ap in enumerate(self.aps)}
+
+    @staticmethod
+    def _plain_ap(ap: str) -> bool:
+        """Whether Spot's scanner reads ``ap`` unquoted as that one name (warnings are the
+        caller's to silence)."""
+        try:
+            toks = tokenize(f"( {ap} )")
+        except FormulaSyntaxError:
+            return False
+        return len(toks) == 3 and toks[1].type == "AP" and str(toks[1]) == ap
 
     @staticmethod
     def _spell_ap(ap: str, tokenize: Any) -> tuple[str, str]:
