@@ -223,6 +223,7 @@ class SignatureTable:
         self.need_rows: list[tuple[int, ...]] = []
         self.accept_rows: list[bool] = []
         self.completion_rows: list[int] = []
+        self._dense: tuple[np.ndarray, np.ndarray] | None = None  # the chain tables, dense
         self._build_stepping()
         self._bits = (62 - int(np.ceil(np.log2(len(tables.actions) + 2)))) // self.depth
         powers = np.array([1 << self._bits * (self.depth - 1 - j) for j in range(self.depth)])
@@ -278,17 +279,63 @@ class SignatureTable:
             for target in g.values():
                 adjacent[u, target] = True
         top[~adjacent], code[~adjacent] = 0, -1
-        self.chain_state, self.chain_code = top, code
-        self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
+        self._dense = (top, code)
+        rows_state, rows_code = top.reshape(-1, T), code.reshape(-1, T)
+        pairs = np.flatnonzero((rows_state != 0).any(axis=1) | (rows_code != -1).any(axis=1))
+        self._set_chain_rows(pairs, rows_state[pairs], rows_code[pairs], S)
         self.goto_flat = self.goto.reshape(-1)
+
+    def _set_chain_rows(self, pairs: np.ndarray, rows_state: np.ndarray,
+                        rows_code: np.ndarray, n_states: int) -> None:
+        """The chain tables by rows: pair ``below * S + top`` reads row ``pair_row[pair]`` of
+        ``chain_rows_state`` / ``chain_rows_code`` (K + 1, T), the last row ``(0, -1)`` for
+        every pair not stored (what the numpy path steps: no dense table to allocate)."""
+        K, T = len(pairs), rows_state.shape[1]
+        self.n_states = n_states
+        self.chain_pairs = pairs
+        self.pair_row = np.full((n_states + 1) * n_states, K, dtype=np.int64)
+        self.pair_row[pairs] = np.arange(K)
+        self.chain_rows_state = np.concatenate([rows_state, np.zeros((1, T), rows_state.dtype)])
+        self.chain_rows_code = np.concatenate([rows_code, np.full((1, T), -1, rows_code.dtype)])
+        self.chain_rows_state_flat = self.chain_rows_state.reshape(-1)
+        self.chain_rows_code_flat = self.chain_rows_code.reshape(-1)
+
+    def _chain_dense(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._dense is None:  # a table from the disk cache: gathered on first use
+            shape = (self.n_states + 1, self.n_states, self.n_terms)
+            self._dense = (self.chain_rows_state[self.pair_row].reshape(shape),
+                           self.chain_rows_code[self.pair_row].reshape(shape))
+        return self._dense
+
+    @property
+    def chain_state(self) -> np.ndarray:
+        """(S+1, S, T) the top after unit reductions (see the class docstring)."""
+        return self._chain_dense()[0]
+
+    @property
+    def chain_code(self) -> np.ndarray:
+        """(S+1, S, T) its action (see the class docstring)."""
+        return self._chain_dense()[1]
+
+    @property
+    def chain_state_flat(self) -> np.ndarray:
+        """:attr:`chain_state` flat (the compiled kernels read it)."""
+        return self._chain_dense()[0].reshape(-1)
+
+    @property
+    def chain_code_flat(self) -> np.ndarray:
+        """:attr:`chain_code` flat."""
+        return self._chain_dense()[1].reshape(-1)
 
     @classmethod
     def restored(cls, arrays: dict[str, np.ndarray], *, cap: int, terminals: tuple[str, ...],
                  available: frozenset[str], start_state: int, root: tuple[int, int],
                  closed: bool, hydrate: Callable[[SignatureTable], None]) -> SignatureTable:
         """A table decoding can use at once, from the arrays of the disk cache (the stepping
-        tables, ``reach``, ``weights``, ``keys``, ``vals``, ``need``, ``accept``,
-        ``completion``); ``hydrate(table)`` fills in the rest before the first evaluation."""
+        tables' stored rows ``chain_pairs``, ``chain_state_rows``, ``chain_code_rows``,
+        ``goto``, ``rule_origin``, ``rule_size``, ``reach``, ``weights``, ``keys``, ``vals``,
+        ``need``, ``accept``, ``completion``); ``hydrate(table)`` fills in the rest before the
+        first evaluation."""
         t = cls.__new__(cls)
         t.tables = None  # type: ignore[assignment]  # filled by hydrate
         t.cap, t.terminals, t.available = cap, terminals, available
@@ -296,15 +343,16 @@ class SignatureTable:
             None, {}
         t._probe = None
         t.n_terms = len(terminals)
-        t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
-                                                                   "goto"))
-        t.chain_state_flat, t.chain_code_flat = t.chain_state.reshape(-1), t.chain_code.reshape(-1)
+        t._dense = None
+        t._set_chain_rows(arrays["chain_pairs"], arrays["chain_state_rows"],
+                          arrays["chain_code_rows"], arrays["weights"].shape[0] - 1)
+        t.goto = arrays["goto"]
         t.goto_flat = t.goto.reshape(-1)
         t.rule_origin, t.rule_size, t.reach = arrays["rule_origin"], arrays["rule_size"], \
             arrays["reach"]
         t._weights, t._keys, t._vals = arrays["weights"], arrays["keys"], arrays["vals"]
         t.depth = t._weights.shape[1]
-        t.bottom = t.chain_state.shape[0] - 1
+        t.bottom = t.n_states
         t._bits = (62 - int(np.ceil(np.log2(t.bottom + 2)))) // t.depth
         t.ctx_mask = t._weights.sum(axis=1) * ((1 << t._bits) - 1)
         t._row_arrays = (arrays["need"], arrays["accept"], arrays["completion"])
@@ -341,9 +389,9 @@ class SignatureTable:
         """``(chain_state, chain_code)`` over the terminals for the (state below, top state)
         pair ``below * S + top``, as lists, memoized in :attr:`chain` (the row-by-row stepping
         of a decode touches few pairs: no table-wide conversion)."""
-        S = self.chain_state.shape[1]
-        entry = self.chain[pair] = (self.chain_state[pair // S, pair % S].tolist(),
-                                    self.chain_code[pair // S, pair % S].tolist())
+        row = self.pair_row.item(pair)
+        entry = self.chain[pair] = (self.chain_rows_state[row].tolist(),
+                                    self.chain_rows_code[row].tolist())
         return entry
 
     def small_lists(self) -> tuple[list, list, list]:

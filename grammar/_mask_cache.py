@@ -52,7 +52,7 @@ _DECODE = ("chain_pairs", "chain_state_rows", "chain_code_rows", "goto", "rule_o
            "rule_size", "reach", "weights", "keys", "vals", "need", "accept", "completion")
 _STEPPING = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights")
 _ARRAYS = (*_DECODE, "sig_state", "sig_ctx", "sig_vals", "summaries")
-_NARROW = ("chain_state_rows", "chain_code_rows")  # stay in the file's dtype (views)
+_NARROW = ("chain_state_rows", "chain_code_rows", "need")  # stay in the file's dtype (views)
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
 
 
@@ -140,13 +140,10 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
     table.flush()
     sigs = list(table._sig.items())
     need, accept = table.rows_from(0)
-    S1, S, T = table.chain_state.shape
-    flat_state = table.chain_state.reshape(S1 * S, T)
-    flat_code = table.chain_code.reshape(S1 * S, T)
-    pairs = np.flatnonzero((flat_state != 0).any(axis=1) | (flat_code != -1).any(axis=1))
+    K = len(table.chain_pairs)
     arrays = {  # the chain tables by their rows that are not (0, -1) throughout
-        "chain_pairs": pairs, "chain_state_rows": flat_state[pairs],
-        "chain_code_rows": flat_code[pairs], "goto": table.goto,
+        "chain_pairs": table.chain_pairs, "chain_state_rows": table.chain_rows_state[:K],
+        "chain_code_rows": table.chain_rows_code[:K], "goto": table.goto,
         "rule_origin": table.rule_origin, "rule_size": table.rule_size, "reach": table.reach,
         "weights": table._weights, "keys": table._keys, "vals": table._vals,
         "need": need, "accept": accept, "completion": table.completions(),
@@ -162,7 +159,8 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
         chunks.append(a.tobytes())
         offset += a.nbytes
     payload = b"".join(chunks)
-    header = dict(_key(grammar, available, max_len, vocab), arrays=specs, chain_shape=[S1, S, T],
+    header = dict(_key(grammar, available, max_len, vocab), arrays=specs,
+                  chain_shape=[table.n_states + 1, table.n_states, table.n_terms],
                   closed=bool(table.closed), root=[table.root_sid, table.root_row],
                   lalr_terminals=list(table.terminals), start_state=table.start_state,
                   cap=table.cap)
@@ -234,19 +232,6 @@ def _check(a: dict[str, np.ndarray], n_sums: int, shape: object) -> None:
             raise DataError(f"indices out of range ({name})")
 
 
-def _chains(a: dict[str, np.ndarray]) -> None:
-    """The dense chain tables ``(S+1, S, T)`` from their stored rows (in ``a``, in place):
-    every other pair ``(0, -1)``, as :class:`SignatureTable` builds them."""
-    states, T = a["weights"].shape[0] - 1, a["need"].shape[1]
-    rows_state, rows_code = a["chain_state_rows"], a["chain_code_rows"]
-    chain_state = np.zeros(((states + 1) * states, T), dtype=rows_state.dtype)
-    chain_code = np.full(((states + 1) * states, T), -1, dtype=rows_code.dtype)
-    chain_state[a["chain_pairs"]] = rows_state
-    chain_code[a["chain_pairs"]] = rows_code
-    a["chain_state"] = chain_state.reshape(states + 1, states, T)
-    a["chain_code"] = chain_code.reshape(states + 1, states, T)
-
-
 def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
          vocab: tuple[str, ...], tables: Callable[[], LalrTables]) -> SignatureTable:
     """The closed table in ``path``, ready to decode; ``tables()`` gives the LALR tables,
@@ -255,7 +240,6 @@ def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
     header, a = _read(path, grammar, available, max_len, vocab)
     _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0,
            header.get("chain_shape"))
-    _chains(a)
     root = header["root"]
     if not (0 <= root[1] < a["need"].shape[0]):
         raise DataError("root signature out of range")

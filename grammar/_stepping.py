@@ -28,13 +28,13 @@ def step(table: SignatureTable, states: np.ndarray, sids: np.ndarray, ctx: np.nd
     go on in :func:`_reduce_passes` or, when few, :func:`_reduce_rows`, until each shifts
     (flat indices into ``states``). Returns the new top columns and mask rows."""
     C = states.shape[1]
-    S, T = table.chain_state.shape[1], table.chain_state.shape[2]
+    S, T = table.n_states, table.n_terms
     flat = states.reshape(-1)  # a view: writes land in ``states``
     start = b * C
     pos = start + cols  # (N,) flat position of each top
-    key = (flat[pos - 1] * S + flat[pos]) * T + term  # the first pass, for every row
-    flat[pos] = table.chain_state_flat[key]
-    code = table.chain_code_flat[key]
+    key = table.pair_row[flat[pos - 1] * S + flat[pos]] * T + term  # the first pass, all rows
+    flat[pos] = table.chain_rows_state_flat[key]
+    code = table.chain_rows_code_flat[key]
     shift = code >= 0
     if shift.all():  # most steps: a shift after unit reductions only
         pos += 1
@@ -76,16 +76,16 @@ def _reduce_passes(table: SignatureTable, flat: np.ndarray, pos: np.ndarray,
     """Finish rows ``live`` of :func:`step` whose tops (at ``pos[live]``) reduce by
     ``code`` on terminals ``t``: one reduction per pass for all of them, in place, until
     few are left for :func:`_reduce_rows`."""
-    S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
+    S, T, N = table.n_states, table.n_terms, table.goto.shape[1]
     p = pos[live]
     while True:
         rule = -2 - code
         p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
         below = flat[p - 1]
         goto = table.goto_flat[below * N + table.rule_origin[rule]]
-        key = (below * S + goto) * T + t
-        flat[p] = table.chain_state_flat[key]
-        code = table.chain_code_flat[key]
+        key = table.pair_row[below * S + goto] * T + t
+        flat[p] = table.chain_rows_state_flat[key]
+        code = table.chain_rows_code_flat[key]
         if (code == -1).any():
             raise InternalError("internal error: a masked-in token failed to shift")
         shift = code >= 0
@@ -105,7 +105,7 @@ def _reduce_rows(store: SignatureTable, flat: np.ndarray, pos: np.ndarray,
                  live: np.ndarray, code: np.ndarray, t: np.ndarray) -> None:
     """:func:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
     chain, (goto, origin, size) = store.chain, store.small_lists()
-    S = store.chain_state.shape[1]
+    S = store.n_states
     item = flat.item
     ends: list[int] = []  # each row's new top (written to ``pos`` at once)
     for q, c, term in zip(pos[live].tolist(), code.tolist(), t.tolist(), strict=True):

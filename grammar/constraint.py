@@ -228,35 +228,54 @@ class GrammarConstraint:
         self._tok_term = np.array([tix.get(t, len(tix)) if self._allowed[i] else len(tix)
                                    for i, t in enumerate(self.tokenizer.terminals)],
                                   dtype=np.int64)  # (V,) terminal column, len(tix) = never
-        self._tok_need = np.zeros((0, self.tokenizer.vocab_size), dtype=np.int64)  # (R, V)
+        self._rows = 0  # mask rows of the store that the tables below cover
+        self._need: np.ndarray | None = None  # (R, V) int64 for the kernels: see _tok_need
         self._accept = np.zeros(0, dtype=bool)  # (R,)
-        self._costs = self._cost_table()  # (R + 1, V)
+        self._costs = self._cost_table(np.zeros((0, len(terminals)), dtype=np.int64),
+                                       self._accept)  # (R + 1, V)
 
     def _sync(self) -> None:
-        """Extend the numpy mask tables to the rows the store has evaluated so far."""
-        store, have = self._store, self._tok_need.shape[0]
+        """Extend the mask tables to the rows the store has evaluated so far."""
+        store, have = self._store, self._rows
         if store.n_rows == have:
             return
         new, accept = store.rows_from(have)  # (r, n_terms), (r,)
-        need = np.take(new, self._tok_term, axis=1, mode="clip")  # (r, V)
-        need[:, self._tok_term == store.n_terms] = INF  # tokens this constraint never emits
-        self._tok_need = np.concatenate([self._tok_need, need]) if have else need
-        self._accept = np.concatenate([self._accept, accept]) if have else accept
-        self._costs = self._cost_table()
+        costs = self._cost_table(new, accept)
+        if have:
+            costs = np.concatenate([self._costs[:have], costs])
+            accept = np.concatenate([self._accept, accept])
+        self._costs, self._accept, self._rows = costs, accept, store.n_rows
 
-    def _cost_table(self) -> np.ndarray:
-        """(R + 1, V): the formula tokens each token needs after it in mask row ``r``
-        (``<eos>`` 0 where the row accepts), and a last row for finished rows (``rows`` -1)
-        where only ``<pad>`` costs 0: a token is allowed when its cost <= the budget left.
-        Costs past every budget are stored as ``max_len``, in the narrowest integer type
-        (the mask is a gather of B rows of it)."""
-        tok, R = self.tokenizer, self._tok_need.shape[0]
+    @property
+    def _tok_need(self) -> np.ndarray:
+        """(R, V) int64: the formula tokens each token needs after it in mask row ``r``
+        (``INF`` for tokens this constraint never emits), as the compiled kernels read it;
+        computed on their first use and again when rows were added."""
+        if self._need is None or self._need.shape[0] != self._rows:
+            new, _ = self._store.rows_from(0)
+            need = np.take(new[:self._rows], self._tok_term, axis=1, mode="clip")
+            need = need.astype(np.int64)
+            need[:, self._tok_term == self._store.n_terms] = INF
+            self._need = need
+        return self._need
+
+    def _cost_table(self, need: np.ndarray, accept: np.ndarray) -> np.ndarray:
+        """(R + 1, V) from mask rows ``need`` (R, n_terms) and ``accept`` (R,): the formula
+        tokens each token needs after it in mask row ``r`` (``<eos>`` 0 where the row
+        accepts), and a last row for finished rows (``rows`` -1) where only ``<pad>`` costs
+        0: a token is allowed when its cost <= the budget left. Costs past every budget
+        (and of tokens this constraint never emits) are stored as ``max_len``, in the
+        narrowest integer type (the mask is a gather of B rows of it)."""
+        tok, R = self.tokenizer, need.shape[0]
         never = self.max_len  # more than any budget (<= max_len - 2): a narrow dtype holds it
         dtype = np.int8 if never < 127 else np.int16 if never < 32767 else np.int64
         costs = np.empty((R + 1, tok.vocab_size), dtype=dtype)
-        np.minimum(self._tok_need, never, out=costs[:R], casting="unsafe")
+        gathered = np.take(need, self._tok_term, axis=1, mode="clip")  # (R, V)
+        np.minimum(gathered, np.asarray(never, dtype=np.promote_types(dtype, need.dtype)),
+                   out=costs[:R], casting="unsafe")
+        costs[:R, self._tok_term == self._store.n_terms] = never
         costs[R] = never
-        costs[:R, tok.eos_id] = np.where(self._accept, 0, never)
+        costs[:R, tok.eos_id] = np.where(accept, 0, never)
         costs[R, tok.pad_id] = 0
         return costs
 
