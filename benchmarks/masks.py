@@ -111,8 +111,11 @@ def main(argv: list[str] | None = None) -> dict:
     common = ["--aps", ",".join(APS), "--max-len", str(a.max_len), "--seed", str(a.seed)]
     with tempfile.TemporaryDirectory() as folder:
         t0 = time.perf_counter()
-        GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)  # writes the file
+        written = GrammarConstraint(LTLTokenizer(APS), a.max_len, cache_dir=folder)  # the file
         build = time.perf_counter() - t0
+        file_kb = sum(f.stat().st_size for f in Path(folder).glob("*.masks")) / 1e3
+        store = written._store
+        chain_rows = (len(store.chain_pairs), (store.n_states + 1) * store.n_states)
         own = _fresh([*common, "--cache-dir", folder, "--batch", str(a.small_batch),
                       "--tokens", str(a.tokens)], a.fresh)
         cold = _fresh([*common, "--cache-dir", folder, "--batch", str(a.batch)], a.fresh)
@@ -142,7 +145,8 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"fresh processes: importing ltlkit.grammar (not counted) {cold['import_s'] * 1e3:.0f} "
           f"ms; cold rows on the numpy path (compiled: {cold['compiled']}), table from disk: "
           f"{cold['from_disk']}, misses {cold['misses']}; building the table here "
-          f"{build * 1e3:.0f} ms")
+          f"{build * 1e3:.0f} ms; the cached table {file_kb:.0f} KB ({chain_rows[0]:,} of "
+          f"{chain_rows[1]:,} chain rows)")
     gain = numpy_us - compiled_us
     print(f"auto: loading the compiled kernels cost {kernel_s * 1e3:.0f} ms (numba's import and "
           f"cache, with the first batch); they save {gain:.2f} us per sequence-token, paid back "
@@ -163,7 +167,7 @@ def main(argv: list[str] | None = None) -> dict:
               "us_per_token_warm_numpy": round(numpy_us, 3),
               "ratio_warm_numpy": round(base_us / numpy_us, 1),
               "kernel_load_ms": round(kernel_s * 1e3, 1), "build_ms": round(build * 1e3, 1),
-              "import_ms": round(cold["import_s"] * 1e3, 1),
+              "import_ms": round(cold["import_s"] * 1e3, 1), "file_kb": round(file_kb, 1),
               "load": round(os.getloadavg()[0], 2)}
     print(json.dumps(result))
     return result

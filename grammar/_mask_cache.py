@@ -13,8 +13,9 @@ Files are raw little-endian binary, no pickle: a magic line, the length of a JSO
 header (the key, each array's dtype, shape and place), a CRC-32 of the header and every byte
 after it, then the arrays: the stepping tables (of the chain tables only the rows of the
 (below, top) pairs a stack can hold, 429 of 5,112 for ``ltl.lark``: 152 KB a file, not 432 KB),
-the sorted signature keys, the mask rows, and the memoized signatures. A hit reads them with :func:`numpy.frombuffer`
-and gives a table decoding can use at once, without Lark; the summaries and signatures are
+the sorted signature keys, the mask rows, and the memoized signatures. A hit reads them with
+:func:`numpy.frombuffer` and gives a table decoding can use at once, without Lark; the
+summaries and signatures are
 read into Python only if a decode meets a signature the table lacks. A file that cannot be
 read, whose header or checksum does not match, or whose arrays are inconsistent is logged,
 rebuilt and replaced (atomically), never trusted. The CRC-32 catches corruption (any burst of
