@@ -177,7 +177,8 @@ class SignatureTable:
     ``chain_code`` ``(S+1, S, T)`` give, for the state below the top, the top state and a
     terminal, the top after all unit reductions and its action (``>= 0`` shift to that state,
     ``-1`` error, ``<= -2`` reduce by rule ``-2 - code``, of length >= 2); ``goto`` ``(S+1, N)``,
-    ``rule_origin`` and ``rule_size`` ``(R,)`` complete them.
+    ``rule_origin`` and ``rule_size`` ``(R,)`` complete them. Pairs no stack can hold (the top
+    not a shift or goto of the state below) read ``(0, -1)``.
 
     A table read from the disk cache (:meth:`restored`) holds only what decoding reads (the
     stepping tables, the sorted keys, the mask rows as arrays); the LALR tables, summaries and
@@ -193,7 +194,7 @@ class SignatureTable:
         self._row_arrays: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._lists: tuple[list, list, list, list, list] | None = None
         self._small: tuple[list, list, list] | None = None
-        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._probe: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self.chain: dict[int, tuple[list[int], list[int]]] = {}
         self.n_terms = len(tables.terminals)
         self._tix = {t: i for i, t in enumerate(tables.terminals)}
@@ -222,6 +223,7 @@ class SignatureTable:
         self.need_rows: list[tuple[int, ...]] = []
         self.accept_rows: list[bool] = []
         self.completion_rows: list[int] = []
+        self._dense: tuple[np.ndarray, np.ndarray] | None = None  # the chain tables, dense
         self._build_stepping()
         self._bits = (62 - int(np.ceil(np.log2(len(tables.actions) + 2)))) // self.depth
         powers = np.array([1 << self._bits * (self.depth - 1 - j) for j in range(self.depth)])
@@ -264,17 +266,76 @@ class SignatureTable:
             nxt = self.goto[below[unit], self.rule_origin[rule[unit]]]
             top[unit] = np.maximum(nxt, 0)
             code[unit] = np.where(nxt >= 0, act[top[unit], term[unit]], -1)
-        self.chain_state, self.chain_code = top, code
-        self.chain_state_flat, self.chain_code_flat = top.reshape(-1), code.reshape(-1)
+        # a stack holds a state over another only where a shift or a goto leads there (and
+        # the start state over the bottom): the other pairs are never stepped and read as
+        # errors, (0, -1), so the disk cache stores the ~8 % of rows a decode can meet
+        adjacent = np.zeros((S + 1, S), dtype=bool)
+        adjacent[S, tables.start_state] = True
+        for u, acts in enumerate(tables.actions):
+            for sh, arg in acts.values():
+                if sh:
+                    adjacent[u, arg] = True
+        for u, g in enumerate(tables.goto):
+            for target in g.values():
+                adjacent[u, target] = True
+        top[~adjacent], code[~adjacent] = 0, -1
+        self._dense = (top, code)
+        rows_state, rows_code = top.reshape(-1, T), code.reshape(-1, T)
+        pairs = np.flatnonzero((rows_state != 0).any(axis=1) | (rows_code != -1).any(axis=1))
+        self._set_chain_rows(pairs, rows_state[pairs], rows_code[pairs], S)
         self.goto_flat = self.goto.reshape(-1)
+
+    def _set_chain_rows(self, pairs: np.ndarray, rows_state: np.ndarray,
+                        rows_code: np.ndarray, n_states: int) -> None:
+        """The chain tables by rows: pair ``below * S + top`` reads row ``pair_row[pair]`` of
+        ``chain_rows_state`` / ``chain_rows_code`` (K + 1, T), the last row ``(0, -1)`` for
+        every pair not stored (what the numpy path steps: no dense table to allocate)."""
+        K, T = len(pairs), rows_state.shape[1]
+        self.n_states = n_states
+        self.chain_pairs = pairs
+        self.pair_row = np.full((n_states + 1) * n_states, K, dtype=np.int64)
+        self.pair_row[pairs] = np.arange(K)
+        self.chain_rows_state = np.concatenate([rows_state, np.zeros((1, T), rows_state.dtype)])
+        self.chain_rows_code = np.concatenate([rows_code, np.full((1, T), -1, rows_code.dtype)])
+        self.chain_rows_state_flat = self.chain_rows_state.reshape(-1)
+        self.chain_rows_code_flat = self.chain_rows_code.reshape(-1)
+
+    def _chain_dense(self) -> tuple[np.ndarray, np.ndarray]:
+        if self._dense is None:  # a table from the disk cache: gathered on first use
+            shape = (self.n_states + 1, self.n_states, self.n_terms)
+            self._dense = (self.chain_rows_state[self.pair_row].reshape(shape),
+                           self.chain_rows_code[self.pair_row].reshape(shape))
+        return self._dense
+
+    @property
+    def chain_state(self) -> np.ndarray:
+        """(S+1, S, T) the top after unit reductions (see the class docstring)."""
+        return self._chain_dense()[0]
+
+    @property
+    def chain_code(self) -> np.ndarray:
+        """(S+1, S, T) its action (see the class docstring)."""
+        return self._chain_dense()[1]
+
+    @property
+    def chain_state_flat(self) -> np.ndarray:
+        """:attr:`chain_state` flat (the compiled kernels read it)."""
+        return self._chain_dense()[0].reshape(-1)
+
+    @property
+    def chain_code_flat(self) -> np.ndarray:
+        """:attr:`chain_code` flat."""
+        return self._chain_dense()[1].reshape(-1)
 
     @classmethod
     def restored(cls, arrays: dict[str, np.ndarray], *, cap: int, terminals: tuple[str, ...],
                  available: frozenset[str], start_state: int, root: tuple[int, int],
                  closed: bool, hydrate: Callable[[SignatureTable], None]) -> SignatureTable:
         """A table decoding can use at once, from the arrays of the disk cache (the stepping
-        tables, ``reach``, ``weights``, ``keys``, ``vals``, ``need``, ``accept``,
-        ``completion``); ``hydrate(table)`` fills in the rest before the first evaluation."""
+        tables' stored rows ``chain_pairs``, ``chain_state_rows``, ``chain_code_rows``,
+        ``goto``, ``rule_origin``, ``rule_size``, ``reach``, ``weights``, ``keys``, ``vals``,
+        ``need``, ``accept``, ``completion``); ``hydrate(table)`` fills in the rest before the
+        first evaluation."""
         t = cls.__new__(cls)
         t.tables = None  # type: ignore[assignment]  # filled by hydrate
         t.cap, t.terminals, t.available = cap, terminals, available
@@ -282,15 +343,16 @@ class SignatureTable:
             None, {}
         t._probe = None
         t.n_terms = len(terminals)
-        t.chain_state, t.chain_code, t.goto = (arrays[k] for k in ("chain_state", "chain_code",
-                                                                   "goto"))
-        t.chain_state_flat, t.chain_code_flat = t.chain_state.reshape(-1), t.chain_code.reshape(-1)
+        t._dense = None
+        t._set_chain_rows(arrays["chain_pairs"], arrays["chain_state_rows"],
+                          arrays["chain_code_rows"], arrays["weights"].shape[0] - 1)
+        t.goto = arrays["goto"]
         t.goto_flat = t.goto.reshape(-1)
         t.rule_origin, t.rule_size, t.reach = arrays["rule_origin"], arrays["rule_size"], \
             arrays["reach"]
         t._weights, t._keys, t._vals = arrays["weights"], arrays["keys"], arrays["vals"]
         t.depth = t._weights.shape[1]
-        t.bottom = t.chain_state.shape[0] - 1
+        t.bottom = t.n_states
         t._bits = (62 - int(np.ceil(np.log2(t.bottom + 2)))) // t.depth
         t.ctx_mask = t._weights.sum(axis=1) * ((1 << t._bits) - 1)
         t._row_arrays = (arrays["need"], arrays["accept"], arrays["completion"])
@@ -327,9 +389,9 @@ class SignatureTable:
         """``(chain_state, chain_code)`` over the terminals for the (state below, top state)
         pair ``below * S + top``, as lists, memoized in :attr:`chain` (the row-by-row stepping
         of a decode touches few pairs: no table-wide conversion)."""
-        S = self.chain_state.shape[1]
-        entry = self.chain[pair] = (self.chain_state[pair // S, pair % S].tolist(),
-                                    self.chain_code[pair // S, pair % S].tolist())
+        row = self.pair_row.item(pair)
+        entry = self.chain[pair] = (self.chain_rows_state[row].tolist(),
+                                    self.chain_rows_code[row].tolist())
         return entry
 
     def small_lists(self) -> tuple[list, list, list]:
@@ -371,17 +433,36 @@ class SignatureTable:
         """:meth:`lookup` with each context packed into one integer (as the keys pack it:
         summary id ``j`` below at bits ``bits * (depth - 1 - j)``, see :meth:`pack_under`)."""
         keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
-        if self._probe is None or self._probe[0] is not self._keys:  # the keys, a sentinel
-            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
-                           np.concatenate([self._vals, np.zeros((1, 2), np.int64)]))
-        _, probe, vals = self._probe
-        pos = np.searchsorted(probe, keys)  # (N,), never past the sentinel
+        probe, sid, row = self._probe_arrays()
+        pos = probe.searchsorted(keys)  # (N,), never past the sentinel
         if (probe[pos] == keys).all():
-            found = vals[pos]  # (N, 2)
-            return found[:, 0], found[:, 1]
+            return sid[pos], row[pos]
+        return self.lookup(states, self._unpack(packed))
+
+    def sid_packed(self, states: np.ndarray, packed: np.ndarray) -> np.ndarray:
+        """The summary ids alone of :meth:`lookup_packed`."""
+        keys = (packed & self.ctx_mask[states]) | (states << self._bits * self.depth)
+        probe, sid, _ = self._probe_arrays()
+        pos = probe.searchsorted(keys)
+        if (probe[pos] == keys).all():
+            return sid[pos]
+        return self.lookup(states, self._unpack(packed))[0]
+
+    def _probe_arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sorted keys with a sentinel past the end, and the summary ids and rows as
+        separate columns (a gather from each is cheaper than one of pairs); rebuilt when
+        :meth:`flush` replaced the keys."""
+        if self._probe is None or self._probe[0] is not self._keys:
+            pad = np.zeros(1, np.int64)
+            self._probe = (self._keys, np.append(self._keys, np.iinfo(np.int64).max),
+                           np.concatenate([self._vals[:, 0], pad]),
+                           np.concatenate([self._vals[:, 1], pad]))
+        return self._probe[1:]
+
+    def _unpack(self, packed: np.ndarray) -> np.ndarray:
+        """(N, depth) summary ids from packed contexts (N,)."""
         shifts = self._bits * (self.depth - 1 - np.arange(self.depth))
-        ctx = (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)  # (N, depth)
-        return self.lookup(states, ctx)
+        return (packed[:, None] >> shifts[None, :]) & ((1 << self._bits) - 1)
 
     def pack_under(self, sid: np.ndarray, packed: np.ndarray) -> np.ndarray:
         """The packed context of the position above one with summary id ``sid`` and packed

@@ -5,14 +5,17 @@ Off unless a folder is given (``GrammarConstraint(..., cache_dir=...)``) or
 ``$LTLKIT_CACHE_DIR`` is set (tables then go to its ``masks/`` subfolder). One file per
 (grammar, vocabulary, ``max_len``): the key holds a SHA-256 of ``ltl.lark``, Lark's version,
 the sorted terminals the constraint may emit, the tokens it may emit (the table depends on the
-terminals only, so this is conservative), ``max_len`` and a SHA-256 of the source of the
-modules that build the table, so a change to any of them misses and rebuilds.
+terminals only, so this is conservative), ``max_len`` and a version key of the modules that
+build the table (:func:`code_hash`: their sizes and modification times), so a change to any of
+them misses and rebuilds.
 
 Files are raw little-endian binary, no pickle: a magic line, the length of a JSON header, the
 header (the key, each array's dtype, shape and place), a CRC-32 of the header and every byte
-after it, then the arrays: the stepping tables, the sorted signature
-keys, the mask rows, and the memoized signatures. A hit reads them with :func:`numpy.frombuffer`
-and gives a table decoding can use at once, without Lark; the summaries and signatures are
+after it, then the arrays: the stepping tables (of the chain tables only the rows of the
+(below, top) pairs a stack can hold, 429 of 5,112 for ``ltl.lark``: 152 KB a file, not 432 KB),
+the sorted signature keys, the mask rows, and the memoized signatures. A hit reads them with
+:func:`numpy.frombuffer` and gives a table decoding can use at once, without Lark; the
+summaries and signatures are
 read into Python only if a decode meets a signature the table lacks. A file that cannot be
 read, whose header or checksum does not match, or whose arrays are inconsistent is logged,
 rebuilt and replaced (atomically), never trusted. The CRC-32 catches corruption (any burst of
@@ -29,6 +32,7 @@ import json
 import logging
 import math
 import os
+import time
 import zlib
 from collections.abc import Callable
 from pathlib import Path
@@ -43,20 +47,39 @@ __all__ = ["FORMAT", "cache_folder", "cache_path", "load", "save"]
 
 log = logging.getLogger(__name__)
 
-FORMAT = 4  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept;
-#            4: a CRC-32 instead of a SHA-256
+FORMAT = 5  # 2: LALR states numbered by their kernels; 3: raw arrays, stepping tables kept;
+#            4: a CRC-32 instead of a SHA-256; 5: the chain tables' rows of adjacent pairs only
 MAGIC = b"ltlkit-masks\n"
-_DECODE = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights",
-           "keys", "vals", "need", "accept", "completion")
+_DECODE = ("chain_pairs", "chain_state_rows", "chain_code_rows", "goto", "rule_origin",
+           "rule_size", "reach", "weights", "keys", "vals", "need", "accept", "completion")
+_STEPPING = ("chain_state", "chain_code", "goto", "rule_origin", "rule_size", "reach", "weights")
 _ARRAYS = (*_DECODE, "sig_state", "sig_ctx", "sig_vals", "summaries")
-_NARROW = ("chain_state", "chain_code")  # the big tables stay in the file's dtype (a view)
+_NARROW = ("chain_state_rows", "chain_code_rows", "need")  # stay in the file's dtype (views)
 _SOURCES = ("_lalr.py", "_closure.py", "constraint.py", "_mask_cache.py", "ltl.lark")
+
+
+_RECENT_S = 2.0  # a source modified this recently (or in the future) is hashed by its bytes
 
 
 @functools.cache
 def code_hash() -> str:
-    """SHA-256 over the source of the modules that build the table (and the grammar)."""
-    return source_hash(Path(__file__).resolve().parent, _SOURCES, f"format {FORMAT}")
+    """The version key of the modules that build the table (and the grammar): a SHA-256 over
+    each source's name, size and modification time in nanoseconds (five ``stat`` calls, where
+    hashing their 75 KB costs a cold process ten times as much: Python decides by the same
+    size and mtime whether a module's source changed), so an edit, a checkout or a reinstall
+    misses (a reinstall of the same code too: one rebuild). A source modified in the last
+    two seconds, or stamped in the future, may share its timestamp with an edit still to come
+    (a coarse clock, git's "racy" entries): the key is then a SHA-256 of the bytes instead."""
+    root = os.path.dirname(os.path.abspath(__file__))
+    salt = f"format {FORMAT}"
+    stats = [os.stat(os.path.join(root, name)) for name in _SOURCES]
+    now = time.time()
+    if any(now - s.st_mtime < _RECENT_S for s in stats):
+        return "bytes " + source_hash(Path(root), _SOURCES, salt)
+    digest = hashlib.sha256(salt.encode())
+    for name, s in zip(_SOURCES, stats, strict=True):
+        digest.update(f"{name} {s.st_size} {s.st_mtime_ns}\n".encode())
+    return "stat " + digest.hexdigest()
 
 
 @functools.cache
@@ -119,8 +142,10 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
     table.flush()
     sigs = list(table._sig.items())
     need, accept = table.rows_from(0)
-    arrays = {
-        "chain_state": table.chain_state, "chain_code": table.chain_code, "goto": table.goto,
+    K = len(table.chain_pairs)
+    arrays = {  # the chain tables by their rows that are not (0, -1) throughout
+        "chain_pairs": table.chain_pairs, "chain_state_rows": table.chain_rows_state[:K],
+        "chain_code_rows": table.chain_rows_code[:K], "goto": table.goto,
         "rule_origin": table.rule_origin, "rule_size": table.rule_size, "reach": table.reach,
         "weights": table._weights, "keys": table._keys, "vals": table._vals,
         "need": need, "accept": accept, "completion": table.completions(),
@@ -137,6 +162,7 @@ def save(path: Path, table: SignatureTable, grammar: str, available: frozenset[s
         offset += a.nbytes
     payload = b"".join(chunks)
     header = dict(_key(grammar, available, max_len, vocab), arrays=specs,
+                  chain_shape=[table.n_states + 1, table.n_states, table.n_terms],
                   closed=bool(table.closed), root=[table.root_sid, table.root_row],
                   lalr_terminals=list(table.terminals), start_state=table.start_state,
                   cap=table.cap)
@@ -176,27 +202,35 @@ def _read(path: Path, grammar: str, available: frozenset[str], max_len: int,
     return header, arrays
 
 
-def _check(a: dict[str, np.ndarray], n_sums: int) -> None:
-    """DataError unless the arrays fit together (shapes, indices in range)."""
+def _check(a: dict[str, np.ndarray], n_sums: int, shape: object) -> None:
+    """DataError unless the arrays fit together (shapes, indices in range) and the chain
+    tables' ``shape`` is ``(states + 1, states, terminals)``."""
     S, R, K = a["sig_state"].shape[0], a["need"].shape[0], a["keys"].shape[0]
-    depth, states = a["weights"].shape[1], a["chain_state"].shape[1]
-    if (a["sig_ctx"].shape != (S, depth) or a["sig_vals"].shape != (S, 2)
+    depth, states = a["weights"].shape[1], a["weights"].shape[0] - 1
+    P, T = a["chain_pairs"].shape[0], a["need"].shape[1]
+    if (shape != [states + 1, states, T]
+            or a["sig_ctx"].shape != (S, depth) or a["sig_vals"].shape != (S, 2)
             or a["accept"].shape != (R,) or a["completion"].shape != (R,)
             or a["vals"].shape != (K, 2) or not S or K != S or (np.diff(a["keys"]) <= 0).any()
-            or a["chain_state"].shape[0] != states + 1 or a["reach"].shape != (states + 1,)
-            or a["weights"].shape[0] != states + 1 or a["goto"].shape[0] != states + 1
-            or a["chain_code"].shape != a["chain_state"].shape
-            or a["rule_size"].shape != a["rule_origin"].shape
-            or a["need"].shape[1] != a["chain_state"].shape[2]):
+            or a["chain_pairs"].shape != (P,) or (np.diff(a["chain_pairs"]) <= 0).any()
+            or a["chain_state_rows"].shape != (P, T) or a["chain_code_rows"].shape != (P, T)
+            or a["reach"].shape != (states + 1,) or a["goto"].shape[0] != states + 1
+            or a["rule_size"].shape != a["rule_origin"].shape):
         raise DataError("inconsistent array shapes")
     rules, nts = a["rule_size"].shape[0], a["goto"].shape[1]
     bounds = {"sig_vals": ((0, 0), (n_sums - 1, R - 1)), "vals": ((0, 0), (n_sums - 1, R - 1)),
-              "sig_state": (0, states), "chain_state": (0, states - 1),
-              "chain_code": (-1 - rules, states - 1), "goto": (-1, states - 1),
+              "sig_state": (0, states), "chain_state_rows": (0, states - 1),
+              "chain_code_rows": (-1 - rules, states - 1), "goto": (-1, states - 1),
+              "chain_pairs": (0, (states + 1) * states - 1),
               "rule_origin": (0, nts - 1), "rule_size": (1, depth)}
     for name, (low, high) in bounds.items():  # min/max: no temporaries of the big tables
-        x, axis = a[name], 0 if isinstance(low, tuple) else None  # per column for pairs
-        if x.size and ((x.min(axis=axis) < low).any() or (x.max(axis=axis) > high).any()):
+        x = a[name]
+        if not x.size:
+            continue
+        # pairs per column (a strided column reduces faster than ``axis=0`` over two columns)
+        parts = [(x[:, j], low[j], high[j]) for j in range(2)] if isinstance(low, tuple) \
+            else [(x, low, high)]
+        if any(col.min() < lo or col.max() > hi for col, lo, hi in parts):
             raise DataError(f"indices out of range ({name})")
 
 
@@ -206,14 +240,15 @@ def load(path: Path, grammar: str, available: frozenset[str], max_len: int,
     called only when a decode meets a signature the file lacks. DataError (a ValueError)
     when anything about the file is not as :func:`save` wrote it for this key."""
     header, a = _read(path, grammar, available, max_len, vocab)
-    _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0)
+    _check(a, int(a["sig_vals"][:, 0].max()) + 1 if len(a["sig_vals"]) else 0,
+           header.get("chain_shape"))
     root = header["root"]
     if not (0 <= root[1] < a["need"].shape[0]):
         raise DataError("root signature out of range")
 
     def hydrate(table: SignatureTable) -> None:
         fresh = SignatureTable(tables(), set(available), int(header["cap"]))
-        for name in _DECODE[:7]:
+        for name in _STEPPING:
             mine = table._weights if name == "weights" else getattr(table, name)
             theirs = fresh._weights if name == "weights" else getattr(fresh, name)
             if mine.shape != theirs.shape or (mine != theirs).any():

@@ -28,23 +28,24 @@ def step(table: SignatureTable, states: np.ndarray, sids: np.ndarray, ctx: np.nd
     go on in :func:`_reduce_passes` or, when few, :func:`_reduce_rows`, until each shifts
     (flat indices into ``states``). Returns the new top columns and mask rows."""
     C = states.shape[1]
-    S, T = table.chain_state.shape[1], table.chain_state.shape[2]
+    S, T = table.n_states, table.n_terms
     flat = states.reshape(-1)  # a view: writes land in ``states``
     start = b * C
     pos = start + cols  # (N,) flat position of each top
-    key = (flat[pos - 1] * S + flat[pos]) * T + term  # the first pass, for every row
-    flat[pos] = table.chain_state_flat[key]
-    code = table.chain_code_flat[key]
+    key = table.pair_row[flat[pos - 1] * S + flat[pos]] * T + term  # the first pass, all rows
+    flat[pos] = table.chain_rows_state_flat[key]
+    code = table.chain_rows_code_flat[key]
     shift = code >= 0
     if shift.all():  # most steps: a shift after unit reductions only
         pos += 1
         flat[pos] = code
         return _signatures_at(table, states, sids, ctx, pos)
-    red = np.flatnonzero(~shift)  # (n,) rows that reduce first
-    if (code[red] == -1).any():
+    if (code == -1).any():
         raise InternalError("internal error: a masked-in token failed to shift")
-    flat[pos[shift] + 1] = code[shift]
-    pos[shift] += 1
+    red, go = np.flatnonzero(~shift), np.flatnonzero(shift)  # (n,) rows that reduce first
+    at = pos[go] + 1  # integer indices: cheaper than boolean ones at these sizes
+    flat[at] = code[go]
+    pos[go] = at
     if len(red) > SCALAR_ROWS:  # many rows reduce: one reduction per pass for all
         _reduce_passes(table, flat, pos, red, code[red], term[red])
     else:
@@ -61,7 +62,7 @@ def _signatures_at(store: SignatureTable, states: np.ndarray, sids: np.ndarray,
     flat_states, flat_sids, flat_ctx = states.reshape(-1), sids.reshape(-1), ctx.reshape(-1)
     p = pos - 1  # (N,) the node under each top
     below = flat_ctx[p]
-    under = store.lookup_packed(flat_states[p], below)[0]
+    under = store.sid_packed(flat_states[p], below)
     flat_sids[p] = under
     packed = store.pack_under(under, below)
     flat_ctx[pos] = packed
@@ -75,16 +76,16 @@ def _reduce_passes(table: SignatureTable, flat: np.ndarray, pos: np.ndarray,
     """Finish rows ``live`` of :func:`step` whose tops (at ``pos[live]``) reduce by
     ``code`` on terminals ``t``: one reduction per pass for all of them, in place, until
     few are left for :func:`_reduce_rows`."""
-    S, T, N = table.chain_state.shape[1], table.chain_state.shape[2], table.goto.shape[1]
+    S, T, N = table.n_states, table.n_terms, table.goto.shape[1]
     p = pos[live]
     while True:
         rule = -2 - code
         p = p - table.rule_size[rule] + 1  # pop the top and size - 1 more; push the goto
         below = flat[p - 1]
         goto = table.goto_flat[below * N + table.rule_origin[rule]]
-        key = (below * S + goto) * T + t
-        flat[p] = table.chain_state_flat[key]
-        code = table.chain_code_flat[key]
+        key = table.pair_row[below * S + goto] * T + t
+        flat[p] = table.chain_rows_state_flat[key]
+        code = table.chain_rows_code_flat[key]
         if (code == -1).any():
             raise InternalError("internal error: a masked-in token failed to shift")
         shift = code >= 0
@@ -104,19 +105,21 @@ def _reduce_rows(store: SignatureTable, flat: np.ndarray, pos: np.ndarray,
                  live: np.ndarray, code: np.ndarray, t: np.ndarray) -> None:
     """:func:`_reduce_passes` one row at a time (Python ints, chain entries memoized)."""
     chain, (goto, origin, size) = store.chain, store.small_lists()
-    S = store.chain_state.shape[1]
-    for i, c, term in zip(live.tolist(), code.tolist(), t.tolist(), strict=True):
-        q = pos.item(i)
+    S = store.n_states
+    item = flat.item
+    ends: list[int] = []  # each row's new top (written to ``pos`` at once)
+    for q, c, term in zip(pos[live].tolist(), code.tolist(), t.tolist(), strict=True):
         while True:
             rule = -2 - c
             q -= size[rule] - 1
-            below = flat.item(q - 1)
+            below = item(q - 1)
             pair = below * S + goto[below][origin[rule]]
             states, codes = chain.get(pair) or store.chain_pair(pair)
             flat[q], c = states[term], codes[term]
             if c >= 0:
                 flat[q + 1] = c
-                pos[i] = q + 1
+                ends.append(q + 1)
                 break
             if c == -1:
                 raise InternalError("internal error: a masked-in token failed to shift")
+    pos[live] = ends
