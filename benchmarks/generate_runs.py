@@ -9,8 +9,11 @@ change, trained with one torch thread and no plots; ``benchmarks/generate.py --m
 Variants: ``fast`` (the demo's settings: grounded tokens, ``spec_weight`` 0), ``fast-spec0.5``,
 ``fast-spec2``, ``fast-history0.5`` (``spec_weight`` 0.5, ``history_dropout`` 0.5),
 ``fast-specfree`` (``spec_weight`` 0.5, ``spec_free``), ``fast-ungrounded`` (``grounding``
-off, ``spec_weight`` 0.5: the settings before grounded tokens), ``default``,
-``default-ungrounded``, and ``ltl-fast``: the instruction→LTL decoder with its fast settings on
+off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
+(``history_dropout`` 0.9: rows decoded from the start alone, as ``generate`` draws them),
+``default``, ``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
+``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
+default with training seed 1: the run-to-run spread), and ``ltl-fast``: the instruction→LTL decoder with its fast settings on
 the fast GAN's data (600 samples, 8 speakers: the same split, so the GAN's validation and test
 episodes stay unseen), for ``generate.py --ltl``.
 """
@@ -28,9 +31,16 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "fast-history0.5": ("gan", True, {"spec_weight": 0.5, "history_dropout": 0.5}),
     "fast-specfree": ("gan", True, {"spec_weight": 0.5, "spec_free": True}),
     "fast-ungrounded": ("gan", True, {"spec_weight": 0.5, "grounding": False}),
+    "fast-hd0.9": ("gan", True, {"history_dropout": 0.9}),
     "default": ("gan", False, {}),
     "default-ungrounded": ("gan", False, {"grounding": False}),
+    "default-hd0.5": ("gan", False, {"history_dropout": 0.5}),
+    "default-spec1-m0.03": ("gan", False, {"spec_weight": 1.0, "spec_margin": 0.03}),
+    "default-seed1": ("gan", False, {}),
     "ltl-fast": ("ltl", True, {}),
+}
+TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training loop too
+    "default-seed1": {"seed": 1},  # the default again with other weights, noise and order
 }
 
 
@@ -48,6 +58,7 @@ def config(variant: str) -> Any:
         gan = FAST_OVERRIDES["gan"]["train"]
         overrides["train"].update(n_samples=gan["n_samples"], participants=gan["participants"])
     overrides["model"].update(model)
+    overrides["train"].update(TRAIN_FIELDS.get(variant, {}))
     overrides["train"].update(num_threads=1, plot=False)
     return load_run_config(kind, overrides=overrides)
 
