@@ -13,7 +13,8 @@ off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 (``history_dropout`` 0.9: rows decoded from the start alone, as ``generate`` draws them),
 ``default``, ``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
 ``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
-default with training seed 1: the run-to-run spread), and ``ltl-fast``: the instruction→LTL
+default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``
+4: longer free-running stretches in training), and ``ltl-fast``: the instruction→LTL
 decoder with its fast settings on the fast GAN's data (600 samples, 8 speakers: the same
 split, so the GAN's validation and test episodes stay unseen), for ``generate.py --ltl``.
 """
@@ -37,6 +38,7 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "default-hd0.5": ("gan", False, {"history_dropout": 0.5}),
     "default-spec1-m0.03": ("gan", False, {"spec_weight": 1.0, "spec_margin": 0.03}),
     "default-seed1": ("gan", False, {}),
+    "default-roll4": ("gan", False, {"rollout_passes": 4}),
     "ltl-fast": ("ltl", True, {}),
 }
 TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training loop too
