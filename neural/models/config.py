@@ -181,7 +181,9 @@ class TrajectoryConfig(InputConfig):
     endpoint_weight: float = 1.0  # final-position MSE inside L_recon (what FDE measures)
     # weight of L_spec, the differentiable satisfaction surrogate of each sample's formula in
     # its own layout (mean hinge max(0, spec_margin - robustness), workspace units); a small
-    # default not tuned on val (ltlkit.neural.evaluation.surrogate); 0 turns it off
+    # default (ltlkit.neural.evaluation.surrogate); 0 turns it off. Default GAN on val (issue
+    # 14, round 2): weight 1 with margin 0.03 gave 8.3% raw satisfaction against 21.3% and
+    # 12.2% for two seeds of these defaults, so they stay
     spec_weight: float = 0.5
     spec_margin: float = 0.01  # robustness asked for (inside by 1 cm; demonstrations: median 3 mm)
     spec_temperature: float = 0.005  # the surrogate's soft min/max temperature
