@@ -130,8 +130,8 @@ def test_engine_choices():
 
 def _fresh() -> None:
     automata.compile_tables.cache_clear()
-    automata.finite_automaton.cache_clear()
-    automata.parity_automaton.cache_clear()
+    automata._finite_automaton.cache_clear()
+    automata._parity_automaton.cache_clear()
     _compile.cache_clear()
 
 

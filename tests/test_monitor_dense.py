@@ -151,6 +151,9 @@ def test_long_formula_translated_apart_takes_the_dense_path():
     automata.compile_tables.cache_clear()
     fast = automata.compile_tables(text, "finite")
     aut = automata.finite_automaton(text)
+    # one translation, however the time limit is passed (two may number the states apart, so
+    # a drawing would disagree with the monitor's tables: CI saw states 6 and 7 swapped)
+    assert aut is automata.finite_automaton(text, automata.TIME_LIMIT)
     assert fast.letter_dst is not None
     _assert_same(fast, general.export(aut, text, "finite"))
 
@@ -163,8 +166,8 @@ def test_cached_formulas_and_automata_are_never_rewritten():
     from ltlkit._spot import formulas
 
     text = "F X a"
-    for cache in (formulas.to_spot, automata._finite_dfa, automata.finite_automaton,
-                  automata.parity_automaton, automata.compile_tables, _compile):
+    for cache in (formulas.to_spot, automata._finite_dfa, automata._finite_automaton,
+                  automata._parity_automaton, automata.compile_tables, _compile):
         cache.cache_clear()
     spot_formula = formulas.to_spot(text)
     dfa = automata._finite_dfa(text)[0]

@@ -203,16 +203,28 @@ def _buchi_aut(text: str) -> spot.twa_graph:
     return spot.translate(formula, "buchi", "sbacc", "small")
 
 
-@functools.lru_cache(maxsize=256)
 def finite_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
-    """The LTLf DFA (state-based finite acceptance, possibly incomplete) for ``text``."""
+    """The LTLf DFA (state-based finite acceptance, possibly incomplete) for ``text``.
+
+    Cached per (text, time limit) however the limit is passed, so the monitor's tables and a
+    drawing share one translation (two translations may number the states apart)."""
+    return _finite_automaton(text, float(time_limit))
+
+
+@functools.lru_cache(maxsize=256)
+def _finite_automaton(text: str, time_limit: float) -> spot.twa_graph:
     parse(text)  # syntax errors are raised here, not in the worker
     return _limited(_finite_aut, text, time_limit)
 
 
-@functools.lru_cache(maxsize=256)
 def parity_automaton(text: str, time_limit: float = TIME_LIMIT) -> spot.twa_graph:
-    """The deterministic complete colored parity-min-even automaton for ``text`` (ω-words)."""
+    """The deterministic complete colored parity-min-even automaton for ``text`` (ω-words),
+    cached per (text, time limit) as :func:`finite_automaton` is."""
+    return _parity_automaton(text, float(time_limit))
+
+
+@functools.lru_cache(maxsize=256)
+def _parity_automaton(text: str, time_limit: float) -> spot.twa_graph:
     parse(text)
     return _limited(_parity_aut, text, time_limit)
 
