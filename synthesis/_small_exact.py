@@ -18,18 +18,15 @@ More than ``max_steps`` steps (round-off trouble) returns None: the caller solve
 problem with OSQP.
 
 Nothing to set up beyond numpy (no scipy, osqp or numba import): ``ltlkit smooth`` on a few
-trajectories pays only for the solve. Dense ``O(m^3)`` factorizations: meant for short
-trajectories (``MAX_T``) and small batches (the compiled kernel is faster per problem once
-loaded; ``solver="auto"`` picks by the measured break-even, see ``smoother_box``).
+trajectories pays only for the solve. Dense ``O(m^3)`` factorizations: meant for the few
+problems the batched solver does not certify (:mod:`ltlkit.synthesis.smoother_exact` hands
+them over while their work is at most ``DENSE_MAX_WORK``).
 """
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MAX_T", "AxisDense"]
-
-#: longest trajectory the dense solver takes (its factorizations are cubic in T)
-MAX_T = 200
+__all__ = ["AxisDense"]
 
 
 class AxisDense:

@@ -16,15 +16,13 @@ from typing import Any
 import numpy as np
 
 from . import smoother_box
+from ._batch_exact import MAX_T, BatchExact
 from .smoother_base import SmootherConfig, within_bounds
 
 __all__ = ["KERNEL_WARM_MAX_PROBLEMS", "MAX_T", "numpy_applies", "solve_numpy"]
 
 log = logging.getLogger(__name__)
 
-#: longest trajectory the numpy path takes (its ADMM matrix is dense, (2T, 2T)); longer plain
-#: problems go to the kernel or OSQP
-MAX_T = 200
 #: solver="auto" and a compiled kernel already loaded in the process for this (T, dv, da): the
 #: kernel solves plain batches of fewer axis problems than this, the numpy path larger ones
 #: (where it is faster per problem). With no kernel loaded the numpy path takes every plain
@@ -68,8 +66,6 @@ def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[
     """Plain problems of ``batch (B, T, d)`` by the numpy path, written into ``out``. Returns
     the indices it left (for OSQP) and its iterations (ADMM iterations of the batch solver
     and active-set steps of the dense one, summed)."""
-    from ._batch_exact import BatchExact
-
     B, T, d = batch.shape
     y0 = batch[:, :1]  # (B, 1, d)
     Y = (batch[:, 1:] - y0).transpose(0, 2, 1).reshape(B * d, T - 1)  # (B*d, T-1)
@@ -78,10 +74,11 @@ def solve_numpy(c: SmootherConfig, batch: np.ndarray, out: np.ndarray) -> tuple[
     stragglers = np.flatnonzero(~ok)
     if stragglers.size * T > DENSE_MAX_WORK:  # too slow one by one: OSQP takes them
         stragglers = stragglers[:0]
-    for i in stragglers:  # not certified: the dense dual active-set method
+    if stragglers.size:  # not certified: the dense dual active-set method
         from ._small_exact import AxisDense
 
         dense = _solver(_DENSE, c, AxisDense)
+    for i in stragglers:
         x = dense.solve(Y[i])
         if x is not None:
             X[i], ok[i] = x, True

@@ -144,15 +144,12 @@ class SampleDataset(Dataset):
             "ground_mask": torch.from_numpy(gmask_),
         }
 
-    def _layout(self, s: Sample) -> Any:
-        """The sample's workspace, or the embedded kitchen (cached) for one without."""
-        if s.workspace is not None:
-            return s.workspace
-        if getattr(self, "_kitchen", None) is None:
-            from ltlkit.workspace import Workspace
+    @staticmethod
+    def _layout(s: Sample) -> Any:
+        """The sample's workspace, or the embedded kitchen (itself cached) for one without."""
+        from ltlkit.workspace import Workspace
 
-            self._kitchen = Workspace.kitchen()
-        return self._kitchen
+        return s.workspace if s.workspace is not None else Workspace.kitchen()
 
 
 def scene_pixels(scene: np.ndarray) -> np.ndarray:
