@@ -166,17 +166,9 @@ def _bfs_numbered(aut: spot.twa_graph) -> spot.twa_graph:
     spot.translate numbers them; WDBA minimisation numbers them otherwise), so that drawings
     and monitor states read in the order of the formula."""
     n = aut.num_states()
-    order = [aut.get_init_state_number()]
-    new_id = {order[0]: 0}
-    for s in order:  # minimize_wdba lists edges in the reverse of translate's order
-        for e in reversed(list(aut.out(s))):
-            if e.dst not in new_id:
-                new_id[e.dst] = len(order)
-                order.append(e.dst)
-    if order == list(range(n)):
+    new_id = bfs_ids(aut)  # minimize_wdba lists edges in the reverse of translate's order
+    if new_id == list(range(n)):
         return aut
-    for s in range(n):  # unreachable states (none after minimisation) keep their order
-        new_id.setdefault(s, len(new_id))
     out = spot.make_twa_graph(aut.get_dict())
     out.copy_ap_of(aut)
     out.copy_acceptance_of(aut)

@@ -22,7 +22,7 @@ import re
 import numpy as np
 import spot
 
-from ltlkit._spot.tables import Tables
+from ltlkit._spot.tables import Tables, can_reach
 
 __all__ = ["DENSE_APS", "DENSE_CELLS", "bfs_ids", "export_finite"]
 
@@ -81,7 +81,9 @@ def export_finite(aut: spot.twa_graph, text: str, new_id: list[int] | None) -> T
     dst = np.empty((n_total, letters), dtype=np.int64)
     dst[ids_a] = ids_a[np.array(flat, dtype=np.int64).reshape(n_total, letters)]
     state_flags = np.empty((3, n_total), dtype=bool)                     # accepting, dead, good
-    state_flags[:, ids_a] = [marked, _reaches(succ, marked, False), _reaches(succ, marked, True)]
+    accepting = np.array(marked, dtype=bool)
+    state_flags[:, ids_a] = [accepting, ~can_reach(succ, accepting),     # dead: no accepting
+                             ~can_reach(succ, ~accepting)]               # good: no rejecting
     aps, dst = _sorted_aps(dst, names)                                   # (n_total, 2^m)
     sink = n if not complete else -1
     color = (dst == sink).astype(np.int64) if sink >= 0 else np.zeros_like(dst)
@@ -185,19 +187,3 @@ def _minterms(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         a.flags.writeable = False
     return out
 
-
-def _reaches(succ: list[set[int]], marked: list[bool], value: bool) -> list[bool]:
-    """Per state: no state whose mark is ``not value`` is reachable from it (zero or more
-    steps): with ``value`` False, no accepting state (dead); True, no rejecting one (good)."""
-    pred: list[list[int]] = [[] for _ in succ]
-    for s, targets in enumerate(succ):
-        for d in targets:
-            pred[d].append(s)
-    seen = [m != value for m in marked]
-    stack = [s for s, t in enumerate(seen) if t]
-    while stack:
-        for p in pred[stack.pop()]:
-            if not seen[p]:
-                seen[p] = True
-                stack.append(p)
-    return [not t for t in seen]

@@ -8,6 +8,7 @@ Spot's numbers (an added sink comes last), so monitor states match ``ltlkit auto
 from __future__ import annotations
 
 import functools
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -15,7 +16,7 @@ import numpy as np
 import spot
 from spot import buddy
 
-__all__ = ["TableKind", "Tables", "export", "spot_version"]
+__all__ = ["TableKind", "Tables", "can_reach", "export", "spot_version"]
 
 TableKind = Literal["finite", "parity"]
 
@@ -199,8 +200,8 @@ def export(aut: spot.twa_graph, text: str, kind: TableKind) -> Tables:
             for state in np.flatnonzero(partial).tolist():
                 graph[state].append(sink)
             graph[sink].append(sink)
-        dead = ~_can_reach(graph, accepting)
-        good = ~_can_reach(graph, ~accepting)
+        dead = ~can_reach(graph, accepting)
+        good = ~can_reach(graph, ~accepting)
     else:
         dead = np.ones(n_total, dtype=bool)       # an added sink is rejecting
         good = np.zeros(n_total, dtype=bool)
@@ -213,8 +214,9 @@ def export(aut: spot.twa_graph, text: str, kind: TableKind) -> Tables:
                   dead=dead, good=good)
 
 
-def _can_reach(graph: list[list[int]], target: np.ndarray) -> np.ndarray:
-    """States from which some state in ``target`` is reachable (in zero or more steps)."""
+def can_reach(graph: Sequence[Iterable[int]], target: np.ndarray) -> np.ndarray:
+    """States from which some state in ``target`` is reachable (in zero or more steps);
+    ``graph[s]``: the successors of ``s``."""
     reverse: list[list[int]] = [[] for _ in graph]
     for s, succ in enumerate(graph):
         for d in succ:
