@@ -105,9 +105,7 @@ class Generator(nn.Module):
                   + self.object(batch["object_id"]))  # (B, d)
         ctx, ctx_present = self.context(batch, observed, traj)  # (B, m, d), (B, m)
         if self.grounding is not None:  # (B, G, d), (B, G) after the context
-            ground, ground_present = self.grounding(batch)
-            ctx = torch.cat([ctx, ground], 1)
-            ctx_present = torch.cat([ctx_present, ground_present], 1)
+            ctx, ctx_present = self.grounding.append(batch, ctx, ctx_present)
         tokens = torch.cat([intent.unsqueeze(1), ctx], 1).repeat(k, 1, 1)  # (K·B, 1 + m, d)
         tokens = torch.cat([tokens, self.noise(z.reshape(k * b, -1)).unsqueeze(1)], 1)
         ones = torch.ones(b, 1, dtype=torch.bool, device=start.device)
@@ -236,15 +234,15 @@ class AdversarialModel(nn.Module):
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
         terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
-        if spec_loss is not None and c.spec_weight > 0 and c.spec_free:
-            b = batch["start"].shape[0]  # free-running from the start alone, with gradients
-            z = torch.randn(b, c.noise_dim, device=batch["start"].device)
-            ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
-            free = self.generator(batch, z=z, observed=ones)  # (B, T, 2)
-            terms["spec"] = spec_loss(free, batch)
-            terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
-        elif spec_loss is not None and c.spec_weight > 0:
-            terms["spec"] = spec_loss(fake_all, big)
+        if spec_loss is not None and c.spec_weight > 0:
+            if c.spec_free:
+                b = batch["start"].shape[0]  # free-running from the start alone, with gradients
+                z = torch.randn(b, c.noise_dim, device=batch["start"].device)
+                ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
+                free = self.generator(batch, z=z, observed=ones)  # (B, T, 2)
+                terms["spec"] = spec_loss(free, batch)
+            else:
+                terms["spec"] = spec_loss(fake_all, big)
             terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
         opt_g.zero_grad(set_to_none=True)
         terms["loss"].backward()

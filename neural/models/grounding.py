@@ -41,3 +41,10 @@ class GroundingEncoder(nn.Module):
         slots = batch["ground_slot"].long().clamp(0, GROUND_SLOTS - 1)  # (B, G)
         present = batch["ground_mask"].bool()  # (B, G)
         return self.mlp(feats) + self.slot(slots), present
+
+    def append(self, batch: dict[str, Tensor], tokens: Tensor, present: Tensor
+               ) -> tuple[Tensor, Tensor]:
+        """``tokens (B, m, d)``, ``present (B, m)`` with this batch's region tokens after them:
+        (B, m + G, d), (B, m + G)."""
+        ground, ground_present = self(batch)
+        return torch.cat([tokens, ground], 1), torch.cat([present, ground_present], 1)
