@@ -11,9 +11,12 @@ the ``m = 2T - 3`` rows of ``C`` interleaved in time (row ``2t``: the velocity
 solved together, every step one array operation over the batch:
 
 1. **Guess the active set** with over-relaxed ADMM on ``z = Cx``, ``z \in [-1, 1]``. The
-   penalty ``ρ`` is fixed per group of problems: ``_RHO / ||CᵀC||`` (free of the unit of
-   length) times a power of 8 that grows with how far ``y`` lies outside the bounds
-   (``max |C y|``; ADMM's best penalty grows with it). The x-update is then a product with a
+   penalty ``ρ_r`` of a row is ``_RHO / (|C_r| \sqrt{||CᵀC||})`` (free of the unit of length;
+   a velocity row gets a larger one than an acceleration row, which halves the iterations
+   that one ``ρ`` for all rows needs) times a power of 8, fixed per group of problems, that
+   grows with how far ``y`` lies outside the bounds (``max |C y|``; ADMM's best penalty grows
+   with it). Polishes come early and then at doubling intervals (``_STAGES``): most problems
+   are certified after 25 or 50 iterations. The x-update is then a product with a
    matrix formed once per ``(T, v_{\max}\Delta t, a_{\max}\Delta t^2)`` and group: an
    iteration is one ``(B, m) @ (m, m)`` product and a clip, in float32 (it only names rows).
    The guess: rows whose scaled multiplier ``u`` is clearly nonzero, with its sign.
@@ -46,11 +49,11 @@ MAX_T = 200
 #: problems solved together (larger batches go in chunks)
 CHUNK = 2048
 _F = np.float32
-_RHO = 404.0  # ADMM penalty times ||CᵀC|| (rows scaled to bounds of 1): 0.01 on the benchmark
+_RHO = 100.0  # a row's ADMM penalty times its norm and sqrt(||CᵀC||) (rows scaled to bounds of 1)
 _FAR = 20.0  # ... for problems with max |C y| about this; ρ grows with max |C y| / _FAR
 _BUCKET = 8.0  # in factors of this
 _ALPHA = 1.8  # over-relaxation
-_STAGES = (80, 80, 160, 320, 640)  # ADMM iterations before each polish
+_STAGES = (25, 25, 50, 100, 200, 400, 480)  # ADMM iterations before each polish
 _ROUNDS = 3  # active-set rounds per polish
 _GUESS = 1e-3  # |u| (the multiplier over ρ) above this names an active row
 _RIDGE = 1e-15  # relative ridge of the packed active Grams (far below the row checks)
@@ -79,17 +82,23 @@ class BatchExact:
         self._gb = np.zeros((self.m, 5))  # its band: _gb[j, i] = G[j, j-i]
         for i in range(5):
             self._gb[i:, i] = np.diagonal(self.G, -i)
-        # ρ over the largest eigenvalue of CᵀC (about 16/da² + 4/dv²): free of the unit of length
-        self._rho0 = _RHO / (16.0 / (da * da) + 4.0 / (dv * dv))
+        # per row: ρ_r = _RHO / (|C_r| sqrt(λ)), λ ≈ 16/da² + 4/dv² the largest eigenvalue of
+        # CᵀC (free of the unit of length); a velocity row (|C_r| = √2/dv) gets a larger penalty
+        # than an acceleration row (√6/da): ADMM names the active set in half the iterations
+        # of one ρ for all rows
+        lam = 16.0 / (da * da) + 4.0 / (dv * dv)
+        self._rho0 = np.empty(self.m)  # (m,)
+        self._rho0[0::2] = _RHO / (np.sqrt(2.0) / dv * np.sqrt(lam))
+        self._rho0[1::2] = _RHO / (np.sqrt(6.0) / da * np.sqrt(lam))
         self._mats: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}  # per ρ bucket
 
     def _matrices(self, bucket: int) -> tuple[np.ndarray, np.ndarray] | None:
         """ADMM's ``(w_y (n, m), w_relax (m, m))`` (float32) for ``ρ = ρ0 · 8^bucket``, or None
         where they overflow (extreme vmax/amax ratios: those problems are left)."""
         if bucket not in self._mats:
-            C, rho = self.C, self._rho0 * _BUCKET ** bucket
+            C, rho = self.C, self._rho0[:, None] * _BUCKET ** bucket  # (m, 1)
             with np.errstate(all="ignore"):
-                M = np.linalg.inv(np.eye(self.n) + rho * (C.T @ C))  # (n, n), symmetric
+                M = np.linalg.inv(np.eye(self.n) + C.T @ (rho * C))  # (n, n), symmetric
                 w_y = np.ascontiguousarray((C @ M).T, dtype=_F)  # y -> C x
                 w_relax = np.ascontiguousarray(  # z - u -> the relaxed C x, see _admm
                     _ALPHA * rho * (C @ M @ C.T) + (1 - _ALPHA) * np.eye(self.m), dtype=_F)
