@@ -25,8 +25,8 @@ solved together, every step one array operation over the batch:
    ``_DENSE_MAX`` problems the active Grams are packed and solved in one call (a row that
    depends on the other active rows makes its Gram singular: a ridge of ``1e-15`` of the
    diagonal keeps the solve defined and the check below rejects what it spoils), for more a
-   banded Cholesky (half-bandwidth 4 in the interleaved order) runs vectorized over the batch
-   and drops a dependent row from the set. The answer is accepted only if every KKT condition
+   banded Cholesky of the active rows packed in order (half-bandwidth 4 still) runs
+   vectorized over the batch and drops a dependent row from the set. The answer is accepted only if every KKT condition
    holds to ``tol`` (or, for ``y`` far outside the bounds, to round-off, ``1e-13 max|C y|``):
    every active row at its bound, every row within its bounds and every multiplier of the sign
    of its bound (stationarity holds by construction); so an accepted ``x`` is the QP's unique
@@ -228,48 +228,64 @@ class BatchExact:
         return X, good
 
     def _dual_banded(self, c: np.ndarray, sgn: np.ndarray) -> np.ndarray:
-        """As :meth:`_dual`, by a banded Cholesky of the masked Gram (half-bandwidth 4 in the
-        interleaved order) vectorized over the batch; a row whose pivot vanishes (it depends on
+        """As :meth:`_dual`, by a banded Cholesky vectorized over the batch, on the active rows
+        only: packed in order (``k`` the largest active count), their Gram keeps half-bandwidth
+        4 (rows more than 4 apart share no unknown). A row whose pivot vanishes (it depends on
         earlier active rows) is dropped from the set (its sign set to 0 in ``sgn``)."""
-        K, m = 4, self.m
-        sg = np.ascontiguousarray(sgn.T)  # (m, b)
-        act = sg != 0.0
-        b = sg.shape[1]
-        gm = np.zeros((m, K + 1, b))  # gm[j, i] = G[j, j-i] on active pairs
-        for i in range(1, min(K, m - 1) + 1):  # (T = 3 has only m = 3 rows)
-            gm[i:, i] = self._gb[i:, i, None] * (act[i:] & act[:m - i])
-        diag = np.where(act, self._gb[:, 0, None], 1.0)  # (m, b)
-        L = np.zeros((m, K + 1, b))
-        for j in range(m):
+        K = 4
+        b, m = sgn.shape
+        act = sgn != 0.0
+        count = act.sum(axis=1)  # (b,)
+        k = int(count.max()) if b else 0
+        if k == 0:
+            return np.zeros((b, m))
+        prob, row = np.nonzero(act)  # row-major: each problem's active rows in order
+        slot = np.arange(prob.size) - np.repeat(np.cumsum(count) - count, count)
+        rows = np.full((k, b), m)  # (k, b): the j-th active row of each problem, m: padding
+        rows[slot, prob] = row
+        # G's band with a zero row for the padding and a zero column for rows more than K apart
+        band = np.zeros((m + 1, K + 2))
+        band[:m, :K + 1] = self._gb
+        gm = np.zeros((k, K + 1, b))  # gm[j, i] = G[rows_j, rows_{j-i}]
+        for i in range(1, min(K, k - 1) + 1):
+            apart = np.minimum(rows[i:] - rows[:k - i], K + 1)  # padding: 0 (row m is zero)
+            gm[i:, i] = band.take(rows[i:] * (K + 2) + apart)
+        diag = band[:, 0].take(rows)  # (k, b)
+        diag[rows == m] = 1.0
+        L = np.zeros((k, K + 1, b))  # L[j, i] = L[j, j-i]; L[j, 0] holds 1 / the pivot
+        for j in range(k):
             for i in range(min(K, j), 0, -1):
-                p = j - i
                 v = gm[j, i]
-                for a in range(i + 1, min(K, j) + 1):  # earlier columns of row j
-                    v = v - L[j, a] * L[p, a - i]
-                L[j, i] = v / L[p, 0]
-            dsq = diag[j] - (L[j, 1:] ** 2).sum(axis=0)
+                if i < K:  # earlier columns of row j: sum over a > i of L[j, a] L[j-i, a-i]
+                    v = v - (L[j, i + 1:] * L[j - i, 1:K + 1 - i]).sum(axis=0)
+                L[j, i] = v * L[j - i, 0]
+            dsq = diag[j] - (L[j, 1:] * L[j, 1:]).sum(axis=0)
             dep = dsq <= 1e-9 * diag[j]
             if dep.any():  # a dependent active row: out of the set
-                sg[j, dep] = 0.0
-                L[j, 1:, dep] = 0.0
-                for i in range(1, min(K, m - 1 - j) + 1):
-                    gm[j + i, i, dep] = 0.0
-                dsq = np.where(dep, 1.0, dsq)
-            L[j, 0] = np.sqrt(dsq)
-        rhs = np.where(sg != 0.0, c.T - sg, 0.0)  # (m, b)
-        t = np.empty((m, b))
-        for j in range(m):  # forward
-            s = rhs[j]
-            for i in range(1, min(K, j) + 1):
-                s = s - L[j, i] * t[j - i]
-            t[j] = s / L[j, 0]
-        for j in range(m - 1, -1, -1):  # backward
-            s = t[j]
-            for i in range(1, min(K, m - 1 - j) + 1):
-                s = s - L[j + i, i] * t[j + i]
-            t[j] = s / L[j, 0]
-        sgn[:] = sg.T
-        return np.ascontiguousarray(t.T)
+                drop = np.flatnonzero(dep)
+                sgn[drop, rows[j, drop]] = 0.0
+                rows[j, drop] = m
+                keep = ~dep
+                L[j, 1:] *= keep
+                for i in range(1, min(K, k - 1 - j) + 1):
+                    gm[j + i, i] *= keep
+                dsq[drop] = 1.0
+            L[j, 0] = 1.0 / np.sqrt(dsq)
+        flat = np.arange(b) * (m + 1) + rows  # (k, b): into (b, m + 1), column m zero
+        rhs = np.concatenate([c - sgn, np.zeros((b, 1))], axis=1).take(flat)  # (k, b)
+        t = np.zeros((k + 2 * K, b))  # the solution in rows K..K+k-1, zero rows either side
+        for j in range(k):  # forward: t_j = (rhs_j - sum_i L[j, i] t_{j-i}) / pivot
+            s = rhs[j] - (L[j, 1:] * t[j:j + K][::-1]).sum(axis=0)
+            t[j + K] = s * L[j, 0]
+        U = np.zeros((k + K, K + 1, b))  # U[j, i] = L[j+i, i]: column j of the factor
+        for i in range(1, min(K, k - 1) + 1):
+            U[:k - i, i] = L[i:, i]
+        for j in range(k - 1, -1, -1):  # backward
+            s = t[j + K] - (U[j, 1:] * t[j + K + 1:j + 2 * K + 1]).sum(axis=0)
+            t[j + K] = s * L[j, 0]
+        mu = np.zeros(b * (m + 1))  # column m takes the padding
+        mu[flat] = t[K:K + k]
+        return mu.reshape(b, m + 1)[:, :m]
 
     def _dual(self, c: np.ndarray, sgn: np.ndarray) -> np.ndarray:
         """Multipliers ``μ (b, m)`` of ``(C_A C_Aᵀ) μ_A = c_A - s_A`` per problem (zero off the
