@@ -42,12 +42,18 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MAX_T", "BatchExact"]
+from ._blas import one_blas_thread
+
+__all__ = ["MAX_T", "ONE_BLAS_THREAD_FROM", "BatchExact"]
 
 #: longest trajectory taken (the ADMM matrix is dense, (2T, 2T))
 MAX_T = 200
 #: problems solved together (larger batches go in chunks)
 CHUNK = 2048
+#: problems from which a solve limits BLAS to one thread (:mod:`ltlkit.synthesis._blas`; below,
+#: the products are small enough for OpenBLAS to run them on one thread itself, or the solve
+#: too short to pay for importing threadpoolctl)
+ONE_BLAS_THREAD_FROM = 256
 _F = np.float32
 _RHO = 100.0  # a row's ADMM penalty times its norm and sqrt(||CᵀC||) (rows scaled to bounds of 1)
 _FAR = 20.0  # ... for problems with max |C y| about this; ρ grows with max |C y| / _FAR
@@ -116,11 +122,14 @@ class BatchExact:
                       tol: float = 1e-10) -> tuple[np.ndarray, np.ndarray, int]:
         """As :meth:`solve`, with the ADMM iterations summed over the problems. Large batches
         go in chunks of :data:`CHUNK` problems (their arrays then stay in cache). Safe to call
-        from several threads at once (the solver's state is its matrices)."""
+        from several threads at once (the solver's state is its matrices). From
+        :data:`ONE_BLAS_THREAD_FROM` problems BLAS runs on one thread meanwhile
+        (:mod:`ltlkit.synthesis._blas`)."""
         Y = np.ascontiguousarray(Y, dtype=np.float64)
         its = [0]
-        parts = [self._solve(Y[i:i + CHUNK], tol, its)
-                 for i in range(0, max(Y.shape[0], 1), CHUNK)]
+        with one_blas_thread(Y.shape[0] >= ONE_BLAS_THREAD_FROM):
+            parts = [self._solve(Y[i:i + CHUNK], tol, its)
+                     for i in range(0, max(Y.shape[0], 1), CHUNK)]
         if len(parts) == 1:
             return parts[0][0], parts[0][1], its[0]
         return (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]),
