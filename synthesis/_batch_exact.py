@@ -15,8 +15,9 @@ solved together, every step one array operation over the batch:
    a velocity row gets a larger one than an acceleration row, which halves the iterations
    that one ``ρ`` for all rows needs) times a power of 8, fixed per group of problems, that
    grows with how far ``y`` lies outside the bounds (``max |C y|``; ADMM's best penalty grows
-   with it). Polishes come early and then at doubling intervals (``_STAGES``): most problems
-   are certified after 25 or 50 iterations. The x-update is then a product with a
+   with it). Polishes come early and then at doubling intervals (``_STAGES``): on the
+   benchmark's walks nine in ten problems are certified after 35 iterations, nearly all after
+   70. The x-update is then a product with a
    matrix formed once per ``(T, v_{\max}\Delta t, a_{\max}\Delta t^2)`` and group: an
    iteration is one ``(B, m) @ (m, m)`` product and a clip, in float32 (it only names rows).
    The guess: rows whose scaled multiplier ``u`` is clearly nonzero, with its sign.
@@ -26,13 +27,13 @@ solved together, every step one array operation over the batch:
    depends on the other active rows makes its Gram singular: a ridge of ``1e-15`` of the
    diagonal keeps the solve defined and the check below rejects what it spoils), for more a
    banded Cholesky of the active rows packed in order (half-bandwidth 4 still) runs
-   vectorized over the batch and drops a dependent row from the set. The answer is accepted only if every KKT condition
-   holds to ``tol`` (or, for ``y`` far outside the bounds, to round-off, ``1e-13 max|C y|``):
-   every active row at its bound, every row within its bounds and every multiplier of the sign
-   of its bound (stationarity holds by construction); so an accepted ``x`` is the QP's unique
-   minimizer. Otherwise violated rows join and wrong-signed ones leave (``_ROUNDS`` rounds);
-   problems still not certified take more ADMM iterations (from where they were) and are
-   polished again (``_STAGES``).
+   vectorized over the batch and drops a dependent row from the set. The answer is accepted
+   only if every KKT condition holds to ``tol`` (or, for ``y`` far outside the bounds, to
+   round-off, ``1e-13 max|C y|``): every active row at its bound, every row within its
+   bounds and every multiplier of the sign of its bound (stationarity holds by construction);
+   so an accepted ``x`` is the QP's unique minimizer. Otherwise violated rows join and
+   wrong-signed ones leave (``_ROUNDS`` rounds); problems still not certified take more ADMM
+   iterations (from where they were) and are polished again (``_STAGES``).
 
 A problem not certified after the last stage is reported as unsolved; the caller solves it
 another way (:mod:`ltlkit.synthesis.smoother_exact`: the dense active-set method, then OSQP).

@@ -172,3 +172,88 @@ def test_short_trajectories_in_a_large_batch(T):
     kernel = Smoother(T, 0.1, 1.0, 2.0, solver="kernel").project(ys)
     assert ours.status == "solved" and _within(ours, 1.0, 2.0)
     _agree(ours, kernel)
+
+
+def _degenerate_batch(T: int, seed: int) -> np.ndarray:
+    """Axis problems (n, T-1) for dv = 0.1, da = 0.02: random walks at three scales (three
+    penalty groups), a ramp at exactly the speed bound (rows at a bound with zero multiplier),
+    a constant (nothing active), a zig-zag (most rows active, dependent ones among them) and
+    duplicates of each."""
+    rng = np.random.default_rng(seed)
+    walks = [_axis_problems(T, 6, sigma, seed + i) for i, sigma in enumerate((0.02, 0.15, 2.0))]
+    t = np.arange(1, T, dtype=float)
+    special = np.stack([0.1 * t, np.zeros(T - 1), 3.0 * np.where(t % 2 == 0, 1.0, -1.0),
+                        0.1 * t + rng.normal(0, 1e-12, T - 1)])
+    Y = np.concatenate([*walks, special])
+    return np.concatenate([Y, Y[::3]])
+
+
+@pytest.mark.parametrize("T", [3, 4, 9, 50])
+def test_early_polishes_give_the_late_solution(T, monkeypatch):
+    """The polishes after 35, 70, ... ADMM iterations certify the same minimizers (to 1e-9)
+    as one polish after ADMM has run 1,280 iterations, bounds held, on random, degenerate and
+    duplicated problems, with the banded polish only (which leaves a few of these to the
+    caller's fallbacks), as set (dense solves once few problems are left) and dense only."""
+    from ltlkit.synthesis import _batch_exact
+
+    Y = _degenerate_batch(T, T)
+    C = interleaved_rows(T, 0.1, 0.02)
+    for dense_max in (0, _batch_exact._DENSE_MAX, 10_000):
+        monkeypatch.setattr(_batch_exact, "_DENSE_MAX", dense_max)
+        early, ok = BatchExact(T, 0.1, 0.02).solve(Y)
+        monkeypatch.setattr(_batch_exact, "_STAGES", (1280,))
+        late, ok_late = BatchExact(T, 0.1, 0.02).solve(Y)
+        monkeypatch.undo()
+        assert ok.all() or (dense_max == 0 and ok.mean() >= 0.85)
+        assert ok_late.mean() >= 0.85
+        both = ok & ok_late
+        scale = 1.0 + np.abs(Y[both]).max(axis=1, keepdims=True)
+        np.testing.assert_allclose(early[both] / scale, late[both] / scale, rtol=0, atol=1e-9)
+        size = np.abs(Y[ok] @ C.T).max(axis=1, keepdims=True)
+        assert (np.abs(early[ok] @ C.T) <= 1.0 + np.maximum(1e-9, 1e-12 * size)).all()
+        for y, x in zip(Y[ok][::4], early[ok][::4], strict=True):
+            assert _kkt_ok(C, y, x)
+
+
+@pytest.mark.parametrize("T", [3, 5, 12, 50])
+def test_banded_dual_solves_the_packed_active_system(T):
+    """The banded polish's multipliers ``μ`` (on active rows packed in order) solve
+    ``G_A μ_A = C_A y - s_A`` on the rows it keeps, are zero elsewhere, and match the dense
+    packed solve where it keeps every row; a row it drops depends on the kept ones (random
+    sets, every row active included: 2T-3 rows on T-1 unknowns must have dependent ones)."""
+    rng = np.random.default_rng(T)
+    solver = BatchExact(T, 0.1, 0.02)
+    b, m = 40, solver.m
+    c = rng.normal(0, 5, (b, m))
+    sgn = np.where(rng.random((b, m)) < 0.5, np.sign(rng.normal(size=(b, m))), 0.0)
+    sgn[:5] = np.sign(rng.normal(size=(5, m)))  # every row active
+    sgn[5] = 0.0  # none
+    kept = sgn.copy()
+    mu = solver._dual_banded(c, kept)
+    dropped = (kept == 0) & (sgn != 0)
+    assert dropped[:5].any(axis=1).all() and not dropped[5].any()
+    assert (kept[dropped] == 0).all() and (np.abs(mu[kept == 0]) == 0).all()
+    for i in range(b):
+        a = np.flatnonzero(kept[i])
+        g = solver.G[np.ix_(a, a)]
+        np.testing.assert_allclose(g @ mu[i, a], c[i, a] - kept[i, a], rtol=0,
+                                   atol=1e-9 * (1 + np.abs(c[i]).max()))
+        assert np.linalg.matrix_rank(g) == a.size  # what it kept is independent
+        gone = np.flatnonzero(dropped[i])
+        if gone.size:  # each dropped row lies in the span of the kept ones
+            rows = solver.C[a].T  # (n, kept)
+            fit = np.linalg.lstsq(rows, solver.C[gone].T, rcond=None)[0]
+            np.testing.assert_allclose(rows @ fit, solver.C[gone].T, atol=1e-8)
+    whole = ~dropped.any(axis=1)
+    dense = solver._dual(c[whole], sgn[whole].copy())
+    np.testing.assert_allclose(mu[whole], dense, rtol=0, atol=1e-8 * (1 + np.abs(dense).max()))
+
+
+def test_the_penalty_per_row_names_the_active_set_early():
+    """On walks like the baseline's (T = 50, vmax dt = 0.1, amax dt² = 0.02) nearly every
+    problem is certified at the first polish, after 35 ADMM iterations (one penalty for all
+    rows needed 94 per problem on average, with a polish after 80)."""
+    Y = _axis_problems(50, 400, 0.15, 5)
+    _, ok, iterations = BatchExact(50, 0.1, 0.02).solve_counted(Y)
+    assert ok.all()
+    assert iterations / len(Y) <= 45
