@@ -7,30 +7,39 @@ import pytest
 
 threadpoolctl = pytest.importorskip("threadpoolctl")
 
-from ltlkit.synthesis import _batch_exact  # noqa: E402
+from ltlkit.synthesis import _batch_exact, _blas  # noqa: E402
 from ltlkit.synthesis._blas import one_blas_thread  # noqa: E402
 
 
-def _blas_threads() -> list[int]:
-    return [lib["num_threads"] for lib in threadpoolctl.threadpool_info()
-            if lib["user_api"] == "blas"]
+def _blas_threads() -> dict[str, int]:
+    """Threads of every BLAS loaded in the process (other tests may have loaded several)."""
+    return {lib["filepath"]: lib["num_threads"] for lib in threadpoolctl.threadpool_info()
+            if lib["user_api"] == "blas"}
+
+
+def _numpy_blas_threads() -> set[int]:
+    """Threads of the BLAS libraries the limit is for (numpy's, found at first use)."""
+    controlled = {lib.filepath for lib in _blas._state["controller"].lib_controllers}
+    return {n for path, n in _blas_threads().items() if path in controlled}
 
 
 @pytest.fixture
 def two_blas_threads():
     """BLAS set to two threads for the test (whatever the environment asked for)."""
     with threadpoolctl.threadpool_limits(2, user_api="blas"):
-        if not _blas_threads() or max(_blas_threads()) < 2:
-            pytest.skip("this BLAS does not take two threads")
-        yield
+        with one_blas_thread():  # finds the libraries to limit
+            pass
+        if _numpy_blas_threads() != {2}:
+            pytest.skip("numpy's BLAS does not take two threads")
+        yield _blas_threads()
 
 
 def test_one_thread_inside_and_the_setting_restored(two_blas_threads):
     with one_blas_thread():
-        assert set(_blas_threads()) == {1}
-    assert set(_blas_threads()) == {2}
+        assert _numpy_blas_threads() == {1}
+    assert _blas_threads() == two_blas_threads
     with one_blas_thread(False):
-        assert set(_blas_threads()) == {2}
+        assert _blas_threads() == two_blas_threads
 
 
 def test_overlapping_users_restore_once_after_the_last(two_blas_threads):
@@ -40,15 +49,15 @@ def test_overlapping_users_restore_once_after_the_last(two_blas_threads):
     first.__enter__()
     second.__enter__()
     first.__exit__(None, None, None)
-    assert set(_blas_threads()) == {1}
+    assert _numpy_blas_threads() == {1}
     second.__exit__(None, None, None)
-    assert set(_blas_threads()) == {2}
+    assert _blas_threads() == two_blas_threads
 
 
 def test_the_limit_is_lifted_when_a_solve_raises(two_blas_threads):
     with pytest.raises(ZeroDivisionError), one_blas_thread():
         1 / 0  # noqa: B018
-    assert set(_blas_threads()) == {2}
+    assert _blas_threads() == two_blas_threads
 
 
 def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeypatch):
@@ -61,14 +70,14 @@ def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeyp
     admm = solver._admm
 
     def watched(*args):
-        during.append(set(_blas_threads()))
+        during.append(_numpy_blas_threads())
         return admm(*args)
 
     monkeypatch.setattr(solver, "_admm", watched)
     X, ok = solver.solve(Y)
     assert len(Y) >= _batch_exact.ONE_BLAS_THREAD_FROM and during and all(
         d == {1} for d in during)
-    assert set(_blas_threads()) == {2}
+    assert _blas_threads() == two_blas_threads
     during.clear()
     monkeypatch.setattr(_batch_exact, "ONE_BLAS_THREAD_FROM", len(Y) + 1)
     X2, ok2 = solver.solve(Y)
