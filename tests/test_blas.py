@@ -17,29 +17,31 @@ def _blas_threads() -> dict[str, int]:
             if lib["user_api"] == "blas"}
 
 
-def _numpy_blas_threads() -> set[int]:
-    """Threads of the BLAS libraries the limit is for (numpy's, found at first use)."""
-    controlled = {lib.filepath for lib in _blas._state["controller"].lib_controllers}
-    return {n for path, n in _blas_threads().items() if path in controlled}
+def _limited_threads(paths: set[str]) -> set[int]:
+    """Threads of the BLAS libraries at ``paths``."""
+    return {n for path, n in _blas_threads().items() if path in paths}
 
 
 @pytest.fixture
 def two_blas_threads():
-    """BLAS set to two threads for the test (whatever the environment asked for)."""
+    """The BLAS libraries the limit is for (those loaded at its first use) that take two
+    threads, set to two for the test (whatever the environment asked for): their paths."""
     with threadpoolctl.threadpool_limits(2, user_api="blas"):
         with one_blas_thread():  # finds the libraries to limit
             pass
-        if _numpy_blas_threads() != {2}:
-            pytest.skip("numpy's BLAS does not take two threads")
-        yield _blas_threads()
+        controlled = {lib.filepath for lib in _blas._state["controller"].lib_controllers}
+        paths = {path for path, n in _blas_threads().items() if path in controlled and n == 2}
+        if not paths:
+            pytest.skip("no BLAS here takes two threads")
+        yield paths
 
 
 def test_one_thread_inside_and_the_setting_restored(two_blas_threads):
     with one_blas_thread():
-        assert _numpy_blas_threads() == {1}
-    assert _blas_threads() == two_blas_threads
+        assert _limited_threads(two_blas_threads) == {1}
+    assert _limited_threads(two_blas_threads) == {2}
     with one_blas_thread(False):
-        assert _blas_threads() == two_blas_threads
+        assert _limited_threads(two_blas_threads) == {2}
 
 
 def test_overlapping_users_restore_once_after_the_last(two_blas_threads):
@@ -49,15 +51,15 @@ def test_overlapping_users_restore_once_after_the_last(two_blas_threads):
     first.__enter__()
     second.__enter__()
     first.__exit__(None, None, None)
-    assert _numpy_blas_threads() == {1}
+    assert _limited_threads(two_blas_threads) == {1}
     second.__exit__(None, None, None)
-    assert _blas_threads() == two_blas_threads
+    assert _limited_threads(two_blas_threads) == {2}
 
 
 def test_the_limit_is_lifted_when_a_solve_raises(two_blas_threads):
     with pytest.raises(ZeroDivisionError), one_blas_thread():
         1 / 0  # noqa: B018
-    assert _blas_threads() == two_blas_threads
+    assert _limited_threads(two_blas_threads) == {2}
 
 
 def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeypatch):
@@ -70,14 +72,14 @@ def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeyp
     admm = solver._admm
 
     def watched(*args):
-        during.append(_numpy_blas_threads())
+        during.append(_limited_threads(two_blas_threads))
         return admm(*args)
 
     monkeypatch.setattr(solver, "_admm", watched)
     X, ok = solver.solve(Y)
     assert len(Y) >= _batch_exact.ONE_BLAS_THREAD_FROM and during and all(
         d == {1} for d in during)
-    assert _blas_threads() == two_blas_threads
+    assert _limited_threads(two_blas_threads) == {2}
     during.clear()
     monkeypatch.setattr(_batch_exact, "ONE_BLAS_THREAD_FROM", len(Y) + 1)
     X2, ok2 = solver.solve(Y)
