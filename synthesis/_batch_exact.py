@@ -45,16 +45,18 @@ import numpy as np
 
 from ._blas import one_blas_thread
 
-__all__ = ["MAX_T", "ONE_BLAS_THREAD_FROM", "BatchExact"]
+__all__ = ["MAX_T", "ONE_BLAS_THREAD_WORK", "BatchExact"]
 
 #: longest trajectory taken (the ADMM matrix is dense, (2T, 2T))
 MAX_T = 200
 #: problems solved together (larger batches go in chunks)
 CHUNK = 2048
-#: problems from which a solve limits BLAS to one thread (:mod:`ltlkit.synthesis._blas`; below,
-#: the products are small enough for OpenBLAS to run them on one thread itself, or the solve
-#: too short to pay for importing threadpoolctl)
-ONE_BLAS_THREAD_FROM = 256
+#: a solve limits BLAS to one thread (:mod:`ltlkit.synthesis._blas`) where its ADMM product
+#: has at least this many multiply-adds (problems x m²: from 28 problems at T = 50, 2 at
+#: T = 200); OpenBLAS runs smaller products on one thread by itself (its threshold, 2^18). At
+#: load 5 on the 2-core machine, 100 and 200 axis problems at T = 50 took 4.7 and 2.7 ms
+#: per problem with OpenBLAS's two threads, 0.26 and 0.17 ms on one
+ONE_BLAS_THREAD_WORK = 2 ** 18
 _F = np.float32
 _RHO = 100.0  # a row's ADMM penalty times its norm and sqrt(||CᵀC||) (rows scaled to bounds of 1)
 _FAR = 20.0  # ... for problems with max |C y| about this; ρ grows with max |C y| / _FAR
@@ -124,11 +126,11 @@ class BatchExact:
         """As :meth:`solve`, with the ADMM iterations summed over the problems. Large batches
         go in chunks of :data:`CHUNK` problems (their arrays then stay in cache). Safe to call
         from several threads at once (the solver's state is its matrices). From
-        :data:`ONE_BLAS_THREAD_FROM` problems BLAS runs on one thread meanwhile
+        :data:`ONE_BLAS_THREAD_WORK` BLAS runs on one thread meanwhile
         (:mod:`ltlkit.synthesis._blas`)."""
         Y = np.ascontiguousarray(Y, dtype=np.float64)
         its = [0]
-        with one_blas_thread(Y.shape[0] >= ONE_BLAS_THREAD_FROM):
+        with one_blas_thread(Y.shape[0] * self.m ** 2 >= ONE_BLAS_THREAD_WORK):
             parts = [self._solve(Y[i:i + CHUNK], tol, its)
                      for i in range(0, max(Y.shape[0], 1), CHUNK)]
         if len(parts) == 1:

@@ -1,14 +1,15 @@
-"""BLAS on one thread while a large numpy solve runs (the batched exact smoother's).
+"""BLAS on one thread while a batched numpy solve runs (the exact smoother's).
 
 The batched solver's products are small (``(B, 2T) @ (2T, 2T)`` in float32, a fraction of a
 millisecond each, hundreds per solve). OpenBLAS splits each over its threads; on a machine
 whose cores are busy with other work a preempted thread keeps the others spinning at every
-product, and on the 2-core machine at load 3 a solve of 2,000 axis problems took 2-4x the CPU
-time and wall time of the same solve on one thread (``benchmarks/smooth.py``). So a large solve
-runs with numpy's BLAS limited to one thread (:func:`one_blas_thread`), through threadpoolctl,
-imported only then (a few ms). The limit is process-wide: concurrent solves count themselves in
-and the last one out restores the setting; BLAS calls of other threads meanwhile run on one
-thread too. Without threadpoolctl nothing changes.
+product: on the 2-core machine at load 3-5 a solve of 2,000 axis problems took 2-4x the CPU
+and wall time of the same solve on one thread, one of 100 problems 18x
+(``benchmarks/smooth.py --break-even``). So a solve whose products OpenBLAS would split runs
+with BLAS limited to one thread (:func:`one_blas_thread`), through threadpoolctl, imported at
+the first such solve (a few ms, once per process). The limit is process-wide: overlapping
+solves count themselves in and the last one out restores the setting; BLAS calls of other
+threads may meanwhile run on one thread too. Without threadpoolctl nothing changes.
 """
 from __future__ import annotations
 

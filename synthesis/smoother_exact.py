@@ -29,9 +29,10 @@ log = logging.getLogger(__name__)
 #: batch: loading the kernel (importing numba, reading its cache: 0.5-1 s) never pays, as the
 #: numpy path is faster per problem on large batches. Measured by
 #: ``benchmarks/smooth.py --break-even`` (T = 50, the baseline's trajectories, the 2-core
-#: machine): the loaded kernel was faster up to 800 axis problems and the numpy path from 1,200
-#: (load 1.8), faster up to 400 and from 800 in a later run (load 2.3).
-KERNEL_WARM_MAX_PROBLEMS = 1000
+#: machine): since the numpy path's penalty per row and early polishes (issue 17) the loaded
+#: kernel was faster up to 200 axis problems and the numpy path from 400 (load 5.0), faster up
+#: to 100 and from 200 in a run with BLAS on one thread throughout (load 5.0).
+KERNEL_WARM_MAX_PROBLEMS = 300
 #: what the batch solver leaves goes to the dense dual active-set method while (problems left)
 #: x T is at most this (it costs milliseconds per problem, growing fast with T), else to OSQP
 DENSE_MAX_WORK = 400

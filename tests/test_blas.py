@@ -63,8 +63,8 @@ def test_the_limit_is_lifted_when_a_solve_raises(two_blas_threads):
 
 
 def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeypatch):
-    """From ONE_BLAS_THREAD_FROM problems the solve runs under the limit (seen from inside
-    its ADMM), gives the same answer as below the threshold, and leaves BLAS as it was."""
+    """From ONE_BLAS_THREAD_WORK the solve runs under the limit (seen from inside its ADMM),
+    gives the same answer as below the threshold, and leaves BLAS as it was."""
     walks = np.cumsum(np.random.default_rng(2).normal(0, 0.15, (300, 30)), axis=1)
     Y = walks[:, 1:] - walks[:, :1]
     solver = _batch_exact.BatchExact(30, 0.1, 0.02)
@@ -77,11 +77,11 @@ def test_a_large_solve_runs_on_one_thread_and_restores(two_blas_threads, monkeyp
 
     monkeypatch.setattr(solver, "_admm", watched)
     X, ok = solver.solve(Y)
-    assert len(Y) >= _batch_exact.ONE_BLAS_THREAD_FROM and during and all(
+    assert len(Y) * solver.m ** 2 >= _batch_exact.ONE_BLAS_THREAD_WORK and during and all(
         d == {1} for d in during)
     assert _limited_threads(two_blas_threads) == {2}
     during.clear()
-    monkeypatch.setattr(_batch_exact, "ONE_BLAS_THREAD_FROM", len(Y) + 1)
+    monkeypatch.setattr(_batch_exact, "ONE_BLAS_THREAD_WORK", len(Y) * solver.m ** 2 + 1)
     X2, ok2 = solver.solve(Y)
     assert during and all(d == {2} for d in during)
     np.testing.assert_array_equal(ok, ok2)
