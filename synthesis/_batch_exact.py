@@ -80,6 +80,15 @@ def interleaved_rows(T: int, dv: float, da: float) -> np.ndarray:
     return np.ascontiguousarray(C[:, 1:])
 
 
+def _outer_rows(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """``A Bᵀ``; by einsum, not BLAS, while small (up to 2^21 multiply-adds, T = 80 for the
+    Gram): OpenBLAS splits such a product over its threads, and on busy cores waking them took
+    5-15 ms (a small job's whole budget) where einsum takes 0.2 ms at T = 50."""
+    if A.shape[0] * A.shape[1] * B.shape[0] <= 2 ** 21:
+        return np.einsum("ik,jk->ij", A, B)
+    return A @ B.T
+
+
 class BatchExact:
     """Exact solver of a batch of plain one-axis problems for a fixed ``(T, dv, da)``."""
 
@@ -87,7 +96,7 @@ class BatchExact:
         C = interleaved_rows(T, dv, da)  # (m, n)
         self.n, self.m = C.shape[1], C.shape[0]
         self.C, self.Ct = C, np.ascontiguousarray(C.T)
-        self.G = C @ C.T  # (m, m) Gram matrix of the rows
+        self.G = _outer_rows(C, C)  # (m, m) Gram matrix of the rows
         self._gb = np.zeros((self.m, 5))  # its band: _gb[j, i] = G[j, j-i]
         for i in range(5):
             self._gb[i:, i] = np.diagonal(self.G, -i)
@@ -110,7 +119,8 @@ class BatchExact:
                 M = np.linalg.inv(np.eye(self.n) + C.T @ (rho * C))  # (n, n), symmetric
                 w_y = np.ascontiguousarray((C @ M).T, dtype=_F)  # y -> C x
                 w_relax = np.ascontiguousarray(  # z - u -> the relaxed C x, see _admm
-                    _ALPHA * rho * (C @ M @ C.T) + (1 - _ALPHA) * np.eye(self.m), dtype=_F)
+                    _ALPHA * rho * _outer_rows(C @ M, C) + (1 - _ALPHA) * np.eye(self.m),
+                    dtype=_F)
             usable = np.isfinite(w_y).all() and np.isfinite(w_relax).all()
             self._mats[bucket] = (w_y, w_relax) if usable else None
         return self._mats[bucket]
