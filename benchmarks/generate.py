@@ -68,7 +68,7 @@ def _warm_up(episodes: list, bundle: object, vmax: float, amax: float, dt: float
 
 def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
         samples: int = 16, refine_steps: int = 40, vmax: float = VMAX, amax: float = AMAX,
-        dt: float = DT, split: str = "test") -> dict:
+        dt: float = DT, split: str = "test", gesture: bool = True) -> dict:
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
 
@@ -96,7 +96,7 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
         try:
             g = generate(ep.instruction, workspace=ep.workspace, start=demo[0],
                          n_samples=samples, vmax=vmax, amax=amax, dt=dt, model=bundle,
-                         refine_steps=refine_steps)
+                         refine_steps=refine_steps, gesture=ep.gesture if gesture else None)
         except (InfeasibleError, FormulaError, GroundingError) as exc:
             # no trajectory, a formula naming a proposition this layout lacks, or (a layout
             # without the kitchen's vocabulary) an instruction translate cannot ground
@@ -159,7 +159,7 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     print(f"seconds per certified trajectory: {per:.3f} (median call "
           f"{statistics.median(seconds) if seconds else float('nan'):.3f})")
     return {"benchmark": "generate", "model": str(model), "split": split, "episodes": n_ep,
-            "samples": samples, "refine_steps": refine_steps,
+            "samples": samples, "refine_steps": refine_steps, "gesture": gesture,
             "vmax": vmax, "amax": amax, "dt": dt, "sources": dict(sources),
             "raw_satisfied_pct": round(100 * raw / max(drawn, 1), 1),
             "smoothed_satisfied_pct": round(100 * smoothed / max(drawn, 1), 1),
@@ -177,6 +177,44 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             "load_average": round(os.getloadavg()[0], 2)}
 
 
+def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
+             split: str = "test") -> dict:
+    """``--formula-only``: the instruction path alone (``generate``'s own routing,
+    ``_formula_for``) on every episode of the split, from the text alone and from the text
+    with the episode's gesture: formula correct (Spot equivalence with the gold formula), per
+    kind of reference ("" names its object; "deictic" points; "scene" says "the other")."""
+    from ltlkit.generation import _formula_for
+    from ltlkit.neural.bundle import ModelBundle
+
+    opened = ModelBundle.open(ltl) if ltl else None
+    bundle = ModelBundle(None, opened.translator) if opened is not None else None
+    episodes = _episodes(model, n_episodes, split)
+    kinds = sorted({ep.referential for ep in episodes})
+    out: dict = {"benchmark": "generate-formulas", "model": str(model), "split": split,
+                 "episodes": len(episodes), "by_kind_n": {k: sum(ep.referential == k
+                                                             for ep in episodes) for k in kinds}}
+    t0 = time.perf_counter()
+    for mode in ("text", "text+gesture"):
+        hit: Counter[str] = Counter()
+        for ep in episodes:
+            g = ep.gesture if mode == "text+gesture" else None
+            try:
+                spec = _formula_for(ep.instruction, None, bundle, ep.workspace, gesture=g)[0]
+            except FormulaError:
+                continue  # a proposition the layout lacks: not the gold formula
+            hit[ep.referential] += spec.equivalent(ep.formula, semantics="finite")
+        total = sum(hit.values())
+        out[mode] = {"formula_correct_pct": round(100 * total / len(episodes), 1),
+                     "by_kind_pct": {k: round(100 * hit[k] / out["by_kind_n"][k], 1)
+                                     for k in kinds}}
+        shown = ", ".join(f"{k or 'named'} {hit[k]}/{out['by_kind_n'][k]}" for k in kinds)
+        print(f"{mode:<13} formula correct {total}/{len(episodes)} = "
+              f"{100 * total / len(episodes):.1f}% ({shown})")
+    out["seconds"] = round(time.perf_counter() - t0, 1)
+    out["load_average"] = round(os.getloadavg()[0], 2)
+    return out
+
+
 if __name__ == "__main__":
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--model", required=True, help="a trained gan or staged run folder")
@@ -189,6 +227,14 @@ if __name__ == "__main__":
     p.add_argument("--dt", type=float, default=DT)
     p.add_argument("--split", choices=("val", "test"), default="test",
                    help="val for choices (tuning), test once at the end (default)")
+    p.add_argument("--no-gesture", action="store_true",
+                   help="classify from the text alone (the comparison row)")
+    p.add_argument("--formula-only", action="store_true",
+                   help="only the instruction path, every episode of the split, text alone "
+                   "and text with gesture")
     a = p.parse_args()
-    print(json.dumps(run(a.model, a.ltl, a.episodes, a.samples, a.refine_steps, a.vmax,
-                         a.amax, a.dt, a.split)))
+    if a.formula_only:
+        print(json.dumps(formulas(a.model, a.ltl, a.episodes, a.split)))
+    else:
+        print(json.dumps(run(a.model, a.ltl, a.episodes, a.samples, a.refine_steps, a.vmax,
+                             a.amax, a.dt, a.split, not a.no_gesture)))

@@ -109,7 +109,8 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
              n_samples: int = 16, vmax: float = 1.0, amax: float = 4.0, dt: float = 0.1,
              semantics: Semantics = "finite", model: Any = None,
              horizon: int = 50, refine_steps: int = 40, session: Any = None,
-             start_ms: float | None = None, seed: int | None = None) -> Generation:
+             start_ms: float | None = None, seed: int | None = None,
+             gesture: Any = None) -> Generation:
     """Generate a trajectory that provably satisfies the instruction's (or given) formula.
 
     ``model`` is a trained run directory (``ltlkit train``), an object with
@@ -127,6 +128,12 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     kept only when it is that task's template (else the task's template is used, source
     "session").
 
+    ``gesture`` (pose keypoints ``(F, 18, 3)``: x, y in workspace coordinates and a
+    confidence, OpenPose COCO-18 order, as seen from above) tells what a deictic instruction
+    means: "dice this one here" pointing at the onion is CuttingOnion
+    (:mod:`ltlkit.neural.pointing`). It is read for kitchen-task instructions; a formula or a
+    translated instruction ignores it. Bad keypoints raise :class:`~ltlkit.errors.DataError`.
+
     ``seed`` seeds the generator's noise (a model whose ``sample`` takes ``seed=``): the same
     seed gives the same samples, and so the same result (None: torch's global stream).
     """
@@ -142,6 +149,10 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
                              or not 0 <= seed < 2**63):
         raise ConfigError(f"seed must be an integer in [0, 2**63), got {seed!r}")
+    if gesture is not None:
+        from ltlkit.neural.pointing import check_gesture
+
+        gesture = check_gesture(gesture)
     timings: dict[str, float] = {}
     counts = {"samples": 0, "satisfied_raw": 0, "satisfied_smoothed": 0, "repair_tries": 0}
     reasons: list[str] = []
@@ -149,7 +160,7 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
     t0 = time.perf_counter()
     bundle = _resolve_model(model)
     spec, task, formula_source = _formula_for(instruction, formula, bundle, ws, session,
-                                              start_ms)
+                                              start_ms, gesture)
     timings["formula"] = time.perf_counter() - t0
     job = _Job(spec, ws, vmax, amax, dt, semantics)
 
@@ -231,7 +242,7 @@ def _resolve_model(model: Any) -> Any:
 
 
 def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspace,
-                 session: Any = None, start_ms: float | None = None
+                 session: Any = None, start_ms: float | None = None, gesture: Any = None
                  ) -> tuple[Formula, str | None, str]:
     if formula is not None:
         spec = Formula.coerce(formula)
@@ -247,7 +258,8 @@ def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspa
         source, task = "translate", _task_of(spec)
     else:
         assert instruction is not None
-        spec, task, source = _formula_from_instruction(instruction, bundle, session, start_ms)
+        spec, task, source = _formula_from_instruction(instruction, bundle, session, start_ms,
+                                                       gesture, ws)
     unknown = sorted(set(spec.aps) - set(ws.aps))
     if unknown:
         raise FormulaError(f"formula {spec} uses propositions that workspace {ws.name!r} "
@@ -274,20 +286,24 @@ def _task_of(spec: Formula) -> str | None:
 
 
 def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
-                              start_ms: float | None = None
+                              start_ms: float | None = None, gesture: Any = None,
+                              ws: Workspace | None = None
                               ) -> tuple[Formula, str | None, str]:
-    """Task and formula by the zero-shot classifier; the decoder's formula when it has one.
-    With a ``session``, the task is read in that context and a decoder formula that is not
-    this task's template gives way to the template."""
+    """Task and formula by the zero-shot classifier (with the pointing ``gesture`` in ``ws``
+    when given); the decoder's formula when it has one. With a ``session``, the task is read
+    in that context and a decoder formula that is not this task's template gives way to the
+    template."""
     from ltlkit.neural.bundle import shared_embedder
     from ltlkit.neural.intent import IntentClassifier
 
+    pointing = {} if gesture is None else {"gestures": [gesture], "workspace": ws}
     if session is None:
-        intent = IntentClassifier(embedder=shared_embedder()).predict([text])[0]
+        intent = IntentClassifier(embedder=shared_embedder()).predict([text], **pointing)[0]
     else:
         clf = IntentClassifier.for_sessions(shared_embedder())
         intent = clf.predict([text], session,
-                             start_ms=None if start_ms is None else [start_ms])[0]
+                             start_ms=None if start_ms is None else [start_ms],
+                             **pointing)[0]
     translate = getattr(bundle, "translate", None)
     decoded = translate([text]) if translate is not None else None
     if decoded:

@@ -48,6 +48,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.neural.data.robot_events import RobotAction
     from ltlkit.neural.data.sample import Sample
+    from ltlkit.workspace import Workspace
 
 __all__ = ["Intent", "IntentClassifier", "IntentReport", "SessionContext", "evaluate_intent"]
 
@@ -83,7 +84,8 @@ class Intent:
     action: str
     object: str
     formula: Formula  # the task's LTL template
-    score: float  # cosine similarity (no context) or posterior probability (session)
+    score: float  # cosine similarity (no context; plus T * pointing factor with a gesture)
+    # or posterior probability (session)
     mode: Literal["zero-shot", "session"]
     scores: np.ndarray = field(repr=False)  # (28,) per-task score, storyline order
 
@@ -172,7 +174,9 @@ class IntentClassifier:
 
     def predict(self, texts: Sequence[str] | str,
                 context: SessionContext | Literal["session"] | None = None, *,
-                start_ms: Sequence[float] | None = None) -> list[Intent]:
+                start_ms: Sequence[float] | None = None,
+                gestures: Sequence[np.ndarray | None] | None = None,
+                workspace: Workspace | Sequence[Workspace] | None = None) -> list[Intent]:
         """One :class:`Intent` per text.
 
         ``context=None``: each text on its own. A :class:`SessionContext` (or "session" for
@@ -181,11 +185,20 @@ class IntentClassifier:
         enables the task durations (``duration_s``) and lets each text read only the robot
         actions of ``context.robot`` completed by its start; without it, the robot actions
         given are taken as completed before the first text.
+
+        ``gestures`` (one per text, each ``(F, 18, 3)`` keypoints or None) resolve what the
+        speaker points at in ``workspace`` (one, or one per text; default the kitchen): each
+        task's text likelihood is multiplied by :func:`~ltlkit.neural.pointing.task_log_factors`
+        of its object, so "dice this one here" pointing at the onion is CuttingOnion. The
+        scores are then ``cosine + T * factor`` (``T`` the temperature), whose softmax over
+        ``T`` is the product of the two likelihoods.
         """
         items = [texts] if isinstance(texts, str) else list(texts)
         if start_ms is not None and len(start_ms) != len(items):
             raise ConfigError(f"predict: {len(start_ms)} start_ms for {len(items)} texts")
         sims = self.similarities(items)  # (N, K)
+        if gestures is not None:
+            sims = sims + self.temperature * self._pointing(gestures, workspace, len(items))
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
@@ -236,6 +249,28 @@ class IntentClassifier:
         context = SessionContext(participant=events.participant, robot=tuple(actions))
         preds = self.predict(texts, context, start_ms=[s for _, s, _, _ in events.speech])
         return {uid: p for (uid, _, _, _), p in zip(events.speech, preds, strict=True)}
+
+    @staticmethod
+    def _pointing(gestures: Sequence[np.ndarray | None],
+                  workspace: Workspace | Sequence[Workspace] | None, n: int) -> np.ndarray:
+        """The pointing factors ``(N, K)`` of :meth:`predict` (zeros for a None gesture)."""
+        from ltlkit.neural.pointing import check_gesture, task_log_factors
+        from ltlkit.workspace import Workspace
+
+        if len(gestures) != n:
+            raise ConfigError(f"predict: {len(gestures)} gestures for {n} texts")
+        if workspace is None or isinstance(workspace, Workspace):
+            spaces = [workspace or Workspace.kitchen()] * n
+        else:
+            spaces = list(workspace)
+            if len(spaces) != n:
+                raise ConfigError(f"predict: {len(spaces)} workspaces for {n} texts")
+        objects = [t.object for t in TASKS]
+        out = np.zeros((n, len(TASKS)), dtype=np.float32)
+        for i, (g, ws) in enumerate(zip(gestures, spaces, strict=True)):
+            if g is not None:
+                out[i] = task_log_factors(check_gesture(g, f"gestures[{i}]"), ws, objects)
+        return out
 
     def _start(self) -> np.ndarray:
         """The prior of a session's first utterance when nothing is known before it."""

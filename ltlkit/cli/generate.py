@@ -33,7 +33,7 @@ from ltlkit.errors import ConfigError, InfeasibleError
 if TYPE_CHECKING:
     from ltlkit.generation import Generation
 
-__all__ = ["register", "run", "source_text", "summary"]
+__all__ = ["read_gesture", "register", "run", "source_text", "summary"]
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -50,6 +50,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=16, help="generator samples (default 16)")
     p.add_argument("--refine-steps", type=int, default=40,
                    help="guided-refinement gradient steps per sample (default 40; 0: off)")
+    p.add_argument("--gesture", metavar="KEYPOINTS.npy|.json",
+                   help="the speaker's pose keypoints (frames, 18, 3): x, y in workspace "
+                   "coordinates and a confidence, OpenPose COCO-18 order; what they point at "
+                   "is what 'this one' means")
     p.add_argument("--model", help="a trained run directory (default: the cached demo run)")
     p.add_argument("--out", help="where to write the trajectory (csv/npz/json; not with "
                    "--batch)")
@@ -86,14 +90,16 @@ def run(args: argparse.Namespace) -> int:
                   Output("--plot", args.plot, plot_suffixes() if args.plot else ()),
                   Output("--certificate", args.certificate),
                   inputs=[workspace_input(args.workspace), formula_input("--formula", args.formula),
-                          Input("--model", args.model, folder=True)])
+                          Input("--model", args.model, folder=True),
+                          Input("--gesture", args.gesture)])
     formula = None if args.formula is None else read_formula(args.formula)
+    gesture = None if args.gesture is None else read_gesture(args.gesture)
     try:
         result = generate(args.instruction, formula=formula, workspace=args.workspace,
                           start=start_point(args.start), n_samples=args.samples,
                           vmax=args.vmax, amax=args.amax, dt=args.dt,
                           semantics=args.semantics, model=args.model,
-                          refine_steps=args.refine_steps, seed=args.seed)
+                          refine_steps=args.refine_steps, seed=args.seed, gesture=gesture)
     except InfeasibleError as exc:
         print(f"ltlkit: no verified trajectory: {exc}", file=sys.stderr)
         return 1
@@ -109,6 +115,27 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def read_gesture(path: str) -> object:
+    """Keypoints from ``path``: a ``.npy`` array (never unpickled) or a ``.json`` list of
+    frames; :class:`~ltlkit.errors.DataError` naming the file for anything else or a bad
+    shape (checked by :func:`ltlkit.neural.pointing.check_gesture`)."""
+    import numpy as np
+
+    from ltlkit.errors import DataError
+    from ltlkit.neural.pointing import check_gesture
+
+    where = Path(path)
+    if where.suffix not in (".npy", ".json"):
+        raise DataError(f"{path}: --gesture takes a .npy or .json file, got "
+                        f"{where.suffix or 'no suffix'!r}")
+    try:
+        value: object = (np.load(where, allow_pickle=False) if where.suffix == ".npy"
+                         else json.loads(where.read_text(encoding="utf-8")))
+    except (OSError, ValueError) as exc:  # unreadable, pickled, or not JSON
+        raise DataError(f"{path}: cannot read keypoints: {exc}") from None
+    return check_gesture(value, field=path)
+
+
 def _run_batch(args: argparse.Namespace) -> int:
     """``--batch FILE`` through :func:`ltlkit.generate_many`: rows to the report (or stdout),
     then the summary."""
@@ -117,9 +144,10 @@ def _run_batch(args: argparse.Namespace) -> int:
 
     if args.instruction is not None or args.formula is not None:
         raise ConfigError("give either --batch FILE or an INSTRUCTION / --formula, not both")
-    if args.out or args.plot or args.certificate:
-        raise ConfigError("--out, --plot and --certificate go with one instruction; with "
-                          "--batch the rows (points and certificate) go to --report")
+    if args.out or args.plot or args.certificate or args.gesture:
+        raise ConfigError("--out, --plot, --certificate and --gesture go with one "
+                          "instruction; with --batch the rows (points and certificate) go to "
+                          "--report")
     if args.address and args.engine != "ray":
         raise ConfigError("--address goes with --engine ray")
     check_outputs(Output("--report", args.report, (".jsonl", ".csv")),
