@@ -296,14 +296,16 @@ def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
     from ltlkit.neural.bundle import shared_embedder
     from ltlkit.neural.intent import IntentClassifier
 
-    pointing = {} if gesture is None else {"gestures": [gesture], "workspace": ws}
+    # the layout rules out tasks it lacks a proposition of; the gesture names the object
+    seen: dict[str, Any] = {"workspace": ws} if gesture is None else {
+        "gestures": [gesture], "workspace": ws}
     if session is None:
-        intent = IntentClassifier(embedder=shared_embedder()).predict([text], **pointing)[0]
+        intent = IntentClassifier(embedder=shared_embedder()).predict([text], **seen)[0]
     else:
         clf = IntentClassifier.for_sessions(shared_embedder())
         intent = clf.predict([text], session,
                              start_ms=None if start_ms is None else [start_ms],
-                             **pointing)[0]
+                             **seen)[0]
     translate = getattr(bundle, "translate", None)
     decoded = translate([text]) if translate is not None else None
     if decoded:

@@ -191,7 +191,9 @@ class IntentClassifier:
         task's text likelihood is multiplied by :func:`~ltlkit.neural.pointing.task_log_factors`
         of its object, so "dice this one here" pointing at the onion is CuttingOnion. The
         scores are then ``cosine + T * factor`` (``T`` the temperature), whose softmax over
-        ``T`` is the product of the two likelihoods.
+        ``T`` is the product of the two likelihoods. A ``workspace`` also rules out (score
+        ``-inf``) the tasks whose template names a proposition it lacks, unless it lacks one
+        of every task's.
         """
         items = [texts] if isinstance(texts, str) else list(texts)
         if start_ms is not None and len(start_ms) != len(items):
@@ -199,6 +201,8 @@ class IntentClassifier:
         sims = self.similarities(items)  # (N, K)
         if gestures is not None:
             sims = sims + self.temperature * self._pointing(gestures, workspace, len(items))
+        if workspace is not None:
+            sims = sims + self._feasible(workspace, len(items))
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
@@ -270,6 +274,23 @@ class IntentClassifier:
         for i, (g, ws) in enumerate(zip(gestures, spaces, strict=True)):
             if g is not None:
                 out[i] = task_log_factors(check_gesture(g, f"gestures[{i}]"), ws, objects)
+        return out
+
+    @staticmethod
+    def _feasible(workspace: Workspace | Sequence[Workspace], n: int) -> np.ndarray:
+        """``(N, K)``: 0 for a task whose template's propositions the text's workspace has,
+        ``-inf`` for the others (all 0 where no task is possible there)."""
+        from ltlkit.workspace import Workspace
+
+        spaces = [workspace] * n if isinstance(workspace, Workspace) else list(workspace)
+        if len(spaces) != n:
+            raise ConfigError(f"predict: {len(spaces)} workspaces for {n} texts")
+        out = np.zeros((n, len(TASKS)), dtype=np.float32)
+        for i, ws in enumerate(spaces):
+            have = set(ws.aps)
+            ok = np.array([set(t.formula.aps) <= have for t in TASKS])
+            if ok.any():
+                out[i, ~ok] = -np.inf
         return out
 
     def _start(self) -> np.ndarray:

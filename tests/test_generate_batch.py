@@ -127,7 +127,8 @@ def test_cli_batch_rows_summary_and_exit_codes(tmp_path, capsys):
 
 
 @pytest.mark.parametrize("extra, message", [
-    (["--out", "{tmp}/t.csv"], "--out, --plot and --certificate go with one instruction"),
+    (["--out", "{tmp}/t.csv"], "--out, --plot, --certificate and --gesture go with one"),
+    (["--gesture", "{tmp}/g.npy"], "--gesture go with one instruction"),
     (["--formula", "F bowl"], "not both"),
     (["--address", "127.0.0.1:1"], "--address goes with --engine ray"),
     (["--report", "{tmp}/r.txt"], "r.txt"),

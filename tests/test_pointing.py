@@ -161,3 +161,22 @@ def test_cli_generate_takes_the_gesture_from_npy_or_json(classifier, tmp_path, c
                      "--out", str(tmp_path / "x.csv")]) == 2
         assert message in capsys.readouterr().err
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_the_layout_rules_out_tasks_it_lacks_a_proposition_of(classifier):
+    doc = KITCHEN.to_dict()
+    doc["regions"] = [r for r in doc["regions"] if r["name"] != "pan"]
+    no_pan = Workspace.from_dict(doc)
+    text = "stir the pan"
+    (full,) = classifier.predict([text], workspace=KITCHEN)
+    (alone,) = classifier.predict([text])
+    (lacking,) = classifier.predict([text], workspace=no_pan)
+    assert full.task == alone.task == "StirringPan"
+    np.testing.assert_allclose(full.scores, alone.scores, rtol=1e-5, atol=1e-6)
+    assert "pan" not in task(lacking.task).formula.aps
+    ruled_out = [t.label for t, s in zip(TASKS, lacking.scores, strict=True) if np.isinf(s)]
+    assert ruled_out == [t.label for t in TASKS if "pan" in t.formula.aps]
+    # a layout with none of the tasks' propositions rules nothing out
+    empty = Workspace.from_dict({**doc, "regions": [doc["regions"][0]]})
+    (nothing,) = classifier.predict([text], workspace=empty)
+    assert nothing.task == "StirringPan"
