@@ -79,6 +79,7 @@ def _clear_caches() -> None:
 
     automata._finite_dfa.cache_clear()
     automata.compile_tables.cache_clear()
+    automata._facts.cache_clear()
     automata._finite_automaton.cache_clear()
     monitor._compile.cache_clear()
     monitor._kernel_tables.cache_clear()

@@ -28,6 +28,7 @@ from ltlkit._spot import automata, dense, tables
 
 def _clear() -> None:
     automata.compile_tables.cache_clear()
+    automata._facts.cache_clear()
     automata._finite_automaton.cache_clear()
     automata._finite_dfa.cache_clear()
     monitor_module._compile.cache_clear()

@@ -69,17 +69,20 @@ class Run:
 
     Letters are read two at a time through a composed table ``(C*C, n)`` when it is small, so
     the loop makes T/2 table gathers (time-major, contiguous rows); :meth:`after` recovers the
-    state after any number of letters with at most one more gather.
+    state after any number of letters with at most one more gather. With ``open_ (n,)`` bool,
+    the undecided states, the walk stops early once every trace is decided (see
+    :func:`_gather_run`: the stored states past that point have the true states' status).
     """
 
     def __init__(self, dst: np.ndarray, initial: int, *, cls: np.ndarray | None = None,
-                 pairs: np.ndarray | None = None, bits: int = 0) -> None:
+                 pairs: np.ndarray | None = None, bits: int = 0,
+                 open_: np.ndarray | None = None) -> None:
         C, n = dst.shape
         self.dst, self.cls, self.pairs, self.bits = dst, cls, pairs, bits
         if pairs is not None:
             self.B, self.T = pairs.shape[0], 2 * pairs.shape[1]
             self.block = 2
-            self.states = _gather_run(_pair_table(dst), pairs, initial)
+            self.states = _gather_run(_pair_table(dst), pairs, initial, open_)
             return
         assert cls is not None
         self.B, self.T = cls.shape
@@ -87,9 +90,9 @@ class Run:
         if self.block == 2:
             T = self.T
             pairs = cls[:, 0:T - 1:2] + cls[:, 1:T:2].astype(np.intp) * C  # (B, T//2)
-            self.states = _gather_run(_pair_table(dst), pairs, initial)
+            self.states = _gather_run(_pair_table(dst), pairs, initial, open_)
         else:
-            self.states = _gather_run(dst, cls, initial)                  # (T+1, B)
+            self.states = _gather_run(dst, cls, initial, open_)           # (T+1, B)
 
     def letter(self, t: np.ndarray) -> np.ndarray:
         """Class ``(B,)`` of letter ``t (B,)`` of each trace."""
@@ -138,11 +141,20 @@ class Run:
 def _pair_table(dst: np.ndarray) -> np.ndarray:
     """``(C*C, n)``: row ``c1 + C*c2`` reads letter c1 then c2."""
     C, n = dst.shape
-    return dst[np.arange(C)[:, None, None], dst[None, :, :]].reshape(C * C, n)  # (c2, c1, n)
+    offsets = (np.arange(C) * n)[:, None, None]                         # (c2, 1, 1)
+    return dst.ravel().take(dst[None, :, :] + offsets).reshape(C * C, n)  # (c2, c1, n)
 
 
-def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
-    """States ``(T+1, B)`` reading classes ``cls (B, T)`` through ``table (C, n)``."""
+def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int,
+                open_: np.ndarray | None = None) -> np.ndarray:
+    """States ``(T+1, B)`` reading classes ``cls (B, T)`` through ``table (C, n)``.
+
+    With ``open_ (n,)`` bool (the undecided states: the others are dead or accepting-forever,
+    and every successor of such a state is one of the same status) the walk stops once no
+    trace is in an undecided state, checked after 1, 2, 4, 8, ... letters, and the states
+    after that are given as those where it stopped: a state of the same status as the true
+    one, which is all that verdicts and deciding steps read beyond the deciding step.
+    """
     B, T = cls.shape
     n = table.shape[1]
     flat = table.ravel().astype(np.int32)                                # (C * n,)
@@ -151,11 +163,19 @@ def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
     run = np.empty((T + 1, B), dtype=np.int32)
     run[0] = initial
     index = np.empty(B, dtype=np.intp)
-    rows, steps = list(run), list(offsets)  # row views made once, not per step
     add, take = np.add, flat.take
+    check = 0 if open_ is None else 1   # letters read at the next check (0: never)
+    is_open = np.zeros(1, dtype=bool) if open_ is None else open_
+    row = run[0]
     for t in range(T):
-        add(steps[t], rows[t], out=index)
-        take(index, out=rows[t + 1])
+        add(offsets[t], row, out=index)
+        row = run[t + 1]
+        take(index, out=row)
+        if t + 1 == check:
+            if not is_open.take(row).any():  # every trace decided: nothing changes
+                run[t + 2:] = row
+                break
+            check *= 2
     return run
 
 

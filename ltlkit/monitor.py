@@ -333,10 +333,11 @@ class Monitor:
             # two letters = 2k contiguous bytes = one pair code, read straight from memory
             pairs = letter_codes(vals.reshape(B, T // 2, 2 * k))          # (B, T/2)
             dst = dst2
-            run = Run(dst, self.initial, pairs=pairs, bits=k)
+            run = Run(dst, self.initial, pairs=pairs, bits=k,
+                      open_=self._tables.undecided)
         else:
             cls, dst, color = self._classify(vals)                        # cls (B, T)
-            run = Run(dst, self.initial, cls=cls)
+            run = Run(dst, self.initial, cls=cls, open_=self._tables.undecided)
         final = run.after(lens)                                           # (B,)
         t = self._tables
         if self.semantics == "finite":

@@ -88,7 +88,16 @@ def parse(text: str) -> spot.formula:
 
 def formula_aps(text: str) -> tuple[str, ...]:
     """The atomic propositions of a formula, sorted."""
-    return tuple(sorted(ap.ap_name() for ap in spot.atomic_prop_collect(parse(text))))
+    return _facts(text)[0]
+
+
+@functools.lru_cache(maxsize=1024)
+def _facts(text: str) -> tuple[tuple[str, ...], int]:
+    """The sorted propositions of ``text`` and its Spot length (nodes), from one parse: plain
+    values, so caching them shares no Spot object (see :func:`parse`)."""
+    formula = parse(text)
+    aps = tuple(sorted(ap.ap_name() for ap in spot.atomic_prop_collect(formula)))
+    return aps, int(spot.length(formula))
 
 
 @functools.lru_cache(maxsize=1024)
@@ -229,7 +238,7 @@ def compile_tables(text: str, kind: TableKind, time_limit: float = TIME_LIMIT) -
     exceeds :data:`MAX_STATES`.
     """
     if kind == "finite":
-        if spot.length(parse(text)) <= IN_PROCESS_LENGTH:  # as _limited would: in-process
+        if _facts(text)[1] <= IN_PROCESS_LENGTH:  # as _limited would: in-process
             dfa, merged = _finite_dfa(text)
             tables = export_finite(dfa, text, None if merged else bfs_ids(dfa))
             return tables if tables is not None else export(_bfs_numbered(dfa), text, kind)
@@ -251,7 +260,7 @@ def _limited(work: Callable[[str], spot.twa_graph], text: str,
     :data:`IN_PROCESS_LENGTH` nodes, which Spot translates in milliseconds, run in-process:
     the fork would cost more than the translation.
     """
-    if spot.length(parse(text)) <= IN_PROCESS_LENGTH:
+    if _facts(text)[1] <= IN_PROCESS_LENGTH:
         return work(text)
     hoa = run_limited(lambda: str(work(text).to_str("hoa")).encode(), f"translate {text}",
                       time_limit)

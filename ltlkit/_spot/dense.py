@@ -22,7 +22,7 @@ import re
 import numpy as np
 import spot
 
-from ltlkit._spot.tables import Tables, can_reach
+from ltlkit._spot.tables import Tables
 
 __all__ = ["DENSE_APS", "DENSE_CELLS", "bfs_ids", "export_finite"]
 
@@ -73,28 +73,57 @@ def export_finite(aut: spot.twa_graph, text: str, new_id: list[int] | None) -> T
     parsed = _parse_implicit(str(full.to_str("hoa", "i")), n_total, letters)
     if parsed is None:
         return None
-    flat, marked, names = parsed                        # n_total * 2^m successors
-    succ = [set(flat[i:i + letters]) for i in range(0, n_total * letters, letters)]
+    flat, marked, names = parsed                        # (n_total, 2^m) successors
+    rows = flat.tolist()
+    succ = [set(row) for row in rows]
     init = aut.get_init_state_number()
     ids = _bfs_from_rows(succ, init, n) if new_id is None else new_id + [n] * (not complete)
     ids_a = np.array(ids, dtype=np.int64)                                # old -> new
     dst = np.empty((n_total, letters), dtype=np.int64)
-    dst[ids_a] = ids_a[np.array(flat, dtype=np.int64).reshape(n_total, letters)]
+    dst[ids_a] = ids_a[flat]
     state_flags = np.empty((3, n_total), dtype=bool)                     # accepting, dead, good
-    accepting = np.array(marked, dtype=bool)
-    state_flags[:, ids_a] = [accepting, ~can_reach(succ, accepting),     # dead: no accepting
-                             ~can_reach(succ, ~accepting)]               # good: no rejecting
+    state_flags[0, ids_a] = marked
+    state_flags[1:, ids_a] = _dead_good(succ, marked)                    # dead: no accepting
     aps, dst = _sorted_aps(dst, names)                                   # (n_total, 2^m)
     sink = n if not complete else -1
     color = (dst == sink).astype(np.int64) if sink >= 0 else np.zeros_like(dst)
     var, low, high, roots = _minterms(len(aps))
     return Tables(kind="finite", formula=text, aps=aps, initial=ids[init],
                   node_var=var, node_low=low, node_high=high, guard_root=roots,
-                  edge_guard=np.repeat(np.arange(dst.shape[1])[None, :], n_total, axis=0),
-                  edge_dst=dst, edge_color=color, sink=sink, accepting=state_flags[0],
-                  dead=state_flags[1], good=state_flags[2],
-                  letter_dst=np.ascontiguousarray(dst.T),
+                  edge_guard=_letter_guards(n_total, letters), edge_dst=dst, edge_color=color,
+                  sink=sink, accepting=state_flags[0], dead=state_flags[1],
+                  good=state_flags[2], letter_dst=np.ascontiguousarray(dst.T),
                   letter_color=np.ascontiguousarray(color.T))
+
+
+def _dead_good(succ: list[set[int]], accepting: list[bool]) -> tuple[list[bool], list[bool]]:
+    """Per state: no accepting state is reachable (dead), no rejecting one is (good); one
+    reverse search from each side over the successor sets (as :func:`can_reach`)."""
+    pred: list[list[int]] = [[] for _ in succ]
+    for s, row in enumerate(succ):
+        for d in row:
+            pred[d].append(s)
+
+    def unreachable(side: bool) -> list[bool]:
+        stack = [s for s, a in enumerate(accepting) if a == side]
+        out = [a != side for a in accepting]
+        while stack:
+            for p in pred[stack.pop()]:
+                if out[p]:
+                    out[p] = False
+                    stack.append(p)
+        return out
+
+    return unreachable(True), unreachable(False)
+
+
+@functools.lru_cache(maxsize=64)
+def _letter_guards(n: int, letters: int) -> np.ndarray:
+    """``(n, letters)``: edge ``l`` of every state carries minterm guard ``l`` (shared,
+    read-only)."""
+    out = np.repeat(np.arange(letters)[None, :], n, axis=0)
+    out.flags.writeable = False
+    return out
 
 
 def _bfs_from_rows(succ: list[set[int]], init: int, n: int) -> list[int]:
@@ -114,9 +143,9 @@ def _bfs_from_rows(succ: list[set[int]], init: int, n: int) -> list[int]:
 
 
 def _parse_implicit(hoa: str, n: int,
-                    letters: int) -> tuple[list[int], list[bool], list[str]] | None:
-    """The successors (``n * letters``, state-major), state marks and propositions in the HOA's
-    numbering (bit i of a letter = proposition i; not always ``aut.ap()``'s order) of Spot's
+                    letters: int) -> tuple[np.ndarray, list[bool], list[str]] | None:
+    """The successors ``(n, letters)``, state marks and propositions in the HOA's numbering
+    (bit i of a letter = proposition i; not always ``aut.ap()``'s order) of Spot's
     implicit-label HOA for a complete deterministic automaton with state-based Büchi marks
     (one ``State:`` line and one line of successors per state); None for any other form."""
     head, sep, body = hoa.partition("--BODY--\n")
@@ -124,7 +153,8 @@ def _parse_implicit(hoa: str, n: int,
     if not sep or "implicit-labels" not in head or not (everything
                                                        or "Acceptance: 1 Inf(0)" in head):
         return None
-    ap_line = next((line for line in head.splitlines() if line.startswith("AP: ")), "AP: 0")
+    at = head.find("\nAP: ")
+    ap_line = head[at + 1:head.index("\n", at + 1)] if at >= 0 else "AP: 0"
     names = (ap_line.split('"')[1::2] if "\\" not in ap_line
              else [_unquote(q) for q in _QUOTED.findall(ap_line)])
     lines = body.split("\n")
@@ -135,12 +165,12 @@ def _parse_implicit(hoa: str, n: int,
     if any(h != f"State: {s}" and h != f"State: {s} {{0}}" for s, h in enumerate(heads)):
         return None
     try:
-        flat = list(map(int, " ".join(lines[1:2 * n:2]).split()))
+        flat = np.fromstring(" ".join(lines[1:2 * n:2]), dtype=np.int64, sep=" ")
     except ValueError:  # marks on transitions
         return None
-    if len(flat) != n * letters:
+    if flat.shape[0] != n * letters or (n and (flat.min() < 0 or flat.max() >= n)):
         return None
-    return flat, [everything or h.endswith("}") for h in heads], names
+    return flat.reshape(n, letters), [everything or h.endswith("}") for h in heads], names
 
 
 _QUOTED = re.compile(r'"((?:[^"\\]|\\.)*)"')
@@ -157,10 +187,18 @@ def _sorted_aps(dst: np.ndarray, names: list[str]) -> tuple[tuple[str, ...], np.
     aps = tuple(sorted(names))
     if list(aps) == names:
         return aps, dst
-    old_bit = np.array([names.index(a) for a in aps], dtype=np.int64)   # new bit j -> old
-    m = len(aps)
+    return aps, dst[:, _letter_order(tuple(names.index(a) for a in aps))]
+
+
+@functools.lru_cache(maxsize=1024)
+def _letter_order(old_bit: tuple[int, ...]) -> np.ndarray:
+    """``(2^m,)``: the old code of each new letter code, new bit j being old bit
+    ``old_bit[j]`` (shared, read-only)."""
+    m = len(old_bit)
     new = (np.arange(1 << m)[:, None] >> np.arange(m)) & 1               # (2^m, m)
-    return aps, dst[:, new @ (1 << old_bit)]
+    out = new @ (1 << np.array(old_bit, dtype=np.int64))
+    out.flags.writeable = False
+    return out
 
 
 @functools.lru_cache(maxsize=DENSE_APS + 1)

@@ -58,6 +58,11 @@ class Tables:
         return np.where(self.good, 1, np.where(self.dead, -1, 0)).astype(np.int8)
 
     @functools.cached_property
+    def undecided(self) -> np.ndarray:
+        """(n,) bool: the states of status 0 (neither dead nor accepting-forever)."""
+        return self.status == 0
+
+    @functools.cached_property
     def n_open(self) -> int:
         """When the undecided states are exactly ``0 .. n_open-1`` (as in many small
         automata), their number; -1 otherwise."""
