@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import spot
 
+from ltlkit._monitor_run import Run, deciding_steps, dense_successors, lasso_codes, letter_codes
 from ltlkit.errors import TranslationError
 from ltlkit.monitor import Monitor
 
@@ -60,3 +61,54 @@ def test_obligation_needing_a_powerset_compiles():
     vals = np.zeros((2, 12, 2), dtype=bool)                                 # (B, T, 2)
     vals[0, 1, 0] = vals[0, 9, 1] = True
     assert m.check_batch(vals).codes.tolist() == [1, -1]
+
+
+def _loops(lengths: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """A loop start in ``0 .. lengths-1`` for most rows, -1 (none) for the others."""
+    loops = (rng.random(lengths.shape[0]) * lengths).astype(np.int64)
+    return np.where(rng.random(lengths.shape[0]) < 0.3, -1, loops)
+
+
+@pytest.mark.parametrize("semantics", ["finite", "lasso", "rv"])
+@pytest.mark.parametrize("n_aps", [3, 4])  # letter classes, and pair codes read from memory
+def test_walk_stopped_once_all_are_decided_is_the_full_walk(semantics, n_aps):
+    """The numpy walk stops once no trace is in an undecided state: the states it stored are
+    the full walk's up to there, the later ones have the full walk's status, and verdicts,
+    deciding steps, lasso laps and states after any prefix read the same."""
+    aps = ["a", "b", "c", "d"][:n_aps]
+    rng = np.random.default_rng(n_aps)
+    gen = spot.randltl(aps, seed=n_aps + 20, tree_size=(4, 14))
+    stopped = 0
+    for f in ["a", "G a", "F a", "a U b", "X[!] b", *(str(next(gen)) for _ in range(30))]:
+        m = Monitor(f, semantics, aps=aps)
+        t = m._tables
+        vals = rng.random((40, 24, n_aps)) < rng.uniform(0.1, 0.9)        # (B, T, k)
+        lengths = rng.integers(1, 25, size=40)
+        if n_aps == 4:
+            dst, color = dense_successors(t, tuple(m._cols.tolist()), n_aps)
+            pairs = letter_codes(vals.reshape(40, 12, 2 * n_aps))           # (B, T/2)
+            full, early = (Run(dst, m.initial, pairs=pairs, bits=n_aps, open_=o)
+                           for o in (None, t.undecided))
+        else:
+            cls, dst, color = m._classify(vals)                            # (B, T)
+            full, early = (Run(dst, m.initial, cls=cls, open_=o) for o in (None, t.undecided))
+        undecided = t.undecided[full.states].any(axis=1)                   # (T/block + 1,)
+        keep = int(np.argmin(undecided)) + 1 if not undecided.all() else len(undecided)
+        stopped += keep < len(undecided)
+        np.testing.assert_array_equal(early.states[:keep], full.states[:keep])
+        np.testing.assert_array_equal(t.status[early.states], t.status[full.states])
+        for j in (lengths, rng.integers(0, 25, size=40)):
+            np.testing.assert_array_equal(t.status[early.after(j)], t.status[full.after(j)])
+        if semantics == "lasso":
+            loops = _loops(lengths, rng)
+            starts = np.where(loops < 0, lengths - 1, loops)
+            for a, b in zip(*(lasso_codes(r, dst, color, t.status, starts, lengths)
+                              for r in (full, early)), strict=True):
+                np.testing.assert_array_equal(a, b)
+        final = full.after(lengths)
+        codes = (np.where(t.accepting[final], 1, -1) if semantics == "finite"
+                 else t.status[final]).astype(np.int8)
+        for a, b in zip(*(deciding_steps(t, r, r.after(lengths), codes, lengths)
+                          for r in (full, early)), strict=True):
+            np.testing.assert_array_equal(a, b)
+    assert stopped >= 10  # the early stop is exercised
