@@ -309,16 +309,15 @@ def deciding_steps(t: Tables, run: Run, final: np.ndarray, codes: np.ndarray,
     block where the verdict is certain, then one gather places it inside its block.
     """
     status = t.status
-    decided = (status[final] == codes) & (codes != INCONCLUSIVE)
+    decided = (status.take(final) == codes) & (codes != INCONCLUSIVE)
     high = lens.astype(np.intp) // run.block          # the last stored state within the trace
     if t.n_open >= 0:  # undecided states are numbered first
         open_ = run.states < t.n_open                                      # (R+1, B)
     else:
-        open_ = status.take(run.states) == INCONCLUSIVE
-    if (high < open_.shape[0] - 1).any():
+        open_ = t.undecided.take(run.states)
+    if int(high.min(initial=open_.shape[0] - 1)) < open_.shape[0] - 1:
         open_ &= np.arange(open_.shape[0])[:, None] <= high
-    count = np.uint8 if open_.shape[0] < 256 else np.int32
-    undecided = open_.view(np.uint8).sum(axis=0, dtype=count).astype(np.intp)  # (B,)
+    undecided = np.count_nonzero(open_, axis=0)                            # (B,)
     found = decided & (undecided <= high)             # certain at a stored state in the trace
     letters = np.where(found, np.maximum(undecided, 1) * run.block, lens)
     if run.block == 2:  # maybe already one letter earlier, inside the block

@@ -95,6 +95,7 @@ AUTO_IMPORT_STEPS = 50_000_000
 #: once the kernel is loaded in the process, ``engine="auto"`` uses it from this many steps
 AUTO_LOADED_STEPS = 256
 Engine = Literal["auto", "numpy", "compiled"]
+_ENGINES = get_args(Engine)
 
 
 @dataclass(frozen=True)
@@ -301,8 +302,8 @@ class Monitor:
         kernel is loaded in the process, or for batches of :data:`AUTO_IMPORT_STEPS` steps,
         so small checks never pay numba's start-up.
         """
-        if engine not in get_args(Engine):
-            raise ConfigError(f"engine must be one of {get_args(Engine)}, got {engine!r}")
+        if engine not in _ENGINES:
+            raise ConfigError(f"engine must be one of {_ENGINES}, got {engine!r}")
         vals = np.asarray(vals)
         if vals.ndim != 3 or vals.shape[2] != len(self.aps):
             raise TraceError(f"valuations must have shape (B, T, {len(self.aps)}) for aps "
@@ -310,8 +311,8 @@ class Monitor:
         _require_bool(vals, "valuations")
         B, T = vals.shape[:2]
         lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths)
-        if (lens.dtype.kind not in "iu" or lens.shape != (B,)
-                or (B and (lens.min() < 1 or lens.max() > T))):
+        if lengths is not None and (lens.dtype.kind not in "iu" or lens.shape != (B,)
+                                    or (B and (lens.min() < 1 or lens.max() > T))):
             raise TraceError(f"lengths must be integers of shape ({B},) with values in 1..{T}, "
                              f"got dtype {lens.dtype}, shape {lens.shape}")
         lens = lens.astype(np.int64, copy=False)

@@ -74,25 +74,24 @@ def export_finite(aut: spot.twa_graph, text: str, new_id: list[int] | None) -> T
     if parsed is None:
         return None
     flat, marked, names = parsed                        # (n_total, 2^m) successors
-    rows = flat.tolist()
-    succ = [set(row) for row in rows]
+    succ = [set(row) for row in flat.tolist()]
     init = aut.get_init_state_number()
     ids = _bfs_from_rows(succ, init, n) if new_id is None else new_id + [n] * (not complete)
-    ids_a = np.array(ids, dtype=np.int64)                                # old -> new
-    dst = np.empty((n_total, letters), dtype=np.int64)
-    dst[ids_a] = ids_a[flat]
-    state_flags = np.empty((3, n_total), dtype=bool)                     # accepting, dead, good
-    state_flags[0, ids_a] = marked
-    state_flags[1:, ids_a] = _dead_good(succ, marked)                    # dead: no accepting
-    aps, dst = _sorted_aps(dst, names)                                   # (n_total, 2^m)
+    dead, good = _dead_good(succ, marked)
+    if ids != list(range(n_total)):
+        order = sorted(range(n_total), key=ids.__getitem__)              # new -> old
+        flat = np.array(ids, dtype=np.int64).take(flat.take(order, axis=0))
+        marked, dead, good = ([row[s] for s in order] for row in (marked, dead, good))
+    flags = np.array(marked + dead + good, dtype=bool).reshape(3, n_total)  # accepting, dead, good
+    aps, dst = _sorted_aps(flat, names)                                  # (n_total, 2^m)
     sink = n if not complete else -1
     color = (dst == sink).astype(np.int64) if sink >= 0 else np.zeros_like(dst)
     var, low, high, roots = _minterms(len(aps))
     return Tables(kind="finite", formula=text, aps=aps, initial=ids[init],
                   node_var=var, node_low=low, node_high=high, guard_root=roots,
                   edge_guard=_letter_guards(n_total, letters), edge_dst=dst, edge_color=color,
-                  sink=sink, accepting=state_flags[0], dead=state_flags[1],
-                  good=state_flags[2], letter_dst=np.ascontiguousarray(dst.T),
+                  sink=sink, accepting=flags[0], dead=flags[1], good=flags[2],
+                  letter_dst=np.ascontiguousarray(dst.T),
                   letter_color=np.ascontiguousarray(color.T))
 
 
@@ -168,7 +167,7 @@ def _parse_implicit(hoa: str, n: int,
         flat = np.fromstring(" ".join(lines[1:2 * n:2]), dtype=np.int64, sep=" ")
     except ValueError:  # marks on transitions
         return None
-    if flat.shape[0] != n * letters or (n and (flat.min() < 0 or flat.max() >= n)):
+    if flat.shape[0] != n * letters:
         return None
     return flat.reshape(n, letters), [everything or h.endswith("}") for h in heads], names
 
