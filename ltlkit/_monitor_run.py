@@ -55,11 +55,20 @@ def dense_successors(tables: Tables, cols: tuple[int, ...],
     if tables.letter_dst is not None and tables.letter_color is not None:
         if cols == tuple(range(k)):
             return tables.letter_dst, tables.letter_color
-        codes = (np.arange(1 << k)[:, None] >> np.array(cols, dtype=np.int64)) & 1  # (2^k, m)
-        own = codes @ (1 << np.arange(len(cols)))                        # (2^k,)
-        return tables.letter_dst[own], tables.letter_color[own]
+        own = _own_codes(cols, k)                                        # (2^k,)
+        return tables.letter_dst.take(own, axis=0), tables.letter_color.take(own, axis=0)
     letters = ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(bool)  # (2^k, k)
     return tables.successors(tables.guards_on(letters[:, list(cols)]))
+
+
+@functools.lru_cache(maxsize=256)
+def _own_codes(cols: tuple[int, ...], k: int) -> np.ndarray:
+    """``(2^k,)``: the code over the automaton's propositions (bit j = monitor column
+    ``cols[j]``) of each letter code over the monitor's k columns (shared, read-only)."""
+    codes = (np.arange(1 << k)[:, None] >> np.array(cols, dtype=np.int64)) & 1  # (2^k, m)
+    out = codes @ (1 << np.arange(len(cols)))
+    out.flags.writeable = False
+    return out
 
 
 class Run:

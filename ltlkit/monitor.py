@@ -339,7 +339,10 @@ class Monitor:
         else:
             cls, dst, color = self._classify(vals)                        # cls (B, T)
             run = Run(dst, self.initial, cls=cls, open_=self._tables.undecided)
-        final = run.after(lens)                                           # (B,)
+        if lengths is None and T % run.block == 0:  # every trace ends at the last stored state
+            final = run.states[-1]                                        # (B,)
+        else:
+            final = run.after(lens)                                       # (B,)
         t = self._tables
         if self.semantics == "finite":
             codes = np.where(t.accepting[final], SATISFIED, VIOLATED).astype(np.int8)

@@ -7,7 +7,7 @@ import pytest
 import spot
 
 from ltlkit._monitor_run import Run, deciding_steps, dense_successors, lasso_codes, letter_codes
-from ltlkit.errors import TranslationError
+from ltlkit.errors import FormulaError, TranslationError
 from ltlkit.monitor import Monitor
 
 
@@ -112,3 +112,27 @@ def test_walk_stopped_once_all_are_decided_is_the_full_walk(semantics, n_aps):
                           for r in (full, early)), strict=True):
             np.testing.assert_array_equal(a, b)
     assert stopped >= 10  # the early stop is exercised
+
+
+@pytest.mark.parametrize("semantics", ["finite", "lasso", "rv"])
+@pytest.mark.parametrize("T", [1, 7, 24])
+def test_default_lengths_read_as_full_lengths(semantics, T):
+    """Without ``lengths`` every trace ends at the last step (the numpy path then reads the
+    final states off the walk); the same verdicts and steps as lengths given as T, and as the
+    compiled walk."""
+    rng = np.random.default_rng(T)
+    gen = spot.randltl(["a", "b", "c", "d"], seed=T, tree_size=(4, 14))
+    for f in ["a", "G a", "F(a & X[!] b)", *(str(next(gen)) for _ in range(12))]:
+        for aps in (["a", "b", "c"], ["a", "b", "c", "d"]):  # letter classes, pair codes
+            try:
+                m = Monitor(f, semantics, aps=aps)
+            except FormulaError:  # a proposition outside aps
+                continue
+            vals = rng.random((30, T, len(aps))) < rng.uniform(0.2, 0.8)   # (B, T, k)
+            default = m.check_batch(vals, engine="numpy")
+            full = m.check_batch(vals, np.full(30, T), engine="numpy")
+            compiled = m.check_batch(vals, engine="compiled")
+            for other in (full, compiled):
+                np.testing.assert_array_equal(default.codes, other.codes, err_msg=f)
+                np.testing.assert_array_equal(default.steps, other.steps, err_msg=f)
+                np.testing.assert_array_equal(default.decided, other.decided, err_msg=f)
