@@ -160,7 +160,7 @@ def _finite_dfa(text: str) -> tuple[spot.twa_graph, bool]:
     # WDBA minimisation. The powerset inside can blow up and takes no size limit from
     # Python, so a non-deterministic tableau over _POWERSET_STATES goes through translate.
     tableau = spot.ltl_to_tgba_fm(formula, spot._bdd_dict)
-    if tableau.is_deterministic() or tableau.num_states() <= _POWERSET_STATES:
+    if tableau.num_states() <= _POWERSET_STATES or tableau.is_deterministic():
         aut = spot.minimize_wdba(tableau)
         if aut.num_states() > MAX_STATES:
             raise TranslationError(f"automaton for {formula} has {aut.num_states()} states "
