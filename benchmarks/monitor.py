@@ -11,7 +11,8 @@ baseline's ``--baseline-traces`` traces per formula) is timed too, so the ``same
 compares both on identical work with ltlkit's per-formula compilation spread over as few traces
 as the baseline's translation is. The per-formula compile time is printed. Each side is timed
 ``--repeat`` times and the best run kept (load on a shared machine only ever slows a run
-down). The last line is JSON.
+down). The last line is JSON. The baseline's own workload is also timed in CPU seconds
+(``time.process_time``, best of ``--repeat``), the steadier ratio on a loaded machine.
 
 Rows: the baseline's own workload (``--baseline-traces`` per formula, every formula compiled
 afresh) on the numpy path that a fresh process takes (``engine="auto"``), the same plus the
@@ -58,6 +59,7 @@ def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str],
 
     compile_s = check_s = 0.0
     satisfied = 0
+    cpu = time.process_time()
     for f in formulas:
         t0 = time.perf_counter()
         monitor = Monitor(f, "finite", aps=aps, cache_dir=cache_dir)
@@ -66,8 +68,9 @@ def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str],
         t2 = time.perf_counter()
         compile_s += t1 - t0
         check_s += t2 - t1
+    cpu = time.process_time() - cpu
     steps = len(formulas) * vals.shape[0] * vals.shape[1]
-    return {"steps": steps, "seconds": compile_s + check_s, "compile_s": compile_s,
+    return {"steps": steps, "seconds": compile_s + check_s, "cpu_s": cpu, "compile_s": compile_s,
             "check_s": check_s, "steps_per_s": steps / (compile_s + check_s),
             "check_steps_per_s": steps / check_s, "satisfied": satisfied}
 
@@ -104,7 +107,15 @@ def best(runs: list[dict]) -> dict:
     out = dict(min(runs, key=lambda r: r["seconds"]))
     out["check_s"] = min(r["check_s"] for r in runs)
     out["check_steps_per_s"] = out["steps"] / out["check_s"]
+    out["cpu_s"] = min(r["cpu_s"] for r in runs)
     return out
+
+
+def baseline_run(baseline, n_traces: int, seed: int) -> dict:
+    """One run of the baseline, with its CPU time (``cpu_s``) beside its wall time."""
+    cpu = time.process_time()
+    out = baseline.run(N_FORMULAS, n_traces, LENGTH, seed)
+    return {**out, "cpu_s": time.process_time() - cpu}
 
 
 def timed(formulas: list[str], vals: np.ndarray, aps: list[str], engine: str,
@@ -131,9 +142,9 @@ def main() -> None:
     aps = baseline.APS
 
     formulas, small = baseline_inputs(baseline, args.baseline_traces, args.seed)
-    runs = [baseline.run(N_FORMULAS, args.baseline_traces, LENGTH, args.seed)
-            for _ in range(args.repeat)]
+    runs = [baseline_run(baseline, args.baseline_traces, args.seed) for _ in range(args.repeat)]
     base = min(runs, key=lambda r: r["seconds"])
+    base_cpu = min(r["cpu_s"] for r in runs)
     # the baseline's own workload, nothing loaded yet: engine auto takes the numpy path here
     same = timed(formulas, small, aps, "auto", args.repeat)
     setup = kernel_setup_s(aps)              # numba import + kernel load, once per process
@@ -173,6 +184,12 @@ def main() -> None:
           f"(numba import + load, once per process): {setup:.3f} s; verdicts agree with the "
           f"baseline on its traces and numpy = compiled: {agree}; load average "
           f"{os.getloadavg()[0]:.2f}")
+    cpu = {"numpy": base_cpu / same["cpu_s"], "compiled": base_cpu / same_kernel["cpu_s"],
+           "disk_cache": base_cpu / same_disk["cpu_s"]}
+    print(f"CPU-time ratios on the baseline's own workload (steadier under load; CPU seconds, "
+          f"best of {args.repeat}): numpy {cpu['numpy']:.1f}x, compiled {cpu['compiled']:.1f}x, "
+          f"tables from disk cache {cpu['disk_cache']:.1f}x; baseline {base_cpu:.3f} s, "
+          f"ltlkit numpy {same['cpu_s']:.4f} s, compiled {same_kernel['cpu_s']:.4f} s")
     print(json.dumps({"benchmark": "monitor", "formulas": N_FORMULAS, "traces": args.traces,
                       "length": LENGTH, "baseline_traces": args.baseline_traces,
                       "repeat": args.repeat, "baseline_steps_per_s": rate,
@@ -183,6 +200,9 @@ def main() -> None:
                       "ratio_same_workload": same["steps_per_s"] / rate,
                       "ratio_same_workload_compiled": same_kernel["steps_per_s"] / rate,
                       "ratio_same_workload_disk_cache": same_disk["steps_per_s"] / rate,
+                      "cpu_ratio_same_workload": cpu["numpy"],
+                      "cpu_ratio_same_workload_compiled": cpu["compiled"],
+                      "cpu_ratio_same_workload_disk_cache": cpu["disk_cache"],
                       "load": os.getloadavg()[0],
                       "ratio_numpy": numpy_path["steps_per_s"] / rate,
                       "kernel_setup_s": setup,
