@@ -4,10 +4,11 @@ Pure numpy over :class:`ltlkit._spot.automata.Tables` (no Spot calls): a batch's
 integer codes, runs are one table gather per letter (two letters per gather when the composed
 table is small), and dead / accepting-forever states being absorbing makes the deciding step a
 count of the undecided stored states and lets the walk stop once every trace is decided (on
-small batches of formulas that decide early, most of the walk). Lassos ``u · v^ω`` (:func:`lasso_codes`) run the cycle lap after lap from the
-state reached after ``u`` until a lap starts in a state some earlier lap started in: the laps
-from there on repeat forever, so the least colour on them decides (the automaton is
-deterministic and complete, so this is exact; at most ``n_states`` laps).
+small batches of formulas that decide early, most of the walk). Lassos ``u · v^ω``
+(:func:`lasso_codes`) run the cycle lap after lap from the state reached after ``u`` until a
+lap starts in a state some earlier lap started in: the laps from there on repeat forever, so
+the least colour on them decides (the automaton is deterministic and complete, so this is
+exact; at most ``n_states`` laps).
 """
 from __future__ import annotations
 
