@@ -3,10 +3,12 @@
 Pure numpy over :class:`ltlkit._spot.automata.Tables` (no Spot calls): a batch's letters become
 integer codes, runs are one table gather per letter (two letters per gather when the composed
 table is small), and dead / accepting-forever states being absorbing makes the deciding step a
-binary search. Lassos ``u · v^ω`` (:func:`lasso_codes`) run the cycle lap after lap from the
-state reached after ``u`` until a lap starts in a state some earlier lap started in: the laps
-from there on repeat forever, so the least colour on them decides (the automaton is
-deterministic and complete, so this is exact; at most ``n_states`` laps).
+count of the undecided stored states and lets the walk stop once every trace is decided (on
+small batches of formulas that decide early, most of the walk). Lassos ``u · v^ω``
+(:func:`lasso_codes`) run the cycle lap after lap from the state reached after ``u`` until a
+lap starts in a state some earlier lap started in: the laps from there on repeat forever, so
+the least colour on them decides (the automaton is deterministic and complete, so this is
+exact; at most ``n_states`` laps).
 """
 from __future__ import annotations
 
@@ -55,11 +57,20 @@ def dense_successors(tables: Tables, cols: tuple[int, ...],
     if tables.letter_dst is not None and tables.letter_color is not None:
         if cols == tuple(range(k)):
             return tables.letter_dst, tables.letter_color
-        codes = (np.arange(1 << k)[:, None] >> np.array(cols, dtype=np.int64)) & 1  # (2^k, m)
-        own = codes @ (1 << np.arange(len(cols)))                        # (2^k,)
-        return tables.letter_dst[own], tables.letter_color[own]
+        own = _own_codes(cols, k)                                        # (2^k,)
+        return tables.letter_dst.take(own, axis=0), tables.letter_color.take(own, axis=0)
     letters = ((np.arange(1 << k)[:, None] >> np.arange(k)) & 1).astype(bool)  # (2^k, k)
     return tables.successors(tables.guards_on(letters[:, list(cols)]))
+
+
+@functools.lru_cache(maxsize=256)
+def _own_codes(cols: tuple[int, ...], k: int) -> np.ndarray:
+    """``(2^k,)``: the code over the automaton's propositions (bit j = monitor column
+    ``cols[j]``) of each letter code over the monitor's k columns (shared, read-only)."""
+    codes = (np.arange(1 << k)[:, None] >> np.array(cols, dtype=np.int64)) & 1  # (2^k, m)
+    out = codes @ (1 << np.arange(len(cols)))
+    out.flags.writeable = False
+    return out
 
 
 class Run:
@@ -69,17 +80,20 @@ class Run:
 
     Letters are read two at a time through a composed table ``(C*C, n)`` when it is small, so
     the loop makes T/2 table gathers (time-major, contiguous rows); :meth:`after` recovers the
-    state after any number of letters with at most one more gather.
+    state after any number of letters with at most one more gather. With ``open_ (n,)`` bool,
+    the undecided states, the walk stops early once every trace is decided (see
+    :func:`_gather_run`: the stored states past that point have the true states' status).
     """
 
     def __init__(self, dst: np.ndarray, initial: int, *, cls: np.ndarray | None = None,
-                 pairs: np.ndarray | None = None, bits: int = 0) -> None:
+                 pairs: np.ndarray | None = None, bits: int = 0,
+                 open_: np.ndarray | None = None) -> None:
         C, n = dst.shape
         self.dst, self.cls, self.pairs, self.bits = dst, cls, pairs, bits
         if pairs is not None:
             self.B, self.T = pairs.shape[0], 2 * pairs.shape[1]
             self.block = 2
-            self.states = _gather_run(_pair_table(dst), pairs, initial)
+            self.states = _gather_run(_pair_table(dst), pairs, initial, open_)
             return
         assert cls is not None
         self.B, self.T = cls.shape
@@ -87,9 +101,9 @@ class Run:
         if self.block == 2:
             T = self.T
             pairs = cls[:, 0:T - 1:2] + cls[:, 1:T:2].astype(np.intp) * C  # (B, T//2)
-            self.states = _gather_run(_pair_table(dst), pairs, initial)
+            self.states = _gather_run(_pair_table(dst), pairs, initial, open_)
         else:
-            self.states = _gather_run(dst, cls, initial)                  # (T+1, B)
+            self.states = _gather_run(dst, cls, initial, open_)           # (T+1, B)
 
     def letter(self, t: np.ndarray) -> np.ndarray:
         """Class ``(B,)`` of letter ``t (B,)`` of each trace."""
@@ -138,11 +152,20 @@ class Run:
 def _pair_table(dst: np.ndarray) -> np.ndarray:
     """``(C*C, n)``: row ``c1 + C*c2`` reads letter c1 then c2."""
     C, n = dst.shape
-    return dst[np.arange(C)[:, None, None], dst[None, :, :]].reshape(C * C, n)  # (c2, c1, n)
+    offsets = (np.arange(C) * n)[:, None, None]                         # (c2, 1, 1)
+    return dst.ravel().take(dst[None, :, :] + offsets).reshape(C * C, n)  # (c2, c1, n)
 
 
-def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
-    """States ``(T+1, B)`` reading classes ``cls (B, T)`` through ``table (C, n)``."""
+def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int,
+                open_: np.ndarray | None = None) -> np.ndarray:
+    """States ``(T+1, B)`` reading classes ``cls (B, T)`` through ``table (C, n)``.
+
+    With ``open_ (n,)`` bool (the undecided states: the others are dead or accepting-forever,
+    and every successor of such a state is one of the same status) the walk stops once no
+    trace is in an undecided state, checked after 1, 2, 4, 8, ... letters, and the states
+    after that are given as those where it stopped: a state of the same status as the true
+    one, which is all that verdicts and deciding steps read beyond the deciding step.
+    """
     B, T = cls.shape
     n = table.shape[1]
     flat = table.ravel().astype(np.int32)                                # (C * n,)
@@ -151,11 +174,19 @@ def _gather_run(table: np.ndarray, cls: np.ndarray, initial: int) -> np.ndarray:
     run = np.empty((T + 1, B), dtype=np.int32)
     run[0] = initial
     index = np.empty(B, dtype=np.intp)
-    rows, steps = list(run), list(offsets)  # row views made once, not per step
     add, take = np.add, flat.take
+    check = 0 if open_ is None else 1   # letters read at the next check (0: never)
+    is_open = np.zeros(1, dtype=bool) if open_ is None else open_
+    row = run[0]
     for t in range(T):
-        add(steps[t], rows[t], out=index)
-        take(index, out=rows[t + 1])
+        add(offsets[t], row, out=index)
+        row = run[t + 1]
+        take(index, out=row)
+        if t + 1 == check:
+            if not is_open.take(row).any():  # every trace decided: nothing changes
+                run[t + 2:] = row
+                break
+            check *= 2
     return run
 
 
@@ -289,16 +320,15 @@ def deciding_steps(t: Tables, run: Run, final: np.ndarray, codes: np.ndarray,
     block where the verdict is certain, then one gather places it inside its block.
     """
     status = t.status
-    decided = (status[final] == codes) & (codes != INCONCLUSIVE)
+    decided = (status.take(final) == codes) & (codes != INCONCLUSIVE)
     high = lens.astype(np.intp) // run.block          # the last stored state within the trace
     if t.n_open >= 0:  # undecided states are numbered first
         open_ = run.states < t.n_open                                      # (R+1, B)
     else:
-        open_ = status.take(run.states) == INCONCLUSIVE
-    if (high < open_.shape[0] - 1).any():
+        open_ = t.undecided.take(run.states)
+    if int(high.min(initial=open_.shape[0] - 1)) < open_.shape[0] - 1:
         open_ &= np.arange(open_.shape[0])[:, None] <= high
-    count = np.uint8 if open_.shape[0] < 256 else np.int32
-    undecided = open_.view(np.uint8).sum(axis=0, dtype=count).astype(np.intp)  # (B,)
+    undecided = np.count_nonzero(open_, axis=0)                            # (B,)
     found = decided & (undecided <= high)             # certain at a stored state in the trace
     letters = np.where(found, np.maximum(undecided, 1) * run.block, lens)
     if run.block == 2:  # maybe already one letter earlier, inside the block
