@@ -81,7 +81,7 @@ def interleaved_rows(T: int, dv: float, da: float) -> np.ndarray:
 
 
 def _outer_rows(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """``A Bᵀ``; by einsum, not BLAS, while small (up to 2^21 multiply-adds, T = 80 for the
+    """``A Bᵀ``; by einsum, not BLAS, while small (up to 2^21 multiply-adds, T <= 81 for the
     Gram): OpenBLAS splits such a product over its threads, and on busy cores waking them took
     5-15 ms (a small job's whole budget) where einsum takes 0.2 ms at T = 50."""
     if A.shape[0] * A.shape[1] * B.shape[0] <= 2 ** 21:

@@ -257,3 +257,16 @@ def test_the_penalty_per_row_names_the_active_set_early():
     _, ok, iterations = BatchExact(50, 0.1, 0.02).solve_counted(Y)
     assert ok.all()
     assert iterations / len(Y) <= 45
+
+
+@pytest.mark.parametrize("T", [3, 50, 81, 82, 120])
+def test_the_set_up_products_agree_on_both_sides_of_the_einsum_bound(T):
+    """``_outer_rows`` (einsum up to 2^21 multiply-adds, BLAS above: T = 81 is the last
+    einsum Gram) gives ``A Bᵀ`` either way, and the solver built from it the Gram ``C Cᵀ``."""
+    from ltlkit.synthesis._batch_exact import _outer_rows
+
+    C = interleaved_rows(T, 0.1, 0.02)
+    M = np.random.default_rng(T).normal(size=(C.shape[1], C.shape[1]))
+    np.testing.assert_allclose(_outer_rows(C, C), C @ C.T, rtol=1e-13, atol=1e-9)
+    np.testing.assert_allclose(_outer_rows(C @ M, C), C @ M @ C.T, rtol=1e-12, atol=1e-6)
+    np.testing.assert_allclose(BatchExact(T, 0.1, 0.02).G, C @ C.T, rtol=1e-13, atol=1e-9)
