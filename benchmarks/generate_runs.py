@@ -4,7 +4,7 @@ Each variant is the demo's fast GAN (``FAST_OVERRIDES["gan"]``) or the default G
 change, trained with one torch thread and no plots; ``benchmarks/generate.py --model OUT
 --split val`` then scores it on its validation episodes (``--split test`` once, at the end).
 
-    python benchmarks/generate_runs.py VARIANT --out runs/NAME
+    python benchmarks/generate_runs.py VARIANT --out runs/NAME [--seed N]
 
 Variants: ``fast`` (the demo's settings: grounded tokens, ``spec_weight`` 0), ``fast-spec0.5``,
 ``fast-spec2``, ``fast-history0.5`` (``spec_weight`` 0.5, ``history_dropout`` 0.5),
@@ -14,9 +14,12 @@ off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 ``default``, ``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
 ``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
 default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``
-4: longer free-running stretches in training), and ``ltl-fast``: the instruction→LTL
+4: longer free-running stretches in training), ``fast-pointer`` and ``default-pointer``
+(``pointer``: the decoder's steps point at the grounded regions' centroids), and ``ltl-fast``: the instruction→LTL
 decoder with its fast settings on the fast GAN's data (600 samples, 8 speakers: the same
 split, so the GAN's validation and test episodes stay unseen), for ``generate.py --ltl``.
+``--seed N`` trains the variant with training seed N (other weights, noise and order; the
+data, so its split, stay the same): the run-to-run spread.
 """
 from __future__ import annotations
 
@@ -39,6 +42,8 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "default-spec1-m0.03": ("gan", False, {"spec_weight": 1.0, "spec_margin": 0.03}),
     "default-seed1": ("gan", False, {}),
     "default-roll4": ("gan", False, {"rollout_passes": 4}),
+    "fast-pointer": ("gan", True, {"pointer": True}),
+    "default-pointer": ("gan", False, {"pointer": True}),
     "ltl-fast": ("ltl", True, {}),
 }
 TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training loop too
@@ -46,8 +51,9 @@ TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training
 }
 
 
-def config(variant: str) -> Any:
-    """The :class:`~ltlkit.neural.models.config.RunConfig` of ``variant``."""
+def config(variant: str, seed: int | None = None) -> Any:
+    """The :class:`~ltlkit.neural.models.config.RunConfig` of ``variant`` (``seed``: its
+    training seed instead of the variant's)."""
     from ltlkit.neural.models.config import load_run_config
     from ltlkit.neural.training.experiment import FAST_OVERRIDES
 
@@ -62,6 +68,8 @@ def config(variant: str) -> Any:
     overrides["model"].update(model)
     overrides["train"].update(TRAIN_FIELDS.get(variant, {}))
     overrides["train"].update(num_threads=1, plot=False)
+    if seed is not None:
+        overrides["train"]["seed"] = seed
     return load_run_config(kind, overrides=overrides)
 
 
@@ -69,12 +77,13 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("variant", choices=sorted(VARIANTS))
     p.add_argument("--out", required=True, help="run folder to write")
+    p.add_argument("--seed", type=int, default=None, help="training seed (default the variant's)")
     args = p.parse_args()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
 
     from ltlkit.neural.training.experiment import train_run
 
-    cfg = config(args.variant)
+    cfg = config(args.variant, args.seed)
     t0 = time.perf_counter()
     result = train_run(cfg, args.out, progress=False)
     print(f"{args.variant}: trained into {args.out} in {time.perf_counter() - t0:.1f} s "

@@ -1,5 +1,6 @@
 """Grounded proposition tokens: the features, the same at training and generation time, old
-runs, and that they let a tiny generator place its samples in layouts it never saw."""
+runs, and that they let a tiny generator place its samples in layouts it never saw (the
+pointer head: inside small goals)."""
 from __future__ import annotations
 
 import json
@@ -13,20 +14,23 @@ from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace
 
 FORMULA = "F sink & G !stove"
+SMALL = 0.03  # the pointer test's sink half-width (the others' sinks: 0.06)
+POINTER_EPOCHS = 30
 TASK = "PickUpOnion"  # any label: the tiny models only need an intent id
 
 
-def _layout(rng: np.random.Generator) -> Workspace:
-    """A unit-square layout with the sink somewhere and the stove elsewhere."""
+def _layout(rng: np.random.Generator, sink_half: float = 0.06) -> Workspace:
+    """A unit-square layout with the sink (half-width ``sink_half``) somewhere and the stove
+    elsewhere."""
     while True:
         sink, stove = rng.uniform(0.25, 0.8, (2, 2))
         if np.abs(sink - stove).max() > 0.25:
             break
-    return Workspace((Region.box("sink", sink - 0.06, sink + 0.06),
+    return Workspace((Region.box("sink", sink - sink_half, sink + sink_half),
                       Region.box("stove", stove - 0.05, stove + 0.05)), name="tiny")
 
 
-def _samples(n: int, seed: int, split: str) -> list:
+def _samples(n: int, seed: int, split: str, sink_half: float = 0.06) -> list:
     """Episodes from (0.1, 0.1) to the sink of their own layout (straight, eased; a layout
     whose stove is on that line is drawn again), observing the start only."""
     from ltlkit.neural.data.sample import Sample
@@ -36,7 +40,7 @@ def _samples(n: int, seed: int, split: str) -> list:
     rng = np.random.default_rng(seed)
     out = []
     while len(out) < n:
-        ws = _layout(rng)
+        ws = _layout(rng, sink_half)
         goal = np.asarray(ws.region("sink").centroid)
         s = np.linspace(0, 1, 50)
         s = s * s * (3 - 2 * s)
@@ -70,9 +74,11 @@ def test_features_describe_each_propositions_regions_nearest_first():
     assert grounding_features("F a", cube, (0.1, 0.1, 0.1))[2].sum() == 0
 
 
-def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15):
-    """A tiny GAN (no scene, start only) trained on ``train``, saved as a run folder the way
-    ``train_run`` saves one; returns the folder."""
+def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15, *,
+           pointer: bool = False, seed: int = 0):
+    """A tiny GAN (no scene, start only) trained on ``train`` (``pointer``: with the pointer
+    head; ``seed``: the training seed), saved as a run folder the way ``train_run`` saves
+    one; returns the folder."""
     from ltlkit.neural.data.loaders import SampleDataset
     from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
     from ltlkit.neural.models.config import GANConfig, RunConfig, TrainConfig
@@ -93,12 +99,13 @@ def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15):
             "first_step": list(first), **trajectory_meta(ds.scaler)}
     cfg = GANConfig(d_model=32, n_heads=2, fusion_layers=1, decoder_layers=1, dropout=0.0,
                     modalities=("history",), modality_dropout=0.0, variety_k=1, lr_g=3e-3,
-                    speech_dim=8, spec_weight=0.0, grounding=grounding, disc_hidden=(32,))
+                    speech_dim=8, spec_weight=0.0, grounding=grounding, disc_hidden=(32,),
+                    pointer=pointer)
     train_cfg = TrainConfig(epochs=epochs, warmup_epochs=0, schedule="none", plot=False)
-    seed_everything(0)
+    seed_everything(seed)
     model = AdversarialModel(cfg, len(TASK_LABELS), len(ACTIONS), len(OBJECTS), first,
                              tuple(meta["position_scale"]))
-    out = tmp_path / ("grounded" if grounding else "plain")
+    out = tmp_path / f"{'pointer' if pointer else 'grounded' if grounding else 'plain'}{seed}"
     Trainer(GANPathway(model, cfg, loaders, ds.scaler), train_cfg, out, progress=False).fit()
     (out / "config.json").write_text(json.dumps(
         RunConfig(kind="gan", model=cfg, train=train_cfg).to_dict()))
@@ -106,6 +113,22 @@ def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15):
     ds.scaler.save(out / "scaler.json")
     save_weights(model, out / "model.safetensors")
     return out, ds
+
+
+def _satisfied(run, test: list) -> float:
+    """Share of 8 raw samples per episode of ``test``, drawn through the trained sampler in the
+    episode's layout from (0.1, 0.1), that satisfy :data:`FORMULA` there."""
+    from ltlkit.monitor import Monitor
+    from ltlkit.neural.pretrained import load_generator
+
+    gen = load_generator(run)
+    ok = []
+    for s in test:
+        pts = gen.sample(TASK, None, (0.1, 0.1), 8, seed=0, workspace=s.workspace,
+                         formula=FORMULA)
+        monitor = Monitor(FORMULA, "finite", aps=s.workspace.aps)
+        ok += monitor.check_batch(s.workspace.label(pts)).satisfied.tolist()
+    return float(np.mean(ok))
 
 
 def test_grounded_tokens_place_a_tiny_generators_samples_in_unseen_layouts(tmp_path):
@@ -156,10 +179,10 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
     train, val = _samples(32, 0, "train"), _samples(8, 1, "val")
     run, _ = _train(tmp_path, False, train, val)
     config = json.loads((run / "config.json").read_text())
-    del config["model"]["grounding"]
+    del config["model"]["grounding"], config["model"]["pointer"]
     (run / "config.json").write_text(json.dumps(config))
     cfg, _ = experiment.read_run(run)
-    assert cfg.model.grounding is False
+    assert cfg.model.grounding is False and cfg.model.pointer is False
     gen = load_generator(run)
     assert gen.sample(TASK, None, (0.1, 0.1), 2, seed=0, workspace=train[0].workspace
                       ).shape == (2, 50, 2)
@@ -169,6 +192,8 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
         load_generator(run)
     with pytest.raises(ConfigError, match="grounding"):
         GANConfig(grounding="yes")
+    with pytest.raises(ConfigError, match="pointer needs grounding"):
+        GANConfig(grounding=False, pointer=True)
 
 
 def test_spec_free_scores_samples_decoded_from_the_start_alone():
@@ -207,3 +232,23 @@ def test_spec_free_scores_samples_decoded_from_the_start_alone():
             assert x.shape[0] == len(samples) and not copies
         else:  # variety_k rows per sample, the observed history kept
             assert x.shape[0] == 2 * len(samples) and copies
+
+
+def test_pointer_head_puts_a_tiny_generators_samples_inside_small_goals(tmp_path):
+    """Same data, same grounded tiny GAN, only ``pointer`` differs, for two training seeds:
+    with sinks 6 cm wide the plain decoder's samples end near the sink of a layout it never saw
+    but often beside it; the pointer's steps move toward the attended centroid, exact in
+    every layout, so nearly all of its samples get in."""
+    train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
+                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        rates = {(pointer, seed): _satisfied(_train(tmp_path, True, train, val, POINTER_EPOCHS,
+                                                    pointer=pointer, seed=seed)[0], test)
+                 for seed in (0, 1) for pointer in (True, False)}
+    finally:
+        torch.set_num_threads(threads)
+    for seed in (0, 1):
+        assert rates[True, seed] >= 0.9, rates
+        assert rates[True, seed] > rates[False, seed] + 0.25, rates

@@ -192,6 +192,12 @@ class TrajectoryConfig(InputConfig):
     # fusion token, so samples go where this layout has things, not where training layouts
     # usually had them. A run saved before this field existed loads with it False
     grounding: bool = True
+    # a pointer head (needs grounding): each decoded step attends over the region tokens and
+    # moves g * sum_r alpha_r (centroid_r - position) with a gate g in (0, 1), the head's
+    # displacement a residual on it, so "go into region r" is one attention weight and the
+    # gate near 1, the centroids exact (traj_decoder.py). A run saved before this field
+    # existed loads with it False
+    pointer: bool = False
     grad_clip: float = 1.0  # max gradient norm
 
     def __post_init__(self) -> None:
@@ -209,9 +215,13 @@ class TrajectoryConfig(InputConfig):
         if self.observed >= self.horizon:
             raise ConfigError(f"{type(self).__name__}.observed ({self.observed}) must be below "
                               f"horizon ({self.horizon}): at least one step is predicted")
-        if not isinstance(self.grounding, bool):
-            raise ConfigError(f"{type(self).__name__}.grounding must be true or false, "
-                              f"got {self.grounding!r}")
+        for name in ("grounding", "pointer"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{type(self).__name__}.{name} must be true or false, "
+                                  f"got {getattr(self, name)!r}")
+        if self.pointer and not self.grounding:
+            raise ConfigError(f"{type(self).__name__}.pointer needs grounding: it points at "
+                              "the grounded region tokens")
         if self.parametrization not in _PARAMETRIZATIONS:
             raise ConfigError(f"{type(self).__name__}.parametrization must be one of "
                               f"{_PARAMETRIZATIONS}, got {self.parametrization!r}")

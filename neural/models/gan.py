@@ -7,7 +7,10 @@ formula's propositions in the sample's layout
 (:class:`~ltlkit.neural.models.grounding.GroundingEncoder`), and one for the noise z; the
 masked fusion transformer mixes them and the autoregressive trajectory decoder (shared with the
 staged model) continues the observed history one relative displacement at a time (teacher
-forcing in training, step by step at inference, fresh noise per sample). Discriminator: an MLP
+forcing in training, step by step at inference, fresh noise per sample); with ``pointer`` each
+step also attends over the region tokens and moves toward the chosen regions' centroids (the
+head's displacement a residual on it, :class:`~ltlkit.neural.models.traj_decoder.
+TrajectoryDecoder`). Discriminator: an MLP
 on the flattened trajectory (optionally concatenated with the intent and start).
 
 Generator loss ``L_G = α·L_adv + β·L_recon + γ·L_consistency`` with ``L_adv`` the
@@ -70,7 +73,8 @@ class Generator(nn.Module):
                                          cfg.dropout, cfg.horizon, first_step=first_step,
                                          position_scale=position_scale,
                                          parametrization=cfg.parametrization,
-                                         rollout_passes=cfg.rollout_passes)
+                                         rollout_passes=cfg.rollout_passes,
+                                         pointer=cfg.pointer)
 
     def sample_noise(self, b: int, device: torch.device | None = None,
                      generator: torch.Generator | None = None) -> Tensor:
@@ -112,10 +116,17 @@ class Generator(nn.Module):
         has_intent = batch.get("has_intent", ones[:, 0]).bool().unsqueeze(1)  # (B, 1)
         present = torch.cat([has_intent, ctx_present, ones], 1).repeat(k, 1)  # (K·B, 2 + m)
         pooled, fused, keep = self.fusion(tokens, present, self.droppable)
+        pointer = None
+        if self.grounding is not None and self.cfg.pointer:  # [fuse], intent, context, regions
+            big = {"start": start.repeat(k, 1)}
+            if "ground" in batch:
+                big["ground"] = batch["ground"].repeat(k, 1, 1)
+            pointer = self.grounding.regions(big, fused, keep, 2 + len(self.cfg.modalities))
         out = self.decoder(pooled, fused, ~keep, start=start.repeat(k, 1),
                            observed=observed.repeat(k),
                            traj=None if traj is None else traj.repeat(k, 1, 1),
-                           teacher_forcing=targets is not None)  # (K·B, T, 2)
+                           teacher_forcing=targets is not None,
+                           pointer=pointer)  # (K·B, T, 2)
         return out if z.dim() == 2 else out.view(k, b, *out.shape[1:])
 
 

@@ -6,7 +6,8 @@ small MLP and adds its proposition slot's embedding: one token (B, G, d) per reg
 where ``ground_mask`` is True. The generator and the staged decoder append them to their fusion
 tokens (``TrajectoryConfig.grounding``), so the fused states (which the trajectory decoder
 cross-attends to) say where the goals and the avoided regions are in this layout, not only
-their names.
+their names. :meth:`GroundingEncoder.regions` gives a pointer head
+(``TrajectoryConfig.pointer``) the regions' centroids with their tokens' fused states.
 """
 from __future__ import annotations
 
@@ -48,3 +49,16 @@ class GroundingEncoder(nn.Module):
         (B, m + G, d), (B, m + G)."""
         ground, ground_present = self(batch)
         return torch.cat([tokens, ground], 1), torch.cat([present, ground_present], 1)
+
+    def regions(self, batch: dict[str, Tensor], states: Tensor, keep: Tensor, first: int
+                ) -> tuple[Tensor, Tensor, Tensor]:
+        """What the decoder's pointer attends over: (centroids (B, G, 2) in workspace units,
+        the region tokens' fused states (B, G, d), present (B, G)), the tokens being
+        ``states[:, first:first + G]`` (``keep`` (B, M) True = a state attention saw)."""
+        start = batch["start"]
+        g = slice(first, first + self.tokens)
+        if "ground" not in batch:
+            centroids = start.new_zeros(start.shape[0], self.tokens, start.shape[-1])
+        else:
+            centroids = start.unsqueeze(1) + batch["ground"].to(start)[..., :start.shape[-1]]
+        return centroids, states[:, g], keep[:, g]

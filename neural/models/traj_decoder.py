@@ -23,6 +23,15 @@ What the head predicts at step t (``parametrization``; the output is always disp
 - ``"position"``: the step's absolute workspace position (scaled units, around the workspace
   centre), differenced likewise: the ablation kept from the earlier one-shot position heads.
 
+With ``pointer`` the head's displacement is a residual on top of a pull toward the formula's
+regions: at each step a soft attention ``α`` over the grounded region tokens (their fused
+states, :class:`~ltlkit.neural.models.grounding.GroundingEncoder`) and a gate ``g`` in (0, 1)
+give the step's move ``g · Σ_r α_r · (centroid_r - position)`` (workspace units, scaled), so
+the next position is ``(1 - g) · position + g · Σ_r α_r · centroid_r`` plus the residual. "Go
+into region r and stay" is then one attention weight and the gate near 1 (the centroids are
+exact, and a fixed point), not a displacement the head has to hit to the centimetre after many
+steps of its own drift.
+
 Loss (scaled units, on the predicted steps ``t >= H`` of ``traj_mask``): ``recon`` = MSE of the
 positions (the cumulative sum of displacements, what ADE measures), ``endpoint`` = MSE of the
 last real position (what FDE measures), ``velocity`` = MSE of the displacements, ``accel`` = MSE
@@ -56,6 +65,10 @@ Parametrization = Literal["displacement", "offset", "position"]
 # displacements about 0.3, so a unit-scale head reaches either quickly
 _GAIN = {"displacement": 1.0, "offset": 4.0, "position": 4.0}
 _CENTRE = 0.5  # centre of the normalized workspace [0, 1]^d: absolute positions relative to it
+# initial logit of the pointer's gate: an untrained pointer moves a step sigmoid(-4) (2%) of
+# the way toward its regions (scaled steps are ~0.3 of ~100 per workspace unit), not most of
+# the way in one jump
+_GATE_BIAS = -4.0
 
 
 def predicted_mask(mask: Tensor | None, observed: Tensor, steps: int) -> Tensor:
@@ -83,7 +96,7 @@ class TrajectoryDecoder(nn.Module):
                  horizon: int, dim: int = 2, first_step: tuple[float, ...] | None = None,
                  position_scale: tuple[float, ...] | None = None,
                  parametrization: Parametrization = "displacement",
-                 rollout_passes: int = 0) -> None:
+                 rollout_passes: int = 0, pointer: bool = False) -> None:
         super().__init__()
         if parametrization not in _GAIN:
             raise ConfigError(f"parametrization must be one of {sorted(_GAIN)}, "
@@ -109,11 +122,30 @@ class TrajectoryDecoder(nn.Module):
         self.head = nn.Linear(d_model, dim)
         nn.init.zeros_(self.head.bias)
         nn.init.normal_(self.head.weight, std=0.01)
+        self.pointer = pointer
+        if pointer:  # attention of each step's state over the region tokens, and its gate
+            self.query = nn.Linear(d_model, d_model)
+            self.key = nn.Linear(d_model, d_model)
+            self.gate = nn.Linear(d_model, 1)
+            nn.init.zeros_(self.gate.weight)
+            nn.init.constant_(self.gate.bias, _GATE_BIAS)
 
-    def positions(self, disp: Tensor, start: Tensor) -> Tensor:
-        """Workspace points (B, t, dim) of scaled displacements (B, t, dim) from ``start``."""
-        raw = (disp - self.first_step) / self.position_scale  # (B, t, dim) workspace units
-        return start.unsqueeze(1) + raw.cumsum(1)
+    def pull(self, h: Tensor, pos: Tensor, regions: Tensor, keys: Tensor, present: Tensor
+             ) -> Tensor:
+        """The pointer's move (B, n, dim), scaled units: ``g · Σ_r α_r (centroid_r - pos)``.
+
+        ``h`` (B, n, d) the steps' states, ``pos`` (B, n, dim) where each step starts
+        (workspace units), ``regions`` (B, G, dim) the centroids, ``keys`` (B, G, d) their
+        tokens' fused states, ``present`` (B, G) True = a real region; ``α`` is the softmax
+        of the step's attention over the present regions, ``g`` = sigmoid(gate(h)) in (0, 1)
+        how far toward them it moves (a row without regions does not move).
+        """
+        logits = self.query(h) @ self.key(keys).transpose(1, 2) / h.shape[-1] ** 0.5
+        logits = logits.masked_fill(~present.unsqueeze(1), float("-inf"))  # (B, n, G)
+        alpha = torch.nan_to_num(logits.softmax(-1))  # (B, n, G); no region: all zero
+        toward = regions.unsqueeze(1) - pos.unsqueeze(2)  # (B, n, G, dim)
+        gate = torch.sigmoid(self.gate(h))  # (B, n, 1)
+        return gate * (alpha.unsqueeze(-1) * toward).sum(2) * self.position_scale
 
     def _layers(self, x: Tensor, caches: list[Tensor], memory: Tensor, memory_pad: Tensor
                 ) -> tuple[Tensor, list[Tensor]]:
@@ -144,7 +176,8 @@ class TrajectoryDecoder(nn.Module):
         return self.layers.norm(x), out
 
     def _run(self, prefix: Tensor, base: Tensor, start: Tensor, cond: Tensor, memory: Tensor,
-             memory_pad: Tensor, caches: list[Tensor] | None = None
+             memory_pad: Tensor, caches: list[Tensor] | None = None,
+             pointer: tuple[Tensor, Tensor, Tensor] | None = None
              ) -> tuple[Tensor, Tensor, list[Tensor]]:
         """Displacements (B, n, dim) of the n steps after ``prefix`` (B, n, dim), each from the
         steps before it (causal), continuing the positions in ``caches`` (default none).
@@ -152,6 +185,7 @@ class TrajectoryDecoder(nn.Module):
         ``prefix`` holds steps t..t+n-1 (t = cached positions); ``base`` (B, dim) is the
         position after step t - 1 (the start when t = 0: step 0 is no motion). Returns the
         displacements, the position after the prefix (the next call's ``base``) and the caches.
+        ``pointer``: (centroids, keys, present) for :meth:`pull` (with ``self.pointer``).
         """
         b, n = prefix.shape[:2]
         if caches is None:
@@ -165,18 +199,22 @@ class TrajectoryDecoder(nn.Module):
         if self.parametrization != "displacement":  # a position, differenced
             origin = start.unsqueeze(1) if self.parametrization == "offset" else _CENTRE
             out = self.first_step + out - (pos - origin) * self.position_scale
+        if self.pointer and pointer is not None:
+            out = out + self.pull(h, pos, *pointer)
         return out, pos[:, -1], caches
 
     def forward(self, pooled: Tensor, memory: Tensor, memory_pad: Tensor, *, start: Tensor,
-                observed: Tensor, traj: Tensor | None = None, teacher_forcing: bool = False
-                ) -> Tensor:
+                observed: Tensor, traj: Tensor | None = None, teacher_forcing: bool = False,
+                pointer: tuple[Tensor, Tensor, Tensor] | None = None) -> Tensor:
         """Displacements (B, T, dim): steps ``< observed`` copied from ``traj``, the rest decoded.
 
         ``memory`` (B, M, d) with ``memory_pad`` (B, M) True = ignore; ``start`` (B, dim)
         workspace start points; ``observed`` (B,) H per row; ``traj`` (B, T, dim) scaled
         displacements (only steps < H are read, unless ``teacher_forcing``: then step t reads
         the true steps < t, all steps in one pass, followed by ``rollout_passes`` passes over
-        the previous pass's output, the last one with gradients).
+        the previous pass's output, the last one with gradients). ``pointer``: the regions
+        (centroids (B, G, dim) in workspace units, keys (B, G, d), present (B, G)) the pointer
+        head attends over (:meth:`pull`; ignored without ``self.pointer``).
         """
         b, t_all = pooled.shape[0], self.horizon
         first = self.first_step.expand(b, 1, self.dim)  # (B, 1, dim)
@@ -191,7 +229,8 @@ class TrajectoryDecoder(nn.Module):
             inputs = known  # (B, T, dim): the truth, then each pass's own output
             for i in range(self.rollout_passes + 1):
                 with torch.set_grad_enabled(torch.is_grad_enabled() and i == self.rollout_passes):
-                    pred = self._run(inputs[:, :-1], start, start, cond, memory, memory_pad)[0]
+                    pred = self._run(inputs[:, :-1], start, start, cond, memory, memory_pad,
+                                     pointer=pointer)[0]
                     inputs = torch.where(keep.unsqueeze(-1), known,
                                          torch.cat([first, pred], 1))  # (B, T, dim)
             return inputs
@@ -200,10 +239,10 @@ class TrajectoryDecoder(nn.Module):
         base, caches = start, None
         if t0 > 1:
             _, base, caches = self._run(torch.stack(steps[:t0 - 1], 1), start, start, cond,
-                                        memory, memory_pad)
+                                        memory, memory_pad, pointer=pointer)
         for t in range(t0, t_all):  # one step at a time, on the cached earlier steps
             out, base, caches = self._run(steps[t - 1].unsqueeze(1), base, start, cond, memory,
-                                          memory_pad, caches)
+                                          memory_pad, caches, pointer)
             steps[t] = torch.where(keep[:, t, None], steps[t], out[:, 0])  # (B, dim)
         return torch.stack(steps, 1)  # (B, T, dim)
 
@@ -280,7 +319,8 @@ class StagedModel(nn.Module):
                                          cfg.dropout, cfg.horizon, first_step=first_step,
                                          position_scale=position_scale,
                                          parametrization=cfg.parametrization,
-                                         rollout_passes=cfg.rollout_passes)
+                                         rollout_passes=cfg.rollout_passes,
+                                         pointer=cfg.pointer)
 
     def condition(self, batch: dict[str, Tensor], observed: Tensor, traj: Tensor | None
                   ) -> tuple[Tensor, Tensor, Tensor]:
@@ -303,8 +343,12 @@ class StagedModel(nn.Module):
         observed = train_observed(batch, self.cfg, self.training)  # (B,)
         traj = targets if targets is not None else batch.get("traj")
         pooled, memory, pad = self.condition(batch, observed, traj)
+        pointer = None
+        if self.grounding is not None and self.cfg.pointer:  # the region tokens' fused states
+            pointer = self.grounding.regions(batch, memory, ~pad, 2 + len(self.cfg.modalities))
         pred = self.decoder(pooled, memory, pad, start=batch["start"], observed=observed,
-                            traj=traj, teacher_forcing=targets is not None)  # (B, T, 2)
+                            traj=traj, teacher_forcing=targets is not None,
+                            pointer=pointer)  # (B, T, 2)
         if targets is None:
             return pred, None
         losses = trajectory_loss(pred, targets, batch.get("traj_mask"), observed)

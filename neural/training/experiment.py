@@ -146,20 +146,27 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
         why = _stale(raw.get("kind") if isinstance(raw, dict) else None, meta)
         if why is not None:
             raise CheckpointError(f"{run}: {why}")
-        cfg = RunConfig.from_dict(_before_grounding(raw), where=str(run / "config.json"))
+        cfg = RunConfig.from_dict(_before_fields(raw), where=str(run / "config.json"))
     except FileNotFoundError as exc:
         raise CheckpointError(f"{run} is not a trained run folder: {exc.filename} missing") \
             from None
     return cfg, meta
 
 
-def _before_grounding(raw: Any) -> Any:
-    """A trajectory run saved before ``TrajectoryConfig.grounding`` existed (its model config
-    lacks the field) was trained without grounded tokens: read it with ``grounding`` False,
-    so its weights load and it runs as trained (a config always saves every field)."""
+# trajectory model fields added after runs were saved, with the value such a run was trained
+# with (a config always saves every field, so a missing one means an older run)
+_ADDED_FIELDS = {"grounding": False, "pointer": False}
+
+
+def _before_fields(raw: Any) -> Any:
+    """A trajectory run saved before ``TrajectoryConfig.grounding`` or ``pointer`` existed
+    (its model config lacks the field) was trained without it: read it with the field False,
+    so its weights load and it runs as trained."""
     if isinstance(raw, dict) and raw.get("kind") in ("gan", "staged") \
-            and isinstance(raw.get("model"), dict) and "grounding" not in raw["model"]:
-        return {**raw, "model": {**raw["model"], "grounding": False}}
+            and isinstance(raw.get("model"), dict):
+        missing = {k: v for k, v in _ADDED_FIELDS.items() if k not in raw["model"]}
+        if missing:
+            return {**raw, "model": {**raw["model"], **missing}}
     return raw
 
 
