@@ -15,9 +15,11 @@ off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 ``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
 default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``
 4: longer free-running stretches in training), ``fast-pointer`` and ``default-pointer``
-(``pointer``: the decoder's steps point at the grounded regions' centroids), and ``ltl-fast``: the instruction→LTL
-decoder with its fast settings on the fast GAN's data (600 samples, 8 speakers: the same
-split, so the GAN's validation and test episodes stay unseen), for ``generate.py --ltl``.
+(``pointer``: the decoder's steps point at the grounded regions' centroids),
+``fast-pointer-specfree`` (with ``spec_weight`` 0.5 and ``spec_free``), and ``ltl-fast``: the
+instruction→LTL decoder with its fast settings on the fast GAN's data (600 samples, 8
+speakers: the same split, so the GAN's validation and test episodes stay unseen), for
+``generate.py --ltl``.
 ``--seed N`` trains the variant with training seed N (other weights, noise and order; the
 data, so its split, stay the same): the run-to-run spread.
 """
@@ -43,6 +45,8 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "default-seed1": ("gan", False, {}),
     "default-roll4": ("gan", False, {"rollout_passes": 4}),
     "fast-pointer": ("gan", True, {"pointer": True}),
+    "fast-pointer-specfree": ("gan", True, {"pointer": True, "spec_weight": 0.5,
+                                            "spec_free": True}),
     "default-pointer": ("gan", False, {"pointer": True}),
     "ltl-fast": ("ltl", True, {}),
 }

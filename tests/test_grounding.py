@@ -75,9 +75,9 @@ def test_features_describe_each_propositions_regions_nearest_first():
 
 
 def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15, *,
-           pointer: bool = False, seed: int = 0):
-    """A tiny GAN (no scene, start only) trained on ``train`` (``pointer``: with the pointer
-    head; ``seed``: the training seed), saved as a run folder the way ``train_run`` saves
+           seed: int = 0, **fields):
+    """A tiny GAN (no scene, start only) trained on ``train`` (``seed``: the training seed;
+    ``fields``: more GANConfig fields), saved as a run folder the way ``train_run`` saves
     one; returns the folder."""
     from ltlkit.neural.data.loaders import SampleDataset
     from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
@@ -100,12 +100,13 @@ def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15, 
     cfg = GANConfig(d_model=32, n_heads=2, fusion_layers=1, decoder_layers=1, dropout=0.0,
                     modalities=("history",), modality_dropout=0.0, variety_k=1, lr_g=3e-3,
                     speech_dim=8, spec_weight=0.0, grounding=grounding, disc_hidden=(32,),
-                    pointer=pointer)
+                    **fields)
     train_cfg = TrainConfig(epochs=epochs, warmup_epochs=0, schedule="none", plot=False)
     seed_everything(seed)
     model = AdversarialModel(cfg, len(TASK_LABELS), len(ACTIONS), len(OBJECTS), first,
                              tuple(meta["position_scale"]))
-    out = tmp_path / f"{'pointer' if pointer else 'grounded' if grounding else 'plain'}{seed}"
+    name = "".join(f"{k}{v}" for k, v in sorted(fields.items()))
+    out = tmp_path / f"{'grounded' if grounding else 'plain'}{name}{seed}"
     Trainer(GANPathway(model, cfg, loaders, ds.scaler), train_cfg, out, progress=False).fit()
     (out / "config.json").write_text(json.dumps(
         RunConfig(kind="gan", model=cfg, train=train_cfg).to_dict()))

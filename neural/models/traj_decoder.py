@@ -23,14 +23,13 @@ What the head predicts at step t (``parametrization``; the output is always disp
 - ``"position"``: the step's absolute workspace position (scaled units, around the workspace
   centre), differenced likewise: the ablation kept from the earlier one-shot position heads.
 
-With ``pointer`` the head's displacement is a residual on top of a pull toward the formula's
-regions: at each step a soft attention ``α`` over the grounded region tokens (their fused
-states, :class:`~ltlkit.neural.models.grounding.GroundingEncoder`) and a gate ``g`` in (0, 1)
-give the step's move ``g · Σ_r α_r · (centroid_r - position)`` (workspace units, scaled), so
-the next position is ``(1 - g) · position + g · Σ_r α_r · centroid_r`` plus the residual. "Go
-into region r and stay" is then one attention weight and the gate near 1 (the centroids are
-exact, and a fixed point), not a displacement the head has to hit to the centimetre after many
-steps of its own drift.
+With ``pointer`` the head's output is a residual on a pointer at the formula's regions: at each step
+a soft attention ``α`` over a "free" option and the grounded region tokens (their fused
+states, :class:`~ltlkit.neural.models.grounding.GroundingEncoder`). With ``"offset"`` the step's
+position is ``start + Σ_r α_r · (centroid_r - start)`` plus the head's offset, so "be inside
+region r at step t" is one attention weight near 1 (the centroids are exact), not a position
+the head has to hit to the centimetre; with ``"displacement"`` the step moves ``g · Σ_r α_r ·
+(centroid_r - position)`` (a gate ``g`` in (0, 1)) plus the head's displacement.
 
 Loss (scaled units, on the predicted steps ``t >= H`` of ``traj_mask``): ``recon`` = MSE of the
 positions (the cumulative sum of displacements, what ADE measures), ``endpoint`` = MSE of the
@@ -65,9 +64,11 @@ Parametrization = Literal["displacement", "offset", "position"]
 # displacements about 0.3, so a unit-scale head reaches either quickly
 _GAIN = {"displacement": 1.0, "offset": 4.0, "position": 4.0}
 _CENTRE = 0.5  # centre of the normalized workspace [0, 1]^d: absolute positions relative to it
-# initial logit of the pointer's gate: an untrained pointer moves a step sigmoid(-4) (2%) of
-# the way toward its regions (scaled steps are ~0.3 of ~100 per workspace unit), not most of
-# the way in one jump
+# initial logits of the pointer's "free" option (against 0 for each region: an untrained
+# pointer mostly leaves the step to the head) and of a displacement head's gate (an untrained
+# pointer moves a step sigmoid(-4), 2%, of the way toward its regions: scaled steps are ~0.3
+# of ~100 per workspace unit, not most of the way in one jump)
+_FREE_BIAS = 2.0
 _GATE_BIAS = -4.0
 
 
@@ -123,29 +124,39 @@ class TrajectoryDecoder(nn.Module):
         nn.init.zeros_(self.head.bias)
         nn.init.normal_(self.head.weight, std=0.01)
         self.pointer = pointer
-        if pointer:  # attention of each step's state over the region tokens, and its gate
+        if pointer:  # attention of each step's state over "free" and the region tokens
             self.query = nn.Linear(d_model, d_model)
             self.key = nn.Linear(d_model, d_model)
-            self.gate = nn.Linear(d_model, 1)
-            nn.init.zeros_(self.gate.weight)
-            nn.init.constant_(self.gate.bias, _GATE_BIAS)
+            self.free = nn.Linear(d_model, 1)
+            nn.init.zeros_(self.free.weight)
+            nn.init.constant_(self.free.bias, _FREE_BIAS)
+            if parametrization == "displacement":  # the move's gate
+                self.gate = nn.Linear(d_model, 1)
+                nn.init.zeros_(self.gate.weight)
+                nn.init.constant_(self.gate.bias, _GATE_BIAS)
 
-    def pull(self, h: Tensor, pos: Tensor, regions: Tensor, keys: Tensor, present: Tensor
-             ) -> Tensor:
-        """The pointer's move (B, n, dim), scaled units: ``g · Σ_r α_r (centroid_r - pos)``.
+    def point(self, h: Tensor, pos: Tensor, start: Tensor, regions: Tensor, keys: Tensor,
+              present: Tensor) -> Tensor:
+        """The pointer's part of the head's output (B, n, dim), scaled units.
 
-        ``h`` (B, n, d) the steps' states, ``pos`` (B, n, dim) where each step starts
-        (workspace units), ``regions`` (B, G, dim) the centroids, ``keys`` (B, G, d) their
-        tokens' fused states, ``present`` (B, G) True = a real region; ``α`` is the softmax
-        of the step's attention over the present regions, ``g`` = sigmoid(gate(h)) in (0, 1)
-        how far toward them it moves (a row without regions does not move).
+        ``h`` (B, n, d) the steps' states, ``pos`` (B, n, dim) where each step starts and
+        ``start`` (B, dim) (workspace units), ``regions`` (B, G, dim) the centroids, ``keys``
+        (B, G, d) their tokens' fused states, ``present`` (B, G) True = a real region. ``α``
+        is the softmax of the step's attention over "free" and the present regions. An offset
+        head gets ``Σ_r α_r (centroid_r - start)`` (the step's place, "free" the start: the head
+        adds its own offset); a displacement head the move ``g · Σ_r α_r (centroid_r - pos)``
+        with a gate ``g`` in (0, 1); a position head ``Σ_r α_r (centroid_r - 0.5)``.
         """
         logits = self.query(h) @ self.key(keys).transpose(1, 2) / h.shape[-1] ** 0.5
         logits = logits.masked_fill(~present.unsqueeze(1), float("-inf"))  # (B, n, G)
-        alpha = torch.nan_to_num(logits.softmax(-1))  # (B, n, G); no region: all zero
-        toward = regions.unsqueeze(1) - pos.unsqueeze(2)  # (B, n, G, dim)
-        gate = torch.sigmoid(self.gate(h))  # (B, n, 1)
-        return gate * (alpha.unsqueeze(-1) * toward).sum(2) * self.position_scale
+        alpha = torch.cat([self.free(h), logits], -1).softmax(-1)[..., 1:]  # (B, n, G)
+        if self.parametrization == "displacement":
+            toward = regions.unsqueeze(1) - pos.unsqueeze(2)  # (B, n, G, dim)
+            gate = torch.sigmoid(self.gate(h))  # (B, n, 1)
+            return gate * (alpha.unsqueeze(-1) * toward).sum(2) * self.position_scale
+        origin = start.unsqueeze(1) if self.parametrization == "offset" else _CENTRE
+        return (alpha.unsqueeze(-1) * (regions - origin).unsqueeze(1)).sum(2) \
+            * self.position_scale
 
     def _layers(self, x: Tensor, caches: list[Tensor], memory: Tensor, memory_pad: Tensor
                 ) -> tuple[Tensor, list[Tensor]]:
@@ -185,7 +196,7 @@ class TrajectoryDecoder(nn.Module):
         ``prefix`` holds steps t..t+n-1 (t = cached positions); ``base`` (B, dim) is the
         position after step t - 1 (the start when t = 0: step 0 is no motion). Returns the
         displacements, the position after the prefix (the next call's ``base``) and the caches.
-        ``pointer``: (centroids, keys, present) for :meth:`pull` (with ``self.pointer``).
+        ``pointer``: (centroids, keys, present) for :meth:`point` (with ``self.pointer``).
         """
         b, n = prefix.shape[:2]
         if caches is None:
@@ -196,11 +207,11 @@ class TrajectoryDecoder(nn.Module):
         q = self.prev(torch.cat([prefix, 2 * (pos - _CENTRE)], -1)) + self.pos[t + 1:t + n + 1]
         h, caches = self._layers(q + cond, caches, memory, memory_pad)  # (B, n, d)
         out = self.head(h) * _GAIN[self.parametrization]  # (B, n, dim)
+        if self.pointer and pointer is not None:
+            out = out + self.point(h, pos, start, *pointer)
         if self.parametrization != "displacement":  # a position, differenced
             origin = start.unsqueeze(1) if self.parametrization == "offset" else _CENTRE
             out = self.first_step + out - (pos - origin) * self.position_scale
-        if self.pointer and pointer is not None:
-            out = out + self.pull(h, pos, *pointer)
         return out, pos[:, -1], caches
 
     def forward(self, pooled: Tensor, memory: Tensor, memory_pad: Tensor, *, start: Tensor,
@@ -214,7 +225,7 @@ class TrajectoryDecoder(nn.Module):
         the true steps < t, all steps in one pass, followed by ``rollout_passes`` passes over
         the previous pass's output, the last one with gradients). ``pointer``: the regions
         (centroids (B, G, dim) in workspace units, keys (B, G, d), present (B, G)) the pointer
-        head attends over (:meth:`pull`; ignored without ``self.pointer``).
+        head attends over (:meth:`point`; ignored without ``self.pointer``).
         """
         b, t_all = pooled.shape[0], self.horizon
         first = self.first_step.expand(b, 1, self.dim)  # (B, 1, dim)
