@@ -124,16 +124,14 @@ class TrajectoryDecoder(nn.Module):
         nn.init.zeros_(self.head.bias)
         nn.init.normal_(self.head.weight, std=0.01)
         self.pointer = pointer
-        if pointer:  # attention of each step's state over "free" and the region tokens
+        if pointer:  # attention of each step's state over the region tokens
             self.query = nn.Linear(d_model, d_model)
             self.key = nn.Linear(d_model, d_model)
-            self.free = nn.Linear(d_model, 1)
-            nn.init.zeros_(self.free.weight)
-            nn.init.constant_(self.free.bias, _FREE_BIAS)
-            if parametrization == "displacement":  # the move's gate
-                self.gate = nn.Linear(d_model, 1)
-                nn.init.zeros_(self.gate.weight)
-                nn.init.constant_(self.gate.bias, _GATE_BIAS)
+            # the move's gate (displacement head) or the "free" option (offset, position)
+            self.gate = nn.Linear(d_model, 1)
+            nn.init.zeros_(self.gate.weight)
+            nn.init.constant_(self.gate.bias, _GATE_BIAS if parametrization == "displacement"
+                              else _FREE_BIAS)
 
     def point(self, h: Tensor, pos: Tensor, start: Tensor, regions: Tensor, keys: Tensor,
               present: Tensor) -> Tensor:
@@ -141,19 +139,21 @@ class TrajectoryDecoder(nn.Module):
 
         ``h`` (B, n, d) the steps' states, ``pos`` (B, n, dim) where each step starts and
         ``start`` (B, dim) (workspace units), ``regions`` (B, G, dim) the centroids, ``keys``
-        (B, G, d) their tokens' fused states, ``present`` (B, G) True = a real region. ``α``
-        is the softmax of the step's attention over "free" and the present regions. An offset
-        head gets ``Σ_r α_r (centroid_r - start)`` (the step's place, "free" the start: the head
-        adds its own offset); a displacement head the move ``g · Σ_r α_r (centroid_r - pos)``
-        with a gate ``g`` in (0, 1); a position head ``Σ_r α_r (centroid_r - 0.5)``.
+        (B, G, d) their tokens' fused states, ``present`` (B, G) True = a real region. A
+        displacement head gets the move ``g · Σ_r α_r (centroid_r - pos)``, ``α`` the softmax
+        of the step's attention over the present regions and ``g`` in (0, 1) a gate; an offset
+        head ``Σ_r α_r (centroid_r - start)`` (the step's place), ``α`` the softmax over a
+        "free" option (the start: the head adds its own offset) and the regions; a position
+        head likewise ``Σ_r α_r (centroid_r - 0.5)``.
         """
         logits = self.query(h) @ self.key(keys).transpose(1, 2) / h.shape[-1] ** 0.5
         logits = logits.masked_fill(~present.unsqueeze(1), float("-inf"))  # (B, n, G)
-        alpha = torch.cat([self.free(h), logits], -1).softmax(-1)[..., 1:]  # (B, n, G)
-        if self.parametrization == "displacement":
+        if self.parametrization == "displacement":  # no region: no move (all zero)
+            alpha = torch.nan_to_num(logits.softmax(-1))  # (B, n, G)
             toward = regions.unsqueeze(1) - pos.unsqueeze(2)  # (B, n, G, dim)
             gate = torch.sigmoid(self.gate(h))  # (B, n, 1)
             return gate * (alpha.unsqueeze(-1) * toward).sum(2) * self.position_scale
+        alpha = torch.cat([self.gate(h), logits], -1).softmax(-1)[..., 1:]  # (B, n, G)
         origin = start.unsqueeze(1) if self.parametrization == "offset" else _CENTRE
         return (alpha.unsqueeze(-1) * (regions - origin).unsqueeze(1)).sum(2) \
             * self.position_scale
