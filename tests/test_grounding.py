@@ -237,9 +237,10 @@ def test_spec_free_scores_samples_decoded_from_the_start_alone():
 
 def test_pointer_head_puts_a_tiny_generators_samples_inside_small_goals(tmp_path):
     """Same data, same grounded tiny GAN, only ``pointer`` differs, for two training seeds:
-    with sinks 6 cm wide the plain decoder's samples end near the sink of a layout it never saw
-    but often beside it; the pointer's steps move toward the attended centroid, exact in
-    every layout, so nearly all of its samples get in."""
+    with sinks 0.06 wide the plain decoder's samples end near the sink of a layout it never
+    saw but often beside it; the pointer's steps move toward the attended centroid, exact in
+    every layout, so nearly all of its samples get in (seeds 0 and 1: 100% and 100% against
+    34% and 33%)."""
     train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
                         ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
     threads = torch.get_num_threads()
