@@ -254,3 +254,31 @@ def test_pointer_head_puts_a_tiny_generators_samples_inside_small_goals(tmp_path
     for seed in (0, 1):
         assert rates[True, seed] >= 0.9, rates
         assert rates[True, seed] > rates[False, seed] + 0.25, rates
+
+
+def test_pointer_lands_on_the_attended_centroid_and_adds_nothing_without_regions():
+    """A displacement head with the gate open and its residual zero moves each step onto the
+    one region's centroid (then stays: a fixed point); a row without regions gets no move,
+    and its gradients stay finite (the all-masked softmax)."""
+    from ltlkit.neural.models.traj_decoder import TrajectoryDecoder
+
+    torch.manual_seed(0)
+    dec = TrajectoryDecoder(16, 2, 1, 2, 0.0, horizon=6, first_step=(0.1, -0.2),
+                            position_scale=(50.0, 40.0), pointer=True)
+    with torch.no_grad():
+        dec.head.weight.zero_()
+        dec.head.bias.copy_(dec.first_step)  # residual: no motion
+        dec.gate.bias.fill_(30.0)  # g = 1
+    start = torch.tensor([[0.1, 0.2], [0.3, 0.3]])
+    regions = torch.tensor([[[0.7, 0.6]], [[0.5, 0.5]]])  # (B, G=1, 2)
+    present = torch.tensor([[True], [False]])
+    keys = torch.randn(2, 1, 16, requires_grad=True)
+    pooled, memory = torch.randn(2, 16), torch.randn(2, 3, 16)
+    out = dec(pooled, memory, torch.zeros(2, 3, dtype=torch.bool), start=start,
+              observed=torch.ones(2, dtype=torch.long), pointer=(regions, keys, present))
+    pos = dec.positions(out, start)  # (B, T, 2)
+    torch.testing.assert_close(pos[0, 1:], regions[0].expand(5, 2), atol=1e-5, rtol=0)
+    torch.testing.assert_close(pos[1], start[1].expand(6, 2), atol=1e-5, rtol=0)
+    out.sum().backward()
+    assert all(p.grad is None or p.grad.isfinite().all() for p in dec.parameters())
+    assert keys.grad is not None and keys.grad.isfinite().all()

@@ -158,6 +158,11 @@ class TrajectoryDecoder(nn.Module):
         return (alpha.unsqueeze(-1) * (regions - origin).unsqueeze(1)).sum(2) \
             * self.position_scale
 
+    def positions(self, disp: Tensor, start: Tensor) -> Tensor:
+        """Workspace points (B, t, dim) of scaled displacements (B, t, dim) from ``start``."""
+        raw = (disp - self.first_step) / self.position_scale  # (B, t, dim) workspace units
+        return start.unsqueeze(1) + raw.cumsum(1)
+
     def _layers(self, x: Tensor, caches: list[Tensor], memory: Tensor, memory_pad: Tensor
                 ) -> tuple[Tensor, list[Tensor]]:
         """The decoder layers on new queries ``x`` (B, n, d) after ``t`` cached positions.
