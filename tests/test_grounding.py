@@ -136,7 +136,6 @@ def test_grounded_tokens_place_a_tiny_generators_samples_in_unseen_layouts(tmp_p
     """Same data, same tiny GAN, only ``grounding`` differs: drawn through the trained
     sampler in 24 layouts neither saw, the grounded model's raw samples satisfy their formula
     far more often (the plain one can only head for where sinks usually were)."""
-    from ltlkit.monitor import Monitor
     from ltlkit.neural.data.tasks import task
     from ltlkit.neural.pretrained import load_generator
 
@@ -150,19 +149,14 @@ def test_grounded_tokens_place_a_tiny_generators_samples_in_unseen_layouts(tmp_p
             run, ds = _train(tmp_path, grounding, train, val)
             gen = load_generator(run)
             assert gen.config.model.grounding is grounding
-            ok = []
-            for s in test:
-                pts = gen.sample(TASK, None, (0.1, 0.1), 8, seed=0, workspace=s.workspace,
-                                 formula=FORMULA)
-                monitor = Monitor(FORMULA, "finite", aps=s.workspace.aps)
-                ok += monitor.check_batch(s.workspace.label(pts)).satisfied.tolist()
-                if grounding and s is test[0]:  # the sampler's features are the loader's
-                    item = ds._item(s, ds._traj(s))
-                    batch = gen._batch(task(TASK), None, np.array([0.1, 0.1]), 1,
-                                       s.workspace, FORMULA)
-                    for key in ("ground", "ground_slot", "ground_mask"):
-                        assert torch.equal(batch[key][0], item[key]), key
-            rates[grounding] = float(np.mean(ok))
+            rates[grounding] = _satisfied(run, test)
+            if grounding:  # the sampler's features are the loader's
+                s = test[0]
+                item = ds._item(s, ds._traj(s))
+                batch = gen._batch(task(TASK), None, np.array([0.1, 0.1]), 1, s.workspace,
+                                   FORMULA)
+                for key in ("ground", "ground_slot", "ground_mask"):
+                    assert torch.equal(batch[key][0], item[key]), key
     finally:
         torch.set_num_threads(threads)
     assert rates[True] >= 0.5 and rates[True] > rates[False] + 0.3, rates
