@@ -199,10 +199,11 @@ class IntentClassifier:
         if start_ms is not None and len(start_ms) != len(items):
             raise ConfigError(f"predict: {len(start_ms)} start_ms for {len(items)} texts")
         sims = self.similarities(items)  # (N, K)
+        spaces = None if workspace is None else _per_text(workspace, len(items))
         if gestures is not None:
-            sims = sims + self.temperature * self._pointing(gestures, workspace, len(items))
-        if workspace is not None:
-            sims = sims + self._feasible(workspace, len(items))
+            sims = sims + self.temperature * self._pointing(gestures, spaces, len(items))
+        if spaces is not None:
+            sims = sims + self._feasible(spaces)
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
@@ -255,20 +256,16 @@ class IntentClassifier:
         return {uid: p for (uid, _, _, _), p in zip(events.speech, preds, strict=True)}
 
     @staticmethod
-    def _pointing(gestures: Sequence[np.ndarray | None],
-                  workspace: Workspace | Sequence[Workspace] | None, n: int) -> np.ndarray:
-        """The pointing factors ``(N, K)`` of :meth:`predict` (zeros for a None gesture)."""
+    def _pointing(gestures: Sequence[np.ndarray | None], spaces: list[Workspace] | None,
+                  n: int) -> np.ndarray:
+        """The pointing factors ``(N, K)`` of :meth:`predict` (zeros for a None gesture) in
+        each text's workspace (None: the kitchen)."""
         from ltlkit.neural.pointing import check_gesture, task_log_factors
         from ltlkit.workspace import Workspace
 
         if len(gestures) != n:
             raise ConfigError(f"predict: {len(gestures)} gestures for {n} texts")
-        if workspace is None or isinstance(workspace, Workspace):
-            spaces = [workspace or Workspace.kitchen()] * n
-        else:
-            spaces = list(workspace)
-            if len(spaces) != n:
-                raise ConfigError(f"predict: {len(spaces)} workspaces for {n} texts")
+        spaces = spaces if spaces is not None else [Workspace.kitchen()] * n
         objects = [t.object for t in TASKS]
         out = np.zeros((n, len(TASKS)), dtype=np.float32)
         for i, (g, ws) in enumerate(zip(gestures, spaces, strict=True)):
@@ -277,15 +274,10 @@ class IntentClassifier:
         return out
 
     @staticmethod
-    def _feasible(workspace: Workspace | Sequence[Workspace], n: int) -> np.ndarray:
+    def _feasible(spaces: list[Workspace]) -> np.ndarray:
         """``(N, K)``: 0 for a task whose template's propositions the text's workspace has,
         ``-inf`` for the others (all 0 where no task is possible there)."""
-        from ltlkit.workspace import Workspace
-
-        spaces = [workspace] * n if isinstance(workspace, Workspace) else list(workspace)
-        if len(spaces) != n:
-            raise ConfigError(f"predict: {len(spaces)} workspaces for {n} texts")
-        out = np.zeros((n, len(TASKS)), dtype=np.float32)
+        out = np.zeros((len(spaces), len(TASKS)), dtype=np.float32)
         for i, ws in enumerate(spaces):
             have = set(ws.aps)
             ok = np.array([set(t.formula.aps) <= have for t in TASKS])
@@ -371,6 +363,19 @@ class IntentClassifier:
         return Intent(text=text, task=t.label, action=t.action, object=t.object,
                       formula=t.formula, score=float(score.max()), mode=mode,
                       scores=np.asarray(score, dtype=np.float32))
+
+
+def _per_text(workspace: Workspace | Sequence[Workspace], n: int) -> list[Workspace]:
+    """One workspace per text: ``workspace`` repeated, or the sequence given (ConfigError
+    when its length is not ``n``)."""
+    from ltlkit.workspace import Workspace
+
+    if isinstance(workspace, Workspace):
+        return [workspace] * n
+    spaces = list(workspace)
+    if len(spaces) != n:
+        raise ConfigError(f"predict: {len(spaces)} workspaces for {n} texts")
+    return spaces
 
 
 def _informative(text: str) -> bool:
