@@ -22,7 +22,7 @@ import re
 import numpy as np
 import spot
 
-from ltlkit._spot.tables import Tables
+from ltlkit._spot.tables import Tables, dead_and_good
 
 __all__ = ["DENSE_APS", "DENSE_CELLS", "bfs_ids", "export_finite"]
 
@@ -77,7 +77,7 @@ def export_finite(aut: spot.twa_graph, text: str, new_id: list[int] | None) -> T
     succ = [set(row) for row in flat.tolist()]
     init = aut.get_init_state_number()
     ids = _bfs_from_rows(succ, init, n) if new_id is None else new_id + [n] * (not complete)
-    dead, good = _dead_good(succ, marked)
+    dead, good = dead_and_good(succ, marked)
     if ids != list(range(n_total)):
         order = sorted(range(n_total), key=ids.__getitem__)              # new -> old
         flat = np.array(ids, dtype=np.int64).take(flat.take(order, axis=0))
@@ -93,27 +93,6 @@ def export_finite(aut: spot.twa_graph, text: str, new_id: list[int] | None) -> T
                   sink=sink, accepting=flags[0], dead=flags[1], good=flags[2],
                   letter_dst=np.ascontiguousarray(dst.T),
                   letter_color=np.ascontiguousarray(color.T))
-
-
-def _dead_good(succ: list[set[int]], accepting: list[bool]) -> tuple[list[bool], list[bool]]:
-    """Per state: no accepting state is reachable (dead), no rejecting one is (good); one
-    reverse search from each side over the successor sets (as :func:`can_reach`)."""
-    pred: list[list[int]] = [[] for _ in succ]
-    for s, row in enumerate(succ):
-        for d in row:
-            pred[d].append(s)
-
-    def unreachable(side: bool) -> list[bool]:
-        stack = [s for s, a in enumerate(accepting) if a == side]
-        out = [a != side for a in accepting]
-        while stack:
-            for p in pred[stack.pop()]:
-                if out[p]:
-                    out[p] = False
-                    stack.append(p)
-        return out
-
-    return unreachable(True), unreachable(False)
 
 
 @functools.lru_cache(maxsize=64)

@@ -16,7 +16,7 @@ import numpy as np
 import spot
 from spot import buddy
 
-__all__ = ["TableKind", "Tables", "can_reach", "export", "spot_version"]
+__all__ = ["TableKind", "Tables", "dead_and_good", "export", "spot_version"]
 
 TableKind = Literal["finite", "parity"]
 
@@ -205,8 +205,8 @@ def export(aut: spot.twa_graph, text: str, kind: TableKind) -> Tables:
             for state in np.flatnonzero(partial).tolist():
                 graph[state].append(sink)
             graph[sink].append(sink)
-        dead = ~can_reach(graph, accepting)
-        good = ~can_reach(graph, ~accepting)
+        dead_list, good_list = dead_and_good(graph, accepting.tolist())
+        dead, good = np.array(dead_list, dtype=bool), np.array(good_list, dtype=bool)
     else:
         dead = np.ones(n_total, dtype=bool)       # an added sink is rejecting
         good = np.zeros(n_total, dtype=bool)
@@ -219,22 +219,27 @@ def export(aut: spot.twa_graph, text: str, kind: TableKind) -> Tables:
                   dead=dead, good=good)
 
 
-def can_reach(graph: Sequence[Iterable[int]], target: np.ndarray) -> np.ndarray:
-    """States from which some state in ``target`` is reachable (in zero or more steps);
-    ``graph[s]``: the successors of ``s``."""
-    reverse: list[list[int]] = [[] for _ in graph]
-    for s, succ in enumerate(graph):
-        for d in succ:
-            reverse[d].append(s)
-    seen = target.copy()
-    stack = [int(s) for s in np.flatnonzero(target)]
-    while stack:
-        s = stack.pop()
-        for p in reverse[s]:
-            if not seen[p]:
-                seen[p] = True
-                stack.append(p)
-    return seen
+def dead_and_good(graph: Sequence[Iterable[int]],
+                  accepting: Sequence[bool]) -> tuple[list[bool], list[bool]]:
+    """Per state of a complete DFA: no accepting state is reachable from it in zero or more
+    steps (dead), no rejecting one is (good); ``graph[s]``: the successors of ``s``. One
+    reverse graph, one backward search from each side."""
+    pred: list[list[int]] = [[] for _ in graph]
+    for s, row in enumerate(graph):
+        for d in row:
+            pred[d].append(s)
+
+    def unreachable(side: bool) -> list[bool]:
+        stack = [s for s, a in enumerate(accepting) if a == side]
+        out = [a != side for a in accepting]
+        while stack:
+            for p in pred[stack.pop()]:
+                if out[p]:
+                    out[p] = False
+                    stack.append(p)
+        return out
+
+    return unreachable(True), unreachable(False)
 
 
 def _nonempty_states(aut: spot.twa_graph, *, complement: bool) -> np.ndarray:
