@@ -16,7 +16,10 @@ off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``
 4: longer free-running stretches in training), ``fast-pointer`` and ``default-pointer``
 (``pointer``: the decoder's steps point at the grounded regions' centroids),
-``fast-pointer-specfree`` (with ``spec_weight`` 0.5 and ``spec_free``), and ``ltl-fast``: the
+``fast-pointer-specfree`` (with ``spec_weight`` 0.5 and ``spec_free``), ``fast-reach1``,
+``fast-reach3``, ``default-reach1`` and ``default-reach3`` (``reach_weight`` 1 or 3: the
+closest approach to each goal in order, and the depth inside avoided regions, on a rollout from
+the start alone; ``benchmarks/generate_diagnose.py`` for why), and ``ltl-fast``: the
 instruction→LTL decoder with its fast settings on the fast GAN's data (600 samples, 8
 speakers: the same split, so the GAN's validation and test episodes stay unseen), for
 ``generate.py --ltl``.
@@ -48,6 +51,10 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "fast-pointer-specfree": ("gan", True, {"pointer": True, "spec_weight": 0.5,
                                             "spec_free": True}),
     "default-pointer": ("gan", False, {"pointer": True}),
+    "fast-reach1": ("gan", True, {"reach_weight": 1.0}),
+    "fast-reach3": ("gan", True, {"reach_weight": 3.0}),
+    "default-reach1": ("gan", False, {"reach_weight": 1.0}),
+    "default-reach3": ("gan", False, {"reach_weight": 3.0}),
     "ltl-fast": ("ltl", True, {}),
 }
 TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training loop too

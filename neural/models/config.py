@@ -270,10 +270,19 @@ class GANConfig(TrajectoryConfig):
     # with gradients through the whole rollout) instead of on the teacher-forced fakes;
     # each training step then costs one more free-running decoding
     spec_free: bool = False
+    # weight of L_reach (neural/models/grounding.py reach_loss) on one sample per row decoded
+    # step by step from the start alone, as generate draws them: the squared closest approach
+    # (scaled units, like the position MSE) to each goal region in the formula's order, plus
+    # the squared depth inside avoided regions. Raw samples that miss their formula mostly
+    # never enter its first goal and stop a few cm short (benchmarks/generate_diagnose.py);
+    # 0 turns it off. A run saved before this field existed loads with it 0
+    reach_weight: float = 0.0
+    reach_margin: float = 0.01  # goal boxes shrunk by this much (workspace units) for L_reach
 
     def __post_init__(self) -> None:
         super().__post_init__()
         _check_int(self, "noise_dim", "d_steps", "variety_k")
+        _check_weights(self, "reach_weight", "reach_margin")
         if not isinstance(self.spec_free, bool):
             raise ConfigError(f"GANConfig.spec_free must be true or false, "
                               f"got {self.spec_free!r}")

@@ -32,7 +32,7 @@ from torch import Tensor, nn
 
 from ltlkit.neural.models.config import CONTEXT_MODALITIES, GANConfig
 from ltlkit.neural.models.fusion import ContextEncoder, FusionTransformer, drop_inputs
-from ltlkit.neural.models.grounding import GroundingEncoder
+from ltlkit.neural.models.grounding import GroundingEncoder, reach_loss
 from ltlkit.neural.models.traj_decoder import (
     TrajectoryDecoder,
     train_observed,
@@ -234,7 +234,9 @@ class AdversarialModel(nn.Module):
 
         ``spec_loss(fakes (N, T, 2), their batch) -> scalar`` (the satisfaction surrogate, from
         the training pathway) adds ``spec_weight`` · its value on all the fakes (``spec_free``:
-        on one sample per row decoded step by step from the start alone) to ``L_G``."""
+        on one sample per row decoded step by step from the start alone) to ``L_G``;
+        ``reach_weight`` adds that many times :func:`~ltlkit.neural.models.grounding.
+        reach_loss` of such a free rollout (one rollout serves both)."""
         c = self.cfg
         fake_all, fake, big, observed = self._fakes(batch)
         real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
@@ -245,16 +247,17 @@ class AdversarialModel(nn.Module):
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
         terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
+        free = self._free(batch) if c.reach_weight > 0 or (
+            spec_loss is not None and c.spec_weight > 0 and c.spec_free) else None
         if spec_loss is not None and c.spec_weight > 0:
-            if c.spec_free:
-                b = batch["start"].shape[0]  # free-running from the start alone, with gradients
-                z = torch.randn(b, c.noise_dim, device=batch["start"].device)
-                ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
-                free = self.generator(batch, z=z, observed=ones)  # (B, T, 2)
-                terms["spec"] = spec_loss(free, batch)
-            else:
-                terms["spec"] = spec_loss(fake_all, big)
+            terms["spec"] = spec_loss(free, batch) if c.spec_free and free is not None \
+                else spec_loss(fake_all, big)
             terms["loss"] = terms["loss"] + c.spec_weight * terms["spec"]
+        if c.reach_weight > 0 and free is not None:  # goals in order, on the free rollout
+            decoder = self.generator.decoder
+            terms["reach"] = reach_loss(decoder.positions(free, batch["start"]), batch,
+                                        decoder.position_scale, c.reach_margin)
+            terms["loss"] = terms["loss"] + c.reach_weight * terms["reach"]
         opt_g.zero_grad(set_to_none=True)
         terms["loss"].backward()
         nn.utils.clip_grad_norm_(self.generator.parameters(), c.grad_clip)
@@ -262,6 +265,14 @@ class AdversarialModel(nn.Module):
         out = {k: float(v.detach()) for k, v in terms.items()}
         out["d_loss"] = float(loss_d.detach())
         return out
+
+    def _free(self, batch: dict[str, Tensor]) -> Tensor:
+        """One sample per row (B, T, 2) decoded step by step from the start alone, as
+        ``generate`` draws them, with gradients through the whole rollout."""
+        b = batch["start"].shape[0]
+        z = torch.randn(b, self.cfg.noise_dim, device=batch["start"].device)
+        ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
+        return self.generator(batch, z=z, observed=ones)  # (B, T, 2)
 
     @torch.no_grad()
     def sample(self, batch: dict[str, Tensor], n_samples: int = 1,

@@ -153,18 +153,22 @@ def read_run(run_dir: str | Path) -> tuple[RunConfig, dict[str, Any]]:
     return cfg, meta
 
 
-# trajectory model fields added after runs were saved, with the value such a run was trained
-# with (a config always saves every field, so a missing one means an older run)
-_ADDED_FIELDS = {"grounding": False, "pointer": False}
+# trajectory model fields added after runs were saved, per kind, with the value such a run was
+# trained with (a config always saves every field, so a missing one means an older run)
+_ADDED_FIELDS: dict[str, dict[str, Any]] = {
+    "staged": {"grounding": False, "pointer": False},
+    "gan": {"grounding": False, "pointer": False, "reach_weight": 0.0},
+}
 
 
 def _before_fields(raw: Any) -> Any:
-    """A trajectory run saved before ``TrajectoryConfig.grounding`` or ``pointer`` existed
-    (its model config lacks the field) was trained without it: read it with the field False,
-    so its weights load and it runs as trained."""
-    if isinstance(raw, dict) and raw.get("kind") in ("gan", "staged") \
+    """A trajectory run saved before ``TrajectoryConfig.grounding`` or ``pointer`` (or
+    ``GANConfig.reach_weight``) existed (its model config lacks the field) was trained
+    without it: read it with the field off, so its weights load and it runs as trained."""
+    if isinstance(raw, dict) and raw.get("kind") in _ADDED_FIELDS \
             and isinstance(raw.get("model"), dict):
-        missing = {k: v for k, v in _ADDED_FIELDS.items() if k not in raw["model"]}
+        added = _ADDED_FIELDS[raw["kind"]]
+        missing = {k: v for k, v in added.items() if k not in raw["model"]}
         if missing:
             return {**raw, "model": {**raw["model"], **missing}}
     return raw
