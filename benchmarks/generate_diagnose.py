@@ -15,7 +15,8 @@ and two flags over all failures: ``avoid entered`` and ``left the workspace``. F
 missed goal: the closest approach (Euclidean distance to the nearest region of that
 proposition, workspace units, over the steps after the previous goal's entry) in bins, and how
 long the demonstrations and the samples stay in each goal (consecutive steps at the first
-entry). The classes are checked against the Monitor (``agree``).
+entry). The classes are checked against the Monitor (``agree``); ``ade`` is the raw samples'
+mean distance to the episode's demonstration over the 50 steps (realism).
 
     python benchmarks/generate_diagnose.py --model RUN [--episodes 40] [--samples 16]
                                            [--split val]
@@ -131,6 +132,7 @@ def diagnose(model: str, n_episodes: int | None = 40, samples: int = 16,
             r = classify(ep.workspace, goals, avoids, pts)
             agree += r["ok"] == bool(sat)
             r["n_goals"] = len(goals)
+            r["ade"] = float(np.linalg.norm(pts - demo, axis=-1).mean())
             rows.append(r)
     return _table(rows, demo_dwell, agree, model, split, len(episodes))
 
@@ -148,7 +150,8 @@ def _table(rows: list[dict], demo_dwell: list[list[int]], agree: int, model: str
                     ] += 1
     print(f"{model} ({split}, {n_ep} episodes): {n} raw samples, {n - len(fails)} satisfied "
           f"({100 * (n - len(fails)) / max(n, 1):.1f}%); classes agree with the Monitor on "
-          f"{agree}/{n}")
+          f"{agree}/{n}; raw samples' ADE to the demonstration "
+          f"{np.mean([r['ade'] for r in rows]):.3f}")
     print(f"{'failure class':<28} {'n':>5} {'% fails':>8}")
     for name, c in sorted(classes.items()):
         print(f"{name:<28} {c:>5} {100 * c / max(len(fails), 1):>7.1f}%")
@@ -171,7 +174,8 @@ def _table(rows: list[dict], demo_dwell: list[list[int]], agree: int, model: str
               f"{np.median(dwell_d):.0f} (mean {np.mean(dwell_d):.1f}), samples median "
               f"{np.median(dwell_s):.0f} (mean {np.mean(dwell_s):.1f})")
     return {"benchmark": "generate-diagnose", "model": model, "split": split,
-            "samples": n, "raw_satisfied_pct": round(100 * (n - len(fails)) / max(n, 1), 1),
+            "samples": n, "ade": round(float(np.mean([r["ade"] for r in rows])), 4),
+            "raw_satisfied_pct": round(100 * (n - len(fails)) / max(n, 1), 1),
             "classes": dict(classes), "flags": flags, "closest_median":
             round(float(np.median(closest)), 4) if len(closest) else None,
             "closest_bins": hist, "agree": agree,

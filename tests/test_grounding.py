@@ -16,6 +16,7 @@ from ltlkit.workspace import Workspace
 FORMULA = "F sink & G !stove"
 SMALL = 0.03  # the pointer test's sink half-width (the others' sinks: 0.06)
 POINTER_EPOCHS = 30
+REACH_WEIGHT = 1.0  # the reach test's L_reach weight
 TASK = "PickUpOnion"  # any label: the tiny models only need an intent id
 
 
@@ -174,10 +175,12 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
     train, val = _samples(32, 0, "train"), _samples(8, 1, "val")
     run, _ = _train(tmp_path, False, train, val)
     config = json.loads((run / "config.json").read_text())
-    del config["model"]["grounding"], config["model"]["pointer"]
+    for field in ("grounding", "pointer", "reach_weight", "reach_margin"):
+        del config["model"][field]
     (run / "config.json").write_text(json.dumps(config))
     cfg, _ = experiment.read_run(run)
     assert cfg.model.grounding is False and cfg.model.pointer is False
+    assert cfg.model.reach_weight == 0.0
     gen = load_generator(run)
     assert gen.sample(TASK, None, (0.1, 0.1), 2, seed=0, workspace=train[0].workspace
                       ).shape == (2, 50, 2)
@@ -189,6 +192,8 @@ def test_runs_saved_before_grounding_load_without_it(tmp_path):
         GANConfig(grounding="yes")
     with pytest.raises(ConfigError, match="pointer needs grounding"):
         GANConfig(grounding=False, pointer=True)
+    with pytest.raises(ConfigError, match="reach_weight"):
+        GANConfig(reach_weight=-1.0)
 
 
 def test_spec_free_scores_samples_decoded_from_the_start_alone():
@@ -276,3 +281,68 @@ def test_pointer_lands_on_the_attended_centroid_and_adds_nothing_without_regions
     out.sum().backward()
     assert all(p.grad is None or p.grad.isfinite().all() for p in dec.parameters())
     assert keys.grad is not None and keys.grad.isfinite().all()
+
+
+def _reach_batch() -> dict:
+    """One row from (0.1, 0.1): goal slot 0 a disc of radius 0.1 at (0.5, 0.5), goal slot 1
+    a box (0.8, 0.2) ± (0.1, 0.05), slot 2 avoided: a box (0.2, 0.8) ± 0.1."""
+    rows = [[0.4, 0.4, 0.1, 0.1, 1.0], [0.7, 0.1, 0.1, 0.05, 1.0], [0.1, 0.7, 0.1, 0.1, -1.0]]
+    ground = torch.zeros(1, 8, 5)
+    ground[0, :3] = torch.tensor(rows)
+    return {"start": torch.tensor([[0.1, 0.1]]), "ground": ground,
+            "ground_slot": torch.tensor([[0, 1, 2, 0, 0, 0, 0, 0]]),
+            "ground_mask": torch.tensor([[True] * 3 + [False] * 5])}
+
+
+def _path(*points) -> torch.Tensor:
+    """(1, 50, 2): straight legs through ``points``, evenly split over the 50 steps."""
+    legs = [np.linspace(a, b, 49 // (len(points) - 1) + 1)[:-1]
+            for a, b in zip(points, points[1:], strict=False)]
+    pts = np.concatenate(legs + [np.asarray(points[-1:], float)])
+    pts = np.concatenate([pts, np.repeat(pts[-1:], 50 - len(pts), 0)])
+    return torch.tensor(pts[None], dtype=torch.float32)
+
+
+def test_reach_loss_is_zero_for_goals_in_order_and_grows_with_each_violation():
+    """L_reach: 0 for a path through both goals in order that avoids the avoided box; the
+    wrong order, stopping short of the first goal, entering the avoided box or leaving the
+    workspace each cost; stopping short costs the squared gap (scaled), with finite gradients
+    that pull the closest point toward the goal."""
+    from ltlkit.neural.models.grounding import reach_loss
+
+    batch, one = _reach_batch(), torch.ones(2)
+    start, g1, g2 = (0.1, 0.1), (0.5, 0.5), (0.8, 0.2)
+    assert float(reach_loss(_path(start, g1, g2), batch, one)) == 0.0
+    assert float(reach_loss(_path(start, g2, g1), batch, one)) > 0.01  # g2 only before g1
+    assert float(reach_loss(_path(start, (0.2, 0.8), g1, g2), batch, one)) > 0.005  # avoid
+    assert float(reach_loss(_path(start, g1, g2, (1.2, 0.2)), batch, one)) > 0.03  # outside
+    short = _path(start, (0.4, 0.4)).requires_grad_()  # stops 0.141 from g1's centre
+    batch["ground_mask"][0, 1] = False  # g1 the only goal
+    loss = reach_loss(short, batch, torch.full((2,), 10.0))  # scaled: 10 units per unit
+    gap = (np.hypot(0.1, 0.1) - 0.09) * 10  # radius 0.1 shrunk by the margin 0.01
+    assert float(loss.detach()) == pytest.approx(gap ** 2, rel=1e-3)
+    loss.backward()
+    assert torch.isfinite(short.grad).all() and short.grad.abs().sum() > 0
+    nearest = int(short.grad.abs().sum(-1)[0].argmax())
+    assert (short.grad[0, nearest] < 0).all()  # descending moves it up and right, to g1
+    assert float(reach_loss(short.detach(), {"start": batch["start"]}, one)) == 0.0
+
+
+@pytest.mark.slow
+def test_reach_loss_puts_a_tiny_generators_samples_inside_small_goals(tmp_path):
+    """Same data and tiny grounded GAN as the pointer test, only ``reach_weight`` differs, for
+    two training seeds: L_reach on rollouts from the start pulls their closest approach into
+    the small sink, so more raw samples satisfy the formula in layouts never seen."""
+    train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
+                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        rates = {(w, seed): _satisfied(_train(tmp_path, True, train, val, POINTER_EPOCHS,
+                                              reach_weight=w, seed=seed)[0], test)
+                 for seed in (0, 1) for w in (REACH_WEIGHT, 0.0)}
+    finally:
+        torch.set_num_threads(threads)
+    print(rates)
+    for seed in (0, 1):
+        assert rates[REACH_WEIGHT, seed] > rates[0.0, seed] + 0.2, rates
