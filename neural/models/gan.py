@@ -236,7 +236,8 @@ class AdversarialModel(nn.Module):
         the training pathway) adds ``spec_weight`` · its value on all the fakes (``spec_free``:
         on one sample per row decoded step by step from the start alone) to ``L_G``;
         ``reach_weight`` adds that many times :func:`~ltlkit.neural.models.grounding.
-        reach_loss` of such a free rollout (one rollout serves both)."""
+        reach_loss` of such a free rollout (one rollout serves both; without ``spec_free``
+        the cheaper truncated one, :meth:`_free`)."""
         c = self.cfg
         fake_all, fake, big, observed = self._fakes(batch)
         real_all, real = big["traj"], batch["traj"]  # (B·k, T, 2), (B, T, 2)
@@ -247,8 +248,8 @@ class AdversarialModel(nn.Module):
             nn.utils.clip_grad_norm_(self.discriminator.parameters(), c.grad_clip)
             opt_d.step()
         terms = self.g_losses(fake, real, batch, adv_on=(fake_all, big), observed=observed)
-        free = self._free(batch) if c.reach_weight > 0 or (
-            spec_loss is not None and c.spec_weight > 0 and c.spec_free) else None
+        full = spec_loss is not None and c.spec_weight > 0 and c.spec_free
+        free = self._free(batch, full) if full or c.reach_weight > 0 else None
         if spec_loss is not None and c.spec_weight > 0:
             terms["spec"] = spec_loss(free, batch) if c.spec_free and free is not None \
                 else spec_loss(fake_all, big)
@@ -266,13 +267,21 @@ class AdversarialModel(nn.Module):
         out["d_loss"] = float(loss_d.detach())
         return out
 
-    def _free(self, batch: dict[str, Tensor]) -> Tensor:
+    def _free(self, batch: dict[str, Tensor], full: bool = True) -> Tensor:
         """One sample per row (B, T, 2) decoded step by step from the start alone, as
-        ``generate`` draws them, with gradients through the whole rollout."""
+        ``generate`` draws them, with gradients through the whole rollout (``full``), or
+        (``full`` False, a few times cheaper) decoded without gradients and then once more in
+        parallel, teacher-forced on itself: the same steps (each read the rollout's own
+        earlier steps), with gradients through each step's output but not through the
+        earlier steps it read (truncated back-propagation)."""
         b = batch["start"].shape[0]
         z = torch.randn(b, self.cfg.noise_dim, device=batch["start"].device)
         ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
-        return self.generator(batch, z=z, observed=ones)  # (B, T, 2)
+        if full:
+            return self.generator(batch, z=z, observed=ones)  # (B, T, 2)
+        with torch.no_grad():
+            free = self.generator(batch, z=z, observed=ones)  # (B, T, 2)
+        return self.generator(batch, z=z, targets=free, observed=ones)
 
     @torch.no_grad()
     def sample(self, batch: dict[str, Tensor], n_samples: int = 1,
