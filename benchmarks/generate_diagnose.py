@@ -24,6 +24,7 @@ mean distance to the episode's demonstration over the 50 steps (realism).
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 from collections import Counter
@@ -98,13 +99,12 @@ def classify(ws, goals: list[str], avoids: list[str], pts: np.ndarray) -> dict:
 def diagnose(model: str, n_episodes: int | None = 40, samples: int = 16,
              split: str = "val") -> dict:
     import torch
+    from generate import _episodes  # type: ignore[import-not-found]
 
     from ltlkit.generation import _formula_for
     from ltlkit.monitor import Monitor
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
-
-    from generate import _episodes  # type: ignore[import-not-found]
 
     torch.set_num_threads(1)
     bundle = ModelBundle.open(model)
@@ -163,7 +163,7 @@ def _table(rows: list[dict], demo_dwell: list[list[int]], agree: int, model: str
     closest = np.array([r["closest"] for r in missed])
     edges = (0.0, *BINS, np.inf)
     hist = {f"<{hi:g}" if np.isfinite(hi) else f">={lo:g}":
-            int(((closest >= lo) & (closest < hi)).sum()) for lo, hi in zip(edges, edges[1:])}
+            int(((closest >= lo) & (closest < hi)).sum()) for lo, hi in itertools.pairwise(edges)}
     if len(closest):
         print(f"closest approach to the first missed goal (workspace units): median "
               f"{np.median(closest):.3f}; " + ", ".join(f"{k}: {v}" for k, v in hist.items()))

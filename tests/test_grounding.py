@@ -3,6 +3,7 @@ runs, and that they let a tiny generator place its samples in layouts it never s
 pointer head: inside small goals)."""
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
@@ -297,8 +298,8 @@ def _reach_batch() -> dict:
 def _path(*points) -> torch.Tensor:
     """(1, 50, 2): straight legs through ``points``, evenly split over the 50 steps."""
     legs = [np.linspace(a, b, 49 // (len(points) - 1) + 1)[:-1]
-            for a, b in zip(points, points[1:], strict=False)]
-    pts = np.concatenate(legs + [np.asarray(points[-1:], float)])
+            for a, b in itertools.pairwise(points)]
+    pts = np.concatenate([*legs, np.asarray(points[-1:], float)])
     pts = np.concatenate([pts, np.repeat(pts[-1:], 50 - len(pts), 0)])
     return torch.tensor(pts[None], dtype=torch.float32)
 
