@@ -20,7 +20,10 @@ predicted steps (:func:`~ltlkit.neural.models.traj_decoder.trajectory_loss`); th
 sees generator outputs detached. With ``variety_k`` > 1 the reconstruction terms use, per
 condition, the best of k samples (Social GAN's variety loss), so noise is free to spread samples
 over what the inputs leave open instead of collapsing onto the mean; the adversarial term and
-the discriminator see all k.
+the discriminator see all k. With ``reach_weight`` > 0, ``L_G`` also has that many times
+``L_reach`` (:func:`~ltlkit.neural.models.grounding.reach_loss`: the closest approach to each
+of the formula's goals in order, the depth inside its avoided regions) of one sample per row
+decoded from the start alone, as ``generate`` draws them.
 """
 from __future__ import annotations
 
