@@ -177,6 +177,32 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             "load_average": round(os.getloadavg()[0], 2)}
 
 
+def _session_formulas(episodes: list) -> list:
+    """The session row of ``--formula-only``: each session's episodes in order through
+    :meth:`IntentClassifier.predict` in session mode (``for_sessions``; the kitchen dataset's
+    sessions begin at a random task, so ``session_start="anywhere"``), with their gestures and
+    layouts; each utterance is read from the ones before it in its session only."""
+    from ltlkit.formula import Formula
+    from ltlkit.neural.bundle import shared_embedder
+    from ltlkit.neural.intent import IntentClassifier, SessionContext
+
+    clf = IntentClassifier.for_sessions(shared_embedder())
+    by: dict[str, list[int]] = defaultdict(list)
+    for i, ep in enumerate(episodes):
+        by[ep.session].append(i)
+    out: list = [None] * len(episodes)
+    for rows in by.values():
+        eps = [episodes[i] for i in rows]
+        intents = clf.predict([e.instruction for e in eps],
+                              SessionContext(participant=eps[0].participant,
+                                             session_start="anywhere"),
+                              gestures=[e.gesture for e in eps],
+                              workspace=[e.workspace for e in eps])
+        for i, intent in zip(rows, intents, strict=True):
+            out[i] = Formula.coerce(intent.formula)
+    return out
+
+
 def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
              split: str = "test") -> dict:
     """``--formula-only``: the instruction path alone (``generate``'s own routing,
@@ -194,12 +220,15 @@ def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
                  "episodes": len(episodes), "by_kind_n": {k: sum(ep.referential == k
                                                              for ep in episodes) for k in kinds}}
     t0 = time.perf_counter()
-    for mode in ("text", "text+gesture"):
+    for mode in ("text", "text+gesture", "text+gesture+session"):
         hit: Counter[str] = Counter()
-        for ep in episodes:
-            g = ep.gesture if mode == "text+gesture" else None
+        if mode.endswith("session"):
+            specs = _session_formulas(episodes)
+        for i, ep in enumerate(episodes):
+            g = ep.gesture if mode != "text" else None
             try:
-                spec = _formula_for(ep.instruction, None, bundle, ep.workspace, gesture=g)[0]
+                spec = specs[i] if mode.endswith("session") else _formula_for(
+                    ep.instruction, None, bundle, ep.workspace, gesture=g)[0]
             except FormulaError:
                 continue  # a proposition the layout lacks: not the gold formula
             hit[ep.referential] += spec.equivalent(ep.formula, semantics="finite")
@@ -208,7 +237,7 @@ def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
                      "by_kind_pct": {k: round(100 * hit[k] / out["by_kind_n"][k], 1)
                                      for k in kinds}}
         shown = ", ".join(f"{k or 'named'} {hit[k]}/{out['by_kind_n'][k]}" for k in kinds)
-        print(f"{mode:<13} formula correct {total}/{len(episodes)} = "
+        print(f"{mode:<21} formula correct {total}/{len(episodes)} = "
               f"{100 * total / len(episodes):.1f}% ({shown})")
     out["seconds"] = round(time.perf_counter() - t0, 1)
     out["load_average"] = round(os.getloadavg()[0], 2)

@@ -66,8 +66,16 @@ class SessionContext:
     # the robot's actions (robot_events.robot_actions); each utterance reads only those
     # completed by its start time
     robot: tuple[RobotAction, ...] = ()
+    # where the storyline stands at the session's first utterance, when nothing before it is
+    # known: "beginning" (NatSGLD's sessions start at the top), "anywhere" (a session joined
+    # midway, as the kitchen dataset's start at a random task); None: the classifier's own
+    # ``session_start``
+    session_start: Literal["beginning", "anywhere"] | None = None
 
     def __post_init__(self) -> None:
+        if self.session_start not in (None, "beginning", "anywhere"):
+            raise ConfigError(f"SessionContext: session_start must be 'beginning', 'anywhere' "
+                              f"or None, got {self.session_start!r}")
         for label in self.previous_tasks:
             task(label)  # raises DataError for an unknown label
         if self.previous_start_ms and len(self.previous_start_ms) != len(self.previous_texts):
@@ -216,7 +224,7 @@ class IntentClassifier:
             items)
         out = []
         for text, sim, t in zip(items, sims, times, strict=True):
-            belief = self._update(belief, last, text, sim, t, context.robot)
+            belief = self._update(belief, last, text, sim, t, context)
             last = t
             out.append(self._intent(text, belief, sim, "session"))
         return out
@@ -285,10 +293,12 @@ class IntentClassifier:
                 out[i, ~ok] = -np.inf
         return out
 
-    def _start(self) -> np.ndarray:
-        """The prior of a session's first utterance when nothing is known before it."""
+    def _start(self, where: str | None = None) -> np.ndarray:
+        """The prior of a session's first utterance when nothing is known before it
+        (``where``: a :class:`SessionContext`'s ``session_start``, None for the classifier's)."""
         k = len(TASKS)
-        prior = 0.5 ** np.arange(k) if self.session_start == "beginning" else np.ones(k)
+        where = where or self.session_start
+        prior = 0.5 ** np.arange(k) if where == "beginning" else np.ones(k)
         return prior / prior.sum()
 
     def _transition_after(self, gap_s: float | None) -> np.ndarray:
@@ -334,21 +344,21 @@ class IntentClassifier:
         for text, sim, t in zip(context.previous_texts,
                                 self.similarities(list(context.previous_texts)), times,
                                 strict=True):
-            belief = self._update(belief, last, text, sim, t, context.robot)
+            belief = self._update(belief, last, text, sim, t, context)
             last = t
         return belief, last
 
     def _update(self, belief: Any, last: float | None, text: str, sim: Any, t: float | None,
-                robot: Any) -> Any:
+                context: SessionContext) -> Any:
         """The belief after one utterance at ``t`` (ms; ``last``: the previous one's), from the
-        belief before it (None: the session's start), the robot's progress by ``t`` and the
-        utterance's similarities."""
+        belief before it (None: the session's start, ``context.session_start``), the robot's
+        progress by ``t`` (``context.robot``) and the utterance's similarities."""
         if belief is None:
-            prior = self._start()
+            prior = self._start(context.session_start)
         else:
             gap = (t - last) / 1000.0 if t is not None and last is not None else None
             prior = belief @ self._transition_after(gap)
-        prior = prior * self._robot_factor(robot, t)
+        prior = prior * self._robot_factor(context.robot, t)
         # fillers ("ok", "yup") say nothing of the task: their belief is the prior
         return self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
 

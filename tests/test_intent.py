@@ -131,6 +131,19 @@ def test_session_start_anywhere(embedder):
         IntentClassifier(embedder, session_start="middle")
 
 
+def test_session_context_start_overrides_the_classifier(classifier):
+    """A session joined midway (``SessionContext.session_start="anywhere"``) is read by the
+    text, not by the top-of-storyline prior of the classifier's default ("beginning")."""
+    texts = ["stir the soup in the pot", "now put the lid on the soup"]
+    top = classifier.predict(texts, SessionContext())
+    mid = classifier.predict(texts, SessionContext(session_start="anywhere"))
+    assert [i.task for i in top] == ["LidOnWater", "LidOnWater"]  # the prior wins at the top
+    assert [i.task for i in mid] == ["StirringPot", "LidOnSoup"]
+    assert mid[1].scores[task("LidOnSoup").index] > 0.5
+    with pytest.raises(ConfigError, match="session_start"):
+        SessionContext(session_start="middle")  # type: ignore[arg-type]
+
+
 def test_unknown_model_is_a_config_error(tmp_path):
     from ltlkit.neural.data.embeddings import Embedder
 
