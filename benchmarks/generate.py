@@ -177,29 +177,29 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             "load_average": round(os.getloadavg()[0], 2)}
 
 
-def _session_formulas(episodes: list) -> list:
-    """The session row of ``--formula-only``: each session's episodes in order through
-    :meth:`IntentClassifier.predict` in session mode (``for_sessions``; the kitchen dataset's
-    sessions begin at a random task, so ``session_start="anywhere"``), with their gestures and
-    layouts; each utterance is read from the ones before it in its session only."""
-    from ltlkit.formula import Formula
-    from ltlkit.neural.bundle import shared_embedder
-    from ltlkit.neural.intent import IntentClassifier, SessionContext
+def _session_formulas(episodes: list, bundle: object) -> list:
+    """The session row of ``--formula-only``: ``generate``'s instruction path with
+    ``session=SessionContext(...)``, each episode given its session's earlier utterances,
+    gestures and layouts (in order; the kitchen dataset's sessions begin at a random task, so
+    ``session_start="anywhere"``). A formula naming a proposition the layout lacks is None."""
+    from ltlkit.generation import _formula_for
+    from ltlkit.neural.intent import SessionContext
 
-    clf = IntentClassifier.for_sessions(shared_embedder())
-    by: dict[str, list[int]] = defaultdict(list)
-    for i, ep in enumerate(episodes):
-        by[ep.session].append(i)
-    out: list = [None] * len(episodes)
-    for rows in by.values():
-        eps = [episodes[i] for i in rows]
-        intents = clf.predict([e.instruction for e in eps],
-                              SessionContext(participant=eps[0].participant,
-                                             session_start="anywhere"),
-                              gestures=[e.gesture for e in eps],
-                              workspace=[e.workspace for e in eps])
-        for i, intent in zip(rows, intents, strict=True):
-            out[i] = Formula.coerce(intent.formula)
+    earlier: dict[str, list] = defaultdict(list)  # each session's episodes so far
+    out: list = []
+    for ep in episodes:
+        before = earlier[ep.session]
+        session = SessionContext(participant=ep.participant,
+                                 previous_texts=tuple(e.instruction for e in before),
+                                 previous_gestures=tuple(e.gesture for e in before),
+                                 previous_workspaces=tuple(e.workspace for e in before),
+                                 session_start="anywhere")
+        before.append(ep)
+        try:
+            out.append(_formula_for(ep.instruction, None, bundle, ep.workspace, session,
+                                    gesture=ep.gesture)[0])
+        except FormulaError:
+            out.append(None)
     return out
 
 
@@ -222,16 +222,16 @@ def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
     t0 = time.perf_counter()
     for mode in ("text", "text+gesture", "text+gesture+session"):
         hit: Counter[str] = Counter()
-        if mode.endswith("session"):
-            specs = _session_formulas(episodes)
+        specs = _session_formulas(episodes, bundle) if mode.endswith("session") else None
         for i, ep in enumerate(episodes):
             g = ep.gesture if mode != "text" else None
             try:
-                spec = specs[i] if mode.endswith("session") else _formula_for(
+                spec = specs[i] if specs is not None else _formula_for(
                     ep.instruction, None, bundle, ep.workspace, gesture=g)[0]
             except FormulaError:
-                continue  # a proposition the layout lacks: not the gold formula
-            hit[ep.referential] += spec.equivalent(ep.formula, semantics="finite")
+                spec = None
+            if spec is not None:  # None: a proposition the layout lacks, not the gold one
+                hit[ep.referential] += spec.equivalent(ep.formula, semantics="finite")
         total = sum(hit.values())
         out[mode] = {"formula_correct_pct": round(100 * total / len(episodes), 1),
                      "by_kind_pct": {k: round(100 * hit[k] / out["by_kind_n"][k], 1)

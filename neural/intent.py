@@ -63,6 +63,11 @@ class SessionContext:
     previous_texts: tuple[str, ...] = ()  # earlier utterances, in order
     previous_tasks: tuple[str, ...] = ()  # tasks known to be done/under way, in order
     previous_start_ms: tuple[float, ...] = ()  # start times of previous_texts (optional)
+    # the gestures that came with previous_texts (optional; one per text, None where there
+    # was none) and the layouts they were said in (optional; one per text; default the
+    # workspace of the utterances being classified), for the pointing and the layout rule
+    previous_gestures: tuple[np.ndarray | None, ...] = ()
+    previous_workspaces: tuple[Workspace, ...] = ()
     # the robot's actions (robot_events.robot_actions); each utterance reads only those
     # completed by its start time
     robot: tuple[RobotAction, ...] = ()
@@ -81,6 +86,11 @@ class SessionContext:
         if self.previous_start_ms and len(self.previous_start_ms) != len(self.previous_texts):
             raise ConfigError(f"SessionContext: {len(self.previous_start_ms)} previous_start_ms "
                               f"for {len(self.previous_texts)} previous_texts")
+        for name in ("previous_gestures", "previous_workspaces"):
+            given = getattr(self, name)
+            if given and len(given) != len(self.previous_texts):
+                raise ConfigError(f"SessionContext: {len(given)} {name} for "
+                                  f"{len(self.previous_texts)} previous_texts")
 
 
 @dataclass(frozen=True, eq=False)
@@ -206,12 +216,8 @@ class IntentClassifier:
         items = [texts] if isinstance(texts, str) else list(texts)
         if start_ms is not None and len(start_ms) != len(items):
             raise ConfigError(f"predict: {len(start_ms)} start_ms for {len(items)} texts")
-        sims = self.similarities(items)  # (N, K)
         spaces = None if workspace is None else _per_text(workspace, len(items))
-        if gestures is not None:
-            sims = sims + self.temperature * self._pointing(gestures, spaces, len(items))
-        if spaces is not None:
-            sims = sims + self._feasible(spaces)
+        sims = self._evidence(items, gestures, spaces)  # (N, K)
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
@@ -219,7 +225,9 @@ class IntentClassifier:
         if not isinstance(context, SessionContext):
             raise ConfigError(f"context must be None, 'session' or a SessionContext, "
                               f"got {context!r}")
-        belief, last = self._initial(context)  # (K,) belief before the next utterance
+        # (K,) belief before the next utterance; earlier gestures are read in the session's
+        # workspace (the first text's)
+        belief, last = self._initial(context, None if spaces is None else spaces[0])
         times: list[float | None] = list(start_ms) if start_ms is not None else [None] * len(
             items)
         out = []
@@ -262,6 +270,18 @@ class IntentClassifier:
         context = SessionContext(participant=events.participant, robot=tuple(actions))
         preds = self.predict(texts, context, start_ms=[s for _, s, _, _ in events.speech])
         return {uid: p for (uid, _, _, _), p in zip(events.speech, preds, strict=True)}
+
+    def _evidence(self, texts: list[str], gestures: Sequence[np.ndarray | None] | None,
+                  spaces: list[Workspace] | None) -> np.ndarray:
+        """Each text's scores ``(N, K)`` before any context: the cosine similarities, plus
+        ``T`` times the pointing factors of its gesture, ``-inf`` for the tasks its workspace
+        rules out (:meth:`predict`)."""
+        sims = self.similarities(texts)  # (N, K)
+        if gestures is not None:
+            sims = sims + self.temperature * self._pointing(gestures, spaces, len(texts))
+        if spaces is not None:
+            sims = sims + self._feasible(spaces)
+        return sims
 
     @staticmethod
     def _pointing(gestures: Sequence[np.ndarray | None], spaces: list[Workspace] | None,
@@ -329,9 +349,12 @@ class IntentClassifier:
             out[progress.index + 2 + int(progress.finished):] *= self.robot_ahead
         return out
 
-    def _initial(self, context: SessionContext) -> tuple[np.ndarray | None, float | None]:
+    def _initial(self, context: SessionContext, space: Workspace | None = None
+                 ) -> tuple[np.ndarray | None, float | None]:
         """The belief after ``context`` (``None`` when nothing is known) and the start time
-        of its last utterance (``None`` when unknown)."""
+        of its last utterance (``None`` when unknown); its texts' gestures and the layout
+        rule are read in their ``previous_workspaces``, else in ``space`` (None: gestures in
+        the kitchen, no layout rule)."""
         k = len(TASKS)
         belief: np.ndarray | None = None
         if context.previous_tasks:
@@ -341,9 +364,11 @@ class IntentClassifier:
         times: list[float | None] = list(context.previous_start_ms) or [None] * len(
             context.previous_texts)
         last: float | None = None
-        for text, sim, t in zip(context.previous_texts,
-                                self.similarities(list(context.previous_texts)), times,
-                                strict=True):
+        previous = list(context.previous_texts)
+        spaces = list(context.previous_workspaces) or (
+            None if space is None else [space] * len(previous))
+        sims = self._evidence(previous, context.previous_gestures or None, spaces)
+        for text, sim, t in zip(previous, sims, times, strict=True):
             belief = self._update(belief, last, text, sim, t, context)
             last = t
         return belief, last

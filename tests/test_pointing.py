@@ -180,3 +180,32 @@ def test_the_layout_rules_out_tasks_it_lacks_a_proposition_of(classifier):
     empty = Workspace.from_dict({**doc, "regions": [doc["regions"][0]]})
     (nothing,) = classifier.predict([text], workspace=empty)
     assert nothing.task == "StirringPan"
+
+
+def test_a_session_remembers_its_earlier_gestures(classifier):
+    """Earlier utterances of a session are read with their gestures and layouts
+    (``SessionContext.previous_gestures`` / ``previous_workspaces``), as the batch reads them:
+    ``generate(session=)`` sees one utterance at a time and gets the same belief."""
+    from ltlkit.neural.intent import SessionContext
+
+    texts = ["chop that one", "and that one too", "now chop this one"]
+    gestures = [_gesture("onion", 3), None, _gesture("tomato", 4)]
+    context = SessionContext(session_start="anywhere")
+    batch = classifier.predict(texts, context, gestures=gestures, workspace=KITCHEN)
+    context_last = SessionContext(previous_texts=tuple(texts[:2]),
+                                  previous_gestures=tuple(gestures[:2]),
+                                  previous_workspaces=(KITCHEN, KITCHEN),
+                                  session_start="anywhere")
+    (last,) = classifier.predict(texts[2:], context_last, gestures=gestures[2:],
+                                 workspace=KITCHEN)
+    np.testing.assert_allclose(last.scores, batch[2].scores, rtol=1e-5, atol=1e-7)
+    assert batch[0].task == "CuttingOnion" and last.task == "CuttingTomato"
+    # without the first gesture, "chop that one" says nothing of which vegetable
+    forgot = classifier.predict(texts[2:], SessionContext(previous_texts=tuple(texts[:2]),
+                                                          session_start="anywhere"),
+                                gestures=gestures[2:], workspace=KITCHEN)[0]
+    assert not np.allclose(forgot.scores, batch[2].scores, rtol=1e-3)
+    with pytest.raises(ConfigError, match="previous_gestures"):
+        SessionContext(previous_texts=("chop that one",), previous_gestures=(None, None))
+    with pytest.raises(ConfigError, match="previous_workspaces"):
+        SessionContext(previous_texts=("a", "b"), previous_workspaces=(KITCHEN,))
