@@ -55,9 +55,9 @@ def _warm_up(episodes: list, bundle: object, vmax: float, amax: float, dt: float
     """One call outside the clock per formula path (the embedder, torch, Spot; and for a layout
     without the kitchen's vocabulary the translate pipeline, whose first call imports
     sentence-transformers, about 4 s): one-time costs a long-running process pays once."""
-    from ltlkit.generation import _kitchen_vocabulary  # the rule generate routes by
+    from ltlkit._instruction import kitchen_vocabulary  # the rule generate routes by
 
-    other = next((e for e in episodes if not _kitchen_vocabulary(e.workspace)), None)
+    other = next((e for e in episodes if not kitchen_vocabulary(e.workspace)), None)
     for ep in [episodes[0]] + ([other] if other is not None else []):
         try:
             generate(ep.instruction, workspace=ep.workspace, n_samples=2, model=bundle,
@@ -182,7 +182,7 @@ def _session_formulas(episodes: list, bundle: object) -> list:
     ``session=SessionContext(...)``, each episode given its session's earlier utterances,
     gestures and layouts (in order; the kitchen dataset's sessions begin at a random task, so
     ``session_start="anywhere"``). A formula naming a proposition the layout lacks is None."""
-    from ltlkit.generation import _formula_for
+    from ltlkit._instruction import formula_for
     from ltlkit.neural.intent import SessionContext
 
     earlier: dict[str, list] = defaultdict(list)  # each session's episodes so far
@@ -196,7 +196,7 @@ def _session_formulas(episodes: list, bundle: object) -> list:
                                  session_start="anywhere")
         before.append(ep)
         try:
-            out.append(_formula_for(ep.instruction, None, bundle, ep.workspace, session,
+            out.append(formula_for(ep.instruction, None, bundle, ep.workspace, session,
                                     gesture=ep.gesture)[0])
         except FormulaError:
             out.append(None)
@@ -206,10 +206,10 @@ def _session_formulas(episodes: list, bundle: object) -> list:
 def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
              split: str = "test") -> dict:
     """``--formula-only``: the instruction path alone (``generate``'s own routing,
-    ``_formula_for``) on every episode of the split, from the text alone and from the text
+    ``formula_for``) on every episode of the split, from the text alone and from the text
     with the episode's gesture: formula correct (Spot equivalence with the gold formula), per
     kind of reference ("" names its object; "deictic" points; "scene" says "the other")."""
-    from ltlkit.generation import _formula_for
+    from ltlkit._instruction import formula_for
     from ltlkit.neural.bundle import ModelBundle
 
     opened = ModelBundle.open(ltl) if ltl else None
@@ -226,7 +226,7 @@ def formulas(model: str, ltl: str | None = None, n_episodes: int | None = None,
         for i, ep in enumerate(episodes):
             g = ep.gesture if mode != "text" else None
             try:
-                spec = specs[i] if specs is not None else _formula_for(
+                spec = specs[i] if specs is not None else formula_for(
                     ep.instruction, None, bundle, ep.workspace, gesture=g)[0]
             except FormulaError:
                 spec = None

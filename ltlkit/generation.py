@@ -37,13 +37,26 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import numpy as np
 
+from ltlkit._fallbacks import (
+    BLEND_WEIGHTS,
+    SOURCES,
+    Found,
+    Job,
+    Source,
+    blend,
+    distance,
+    plan_itself,
+    plan_route,
+    repair,
+)
+from ltlkit._instruction import formula_for
 from ltlkit._types import Semantics
 from ltlkit.certificate import Certificate
-from ltlkit.errors import ConfigError, FormulaError, InfeasibleError, LtlkitError
+from ltlkit.errors import ConfigError, FormulaError, InfeasibleError
 from ltlkit.formula import Formula
 from ltlkit.trajectory import Trajectory
 from ltlkit.workspace import Workspace, validate_start
@@ -53,14 +66,6 @@ __all__ = ["BLEND_WEIGHTS", "REFINE_MARGIN", "REFINE_MAX_DISPLACEMENT", "SOURCES
 
 log = logging.getLogger(__name__)
 
-#: where a certified trajectory came from, in the order :func:`generate` tries them:
-#: ``"generator"`` a sample as drawn (after smoothing onto the bounds), ``"refined"`` a sample
-#: after guided gradient steps on the satisfaction surrogate, ``"repaired"`` a sample through
-#: keep-in-cell repair (:func:`ltlkit.synthesis.project`), ``"blended"`` a sample pulled toward
-#: the plan (``(1 - w)·sample + w·plan``; ``Generation.blend_weight`` is ``w``), ``"planner"``
-#: the product-automaton plan itself.
-Source = Literal["generator", "refined", "repaired", "blended", "planner"]
-SOURCES: tuple[str, ...] = ("generator", "refined", "repaired", "blended", "planner")
 
 
 @dataclass(frozen=True)
@@ -159,10 +164,10 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
 
     t0 = time.perf_counter()
     bundle = _resolve_model(model)
-    spec, task, formula_source = _formula_for(instruction, formula, bundle, ws, session,
+    spec, task, formula_source = formula_for(instruction, formula, bundle, ws, session,
                                               start_ms, gesture)
     timings["formula"] = time.perf_counter() - t0
-    job = _Job(spec, ws, vmax, amax, dt, semantics)
+    job = Job(spec, ws, vmax, amax, dt, semantics)
 
     samples = _draw(bundle, task, instruction, start_pt, n_samples, horizon, timings, reasons,
                     ws, seed, spec)
@@ -177,16 +182,16 @@ def generate(instruction: str | None = None, *, formula: str | Formula | None = 
                 origin = np.concatenate([samples, samples[moved]])
                 samples = np.concatenate([samples, refined])
         if found is None:
-            found = _repair(job, samples, origin, counts, timings, reasons)
+            found = repair(job, samples, origin, counts, timings, reasons)
         if found is not None:
             return _result(job, found, instruction, task, formula_source, counts, timings)
-    route = _route(job, start_pt, samples.shape[1] if samples is not None else horizon,
-                   timings, reasons)
+    route = plan_route(job, start_pt, samples.shape[1] if samples is not None else horizon,
+                       timings, reasons)
     if route is not None and samples is not None:
-        blended = _blend(job, samples, origin, route, counts, timings, reasons)
+        blended = blend(job, samples, origin, route, counts, timings, reasons)
         if blended is not None:
             return _result(job, blended, instruction, task, formula_source, counts, timings)
-    planned = _plan(job, route, timings, reasons) if route is not None else None
+    planned = plan_itself(job, route, timings, reasons) if route is not None else None
     if planned is not None:
         return _result(job, planned, instruction, task, formula_source, counts, timings)
     where = ", ".join(f"{v:g}" for v in start_pt)
@@ -203,30 +208,6 @@ def _check_settings(horizon: int, vmax: float, amax: float, dt: float, n_samples
     SmootherConfig(horizon, dt, vmax, amax).check_ranges()
 
 
-@dataclass(frozen=True)
-class _Job:
-    """What every stage needs: the formula, the workspace and the bounds."""
-
-    formula: Formula
-    ws: Workspace
-    vmax: float
-    amax: float
-    dt: float
-    semantics: Semantics
-
-
-@dataclass(frozen=True)
-class _Found:
-    """A stage's verified candidate."""
-
-    trajectory: Trajectory
-    source: Source
-    rounds: int
-    statuses: tuple[str, ...]
-    blend_weight: float | None = None
-    displacement: float | None = None  # mean per-step distance from the raw sample
-
-
 # -- stages ----------------------------------------------------------------------------------
 def _resolve_model(model: Any) -> Any:
     """A run directory or bundle object, or the default cached run, or None."""
@@ -239,82 +220,6 @@ def _resolve_model(model: Any) -> Any:
             log.info("neural models unavailable (%s); planner only", exc)
             return None
     return model
-
-
-def _formula_for(instruction: str | None, formula: Any, bundle: Any, ws: Workspace,
-                 session: Any = None, start_ms: float | None = None, gesture: Any = None
-                 ) -> tuple[Formula, str | None, str]:
-    if formula is not None:
-        spec = Formula.coerce(formula)
-        source, task = "given", _task_of(spec)
-    elif not _kitchen_vocabulary(ws):
-        # not the kitchen's vocabulary: its 28 task templates do not apply; translate over
-        # this workspace
-        from ltlkit.translation import translate
-
-        assert instruction is not None
-        spec = translate(instruction, ws).formula  # GroundingError when a span names nothing
-        assert spec is not None  # strict translation grounds every span
-        source, task = "translate", _task_of(spec)
-    else:
-        assert instruction is not None
-        spec, task, source = _formula_from_instruction(instruction, bundle, session, start_ms,
-                                                       gesture, ws)
-    unknown = sorted(set(spec.aps) - set(ws.aps))
-    if unknown:
-        raise FormulaError(f"formula {spec} uses propositions that workspace {ws.name!r} "
-                           f"does not define: {', '.join(unknown)}")
-    return spec, task, source
-
-
-def _kitchen_vocabulary(ws: Workspace) -> bool:
-    """Whether ``ws`` speaks the kitchen's propositions: each of its propositions is the
-    kitchen's, or names a distractor copy that carries a kitchen proposition (``bowl_2``,
-    true where ``bowl`` is, in a v2 episode layout)."""
-    kitchen = set(Workspace.kitchen().aps)
-    carries = {r.name: set(r.props) for r in ws.regions}
-    return all(ap in kitchen or bool(carries.get(ap, set()) & kitchen) for ap in ws.aps)
-
-
-def _task_of(spec: Formula) -> str | None:
-    """The NatSGLD task whose template is ``spec`` (so the generator can be asked), if any."""
-    try:
-        from ltlkit.neural.data.tasks import TASKS
-    except ImportError:
-        return None
-    return next((t.label for t in TASKS if t.formula == spec), None)
-
-
-def _formula_from_instruction(text: str, bundle: Any, session: Any = None,
-                              start_ms: float | None = None, gesture: Any = None,
-                              ws: Workspace | None = None
-                              ) -> tuple[Formula, str | None, str]:
-    """Task and formula by the zero-shot classifier (with the pointing ``gesture`` in ``ws``
-    when given); the decoder's formula when it has one. With a ``session``, the task is read
-    in that context and a decoder formula that is not this task's template gives way to the
-    template."""
-    from ltlkit.neural.bundle import shared_embedder
-    from ltlkit.neural.intent import IntentClassifier
-
-    # the layout rules out tasks it lacks a proposition of; the gesture names the object
-    seen: dict[str, Any] = {"workspace": ws} if gesture is None else {
-        "gestures": [gesture], "workspace": ws}
-    if session is None:
-        intent = IntentClassifier(embedder=shared_embedder()).predict([text], **seen)[0]
-    else:
-        clf = IntentClassifier.for_sessions(shared_embedder())
-        intent = clf.predict([text], session,
-                             start_ms=None if start_ms is None else [start_ms],
-                             **seen)[0]
-    translate = getattr(bundle, "translate", None)
-    decoded = translate([text]) if translate is not None else None
-    if decoded:
-        spec = Formula.coerce(decoded[0])
-        if session is None or _task_of(spec) == intent.task:
-            return spec, intent.task, "decoder"
-        return Formula.coerce(intent.formula), intent.task, "session"
-    return Formula.coerce(intent.formula), intent.task, (
-        "zero-shot" if session is None else "session")
 
 
 def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndarray, n: int,
@@ -371,9 +276,9 @@ def _draw(bundle: Any, task: str | None, instruction: str | None, start: np.ndar
     return out
 
 
-def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
+def _verified_sample(job: Job, samples: np.ndarray, counts: dict[str, int],
                      timings: dict[str, float], reasons: list[str]
-                     ) -> tuple[_Found | None, np.ndarray]:
+                     ) -> tuple[Found | None, np.ndarray]:
     """The verified smoothed sample closest to the samples' mean, and every smoothed sample
     ``(n, T, d)``."""
     from ltlkit.monitor import Monitor
@@ -397,8 +302,8 @@ def _verified_sample(job: _Job, samples: np.ndarray, counts: dict[str, int],
     dist = np.linalg.norm(points - mean, axis=-1).mean(axis=-1)  # (n,)
     best = int(np.argmin(np.where(ok, dist, np.inf)))
     status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
-    return _Found(Trajectory(points[best], dt=job.dt), "generator", 0, (f"osqp:{status}",),
-                  displacement=_distance(points[best], samples[best])), points
+    return Found(Trajectory(points[best], dt=job.dt), "generator", 0, (f"osqp:{status}",),
+                  displacement=distance(points[best], samples[best])), points
 
 
 #: the most guided-refinement steps one call may ask for (bounds the work)
@@ -418,9 +323,9 @@ REFINE_MAX_DISPLACEMENT = 0.05
 REFINE_MARGIN = 0.01
 
 
-def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
+def _refined(job: Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
              counts: dict[str, int], timings: dict[str, float], reasons: list[str]
-             ) -> tuple[_Found | None, np.ndarray | None, np.ndarray]:
+             ) -> tuple[Found | None, np.ndarray | None, np.ndarray]:
     """Guided refinement of every smoothed sample at once
     (:func:`ltlkit.neural.evaluation.surrogate.refine`): line-searched steps on the
     satisfaction surrogate inside the bounds (exact per-axis box bounds, so no smoothing
@@ -471,139 +376,12 @@ def _refined(job: _Job, samples: np.ndarray, smoothed: np.ndarray, steps: int,
                        f"sample ({far} stopped at that bound)")
         return None, candidates, moved
     best = int(np.argmin(np.where(ok, result.displacement, np.inf)))
-    return _Found(Trajectory(result.points[best], dt=job.dt), "refined", 0,
+    return Found(Trajectory(result.points[best], dt=job.dt), "refined", 0,
                   ("refine:box-clamp",), displacement=float(result.displacement[best])), \
         candidates, moved
 
 
-def _distance(a: np.ndarray, b: np.ndarray) -> float:
-    """Mean per-step distance between two trajectories ``(T, d)``."""
-    return float(np.linalg.norm(a - b, axis=-1).mean())
-
-
-def _repair(job: _Job, samples: np.ndarray, origin: np.ndarray, counts: dict[str, int],
-            timings: dict[str, float], reasons: list[str], *, tries: int = 3) -> _Found | None:
-    """Keep-in-cell repair of the samples that satisfy the formula as drawn (closest to the
-    mean first): project() keeps a sample's labels, so it cannot fix a violating one.
-    ``origin[i]`` is the raw sample that ``samples[i]`` came from (itself, or before
-    refinement)."""
-    from ltlkit.monitor import Monitor
-    from ltlkit.synthesis import project
-
-    t0 = time.perf_counter()
-    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
-    raw_ok = monitor.check_batch(job.ws.label(samples)).satisfied  # (n,)
-    if not raw_ok.any():
-        reasons.append("repair: no sample satisfies the formula as drawn, and keep-in-cell "
-                       "repair only keeps a satisfying sample's labels; skipped")
-        return None
-    dist = np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1)  # (n,)
-    order = np.argsort(np.where(raw_ok, dist, np.inf))[:int(raw_ok.sum())]
-    found = None
-    for index in order[:tries]:
-        counts["repair_tries"] += 1
-        try:  # project() returns a certified trajectory or raises
-            projection = project(samples[index], job.formula, job.ws, vmax=job.vmax,
-                                 amax=job.amax, dt=job.dt, semantics=job.semantics)
-        except InfeasibleError as exc:
-            reasons.append(f"repair of sample {int(index)}: {_why(exc)}")
-            continue
-        found = _Found(projection.trajectory, "repaired", int(projection.rounds),
-                       projection.certificate.solver_statuses,
-                       displacement=_distance(projection.trajectory.points, origin[index]))
-        break
-    timings["repair"] = time.perf_counter() - t0
-    return found
-
-
-def _route(job: _Job, start: np.ndarray, horizon: int, timings: dict[str, float],
-           reasons: list[str]) -> Trajectory | None:
-    """The product-automaton planner's trajectory (monitor-checked; under lasso semantics it
-    may be a real cycle, ``loop`` set), or None."""
-    from ltlkit.synthesis import plan
-
-    t0 = time.perf_counter()
-    try:
-        planned = plan(job.formula, job.ws, start, semantics=job.semantics, horizon=horizon,
-                       dt=job.dt)
-    except LtlkitError as exc:
-        reasons.append(f"planner: {exc}")
-        return None
-    finally:
-        timings["plan"] = time.perf_counter() - t0
-    return planned.trajectory
-
-
-#: weights tried when pulling generator samples toward the plan (0 = sample, 1 = plan)
-BLEND_WEIGHTS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9)
-
-
-def _blend(job: _Job, samples: np.ndarray, origin: np.ndarray, plan: Trajectory,
-           counts: dict[str, int], timings: dict[str, float], reasons: list[str], *,
-           top: int = 4) -> _Found | None:
-    """Repair by pulling the best samples toward the plan: ``(1 - w)·y + w·plan`` for
-    increasing ``w``, smoothed and checked in one batch; the smallest ``w`` that verifies
-    keeps the most of the generator's motion. Not for a plan that is a real cycle (the
-    samples have no loop to blend with)."""
-    from ltlkit.monitor import Monitor
-    from ltlkit.synthesis import Smoother
-
-    if plan.loop is not None and plan.loop < plan.T - 1:
-        reasons.append("blend toward the plan: skipped, the plan is a cycle "
-                       f"(loop at step {plan.loop}) and the samples are not")
-        return None
-    route = np.asarray(plan.points, dtype=float)                     # (T, d)
-    t0 = time.perf_counter()
-    order = np.argsort(np.linalg.norm(samples - samples.mean(axis=0), axis=-1).mean(axis=-1))
-    picked = samples[order[:top]]                                    # (k, T, d)
-    w = np.asarray(BLEND_WEIGHTS)[:, None, None, None]               # (W, 1, 1, 1)
-    blends = ((1 - w) * picked[None] + w * route[None, None]).reshape(-1, *route.shape)
-    smoothed = Smoother(route.shape[0], job.dt, job.vmax, job.amax).project(blends)
-    points = np.asarray(smoothed.points)                             # (W·k, T, d)
-    monitor = Monitor(job.formula, job.semantics, aps=job.ws.aps)
-    ok = monitor.check_batch(job.ws.label(points)).satisfied
-    timings["blend"] = time.perf_counter() - t0
-    if not ok.any():
-        reasons.append(f"blend toward the plan: no weight up to {BLEND_WEIGHTS[-1]} verified")
-        return None
-    best = int(np.argmax(ok))  # weights ascend, so the first hit is the smallest weight
-    weight = BLEND_WEIGHTS[best // len(picked)]
-    counts["blend_weight_pct"] = round(100 * weight)
-    status = smoothed.statuses[best] if len(smoothed.statuses) > best else smoothed.status
-    return _Found(Trajectory(points[best], dt=job.dt), "blended", 0, (f"osqp:{status}",),
-                  blend_weight=float(weight),
-                  displacement=_distance(points[best], origin[order[best % len(picked)]]))
-
-
-def _plan(job: _Job, route: Trajectory, timings: dict[str, float],
-          reasons: list[str]) -> _Found | None:
-    """The plan itself (its loop kept), projected onto the bounds by the verify-and-repair
-    loop."""
-    from ltlkit.synthesis import project
-
-    t0 = time.perf_counter()
-    try:  # project() returns a certified trajectory or raises
-        projection = project(route, job.formula, job.ws, vmax=job.vmax, amax=job.amax,
-                             dt=job.dt, semantics=job.semantics)
-    except InfeasibleError as exc:
-        reasons.append(f"planner + smoothing: {_why(exc)}")
-        return None
-    except LtlkitError as exc:
-        reasons.append(f"planner + smoothing: {exc}")
-        return None
-    finally:
-        timings["plan_smooth"] = time.perf_counter() - t0
-    return _Found(projection.trajectory, "planner", int(projection.rounds),
-                  projection.certificate.solver_statuses)
-
-
-def _why(exc: InfeasibleError) -> str:
-    """An InfeasibleError on one line: its message and its last reason (what failed last)."""
-    head = str(exc).splitlines()[0]
-    return f"{head} [{exc.reasons[-1].splitlines()[0]}]" if exc.reasons else head
-
-
-def _result(job: _Job, found: _Found, instruction: str | None, task: str | None,
+def _result(job: Job, found: Found, instruction: str | None, task: str | None,
             formula_source: str, counts: dict[str, int],
             timings: dict[str, float]) -> Generation:
     cert = Certificate.issue(found.trajectory, job.formula, job.ws, vmax=job.vmax,

@@ -274,7 +274,7 @@ def test_demo_output_folder_that_cannot_be_made_exits_2(tmp_path, capsys):
 
 
 def test_a_kitchen_layout_with_distractor_copies_keeps_the_kitchen_tasks():
-    from ltlkit.generation import _kitchen_vocabulary
+    from ltlkit._instruction import kitchen_vocabulary as _kitchen_vocabulary
 
     kitchen = ltlkit.Workspace.kitchen()
     copy = ltlkit.Region.box("bowl_2", (0.02, 0.9), (0.08, 0.97), props=("bowl",))
