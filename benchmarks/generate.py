@@ -19,8 +19,10 @@ turns the guided refinement off (the comparison: same model, same episodes). Las
 
     python benchmarks/generate.py --model RUN [--ltl RUN] [--episodes N] [--samples 16]
                                   [--refine-steps 40] [--vmax 0.8] [--amax 6.0] [--dt 0.1]
-                                  [--split val|test]
+                                  [--split val|test] [--session] [--no-gesture]
 
+``--session`` gives each call ``session=`` its session's earlier utterances, gestures and
+layouts (the episodes come in sessions, in order), so the formula is read in context.
 ``--split val`` runs the validation episodes instead (the split for choices: refinement's
 settings were chosen there); the test split is for the one run at the end.
 """
@@ -68,7 +70,8 @@ def _warm_up(episodes: list, bundle: object, vmax: float, amax: float, dt: float
 
 def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
         samples: int = 16, refine_steps: int = 40, vmax: float = VMAX, amax: float = AMAX,
-        dt: float = DT, split: str = "test", gesture: bool = True) -> dict:
+        dt: float = DT, split: str = "test", gesture: bool = True,
+        session: bool = False) -> dict:
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
 
@@ -77,6 +80,7 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     translator = ModelBundle.open(ltl).translator if ltl else None  # type: ignore[union-attr]
     bundle = ModelBundle(opened.generator, translator)
     episodes = _episodes(model, n_episodes, split)
+    contexts = _contexts(episodes) if session else [None] * len(episodes)
     print(f"models: {bundle}; {len(episodes)} {split} episodes; load average "
           f"{os.getloadavg()[0]:.2f}")
     sources: Counter[str] = Counter()
@@ -90,13 +94,14 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
     t_all = time.perf_counter()
     print(f"{'task':<20} {'gold?':>5} {'source':<10} {'w':>4} {'ADE':>6} {'D':>5} "
           f"{'raw':>6} {'smooth':>6} {'refined':>7} {'s':>5}")
-    for ep in episodes:
+    for ep, context in zip(episodes, contexts, strict=True):
         demo = fit_trajectory(np.asarray(ep.trajectory.points)[:, :2], 50)[0]  # (50, 2)
         t0 = time.perf_counter()
         try:
             g = generate(ep.instruction, workspace=ep.workspace, start=demo[0],
                          n_samples=samples, vmax=vmax, amax=amax, dt=dt, model=bundle,
-                         refine_steps=refine_steps, gesture=ep.gesture if gesture else None)
+                         refine_steps=refine_steps, gesture=ep.gesture if gesture else None,
+                         session=context)
         except (InfeasibleError, FormulaError, GroundingError) as exc:
             # no trajectory, a formula naming a proposition this layout lacks, or (a layout
             # without the kitchen's vocabulary) an instruction translate cannot ground
@@ -160,6 +165,7 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
           f"{statistics.median(seconds) if seconds else float('nan'):.3f})")
     return {"benchmark": "generate", "model": str(model), "split": split, "episodes": n_ep,
             "samples": samples, "refine_steps": refine_steps, "gesture": gesture,
+            "session": session,
             "vmax": vmax, "amax": amax, "dt": dt, "sources": dict(sources),
             "raw_satisfied_pct": round(100 * raw / max(drawn, 1), 1),
             "smoothed_satisfied_pct": round(100 * smoothed / max(drawn, 1), 1),
@@ -177,24 +183,33 @@ def run(model: str, ltl: str | None = None, n_episodes: int | None = None,
             "load_average": round(os.getloadavg()[0], 2)}
 
 
-def _session_formulas(episodes: list, bundle: object) -> list:
-    """The session row of ``--formula-only``: ``generate``'s instruction path with
-    ``session=SessionContext(...)``, each episode given its session's earlier utterances,
-    gestures and layouts (in order; the kitchen dataset's sessions begin at a random task, so
-    ``session_start="anywhere"``). A formula naming a proposition the layout lacks is None."""
-    from ltlkit._instruction import formula_for
+def _contexts(episodes: list) -> list:
+    """One ``SessionContext`` per episode: its session's earlier utterances, gestures and
+    layouts, in order (the kitchen dataset's sessions begin at a random task, so
+    ``session_start="anywhere"``)."""
     from ltlkit.neural.intent import SessionContext
 
     earlier: dict[str, list] = defaultdict(list)  # each session's episodes so far
-    out: list = []
+    out = []
     for ep in episodes:
         before = earlier[ep.session]
-        session = SessionContext(participant=ep.participant,
-                                 previous_texts=tuple(e.instruction for e in before),
-                                 previous_gestures=tuple(e.gesture for e in before),
-                                 previous_workspaces=tuple(e.workspace for e in before),
-                                 session_start="anywhere")
+        out.append(SessionContext(participant=ep.participant,
+                                  previous_texts=tuple(e.instruction for e in before),
+                                  previous_gestures=tuple(e.gesture for e in before),
+                                  previous_workspaces=tuple(e.workspace for e in before),
+                                  session_start="anywhere"))
         before.append(ep)
+    return out
+
+
+def _session_formulas(episodes: list, bundle: object) -> list:
+    """The session row of ``--formula-only``: ``generate``'s instruction path with
+    ``session=`` each episode's :func:`_contexts`. A formula naming a proposition the layout
+    lacks is None."""
+    from ltlkit._instruction import formula_for
+
+    out: list = []
+    for ep, session in zip(episodes, _contexts(episodes), strict=True):
         try:
             out.append(formula_for(ep.instruction, None, bundle, ep.workspace, session,
                                     gesture=ep.gesture)[0])
@@ -258,6 +273,9 @@ if __name__ == "__main__":
                    help="val for choices (tuning), test once at the end (default)")
     p.add_argument("--no-gesture", action="store_true",
                    help="classify from the text alone (the comparison row)")
+    p.add_argument("--session", action="store_true",
+                   help="each instruction read after its session's earlier ones "
+                   "(generate(session=...)), as the --formula-only session row")
     p.add_argument("--formula-only", action="store_true",
                    help="only the instruction path, every episode of the split, text alone "
                    "and text with gesture")
@@ -266,4 +284,4 @@ if __name__ == "__main__":
         print(json.dumps(formulas(a.model, a.ltl, a.episodes, a.split)))
     else:
         print(json.dumps(run(a.model, a.ltl, a.episodes, a.samples, a.refine_steps, a.vmax,
-                             a.amax, a.dt, a.split, not a.no_gesture)))
+                             a.amax, a.dt, a.split, not a.no_gesture, a.session)))

@@ -30,6 +30,7 @@ each from that file's earlier speech and robot events only.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections import defaultdict
@@ -247,9 +248,7 @@ class IntentClassifier:
         help on the metadata utterances), ``robot_stay`` and ``robot_ahead`` 0.1. ``embedder``
         may be an adapted run folder (:mod:`~ltlkit.neural.adapt`); the bundled MiniLM is the
         default because it scored better in session mode. ``options`` override any of these."""
-        from ltlkit.neural.session_model import calibrate_session, synthetic_sessions
-
-        params: dict[str, object] = {**calibrate_session(synthetic_sessions()).params(),
+        params: dict[str, object] = {**dict(_session_calibration()),
                                      "temperature": 0.05, "duration_s": None,
                                      "robot_stay": 0.1, "robot_ahead": 0.1, **options}
         return cls(embedder, **params)  # type: ignore[arg-type]
@@ -398,6 +397,15 @@ class IntentClassifier:
         return Intent(text=text, task=t.label, action=t.action, object=t.object,
                       formula=t.formula, score=float(score.max()), mode=mode,
                       scores=np.asarray(score, dtype=np.float32))
+
+
+@functools.lru_cache(maxsize=1)
+def _session_calibration() -> tuple[tuple[str, object], ...]:
+    """The storyline transitions of :meth:`IntentClassifier.for_sessions`, counted once per
+    process on the synthetic training sessions (drawing them takes about 0.4 s)."""
+    from ltlkit.neural.session_model import calibrate_session, synthetic_sessions
+
+    return tuple(calibrate_session(synthetic_sessions()).params().items())
 
 
 def _per_text(workspace: Workspace | Sequence[Workspace], n: int) -> list[Workspace]:
