@@ -38,16 +38,17 @@ vectorized), then the run is one table gather per step.
 """
 from __future__ import annotations
 
-import functools
 import logging
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Literal, get_args
 
 import numpy as np
 
 from ltlkit import _monitor_kernel
+from ltlkit._monitor_compile import compile_formula as _compile
+from ltlkit._monitor_compile import kernel_tables as _kernel_tables
+from ltlkit._monitor_compile import word_tables as _word_tables
 from ltlkit._monitor_run import (
     INCONCLUSIVE,
     SATISFIED,
@@ -63,11 +64,11 @@ from ltlkit._monitor_run import (
 from ltlkit._monitor_text import loop_refused, unknown_aps_message
 from ltlkit._monitor_text import reason_text as _reason
 from ltlkit._types import Semantics
+from ltlkit._verdicts import NAMES as _NAMES
+from ltlkit._verdicts import BatchVerdict, Verdict
 from ltlkit.errors import ConfigError, FormulaError, MissingDependencyError, TraceError
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ltlkit._spot.automata import Tables
-    from ltlkit._spot.tables import TableKind
     from ltlkit.workspace import Workspace
 
 __all__ = [
@@ -84,9 +85,6 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-VerdictName = Literal["satisfied", "violated", "inconclusive"]
-_NAMES: dict[int, VerdictName] = {SATISFIED: "satisfied", INCONCLUSIVE: "inconclusive",
-                                  VIOLATED: "violated"}
 _DENSE_APS = 10  # up to this many propositions, precompute successors of all 2^m letters
 #: ``engine="auto"`` runs a batch of at least this many steps (B * T) on the compiled kernel
 #: even when that first imports numba and loads the kernel (about a second): the numpy path
@@ -96,91 +94,6 @@ AUTO_IMPORT_STEPS = 50_000_000
 AUTO_LOADED_STEPS = 256
 Engine = Literal["auto", "numpy", "compiled"]
 _ENGINES = get_args(Engine)
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """The outcome of checking one trace.
-
-    ``step`` is the 0-based deciding step, ``valuation`` the propositions true there, ``reason``
-    one line of explanation (naming regions and the position when a workspace was used).
-    ``loop`` is the trace's loop (None: none); ``lap`` the lap of the cycle ``step`` is in when
-    it is past the first (0: in the prefix, the first lap, or no loop; 1: the second lap, ...).
-    """
-
-    verdict: VerdictName
-    semantics: Semantics
-    step: int
-    valuation: frozenset[str]
-    reason: str
-    formula: str = ""
-    length: int = 0
-    loop: int | None = None
-    lap: int = 0
-
-    def __post_init__(self) -> None:
-        if self.verdict not in get_args(VerdictName):
-            raise ConfigError(f"verdict must be one of {get_args(VerdictName)}, "
-                              f"got {self.verdict!r}")
-        if self.semantics not in get_args(Semantics):
-            raise ConfigError(f"semantics must be one of {get_args(Semantics)}, "
-                              f"got {self.semantics!r}")
-        if self.step < 0:
-            raise ConfigError(f"step must be >= 0, got {self.step}")
-        object.__setattr__(self, "valuation", frozenset(self.valuation))
-
-    @property
-    def ok(self) -> bool:
-        """True iff the trace satisfies the formula."""
-        return self.verdict == "satisfied"
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict."""
-        return {"verdict": self.verdict, "ok": self.ok, "semantics": self.semantics,
-                "step": self.step, "valuation": sorted(self.valuation), "reason": self.reason,
-                "formula": self.formula, "length": self.length, "loop": self.loop,
-                "lap": self.lap}
-
-    @property
-    def in_cycle(self) -> bool:
-        """Whether ``step`` is in the cycle of a loop (False without a loop)."""
-        return self.loop is not None and self.step >= self.loop
-
-
-@dataclass(frozen=True, eq=False)
-class BatchVerdict:
-    """Verdicts of a batch: ``codes`` int8 (B,) with SATISFIED=1, INCONCLUSIVE=0, VIOLATED=-1
-    and deciding ``steps`` int (B,)."""
-
-    codes: np.ndarray    # (B,) int8
-    steps: np.ndarray    # (B,) int64
-    semantics: Semantics
-    lengths: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))  # (B,)
-    #: (B,) bool: the verdict was already certain at ``steps`` (a dead or accepting-forever
-    #: state), rather than decided by where the trace ends
-    decided: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
-    #: (B,) int64: each trace's loop (-1: none); empty when no trace has a loop
-    loops: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    #: (B,) int64: the lap of the cycle ``steps`` is in, past the first (0: prefix or first lap)
-    laps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-
-    @property
-    def satisfied(self) -> np.ndarray:
-        """(B,) bool."""
-        return self.codes == SATISFIED
-
-    @property
-    def violated(self) -> np.ndarray:
-        """(B,) bool."""
-        return self.codes == VIOLATED
-
-    @property
-    def inconclusive(self) -> np.ndarray:
-        """(B,) bool."""
-        return self.codes == INCONCLUSIVE
-
-    def __len__(self) -> int:
-        return int(self.codes.shape[0])
 
 
 class Monitor:
@@ -510,68 +423,6 @@ class Monitor:
         dst, color = t.successors(truth[:, rep])                          # (C, n)
         cls = cls_of_letter.reshape(-1)[inverse.reshape(-1)]
         return cls.reshape(used.shape[:-1]), dst, color
-
-
-@functools.lru_cache(maxsize=256)
-def _compile(text: str, semantics: Semantics, aps: tuple[str, ...] | None,
-             folder: str | None = None) -> tuple[Tables, tuple[str, ...], np.ndarray]:
-    from ltlkit._spot.automata import compile_tables, formula_aps
-
-    own = formula_aps(text)
-    if aps is None:
-        aps = own
-    missing = [a for a in own if a not in aps]
-    if missing:
-        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
-                           f"monitor's propositions {list(aps)}")
-    if len(set(aps)) != len(aps):
-        raise FormulaError(f"duplicate propositions in aps {list(aps)}")
-    kind: TableKind = "finite" if semantics == "finite" else "parity"
-    if folder is None:
-        tables = compile_tables(text, kind)
-    else:
-        from pathlib import Path
-
-        from ltlkit._monitor_cache import cached_tables
-
-        tables = cached_tables(text, kind, Path(folder), compile_tables)
-    cols = np.array([aps.index(a) for a in tables.aps], dtype=np.int64)
-    return tables, aps, cols
-
-
-@functools.lru_cache(maxsize=256)
-def _kernel_tables(t: Tables, semantics: Semantics, cols: tuple[int, ...]
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]:
-    """The kernel's tables: letters coded over the ``m`` propositions the automaton reads
-    (bit j = monitor column ``cols[j]``), ``dst (2^m, n)``, and ``end (2^m, n)`` int8 the
-    verdict of a trace ending undecided in a state after a letter."""
-    m = len(cols)
-    dst, color = dense_successors(t, tuple(range(m)), m)                # (2^m, n)
-    return (np.array(cols, dtype=np.int64), dst.astype(np.int32), t.status.astype(np.int8),
-            _end_table(t, semantics, dst, color), t.initial)
-
-
-@functools.lru_cache(maxsize=256)
-def _word_tables(t: Tables, semantics: Semantics, cols: tuple[int, ...], k: int
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
-    """:func:`_kernel_tables` for :func:`ltlkit._monitor_kernel.run_words`: ``dst``, ``end``
-    indexed by letter codes over all ``k`` monitor columns (``cols``: those the automaton
-    reads), ``status``, ``initial``."""
-    dst, color = dense_successors(t, cols, k)                            # (2^k, n)
-    return (dst.astype(np.int32), t.status.astype(np.int8), _end_table(t, semantics, dst, color),
-            t.initial)
-
-
-def _end_table(t: Tables, semantics: Semantics, dst: np.ndarray, color: np.ndarray
-               ) -> np.ndarray:
-    """``(C, n)`` int8: the verdict of a walk ending undecided in a state after a letter."""
-    if semantics == "finite":
-        end = np.where(t.accepting, SATISFIED, VIOLATED)[None, :].repeat(dst.shape[0], 0)
-    elif semantics == "rv":
-        end = t.status[None, :].repeat(dst.shape[0], 0)
-    else:
-        end = np.where(loop_accepts(dst, color), SATISFIED, VIOLATED)
-    return np.ascontiguousarray(end, dtype=np.int8)
 
 
 def _formula_text(formula: Any) -> str:
