@@ -4,7 +4,13 @@ A *batch file* is a CSV file (a header row) or a JSON Lines file (``.jsonl``, ``
 ``.json``) whose rows have ``instruction`` or ``formula`` (one of them), and optionally ``id``
 (the row's key in the report; default ``<file name>:<row>``), ``seed`` (an integer; default
 derived from the batch ``seed`` and the key, so a row's draw does not depend on the rows
-around it) and ``start`` (``X,Y``; default the batch's). Other columns are ignored.
+around it), ``start`` (``X,Y``; default the batch's), and, with an ``instruction``,
+``gesture`` (a ``.npy`` or ``.json`` keypoints file, relative to the batch file's folder: the
+pointing that resolves "this one", as ``generate(gesture=)``) and ``session`` (an id: the rows
+of one session, in the file's order, are read one after the other, each instruction after the
+session's earlier ones and their gestures, as ``generate(session=)``; the batch's workspace
+throughout; ``GenerateOptions.session_start``, ``--session-start``, says where a session's
+first row stands in the storyline). Other columns are ignored.
 
 Each row gets one report row (:data:`GENERATE`), in the batch's order: ``certified`` true with
 the certificate's fields, the trajectory's ``points`` and where it came from (``source``), or
@@ -77,6 +83,9 @@ class GenerateOptions:
     semantics: Semantics = "finite"
     refine_steps: int = 40
     model: Any = None
+    # where the storyline stands at a session's first row (``SessionContext.session_start``):
+    # "beginning", "anywhere", or None (the classifier's default, "beginning")
+    session_start: Literal["beginning", "anywhere"] | None = None
 
 
 @dataclass(frozen=True)
@@ -93,6 +102,10 @@ class GenerateRow:
     digest: str = ""
     error: str | None = None
     id: str | None = None
+    gesture: str | None = None  # the keypoints file (checked when the batch was read)
+    session: str | None = None
+    # the session's earlier instruction rows: (instruction, keypoints file or None)
+    previous: tuple[tuple[str, str | None], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -137,8 +150,22 @@ def _seed(raw: Any) -> int | None:
     return raw
 
 
+def _gesture_file(file: Path, raw: Any) -> tuple[str, str]:
+    """The keypoints file of a row's ``gesture`` cell (relative to the batch file's folder)
+    and a digest of its bytes; DataError naming the file when it is not readable keypoints."""
+    from ltlkit.neural.pointing import read_gesture
+
+    if not isinstance(raw, str):
+        raise DataError(f"expected the path of a .npy or .json keypoints file, got {raw!r}")
+    path = Path(raw) if Path(raw).is_absolute() else file.parent / raw
+    read_gesture(path, what="column 'gesture'")
+    return str(path), hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
 def _parse_row(file: Path, number: int, fields: dict[str, Any], base: int,
-               context: list[Any]) -> GenerateRow:
+               context: list[Any],
+               sessions: dict[str, list[tuple[str, str | None]]] | None = None
+               ) -> GenerateRow:
     at = where(file, number)
     rid = fields.get("id")
     key = str(rid) if _given(rid) else f"{file.name}:{number}"
@@ -165,9 +192,26 @@ def _parse_row(file: Path, number: int, fields: dict[str, Any], base: int,
             start = tuple(float(v) for v in parts)
         except (TypeError, ValueError):
             return bad(f"{at}, column 'start': expected X,Y, got {raw!r}")
-    doc = json.dumps([text, formula, seed, start, *context], sort_keys=True, default=str)
+    gesture = gesture_digest = session = None
+    for name in ("gesture", "session"):
+        if _given(fields.get(name)) and not _given(text):
+            return bad(f"{at}, column {name!r}: goes with an 'instruction', not a 'formula'")
+    if _given(fields.get("gesture")):
+        try:
+            gesture, gesture_digest = _gesture_file(file, fields["gesture"])
+        except DataError as exc:
+            return bad(f"{at}, column 'gesture': {exc}")
+    if _given(fields.get("session")):
+        session = str(fields["session"])
+    earlier = [] if session is None or sessions is None else sessions.setdefault(session, [])
+    previous = tuple(earlier)
+    doc = json.dumps([text, formula, seed, start, *context, gesture_digest, session,
+                      previous], sort_keys=True, default=str)
+    if session is not None:
+        earlier.append((str(text), gesture))
     return GenerateRow(key, at, text, formula, seed, start,
-                       hashlib.sha256(doc.encode()).hexdigest()[:16], id=rid_text)
+                       hashlib.sha256(doc.encode()).hexdigest()[:16], id=rid_text,
+                       gesture=gesture, session=session, previous=previous)
 
 
 def read_batch(path: str | Path, *, seed: int = 0, context: Sequence[Any] = ()
@@ -179,12 +223,13 @@ def read_batch(path: str | Path, *, seed: int = 0, context: Sequence[Any] = ()
         raise DataError(f"{file}: no such batch file")
     rows: list[GenerateRow] = []
     seen: dict[str, str] = {}
+    sessions: dict[str, list[tuple[str, str | None]]] = {}  # earlier good rows of each
     for number, fields in read_pairs(file, lenient=True):
         if isinstance(fields, DataError):
             rows.append(GenerateRow(f"{file.name}:{number}", where(file, number),
                                     error=str(fields)))
             continue
-        row = _parse_row(file, number, fields, seed, [*context])
+        row = _parse_row(file, number, fields, seed, [*context], sessions)
         if row.key in seen:
             row = GenerateRow(f"{file.name}:{number}", row.where,
                               error=f"{row.where}, column 'id': {row.key!r} is the id of "
@@ -237,6 +282,26 @@ def error_row(row: GenerateRow, message: str) -> dict[str, Any]:
     return {**_base(row), "seed": None if row.error else row.seed, "error": message}
 
 
+def _pointing_and_session(row: GenerateRow, start: Literal["beginning", "anywhere"] | None
+                          ) -> tuple[Any, Any]:
+    """The row's keypoints (None without a ``gesture``) and its ``SessionContext`` (None
+    without a ``session``): the session's earlier instructions and their keypoints, and
+    ``start`` its ``session_start``."""
+    if row.gesture is None and row.session is None:
+        return None, None
+    from ltlkit.neural.intent import SessionContext
+    from ltlkit.neural.pointing import read_gesture
+
+    gesture = None if row.gesture is None else read_gesture(row.gesture)
+    if row.session is None:
+        return gesture, None
+    return gesture, SessionContext(
+        previous_texts=tuple(text for text, _ in row.previous),
+        previous_gestures=tuple(None if g is None else read_gesture(g)
+                                for _, g in row.previous),
+        session_start=start)
+
+
 def generate_chunk(rows: Sequence[GenerateRow], options: GenerateOptions
                    ) -> list[dict[str, Any]]:
     """Report rows for ``rows`` (one each, in order): the task of both engines."""
@@ -249,12 +314,13 @@ def generate_chunk(rows: Sequence[GenerateRow], options: GenerateOptions
                 out.append(error_row(row, row.error))
                 continue
             try:
+                gesture, session = _pointing_and_session(row, options.session_start)
                 g = generate(row.instruction, formula=row.formula,
                              workspace=options.workspace, start=row.start or options.start,
                              n_samples=options.n_samples, vmax=options.vmax,
                              amax=options.amax, dt=options.dt, semantics=options.semantics,
                              model=model, refine_steps=options.refine_steps,
-                             seed=row.seed)
+                             seed=row.seed, gesture=gesture, session=session)
             except InfeasibleError as exc:
                 reasons = "; ".join(r.splitlines()[0] for r in exc.reasons)
                 out.append({**_base(row), "certified": False,
@@ -299,13 +365,17 @@ def generate_many(batch: str | Path, *, engine: Engine = "local", address: str |
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
     opts = options or GenerateOptions()
+    if opts.session_start not in (None, "beginning", "anywhere"):
+        raise ConfigError(f"session_start must be 'beginning', 'anywhere' or None, got "
+                          f"{opts.session_start!r}")
     # the shared settings fail here (ConfigError), not once per row
     validate_start(Workspace.resolve(opts.workspace), opts.start)
     _check_settings(50, opts.vmax, opts.amax, opts.dt, opts.n_samples)
     context = [opts.workspace if isinstance(opts.workspace, str) else
                getattr(opts.workspace, "name", str(opts.workspace)), list(opts.start),
                opts.n_samples, opts.vmax, opts.amax, opts.dt, opts.semantics,
-               opts.refine_steps, None if opts.model is None else str(opts.model)]
+               opts.refine_steps, None if opts.model is None else str(opts.model),
+               opts.session_start]
     items = read_batch(batch, seed=seed, context=context)
     done: dict[str, dict[str, Any]] = {}
     sink = None

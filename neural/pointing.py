@@ -24,6 +24,7 @@ probabilities out.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -31,7 +32,7 @@ from ltlkit.errors import DataError
 from ltlkit.workspace import Workspace
 
 __all__ = ["POINTING_FLOOR", "POINTING_SIGMA", "POINTING_WEIGHT", "arm_ray", "check_gesture",
-           "pointed_props", "task_log_factors"]
+           "pointed_props", "read_gesture", "task_log_factors"]
 
 #: angular spread (radians) of the pointing likelihood; chosen on val among 0.02, 0.05, 0.1
 POINTING_SIGMA = 0.05
@@ -119,3 +120,22 @@ def task_log_factors(gesture: object, workspace: Workspace, objects: Sequence[st
     if not props:
         return np.zeros(len(objects))
     return weight * np.log(np.array([props.get(o, 0.0) for o in objects]) + floor)
+
+
+def read_gesture(path: str | Path, *, what: str = "keypoints") -> np.ndarray:
+    """Keypoints from ``path``: a ``.npy`` array (never unpickled) or a ``.json`` list of
+    frames, checked by :func:`check_gesture`; :class:`~ltlkit.errors.DataError` naming the
+    file for any other suffix, an unreadable file or a bad shape (``what`` names what the
+    file was given as, e.g. ``"--gesture"``)."""
+    import json
+
+    where = Path(path)
+    if where.suffix not in (".npy", ".json"):
+        raise DataError(f"{path}: {what} takes a .npy or .json file, got "
+                        f"{where.suffix or 'no suffix'!r}")
+    try:
+        value: object = (np.load(where, allow_pickle=False) if where.suffix == ".npy"
+                         else json.loads(where.read_text(encoding="utf-8")))
+    except (OSError, ValueError) as exc:  # unreadable, pickled, or not JSON
+        raise DataError(f"{path}: cannot read keypoints: {exc}") from None
+    return check_gesture(value, field=str(path))

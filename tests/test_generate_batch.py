@@ -149,6 +149,10 @@ def test_cli_single_generation_still_needs_out(tmp_path, capsys):
     assert main(["generate", "--formula", "F bowl", "--out", str(tmp_path / "t.csv"),
                  "--report", str(tmp_path / "r.jsonl")]) == 2
     assert "go with --batch" in capsys.readouterr().err
+    assert main(["generate", "--formula", "F bowl", "--out", str(tmp_path / "t.csv"),
+                 "--session-start", "anywhere"]) == 2
+    assert "--session-start go with --batch" in capsys.readouterr().err
+    assert not (tmp_path / "t.csv").exists()
 
 
 def test_shared_settings_fail_before_any_row(tmp_path):
@@ -160,3 +164,42 @@ def test_shared_settings_fail_before_any_row(tmp_path):
     rows = generate_many(path, options=PLANNER).rows
     assert rows[0]["certified"]
     assert rows[1]["error"].startswith(f"{path} line 2, column 'start': ")
+
+
+def test_batch_rows_take_their_gesture_and_session(tmp_path):
+    """A row's ``gesture`` column (keypoints file beside the batch) resolves "that one", and a
+    ``session`` reads each row after the session's earlier rows; bad cells name the column."""
+    pytest.importorskip("sentence_transformers")
+    from ltlkit._generate_batch import read_batch
+    from ltlkit.neural.data.gestures import Person, point_at
+
+    kitchen = ltlkit.Workspace.kitchen()
+    for name, seed in (("onion", 3), ("tomato", 4)):
+        rng = np.random.default_rng(seed)
+        np.save(tmp_path / f"{name}.npy", point_at(kitchen.region(name).centroid, rng,
+                                                   person=Person.sample(rng)))
+    (tmp_path / "g.txt").write_text("0")
+    rows = [{"id": "a", "instruction": "chop that one", "gesture": "onion.npy", "session": "s"},
+            {"id": "b", "instruction": "chop that one", "gesture": "tomato.npy",
+             "session": "s"},
+            {"id": "c", "formula": "F bowl", "gesture": "onion.npy"},
+            {"id": "d", "instruction": "chop that one", "gesture": "missing.npy"},
+            {"id": "e", "instruction": "chop that one", "gesture": "g.txt"}]
+    path = _batch(tmp_path, rows)
+    result = generate_many(path, options=GenerateOptions(amax=8.0, model=ModelBundle(),
+                                                         session_start="anywhere"))
+    by = {r["id"]: r for r in result.rows}
+    assert by["a"]["task"] == "CuttingOnion" and by["b"]["task"] == "CuttingTomato"
+    assert by["a"]["certified"] and by["b"]["certified"]
+    assert by["b"]["formula_source"] == "session" and by["a"]["formula_source"] == "session"
+    assert "line 3, column 'gesture': goes with an 'instruction'" in by["c"]["error"]
+    assert "line 4, column 'gesture'" in by["d"]["error"]
+    assert "cannot read keypoints" in by["d"]["error"]
+    assert "takes a .npy or .json file" in by["e"]["error"]
+    # the session's earlier rows are part of a row's digest: a report resumes only rows
+    # whose context is unchanged
+    first = read_batch(path)
+    rows[0]["instruction"] = "dice that one"
+    again = read_batch(_batch(tmp_path, rows, "other.jsonl"))
+    assert first[1].previous == (("chop that one", str(tmp_path / "onion.npy")),)
+    assert first[1].digest != again[1].digest and first[2].digest == again[2].digest

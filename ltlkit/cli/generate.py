@@ -50,6 +50,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples", type=int, default=16, help="generator samples (default 16)")
     p.add_argument("--refine-steps", type=int, default=40,
                    help="guided-refinement gradient steps per sample (default 40; 0: off)")
+    p.add_argument("--session-start", choices=("beginning", "anywhere"), default=None,
+                   help="with --batch rows that have a 'session' column: where a session's "
+                   "first row stands in the storyline (default: beginning)")
     p.add_argument("--gesture", metavar="KEYPOINTS.npy|.json",
                    help="the speaker's pose keypoints (frames, 18, 3): x, y in workspace "
                    "coordinates and a confidence, OpenPose COCO-18 order; what they point at "
@@ -80,8 +83,8 @@ def run(args: argparse.Namespace) -> int:
 
     if args.batch is not None:
         return _run_batch(args)
-    if args.engine or args.address or args.report:
-        raise ConfigError("--engine, --address and --report go with --batch")
+    if args.engine or args.address or args.report or args.session_start:
+        raise ConfigError("--engine, --address, --report and --session-start go with --batch")
     if args.out is None:
         raise ConfigError("--out is required (where to write the trajectory)")
     if (args.instruction is None) == (args.formula is None):
@@ -116,24 +119,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def read_gesture(path: str) -> object:
-    """Keypoints from ``path``: a ``.npy`` array (never unpickled) or a ``.json`` list of
-    frames; :class:`~ltlkit.errors.DataError` naming the file for anything else or a bad
-    shape (checked by :func:`ltlkit.neural.pointing.check_gesture`)."""
-    import numpy as np
+    """Keypoints from ``path`` (``--gesture``): :func:`ltlkit.neural.pointing.read_gesture`."""
+    from ltlkit.neural.pointing import read_gesture as read
 
-    from ltlkit.errors import DataError
-    from ltlkit.neural.pointing import check_gesture
-
-    where = Path(path)
-    if where.suffix not in (".npy", ".json"):
-        raise DataError(f"{path}: --gesture takes a .npy or .json file, got "
-                        f"{where.suffix or 'no suffix'!r}")
-    try:
-        value: object = (np.load(where, allow_pickle=False) if where.suffix == ".npy"
-                         else json.loads(where.read_text(encoding="utf-8")))
-    except (OSError, ValueError) as exc:  # unreadable, pickled, or not JSON
-        raise DataError(f"{path}: cannot read keypoints: {exc}") from None
-    return check_gesture(value, field=path)
+    return read(path, what="--gesture")
 
 
 def _run_batch(args: argparse.Namespace) -> int:
@@ -147,7 +136,7 @@ def _run_batch(args: argparse.Namespace) -> int:
     if args.out or args.plot or args.certificate or args.gesture:
         raise ConfigError("--out, --plot, --certificate and --gesture go with one "
                           "instruction; with --batch the rows (points and certificate) go to "
-                          "--report")
+                          "--report, and a row's keypoints come from its 'gesture' column")
     if args.address and args.engine != "ray":
         raise ConfigError("--address goes with --engine ray")
     check_outputs(Output("--report", args.report, (".jsonl", ".csv")),
@@ -156,7 +145,8 @@ def _run_batch(args: argparse.Namespace) -> int:
     options = GenerateOptions(workspace=args.workspace, start=start_point(args.start),
                               n_samples=args.samples, vmax=args.vmax, amax=args.amax,
                               dt=args.dt, semantics=args.semantics,
-                              refine_steps=args.refine_steps, model=args.model)
+                              refine_steps=args.refine_steps, model=args.model,
+                              session_start=args.session_start)
     with progress_lines():
         result = generate_many(args.batch, engine=args.engine or "local",
                                address=args.address, report=args.report,
