@@ -30,6 +30,7 @@ each from that file's earlier speech and robot events only.
 """
 from __future__ import annotations
 
+import functools
 import math
 import re
 from collections import defaultdict
@@ -63,16 +64,34 @@ class SessionContext:
     previous_texts: tuple[str, ...] = ()  # earlier utterances, in order
     previous_tasks: tuple[str, ...] = ()  # tasks known to be done/under way, in order
     previous_start_ms: tuple[float, ...] = ()  # start times of previous_texts (optional)
+    # the gestures that came with previous_texts (optional; one per text, None where there
+    # was none) and the layouts they were said in (optional; one per text; default the
+    # workspace of the utterances being classified), for the pointing and the layout rule
+    previous_gestures: tuple[np.ndarray | None, ...] = ()
+    previous_workspaces: tuple[Workspace, ...] = ()
     # the robot's actions (robot_events.robot_actions); each utterance reads only those
     # completed by its start time
     robot: tuple[RobotAction, ...] = ()
+    # where the storyline stands at the session's first utterance, when nothing before it is
+    # known: "beginning" (NatSGLD's sessions start at the top), "anywhere" (a session joined
+    # midway, as the kitchen dataset's start at a random task); None: the classifier's own
+    # ``session_start``
+    session_start: Literal["beginning", "anywhere"] | None = None
 
     def __post_init__(self) -> None:
+        if self.session_start not in (None, "beginning", "anywhere"):
+            raise ConfigError(f"SessionContext: session_start must be 'beginning', 'anywhere' "
+                              f"or None, got {self.session_start!r}")
         for label in self.previous_tasks:
             task(label)  # raises DataError for an unknown label
         if self.previous_start_ms and len(self.previous_start_ms) != len(self.previous_texts):
             raise ConfigError(f"SessionContext: {len(self.previous_start_ms)} previous_start_ms "
                               f"for {len(self.previous_texts)} previous_texts")
+        for name in ("previous_gestures", "previous_workspaces"):
+            given = getattr(self, name)
+            if given and len(given) != len(self.previous_texts):
+                raise ConfigError(f"SessionContext: {len(given)} {name} for "
+                                  f"{len(self.previous_texts)} previous_texts")
 
 
 @dataclass(frozen=True, eq=False)
@@ -198,12 +217,8 @@ class IntentClassifier:
         items = [texts] if isinstance(texts, str) else list(texts)
         if start_ms is not None and len(start_ms) != len(items):
             raise ConfigError(f"predict: {len(start_ms)} start_ms for {len(items)} texts")
-        sims = self.similarities(items)  # (N, K)
         spaces = None if workspace is None else _per_text(workspace, len(items))
-        if gestures is not None:
-            sims = sims + self.temperature * self._pointing(gestures, spaces, len(items))
-        if spaces is not None:
-            sims = sims + self._feasible(spaces)
+        sims = self._evidence(items, gestures, spaces)  # (N, K)
         if context is None:
             return [self._intent(t, s, s, "zero-shot") for t, s in zip(items, sims, strict=False)]
         if context == "session":
@@ -211,12 +226,14 @@ class IntentClassifier:
         if not isinstance(context, SessionContext):
             raise ConfigError(f"context must be None, 'session' or a SessionContext, "
                               f"got {context!r}")
-        belief, last = self._initial(context)  # (K,) belief before the next utterance
+        # (K,) belief before the next utterance; earlier gestures are read in the session's
+        # workspace (the first text's)
+        belief, last = self._initial(context, None if spaces is None else spaces[0])
         times: list[float | None] = list(start_ms) if start_ms is not None else [None] * len(
             items)
         out = []
         for text, sim, t in zip(items, sims, times, strict=True):
-            belief = self._update(belief, last, text, sim, t, context.robot)
+            belief = self._update(belief, last, text, sim, t, context)
             last = t
             out.append(self._intent(text, belief, sim, "session"))
         return out
@@ -231,9 +248,7 @@ class IntentClassifier:
         help on the metadata utterances), ``robot_stay`` and ``robot_ahead`` 0.1. ``embedder``
         may be an adapted run folder (:mod:`~ltlkit.neural.adapt`); the bundled MiniLM is the
         default because it scored better in session mode. ``options`` override any of these."""
-        from ltlkit.neural.session_model import calibrate_session, synthetic_sessions
-
-        params: dict[str, object] = {**calibrate_session(synthetic_sessions()).params(),
+        params: dict[str, object] = {**dict(_session_calibration()),
                                      "temperature": 0.05, "duration_s": None,
                                      "robot_stay": 0.1, "robot_ahead": 0.1, **options}
         return cls(embedder, **params)  # type: ignore[arg-type]
@@ -254,6 +269,18 @@ class IntentClassifier:
         context = SessionContext(participant=events.participant, robot=tuple(actions))
         preds = self.predict(texts, context, start_ms=[s for _, s, _, _ in events.speech])
         return {uid: p for (uid, _, _, _), p in zip(events.speech, preds, strict=True)}
+
+    def _evidence(self, texts: list[str], gestures: Sequence[np.ndarray | None] | None,
+                  spaces: list[Workspace] | None) -> np.ndarray:
+        """Each text's scores ``(N, K)`` before any context: the cosine similarities, plus
+        ``T`` times the pointing factors of its gesture, ``-inf`` for the tasks its workspace
+        rules out (:meth:`predict`)."""
+        sims = self.similarities(texts)  # (N, K)
+        if gestures is not None:
+            sims = sims + self.temperature * self._pointing(gestures, spaces, len(texts))
+        if spaces is not None:
+            sims = sims + self._feasible(spaces)
+        return sims
 
     @staticmethod
     def _pointing(gestures: Sequence[np.ndarray | None], spaces: list[Workspace] | None,
@@ -285,10 +312,12 @@ class IntentClassifier:
                 out[i, ~ok] = -np.inf
         return out
 
-    def _start(self) -> np.ndarray:
-        """The prior of a session's first utterance when nothing is known before it."""
+    def _start(self, where: str | None = None) -> np.ndarray:
+        """The prior of a session's first utterance when nothing is known before it
+        (``where``: a :class:`SessionContext`'s ``session_start``, None for the classifier's)."""
         k = len(TASKS)
-        prior = 0.5 ** np.arange(k) if self.session_start == "beginning" else np.ones(k)
+        where = where or self.session_start
+        prior = 0.5 ** np.arange(k) if where == "beginning" else np.ones(k)
         return prior / prior.sum()
 
     def _transition_after(self, gap_s: float | None) -> np.ndarray:
@@ -319,9 +348,12 @@ class IntentClassifier:
             out[progress.index + 2 + int(progress.finished):] *= self.robot_ahead
         return out
 
-    def _initial(self, context: SessionContext) -> tuple[np.ndarray | None, float | None]:
+    def _initial(self, context: SessionContext, space: Workspace | None = None
+                 ) -> tuple[np.ndarray | None, float | None]:
         """The belief after ``context`` (``None`` when nothing is known) and the start time
-        of its last utterance (``None`` when unknown)."""
+        of its last utterance (``None`` when unknown); its texts' gestures and the layout
+        rule are read in their ``previous_workspaces``, else in ``space`` (None: gestures in
+        the kitchen, no layout rule)."""
         k = len(TASKS)
         belief: np.ndarray | None = None
         if context.previous_tasks:
@@ -331,24 +363,26 @@ class IntentClassifier:
         times: list[float | None] = list(context.previous_start_ms) or [None] * len(
             context.previous_texts)
         last: float | None = None
-        for text, sim, t in zip(context.previous_texts,
-                                self.similarities(list(context.previous_texts)), times,
-                                strict=True):
-            belief = self._update(belief, last, text, sim, t, context.robot)
+        previous = list(context.previous_texts)
+        spaces = list(context.previous_workspaces) or (
+            None if space is None else [space] * len(previous))
+        sims = self._evidence(previous, context.previous_gestures or None, spaces)
+        for text, sim, t in zip(previous, sims, times, strict=True):
+            belief = self._update(belief, last, text, sim, t, context)
             last = t
         return belief, last
 
     def _update(self, belief: Any, last: float | None, text: str, sim: Any, t: float | None,
-                robot: Any) -> Any:
+                context: SessionContext) -> Any:
         """The belief after one utterance at ``t`` (ms; ``last``: the previous one's), from the
-        belief before it (None: the session's start), the robot's progress by ``t`` and the
-        utterance's similarities."""
+        belief before it (None: the session's start, ``context.session_start``), the robot's
+        progress by ``t`` (``context.robot``) and the utterance's similarities."""
         if belief is None:
-            prior = self._start()
+            prior = self._start(context.session_start)
         else:
             gap = (t - last) / 1000.0 if t is not None and last is not None else None
             prior = belief @ self._transition_after(gap)
-        prior = prior * self._robot_factor(robot, t)
+        prior = prior * self._robot_factor(context.robot, t)
         # fillers ("ok", "yup") say nothing of the task: their belief is the prior
         return self._posterior(prior, sim) if _informative(text) else prior / prior.sum()
 
@@ -363,6 +397,15 @@ class IntentClassifier:
         return Intent(text=text, task=t.label, action=t.action, object=t.object,
                       formula=t.formula, score=float(score.max()), mode=mode,
                       scores=np.asarray(score, dtype=np.float32))
+
+
+@functools.lru_cache(maxsize=1)
+def _session_calibration() -> tuple[tuple[str, object], ...]:
+    """The storyline transitions of :meth:`IntentClassifier.for_sessions`, counted once per
+    process on the synthetic training sessions (drawing them takes about 0.4 s)."""
+    from ltlkit.neural.session_model import calibrate_session, synthetic_sessions
+
+    return tuple(calibrate_session(synthetic_sessions()).params().items())
 
 
 def _per_text(workspace: Workspace | Sequence[Workspace], n: int) -> list[Workspace]:
