@@ -101,7 +101,7 @@ def diagnose(model: str, n_episodes: int | None = 40, samples: int = 16,
     import torch
     from generate import _episodes  # type: ignore[import-not-found]
 
-    from ltlkit.generation import _formula_for
+    from ltlkit._instruction import formula_for
     from ltlkit.monitor import Monitor
     from ltlkit.neural.bundle import ModelBundle, shared_embedder
     from ltlkit.neural.data.preprocess import fit_trajectory
@@ -115,7 +115,7 @@ def diagnose(model: str, n_episodes: int | None = 40, samples: int = 16,
     agree = 0
     for e, ep in enumerate(episodes):
         demo = fit_trajectory(np.asarray(ep.trajectory.points)[:, :2], 50)[0]  # (50, 2)
-        spec, task, _ = _formula_for(ep.instruction, None, None, ep.workspace,
+        spec, task, _ = formula_for(ep.instruction, None, None, ep.workspace,
                                      gesture=ep.gesture)
         if task is None:
             continue
