@@ -7,14 +7,17 @@ Usage::
 The Lang2LTL pairs of the default run's ``train`` and ``val`` parts (``utterance_split`` seed
 0; its ``test`` part is left out) are cut into ``--folds`` folds by distinct utterance,
 stratified by pattern group. For each fold, a ranker of each kind is trained on the other
-folds plus the kitchen templates (as ``ltlkit train translator`` trains it: frozen MiniLM
-states of each utterance as written and ``ranker_variants - 1`` augmented copies, AdamW 1e-3,
-the epoch of least held-out loss kept) and scored on the fold's utterances as written: the
-top formula Spot-equivalent to the gold one. ``inventory`` is the run's
+folds plus the kitchen templates by ``ltlkit train translator``'s own ranker training
+(``train._train_ranker``: frozen MiniLM states of each utterance as written and
+``ranker_variants - 1`` augmented copies, the epoch of least held-out loss kept) and scored on
+the fold's utterances as written: the top formula Spot-equivalent to the gold one. Each
+utterance (and its augmented copy, drawn once) is read by MiniLM once for all folds.
+``inventory`` is the run's
 :class:`~ltlkit.neural.translation.model.FormulaRanker` (a classifier over the training
 formulas); ``structured`` is :class:`~ltlkit.neural.translation.structured.StructuredRanker`
 (skeleton × slot order). Prints each fold's accuracy, the mean and the spread (sample
-standard deviation over folds), at the kept epoch and at the last one.
+standard deviation over folds). The seq2seq fallback is not trained here: an utterance whose
+arity the fold's ranker has no formula for counts as a miss.
 """
 from __future__ import annotations
 
@@ -29,30 +32,40 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--kinds", default="inventory,structured")
     ap.add_argument("--folds", type=int, default=5)
+    ap.add_argument("--only", type=int, default=None, help="run this fold only")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--epochs", type=int, default=15)
     ap.add_argument("--variants", type=int, default=2)
     ap.add_argument("--dim", type=int, default=96)
+    ap.add_argument("--layers", type=int, default=1)
     ap.add_argument("--misses", action="store_true", help="print the misses of each kind")
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     os.environ.setdefault("HF_HUB_OFFLINE", "1")
+    import dataclasses
+
     import numpy as np
     import torch
 
     torch.set_num_threads(2)
+    from ltlkit.formula import parse
     from ltlkit.neural.data.embeddings import Embedder
     from ltlkit.neural.translation import data as D
-    from ltlkit.neural.translation import structured as ST
-    from ltlkit.neural.translation.model import FormulaRanker, ModelConfig, ranker_inputs, \
-        ranker_text
-    from ltlkit.neural.translation.train import TrainConfig, split_pairs
-    from ltlkit.formula import parse
+    from ltlkit.neural.translation.model import ModelConfig, ranker_text
+    from ltlkit.neural.translation.structured import StructuredTargets
+    from ltlkit.neural.translation.train import (
+        TrainConfig,
+        TranslatorModels,
+        _train_ranker,
+        _vocabs,
+        split_pairs,
+    )
 
-    cfg = TrainConfig()
-    parts = split_pairs(cfg)
+    cfg = TrainConfig(ranker_epochs=args.epochs, ranker_variants=args.variants,
+                      seed=args.seed)
+    parts = split_pairs(TrainConfig())  # the default run's split (seed 0): test left out
     pool = list(parts["train"]) + list(parts["val"])
-    templates = D.template_pairs("train", n=cfg.templates, seed=cfg.seed)
+    templates = D.template_pairs("train", n=cfg.templates, seed=0)
     rng = np.random.default_rng(args.seed)
     by_group: dict[str, list[str]] = {}
     texts: dict[str, list[int]] = {}
@@ -69,17 +82,29 @@ def main(argv: list[str] | None = None) -> int:
                 fold_of[i] = j % args.folds
     everything = pool + templates
     K = args.variants
+    aug = np.random.default_rng(args.seed + 7)
+    variants = [[p.words] + [D.augment(p, aug) for _ in range(K - 1)] for p in everything]
     start = time.perf_counter()
-    embedder = Embedder(clean=False, cache=False, progress=False)
-    tokenize = embedder.model.tokenizer.tokenize
-    aug_rng = np.random.default_rng(args.seed + 7)
-    words = [p.words if k == 0 else D.augment(p, aug_rng) for p in everything for k in range(K)]
-    states = []
-    for i in range(0, len(words), 256):
-        states += [s.astype(np.float16) for s in embedder.token_states(
-            [ranker_text(w) for w in words[i:i + 256]])]
-    pieces = [ST.placeholder_pieces(w, tokenize) for w in words]
-    print(f"{len(words)} utterances read in {time.perf_counter() - start:.0f} s", flush=True)
+    memo: dict[str, np.ndarray] = {}
+    base = Embedder(clean=False, cache=False, progress=False)
+
+    class Memo:
+        """The embedder, each text read once."""
+
+        model = base.model
+
+        def token_states(self, batch: list[str]) -> list[np.ndarray]:
+            new = [t for t in dict.fromkeys(batch) if t not in memo]
+            for i in range(0, len(new), 256):
+                for t, st in zip(new[i:i + 256], base.token_states(new[i:i + 256]),
+                                 strict=True):
+                    memo[t] = st.astype(np.float16)
+            return [memo[t].astype(np.float32) for t in batch]
+
+    embedder = Memo()
+    embedder.token_states([ranker_text(w) for v in variants for w in v])
+    tokenize = base.model.tokenizer.tokenize
+    print(f"{len(memo)} utterances read in {time.perf_counter() - start:.0f} s", flush=True)
     eq_cache: dict[tuple[str, str], bool] = {}
 
     def same(f: str, gold: str) -> bool:
@@ -89,88 +114,46 @@ def main(argv: list[str] | None = None) -> int:
                 f).equivalent(gold, semantics="infinite")
         return eq_cache[key]
 
-    mcfg = ModelConfig(rank_dim=args.dim)
-    results: dict[str, list[tuple[float, float]]] = {}
+    folds = [args.only] if args.only is not None else list(range(args.folds))
     for kind in args.kinds.split(","):
-        results[kind] = []
-        for fold in range(args.folds):
+        mcfg = dataclasses.replace(ModelConfig(), rank_dim=args.dim, rank_layers=args.layers,
+                                   rank_structured=kind == "structured")
+        accs = []
+        for fold in folds:
             torch.manual_seed(args.seed * 100 + fold)
             frng = np.random.default_rng(args.seed * 100 + fold)
             tr = [i for i in range(len(pool)) if fold_of[i] != fold] + list(
                 range(len(pool), len(everything)))
-            ho = [i for i in range(len(pool)) if fold_of[i] == fold]
+            ho = [pool[i] for i in range(len(pool)) if fold_of[i] == fold]
+            train = [everything[i] for i in tr]
             t0 = time.perf_counter()
-            accs, loss_best = [], (float("inf"), 0)
-            if kind == "inventory":
-                formulas = sorted({everything[i].formula for i in tr})
-                index = {f: j for j, f in enumerate(formulas)}
-                props = torch.tensor([len(parse(f).aps) for f in formulas])
-                model = FormulaRanker(len(formulas), mcfg)
-            else:
-                st = ST.StructuredTargets([everything[i].formula for i in tr],
-                                          [everything[i].group for i in tr])
-                model = ST.StructuredRanker(len(st.skeletons), mcfg.rank_dim, mcfg.heads,
-                                            mcfg.rank_layers, mcfg.dropout)
-                cells = {i: st.targets(everything[i].formula, everything[i].group)
-                         for i in tr + ho}
-            opt = torch.optim.AdamW(model.parameters(), lr=1e-3, weight_decay=cfg.weight_decay)
-
-            def run(rows: list[int], variants: list[int], train: bool) -> tuple:
-                sts = [states[i * K + v] for i, v in zip(rows, variants, strict=True)]
-                x, pad = ranker_inputs(sts)
-                ns = [everything[i].n_props for i in rows]
-                if kind == "inventory":
-                    logits = model(x, pad)
-                    wrong = props[None] != torch.tensor(ns)[:, None]
-                    logp = torch.log_softmax(logits.masked_fill(wrong, -1e9), -1)
-                    y = torch.tensor([index.get(everything[i].formula, -100) for i in rows])
-                    known = y >= 0
-                    loss = torch.nn.functional.nll_loss(logp[known], y[known])
-                    if train:
-                        return loss, None
-                    top = logp.argmax(-1).tolist()
-                    preds = [formulas[j] if logp[r, j] > -1e8 else "" for r, j in
-                             enumerate(top)]
-                    return loss, preds
-                pc = ST.pieces_tensor([pieces[i * K + v] for i, v in
-                                       zip(rows, variants, strict=True)], x.shape[1])
-                loss = ST.structured_loss(model, st, x, pad, pc, ns, [cells[i] for i in rows])
-                if train:
-                    return loss, None
-                out = ST.structured_predict(model, st, x, pad, pc, ns, keep=1)
-                return loss, [o[0][0] if o else "" for o in out]
-
-            for epoch in range(args.epochs):
-                model.train()
-                for chunk in np.array_split(frng.permutation(tr),
-                                            max(1, len(tr) // cfg.batch_size // 2)):
-                    rows = [int(j) for j in chunk]
-                    loss, _ = run(rows, [int(frng.integers(K)) for _ in rows], True)
-                    opt.zero_grad()
-                    loss.backward()
-                    opt.step()
-                model.eval()
-                with torch.no_grad():
-                    vloss, preds = run(ho, [0] * len(ho), False)
-                acc = float(np.mean([same(f, everything[i].formula) if f else False
-                                     for f, i in zip(preds, ho, strict=True)]))
-                accs.append((acc, preds))
-                if float(vloss) < loss_best[0]:
-                    loss_best = (float(vloss), epoch)
-            kept, last = accs[loss_best[1]][0], accs[-1][0]
-            results[kind].append((kept, last))
-            print(f"{kind} fold {fold}: {100 * kept:.1f}% (epoch {loss_best[1] + 1}), last "
-                  f"{100 * last:.1f}% of {len(ho)} in {time.perf_counter() - t0:.0f} s",
+            src, tag = _vocabs(train)
+            structure = (StructuredTargets.from_pairs([p.formula for p in train],
+                                                      [p.group for p in train])
+                         if mcfg.rank_structured else None)
+            models = TranslatorModels(src, tag, mcfg, sorted({p.formula for p in train}),
+                                      ranker=True, structure=structure)
+            summary = _train_ranker(models, train, ho, cfg, frng, False, embedder=embedder,
+                                    words=[w for i in tr for w in variants[i]])
+            models.eval()
+            states = embedder.token_states([ranker_text(p.words) for p in ho])
+            best = models.rank(states, [p.words for p in ho], [p.n_props for p in ho],
+                               tokenize, keep=1)
+            hits = [bool(b) and same(b[0][0], p.formula) for b, p in zip(best, ho, strict=True)]
+            accs.append(float(np.mean(hits)))
+            print(f"{kind} fold {fold}: {100 * accs[-1]:.1f}% of {len(ho)} (epoch "
+                  f"{summary['ranker_best_epoch']}, {time.perf_counter() - t0:.0f} s)",
                   flush=True)
             if args.misses:
-                for f, i in zip(accs[loss_best[1]][1], ho, strict=True):
-                    if not (f and same(f, everything[i].formula)):
-                        p = everything[i]
-                        print(f"  MISS [{p.group}] {p.text!r}: gold {p.formula} got {f}")
-        a = np.array(results[kind]) * 100
-        print(f"== {kind}: kept {a[:, 0].mean():.1f} ± {a[:, 0].std(ddof=1):.1f}, last "
-              f"{a[:, 1].mean():.1f} ± {a[:, 1].std(ddof=1):.1f} (folds {args.folds}, seed "
-              f"{args.seed}, {len(pool)} utterances)", flush=True)
+                for b, p, ok in zip(best, ho, hits, strict=True):
+                    if not ok:
+                        print(f"  MISS [{p.group}] {p.text!r}: gold {p.formula} got "
+                              f"{b[0][0] if b else None}")
+        a = 100 * np.array(accs)
+        spread = a.std(ddof=1) if len(a) > 1 else 0.0
+        print(f"== {kind}: {a.mean():.1f} ± {spread:.1f} (folds {folds} of {args.folds}, seed "
+              f"{args.seed}, dim {args.dim}, layers {args.layers}, epochs {args.epochs}, "
+              f"{len(pool)} utterances)", flush=True)
     return 0
 
 

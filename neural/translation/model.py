@@ -80,6 +80,10 @@ class ModelConfig:
     tag_hidden: int = 48  # tagger GRU width per direction
     rank_dim: int = 96  # formula ranker width (0: no ranker)
     rank_layers: int = 1  # formula ranker encoder layers over the MiniLM states
+    #: the ranker scores (skeleton, slot order) pairs (:mod:`.structured`), so it can answer
+    #: with a placeholder order no training pair had; False: a classifier over the training
+    #: formulas (what a run saved without this field has)
+    rank_structured: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -90,6 +94,7 @@ class ModelConfig:
         unknown = sorted(set(doc) - known)
         if unknown:
             raise CheckpointError(f"translator config: unknown field {unknown[0]!r}")
+        doc = {"rank_structured": False, **doc}  # runs from before the field: the classifier
         return cls(**doc)
 
 

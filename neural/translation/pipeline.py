@@ -21,6 +21,7 @@ substitution (the engine of :func:`ltlkit.translate`).
 from __future__ import annotations
 
 import difflib
+import functools
 import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -398,16 +399,14 @@ class Translator:
         """Fill ``out`` for the rows the ranker is confident on; the other rows' indices."""
         m = self.models
         states = self.embedder.token_states([ranker_text(w) for w in lifted])
-        with torch.no_grad():
-            logp = m.ranker_logprobs(states, n_props).numpy()
-        keep = max(self.beam_size, 4)
+        ranked = m.rank(states, lifted, n_props, self.embedder.model.tokenizer.tokenize,
+                        keep=max(self.beam_size, 4))
         pending = []
-        for i, row in enumerate(logp):
-            order = np.argsort(-row)[:keep]
-            if not row[order[0]] > -1e8 or np.exp(row[order[0]]) < self.confidence:
+        for i, row in enumerate(ranked):
+            if not row or np.exp(row[0][1]) < self.confidence:
                 pending.append(i)  # no formula over these placeholders, or not confident
                 continue
-            out[i] = [(m.parsed[j], float(row[j])) for j in order if row[j] > -1e8]
+            out[i] = [(_parsed(f), s) for f, s in row]
         return pending
 
     def _rescore(self, src: torch.Tensor, cands: list[dict[str, tuple[Formula, float, bool]]],
@@ -487,6 +486,12 @@ class Translator:
             out.append(Translation(u, formula, best_lifted, tuple(gs), tuple(alts),
                                    best_score, ungrounded))
         return out
+
+
+@functools.lru_cache(maxsize=4096)
+def _parsed(text: str) -> Formula:
+    """A lifted formula text the structured ranker built, parsed (memoized)."""
+    return parse(text)
 
 
 def _substitute(lifted: Formula, mapping: dict[str, str | None]) -> Formula:

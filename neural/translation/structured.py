@@ -48,7 +48,7 @@ def skeleton(formula: str) -> tuple[str, tuple[int, ...]]:
         if int(m) - 1 not in order:
             order.append(int(m) - 1)
     index = {i: j for j, i in enumerate(order)}
-    text = _PH.sub(lambda m: "{%d}" % index[int(m.group(1)) - 1], formula)
+    text = _PH.sub(lambda m: f"{{{index[int(m.group(1)) - 1]}}}", formula)
     return text, tuple(order)
 
 
@@ -177,18 +177,26 @@ def as_numpy(x: torch.Tensor) -> np.ndarray:
 
 
 class StructuredTargets:
-    """The skeleton inventory of a set of training pairs and each pair's target cells."""
+    """The skeleton inventory of a run (``skeletons``, and while training ``groups``: the
+    pattern groups each skeleton was seen with) and each training pair's target cells."""
 
-    def __init__(self, formulas: Sequence[str], groups: Sequence[str]) -> None:
-        seen: dict[str, set[str]] = {}
-        for f, g in zip(formulas, groups, strict=True):
-            seen.setdefault(skeleton(f)[0], set()).add(g)
-        #: the distinct training skeletons (sorted), and the groups each was seen with
-        self.skeletons: tuple[str, ...] = tuple(sorted(seen))
-        self.groups = [seen[s] for s in self.skeletons]
+    def __init__(self, skeletons: Sequence[str], groups: Sequence[set[str]] | None = None
+                 ) -> None:
+        #: the distinct training skeletons (sorted)
+        self.skeletons: tuple[str, ...] = tuple(skeletons)
+        self.groups = list(groups) if groups is not None else [set() for _ in skeletons]
         self.arity = torch.tensor([arity(s) for s in self.skeletons], dtype=torch.long)
         self._cache: dict[tuple[str, str], bool] = {}
         self._targets: dict[tuple[str, str], list[tuple[int, int]]] = {}
+
+    @classmethod
+    def from_pairs(cls, formulas: Sequence[str], groups: Sequence[str]) -> StructuredTargets:
+        """The skeletons of training formulas (with the pattern group of each pair)."""
+        seen: dict[str, set[str]] = {}
+        for f, g in zip(formulas, groups, strict=True):
+            seen.setdefault(skeleton(f)[0], set()).add(g)
+        names = sorted(seen)
+        return cls(names, [seen[s] for s in names])
 
     def by_arity(self, n: int) -> torch.Tensor:
         return torch.nonzero(self.arity == n).flatten()

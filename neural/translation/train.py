@@ -43,6 +43,14 @@ from ltlkit.neural.translation.model import (
     ranker_text,
     tagger_inputs,
 )
+from ltlkit.neural.translation.structured import (
+    StructuredRanker,
+    StructuredTargets,
+    pieces_tensor,
+    placeholder_pieces,
+    structured_loss,
+    structured_predict,
+)
 
 __all__ = ["RUN_FILES", "TrainConfig", "TranslatorModels", "default_translator_dir",
            "load_run", "train_default", "train_translator", "training_pairs"]
@@ -96,7 +104,8 @@ class TranslatorModels(nn.Module):
     """The seq2seq, the tagger and (with ``ranker``) the formula ranker, saved together."""
 
     def __init__(self, src_vocab: Vocab, tag_vocab: Vocab, cfg: ModelConfig,
-                 formulas: Sequence[str] = (), *, ranker: bool = False) -> None:
+                 formulas: Sequence[str] = (), *, ranker: bool = False,
+                 structure: StructuredTargets | None = None) -> None:
         super().__init__()
         from ltlkit.formula import parse
         from ltlkit.grammar import LTLTokenizer
@@ -111,18 +120,51 @@ class TranslatorModels(nn.Module):
         #: the inventory parsed, and how many placeholders each formula has
         self.parsed: tuple[Formula, ...] = tuple(parse(f) for f in self.formulas)
         self.formula_props = torch.tensor([len(f.aps) for f in self.parsed], dtype=torch.long)
-        self.ranker = (FormulaRanker(len(self.formulas), cfg)
-                       if ranker and self.formulas and cfg.rank_dim > 0 else None)
+        #: with ``cfg.rank_structured``: the skeletons the structured ranker chooses among
+        self.structure: StructuredTargets | None = None
+        self.ranker: FormulaRanker | StructuredRanker | None = None
+        if ranker and self.formulas and cfg.rank_dim > 0:
+            if cfg.rank_structured:
+                self.structure = structure or StructuredTargets.from_pairs(
+                    self.formulas, [""] * len(self.formulas))
+                self.ranker = StructuredRanker(len(self.structure.skeletons), cfg.rank_dim,
+                                               cfg.heads, cfg.rank_layers, cfg.dropout)
+            else:
+                self.ranker = FormulaRanker(len(self.formulas), cfg)
 
     def ranker_logprobs(self, states: Sequence[np.ndarray], n_props: Sequence[int]
                         ) -> torch.Tensor:
         """Log-probabilities ``(B, F)`` of the inventory formulas under the ranker, each row
         restricted to the formulas over exactly its ``n_props`` placeholders."""
-        assert self.ranker is not None
+        assert isinstance(self.ranker, FormulaRanker)
         x, pad = ranker_inputs(states)
         logits = self.ranker(x, pad)
         wrong = self.formula_props[None] != torch.as_tensor(list(n_props))[:, None]
         return torch.log_softmax(logits.masked_fill(wrong, -1e9), dim=-1)
+
+
+    def rank(self, states: Sequence[np.ndarray], words: Sequence[Sequence[str]],
+             n_props: Sequence[int], tokenize: Any, keep: int = 4
+             ) -> list[list[tuple[str, float]]]:
+        """The ranker's ``keep`` best lifted formula texts with log-probabilities for each
+        utterance (MiniLM ``states`` of its lifted ``words``; ``tokenize``: MiniLM's
+        word-piece tokenizer, for the structured ranker's placeholder positions); empty
+        where the ranker knows no formula over the utterance's ``n_props`` placeholders."""
+        assert self.ranker is not None
+        if isinstance(self.ranker, StructuredRanker):
+            assert self.structure is not None
+            x, pad = ranker_inputs(states)
+            pieces = pieces_tensor([placeholder_pieces(w, tokenize) for w in words],
+                                   x.shape[1])
+            return structured_predict(self.ranker, self.structure, x, pad, pieces, n_props,
+                                      keep=keep)
+        with torch.no_grad():
+            logp = self.ranker_logprobs(states, n_props).numpy()
+        out = []
+        for row in logp:
+            order = np.argsort(-row)[:keep]
+            out.append([(self.formulas[j], float(row[j])) for j in order if row[j] > -1e8])
+        return out
 
 
 def default_translator_dir() -> Path:
@@ -279,7 +321,10 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
     src_vocab, tag_vocab = _vocabs(train)
     formulas = _formulas(train)
     use_ranker = cfg.ranker_epochs > 0 and cfg.ranker_variants > 0 and cfg.model.rank_dim > 0
-    models = TranslatorModels(src_vocab, tag_vocab, cfg.model, formulas, ranker=use_ranker)
+    structure = (StructuredTargets.from_pairs([p.formula for p in train], [p.group for p in train])
+                 if use_ranker and cfg.model.rank_structured else None)
+    models = TranslatorModels(src_vocab, tag_vocab, cfg.model, formulas, ranker=use_ranker,
+                              structure=structure)
     names = _names_pool()
     opt = torch.optim.AdamW(models.parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)
     steps = cfg.epochs * ((len(train) + cfg.batch_size - 1) // cfg.batch_size)
@@ -331,6 +376,8 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
     meta = {"src_vocab": src_vocab.to_list(), "tag_vocab": tag_vocab.to_list(),
             "placeholders": list(D.PLACEHOLDERS), "format": 1,
             "formulas": formulas, "ranker": models.ranker is not None}
+    if models.structure is not None:
+        meta["skeletons"] = list(models.structure.skeletons)
     atomic_write(out / "meta.json", json.dumps(meta) + "\n", error=CheckpointError)
     summary = {"train_time_s": train_time, "best_epoch": best[1],
                "val_token_acc": rows[best[1] - 1]["val_token_acc"] if rows else 0.0,
@@ -344,30 +391,75 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
 
 def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
                   val: Sequence[D.LiftedPair], cfg: TrainConfig, rng: np.random.Generator,
-                  progress_bar: bool) -> dict[str, Any]:
+                  progress_bar: bool, *, embedder: Any = None,
+                  words: Sequence[tuple[str, ...]] | None = None) -> dict[str, Any]:
     """Train the formula ranker on the frozen MiniLM's states of each training utterance
     (as written and ``ranker_variants - 1`` augmented copies); keep the epoch with the least
-    validation loss. Returns its figures for the run summary."""
+    validation loss. Returns its figures for the run summary. ``embedder`` (an
+    :class:`~ltlkit.neural.data.embeddings.Embedder` or one like it) and ``words`` (the
+    ``ranker_variants`` word lists of each training pair, in order) are for the k-fold
+    benchmark, which reads each utterance once for all folds."""
     from ltlkit.neural.data.embeddings import Embedder
 
     assert models.ranker is not None
     start = time.perf_counter()
-    embedder = Embedder(clean=False, cache=False, progress=False)
+    if embedder is None:
+        embedder = Embedder(clean=False, cache=False, progress=False)
     K = cfg.ranker_variants
-    texts = [ranker_text(p.words if k == 0 else D.augment(p, rng)) for p in train
-             for k in range(K)]
+    if words is None:
+        words = [p.words if k == 0 else D.augment(p, rng) for p in train for k in range(K)]
+    texts = [ranker_text(w) for w in words]
     states: list[np.ndarray] = []
     chunks = range(0, len(texts), 256)
     for i in progress(chunks, desc="reading utterances (MiniLM)", unit="chunk",
                       enabled=progress_bar, start_line=False):
         states += [s.astype(np.float16) for s in embedder.token_states(texts[i:i + 256])]
-    index = {f: i for i, f in enumerate(models.formulas)}
-    y = torch.tensor([index[p.formula] for p in train], dtype=torch.long)
     n_props = [p.n_props for p in train]
     v_states = embedder.token_states([ranker_text(p.words) for p in val])
-    v_y = torch.tensor([index.get(p.formula, -100) for p in val], dtype=torch.long)
     v_n = [p.n_props for p in val]
     ranker = models.ranker
+    if isinstance(ranker, StructuredRanker):
+        assert models.structure is not None
+        tokenize = embedder.model.tokenizer.tokenize
+        st = models.structure
+        pieces = [placeholder_pieces(w, tokenize) for w in words]
+        cells = [st.targets(p.formula, p.group) for p in train]
+        v_pieces = [placeholder_pieces(p.words, tokenize) for p in val]
+        v_cells = [st.targets(p.formula, p.group) for p in val]
+
+        def batch_loss(rows: Sequence[int], picks: Sequence[int]) -> torch.Tensor:
+            x, pad = ranker_inputs([states[j] for j in picks])
+            pc = pieces_tensor([pieces[j] for j in picks], x.shape[1])
+            return structured_loss(ranker, st, x, pad, pc, [n_props[r] for r in rows],
+                                   [cells[r] for r in rows])
+
+        def val_figures() -> tuple[float, float]:
+            x, pad = ranker_inputs(v_states)
+            pc = pieces_tensor(v_pieces, x.shape[1])
+            loss = float(structured_loss(ranker, st, x, pad, pc, v_n, v_cells))
+            best = structured_predict(ranker, st, x, pad, pc, v_n, keep=1)
+            hits = [bool(b) and _same(b[0][0], p.formula) for b, p in zip(best, val,
+                                                                            strict=True)]
+            return loss, float(np.mean(hits)) if hits else 0.0
+    else:
+        index = {f: i for i, f in enumerate(models.formulas)}
+        y = torch.tensor([index[p.formula] for p in train], dtype=torch.long)
+        v_y = torch.tensor([index.get(p.formula, -100) for p in val], dtype=torch.long)
+
+        def batch_loss(rows: Sequence[int], picks: Sequence[int]) -> torch.Tensor:
+            logp = models.ranker_logprobs([states[j] for j in picks],
+                                          [n_props[r] for r in rows])
+            return nn.functional.nll_loss(logp, y[list(rows)])
+
+        def val_figures() -> tuple[float, float]:
+            v_logp = models.ranker_logprobs(v_states, v_n)
+            known = v_y >= 0
+            if not known.any():
+                return 0.0, 0.0
+            return (float(nn.functional.nll_loss(v_logp[known], v_y[known])),
+                    float((v_logp.argmax(-1) == v_y)[known].float().mean()))
+
+    assert ranker is not None
     opt = torch.optim.AdamW(ranker.parameters(), lr=1e-3, weight_decay=cfg.weight_decay)
     best: tuple[float, int, float] = (float("inf"), 0, 0.0)
     best_state = None
@@ -376,18 +468,14 @@ def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
         ranker.train()
         for chunk in np.array_split(rng.permutation(len(train)),
                                     max(1, len(train) // cfg.batch_size // 2)):
-            picks = [states[int(j) * K + int(rng.integers(K))] for j in chunk]
-            logp = models.ranker_logprobs(picks, [n_props[int(j)] for j in chunk])
-            loss = nn.functional.nll_loss(logp, y[chunk])
+            rows = [int(j) for j in chunk]
+            loss = batch_loss(rows, [r * K + int(rng.integers(K)) for r in rows])
             opt.zero_grad()
             loss.backward()
             opt.step()
         ranker.eval()
         with torch.no_grad():
-            v_logp = models.ranker_logprobs(v_states, v_n)
-        known = v_y >= 0
-        v_loss = float(nn.functional.nll_loss(v_logp[known], v_y[known])) if known.any() else 0.0
-        v_acc = float((v_logp.argmax(-1) == v_y)[known].float().mean()) if known.any() else 0.0
+            v_loss, v_acc = val_figures()
         if v_loss < best[0]:
             best = (v_loss, epoch + 1, v_acc)
             best_state = {k: v.detach().clone() for k, v in ranker.state_dict().items()}
@@ -395,6 +483,14 @@ def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
         ranker.load_state_dict(best_state)
     return {"ranker_best_epoch": best[1], "ranker_val_loss": best[0],
             "ranker_val_acc": best[2], "ranker_time_s": time.perf_counter() - start}
+
+
+def _same(formula: str, gold: str) -> bool:
+    """Whether two lifted formula texts are equivalent (string, else Spot)."""
+    from ltlkit.formula import parse
+
+    return formula == gold or str(parse(formula)) == str(parse(gold)) or parse(
+        formula).equivalent(gold, semantics="infinite")
 
 
 def _write_metrics(out: Path, rows: list[dict[str, Any]]) -> None:
@@ -431,8 +527,17 @@ def load_run(run: str | Path) -> tuple[TranslatorModels, TrainConfig]:
             formulas = _formulas(training_pairs(cfg))
         if not isinstance(formulas, list) or not all(isinstance(f, str) for f in formulas):
             raise CheckpointError(f"{run}/meta.json: 'formulas' must be a list of strings")
+        structure = None
+        if cfg.model.rank_structured and meta.get("ranker"):
+            skeletons = meta.get("skeletons")
+            if not isinstance(skeletons, list) or not all(isinstance(s, str)
+                                                          for s in skeletons):
+                raise CheckpointError(f"{run}/meta.json: a structured ranker's 'skeletons' "
+                                      "must be a list of strings")
+            structure = StructuredTargets(skeletons)
         models = TranslatorModels(Vocab(meta["src_vocab"]), Vocab(meta["tag_vocab"]),
-                                  cfg.model, formulas, ranker=bool(meta.get("ranker")))
+                                  cfg.model, formulas, ranker=bool(meta.get("ranker")),
+                                  structure=structure)
     except (KeyError, TypeError, ConfigError, FormulaError, FormulaSyntaxError) as exc:
         raise CheckpointError(f"{run}: malformed translator run ({exc})") from None
     try:
