@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 from pathlib import Path
 
@@ -291,3 +292,97 @@ def test_tagger_inputs_read_chosen_words_as_unknown_keeping_their_ngrams() -> No
     assert ids[0].tolist() == [2, 3, 4, 1] and ids2[0].tolist() == [1, 3, 1, 1]
     assert ids2[1].tolist() == ids[1].tolist()
     assert torch.equal(grams, grams2) and torch.equal(offsets, offsets2)
+
+
+# -- the structured ranker (skeleton x slot order) -------------------------------------------
+_ORDINALS = ("first", "second", "third")
+
+
+def _ordinal_pair(verb: str, ranks: tuple[int, ...]) -> D.LiftedPair:
+    """``"visit P1 third , P2 first , P3 second"`` → ``F(p2 & F(p3 & F p1))``: placeholder
+    ``i`` is visited ``ranks[i]``-th."""
+    text = verb + " " + " , ".join(f"P{i + 1} {_ORDINALS[r]}" for i, r in enumerate(ranks))
+    order = sorted(range(len(ranks)), key=lambda i: ranks[i])
+    f = f"p{order[-1] + 1}"
+    for i in reversed(order[:-1]):
+        f = f"(p{i + 1} & F {f})"
+    return D.LiftedPair(tuple(D.tokenize(text)), str(ltlkit.parse("F " + f)), "ordinal",
+                        "test", len(ranks))
+
+
+def _ordinal_ranker(train: list[D.LiftedPair], structured: bool):
+    from ltlkit.neural.translation.structured import StructuredTargets
+    from ltlkit.neural.translation.train import TranslatorModels, _train_ranker, _vocabs
+
+    torch.manual_seed(0)
+    cfg = TrainConfig(ranker_epochs=30, ranker_variants=1, batch_size=4)
+    mcfg = ModelConfig(rank_dim=48, rank_structured=structured)
+    st = (StructuredTargets.from_pairs([p.formula for p in train], [p.group for p in train])
+          if structured else None)
+    models = TranslatorModels(*_vocabs(train), mcfg, sorted({p.formula for p in train}),
+                              ranker=True, structure=st)
+    _train_ranker(models, train, train[:6], cfg, np.random.default_rng(0), False)
+    return models.eval()
+
+
+def test_structured_ranker_answers_an_order_no_training_pair_had() -> None:
+    from ltlkit.neural.data.embeddings import Embedder
+    from ltlkit.neural.translation.model import ranker_text
+    from ltlkit.neural.translation.structured import instantiate, skeleton
+
+    # every order of two and three visits but one: "P1 third , P2 first , P3 second"
+    unseen = (2, 0, 1)
+    train = [_ordinal_pair(v, r) for v in ("visit", "go to", "reach", "head to")
+             for n in (2, 3) for r in itertools.permutations(range(n)) if r != unseen]
+    held = [_ordinal_pair(v, unseen) for v in ("visit", "go to", "reach", "head to",
+                                                "stop at", "get to")]
+    gold = held[0].formula
+    assert gold not in {p.formula for p in train}
+    assert instantiate(*skeleton(gold)) == gold
+    emb = Embedder(clean=False, cache=False, progress=False)
+    states = emb.token_states([ranker_text(p.words) for p in held])
+    got = {}
+    for structured in (False, True):
+        models = _ordinal_ranker(train, structured)
+        best = models.rank(states, [p.words for p in held], [3] * len(held),
+                           emb.model.tokenizer.tokenize, keep=1)
+        got[structured] = float(np.mean([ltlkit.parse(b[0][0]).equivalent(gold)
+                                         for b in best]))
+    # the inventory classifier cannot answer it; the structured ranker mostly does (4 of 6
+    # here), and so beats the bag-of-words nearest training utterance, which cannot either
+    sets = [set(p.words) for p in train]
+    bow = float(np.mean([ltlkit.parse(train[int(np.argmax(
+        [len(set(p.words) & s) / len(set(p.words) | s) for s in sets]))].formula
+    ).equivalent(gold) for p in held]))
+    assert got[False] == 0.0 and bow == 0.0
+    assert got[True] >= 0.5, got
+
+
+def test_a_structured_run_saves_loads_and_translates(tmp_path: Path) -> None:
+    import dataclasses
+
+    from ltlkit.neural.translation.structured import StructuredRanker, skeleton
+
+    cfg = dataclasses.replace(TINY, epochs=2, model=dataclasses.replace(
+        TINY.model, rank_structured=True))
+    run = tmp_path / "structured"
+    train_translator(run, cfg, progress_bar=False)
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["skeletons"] == sorted({skeleton(p.formula)[0] for p in training_pairs(cfg)})
+    models, loaded = load_run(run)
+    assert loaded.model.rank_structured and isinstance(models.ranker, StructuredRanker)
+    tr = Translator(run, beam_size=3)
+    held = D.template_pairs("heldout", n=120, seed=11)
+    outs = tr.translate_lifted([p.words for p in held], [p.n_props for p in held])
+    for beams, p in zip(outs, held, strict=True):  # valid formulas over the placeholders
+        f = beams[0][0]
+        assert ltlkit.parse(str(f)) == f and set(f.aps) <= set(D.PLACEHOLDERS[:p.n_props])
+    assert _accuracy(tr, held) > _bow_accuracy(held)
+    # a run saved before the field existed is the inventory classifier
+    doc = json.loads((run / "config.json").read_text())
+    del doc["train"]["model"]["rank_structured"]
+    assert not TrainConfig.from_dict(doc["train"]).model.rank_structured
+    (run / "meta.json").write_text(json.dumps({k: v for k, v in meta.items()
+                                               if k != "skeletons"}))
+    with pytest.raises(CheckpointError, match="skeletons"):
+        load_run(run)
