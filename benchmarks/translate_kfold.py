@@ -9,8 +9,9 @@ The Lang2LTL pairs of the default run's ``train`` and ``val`` parts (``utterance
 stratified by pattern group. For each fold, a ranker of each kind is trained on the other
 folds plus the kitchen templates by ``ltlkit train translator``'s own ranker training
 (``train._train_ranker``: frozen MiniLM states of each utterance as written and
-``ranker_variants - 1`` augmented copies, the epoch of least held-out loss kept) and scored on
-the fold's utterances as written: the top formula Spot-equivalent to the gold one. Each
+``ranker_variants - 1`` augmented copies; the epoch of least loss on an inner validation
+part kept: a tenth of the other folds' utterances, left out of training) and scored on the
+fold's utterances as written: the top formula Spot-equivalent to the gold one. Each
 utterance (and its augmented copy, drawn once) is read by MiniLM once for all folds.
 ``inventory`` is the run's
 :class:`~ltlkit.neural.translation.model.FormulaRanker` (a classifier over the training
@@ -122,8 +123,16 @@ def main(argv: list[str] | None = None) -> int:
         for fold in folds:
             torch.manual_seed(args.seed * 100 + fold)
             frng = np.random.default_rng(args.seed * 100 + fold)
-            tr = [i for i in range(len(pool)) if fold_of[i] != fold] + list(
+            rest = [i for i in range(len(pool)) if fold_of[i] != fold]
+            # the epoch is chosen on an inner validation part of the other folds (a tenth of
+            # their utterances, not trained on), as a run chooses it on its val split
+            inner_texts = sorted({pool[i].text for i in rest})
+            inner = set(frng.choice(len(inner_texts), size=len(inner_texts) // 10,
+                                    replace=False).tolist())
+            chosen = {inner_texts[j] for j in inner}
+            tr = [i for i in rest if pool[i].text not in chosen] + list(
                 range(len(pool), len(everything)))
+            val = [pool[i] for i in rest if pool[i].text in chosen]
             ho = [pool[i] for i in range(len(pool)) if fold_of[i] == fold]
             train = [everything[i] for i in tr]
             t0 = time.perf_counter()
@@ -133,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
                          if mcfg.rank_structured else None)
             models = TranslatorModels(src, tag, mcfg, sorted({p.formula for p in train}),
                                       ranker=True, structure=structure)
-            summary = _train_ranker(models, train, ho, cfg, frng, False, embedder=embedder,
+            summary = _train_ranker(models, train, val, cfg, frng, False, embedder=embedder,
                                     words=[w for i in tr for w in variants[i]])
             models.eval()
             states = embedder.token_states([ranker_text(p.words) for p in ho])
