@@ -39,6 +39,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--variants", type=int, default=2)
     ap.add_argument("--dim", type=int, default=96)
     ap.add_argument("--layers", type=int, default=1)
+    ap.add_argument("--keep", default="loss", choices=("loss", "last"),
+                    help="the ranker epoch kept (TrainConfig.ranker_keep)")
     ap.add_argument("--misses", action="store_true", help="print the misses of each kind")
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -63,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     cfg = TrainConfig(ranker_epochs=args.epochs, ranker_variants=args.variants,
-                      seed=args.seed)
+                      seed=args.seed, ranker_keep=args.keep)
     parts = split_pairs(TrainConfig())  # the default run's split (seed 0): test left out
     pool = list(parts["train"]) + list(parts["val"])
     templates = D.template_pairs("train", n=cfg.templates, seed=0)
@@ -162,6 +164,7 @@ def main(argv: list[str] | None = None) -> int:
         spread = a.std(ddof=1) if len(a) > 1 else 0.0
         print(f"== {kind}: {a.mean():.1f} ± {spread:.1f} (folds {folds} of {args.folds}, seed "
               f"{args.seed}, dim {args.dim}, layers {args.layers}, epochs {args.epochs}, "
+              f"keep {args.keep}, "
               f"{len(pool)} utterances)", flush=True)
     return 0
 

@@ -8,9 +8,8 @@ Scores RUN's ranker/seq2seq on its validation part of the Lang2LTL pairs; for ea
 finds the training utterances nearest to it (word-level edit distance over the lifted words,
 divided by the longer length) and reports whether the nearest one's formula is equivalent to
 the miss's gold formula or to what the translator answered. A miss whose near-identical
-training utterance carries the translator's answer is label noise no ranker can learn past.
-Also counts, over train+val, near-identical utterance pairs (distance <= ``--max-dist``) of
-one pattern group whose formulas are not equivalent.
+training utterance carries the translator's answer is a candidate for label noise (read it:
+a one-word cue such as "any" can make the two mean different things).
 """
 from __future__ import annotations
 
@@ -59,30 +58,17 @@ def main(argv: list[str] | None = None) -> int:
         near = sorted(train, key=lambda q: _dist(p.words, q.words))[:3]
         d = _dist(p.words, near[0].words)
         q = near[0]
-        tag = ("noise" if eq(q.formula, got) and not eq(q.formula, p.formula) else
-               "learnable" if eq(q.formula, p.formula) else "other")
+        tag = ("nearest-as-answered" if eq(q.formula, got) and not eq(q.formula, p.formula)
+               else "nearest-as-gold" if eq(q.formula, p.formula) else "other")
         if d > args.max_dist:
             tag, n_far = "far", n_far + 1
-        n_noise += tag == "noise"
+        n_noise += tag == "nearest-as-answered"
         print(f"[{tag}] {p.text!r} ({p.group})\n    gold {p.formula} | got {got}\n"
               f"    nearest (d={d:.2f}) {q.text!r}: {q.formula}")
     print(f"{n_miss} misses of {len(val)}: {n_noise} have a near-identical training "
-          f"utterance (d <= {args.max_dist}) labelled as the translator answered, {n_far} have "
-          f"none within d <= {args.max_dist}")
-    pool = list(train) + list(val)
-    clash = 0
-    seen = 0
-    for i, a in enumerate(pool):
-        for b in pool[i + 1:]:
-            if a.group != b.group or a.n_props != b.n_props or a.text == b.text:
-                continue
-            if abs(len(a.words) - len(b.words)) > 2 or _dist(a.words, b.words) > args.max_dist:
-                continue
-            seen += 1
-            if not eq(a.formula, b.formula):
-                clash += 1
-    print(f"train+val: {seen} near-identical pairs of one group (d <= {args.max_dist}), "
-          f"{clash} with non-equivalent formulas")
+          f"utterance (d <= {args.max_dist}) labelled as the translator answered (read them: "
+          f"a one-word cue such as 'any' may tell them apart), {n_far} have none within "
+          f"d <= {args.max_dist}")
     return 0
 
 

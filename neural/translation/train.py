@@ -21,7 +21,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -78,6 +78,8 @@ class TrainConfig:
     tag_unknown: float = 0.15  # share of command words the tagger reads as <unk> in training
     ranker_epochs: int = 15  # formula ranker passes (0: no ranker; the seq2seq alone decides)
     ranker_variants: int = 2  # utterances per pair the ranker reads: as written + augmented
+    #: which ranker epoch is kept: "loss" (least validation loss) or "last"
+    ranker_keep: Literal["loss", "last"] = "loss"
     model: ModelConfig = field(default_factory=ModelConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -307,6 +309,8 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
     """Train both models into the run folder ``out``; returns a summary (times, best epoch,
     validation token accuracy)."""
     cfg = cfg or TrainConfig()
+    if cfg.ranker_keep not in ("loss", "last"):
+        raise ConfigError(f"ranker_keep must be 'loss' or 'last', got {cfg.ranker_keep!r}")
     if cfg.epochs < 1 or cfg.batch_size < 1:
         raise ConfigError(f"epochs and batch_size must be >= 1, got {cfg.epochs}, "
                           f"{cfg.batch_size}")
@@ -476,7 +480,7 @@ def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
         ranker.eval()
         with torch.no_grad():
             v_loss, v_acc = val_figures()
-        if v_loss < best[0]:
+        if v_loss < best[0] or cfg.ranker_keep == "last":
             best = (v_loss, epoch + 1, v_acc)
             best_state = {k: v.detach().clone() for k, v in ranker.state_dict().items()}
     if best_state is not None:
