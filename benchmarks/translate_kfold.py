@@ -41,6 +41,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--layers", type=int, default=1)
     ap.add_argument("--keep", default="loss", choices=("loss", "last"),
                     help="the ranker epoch kept (TrainConfig.ranker_keep)")
+    ap.add_argument("--inner", type=float, default=0.1,
+                    help="share of the other folds' utterances held out to choose the epoch "
+                         "by (0: none, the ranker trains on them all and keeps its last epoch, "
+                         "as TrainConfig.ranker_fit_val)")
     ap.add_argument("--misses", action="store_true", help="print the misses of each kind")
     args = ap.parse_args(argv)
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
@@ -65,7 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     )
 
     cfg = TrainConfig(ranker_epochs=args.epochs, ranker_variants=args.variants,
-                      seed=args.seed, ranker_keep=args.keep)
+                      seed=args.seed, ranker_keep=args.keep if args.inner > 0 else "last")
     parts = split_pairs(TrainConfig())  # the default run's split (seed 0): test left out
     pool = list(parts["train"]) + list(parts["val"])
     templates = D.template_pairs("train", n=cfg.templates, seed=0)
@@ -129,13 +133,15 @@ def main(argv: list[str] | None = None) -> int:
             # the epoch is chosen on an inner validation part of the other folds (a tenth of
             # their utterances, not trained on), as a run chooses it on its val split
             inner_texts = sorted({pool[i].text for i in rest})
-            inner = set(frng.choice(len(inner_texts), size=len(inner_texts) // 10,
+            inner = set(frng.choice(len(inner_texts), size=int(args.inner * len(inner_texts)),
                                     replace=False).tolist())
             chosen = {inner_texts[j] for j in inner}
             tr = [i for i in rest if pool[i].text not in chosen] + list(
                 range(len(pool), len(everything)))
-            val = [pool[i] for i in rest if pool[i].text in chosen]
             ho = [pool[i] for i in range(len(pool)) if fold_of[i] == fold]
+            # with --inner 0 the last epoch is kept: the one held-out pair given as "val" is
+            # only looked at for the summary's loss, never to choose anything
+            val = [pool[i] for i in rest if pool[i].text in chosen] or ho[:1]
             train = [everything[i] for i in tr]
             t0 = time.perf_counter()
             src, tag = _vocabs(train)
@@ -164,7 +170,7 @@ def main(argv: list[str] | None = None) -> int:
         spread = a.std(ddof=1) if len(a) > 1 else 0.0
         print(f"== {kind}: {a.mean():.1f} ± {spread:.1f} (folds {folds} of {args.folds}, seed "
               f"{args.seed}, dim {args.dim}, layers {args.layers}, epochs {args.epochs}, "
-              f"keep {args.keep}, "
+              f"keep {cfg.ranker_keep}, inner {args.inner:g}, "
               f"{len(pool)} utterances)", flush=True)
     return 0
 

@@ -386,3 +386,27 @@ def test_a_structured_run_saves_loads_and_translates(tmp_path: Path) -> None:
                                                if k != "skeletons"}))
     with pytest.raises(CheckpointError, match="skeletons"):
         load_run(run)
+
+
+def test_ranker_fit_val_trains_the_ranker_on_val_and_keeps_its_last_epoch(
+        tmp_path: Path, monkeypatch) -> None:
+    import dataclasses
+
+    from ltlkit.neural.translation import train as T
+
+    val = [D.LiftedPair(("visit", "P1", "then", "P2", "then", "P3", "in", "this", "order"),
+                        "F(p1 & F(p2 & F p3))", "sequenced_visit", "lang2ltl", 3),
+           D.LiftedPair(("never", "visit", "P1", "or", "P2", "or", "P3"),
+                        "G !p1 & (G !p2 & G !p3)", "global_avoidance", "lang2ltl", 3)]
+    monkeypatch.setattr(T, "split_pairs", lambda cfg: {"train": [], "val": val, "test": []})
+    cfg = dataclasses.replace(TINY, epochs=1, ranker_epochs=3, templates=60,
+                              ranker_fit_val=True)
+    summary = train_translator(tmp_path / "fit", cfg, progress_bar=False)
+    meta = json.loads((tmp_path / "fit" / "meta.json").read_text())
+    assert {p.formula for p in val} <= set(meta["formulas"])  # the ranker's classes
+    assert summary["ranker_best_epoch"] == 3
+    assert "G !p1 & (G !p2 & G !p3)" not in {p.formula for p in training_pairs(cfg, {
+        "train": [], "val": val, "test": []})}  # the seq2seq's pairs: train only
+    with pytest.raises(ConfigError, match="ranker_keep"):
+        train_translator(tmp_path / "bad", dataclasses.replace(cfg, ranker_keep="best"),
+                         progress_bar=False)

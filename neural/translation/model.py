@@ -6,7 +6,9 @@
   output is a formula of the grammar over the placeholders the utterance has.
 - :class:`FormulaRanker`: reads the frozen bundled MiniLM's word-piece states of the lifted
   utterance (:func:`ranker_inputs`) and scores each formula of the training inventory (a
-  classifier over the run's distinct lifted formulas), trained from scratch on top of it;
+  classifier over the run's distinct lifted formulas), trained from scratch on top of it; with
+  ``rank_structured`` the :class:`~ltlkit.neural.translation.structured.StructuredRanker`
+  instead (a skeleton and a slot order: it can answer a placeholder order no pair had);
 - :class:`SpanTagger`: a BiGRU over word and character-n-gram embeddings that tags the words
   of an utterance ``B``/``I``/``O`` (begin/inside/outside a referring expression).
 

@@ -351,7 +351,8 @@ class Translator:
 
         With ``rerank`` (the default) and a run that has a formula ranker, the ranker reads
         each utterance (through the frozen MiniLM) and scores the run's training formulas over
-        the same n placeholders; where its best one has probability at least ``confidence``
+        the same n placeholders (a structured ranker: each training skeleton of n slots in
+        each of the n! slot orders); where its best one has probability at least ``confidence``
         that ranking is the answer (log-probabilities under the ranker). The other rows, and
         every row of a run without a ranker, go to the seq2seq: grammar-constrained beams
         plus (with ``rerank``) the training formulas over n placeholders, all scored by its

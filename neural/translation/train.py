@@ -80,6 +80,9 @@ class TrainConfig:
     ranker_variants: int = 2  # utterances per pair the ranker reads: as written + augmented
     #: which ranker epoch is kept: "loss" (least validation loss) or "last"
     ranker_keep: Literal["loss", "last"] = "loss"
+    #: the ranker trains on the val split's pairs too (and keeps its last epoch: nothing is
+    #: left to choose one by); the seq2seq and tagger still choose their epoch on val
+    ranker_fit_val: bool = False
     model: ModelConfig = field(default_factory=ModelConfig)
 
     def to_dict(self) -> dict[str, Any]:
@@ -323,9 +326,11 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
     train = training_pairs(cfg, parts)
     val = list(parts["val"]) or D.template_pairs("train", n=100, seed=cfg.seed + 1)
     src_vocab, tag_vocab = _vocabs(train)
-    formulas = _formulas(train)
+    rank_train = train + list(parts["val"]) if cfg.ranker_fit_val else train
+    formulas = _formulas(rank_train)
     use_ranker = cfg.ranker_epochs > 0 and cfg.ranker_variants > 0 and cfg.model.rank_dim > 0
-    structure = (StructuredTargets.from_pairs([p.formula for p in train], [p.group for p in train])
+    structure = (StructuredTargets.from_pairs([p.formula for p in rank_train],
+                                              [p.group for p in rank_train])
                  if use_ranker and cfg.model.rank_structured else None)
     models = TranslatorModels(src_vocab, tag_vocab, cfg.model, formulas, ranker=use_ranker,
                               structure=structure)
@@ -373,7 +378,7 @@ def train_translator(out: str | Path, cfg: TrainConfig | None = None, *,
             best_state = {k: v.detach().clone() for k, v in models.state_dict().items()}
     if best_state is not None:
         models.load_state_dict(best_state)
-    rank_summary = (_train_ranker(models, train, val, cfg, rng, progress_bar)
+    rank_summary = (_train_ranker(models, rank_train, val, cfg, rng, progress_bar)
                     if models.ranker is not None else {})
     train_time = time.perf_counter() - start
     save_weights(models, out / "model.safetensors")
@@ -480,7 +485,7 @@ def _train_ranker(models: TranslatorModels, train: Sequence[D.LiftedPair],
         ranker.eval()
         with torch.no_grad():
             v_loss, v_acc = val_figures()
-        if v_loss < best[0] or cfg.ranker_keep == "last":
+        if v_loss < best[0] or cfg.ranker_keep == "last" or cfg.ranker_fit_val:
             best = (v_loss, epoch + 1, v_acc)
             best_state = {k: v.detach().clone() for k, v in ranker.state_dict().items()}
     if best_state is not None:
