@@ -96,6 +96,7 @@ class TrainConfig:
         unknown = sorted(set(doc) - set(cls.__dataclass_fields__))
         if unknown:
             raise ConfigError(f"translator training config: unknown field {unknown[0]!r}")
+        doc.setdefault("ranker_fit_val", False)  # runs from before the field
         model = ModelConfig.from_dict(doc.pop("model", {}))
         doc["held_patterns"] = tuple(doc.get("held_patterns", ()))
         return cls(model=model, **doc)
