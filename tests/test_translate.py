@@ -33,7 +33,8 @@ pytestmark = pytest.mark.slow
 TINY = TrainConfig(epochs=12, templates=700, lang2ltl=False, batch_size=32, lr=3e-3,
                    ranker_epochs=8,
                    model=ModelConfig(d_model=48, heads=4, enc_layers=1, dec_layers=1, ff=96,
-                                     tag_dim=24, tag_hidden=24, max_tgt=40))
+                                     tag_dim=24, tag_hidden=24, max_tgt=40,
+                                     rank_structured=False))
 
 
 @pytest.fixture(scope="module")

@@ -84,8 +84,9 @@ class ModelConfig:
     rank_layers: int = 1  # formula ranker encoder layers over the MiniLM states
     #: the ranker scores (skeleton, slot order) pairs (:mod:`.structured`), so it can answer
     #: with a placeholder order no training pair had; False: a classifier over the training
-    #: formulas (what a run saved without this field has)
-    rank_structured: bool = False
+    #: formulas (what a run saved without this field has). With ``ranker_fit_val`` it beat
+    #: the classifier on 5-fold train+val, 2 fold seeds (benchmarks/translate_kfold.py)
+    rank_structured: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
