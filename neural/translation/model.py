@@ -6,7 +6,9 @@
   output is a formula of the grammar over the placeholders the utterance has.
 - :class:`FormulaRanker`: reads the frozen bundled MiniLM's word-piece states of the lifted
   utterance (:func:`ranker_inputs`) and scores each formula of the training inventory (a
-  classifier over the run's distinct lifted formulas), trained from scratch on top of it;
+  classifier over the run's distinct lifted formulas), trained from scratch on top of it; with
+  ``rank_structured`` the :class:`~ltlkit.neural.translation.structured.StructuredRanker`
+  instead (a skeleton and a slot order: it can answer a placeholder order no pair had);
 - :class:`SpanTagger`: a BiGRU over word and character-n-gram embeddings that tags the words
   of an utterance ``B``/``I``/``O`` (begin/inside/outside a referring expression).
 
@@ -80,6 +82,11 @@ class ModelConfig:
     tag_hidden: int = 48  # tagger GRU width per direction
     rank_dim: int = 96  # formula ranker width (0: no ranker)
     rank_layers: int = 1  # formula ranker encoder layers over the MiniLM states
+    #: the ranker scores (skeleton, slot order) pairs (:mod:`.structured`), so it can answer
+    #: with a placeholder order no training pair had; False: a classifier over the training
+    #: formulas (what a run saved without this field has). With ``ranker_fit_val`` it beat
+    #: the classifier on 5-fold train+val, 2 fold seeds (benchmarks/translate_kfold.py)
+    rank_structured: bool = True
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -90,6 +97,7 @@ class ModelConfig:
         unknown = sorted(set(doc) - known)
         if unknown:
             raise CheckpointError(f"translator config: unknown field {unknown[0]!r}")
+        doc = {"rank_structured": False, **doc}  # runs from before the field: the classifier
         return cls(**doc)
 
 
