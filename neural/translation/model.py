@@ -85,8 +85,9 @@ class ModelConfig:
     #: the ranker scores (skeleton, slot order) pairs (:mod:`.structured`), so it can answer
     #: with a placeholder order no training pair had; False: a classifier over the training
     #: formulas (what a run saved without this field has). With ``ranker_fit_val`` it beat
-    #: the classifier on 5-fold train+val, 2 fold seeds (benchmarks/translate_kfold.py)
-    rank_structured: bool = True
+    #: the classifier on 5-fold train+val, 2 fold seeds (benchmarks/translate_kfold.py), but
+    #: lost 3.7-7.3 points on the kitchen's held-out phrasings, so it is opt-in (README)
+    rank_structured: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

@@ -82,7 +82,7 @@ class TrainConfig:
     ranker_keep: Literal["loss", "last"] = "loss"
     #: the ranker trains on the val split's pairs too (and keeps its last epoch: nothing is
     #: left to choose one by); the seq2seq and tagger still choose their epoch on val
-    ranker_fit_val: bool = True
+    ranker_fit_val: bool = False
     model: ModelConfig = field(default_factory=ModelConfig)
 
     def to_dict(self) -> dict[str, Any]:
