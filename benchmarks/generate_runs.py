@@ -11,7 +11,9 @@ Variants: ``fast`` (the demo's settings: grounded tokens, ``spec_weight`` 0), ``
 ``fast-specfree`` (``spec_weight`` 0.5, ``spec_free``), ``fast-ungrounded`` (``grounding``
 off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 (``history_dropout`` 0.9: rows decoded from the start alone, as ``generate`` draws them),
-``default``, ``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
+``default`` (``reach_weight`` 1 since issue 14's fifth pass, so the same as
+``default-reach1``), ``default-noreach`` (``reach_weight`` 0: the default before it),
+``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
 ``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
 default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``
 4: longer free-running stretches in training), ``fast-pointer`` and ``default-pointer``
@@ -42,6 +44,7 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "fast-ungrounded": ("gan", True, {"spec_weight": 0.5, "grounding": False}),
     "fast-hd0.9": ("gan", True, {"history_dropout": 0.9}),
     "default": ("gan", False, {}),
+    "default-noreach": ("gan", False, {"reach_weight": 0.0}),  # the default before L_reach
     "default-ungrounded": ("gan", False, {"grounding": False}),
     "default-hd0.5": ("gan", False, {"history_dropout": 0.5}),
     "default-spec1-m0.03": ("gan", False, {"spec_weight": 1.0, "spec_margin": 0.03}),

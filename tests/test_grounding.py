@@ -80,7 +80,9 @@ def _train(tmp_path, grounding: bool, train: list, val: list, epochs: int = 15, 
            seed: int = 0, **fields):
     """A tiny GAN (no scene, start only) trained on ``train`` (``seed``: the training seed;
     ``fields``: more GANConfig fields), saved as a run folder the way ``train_run`` saves
-    one; returns the folder."""
+    one; returns the folder. L_reach is off unless ``fields`` set ``reach_weight`` (the
+    default GAN's is 1): each test isolates one feature."""
+    fields = {"reach_weight": 0.0, **fields}
     from ltlkit.neural.data.loaders import SampleDataset
     from ltlkit.neural.data.tasks import ACTIONS, KITCHEN_APS, OBJECTS, TASK_LABELS
     from ltlkit.neural.models.config import GANConfig, RunConfig, TrainConfig

@@ -275,8 +275,11 @@ class GANConfig(TrajectoryConfig):
     # (scaled units, like the position MSE) to each goal region in the formula's order, plus
     # the squared depth inside avoided regions. Raw samples that miss their formula mostly
     # never enter its first goal and stop a few cm short (benchmarks/generate_diagnose.py);
-    # 0 turns it off. A run saved before this field existed loads with it 0
-    reach_weight: float = 0.0
+    # 0 turns it off. A run saved before this field existed loads with it 0. Default 1: on
+    # val (40 episodes) default-size runs gave 53.3% / 46.9% raw satisfaction at 1 (seeds 0,
+    # 1) against 28.9% / 16.2% at 0 (seeds 0, 2), for about 3x the training time and a
+    # larger ADE to the demonstrations (0.11 against 0.08); the demo's fast GAN keeps 0
+    reach_weight: float = 1.0
     reach_margin: float = 0.01  # goal boxes shrunk by this much (workspace units) for L_reach
 
     def __post_init__(self) -> None:

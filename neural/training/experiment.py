@@ -62,8 +62,10 @@ FAST_OVERRIDES: dict[str, dict[str, dict[str, Any]]] = {
     # spec_weight 0 chosen on the fast run's 40 validation episodes (benchmarks/generate.py
     # --split val, grounded tokens on): raw samples satisfying their formula 4.3% at 0, 0.9%
     # at 0.5, 0.0% at 2 (L_spec on teacher-forced fakes does not carry over to 12 epochs)
+    # reach_weight 0: the fast GAN is the demo's, trained on first use (L_reach triples
+    # training; at these settings it gave 24.1% / 10.5% raw satisfaction on val, seeds 0 / 1)
     "gan": {"model": {"d_model": 64, "decoder_layers": 2, "lr_g": 2e-3, "variety_k": 1,
-                      "dropout": 0.0, "spec_weight": 0.0},
+                      "dropout": 0.0, "spec_weight": 0.0, "reach_weight": 0.0},
             "train": {"epochs": 12, "n_samples": 600, "participants": 8,
                       "batch_size": 16}},
 }
