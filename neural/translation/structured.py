@@ -25,7 +25,7 @@ from __future__ import annotations
 import functools
 import itertools
 import re
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 
 import numpy as np
 import torch
@@ -219,18 +219,24 @@ class StructuredTargets:
         return instantiate(self.skeletons[int(ids[k])], perms(n)[p])
 
 
+def _arity_groups(st: StructuredTargets, skel_logits: torch.Tensor, pointer: torch.Tensor,
+                  n_props: Sequence[int]) -> Iterator[tuple[list[int], int, torch.Tensor]]:
+    """Per arity ``n`` that has training skeletons: the batch rows of ``n`` placeholders and
+    their joint log-probabilities ``(rows, skeletons * n!)`` over (skeleton, slot order)."""
+    for n in sorted(set(n_props)):
+        rows = [b for b, k in enumerate(n_props) if k == n]
+        ids = st.by_arity(n)
+        if len(ids):
+            yield rows, n, joint_logprobs(skel_logits[rows], pointer[rows], n, ids).flatten(1)
+
+
 def structured_loss(model: StructuredRanker, st: StructuredTargets, states: torch.Tensor,
                     pad: torch.Tensor, pieces: torch.Tensor, n_props: Sequence[int],
                     cells: Sequence[Sequence[tuple[int, int]]]) -> torch.Tensor:
     """Mean over the batch of −log Σ p(cell) over each row's target cells."""
     skel_logits, pointer = model(states, pad, pieces)
     losses = []
-    for n in sorted(set(n_props)):
-        rows = [b for b, k in enumerate(n_props) if k == n]
-        ids = st.by_arity(n)
-        if not len(ids):
-            continue
-        logp = joint_logprobs(skel_logits[rows], pointer[rows], n, ids).flatten(1)
+    for rows, n, logp in _arity_groups(st, skel_logits, pointer, n_props):
         mask = torch.zeros_like(logp, dtype=torch.bool)
         width = len(perms(n))
         for r, b in enumerate(rows):
@@ -252,12 +258,7 @@ def structured_predict(model: StructuredRanker, st: StructuredTargets, states: t
     with torch.no_grad():
         skel_logits, pointer = model(states, pad, pieces)
     out: list[list[tuple[str, float]]] = [[] for _ in n_props]
-    for n in sorted(set(n_props)):
-        rows = [b for b, k in enumerate(n_props) if k == n]
-        ids = st.by_arity(n)
-        if not len(ids):
-            continue
-        logp = joint_logprobs(skel_logits[rows], pointer[rows], n, ids).flatten(1)
+    for rows, n, logp in _arity_groups(st, skel_logits, pointer, n_props):
         top = torch.topk(logp, min(4 * keep, logp.shape[1]), dim=-1)
         for r, b in enumerate(rows):
             acc: dict[str, float] = {}
