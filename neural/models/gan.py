@@ -278,7 +278,7 @@ class AdversarialModel(nn.Module):
         earlier steps), with gradients through each step's output but not through the
         earlier steps it read (truncated back-propagation)."""
         b = batch["start"].shape[0]
-        z = torch.randn(b, self.cfg.noise_dim, device=batch["start"].device)
+        z = self.generator.sample_noise(b, batch["start"].device)  # as sample() scales it
         ones = torch.ones(b, dtype=torch.long, device=batch["start"].device)
         if full:
             return self.generator(batch, z=z, observed=ones)  # (B, T, 2)

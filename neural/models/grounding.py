@@ -64,7 +64,6 @@ class GroundingEncoder(nn.Module):
         return centroids, states[:, g], keep[:, g]
 
 
-
 def reach_loss(points: Tensor, batch: dict[str, Tensor], scale: Tensor,
                margin: float = 0.01) -> Tensor:
     """``L_reach`` (scalar): how far rollouts ``points`` (B, T, 2, workspace units) stay from
