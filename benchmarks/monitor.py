@@ -16,12 +16,15 @@ down). The last line is JSON. The baseline's own workload is also timed in CPU s
 
 Rows: the baseline's own workload (``--baseline-traces`` per formula, every formula compiled
 afresh) on the numpy path that a fresh process takes (``engine="auto"``), the same plus the
-one-time kernel set-up (numba import and load), on the compiled kernel once loaded, and with
-the tables read from the on-disk cache (``cache_dir``, written by an earlier run); then
+one-time kernel set-up (numba import and load), on the compiled kernel once loaded, with
+the tables read from the on-disk cache (``cache_dir``, written by an earlier run), and
+verdicts only (``ltlkit.monitor.satisfied_batch``: the formula evaluated directly over the
+batch, no automaton, every formula parsed afresh; what the baseline computes); then
 ``--traces`` per formula at steady state on the compiled kernel (compilation of every formula
 included) and check only, and the numpy path for comparison.
 
     python benchmarks/monitor.py [--traces 10000] [--baseline-traces 50] [--repeat 3]
+    python benchmarks/monitor.py --break-even   # satisfied_batch: direct vs automaton by size
 """
 from __future__ import annotations
 
@@ -75,10 +78,60 @@ def run_ltlkit(formulas: list[str], vals: np.ndarray, aps: list[str],
             "check_steps_per_s": steps / check_s, "satisfied": satisfied}
 
 
+def run_direct(formulas: list[str], vals: np.ndarray, aps: list[str],
+               engine: str = "direct") -> dict:
+    """``satisfied_batch`` per formula (verdicts only): parsing and evaluation timed."""
+    from ltlkit.monitor import satisfied_batch
+
+    satisfied = 0
+    cpu = time.process_time()
+    start = time.perf_counter()
+    for f in formulas:
+        satisfied += int(satisfied_batch(f, vals, aps=aps, engine=engine).sum())
+    seconds = time.perf_counter() - start
+    cpu = time.process_time() - cpu
+    steps = len(formulas) * vals.shape[0] * vals.shape[1]
+    return {"steps": steps, "seconds": seconds, "cpu_s": cpu, "compile_s": 0.0,
+            "check_s": seconds, "steps_per_s": steps / seconds, "check_steps_per_s":
+            steps / seconds, "satisfied": satisfied}
+
+
+def timed_direct(formulas: list[str], vals: np.ndarray, aps: list[str], repeat: int,
+                 engine: str = "direct") -> dict:
+    """Best of ``repeat`` runs of :func:`run_direct`, every formula parsed afresh."""
+    runs = []
+    for _ in range(repeat):
+        _clear_caches()
+        runs.append(run_direct(formulas, vals, aps, engine))
+    return best(runs)
+
+
+def break_even(formulas: list[str], aps: list[str], repeat: int, seed: int) -> None:
+    """Per batch size, ``satisfied_batch`` direct against the automaton (compiled afresh, the
+    path ``auto`` takes past ``DIRECT_MAX_WORK``), per formula and per node-step."""
+    from ltlkit._spot.ltlf_eval import program
+    from ltlkit.monitor import DIRECT_MAX_WORK
+
+    nodes = np.mean([len(program(f).code) for f in formulas])
+    rng = np.random.default_rng(seed)
+    print(f"mean formula size {nodes:.1f} instructions; DIRECT_MAX_WORK = {DIRECT_MAX_WORK:,} "
+          f"node-steps")
+    print(f"{'traces':>7} {'node-steps':>11} {'direct ms':>10} {'automaton ms':>13} {'winner':>9}")
+    for n in (10, 50, 100, 200, 500, 1000, 2000, 5000):
+        vals = rng.random((n, LENGTH, len(aps))) < 0.5
+        direct = timed_direct(formulas, vals, aps, repeat, "direct")["seconds"]
+        auto = timed_direct(formulas, vals, aps, repeat, "automaton")["seconds"]
+        winner = "direct" if direct < auto else "automaton"
+        print(f"{n:>7} {n * LENGTH * nodes:>11,.0f} {direct / len(formulas) * 1e3:>10.3f} "
+              f"{auto / len(formulas) * 1e3:>13.3f} {winner:>9}")
+
+
 def _clear_caches() -> None:
     """Forget every compiled formula, so the next Monitor pays Spot translation again."""
     from ltlkit import _monitor_run, monitor
-    from ltlkit._spot import automata
+    from ltlkit._spot import automata, ltlf_eval
+
+    ltlf_eval.program.cache_clear()
 
     automata._finite_dfa.cache_clear()
     automata.compile_tables.cache_clear()
@@ -137,9 +190,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--repeat", type=int, default=3,
                         help="best of this many runs for each side (shared machines drift)")
+    parser.add_argument("--break-even", action="store_true",
+                        help="only time satisfied_batch's direct evaluation against the "
+                             "automaton per batch size (where DIRECT_MAX_WORK comes from)")
     args = parser.parse_args()
     baseline = load_baseline()
     aps = baseline.APS
+    if args.break_even:
+        break_even(baseline_inputs(baseline, 1, args.seed)[0], aps, args.repeat, args.seed)
+        return
 
     formulas, small = baseline_inputs(baseline, args.baseline_traces, args.seed)
     runs = [baseline_run(baseline, args.baseline_traces, args.seed) for _ in range(args.repeat)]
@@ -152,8 +211,9 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as folder:  # tables translated once, read from disk
         run_ltlkit(formulas, small, aps, "compiled", folder)
         same_disk = timed(formulas, small, aps, "compiled", args.repeat, folder)
+    direct = timed_direct(formulas, small, aps, args.repeat)  # verdicts only, no automaton
     agree = (same["satisfied"] == base["satisfied"] == same_kernel["satisfied"]
-             == same_disk["satisfied"])
+             == same_disk["satisfied"] == direct["satisfied"])
 
     rng = np.random.default_rng(args.seed)
     vals = rng.random((args.traces, LENGTH, len(aps))) < 0.5                # (B, T, 4)
@@ -170,6 +230,8 @@ def main() -> None:
              same_kernel["steps_per_s"]),
             ("  tables from disk cache", same_disk["steps"], same_disk["seconds"],
              same_disk["steps_per_s"]),
+            ("same workload, verdicts only", direct["steps"], direct["seconds"],
+             direct["steps_per_s"]),
             (f"{args.traces} traces, compiled", ours["steps"], ours["seconds"],
              ours["steps_per_s"]),
             ("  check only", ours["steps"], ours["check_s"], ours["check_steps_per_s"]),
@@ -185,10 +247,11 @@ def main() -> None:
           f"baseline on its traces and numpy = compiled: {agree}; load average "
           f"{os.getloadavg()[0]:.2f}")
     cpu = {"numpy": base_cpu / same["cpu_s"], "compiled": base_cpu / same_kernel["cpu_s"],
-           "disk_cache": base_cpu / same_disk["cpu_s"]}
+           "disk_cache": base_cpu / same_disk["cpu_s"], "direct": base_cpu / direct["cpu_s"]}
     print(f"CPU-time ratios on the baseline's own workload (steadier under load; CPU seconds, "
           f"best of {args.repeat}): numpy {cpu['numpy']:.1f}x, compiled {cpu['compiled']:.1f}x, "
-          f"tables from disk cache {cpu['disk_cache']:.1f}x; baseline {base_cpu:.3f} s, "
+          f"tables from disk cache {cpu['disk_cache']:.1f}x, verdicts only (satisfied_batch, "
+          f"direct) {cpu['direct']:.1f}x; baseline {base_cpu:.3f} s, "
           f"ltlkit numpy {same['cpu_s']:.4f} s, compiled {same_kernel['cpu_s']:.4f} s")
     print(json.dumps({"benchmark": "monitor", "formulas": N_FORMULAS, "traces": args.traces,
                       "length": LENGTH, "baseline_traces": args.baseline_traces,
@@ -200,6 +263,8 @@ def main() -> None:
                       "ratio_same_workload": same["steps_per_s"] / rate,
                       "ratio_same_workload_compiled": same_kernel["steps_per_s"] / rate,
                       "ratio_same_workload_disk_cache": same_disk["steps_per_s"] / rate,
+                      "ratio_same_workload_direct": direct["steps_per_s"] / rate,
+                      "cpu_ratio_same_workload_direct": cpu["direct"],
                       "cpu_ratio_same_workload": cpu["numpy"],
                       "cpu_ratio_same_workload_compiled": cpu["compiled"],
                       "cpu_ratio_same_workload_disk_cache": cpu["disk_cache"],

@@ -80,6 +80,7 @@ __all__ = [
     "Semantics",
     "Verdict",
     "check",
+    "satisfied_batch",
     "unknown_aps_message",
 ]
 
@@ -94,6 +95,12 @@ AUTO_IMPORT_STEPS = 50_000_000
 AUTO_LOADED_STEPS = 256
 Engine = Literal["auto", "numpy", "compiled"]
 _ENGINES = get_args(Engine)
+DirectEngine = Literal["auto", "direct", "automaton"]
+_DIRECT_ENGINES = get_args(DirectEngine)
+#: :func:`satisfied_batch` with ``engine="auto"`` evaluates directly up to this many
+#: node-steps (``B · T · |formula|``) when the formula is not compiled yet: past it,
+#: translating once and walking the table is cheaper (``benchmarks/monitor.py --break-even``)
+DIRECT_MAX_WORK = 300_000
 
 
 class Monitor:
@@ -217,18 +224,8 @@ class Monitor:
         """
         if engine not in _ENGINES:
             raise ConfigError(f"engine must be one of {_ENGINES}, got {engine!r}")
-        vals = np.asarray(vals)
-        if vals.ndim != 3 or vals.shape[2] != len(self.aps):
-            raise TraceError(f"valuations must have shape (B, T, {len(self.aps)}) for aps "
-                             f"{self.aps}, got {vals.shape}")
-        _require_bool(vals, "valuations")
+        vals, lens = _batch(vals, lengths, self.aps)
         B, T = vals.shape[:2]
-        lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths)
-        if lengths is not None and (lens.dtype.kind not in "iu" or lens.shape != (B,)
-                                    or (B and (lens.min() < 1 or lens.max() > T))):
-            raise TraceError(f"lengths must be integers of shape ({B},) with values in 1..{T}, "
-                             f"got dtype {lens.dtype}, shape {lens.shape}")
-        lens = lens.astype(np.int64, copy=False)
         loop_arr = self._loops(loops, lens)
         if loop_arr is None and self._compiled(engine, B * T):
             if vals.shape[2] in _monitor_kernel.WORD_COLUMNS:  # a word per letter
@@ -423,6 +420,70 @@ class Monitor:
         dst, color = t.successors(truth[:, rep])                          # (C, n)
         cls = cls_of_letter.reshape(-1)[inverse.reshape(-1)]
         return cls.reshape(used.shape[:-1]), dst, color
+
+
+def _batch(vals: Any, lengths: Any, aps: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """``vals (B, T, len(aps))`` bool and ``lengths`` as int64 ``(B,)`` (default T), or
+    TraceError naming what is wrong."""
+    vals = np.asarray(vals)
+    if vals.ndim != 3 or vals.shape[2] != len(aps):
+        raise TraceError(f"valuations must have shape (B, T, {len(aps)}) for aps "
+                         f"{list(aps)}, got {vals.shape}")
+    _require_bool(vals, "valuations")
+    B, T = vals.shape[:2]
+    lens = np.full(B, T, dtype=np.int64) if lengths is None else np.asarray(lengths)
+    if lengths is not None and (lens.dtype.kind not in "iu" or lens.shape != (B,)
+                                or (B and (lens.min() < 1 or lens.max() > T))):
+        raise TraceError(f"lengths must be integers of shape ({B},) with values in 1..{T}, "
+                         f"got dtype {lens.dtype}, shape {lens.shape}")
+    return vals, lens.astype(np.int64, copy=False)
+
+
+def satisfied_batch(formula: Any, vals: np.ndarray, lengths: np.ndarray | None = None, *,
+                    aps: Sequence[str] | None = None,
+                    engine: DirectEngine = "auto") -> np.ndarray:
+    """``(B,)`` bool: which traces of ``vals (B, T, n_ap)`` bool satisfy ``formula`` under the
+    ``finite`` (LTLf) semantics; ``lengths`` and ``aps`` as for :class:`Monitor` and
+    :meth:`Monitor.check_batch` (columns follow ``aps``, default the formula's propositions
+    sorted).
+
+    Verdicts only, for when no deciding step or reason is wanted: ``engine="direct"``
+    evaluates the formula over the batch with no automaton (:mod:`ltlkit._spot.ltlf_eval`:
+    numpy work ``O(|formula| · B · T)``, nothing translated), ``"automaton"`` is
+    ``Monitor(formula, aps=aps).check_batch(vals, lengths).satisfied`` (Spot translation
+    once per formula and process, then a table walk whose per-step cost does not grow with the
+    formula). ``"auto"`` (default) evaluates directly up to :data:`DIRECT_MAX_WORK` node-steps
+    (``B · T · |formula|``, the measured break-even: ``benchmarks/monitor.py
+    --break-even``) and takes the automaton past it: checking a few traces of a formula
+    costs about what parsing it does. A :class:`Monitor` already built for the formula is
+    cheaper still: call its :meth:`~Monitor.check_batch`.
+    Both give identical verdicts (tested against each other and Spot). Raises as
+    :class:`Monitor` and :meth:`Monitor.check_batch` do.
+    """
+    if engine not in _DIRECT_ENGINES:
+        raise ConfigError(f"engine must be one of {_DIRECT_ENGINES}, got {engine!r}")
+    from ltlkit._spot.ltlf_eval import program, run
+
+    text = _formula_text(formula)
+    prog = program(text)
+    names = prog.aps if aps is None else tuple(aps)
+    missing = [a for a in prog.aps if a not in names]
+    if missing:
+        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
+                           f"propositions {list(names)}")
+    if len(set(names)) != len(names):
+        raise FormulaError(f"duplicate propositions in aps {list(names)}")
+    vals, lens = _batch(vals, lengths, names)
+    B, T = vals.shape[:2]
+    if engine == "auto":
+        engine = "automaton" if B * T * len(prog.code) > DIRECT_MAX_WORK else "direct"
+    if engine == "automaton":
+        return Monitor(text, aps=names).check_batch(vals, lens).satisfied
+    if not B:
+        return np.zeros(0, dtype=bool)
+    cols = [names.index(a) for a in prog.aps]
+    alive = np.arange(T)[None, :] < lens[:, None]
+    return run(prog, vals[:, :, cols], alive)
 
 
 def _formula_text(formula: Any) -> str:
