@@ -22,7 +22,8 @@ default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollo
 ``fast-reach3``, ``default-reach1`` and ``default-reach3`` (``reach_weight`` 1 or 3: the
 closest approach to each goal in order, and the depth inside avoided regions, on a rollout from
 the start alone; ``benchmarks/generate_diagnose.py`` for why), ``default-m0.03``
-(``reach_margin`` 0.03: goals pull 3 cm inside their border rather than 1 cm), and ``ltl-fast``: the
+(``reach_margin`` 0.03: goals pull 3 cm inside their border rather than 1 cm),
+``default-reach2-m0.03`` (both: ``reach_weight`` 2, ``reach_margin`` 0.03), and ``ltl-fast``: the
 instruction→LTL decoder with its fast settings on the fast GAN's data (600 samples, 8
 speakers: the same split, so the GAN's validation and test episodes stay unseen), for
 ``generate.py --ltl``.
@@ -60,6 +61,7 @@ VARIANTS: dict[str, tuple[str, bool, dict[str, Any]]] = {  # name: (kind, fast, 
     "default-reach1": ("gan", False, {"reach_weight": 1.0}),
     "default-reach3": ("gan", False, {"reach_weight": 3.0}),
     "default-m0.03": ("gan", False, {"reach_margin": 0.03}),
+    "default-reach2-m0.03": ("gan", False, {"reach_weight": 2.0, "reach_margin": 0.03}),
     "ltl-fast": ("ltl", True, {}),
 }
 TRAIN_FIELDS: dict[str, dict[str, Any]] = {  # variants that change the training loop too
