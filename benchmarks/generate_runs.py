@@ -11,8 +11,9 @@ Variants: ``fast`` (the demo's settings: grounded tokens, ``spec_weight`` 0), ``
 ``fast-specfree`` (``spec_weight`` 0.5, ``spec_free``), ``fast-ungrounded`` (``grounding``
 off, ``spec_weight`` 0.5: the settings before grounded tokens), ``fast-hd0.9``
 (``history_dropout`` 0.9: rows decoded from the start alone, as ``generate`` draws them),
-``default`` (``reach_weight`` 1 since issue 14's fifth pass, so the same as
-``default-reach1``), ``default-noreach`` (``reach_weight`` 0: the default before it),
+``default`` (``reach_weight`` 3 since issue 14's sixth pass, so the same as
+``default-reach3``; 1 in the fifth), ``default-noreach`` (``reach_weight`` 0: the default
+before L_reach),
 ``default-ungrounded``, ``default-hd0.5`` (``history_dropout`` 0.5),
 ``default-spec1-m0.03`` (``spec_weight`` 1, ``spec_margin`` 0.03), ``default-seed1`` (the
 default with training seed 1: the run-to-run spread), ``default-roll4`` (``rollout_passes``

@@ -275,11 +275,14 @@ class GANConfig(TrajectoryConfig):
     # (scaled units, like the position MSE) to each goal region in the formula's order, plus
     # the squared depth inside avoided regions. Raw samples that miss their formula mostly
     # never enter its first goal and stop a few cm short (benchmarks/generate_diagnose.py);
-    # 0 turns it off. A run saved before this field existed loads with it 0. Default 1: on
-    # val (40 episodes) default-size runs gave 53.3% / 46.9% raw satisfaction at 1 (seeds 0,
-    # 1) against 28.9% / 16.2% at 0 (seeds 0, 2), for about 3x the training time and a
-    # larger ADE to the demonstrations (0.11 against 0.08); the demo's fast GAN keeps 0
-    reach_weight: float = 1.0
+    # 0 turns it off. A run saved before this field existed loads with it 0. Default 3
+    # (issue 14, sixth pass; the highest mean over seeds on val, 40 episodes x 16 samples):
+    # default-size runs gave 70.2% / 47.2% raw satisfaction at 3 (seeds 0, 1), 63.6% / 55.5% /
+    # 53.4% at 2 with reach_margin 0.03 (seeds 0-2), 53.3% / 46.9% at 1 and 28.9% / 16.2% at
+    # 0 (seeds 0, 2), for about 3x the training time of 0 and a larger ADE to the
+    # demonstrations (generator outputs 0.17-0.18 at 3, 0.11 at 1, 0.07 at 0); the demo's
+    # fast GAN keeps 0
+    reach_weight: float = 3.0
     reach_margin: float = 0.01  # goal boxes shrunk by this much (workspace units) for L_reach
 
     def __post_init__(self) -> None:
