@@ -16,7 +16,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from ltlkit._spot.automata import Tables
     from ltlkit._spot.tables import TableKind
 
-__all__ = ["compile_formula", "end_table", "kernel_tables", "word_tables"]
+__all__ = ["compile_formula", "end_table", "kernel_tables", "monitor_aps", "word_tables"]
 
 
 @functools.lru_cache(maxsize=256)
@@ -24,15 +24,7 @@ def compile_formula(text: str, semantics: Semantics, aps: tuple[str, ...] | None
              folder: str | None = None) -> tuple[Tables, tuple[str, ...], np.ndarray]:
     from ltlkit._spot.automata import compile_tables, formula_aps
 
-    own = formula_aps(text)
-    if aps is None:
-        aps = own
-    missing = [a for a in own if a not in aps]
-    if missing:
-        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
-                           f"monitor's propositions {list(aps)}")
-    if len(set(aps)) != len(aps):
-        raise FormulaError(f"duplicate propositions in aps {list(aps)}")
+    aps = monitor_aps(text, formula_aps(text), aps)
     kind: TableKind = "finite" if semantics == "finite" else "parity"
     if folder is None:
         tables = compile_tables(text, kind)
@@ -44,6 +36,21 @@ def compile_formula(text: str, semantics: Semantics, aps: tuple[str, ...] | None
         tables = cached_tables(text, kind, Path(folder), compile_tables)
     cols = np.array([aps.index(a) for a in tables.aps], dtype=np.int64)
     return tables, aps, cols
+
+
+def monitor_aps(text: str, own: tuple[str, ...], aps: tuple[str, ...] | None
+                ) -> tuple[str, ...]:
+    """The columns of a check of ``text``: ``aps``, or the formula's own propositions
+    ``own`` (sorted) when None; FormulaError if ``aps`` lacks one of ``own`` or repeats one."""
+    if aps is None:
+        return own
+    missing = [a for a in own if a not in aps]
+    if missing:
+        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
+                           f"monitor's propositions {list(aps)}")
+    if len(set(aps)) != len(aps):
+        raise FormulaError(f"duplicate propositions in aps {list(aps)}")
+    return aps
 
 
 @functools.lru_cache(maxsize=256)

@@ -48,6 +48,7 @@ import numpy as np
 from ltlkit import _monitor_kernel
 from ltlkit._monitor_compile import compile_formula as _compile
 from ltlkit._monitor_compile import kernel_tables as _kernel_tables
+from ltlkit._monitor_compile import monitor_aps
 from ltlkit._monitor_compile import word_tables as _word_tables
 from ltlkit._monitor_run import (
     INCONCLUSIVE,
@@ -98,8 +99,8 @@ _ENGINES = get_args(Engine)
 DirectEngine = Literal["auto", "direct", "automaton"]
 _DIRECT_ENGINES = get_args(DirectEngine)
 #: :func:`satisfied_batch` with ``engine="auto"`` evaluates directly up to this many
-#: node-steps (``B · T · |formula|``) when the formula is not compiled yet: past it,
-#: translating once and walking the table is cheaper (``benchmarks/monitor.py --break-even``)
+#: node-steps (``B · T · |formula|``): past it, translating once and walking the table is
+#: cheaper (``benchmarks/monitor.py --break-even``)
 DIRECT_MAX_WORK = 300_000
 
 
@@ -466,13 +467,7 @@ def satisfied_batch(formula: Any, vals: np.ndarray, lengths: np.ndarray | None =
 
     text = _formula_text(formula)
     prog = program(text)
-    names = prog.aps if aps is None else tuple(aps)
-    missing = [a for a in prog.aps if a not in names]
-    if missing:
-        raise FormulaError(f"proposition {missing[0]!r} of {text!r} is not among the "
-                           f"propositions {list(names)}")
-    if len(set(names)) != len(names):
-        raise FormulaError(f"duplicate propositions in aps {list(names)}")
+    names = monitor_aps(text, prog.aps, None if aps is None else tuple(aps))
     vals, lens = _batch(vals, lengths, names)
     B, T = vals.shape[:2]
     if engine == "auto":
