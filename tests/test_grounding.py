@@ -237,22 +237,29 @@ def test_spec_free_scores_samples_decoded_from_the_start_alone():
             assert x.shape[0] == 2 * len(samples) and copies
 
 
+def _small_goal_rates(tmp_path, field: str, values: tuple) -> dict:
+    """``{(value, seed): satisfied rate}``: the tiny grounded GAN of the small-goal tests
+    trained on the same small-sink data (one torch thread) with ``field`` set to each value,
+    for training seeds 0 and 1, scored on the test layouts."""
+    train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
+                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        return {(v, seed): _satisfied(_train(tmp_path, True, train, val, POINTER_EPOCHS,
+                                             **{field: v}, seed=seed)[0], test)
+                for seed in (0, 1) for v in values}
+    finally:
+        torch.set_num_threads(threads)
+
+
 def test_pointer_head_puts_a_tiny_generators_samples_inside_small_goals(tmp_path):
     """Same data, same grounded tiny GAN, only ``pointer`` differs, for two training seeds:
     with sinks 0.06 wide the plain decoder's samples end near the sink of a layout it never
     saw but often beside it; the pointer's steps move toward the attended centroid, exact in
     every layout, so nearly all of its samples get in (seeds 0 and 1: 100% and 100% against
     34% and 33%)."""
-    train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
-                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        rates = {(pointer, seed): _satisfied(_train(tmp_path, True, train, val, POINTER_EPOCHS,
-                                                    pointer=pointer, seed=seed)[0], test)
-                 for seed in (0, 1) for pointer in (True, False)}
-    finally:
-        torch.set_num_threads(threads)
+    rates = _small_goal_rates(tmp_path, "pointer", (True, False))
     for seed in (0, 1):
         assert rates[True, seed] >= 0.9, rates
         assert rates[True, seed] > rates[False, seed] + 0.25, rates
@@ -338,15 +345,6 @@ def test_reach_loss_puts_a_tiny_generators_samples_inside_small_goals(tmp_path):
     the small sink, so more raw samples satisfy the formula in layouts never seen. The gain
     depends on the seed (measured: seeds 0 and 1, 92% and 39% against 34% and 33%; at weight
     3, 35% and 80%), so the test asks for a gain on the mean and no loss on either seed."""
-    train, val, test = (_samples(n, seed, s, sink_half=SMALL) for n, seed, s in
-                        ((192, 0, "train"), (32, 1, "val"), (24, 2, "test")))
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        rates = {(w, seed): _satisfied(_train(tmp_path, True, train, val, POINTER_EPOCHS,
-                                              reach_weight=w, seed=seed)[0], test)
-                 for seed in (0, 1) for w in (REACH_WEIGHT, 0.0)}
-    finally:
-        torch.set_num_threads(threads)
+    rates = _small_goal_rates(tmp_path, "reach_weight", (REACH_WEIGHT, 0.0))
     gain = [rates[REACH_WEIGHT, seed] - rates[0.0, seed] for seed in (0, 1)]
     assert np.mean(gain) > 0.15 and min(gain) >= 0.0, rates
